@@ -1,0 +1,48 @@
+"""Where the package's data files (config/, msg_defs/, launch/) live, for every way of installing it.
+
+Order: the ament index (colcon install), `<prefix>/share/centauro_payload_walk` (pip install puts
+setup.py's data_files there), then the source tree (running from a checkout or an editable install).
+"""
+
+from __future__ import annotations
+
+import sys
+from functools import lru_cache
+from pathlib import Path
+
+PACKAGE_NAME = "centauro_payload_walk"
+_SOURCE_ROOT = Path(__file__).resolve().parent.parent
+
+
+@lru_cache(maxsize=1)
+def share_dir() -> Path:
+    """The directory holding config/, msg_defs/ and launch/."""
+    candidates: list[Path] = []
+    try:
+        from ament_index_python.packages import (
+            PackageNotFoundError,
+            get_package_share_directory,
+        )
+
+        try:
+            candidates.append(Path(get_package_share_directory(PACKAGE_NAME)))
+        except (PackageNotFoundError, ValueError):
+            pass
+    except ImportError:
+        pass
+    candidates += [Path(sys.prefix) / "share" / PACKAGE_NAME, _SOURCE_ROOT]
+    for candidate in candidates:
+        if (candidate / "msg_defs" / "topics.yaml").is_file():
+            return candidate
+    raise FileNotFoundError(
+        f"cannot find {PACKAGE_NAME}'s data files (msg_defs/topics.yaml); looked in "
+        + ", ".join(str(c) for c in candidates)
+    )
+
+
+def config_file(node_name: str) -> Path:
+    """`config/<node_name>.yaml`, the ROS 2 parameter file holding the node's defaults."""
+    path = share_dir() / "config" / f"{node_name}.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"no parameter file for node '{node_name}': {path}")
+    return path

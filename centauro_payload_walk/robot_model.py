@@ -1,0 +1,166 @@
+"""CENTAURO's nominal model: the one source of truth for joint order, frames and the standing pose.
+
+Loaded from example-robot-data; the simulator (sim_bridge.mujoco_model) builds MuJoCo from the same URDF.
+The controllers use this nominal model: it never contains the payload.
+
+Joint order (`JOINT_NAMES`, 39 actuated joints) is pinocchio's, i.e. the order of the velocity vector
+after the 6 free-flyer dofs: 4 legs x [hip_yaw, hip_pitch, knee_pitch, ankle_pitch, ankle_yaw, j_wheel]
+(legs 1 = LF, 2 = RF, 3 = LH, 4 = RH), torso_yaw, left arm j_arm1_1..6, right arm j_arm2_1..6,
+d435_head_joint, velodyne_joint. Configuration layout: q = [pelvis xyz, pelvis quat xyzw, joints] (46),
+velocity v = [pelvis linear, pelvis angular (local frame), joint rates] (45).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from centauro_payload_walk.errors import ModelError
+
+LEG_KEYS = ("lf", "rf", "lh", "rh")
+LEG_INDEX = {"lf": 1, "rf": 2, "lh": 3, "rh": 4}  # URDF suffixes
+CONTACT_FRAMES = {leg: f"contact_{i}" for leg, i in LEG_INDEX.items()}
+WHEEL_JOINTS = tuple(f"j_wheel_{i}" for i in (1, 2, 3, 4))
+HAND_FRAMES = {"left": "ball1", "right": "ball2"}  # payload attachment points (hand centres)
+IMU_FRAME = "imu_link"
+BASE_FRAME = "pelvis"
+LEFT_ARM_JOINTS = tuple(f"j_arm1_{i}" for i in range(1, 7))
+RIGHT_ARM_JOINTS = tuple(f"j_arm2_{i}" for i in range(1, 7))
+ARM_JOINTS = LEFT_ARM_JOINTS + RIGHT_ARM_JOINTS
+UPPER_BODY_JOINTS = ("torso_yaw",) + ARM_JOINTS + ("d435_head_joint", "velodyne_joint")
+WHEEL_RADIUS_M = 0.124
+GRAVITY_MPS2 = 9.81
+# Standing stance: contact points in the pelvis frame (x, y), on the ground plane z = 0. Symmetric version
+# of example-robot-data's q0, whose left-front leg is tilted and 7 mm off the ground.
+STANDING_FOOT_XY_M = {"lf": (0.47, 0.355), "rf": (0.47, -0.355), "lh": (-0.217, 0.355), "rh": (-0.217, -0.355)}
+
+
+def leg_joints(leg: str) -> tuple[str, ...]:
+    i = LEG_INDEX[leg]
+    return (f"hip_yaw_{i}", f"hip_pitch_{i}", f"knee_pitch_{i}", f"ankle_pitch_{i}", f"ankle_yaw_{i}", f"j_wheel_{i}")
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """Nominal pinocchio model of CENTAURO with its names and standing pose (feet on z = 0)."""
+
+    urdf_path: Path
+    model: pin.Model = field(repr=False)
+    joint_names: tuple[str, ...]
+    q_standing: np.ndarray = field(repr=False)  # (46,) pelvis above the ground so the contact points are at z = 0
+    mesh_dir: Path
+
+    @property
+    def nq(self) -> int:
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        return int(self.model.nv)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+    def joint_index(self, name: str) -> int:
+        """Index of an actuated joint in JOINT_NAMES order (= q[7 + i], v[6 + i])."""
+        try:
+            return self.joint_names.index(name)
+        except ValueError:
+            raise ModelError(f"unknown joint '{name}'") from None
+
+    def frame_id(self, name: str) -> int:
+        if not self.model.existFrame(name):
+            raise ModelError(f"frame '{name}' is not in the CENTAURO model")
+        return int(self.model.getFrameId(name))
+
+    @property
+    def joint_lower_rad(self) -> np.ndarray:  # (39,)
+        return np.asarray(self.model.lowerPositionLimit[7:], dtype=float)
+
+    @property
+    def joint_upper_rad(self) -> np.ndarray:  # (39,)
+        return np.asarray(self.model.upperPositionLimit[7:], dtype=float)
+
+    @property
+    def joint_velocity_limit(self) -> np.ndarray:  # (39,) rad/s
+        return np.asarray(self.model.velocityLimit[6:], dtype=float)
+
+    @property
+    def joint_effort_limit(self) -> np.ndarray:  # (39,) N m
+        return np.asarray(self.model.effortLimit[6:], dtype=float)
+
+    @property
+    def has_position_limits(self) -> np.ndarray:  # (39,) wheels are continuous (URDF gives 0..0)
+        return self.joint_upper_rad > self.joint_lower_rad
+
+    @property
+    def total_mass_kg(self) -> float:
+        return float(pin.computeTotalMass(self.model))
+
+    def q_from_joints(self, world_T_pelvis: pin.SE3, joint_positions: np.ndarray) -> np.ndarray:
+        """Assemble a full configuration (46,) from a base pose and the 39 joint angles."""
+        q = np.empty(self.nq)
+        q[:7] = pin.SE3ToXYZQUAT(world_T_pelvis)
+        q[7:] = joint_positions
+        return q
+
+
+@lru_cache(maxsize=1)
+def load_robot_model() -> RobotModel:
+    """CENTAURO from example-robot-data, cached (pinocchio models are read-only for callers)."""
+    try:
+        import example_robot_data
+    except ImportError as err:  # pragma: no cover - install problem
+        raise ModelError("example-robot-data is not installed; run the README's setup") from err
+    robot = example_robot_data.load("centauro")
+    model = robot.model
+    names = tuple(model.names[j] for j in range(2, model.njoints))
+    if len(names) != model.nv - 6:
+        raise ModelError(f"expected only 1-dof joints after the free flyer, got {len(names)} names for nv={model.nv}")
+    q = _standing_configuration(model, names, np.array(robot.q0, dtype=float))
+    urdf_path = Path(robot.urdf).resolve() if hasattr(robot, "urdf") else Path()
+    mesh_dir = urdf_path.parent.parent.parent.parent  # .../share/example-robot-data (holds robots/)
+    q.setflags(write=False)
+    return RobotModel(urdf_path=urdf_path, model=model, joint_names=names, q_standing=q, mesh_dir=mesh_dir)
+
+
+def _standing_configuration(model: pin.Model, names: tuple[str, ...], q_seed: np.ndarray) -> np.ndarray:
+    """q0's arms and head with legs solved so each contact frame sits level at STANDING_FOOT_XY_M, z = 0.
+
+    Per-leg Gauss-Newton on the 6D frame error over the five non-wheel joints, from q0's leg angles.
+    """
+    data = model.createData()
+    q = q_seed.copy()
+    q[2] = -min(_contact_z(model, data, q))
+    for leg in LEG_KEYS:
+        frame = model.getFrameId(CONTACT_FRAMES[leg])
+        target = pin.SE3(np.eye(3), np.array([*STANDING_FOOT_XY_M[leg], 0.0]))
+        dofs = [6 + names.index(j) for j in leg_joints(leg)[:5]]
+        for _ in range(50):
+            pin.framesForwardKinematics(model, data, q)
+            error = pin.log6(data.oMf[frame].actInv(target)).vector  # (6,) local frame
+            if np.linalg.norm(error) < 1e-10:
+                break
+            pin.computeJointJacobians(model, data, q)
+            jacobian = pin.getFrameJacobian(model, data, frame, pin.LOCAL)[:, dofs]  # (6, 5)
+            step = np.linalg.lstsq(jacobian, error, rcond=None)[0]
+            q[[d + 1 for d in dofs]] += step
+        else:
+            raise ModelError(f"standing pose: leg {leg} did not converge (error {np.linalg.norm(error):.2e})")
+    return q
+
+
+def _contact_z(model: pin.Model, data: pin.Data, q: np.ndarray) -> list[float]:
+    pin.framesForwardKinematics(model, data, q)
+    return [float(data.oMf[model.getFrameId(f)].translation[2]) for f in CONTACT_FRAMES.values()]
+
+
+def foot_positions(robot: RobotModel, data: pin.Data, q: np.ndarray) -> dict[str, np.ndarray]:
+    """World positions (3,) of the four contact points at configuration q (runs forward kinematics)."""
+    pin.framesForwardKinematics(robot.model, data, q)
+    return {leg: data.oMf[robot.frame_id(frame)].translation.copy() for leg, frame in CONTACT_FRAMES.items()}

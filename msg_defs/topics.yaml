@@ -1,0 +1,201 @@
+# centauro_payload_walk topic contract: the one written source of every topic name, type, frame and rate.
+# Code reads names from here through centauro_payload_walk.contract; nothing retypes a topic string.
+# Frames follow REP 103/105: SI units, `world` is the fixed frame, x forward, z up.
+# Keys are stable identifiers used in code; `name` is the resolved ROS topic.
+topics:
+  clock:
+    name: /clock
+    type: rosgraph_msgs/msg/Clock
+    publisher: sim_bridge
+    rate_hz: 200
+    fields: {clock: simulation time, advanced once per control tick}
+  joint_states:
+    name: /joint_states
+    type: sensor_msgs/msg/JointState
+    publisher: sim_bridge
+    rate_hz: 200
+    fields:
+      name: the 39 actuated joints in robot_model.JOINT_NAMES order
+      position: measured joint angle [rad]
+      velocity: measured joint rate [rad/s]
+      effort: measured joint torque = actuator torque (+ optional noise) [N m]
+  imu:
+    name: /imu/data
+    type: sensor_msgs/msg/Imu
+    frame: imu_link
+    publisher: sim_bridge
+    rate_hz: 200
+    fields:
+      orientation: world_R_imu as a quaternion (x, y, z, w)
+      angular_velocity: gyro, imu frame [rad/s]
+      linear_acceleration: specific force, imu frame (reads +9.81 on z at rest) [m/s^2]
+  joint_command:
+    name: /whole_body_controller/joint_command
+    type: sensor_msgs/msg/JointState
+    publisher: whole_body_controller
+    subscriber: sim_bridge
+    rate_hz: 200
+    fields:
+      header.stamp: the control tick the command is for (lockstep matches it to the sim tick)
+      name: any subset of robot_model.JOINT_NAMES
+      position: joint position reference [rad] (same length as name)
+      velocity: joint velocity feed-forward [rad/s] (same length as name, or empty = zero)
+  arm_reference:
+    name: /whole_body_controller/arm_reference
+    type: sensor_msgs/msg/JointState
+    subscriber: whole_body_controller
+    rate_hz: on change
+    fields: {name: arm joint names (j_arm1_*, j_arm2_*, torso_yaw), position: target arm pose [rad]}
+  cmd_vel:
+    name: /cmd_vel
+    type: geometry_msgs/msg/Twist
+    subscriber: com_planner
+    rate_hz: ">= 2 (stale after 0.5 s)"
+    fields: {linear.x: forward [m/s], linear.y: left [m/s], angular.z: yaw rate [rad/s]; body frame}
+  gt_com:
+    name: /sim/ground_truth/com
+    type: geometry_msgs/msg/PointStamped
+    frame: world
+    publisher: sim_bridge
+    rate_hz: 200
+    fields: {point: true whole-body CoM including payload [m]}
+  gt_cop:
+    name: /sim/ground_truth/cop
+    type: geometry_msgs/msg/PointStamped
+    frame: world
+    publisher: sim_bridge
+    rate_hz: 200
+    fields: {point: true CoP/ZMP from foot contact forces (force-weighted contact points) [m]; NaN-free, omitted when airborne}
+  gt_support_polygon:
+    name: /sim/ground_truth/support_polygon
+    type: geometry_msgs/msg/PolygonStamped
+    frame: world
+    publisher: sim_bridge
+    rate_hz: 200
+    fields: {polygon: counter-clockwise convex hull (xy, z = contact height) of the feet in contact}
+  gt_odom:
+    name: /sim/ground_truth/odom
+    type: nav_msgs/msg/Odometry
+    frame: world
+    child_frame: pelvis
+    publisher: sim_bridge
+    rate_hz: 200
+    fields: {pose: world_T_pelvis, twist: pelvis twist (linear in world, angular in pelvis frame)}
+  gt_contact_force_lf: &gt_force
+    name: /sim/ground_truth/contact_forces/lf
+    type: geometry_msgs/msg/WrenchStamped
+    frame: world
+    publisher: sim_bridge
+    rate_hz: 200
+    fields: {wrench.force: ground reaction force on the foot, world frame [N]; torque unused (zero)}
+  gt_contact_force_rf: {<<: *gt_force, name: /sim/ground_truth/contact_forces/rf}
+  gt_contact_force_lh: {<<: *gt_force, name: /sim/ground_truth/contact_forces/lh}
+  gt_contact_force_rh: {<<: *gt_force, name: /sim/ground_truth/contact_forces/rh}
+  gt_non_foot_contacts:
+    name: /sim/ground_truth/non_foot_contacts
+    type: std_msgs/msg/UInt32
+    publisher: sim_bridge
+    rate_hz: 200
+    fields: {data: number of contacts between the ground/terrain and any robot geometry other than a foot (0 when walking)}
+  est_com:
+    name: /com_estimator/com
+    type: geometry_msgs/msg/PointStamped
+    frame: world
+    publisher: com_estimator
+    rate_hz: 100
+    fields: {point: "estimated true CoM c_hat + c_e_hat (xy); z = nominal CoM height [m]"}
+  est_com_offset:
+    name: /com_estimator/com_offset
+    type: geometry_msgs/msg/Vector3Stamped
+    frame: world
+    publisher: com_estimator
+    rate_hz: 100
+    fields: {vector: "estimated CoM offset c_e_hat (x, y; z = 0) [m]"}
+  est_com_velocity:
+    name: /com_estimator/com_velocity
+    type: geometry_msgs/msg/Vector3Stamped
+    frame: world
+    publisher: com_estimator
+    rate_hz: 100
+    fields: {vector: "estimated CoM velocity (x, y; z = 0) [m/s]"}
+  est_cop:
+    name: /com_estimator/cop
+    type: geometry_msgs/msg/PointStamped
+    frame: world
+    publisher: com_estimator
+    rate_hz: 100
+    fields: {point: CoP from estimated contact forces (force-weighted mean of stance feet) [m]}
+  est_contact_force_lf: &est_force
+    name: /com_estimator/contact_forces/lf
+    type: geometry_msgs/msg/WrenchStamped
+    frame: world
+    publisher: com_estimator
+    rate_hz: 100
+    fields: {wrench.force: "estimated ground reaction force, eq. (9), world frame [N]; zero when the foot is not in stance"}
+  est_contact_force_rf: {<<: *est_force, name: /com_estimator/contact_forces/rf}
+  est_contact_force_lh: {<<: *est_force, name: /com_estimator/contact_forces/lh}
+  est_contact_force_rh: {<<: *est_force, name: /com_estimator/contact_forces/rh}
+  est_base_odom:
+    name: /com_estimator/base_odom
+    type: nav_msgs/msg/Odometry
+    frame: world
+    child_frame: pelvis
+    publisher: com_estimator
+    rate_hz: 100
+    fields: {pose: world_T_pelvis from IMU orientation + stance-leg odometry}
+  planner_reference:
+    name: /com_planner/reference
+    type: trajectory_msgs/msg/MultiDOFJointTrajectory
+    frame: world
+    publisher: com_planner
+    subscriber: whole_body_controller
+    rate_hz: 100
+    fields:
+      joint_names: "[com, pelvis, foot_lf, foot_rf, foot_lh, foot_rh]"
+      points[0].transforms: "com: nominal-model CoM position (translation; rotation identity); pelvis: world_R_pelvis (rotation; translation = planned pelvis xy, z = com height + d_z); foot_*: foot contact-point position"
+      points[0].velocities: linear velocity of each (pelvis: angular velocity) [m/s, rad/s]
+      points[0].accelerations: linear acceleration of each [m/s^2]
+      points[0].time_from_start: zero (the reference is for header.stamp)
+  planner_contacts:
+    name: /com_planner/contacts
+    type: std_msgs/msg/UInt8MultiArray
+    publisher: com_planner
+    rate_hz: 100
+    fields: {data: "planned contact flag per foot in order lf, rf, lh, rh (1 = stance, 0 = swing); layout.dim[0].label = 'lf,rf,lh,rh'"}
+  planner_plan:
+    name: /com_planner/plan
+    type: nav_msgs/msg/Path
+    frame: world
+    publisher: com_planner
+    rate_hz: 10
+    fields: {poses: "predicted nominal CoM over the horizon, one pose per step T (stamp = its time)"}
+  planner_zmp_plan:
+    name: /com_planner/zmp_plan
+    type: nav_msgs/msg/Path
+    frame: world
+    publisher: com_planner
+    rate_hz: 10
+    fields: {poses: "predicted ZMP over the horizon, one pose per step T"}
+  planner_support_polygon:
+    name: /com_planner/support_polygon
+    type: geometry_msgs/msg/PolygonStamped
+    frame: world
+    publisher: com_planner
+    rate_hz: 100
+    fields: {polygon: planned support polygon (stance feet) now}
+  planner_markers:
+    name: /com_planner/markers
+    type: visualization_msgs/msg/MarkerArray
+    frame: world
+    publisher: com_planner
+    rate_hz: 10
+    fields: {markers: "support polygon, planned ZMP, CoM, footholds (for RViz / Foxglove)"}
+  diagnostics:
+    name: /diagnostics
+    type: diagnostic_msgs/msg/DiagnosticArray
+    publisher: every node
+    rate_hz: 1
+    fields: {status: "one DiagnosticStatus per node: loop timing (p50/p99/max ms), deadline misses, rejected inputs, solver status"}
+services:
+  sim_reset: {name: /sim_bridge/reset, type: std_srvs/srv/Trigger}
+  estimator_reset: {name: /com_estimator/reset, type: std_srvs/srv/Trigger}

@@ -1,0 +1,39 @@
+"""Builds both as an ament_python package (colcon) and as a plain pip package with the same executables."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "centauro_payload_walk"
+
+EXECUTABLES = {
+    "sim_bridge": "sim_bridge.bridge_node:main",
+    "com_estimator": "centauro_payload_walk.ros.com_estimator_node:main",
+    "com_planner": "centauro_payload_walk.ros.com_planner_node:main",
+    "whole_body_controller": "centauro_payload_walk.ros.whole_body_controller_node:main",
+    "scenario_driver": "centauro_payload_walk.ros.scenario_driver_node:main",
+    "bag_recorder": "centauro_payload_walk.ros.recorder_node:main",
+    "payload_walk": "centauro_payload_walk.cli.payload_walk:main",
+}
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*", "sim_bridge", "sim_bridge.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/msg_defs", glob("msg_defs/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+        (f"share/{PACKAGE}/scenarios", glob("scenarios/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="centauro_payload_walk developers",
+    maintainer_email="dev@centauro-payload-walk.invalid",
+    description="Payload-adaptive crawl locomotion for CENTAURO in MuJoCo, ROS 2 Jazzy",
+    license="BSD-3-Clause",
+    python_requires=">=3.10",
+    entry_points={"console_scripts": [f"{name} = {target}" for name, target in EXECUTABLES.items()]},
+)
