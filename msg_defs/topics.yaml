@@ -59,6 +59,19 @@ topics:
     publisher: sim_bridge
     rate_hz: 200
     fields: {point: true whole-body CoM including payload [m]}
+  gt_com_offset:
+    name: /sim/ground_truth/com_offset
+    type: geometry_msgs/msg/Vector3Stamped
+    frame: world
+    publisher: sim_bridge
+    rate_hz: 200
+    fields: {vector: "true CoM offset: true CoM minus the nominal-model (payload-free) CoM at the true configuration [m]"}
+  gt_payload_mass:
+    name: /sim/ground_truth/payload_mass
+    type: std_msgs/msg/Float64MultiArray
+    publisher: sim_bridge
+    rate_hz: 200
+    fields: {data: "[left hand payload, right hand payload] [kg]; total robot weight = (117.118 kg + sum) * 9.81"}
   gt_cop:
     name: /sim/ground_truth/cop
     type: geometry_msgs/msg/PointStamped

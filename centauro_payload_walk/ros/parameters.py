@@ -48,8 +48,14 @@ class ParamSpec:
 
 
 def yaml_defaults(node_name: str) -> dict[str, Any]:
-    """`ros__parameters` of config/<node_name>.yaml."""
-    with open(config_file(node_name), encoding="utf-8") as stream:
+    """`ros__parameters` of config/shared.yaml ('/**') overlaid by those of config/<node_name>.yaml."""
+    defaults = _section(config_file("shared"), "/**")
+    defaults.update(_section(config_file(node_name), node_name))
+    return defaults
+
+
+def _section(path: Any, node_name: str) -> dict[str, Any]:
+    with open(path, encoding="utf-8") as stream:
         document = yaml.safe_load(stream) or {}
     section = document.get(node_name) or document.get("/**") or {}
     return dict(section.get("ros__parameters", {}))
@@ -72,7 +78,7 @@ class ConfigParameters(Generic[ConfigT]):
         self._node = node
         self._build = build
         self._on_applied = on_applied
-        defaults = yaml_defaults(node.get_name())
+        defaults = yaml_defaults(node.get_name())  # shared keys a node does not declare are simply unused
         missing = [spec.name for spec in specs if spec.name not in defaults]
         if missing:
             raise ConfigError(", ".join(missing), f"no default in config/{node.get_name()}.yaml")

@@ -1,0 +1,7 @@
+# Parameters every node that needs them shares ('/**' applies to all nodes when passed with --params-file).
+# The terrain is known to the simulator and the planner (touchdown heights); the payload is known only to the simulator.
+/**:
+  ros__parameters:
+    terrain_step_enabled: false
+    terrain_step_x_m: 1.2       # x of the step's front edge in world [m]
+    terrain_step_height_m: 0.15 # paper test-3 [m]
