@@ -1,7 +1,7 @@
 """Where the package's data files (config/, msg_defs/, launch/) live, for every way of installing it.
 
-Order: the ament index (colcon install), `<prefix>/share/centauro_payload_walk` (pip install puts
-setup.py's data_files there), then the source tree (running from a checkout or an editable install).
+Order: the source tree when running from a checkout (or an editable install), then the ament index (colcon
+install), then `<prefix>/share/centauro_payload_walk` (a plain pip install puts setup.py's data_files there).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ _SOURCE_ROOT = Path(__file__).resolve().parent.parent
 @lru_cache(maxsize=1)
 def share_dir() -> Path:
     """The directory holding config/, msg_defs/ and launch/."""
-    candidates: list[Path] = []
+    candidates: list[Path] = [_SOURCE_ROOT]
     try:
         from ament_index_python.packages import (
             PackageNotFoundError,
@@ -26,11 +26,11 @@ def share_dir() -> Path:
 
         try:
             candidates.append(Path(get_package_share_directory(PACKAGE_NAME)))
-        except (PackageNotFoundError, ValueError):
+        except (PackageNotFoundError, ValueError, OSError):  # OSError: no AMENT_PREFIX_PATH (pip install)
             pass
     except ImportError:
         pass
-    candidates += [Path(sys.prefix) / "share" / PACKAGE_NAME, _SOURCE_ROOT]
+    candidates.append(Path(sys.prefix) / "share" / PACKAGE_NAME)
     for candidate in candidates:
         if (candidate / "msg_defs" / "topics.yaml").is_file():
             return candidate

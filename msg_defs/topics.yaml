@@ -8,7 +8,7 @@ topics:
     type: rosgraph_msgs/msg/Clock
     publisher: sim_bridge
     rate_hz: 200
-    fields: {clock: simulation time, advanced once per control tick}
+    fields: {clock: "simulation time, advanced once per control tick"}
   joint_states:
     name: /joint_states
     type: sensor_msgs/msg/JointState
@@ -45,20 +45,20 @@ topics:
     type: sensor_msgs/msg/JointState
     subscriber: whole_body_controller
     rate_hz: on change
-    fields: {name: arm joint names (j_arm1_*, j_arm2_*, torso_yaw), position: target arm pose [rad]}
+    fields: {name: "arm joint names (j_arm1_*, j_arm2_*, torso_yaw)", position: "target arm pose [rad]"}
   cmd_vel:
     name: /cmd_vel
     type: geometry_msgs/msg/Twist
     subscriber: com_planner
     rate_hz: ">= 2 (stale after 0.5 s)"
-    fields: {linear.x: forward [m/s], linear.y: left [m/s], angular.z: yaw rate [rad/s]; body frame}
+    fields: {linear.x: "forward [m/s], body frame", linear.y: "left [m/s]", angular.z: "yaw rate [rad/s]"}
   gt_com:
     name: /sim/ground_truth/com
     type: geometry_msgs/msg/PointStamped
     frame: world
     publisher: sim_bridge
     rate_hz: 200
-    fields: {point: true whole-body CoM including payload [m]}
+    fields: {point: "true whole-body CoM including payload [m]"}
   gt_com_offset:
     name: /sim/ground_truth/com_offset
     type: geometry_msgs/msg/Vector3Stamped
@@ -78,14 +78,14 @@ topics:
     frame: world
     publisher: sim_bridge
     rate_hz: 200
-    fields: {point: true CoP/ZMP from foot contact forces (force-weighted contact points) [m]; NaN-free, omitted when airborne}
+    fields: {point: "true CoP/ZMP from foot contact forces (force-weighted contact points) [m]; not published when no foot touches"}
   gt_support_polygon:
     name: /sim/ground_truth/support_polygon
     type: geometry_msgs/msg/PolygonStamped
     frame: world
     publisher: sim_bridge
     rate_hz: 200
-    fields: {polygon: counter-clockwise convex hull (xy, z = contact height) of the feet in contact}
+    fields: {polygon: "counter-clockwise convex hull (xy, z = mean contact height) of the feet in contact"}
   gt_odom:
     name: /sim/ground_truth/odom
     type: nav_msgs/msg/Odometry
@@ -93,14 +93,14 @@ topics:
     child_frame: pelvis
     publisher: sim_bridge
     rate_hz: 200
-    fields: {pose: world_T_pelvis, twist: pelvis twist (linear in world, angular in pelvis frame)}
+    fields: {pose: world_T_pelvis, twist: "pelvis twist (linear in world, angular in pelvis frame)"}
   gt_contact_force_lf: &gt_force
     name: /sim/ground_truth/contact_forces/lf
     type: geometry_msgs/msg/WrenchStamped
     frame: world
     publisher: sim_bridge
     rate_hz: 200
-    fields: {wrench.force: ground reaction force on the foot, world frame [N]; torque unused (zero)}
+    fields: {wrench.force: "ground reaction force on the foot, world frame [N]; torque unused (zero)"}
   gt_contact_force_rf: {<<: *gt_force, name: /sim/ground_truth/contact_forces/rf}
   gt_contact_force_lh: {<<: *gt_force, name: /sim/ground_truth/contact_forces/lh}
   gt_contact_force_rh: {<<: *gt_force, name: /sim/ground_truth/contact_forces/rh}
@@ -109,7 +109,7 @@ topics:
     type: std_msgs/msg/UInt32
     publisher: sim_bridge
     rate_hz: 200
-    fields: {data: number of contacts between the ground/terrain and any robot geometry other than a foot (0 when walking)}
+    fields: {data: "number of contacts between the ground/terrain and any robot geometry other than a foot (0 when walking)"}
   est_com:
     name: /com_estimator/com
     type: geometry_msgs/msg/PointStamped
@@ -137,7 +137,7 @@ topics:
     frame: world
     publisher: com_estimator
     rate_hz: 100
-    fields: {point: CoP from estimated contact forces (force-weighted mean of stance feet) [m]}
+    fields: {point: "CoP from estimated contact forces (force-weighted mean of stance feet) [m]"}
   est_contact_force_lf: &est_force
     name: /com_estimator/contact_forces/lf
     type: geometry_msgs/msg/WrenchStamped
@@ -155,7 +155,7 @@ topics:
     child_frame: pelvis
     publisher: com_estimator
     rate_hz: 100
-    fields: {pose: world_T_pelvis from IMU orientation + stance-leg odometry}
+    fields: {pose: "world_T_pelvis from IMU orientation + stance-leg odometry"}
   planner_reference:
     name: /com_planner/reference
     type: trajectory_msgs/msg/MultiDOFJointTrajectory
@@ -166,9 +166,9 @@ topics:
     fields:
       joint_names: "[com, pelvis, foot_lf, foot_rf, foot_lh, foot_rh]"
       points[0].transforms: "com: nominal-model CoM position (translation; rotation identity); pelvis: world_R_pelvis (rotation; translation = planned pelvis xy, z = com height + d_z); foot_*: foot contact-point position"
-      points[0].velocities: linear velocity of each (pelvis: angular velocity) [m/s, rad/s]
-      points[0].accelerations: linear acceleration of each [m/s^2]
-      points[0].time_from_start: zero (the reference is for header.stamp)
+      points[0].velocities: "linear velocity of each (pelvis: angular velocity) [m/s, rad/s]"
+      points[0].accelerations: "linear acceleration of each [m/s^2]"
+      points[0].time_from_start: "zero (the reference is for header.stamp)"
   planner_contacts:
     name: /com_planner/contacts
     type: std_msgs/msg/UInt8MultiArray
@@ -195,7 +195,7 @@ topics:
     frame: world
     publisher: com_planner
     rate_hz: 100
-    fields: {polygon: planned support polygon (stance feet) now}
+    fields: {polygon: "planned support polygon (stance feet) now"}
   planner_markers:
     name: /com_planner/markers
     type: visualization_msgs/msg/MarkerArray

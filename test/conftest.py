@@ -29,17 +29,25 @@ def rclpy_session() -> Iterator[None]:
 
 
 class SpinningExecutor:
-    """A MultiThreadedExecutor spinning in a background thread; add nodes, wait for conditions."""
+    """Spins each added node in its own SingleThreadedExecutor thread; wait for conditions with `wait_for`.
+
+    One executor per node: rclpy's MultiThreadedExecutor with several nodes in one process stalls lockstep
+    round trips by hundreds of milliseconds, single-threaded executors do not.
+    """
 
     def __init__(self) -> None:
-        from rclpy.executors import MultiThreadedExecutor
-
-        self.executor = MultiThreadedExecutor(num_threads=4)
-        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self._thread.start()
+        self._executors: list = []
+        self._threads: list[threading.Thread] = []
 
     def add(self, node):  # type: ignore[no-untyped-def]
-        self.executor.add_node(node)
+        from rclpy.executors import SingleThreadedExecutor
+
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        thread = threading.Thread(target=executor.spin, daemon=True)
+        thread.start()
+        self._executors.append(executor)
+        self._threads.append(thread)
         return node
 
     @staticmethod
@@ -52,10 +60,13 @@ class SpinningExecutor:
         raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
 
     def shutdown(self) -> None:
-        for node in list(self.executor.get_nodes()):
-            self.executor.remove_node(node)
-            node.destroy_node()
-        self.executor.shutdown(timeout_sec=2.0)
+        for executor in self._executors:
+            executor.shutdown(timeout_sec=2.0)
+        for thread in self._threads:
+            thread.join(timeout=2.0)
+        for executor in self._executors:
+            for node in list(executor.get_nodes()):
+                node.destroy_node()
 
 
 @pytest.fixture

@@ -1,0 +1,26 @@
+# sim_bridge: MuJoCo emulation of CENTAURO. Load with: --ros-args --params-file config/sim_bridge.yaml
+sim_bridge:
+  ros__parameters:
+    payload_mass_left: 0.0      # [kg] payload in the left hand (0 = none); changeable while running
+    payload_mass_right: 0.0     # [kg] payload in the right hand
+    lockstep: true              # true: each 5 ms tick waits for the command stamped for it
+    command_timeout: 0.5        # [s, wall clock] lockstep: hold the last command after this and count a miss
+    control_period: 0.005       # [s] one control tick (200 Hz)
+    physics_timestep: 0.001     # [s] MuJoCo timestep (1 kHz)
+    torque_noise_std: 0.0       # [N m] Gaussian noise on the measured joint torques
+    seed: 0                     # noise seed
+    # Joint impedance (position actuators), per group; applied at the next ~/reset
+    kp_leg: 3000.0
+    kd_leg: 30.0
+    kp_ankle: 1500.0
+    kd_ankle: 15.0
+    kp_wheel: 300.0
+    kd_wheel: 3.0
+    kp_torso: 2000.0
+    kd_torso: 20.0
+    kp_arm: 1500.0
+    kd_arm: 15.0
+    kp_wrist: 300.0
+    kd_wrist: 3.0
+    kp_head: 50.0
+    kd_head: 1.0

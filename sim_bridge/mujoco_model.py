@@ -1,0 +1,244 @@
+"""Builds the MuJoCo model of CENTAURO from example-robot-data's URDF with mujoco.MjSpec (no hand-edited copy).
+
+What the URDF does not say and we add: a free joint on the pelvis, the floor and the optional step, position actuators
+(PD gains, URDF torque limits), a pelvis IMU, one payload body per hand (mass settable at run time), and feet.
+Feet: the wheel cylinders are replaced by spheres of the wheel radius at the wheel centres, so a held wheel touches the
+ground in one point straight below its centre, where the nominal model's contact frame is. Robot geoms collide with
+the ground and the terrain only (no self-collision: the robot's own geoms have no common contype/conaffinity bit);
+the non-foot geoms keep their collision shapes so that a knee or the pelvis touching the ground is seen as a fall.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from centauro_payload_walk.errors import ConfigError, ModelError
+from centauro_payload_walk.robot_model import (
+    CONTACT_FRAMES,
+    HAND_FRAMES,
+    IMU_FRAME,
+    LEG_INDEX,
+    WHEEL_RADIUS_M,
+    RobotModel,
+)
+from centauro_payload_walk.terrain import Terrain
+
+ROBOT_CONTYPE, ROBOT_CONAFFINITY = 2, 1  # robot geoms touch ground geoms only
+GROUND_CONTYPE, GROUND_CONAFFINITY = 1, 1
+PAYLOAD_RADIUS_M = 0.08  # visual sphere and inertia of the payload (solid sphere)
+JOINT_GROUPS = ("leg", "ankle", "wheel", "torso", "arm", "wrist", "head")
+
+
+def joint_group(name: str) -> str:
+    """PD gain group of a joint."""
+    if name.startswith(("hip_", "knee_")):
+        return "leg"
+    if name.startswith("ankle_"):
+        return "ankle"
+    if name.startswith("j_wheel"):
+        return "wheel"
+    if name == "torso_yaw":
+        return "torso"
+    if name.startswith("j_arm"):
+        return "wrist" if name[-1] in "56" else "arm"
+    return "head"
+
+
+@dataclass(frozen=True)
+class PdGains:
+    """Joint stiffness [N m/rad] and damping [N m s/rad] per group, emulating CENTAURO's joint impedance."""
+
+    kp: dict[str, float] = field(
+        default_factory=lambda: {
+            "leg": 3000.0, "ankle": 1500.0, "wheel": 300.0, "torso": 2000.0, "arm": 1500.0, "wrist": 300.0, "head": 50.0
+        }
+    )
+    kd: dict[str, float] = field(
+        default_factory=lambda: {
+            "leg": 30.0, "ankle": 15.0, "wheel": 3.0, "torso": 20.0, "arm": 15.0, "wrist": 3.0, "head": 1.0
+        }
+    )
+
+    def __post_init__(self) -> None:
+        for label, gains in (("kp", self.kp), ("kd", self.kd)):
+            if set(gains) != set(JOINT_GROUPS):
+                raise ConfigError(label, f"needs exactly the groups {JOINT_GROUPS}, got {sorted(gains)}")
+            bad = {g: v for g, v in gains.items() if not (np.isfinite(v) and v > 0.0)}
+            if bad:
+                raise ConfigError(label, f"gains must be positive and finite, got {bad}")
+
+
+@dataclass(frozen=True)
+class SimModelConfig:
+    physics_timestep_s: float = 0.001
+    terrain: Terrain = field(default_factory=Terrain)
+    gains: PdGains = field(default_factory=PdGains)
+    joint_armature: float = 0.05  # reflected rotor inertia [kg m^2]; keeps the stiff PD stable at 1 ms
+    joint_damping: float = 0.5  # viscous joint friction [N m s/rad]
+    foot_friction: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not 1e-4 <= self.physics_timestep_s <= 5e-3:
+            raise ConfigError("physics_timestep", f"must be in [0.1, 5] ms, got {self.physics_timestep_s * 1e3} ms")
+        if self.joint_armature < 0.0 or self.joint_damping < 0.0:
+            raise ConfigError("joint_armature/joint_damping", "must be non-negative")
+
+
+@dataclass(frozen=True)
+class CentauroMjModel:
+    """The compiled model and the index maps the simulation needs (all in robot_model joint order)."""
+
+    model: mujoco.MjModel = field(repr=False)
+    joint_names: tuple[str, ...]
+    qpos_address: np.ndarray  # (39,) index into qpos of each joint
+    dof_address: np.ndarray  # (39,) index into qvel
+    actuator_id: np.ndarray  # (39,)
+    kp: np.ndarray  # (39,)
+    kd: np.ndarray  # (39,)
+    foot_geom_id: dict[str, int]
+    ground_geom_ids: frozenset[int]
+    robot_root_body: int
+    payload_body_id: dict[str, int]  # "left"/"right"
+    imu_quat_adr: int
+    imu_gyro_adr: int
+    imu_acc_adr: int
+
+
+def _urdf_text(robot: RobotModel) -> str:
+    text = robot.urdf_path.read_text(encoding="utf-8")
+    text = text.replace("package://example-robot-data/", f"{robot.mesh_dir}/")
+    marker = '<robot name="centauro">'
+    if marker not in text:
+        raise ModelError(f"unexpected URDF header in {robot.urdf_path}")
+    compiler = (
+        '<mujoco><compiler discardvisual="true" fusestatic="false" balanceinertia="false" '
+        'strippath="false" inertiafromgeom="false"/></mujoco>'
+    )
+    return text.replace(marker, marker + compiler, 1)
+
+
+def build_spec(robot: RobotModel, config: SimModelConfig) -> mujoco.MjSpec:
+    """The editable MjSpec (exposed so tests and tools can inspect or extend it before compiling)."""
+    spec = mujoco.MjSpec.from_string(_urdf_text(robot))
+    spec.option.timestep = config.physics_timestep_s
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.noslip_iterations = 0
+
+    pelvis = spec.body("pelvis")
+    if pelvis is None:
+        raise ModelError("URDF has no 'pelvis' link")
+    pelvis.add_freejoint(name="root")
+
+    for geom in spec.geoms:
+        geom.contype, geom.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY
+    for leg, index in LEG_INDEX.items():
+        wheel = spec.body(f"wheel_{index}")
+        for geom in list(wheel.geoms):
+            spec.delete(geom)
+        wheel.add_geom(
+            name=f"foot_{leg}",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[WHEEL_RADIUS_M, 0, 0],
+            contype=ROBOT_CONTYPE,
+            conaffinity=ROBOT_CONAFFINITY,
+            friction=[config.foot_friction, 0.005, 0.0001],
+            condim=3,
+            rgba=[0.2, 0.2, 0.2, 1],
+        )
+
+    world = spec.worldbody
+    world.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
+        contype=GROUND_CONTYPE, conaffinity=GROUND_CONAFFINITY, friction=[1.0, 0.005, 0.0001], rgba=[0.8, 0.8, 0.8, 1]
+    )
+    terrain = config.terrain
+    if terrain.step_enabled:
+        half_length = 5.0
+        world.add_geom(
+            name="step", type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[half_length, 3.0, terrain.step_height_m / 2],
+            pos=[terrain.step_x_m + half_length, 0.0, terrain.step_height_m / 2],
+            contype=GROUND_CONTYPE, conaffinity=GROUND_CONAFFINITY, friction=[1.0, 0.005, 0.0001],
+            rgba=[0.6, 0.5, 0.4, 1],
+        )
+    world.add_light(pos=[0, 0, 4], dir=[0, 0, -1])
+
+    for side, frame in HAND_FRAMES.items():
+        hand = spec.body(frame)
+        if hand is None:
+            raise ModelError(f"URDF has no hand link '{frame}'")
+        payload = hand.add_body(name=f"payload_{side}", pos=[0, 0, 0])
+        payload.mass = 0.0
+        payload.inertia = [0.0, 0.0, 0.0]
+        payload.explicitinertial = True
+        payload.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[PAYLOAD_RADIUS_M, 0, 0], contype=0, conaffinity=0,
+            rgba=[0.8, 0.1, 0.1, 0.6], group=1
+        )
+
+    imu_body = spec.body(IMU_FRAME)
+    if imu_body is None:
+        raise ModelError(f"URDF has no IMU link '{IMU_FRAME}'")
+    imu_body.add_site(name="imu", pos=[0, 0, 0])
+    spec.add_sensor(name="imu_quat", type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname="imu")
+    spec.add_sensor(name="imu_gyro", type=mujoco.mjtSensor.mjSENS_GYRO, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                    objname="imu")
+    spec.add_sensor(name="imu_acc", type=mujoco.mjtSensor.mjSENS_ACCELEROMETER,
+                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname="imu")
+
+    effort = dict(zip(robot.joint_names, robot.joint_effort_limit))
+    for joint in spec.joints:
+        if joint.type == mujoco.mjtJoint.mjJNT_FREE:
+            continue
+        joint.armature = config.joint_armature
+        joint.damping = [config.joint_damping, 0.0, 0.0]
+        if joint.name.startswith("j_wheel"):
+            joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        group = joint_group(joint.name)
+        kp, kd = config.gains.kp[group], config.gains.kd[group]
+        actuator = spec.add_actuator(name=f"pd_{joint.name}", target=joint.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        actuator.set_to_position(kp=kp, kv=kd)
+        actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        actuator.forcerange = [-effort[joint.name], effort[joint.name]]
+        actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    return spec
+
+
+def build_mujoco_model(robot: RobotModel, config: SimModelConfig | None = None) -> CentauroMjModel:
+    config = config or SimModelConfig()
+    model = build_spec(robot, config).compile()
+    names = robot.joint_names
+    try:
+        joint_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
+        if min(joint_ids) < 0:
+            raise ModelError(f"joints missing in MuJoCo: {[n for n, i in zip(names, joint_ids) if i < 0]}")
+        actuator_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"pd_{n}") for n in names]
+        foot_geoms = {leg: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{leg}") for leg in CONTACT_FRAMES}
+        ground = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in ("floor", "step")} - {-1}
+        payloads = {s: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"payload_{s}") for s in HAND_FRAMES}
+    except ValueError as err:
+        raise ModelError(str(err)) from err
+    gains = config.gains
+    sensor = {n: int(model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, n)])
+              for n in ("imu_quat", "imu_gyro", "imu_acc")}
+    return CentauroMjModel(
+        model=model,
+        joint_names=names,
+        qpos_address=np.array([model.jnt_qposadr[j] for j in joint_ids]),
+        dof_address=np.array([model.jnt_dofadr[j] for j in joint_ids]),
+        actuator_id=np.array(actuator_ids),
+        kp=np.array([gains.kp[joint_group(n)] for n in names]),
+        kd=np.array([gains.kd[joint_group(n)] for n in names]),
+        foot_geom_id=foot_geoms,
+        ground_geom_ids=frozenset(ground),
+        robot_root_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "pelvis"),
+        payload_body_id=payloads,
+        imu_quat_adr=sensor["imu_quat"],
+        imu_gyro_adr=sensor["imu_gyro"],
+        imu_acc_adr=sensor["imu_acc"],
+    )

@@ -1,0 +1,248 @@
+"""ROS-free stepping of the MuJoCo CENTAURO: joint commands in, sensors and ground truth out.
+
+Used by the bridge node and directly by the headless runner; one implementation for both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from centauro_payload_walk.errors import ConfigError, InputError
+from centauro_payload_walk.geometry2d import convex_hull_ccw
+from centauro_payload_walk.robot_model import CONTACT_FRAMES, HAND_FRAMES, RobotModel, load_robot_model
+from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
+from sim_bridge.mujoco_model import PAYLOAD_RADIUS_M, CentauroMjModel, SimModelConfig, build_mujoco_model
+
+MAX_PAYLOAD_KG = 30.0
+CONTACT_FORCE_THRESHOLD_N = 1.0  # a foot with less normal force is not "in contact" for the support polygon
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    model: SimModelConfig = field(default_factory=SimModelConfig)
+    control_period_s: float = 0.005
+    payload_mass_left_kg: float = 0.0
+    payload_mass_right_kg: float = 0.0
+    torque_noise_std_nm: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        steps = self.control_period_s / self.model.physics_timestep_s
+        if not 1e-3 <= self.control_period_s <= 0.05:
+            raise ConfigError("control_period", f"must be in [1, 50] ms, got {self.control_period_s * 1e3:g} ms")
+        if abs(steps - round(steps)) > 1e-6:
+            raise ConfigError(
+                "control_period", f"{self.control_period_s} s is not a multiple of the physics timestep "
+                f"{self.model.physics_timestep_s} s"
+            )
+        for label, mass in (("payload_mass_left", self.payload_mass_left_kg),
+                            ("payload_mass_right", self.payload_mass_right_kg)):
+            if not 0.0 <= mass <= MAX_PAYLOAD_KG:
+                raise ConfigError(label, f"must be in [0, {MAX_PAYLOAD_KG}] kg, got {mass}")
+        if self.torque_noise_std_nm < 0.0:
+            raise ConfigError("torque_noise_std", "must be non-negative")
+
+    @property
+    def physics_steps_per_tick(self) -> int:
+        return int(round(self.control_period_s / self.model.physics_timestep_s))
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """What only the simulator knows. World frame; forces are ground reaction forces on the feet [N]."""
+
+    stamp_s: float
+    com_m: np.ndarray  # (3,) whole-body CoM including payload
+    com_offset_m: np.ndarray  # (3,) true CoM minus nominal-model (payload-free) CoM at the true configuration
+    cop_m: np.ndarray | None  # (3,) force-weighted foot contact point; None when no foot touches
+    support_polygon_m: np.ndarray  # (k, 3) CCW hull of the feet in contact (z = their mean contact height)
+    contact_force_n: dict[str, np.ndarray]  # leg -> (3,)
+    foot_position_m: dict[str, np.ndarray]  # leg -> (3,) lowest point of the foot sphere
+    in_contact: dict[str, bool]
+    non_foot_contacts: int
+    pelvis_position_m: np.ndarray  # (3,)
+    pelvis_orientation_xyzw: np.ndarray  # (4,)
+    pelvis_linear_velocity_mps: np.ndarray  # (3,) world frame
+    pelvis_angular_velocity_radps: np.ndarray  # (3,) pelvis frame
+    payload_mass_kg: tuple[float, float]  # (left, right)
+    total_mass_kg: float
+
+
+class Simulation:
+    """One CENTAURO in MuJoCo. `step` advances one control period with the latest joint command held."""
+
+    def __init__(self, config: SimConfig | None = None, robot: RobotModel | None = None) -> None:
+        self.config = config or SimConfig()
+        self.robot = robot or load_robot_model()
+        self.mj: CentauroMjModel = build_mujoco_model(self.robot, self.config.model)
+        self.model = self.mj.model
+        self.data = mujoco.MjData(self.model)
+        self._scratch = mujoco.MjData(self.model)
+        self._index = {name: i for i, name in enumerate(self.mj.joint_names)}
+        self._rng = np.random.default_rng(self.config.seed)
+        self._payload_kg = (0.0, 0.0)
+        self._robot_bodies = self._subtree_bodies(self.mj.robot_root_body)
+        self._payload_bodies = np.array(list(self.mj.payload_body_id.values()))
+        self.set_payload(self.config.payload_mass_left_kg, self.config.payload_mass_right_kg)
+        self.reset()
+
+    # --- state -------------------------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Standing pose of robot_model.q_standing, at rest, feet on the ground, holding that pose."""
+        mujoco.mj_resetData(self.model, self.data)
+        q = self.robot.q_standing
+        self.data.qpos[0:3] = q[0:3]
+        self.data.qpos[3:7] = [q[6], q[3], q[4], q[5]]  # pinocchio xyzw -> MuJoCo wxyz
+        self.data.qpos[self.mj.qpos_address] = q[7:]
+        self._q_ref = np.array(q[7:])
+        self._dq_ref = np.zeros(self.robot.n_joints)
+        self._apply_command()
+        mujoco.mj_forward(self.model, self.data)
+        self.tick = 0
+
+    @property
+    def time_s(self) -> float:
+        return self.tick * self.config.control_period_s
+
+    def set_payload(self, left_kg: float, right_kg: float) -> None:
+        """Change the hand payloads now (the controllers are never told). 0 = none."""
+        for label, mass in (("payload_mass_left", left_kg), ("payload_mass_right", right_kg)):
+            if not (np.isfinite(mass) and 0.0 <= mass <= MAX_PAYLOAD_KG):
+                raise ConfigError(label, f"must be in [0, {MAX_PAYLOAD_KG}] kg, got {mass}")
+        for side, mass in zip(HAND_FRAMES, (left_kg, right_kg)):
+            body = self.mj.payload_body_id[side]
+            self.model.body_mass[body] = mass
+            self.model.body_inertia[body] = 0.4 * mass * PAYLOAD_RADIUS_M**2
+        mujoco.mj_setConst(self.model, self._scratch)  # subtree masses etc. depend on body_mass
+        self._payload_kg = (float(left_kg), float(right_kg))
+
+    @property
+    def payload_mass_kg(self) -> tuple[float, float]:
+        return self._payload_kg
+
+    # --- stepping ----------------------------------------------------------------------------------------------
+    def step(self, command: JointCommand | None = None) -> None:
+        """Apply `command` (any subset of joints; None = keep the last one) and advance one control period."""
+        if command is not None:
+            self.apply(command)
+        for _ in range(self.config.physics_steps_per_tick):
+            mujoco.mj_step(self.model, self.data)
+        self.tick += 1
+
+    def apply(self, command: JointCommand) -> None:
+        try:
+            idx = np.array([self._index[n] for n in command.names])
+        except KeyError as err:
+            raise InputError(f"unknown joint name {err.args[0]!r}") from None
+        self._q_ref[idx] = command.position_rad
+        self._dq_ref[idx] = command.velocity_radps
+        self._apply_command()
+
+    def _apply_command(self) -> None:
+        # Position actuator force = kp (ctrl - q) - kd dq; ctrl = q_ref + kd/kp dq_ref adds the velocity feed-forward.
+        self.data.ctrl[self.mj.actuator_id] = self._q_ref + self.mj.kd / self.mj.kp * self._dq_ref
+
+    # --- sensors -----------------------------------------------------------------------------------------------
+    def joint_state(self) -> JointStateSample:
+        effort = self.data.actuator_force[self.mj.actuator_id].copy()
+        if self.config.torque_noise_std_nm > 0.0:
+            effort += self._rng.normal(0.0, self.config.torque_noise_std_nm, effort.shape)
+        return JointStateSample(
+            stamp_s=self.time_s,
+            names=self.mj.joint_names,
+            position_rad=self.data.qpos[self.mj.qpos_address].copy(),
+            velocity_radps=self.data.qvel[self.mj.dof_address].copy(),
+            effort_nm=effort,
+        )
+
+    def imu(self) -> ImuSample:
+        s = self.data.sensordata
+        w, x, y, z = s[self.mj.imu_quat_adr:self.mj.imu_quat_adr + 4]
+        return ImuSample(
+            stamp_s=self.time_s,
+            orientation_xyzw=np.array([x, y, z, w]),
+            angular_velocity_radps=s[self.mj.imu_gyro_adr:self.mj.imu_gyro_adr + 3].copy(),
+            linear_acceleration_mps2=s[self.mj.imu_acc_adr:self.mj.imu_acc_adr + 3].copy(),
+        )
+
+    # --- ground truth ------------------------------------------------------------------------------------------
+    def ground_truth(self) -> GroundTruth:
+        m, d = self.model, self.data
+        masses = m.body_mass[self._robot_bodies]
+        positions = d.xipos[self._robot_bodies]
+        total = float(masses.sum())
+        com = masses @ positions / total
+        nominal = np.isin(self._robot_bodies, self._payload_bodies, invert=True)
+        com_nominal = masses[nominal] @ positions[nominal] / float(masses[nominal].sum())
+
+        forces = {leg: np.zeros(3) for leg in CONTACT_FRAMES}
+        weighted_points = {leg: np.zeros(3) for leg in CONTACT_FRAMES}
+        foot_of_geom = {g: leg for leg, g in self.mj.foot_geom_id.items()}
+        non_foot = 0
+        wrench = np.zeros(6)
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            g1, g2 = int(contact.geom1), int(contact.geom2)
+            ground_first = g1 in self.mj.ground_geom_ids
+            robot_geom = g2 if ground_first else g1
+            if not (ground_first or g2 in self.mj.ground_geom_ids):
+                continue
+            leg = foot_of_geom.get(robot_geom)
+            if leg is None:
+                non_foot += 1
+                continue
+            mujoco.mj_contactForce(m, d, i, wrench)
+            frame = contact.frame.reshape(3, 3)  # rows: normal (geom1 -> geom2), tangents
+            force_on_geom2 = frame.T @ wrench[:3]
+            force = force_on_geom2 if ground_first else -force_on_geom2
+            forces[leg] += force
+            weighted_points[leg] += max(force[2], 0.0) * contact.pos
+
+        in_contact = {leg: bool(forces[leg][2] > CONTACT_FORCE_THRESHOLD_N) for leg in CONTACT_FRAMES}
+        foot_position = {}
+        for leg, geom in self.mj.foot_geom_id.items():
+            centre = d.geom_xpos[geom]
+            foot_position[leg] = centre - np.array([0.0, 0.0, m.geom_size[geom][0]])
+        fz_total = sum(max(f[2], 0.0) for f in forces.values())
+        cop = sum(weighted_points.values()) / fz_total if fz_total > CONTACT_FORCE_THRESHOLD_N else None
+        stance_points = np.array([
+            weighted_points[leg] / forces[leg][2] for leg in CONTACT_FRAMES if in_contact[leg]
+        ]).reshape(-1, 3)
+        if len(stance_points):
+            hull = convex_hull_ccw(stance_points[:, :2])
+            polygon = np.column_stack([hull, np.full(len(hull), stance_points[:, 2].mean())])
+        else:
+            polygon = np.zeros((0, 3))
+
+        w, x, y, z = d.qpos[3:7]
+        return GroundTruth(
+            stamp_s=self.time_s,
+            com_m=com,
+            com_offset_m=com - com_nominal,
+            cop_m=cop,
+            support_polygon_m=polygon,
+            contact_force_n=forces,
+            foot_position_m=foot_position,
+            in_contact=in_contact,
+            non_foot_contacts=non_foot,
+            pelvis_position_m=d.qpos[0:3].copy(),
+            pelvis_orientation_xyzw=np.array([x, y, z, w]),
+            pelvis_linear_velocity_mps=d.qvel[0:3].copy(),
+            pelvis_angular_velocity_radps=d.qvel[3:6].copy(),
+            payload_mass_kg=self._payload_kg,
+            total_mass_kg=total,
+        )
+
+    def _subtree_bodies(self, root: int) -> np.ndarray:
+        bodies = [b for b in range(self.model.nbody) if self._is_descendant(b, root)]
+        return np.array(bodies)
+
+    def _is_descendant(self, body: int, root: int) -> bool:
+        while body > 0:
+            if body == root:
+                return True
+            body = int(self.model.body_parentid[body])
+        return root == 0

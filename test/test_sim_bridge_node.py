@@ -1,0 +1,171 @@
+"""sim_bridge over real DDS in lockstep with a stand commander (tier 2)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt32
+
+from centauro_payload_walk.contract import FOOT_KEYS, topic_name
+from centauro_payload_walk.robot_model import GRAVITY_MPS2, HAND_FRAMES, load_robot_model
+from centauro_payload_walk.ros.stand_commander_node import StandCommander
+from sim_bridge.bridge_node import SimBridgeNode
+
+
+class Recorder(Node):
+    """Keeps what the bridge publishes, keyed by sim time."""
+
+    def __init__(self) -> None:
+        super().__init__("bridge_test_recorder")
+        self.joint_stamps: list[float] = []
+        self.joint_states: list[JointState] = []
+        self.com: list[tuple[float, np.ndarray]] = []
+        self.odom: list[tuple[float, np.ndarray]] = []
+        self.forces: dict[str, list[tuple[float, float]]] = {leg: [] for leg in FOOT_KEYS}
+        self.non_foot: list[int] = []
+        self.diagnostics: list[dict[str, str]] = []
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joints, 100)
+        self.create_subscription(PointStamped, topic_name("gt_com"), self._on_com, 100)
+        self.create_subscription(Odometry, topic_name("gt_odom"), self._on_odom, 100)
+        self.create_subscription(UInt32, topic_name("gt_non_foot_contacts"), lambda m: self.non_foot.append(m.data), 100)
+        for leg in FOOT_KEYS:
+            self.create_subscription(WrenchStamped, topic_name(f"gt_contact_force_{leg}"),
+                                     lambda m, leg=leg: self.forces[leg].append((_t(m), m.wrench.force.z)), 100)
+        self.create_subscription(DiagnosticArray, topic_name("diagnostics"), self._on_diagnostics, 10)
+        self.command_publisher = self.create_publisher(JointState, topic_name("joint_command"), 10)
+
+    def _on_joints(self, msg: JointState) -> None:
+        self.joint_stamps.append(_t(msg))
+        self.joint_states.append(msg)
+
+    def _on_com(self, msg: PointStamped) -> None:
+        self.com.append((_t(msg), np.array([msg.point.x, msg.point.y, msg.point.z])))
+
+    def _on_odom(self, msg: Odometry) -> None:
+        p, o = msg.pose.pose.position, msg.pose.pose.orientation
+        self.odom.append((_t(msg), np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])))
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name.endswith("sim_bridge"):
+                self.diagnostics.append({kv.key: kv.value for kv in status.values})
+
+    def latest_time(self) -> float:
+        return self.joint_stamps[-1] if self.joint_stamps else -1.0
+
+
+def _t(msg: object) -> float:
+    stamp = msg.header.stamp  # type: ignore[attr-defined]
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def _set(client: AsyncParameterClient, spinner, atomic: bool = False, **values: float):  # type: ignore[no-untyped-def]
+    parameters = [Parameter(k, value=v) for k, v in values.items()]
+    future = client.set_parameters_atomically(parameters) if atomic else client.set_parameters(parameters)
+    spinner.wait_for(future.done, 10.0, "parameter set")
+    result = future.result()
+    return [result.result] if atomic else result.results
+
+
+@pytest.fixture
+def bridge_graph(spinner):  # type: ignore[no-untyped-def]
+    bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("command_timeout", value=0.2)]))
+    recorder = spinner.add(Recorder())
+    commander = spinner.add(StandCommander())
+    client = AsyncParameterClient(recorder, "sim_bridge")
+    assert client.wait_for_services(timeout_sec=10.0)
+    return bridge, recorder, commander, client
+
+
+def test_standing_with_payload_lockstep(bridge_graph, spinner) -> None:  # type: ignore[no-untyped-def]
+    bridge, recorder, _commander, client = bridge_graph
+    robot = load_robot_model()
+    spinner.wait_for(lambda: recorder.latest_time() >= 1.0, 60.0, "1 s of sim time")
+
+    # Payload-free CoM and configuration at t ~ 1 s, then add 2 x 10 kg through the parameter service.
+    t_before, com_before = recorder.com[-1]
+    q_before = _configuration(robot, recorder, t_before)
+    results = _set(client, spinner, payload_mass_left=10.0, payload_mass_right=10.0)
+    assert all(r.successful for r in results)
+    t_added = recorder.latest_time()
+    spinner.wait_for(lambda: recorder.latest_time() >= t_added + 10.0, 120.0, "10 s of sim time with payload")
+
+    # Point masses at the hand frames, as pinocchio predicts them at the measured configuration.
+    t_check = recorder.latest_time() - 0.5
+    q = _configuration(robot, recorder, t_check)
+    data = robot.model.createData()
+    com_nominal = pin.centerOfMass(robot.model, data, q)
+    pin.framesForwardKinematics(robot.model, data, q)
+    hands = sum(data.oMf[robot.frame_id(f)].translation for f in HAND_FRAMES.values())
+    predicted = (robot.total_mass_kg * com_nominal + 10.0 * hands) / (robot.total_mass_kg + 20.0)
+    com_after = _at(recorder.com, t_check)
+    np.testing.assert_allclose(com_after, predicted, atol=5e-3)
+    assert com_after[0] - com_before[0] > 0.03  # forward
+
+    # Pelvis height within 2 cm of the start; no contact but the feet.
+    start_height = recorder.odom[0][1][2]
+    heights = np.array([p[2] for t, p in recorder.odom if t >= t_added])
+    assert np.max(np.abs(heights - start_height)) < 0.02
+    assert max(recorder.non_foot) == 0
+
+    # 200 joint states per sim second (+-1), counted by stamp over whole seconds.
+    stamps = np.array(recorder.joint_stamps)
+    for second in range(2, 6):
+        count = int(np.sum((stamps >= t_added + second) & (stamps < t_added + second + 1)))
+        assert abs(count - 200) <= 1, (second, count)
+
+    # Vertical ground reaction forces carry the total weight (2 %).
+    total = sum(_at(recorder.forces[leg], t_check) for leg in FOOT_KEYS)
+    assert total == pytest.approx((robot.total_mass_kg + 20.0) * GRAVITY_MPS2, rel=0.02)
+    assert q_before is not None
+
+
+def test_bad_commands_and_parameters_are_rejected(bridge_graph, spinner) -> None:  # type: ignore[no-untyped-def]
+    bridge, recorder, _commander, client = bridge_graph
+    spinner.wait_for(lambda: recorder.latest_time() >= 0.2, 60.0, "sim running")
+    names = ["knee_pitch_1", "knee_pitch_2"]
+    bad = [
+        JointState(name=["no_such_joint"], position=[0.0]),
+        JointState(name=names, position=[0.1, math.nan]),
+        JointState(name=names, position=[0.1]),
+        JointState(name=names, position=[0.1, 0.2], velocity=[math.inf, 0.0]),
+    ]
+    for msg in bad:
+        recorder.command_publisher.publish(msg)
+    spinner.wait_for(lambda: bridge.diagnostics.stats.rejected_inputs >= 4, 10.0, "4 rejected commands")
+    progressed = recorder.latest_time()
+    spinner.wait_for(lambda: recorder.latest_time() > progressed + 0.5, 30.0, "sim still running")
+    spinner.wait_for(lambda: any(d.get("rejected_inputs") == "4" for d in recorder.diagnostics), 5.0,
+                     "rejections on /diagnostics")
+
+    results = _set(client, spinner, payload_mass_left=40.0)
+    assert not results[0].successful
+    results = _set(client, spinner, atomic=True, payload_mass_left=5.0, control_period=0.0055)  # both rejected
+    assert not results[0].successful and "control_period" in results[0].reason
+    assert bridge.sim.payload_mass_kg == (0.0, 0.0)
+    assert bridge.get_parameter("payload_mass_left").value == 0.0
+    descriptor = bridge.describe_parameter("payload_mass_left")
+    assert descriptor.type == ParameterType.PARAMETER_DOUBLE
+    assert descriptor.floating_point_range[0].to_value == 30.0
+
+
+def _at(series: list, t: float):  # type: ignore[no-untyped-def]
+    return min(series, key=lambda item: abs(item[0] - t))[1]
+
+
+def _configuration(robot, recorder: Recorder, t: float) -> np.ndarray:  # type: ignore[no-untyped-def]
+    pose = _at(recorder.odom, t)
+    joints = min(recorder.joint_states, key=lambda m: abs(_t(m) - t))
+    positions = dict(zip(joints.name, joints.position))
+    return np.concatenate([pose, [positions[n] for n in robot.joint_names]])

@@ -1,0 +1,94 @@
+"""The ROS-free simulation: contact physics, ground truth and payload changes (tier 1/3, no DDS)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from centauro_payload_walk.errors import ConfigError, InputError
+from centauro_payload_walk.robot_model import GRAVITY_MPS2, HAND_FRAMES
+from centauro_payload_walk.sensor_samples import JointCommand
+from centauro_payload_walk.terrain import Terrain
+from sim_bridge.mujoco_model import SimModelConfig
+from sim_bridge.simulation import SimConfig, Simulation
+
+
+@pytest.fixture(scope="module")
+def settled() -> Simulation:
+    sim = Simulation(SimConfig(payload_mass_left_kg=10.0, payload_mass_right_kg=10.0))
+    for _ in range(400):  # 2 s
+        sim.step()
+    return sim
+
+
+def test_contact_forces_carry_the_weight_at_rest(settled: Simulation) -> None:
+    truth = settled.ground_truth()
+    total_fz = sum(f[2] for f in truth.contact_force_n.values())
+    assert total_fz == pytest.approx(truth.total_mass_kg * GRAVITY_MPS2, rel=0.02)
+    assert truth.total_mass_kg == pytest.approx(settled.robot.total_mass_kg + 20.0, abs=1e-6)
+    assert all(truth.in_contact.values())
+    assert truth.non_foot_contacts == 0
+    assert len(truth.support_polygon_m) == 4
+    assert truth.cop_m is not None
+
+
+def test_payload_shifts_true_com_like_point_masses_at_the_hands(settled: Simulation) -> None:
+    truth = settled.ground_truth()
+    js = settled.joint_state()
+    robot = settled.robot
+    w, x, y, z = settled.data.qpos[3:7]
+    q = np.concatenate([settled.data.qpos[0:3], [x, y, z, w], js.position_rad])
+    data = robot.model.createData()
+    nominal_com = pin.centerOfMass(robot.model, data, q)
+    pin.framesForwardKinematics(robot.model, data, q)
+    hands = [data.oMf[robot.frame_id(f)].translation for f in HAND_FRAMES.values()]
+    predicted = (robot.total_mass_kg * nominal_com + 10.0 * hands[0] + 10.0 * hands[1]) / (robot.total_mass_kg + 20)
+    np.testing.assert_allclose(truth.com_m, predicted, atol=5e-3)
+    np.testing.assert_allclose(truth.com_offset_m, predicted - nominal_com, atol=5e-3)
+    assert truth.com_offset_m[0] > 0.03  # the hands are in front of the CoM
+
+
+def test_payload_change_at_run_time_moves_ground_truth() -> None:
+    sim = Simulation()
+    before = sim.ground_truth()
+    sim.set_payload(15.0, 0.0)
+    sim.step()
+    after = sim.ground_truth()
+    assert after.total_mass_kg == pytest.approx(before.total_mass_kg + 15.0)
+    assert after.com_offset_m[1] > 0.01  # the left hand is at +y
+    assert np.linalg.norm(before.com_offset_m) < 1e-9
+
+
+def test_standing_without_command_holds_the_pose() -> None:
+    sim = Simulation()
+    start = sim.ground_truth().pelvis_position_m
+    for _ in range(400):
+        sim.step()
+    truth = sim.ground_truth()
+    assert abs(truth.pelvis_position_m[2] - start[2]) < 0.02
+    imu = sim.imu()
+    assert imu.linear_acceleration_mps2[2] == pytest.approx(GRAVITY_MPS2, abs=0.3)
+
+
+def test_step_terrain_is_built_where_configured() -> None:
+    sim = Simulation(SimConfig(model=SimModelConfig(terrain=Terrain(step_enabled=True, step_x_m=1.0))))
+    assert len(sim.mj.ground_geom_ids) == 2
+    geom = sim.model.geom("step")
+    assert geom.pos[0] - geom.size[0] == pytest.approx(1.0)
+    assert 2 * geom.size[2] == pytest.approx(0.15)
+
+
+def test_bad_inputs_raise_and_change_nothing() -> None:
+    sim = Simulation()
+    with pytest.raises(ConfigError):
+        sim.set_payload(-1.0, 0.0)
+    with pytest.raises(ConfigError):
+        sim.set_payload(31.0, 0.0)
+    assert sim.payload_mass_kg == (0.0, 0.0)
+    with pytest.raises(InputError):
+        sim.apply(JointCommand(0.0, ("no_such_joint",), np.zeros(1), np.zeros(1)))
+    with pytest.raises(InputError):
+        JointCommand(0.0, ("knee_pitch_1",), np.array([np.nan]), np.zeros(1))
+    with pytest.raises(ConfigError):
+        SimConfig(control_period_s=0.0055)
