@@ -8,6 +8,7 @@ PACKAGE = "centauro_payload_walk"
 
 EXECUTABLES = {
     "sim_bridge": "sim_bridge.bridge_node:main",
+    "stand_commander": "centauro_payload_walk.ros.stand_commander_node:main",
     "com_estimator": "centauro_payload_walk.ros.com_estimator_node:main",
     "com_planner": "centauro_payload_walk.ros.com_planner_node:main",
     "whole_body_controller": "centauro_payload_walk.ros.whole_body_controller_node:main",

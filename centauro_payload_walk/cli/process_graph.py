@@ -1,0 +1,124 @@
+"""Starts ROS nodes as separate processes, prefixes their logs, stops them all cleanly (ROS-free)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
+
+import yaml
+
+from centauro_payload_walk.ros_env import apply_local_dds_defaults
+
+
+@dataclass(frozen=True)
+class NodeProcess:
+    """One executable of this package with its ROS arguments."""
+
+    executable: str
+    name: str
+    params_files: tuple[Path, ...] = ()
+    parameters: dict[str, object] = field(default_factory=dict)
+    use_sim_time: bool = True
+
+    def command(self, overrides_dir: Path) -> list[str]:
+        """The command line; `parameters` go into a params file of their own, passed last.
+
+        Not `-p`: with two or more --params-file arguments, rcl lets the files win over `-p` (seen with Jazzy's
+        rcl 9.2), while among files the last one wins.
+        """
+        args = [_executable_path(self.executable), "--ros-args", "-r", f"__node:={self.name}"]
+        for path in self.params_files:
+            args += ["--params-file", str(path)]
+        overrides = dict(self.parameters)
+        if self.use_sim_time:
+            overrides["use_sim_time"] = True
+        if overrides:
+            path = overrides_dir / f"{self.name}.overrides.yaml"
+            path.write_text(yaml.safe_dump({self.name: {"ros__parameters": overrides}}), encoding="utf-8")
+            args += ["--params-file", str(path)]
+        return args
+
+
+def _executable_path(name: str) -> str:
+    """The console script installed next to this interpreter (same venv), else whatever is on PATH."""
+    candidate = Path(sys.executable).parent / name
+    return str(candidate) if candidate.exists() else name
+
+
+class ProcessGraph:
+    """Context manager: `with ProcessGraph(nodes) as graph: ...`; stops everything on exit."""
+
+    def __init__(self, nodes: list[NodeProcess], out: TextIO | None = None, quiet: bool = False) -> None:
+        self.nodes = nodes
+        self._out = out or sys.stdout
+        self._quiet = quiet
+        self._processes: dict[str, subprocess.Popen[str]] = {}
+        self._threads: list[threading.Thread] = []
+        self._lock = threading.Lock()
+        self._overrides = tempfile.TemporaryDirectory(prefix="payload_walk_params_")
+        self.stopping = False
+
+    def __enter__(self) -> ProcessGraph:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def start(self) -> None:
+        env = dict(apply_local_dds_defaults(dict(os.environ)))
+        env["PYTHONUNBUFFERED"] = "1"
+        width = max(len(n.name) for n in self.nodes)
+        for node in self.nodes:
+            try:
+                process = subprocess.Popen(
+                    node.command(Path(self._overrides.name)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                    text=True, env=env,
+                    start_new_session=True,  # Ctrl-C reaches the children only through us, so stopping is ordered
+                )
+            except OSError:
+                self.stop()
+                raise
+            self._processes[node.name] = process
+            thread = threading.Thread(target=self._pump, args=(node.name.ljust(width), process), daemon=True)
+            thread.start()
+            self._threads.append(thread)
+
+    def _pump(self, prefix: str, process: subprocess.Popen[str]) -> None:
+        assert process.stdout is not None
+        for line in process.stdout:
+            if not self._quiet:
+                with self._lock:
+                    self._out.write(f"[{prefix}] {line}")
+                    self._out.flush()
+
+    def dead(self) -> dict[str, int]:
+        """Processes that exited on their own (name -> exit code)."""
+        return {n: p.returncode for n, p in self._processes.items() if p.poll() is not None}
+
+    def stop(self, timeout_s: float = 10.0) -> dict[str, int]:
+        """SIGINT every node, wait, SIGKILL stragglers. Returns exit codes of nodes that died before the stop."""
+        died_early = {} if self.stopping else self.dead()
+        self.stopping = True
+        for process in self._processes.values():
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + timeout_s
+        for process in self._processes.values():
+            try:
+                process.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        for thread in self._threads:
+            thread.join(timeout=1.0)
+        self._overrides.cleanup()
+        return died_early

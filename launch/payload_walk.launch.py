@@ -1,0 +1,57 @@
+"""The payload-walking node graph for users with a full ROS 2 Jazzy install.
+
+    ros2 launch centauro_payload_walk payload_walk.launch.py scenario:=test-1 mode:=reactive record:=true
+
+The same nodes and parameter files as `payload_walk up` (the pip route). `params_file` (optional) is applied last to
+every node, so it can override any default of config/*.yaml.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+PACKAGE = "centauro_payload_walk"
+NODES = ("sim_bridge", "com_estimator", "com_planner", "whole_body_controller", "scenario_driver")
+
+
+def _nodes(context, *args, **kwargs):
+    share = get_package_share_directory(PACKAGE)
+    mode = LaunchConfiguration("mode").perform(context)
+    if mode not in ("reactive", "nominal"):
+        raise RuntimeError(f"mode must be 'reactive' or 'nominal', got '{mode}'")
+    user_params = LaunchConfiguration("params_file").perform(context)
+    actions = []
+    for name in NODES:
+        params = [os.path.join(share, "config", "shared.yaml"), os.path.join(share, "config", f"{name}.yaml")]
+        overrides = {"use_sim_time": name != "sim_bridge"}
+        if name == "com_planner":
+            overrides["use_estimated_offset"] = mode == "reactive"
+        if name == "scenario_driver":
+            overrides["scenario"] = LaunchConfiguration("scenario").perform(context)
+        params.append(overrides)
+        if user_params:
+            params.append(user_params)
+        actions.append(Node(package=PACKAGE, executable=name, name=name, parameters=params, output="screen"))
+    actions.append(Node(
+        package=PACKAGE, executable="bag_recorder", name="bag_recorder", output="screen",
+        parameters=[os.path.join(share, "config", "bag_recorder.yaml"), {"use_sim_time": True}],
+        condition=IfCondition(LaunchConfiguration("record")),
+    ))
+    return actions
+
+
+def generate_launch_description():
+    return LaunchDescription([
+        SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE",
+                               os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")),
+        DeclareLaunchArgument("scenario", default_value="test-1", description="scenario name (scenarios/*.yaml)"),
+        DeclareLaunchArgument("mode", default_value="reactive", description="reactive | nominal"),
+        DeclareLaunchArgument("params_file", default_value="", description="extra parameter file, applied last"),
+        DeclareLaunchArgument("record", default_value="false", description="record an MCAP bag"),
+        OpaqueFunction(function=_nodes),
+    ])
