@@ -125,7 +125,9 @@ def parse_scenario(name: str, data: dict[str, Any], poses: dict[str, tuple[float
         if step["pose"] not in poses:
             raise ConfigError(f"scenario {name}.arm_poses", f"unknown pose '{step['pose']}'; known: {sorted(poses)}")
         arm.append(ArmPoseStep(float(step["t"]), step["pose"], poses[step["pose"]]))
-    changes = tuple(PayloadStep(float(s["t"]), float(s["left"]), float(s["right"])) for s in data.get("payload_changes", []))
+    changes = tuple(
+        PayloadStep(float(s["t"]), float(s["left"]), float(s["right"])) for s in data.get("payload_changes", [])
+    )
     for label, times in (("cmd_vel", [s.t_s for s in velocity]), ("arm_poses", [s.t_s for s in arm]),
                          ("payload_changes", [s.t_s for s in changes])):
         if list(times) != sorted(times) or any(t < 0.0 for t in times):

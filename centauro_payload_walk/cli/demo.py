@@ -64,7 +64,8 @@ def run_stand(payload_kg: float, duration_s: float, wall_timeout_s: float) -> in
     print(f"| true CoM shift by the payload (x, y) | {1e3 * report['com_offset_x_m']:.1f} mm, "
           f"{1e3 * report['com_offset_y_m']:.1f} mm |")
     print(f"| sum of vertical contact forces | {report['sum_fz_n']:.1f} N |")
-    print(f"| total weight | {report['weight_n']:.1f} N ({100 * report['sum_fz_n'] / report['weight_n'] - 100:+.2f} %) |")
+    error_pct = 100 * report["sum_fz_n"] / report["weight_n"] - 100
+    print(f"| total weight | {report['weight_n']:.1f} N ({error_pct:+.2f} %) |")
     print(f"| non-foot ground contacts | {int(report['non_foot_contacts'])} |")
     ok = report["pelvis_height_drift_m"] < 0.02 and abs(report["sum_fz_n"] / report["weight_n"] - 1) < 0.02
     return 0 if ok and np.isfinite(report["sum_fz_n"]) else 1
