@@ -9,6 +9,9 @@ from __future__ import annotations
 import sys
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
+
+import yaml
 
 PACKAGE_NAME = "centauro_payload_walk"
 _SOURCE_ROOT = Path(__file__).resolve().parent.parent
@@ -46,3 +49,20 @@ def config_file(node_name: str) -> Path:
     if not path.is_file():
         raise FileNotFoundError(f"no parameter file for node '{node_name}': {path}")
     return path
+
+
+def parameter_defaults(node_name: str) -> dict[str, Any]:
+    """`ros__parameters` of config/shared.yaml ('/**') overlaid by those of config/<node_name>.yaml.
+
+    The one source of parameter defaults: nodes declare them, the headless runner builds its configs from them.
+    """
+    defaults = _section(config_file("shared"), "/**")
+    defaults.update(_section(config_file(node_name), node_name))
+    return defaults
+
+
+def _section(path: Path, node_name: str) -> dict[str, Any]:
+    with open(path, encoding="utf-8") as stream:
+        document = yaml.safe_load(stream) or {}
+    section = document.get(node_name) or document.get("/**") or {}
+    return dict(section.get("ros__parameters", {}))

@@ -27,8 +27,7 @@ from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
-from centauro_payload_walk.terrain import Terrain
-from sim_bridge.mujoco_model import JOINT_GROUPS, PdGains, SimModelConfig
+from sim_bridge.mujoco_model import JOINT_GROUPS
 from sim_bridge.simulation import MAX_PAYLOAD_KG, SimConfig, Simulation
 
 PARAMS = [
@@ -50,29 +49,8 @@ PARAMS = [
 ]
 
 
-def sim_config_from_parameters(values: dict[str, Any]) -> SimConfig:
-    """The bridge's parameters as a validated SimConfig (raises ConfigError)."""
-    gains = PdGains(
-        kp={g: float(values[f"kp_{g}"]) for g in JOINT_GROUPS},
-        kd={g: float(values[f"kd_{g}"]) for g in JOINT_GROUPS},
-    )
-    model = SimModelConfig(
-        physics_timestep_s=float(values["physics_timestep"]),
-        terrain=Terrain.from_parameters(values),
-        gains=gains,
-    )
-    return SimConfig(
-        model=model,
-        control_period_s=float(values["control_period"]),
-        payload_mass_left_kg=float(values["payload_mass_left"]),
-        payload_mass_right_kg=float(values["payload_mass_right"]),
-        torque_noise_std_nm=float(values["torque_noise_std"]),
-        seed=int(values["seed"]),
-    )
-
-
 def _bridge_config(values: dict[str, Any]) -> tuple[SimConfig, bool, float]:
-    return sim_config_from_parameters(values), bool(values["lockstep"]), float(values["command_timeout"])
+    return SimConfig.from_parameters(values), bool(values["lockstep"]), float(values["command_timeout"])
 
 
 class SimBridgeNode(Node):

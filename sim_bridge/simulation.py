@@ -6,6 +6,7 @@ Used by the bridge node and directly by the headless runner; one implementation 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -14,7 +15,15 @@ from centauro_payload_walk.errors import ConfigError, InputError
 from centauro_payload_walk.geometry2d import convex_hull_ccw
 from centauro_payload_walk.robot_model import CONTACT_FRAMES, HAND_FRAMES, RobotModel, load_robot_model
 from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
-from sim_bridge.mujoco_model import PAYLOAD_RADIUS_M, CentauroMjModel, SimModelConfig, build_mujoco_model
+from centauro_payload_walk.terrain import Terrain
+from sim_bridge.mujoco_model import (
+    JOINT_GROUPS,
+    PAYLOAD_RADIUS_M,
+    CentauroMjModel,
+    PdGains,
+    SimModelConfig,
+    build_mujoco_model,
+)
 
 MAX_PAYLOAD_KG = 30.0
 CONTACT_FORCE_THRESHOLD_N = 1.0  # a foot with less normal force is not "in contact" for the support polygon
@@ -44,6 +53,27 @@ class SimConfig:
                 raise ConfigError(label, f"must be in [0, {MAX_PAYLOAD_KG}] kg, got {mass}")
         if self.torque_noise_std_nm < 0.0:
             raise ConfigError("torque_noise_std", "must be non-negative")
+
+    @classmethod
+    def from_parameters(cls, values: dict[str, Any]) -> SimConfig:
+        """From sim_bridge's parameters (config/sim_bridge.yaml + config/shared.yaml); raises ConfigError."""
+        gains = PdGains(
+            kp={g: float(values[f"kp_{g}"]) for g in JOINT_GROUPS},
+            kd={g: float(values[f"kd_{g}"]) for g in JOINT_GROUPS},
+        )
+        model = SimModelConfig(
+            physics_timestep_s=float(values["physics_timestep"]),
+            terrain=Terrain.from_parameters(values),
+            gains=gains,
+        )
+        return cls(
+            model=model,
+            control_period_s=float(values["control_period"]),
+            payload_mass_left_kg=float(values["payload_mass_left"]),
+            payload_mass_right_kg=float(values["payload_mass_right"]),
+            torque_noise_std_nm=float(values["torque_noise_std"]),
+            seed=int(values["seed"]),
+        )
 
     @property
     def physics_steps_per_tick(self) -> int:

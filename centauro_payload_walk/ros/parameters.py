@@ -10,13 +10,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
-import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from centauro_payload_walk.errors import ConfigError
-from centauro_payload_walk.resources import config_file
+from centauro_payload_walk.resources import parameter_defaults
 
 ConfigT = TypeVar("ConfigT")
 
@@ -47,20 +46,6 @@ class ParamSpec:
         return descriptor
 
 
-def yaml_defaults(node_name: str) -> dict[str, Any]:
-    """`ros__parameters` of config/shared.yaml ('/**') overlaid by those of config/<node_name>.yaml."""
-    defaults = _section(config_file("shared"), "/**")
-    defaults.update(_section(config_file(node_name), node_name))
-    return defaults
-
-
-def _section(path: Any, node_name: str) -> dict[str, Any]:
-    with open(path, encoding="utf-8") as stream:
-        document = yaml.safe_load(stream) or {}
-    section = document.get(node_name) or document.get("/**") or {}
-    return dict(section.get("ros__parameters", {}))
-
-
 class ConfigParameters(Generic[ConfigT]):
     """Declares `specs` on `node` and keeps `self.config` = build(values) in sync with them.
 
@@ -78,7 +63,7 @@ class ConfigParameters(Generic[ConfigT]):
         self._node = node
         self._build = build
         self._on_applied = on_applied
-        defaults = yaml_defaults(node.get_name())  # shared keys a node does not declare are simply unused
+        defaults = parameter_defaults(node.get_name())  # shared keys a node does not declare are simply unused
         missing = [spec.name for spec in specs if spec.name not in defaults]
         if missing:
             raise ConfigError(", ".join(missing), f"no default in config/{node.get_name()}.yaml")
