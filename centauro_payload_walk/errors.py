@@ -37,3 +37,12 @@ class SolverError(PayloadWalkError):
 
 class InputError(PayloadWalkError, ValueError):
     """An input sample (message contents) is malformed: wrong length, unknown name, NaN/inf."""
+
+
+class BagError(PayloadWalkError):
+    """A bag cannot be written or read (missing, empty, not MCAP, corrupt before its first message); `path` names it."""
+
+    def __init__(self, path: object, reason: str) -> None:
+        super().__init__(f"{path}: {reason}")
+        self.path = path
+        self.reason = reason

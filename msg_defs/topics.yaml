@@ -27,8 +27,8 @@ topics:
     rate_hz: 200
     fields:
       orientation: world_R_imu as a quaternion (x, y, z, w)
-      angular_velocity: gyro, imu frame [rad/s]
-      linear_acceleration: specific force, imu frame (reads +9.81 on z at rest) [m/s^2]
+      angular_velocity: "gyro, imu frame, mean over the 5 ms tick [rad/s]"
+      linear_acceleration: "specific force, imu frame, mean over the 5 ms tick (reads +9.81 on z at rest) [m/s^2]"
   joint_command:
     name: /whole_body_controller/joint_command
     type: sensor_msgs/msg/JointState
@@ -155,7 +155,7 @@ topics:
     child_frame: pelvis
     publisher: com_estimator
     rate_hz: 100
-    fields: {pose: "world_T_pelvis from IMU orientation + stance-leg odometry"}
+    fields: {pose: "world_T_pelvis from IMU orientation + stance-leg odometry", twist: "pelvis velocity: linear in world (stance-leg kinematics), angular in pelvis frame (gyro)"}
   planner_reference:
     name: /com_planner/reference
     type: trajectory_msgs/msg/MultiDOFJointTrajectory

@@ -126,7 +126,10 @@ def build_spec(robot: RobotModel, config: SimModelConfig) -> mujoco.MjSpec:
     spec.option.timestep = config.physics_timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    spec.option.noslip_iterations = 0
+    # Soft contacts let the stiff, heavily loaded feet creep ~1 mm/s standing (8.6 mm in 7 s with 2 x 10 kg);
+    # a few no-slip iterations and a high impratio bring that to <= 2 mm, as for a robot on rubber feet.
+    spec.option.noslip_iterations = 3
+    spec.option.impratio = 10.0
 
     pelvis = spec.body("pelvis")
     if pelvis is None:

@@ -131,6 +131,7 @@ class Simulation:
         self._dq_ref = np.zeros(self.robot.n_joints)
         self._apply_command()
         mujoco.mj_forward(self.model, self.data)
+        self._imu_mean: np.ndarray | None = None
         self.tick = 0
 
     @property
@@ -158,8 +159,14 @@ class Simulation:
         """Apply `command` (any subset of joints; None = keep the last one) and advance one control period."""
         if command is not None:
             self.apply(command)
-        for _ in range(self.config.physics_steps_per_tick):
+        # The IMU reports the mean over the tick's physics steps, as a real IMU's anti-aliasing filter does: the
+        # instantaneous accelerometer of the last 1 ms step aliases contact chatter into the 5 ms samples.
+        sensors = np.zeros(6)
+        steps = self.config.physics_steps_per_tick
+        for _ in range(steps):
             mujoco.mj_step(self.model, self.data)
+            sensors += self._imu_rates()
+        self._imu_mean = sensors / steps
         self.tick += 1
 
     def apply(self, command: JointCommand) -> None:
@@ -188,14 +195,20 @@ class Simulation:
             effort_nm=effort,
         )
 
-    def imu(self) -> ImuSample:
+    def _imu_rates(self) -> np.ndarray:
         s = self.data.sensordata
-        w, x, y, z = s[self.mj.imu_quat_adr:self.mj.imu_quat_adr + 4]
+        return np.concatenate([s[self.mj.imu_gyro_adr:self.mj.imu_gyro_adr + 3],
+                               s[self.mj.imu_acc_adr:self.mj.imu_acc_adr + 3]])
+
+    def imu(self) -> ImuSample:
+        """Orientation now; gyro and specific force averaged over the last tick (instantaneous before the first)."""
+        w, x, y, z = self.data.sensordata[self.mj.imu_quat_adr:self.mj.imu_quat_adr + 4]
+        rates = self._imu_mean if self._imu_mean is not None else self._imu_rates()
         return ImuSample(
             stamp_s=self.time_s,
             orientation_xyzw=np.array([x, y, z, w]),
-            angular_velocity_radps=s[self.mj.imu_gyro_adr:self.mj.imu_gyro_adr + 3].copy(),
-            linear_acceleration_mps2=s[self.mj.imu_acc_adr:self.mj.imu_acc_adr + 3].copy(),
+            angular_velocity_radps=rates[:3].copy(),
+            linear_acceleration_mps2=rates[3:].copy(),
         )
 
     # --- ground truth ------------------------------------------------------------------------------------------

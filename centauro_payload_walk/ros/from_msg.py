@@ -6,9 +6,17 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Twist
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import UInt8MultiArray
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from centauro_payload_walk.contract import FOOT_KEYS
+from centauro_payload_walk.controller.reference import REFERENCE_ENTRIES, ControllerReference
 from centauro_payload_walk.errors import InputError
+from centauro_payload_walk.planner.velocity_command import VelocityCommand
+from centauro_payload_walk.recording.topic_info import OfferedQos
 from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
 
 
@@ -66,6 +74,83 @@ def finite_float(value: float, what: str) -> float:
     if not math.isfinite(value):
         raise InputError(f"{what} is NaN or inf")
     return float(value)
+
+
+def offered_qos(profile: QoSProfile) -> OfferedQos:
+    """A discovered publisher's QoS (rclpy endpoint info) -> what a bag records for it."""
+    return OfferedQos(
+        history=profile.history.name.lower(),
+        depth=int(profile.depth),
+        reliability=profile.reliability.name.lower(),
+        durability=profile.durability.name.lower(),
+        deadline_ns=int(profile.deadline.nanoseconds),
+        lifespan_ns=int(profile.lifespan.nanoseconds),
+        liveliness=profile.liveliness.name.lower(),
+        liveliness_lease_duration_ns=int(profile.liveliness_lease_duration.nanoseconds),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
+    )
+
+
+def contact_flags(msg: UInt8MultiArray) -> dict[str, bool]:
+    """/com_planner/contacts: one flag per foot in the order lf, rf, lh, rh; 1 = stance, 0 = swing."""
+    values = list(msg.data)
+    if len(values) != len(FOOT_KEYS) or any(v not in (0, 1) for v in values):
+        raise InputError(f"contact flags must be {len(FOOT_KEYS)} values of 0 or 1, got {values}")
+    return {leg: bool(v) for leg, v in zip(FOOT_KEYS, values)}
+
+
+def controller_reference(
+    msg: MultiDOFJointTrajectory, in_contact: dict[str, bool] | None = None
+) -> ControllerReference:
+    """/com_planner/reference -> ControllerReference; without contact flags every foot is in stance."""
+    names = list(msg.joint_names)
+    missing = [n for n in REFERENCE_ENTRIES if n not in names]
+    if missing:
+        raise InputError(f"reference lacks entries {missing}; joint_names {names}")
+    if not msg.points:
+        raise InputError("reference has no points")
+    point = msg.points[0]
+    if len(point.transforms) != len(names):
+        raise InputError(f"{len(point.transforms)} transforms for {len(names)} joint names")
+    if point.velocities and len(point.velocities) != len(names):
+        raise InputError(f"{len(point.velocities)} velocities for {len(names)} joint names")
+
+    def translation(entry: str) -> np.ndarray:
+        return vector3(point.transforms[names.index(entry)].translation)
+
+    def velocity(entry: str, angular: bool = False) -> np.ndarray:
+        if not point.velocities:
+            return np.zeros(3)
+        twist = point.velocities[names.index(entry)]
+        return vector3(twist.angular if angular else twist.linear)
+
+    rotation = point.transforms[names.index("pelvis")].rotation
+    duration = point.time_from_start
+    return ControllerReference(
+        stamp_s=stamp_s(msg.header.stamp) + duration.sec + 1e-9 * duration.nanosec,
+        com_position_m=translation("com"),
+        com_velocity_mps=velocity("com"),
+        pelvis_orientation_xyzw=np.array([rotation.x, rotation.y, rotation.z, rotation.w], dtype=float),
+        pelvis_angular_velocity_radps=velocity("pelvis", angular=True),
+        foot_position_m={leg: translation(f"foot_{leg}") for leg in FOOT_KEYS},
+        foot_velocity_mps={leg: velocity(f"foot_{leg}") for leg in FOOT_KEYS},
+        in_contact=dict(in_contact) if in_contact is not None else dict.fromkeys(FOOT_KEYS, True),
+    )
+
+
+def joint_positions(msg: JointState, joint_names: tuple[str, ...]) -> np.ndarray:
+    """Positions (n,) in `joint_names` order; every one of those joints must be in the message."""
+    sample = joint_state(msg, frozenset(joint_names))
+    if len(sample.names) != len(joint_names):
+        missing = sorted(set(joint_names) - set(sample.names))
+        raise InputError(f"joint state lacks {len(missing)} joints, e.g. {missing[:3]}")
+    lookup = {name: i for i, name in enumerate(sample.names)}
+    return sample.position_rad[[lookup[name] for name in joint_names]]
+
+
+def velocity_command(msg: Twist, stamp_s: float) -> VelocityCommand:
+    """/cmd_vel (body frame: linear.x forward, linear.y left, angular.z yaw rate) received at `stamp_s`."""
+    return VelocityCommand(stamp_s=stamp_s, vx_mps=msg.linear.x, vy_mps=msg.linear.y, yaw_rate_radps=msg.angular.z)
 
 
 def _check_names(names: tuple[str, ...], known_names: frozenset[str] | None) -> None:

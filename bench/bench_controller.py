@@ -1,0 +1,127 @@
+"""Cycle time of the whole-body controller (kinematics + both QPs + integration) and the QP sizes.
+
+Three open-loop scenarios on the nominal model: standing CoM sway, a swinging foot while the arms change pose,
+and targets far beyond the joint limits (many active bounds). Prints p50 / p99 / max in microseconds; the budget
+is the control period, 5 ms.
+
+    /work/venv/bin/python bench/bench_controller.py [--steps 4000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from centauro_payload_walk.controller.config import default_config
+from centauro_payload_walk.controller.kinematics import Kinematics
+from centauro_payload_walk.controller.reference import ControllerReference
+from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JOINTS, WholeBodyController
+from centauro_payload_walk.robot_model import load_robot_model
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "test"))
+from controller_scenarios import ARM_POSE_2, standing_reference
+
+
+def sway(t: float) -> ControllerReference:
+    return standing_reference(t, com_sway_m=0.03, sway_hz=0.2)
+
+
+def swing(t: float) -> ControllerReference:
+    reference = standing_reference(t)
+    phase = (t % 1.5) / 1.0  # 1 s swing + 0.5 s four-feet contact, as the crawl gait
+    lift = np.array([0.1 * min(phase, 1.0), 0.0, 0.08 * math.sin(math.pi * min(phase, 1.0))])
+    swinging = phase < 1.0
+    feet = dict(reference.foot_position_m) | {"lf": reference.foot_position_m["lf"] + lift}
+    return replace(reference, foot_position_m=feet, in_contact=dict(reference.in_contact) | {"lf": not swinging})
+
+
+def beyond_limits(t: float) -> ControllerReference:
+    reference = standing_reference(t)
+    return replace(
+        reference,
+        com_position_m=reference.com_position_m + np.array([1.0, -0.8, -0.5]),
+        pelvis_orientation_xyzw=np.array([0.0, math.sin(0.6), 0.0, math.cos(0.6)]),
+        foot_position_m={leg: p + np.array([0.0, 0.0, 2.0]) for leg, p in reference.foot_position_m.items()},
+        in_contact={"lf": False, "rf": True, "lh": True, "rh": False},
+    )
+
+
+def run(name: str, steps: int, reference_at: Callable[[float], ControllerReference], arms: bool) -> list[tuple]:
+    robot = load_robot_model()
+    controller = WholeBodyController(default_config(), robot)
+    dt = controller.config.control_period_s
+    references = [reference_at(k * dt) for k in range(steps)]  # built outside the timed loop
+    cycle, level1, level2, iterations, active = (np.empty(steps) for _ in range(5))
+    poses = [
+        [ARM_POSE_2[n] for n in ARM_TARGET_JOINTS],
+        [robot.q_standing[7 + robot.joint_index(n)] for n in ARM_TARGET_JOINTS],
+    ]
+    for k in range(steps):
+        if arms and k % 800 == 0:  # alternate between pose-2 and the standing arms every 4 s
+            controller.set_arm_target(ARM_TARGET_JOINTS, poses[(k // 800) % 2])
+        started = time.perf_counter()
+        controller.step(k * dt, references[k])
+        cycle[k] = time.perf_counter() - started
+        solution = controller.last_solution
+        assert solution is not None
+        level1[k], level2[k] = solution.level1.solve_time_s, solution.level2.solve_time_s
+        iterations[k] = solution.level2.iterations
+        active[k] = controller.stats.active_position_limits + controller.stats.active_velocity_limits
+    return [
+        (f"{name}: whole step", 1e6 * cycle, iterations, active),
+        (f"{name}: level-1 QP (build excluded)", 1e6 * level1, None, None),
+        (f"{name}: level-2 QP (build excluded)", 1e6 * level2, None, None),
+    ]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=4000, help="control ticks per scenario")
+    args = parser.parse_args()
+
+    robot = load_robot_model()
+    controller = WholeBodyController(default_config(), robot)
+    kin = Kinematics(robot)
+    durations = np.empty(args.steps)
+    for k in range(args.steps):
+        started = time.perf_counter()
+        kin.update(robot.q_standing)
+        durations[k] = time.perf_counter() - started
+
+    rows = [("kinematics: FK + joint Jacobians + CoM Jacobian", 1e6 * durations, None, None)]
+    rows += run("standing CoM sway", args.steps, sway, arms=False)
+    rows += run("swinging foot + arm poses", args.steps, swing, arms=True)
+    rows += run("targets beyond the limits", args.steps, beyond_limits, arms=False)
+
+    sizes = controller.qp_sizes
+    print("QP sizes (both levels: dense proxsuite, box bounds on every variable):")
+    print(f"  variables {sizes['variables']} (6 free-flyer + {sizes['variables'] - 6} joints; wheels excluded)")
+    print(f"  level 1: {sizes['level1_task_rows']} task rows, 0 equalities, {sizes['bounds_per_level']} bounds")
+    print(
+        f"  level 2: {sizes['level2_task_rows']} task rows, {sizes['level2_equalities']} equalities "
+        f"(J_1 dq_2 = J_1 dq_1*), {sizes['bounds_per_level']} bounds"
+    )
+    print()
+    print(
+        f"Whole-body controller cycle, {args.steps} ticks per scenario, budget "
+        f"{1e3 * controller.config.control_period_s:.0f} ms"
+    )
+    header = f"{'what':52s} {'p50 [us]':>9s} {'p99 [us]':>9s} {'max [us]':>9s} {'L2 iter p50/max':>16s} {'active':>7s}"
+    print(header)
+    for label, durations_us, iterations, active in rows:
+        p50, p99 = np.percentile(durations_us, [50, 99])
+        extra = ""
+        if iterations is not None:
+            extra = f"{np.median(iterations):7.0f}/{iterations.max():<8.0f} {active.mean():7.1f}"
+        print(f"{label:52s} {p50:9.1f} {p99:9.1f} {durations_us.max():9.1f} {extra}")
+
+
+if __name__ == "__main__":
+    main()

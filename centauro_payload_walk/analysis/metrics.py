@@ -1,0 +1,204 @@
+"""The judging of a run as pure functions on numpy arrays (ROS-free).
+
+One implementation for the offline analyzer and the live monitor of the scenario driver: ZMP/CoP violation of
+the support polygon (paper Fig. 8), falls, distance walked, estimation errors, pairing of samples by time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from centauro_payload_walk.errors import ConfigError
+from centauro_payload_walk.geometry2d import signed_distance_to_polygon
+from centauro_payload_walk.robot_model import GRAVITY_MPS2
+
+
+@dataclass(frozen=True)
+class JudgingCriteria:
+    """Thresholds of the judging. Defaults: CENTAURO stands with its pelvis ~0.79 m above the ground."""
+
+    min_pelvis_height_m: float = 0.45  # pelvis lower than this above the start ground = fallen
+    max_tilt_deg: float = 30.0  # pelvis z axis further than this from vertical = fallen
+    max_non_foot_contacts: int = 0  # more ground contacts of non-foot geometry than this = fallen
+    cop_tolerance_m: float = 1e-6  # a CoP closer than this outside the polygon counts as inside (round-off)
+    small_error_m: float = 0.03  # paper Fig. 3: the CoM-offset error is "often less than 3 cm"
+    # Path length from pelvis positions one crawl cycle apart (4 x (t_s 1.0 + t_c 0.5) s): the gait's sway cancels.
+    path_sample_period_s: float = 6.0
+    max_match_gap_s: float = 0.006  # samples of two topics pair up if their stamps differ by at most this
+
+    def __post_init__(self) -> None:
+        for name in ("min_pelvis_height_m", "max_tilt_deg", "path_sample_period_s"):
+            if not getattr(self, name) > 0.0:
+                raise ConfigError(name, f"must be > 0, got {getattr(self, name)}")
+        for name in ("cop_tolerance_m", "small_error_m", "max_match_gap_s", "max_non_foot_contacts"):
+            if getattr(self, name) < 0:
+                raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class ViolationStats:
+    """Share of samples with the CoP outside the support polygon, and how far outside (violated samples only)."""
+
+    samples: int
+    violations: int
+    distances_m: np.ndarray  # (violations,) distance outside of each violated sample
+
+    @property
+    def share(self) -> float:
+        return self.violations / self.samples if self.samples else 0.0
+
+    @property
+    def mean_distance_m(self) -> float | None:
+        return float(self.distances_m.mean()) if self.violations else None
+
+    @property
+    def max_distance_m(self) -> float | None:
+        return float(self.distances_m.max()) if self.violations else None
+
+
+@dataclass(frozen=True)
+class ErrorStats:
+    samples: int
+    mean_m: float
+    p95_m: float
+    max_m: float
+    share_below_small: float  # share of samples below JudgingCriteria.small_error_m
+
+
+@dataclass(frozen=True)
+class FallResult:
+    fell: bool
+    time_s: float | None  # first sample that met a fall criterion
+    reason: str  # "" if the robot did not fall
+
+
+def distance_outside_polygon(point_xy: np.ndarray, polygon_xy: np.ndarray) -> float:
+    """0 inside (or on) a convex CCW polygon, else the distance to it [m]; inf for an empty polygon."""
+    return max(0.0, signed_distance_to_polygon(point_xy, polygon_xy))
+
+
+def distances_outside_polygons(points_xy: np.ndarray, polygons_xy: Sequence[np.ndarray]) -> np.ndarray:
+    """distance_outside_polygon for each (point (2,), polygon (k, 2)) pair. points_xy (n, 2) -> (n,)."""
+    if len(points_xy) != len(polygons_xy):
+        raise ValueError(f"{len(points_xy)} points for {len(polygons_xy)} polygons")
+    return np.array([distance_outside_polygon(p, poly) for p, poly in zip(points_xy, polygons_xy)], dtype=float)
+
+
+def violation_stats(distances_outside_m: np.ndarray, tolerance_m: float) -> ViolationStats:
+    """distances_outside_m (n,) from distances_outside_polygons; non-finite entries (no polygon) are left out."""
+    distances = np.asarray(distances_outside_m, dtype=float)
+    distances = distances[np.isfinite(distances)]
+    violated = distances[distances > tolerance_m]
+    return ViolationStats(samples=len(distances), violations=len(violated), distances_m=violated)
+
+
+def error_stats(errors_m: np.ndarray, small_error_m: float) -> ErrorStats:
+    """Summary of non-negative errors (n,), n >= 1."""
+    errors = np.asarray(errors_m, dtype=float)
+    if errors.size == 0:
+        raise ValueError("no error samples")
+    return ErrorStats(
+        samples=int(errors.size),
+        mean_m=float(errors.mean()),
+        p95_m=float(np.percentile(errors, 95)),
+        max_m=float(errors.max()),
+        share_below_small=float(np.mean(errors < small_error_m)),
+    )
+
+
+def tilt_rad(quaternions_xyzw: np.ndarray) -> np.ndarray:
+    """Angle between the body z axis and world z for (n, 4) unit quaternions -> (n,)."""
+    q = np.asarray(quaternions_xyzw, dtype=float).reshape(-1, 4)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    cos_tilt = 1.0 - 2.0 * (q[:, 0] ** 2 + q[:, 1] ** 2)  # R[2, 2]
+    return np.arccos(np.clip(cos_tilt, -1.0, 1.0))
+
+
+def fall_mask(
+    pelvis_height_m: np.ndarray, tilt: np.ndarray, non_foot_contacts: np.ndarray, criteria: JudgingCriteria
+) -> np.ndarray:
+    """Per sample (n,): fallen by height above the start ground, by tilt [rad] or by non-foot contacts."""
+    return (
+        (np.asarray(pelvis_height_m) < criteria.min_pelvis_height_m)
+        | (np.asarray(tilt) > np.deg2rad(criteria.max_tilt_deg))
+        | (np.asarray(non_foot_contacts) > criteria.max_non_foot_contacts)
+    )
+
+
+def detect_fall(
+    pose_stamp_s: np.ndarray | None,
+    pelvis_xyz_quat: np.ndarray | None,
+    ground_z_m: float,
+    contacts_stamp_s: np.ndarray | None,
+    non_foot_contacts: np.ndarray | None,
+    criteria: JudgingCriteria,
+) -> FallResult:
+    """First fall in a run from pelvis poses (n, 7) [x y z qx qy qz qw] and/or non-foot contact counts (m,).
+
+    Either source may be None (topic not recorded); the other is then judged alone.
+    """
+    candidates: list[tuple[float, str]] = []
+    if pose_stamp_s is not None and pelvis_xyz_quat is not None and len(pose_stamp_s):
+        height = pelvis_xyz_quat[:, 2] - ground_z_m
+        tilt = tilt_rad(pelvis_xyz_quat[:, 3:7])
+        fallen = fall_mask(height, tilt, np.zeros(len(height)), criteria)
+        if fallen.any():
+            i = int(np.argmax(fallen))
+            if height[i] < criteria.min_pelvis_height_m:
+                why = f"pelvis {height[i]:.3f} m above the start ground (< {criteria.min_pelvis_height_m} m)"
+            else:
+                why = f"pelvis tilted {np.rad2deg(tilt[i]):.1f} deg (> {criteria.max_tilt_deg} deg)"
+            candidates.append((float(pose_stamp_s[i]), why))
+    if contacts_stamp_s is not None and non_foot_contacts is not None and len(contacts_stamp_s):
+        touching = np.asarray(non_foot_contacts) > criteria.max_non_foot_contacts
+        if touching.any():
+            i = int(np.argmax(touching))
+            candidates.append((float(contacts_stamp_s[i]), f"{int(non_foot_contacts[i])} non-foot ground contact(s)"))
+    if not candidates:
+        return FallResult(fell=False, time_s=None, reason="")
+    time_s = min(t for t, _ in candidates)
+    return FallResult(fell=True, time_s=time_s, reason="; ".join(why for t, why in sorted(candidates) if t == time_s))
+
+
+def path_length_m(stamp_s: np.ndarray, xy: np.ndarray, sample_period_s: float) -> float:
+    """Length of the xy path (n, 2) sampled every `sample_period_s` (plus the last sample)."""
+    if len(stamp_s) < 2:
+        return 0.0
+    grid = np.arange(stamp_s[0], stamp_s[-1], sample_period_s)
+    indices = np.unique(np.append(np.searchsorted(stamp_s, grid), len(stamp_s) - 1))
+    return float(np.linalg.norm(np.diff(np.asarray(xy)[indices], axis=0), axis=1).sum())
+
+
+def net_displacement_m(xy: np.ndarray) -> float:
+    """Straight-line distance between the first and the last of (n, 2) positions."""
+    return float(np.linalg.norm(np.asarray(xy)[-1] - np.asarray(xy)[0])) if len(xy) else 0.0
+
+
+def match_nearest(reference_s: np.ndarray, other_s: np.ndarray, max_gap_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i, j): other_s[j] is the stamp nearest to reference_s[i], at most max_gap_s away.
+
+    Both stamp arrays must be sorted. Returns two int arrays of equal length.
+    """
+    reference = np.asarray(reference_s, dtype=float)
+    other = np.asarray(other_s, dtype=float)
+    if not len(reference) or not len(other):
+        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+    right = np.clip(np.searchsorted(other, reference), 0, len(other) - 1)
+    left = np.clip(right - 1, 0, len(other) - 1)
+    nearest = np.where(np.abs(other[left] - reference) <= np.abs(other[right] - reference), left, right)
+    keep = np.abs(other[nearest] - reference) <= max_gap_s
+    return np.flatnonzero(keep), nearest[keep]
+
+
+def sample_and_hold(stamp_s: np.ndarray, values: np.ndarray, query_s: np.ndarray) -> np.ndarray:
+    """values (n, ...) at query_s (m,): the latest sample at or before each query (the first one before it)."""
+    index = np.clip(np.searchsorted(stamp_s, query_s, side="right") - 1, 0, len(stamp_s) - 1)
+    return np.asarray(values)[index]
+
+
+def robot_weight_n(payload_total_kg: np.ndarray, nominal_mass_kg: float) -> np.ndarray:
+    """Weight of robot + payload [N] for payload totals (n,) [kg]."""
+    return (nominal_mass_kg + np.asarray(payload_total_kg, dtype=float)) * GRAVITY_MPS2

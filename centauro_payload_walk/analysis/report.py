@@ -1,0 +1,143 @@
+"""metrics.json and a Markdown report (summary table with the runs side by side, loop times, plots, warnings)."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from centauro_payload_walk.analysis.metrics import JudgingCriteria
+from centauro_payload_walk.analysis.plots import Plot
+from centauro_payload_walk.analysis.run_analysis import LOOP_KEYS, RunAnalysis
+
+METRICS_FILE = "metrics.json"
+REPORT_FILE = "report.md"
+_NA = "n/a"
+
+
+def write_report(
+    analyses: Sequence[RunAnalysis],
+    plots: Sequence[Plot],
+    out_dir: Path,
+    criteria: JudgingCriteria,
+    nominal_mass_kg: float,
+) -> tuple[Path, Path]:
+    """Writes metrics.json and report.md into out_dir; returns their paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    document = {
+        "criteria": asdict(criteria),
+        "nominal_mass_kg": nominal_mass_kg,
+        "runs": [a.metrics for a in analyses],
+    }
+    metrics_path = out_dir / METRICS_FILE
+    metrics_path.write_text(json.dumps(_finite(document), indent=2) + "\n", encoding="utf-8")
+    report_path = out_dir / REPORT_FILE
+    report_path.write_text(markdown(analyses, plots, out_dir), encoding="utf-8")
+    return metrics_path, report_path
+
+
+def _finite(value: Any) -> Any:
+    """JSON has no NaN/inf: such values become null."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
+def _get(metrics: dict[str, Any], group: str, key: str) -> Any:
+    section = metrics.get(group, {})
+    return section.get(key) if section.get("available") else None
+
+
+def _number(value: Any, scale: float = 1.0, digits: int = 2) -> str:
+    return _NA if value is None else f"{scale * float(value):.{digits}f}"
+
+
+def _pair(metrics: dict[str, Any], group: str, keys: tuple[str, ...], scale: float, digits: int = 2) -> str:
+    values = [_get(metrics, group, key) for key in keys]
+    return _NA if all(v is None for v in values) else " / ".join(_number(v, scale, digits) for v in values)
+
+
+def _xy(metrics: dict[str, Any], group: str, key: str) -> str:
+    value = _get(metrics, group, key)
+    return _NA if value is None else f"{100 * value[0]:.1f}, {100 * value[1]:.1f}"
+
+
+def _fall(metrics: dict[str, Any]) -> str:
+    falls = metrics.get("falls", {})
+    if not falls.get("available"):
+        return _NA
+    if not falls["fell"]:
+        return "no"
+    return f"yes, at {falls['time_s']:.2f} s ({falls['reason']})"
+
+
+_ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
+    ("duration [s]", lambda r: _number(r.get("duration_s"), 1.0, 1)),
+    ("CoP outside the support polygon [% of samples]", lambda r: _number(_get(r, "zmp_violation", "share"), 100.0)),
+    ("distance outside when violated, mean / max [cm]",
+     lambda r: _pair(r, "zmp_violation", ("distance_mean_m", "distance_max_m"), 100.0)),
+    ("CoM-offset estimation error, mean / p95 / max [cm]",
+     lambda r: _pair(r, "com_offset_error", ("mean_m", "p95_m", "max_m"), 100.0)),
+    ("CoM-offset error below 3 cm [% of samples]",
+     lambda r: _number(_get(r, "com_offset_error", "share_below_small"), 100.0, 1)),
+    ("CoM estimation error, mean / max [cm]", lambda r: _pair(r, "com_error", ("mean_m", "max_m"), 100.0)),
+    ("estimated CoM offset, mean x, y [cm]", lambda r: _xy(r, "com_offset", "estimated_mean_xy_m")),
+    ("true CoM offset, mean x, y [cm]", lambda r: _xy(r, "com_offset", "true_mean_xy_m")),
+    ("sum of vertical forces, estimated mean / max [N]",
+     lambda r: _pair(r, "vertical_force", ("estimated_sum_mean_n", "estimated_sum_max_n"), 1.0, 0)),
+    ("weight (robot + payload) [N]", lambda r: _number(_get(r, "vertical_force", "weight_mean_n"), 1.0, 0)),
+    ("estimated sum vs weight, mean relative error [%]",
+     lambda r: _number(_get(r, "vertical_force", "estimated_relative_error_mean"), 100.0, 1)),
+    ("distance walked, forward / path length [m]",
+     lambda r: _pair(r, "distance_walked", ("forward_m", "path_length_m"), 1.0)),
+    ("fell", _fall),
+)
+
+
+def summary_table(runs: Sequence[dict[str, Any]]) -> list[str]:
+    """The Markdown table of the main metrics, one column per run (metrics dicts of analyse_run)."""
+    lines = ["| metric | " + " | ".join(r["label"] for r in runs) + " |", "|---|" + "---|" * len(runs)]
+    return lines + [f"| {name} | " + " | ".join(cell(r) for r in runs) + " |" for name, cell in _ROWS]
+
+
+def markdown(analyses: Sequence[RunAnalysis], plots: Sequence[Plot], out_dir: Path) -> str:
+    runs = [a.metrics for a in analyses]
+    lines = ["# Run analysis", ""]
+    lines += [f"- **{r['label']}**: `{r['source']}`" for r in runs]
+    lines += ["", "## Summary", ""]
+    lines += summary_table(runs)
+    lines += ["", "## Loop times (/diagnostics)", ""]
+    lines += _loop_table(runs)
+    if plots:
+        lines += ["", "## Plots", ""]
+        for plot in plots:
+            lines += [f"![{plot.caption}]({plot.path.relative_to(out_dir).as_posix()})", "", f"*{plot.caption}*", ""]
+    notes = [
+        (r["label"], text)
+        for r in runs
+        for text in [*r["warnings"], *(f"{key}: {why}" for key, why in r["missing_topics"].items())]
+    ]
+    if notes:
+        lines += ["", "## Warnings and unavailable data", ""]
+        lines += [f"- {label}: {text}" for label, text in notes]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def _loop_table(runs: Sequence[dict[str, Any]]) -> list[str]:
+    rows = []
+    for r in runs:
+        loop = r.get("loop_times", {})
+        for node, values in (loop.get("nodes") or {}).items():
+            cells = [_number(values.get(key), 1.0, 3 if key.endswith("_ms") else 0) for key in LOOP_KEYS]
+            rows.append(f"| {r['label']} | `{node}` | " + " | ".join(cells) + " |")
+    if not rows:
+        return ["No node status recorded."]
+    header = "| run | node | p50 [ms] | p99 [ms] | max [ms] | deadline misses | rejected inputs |"
+    return [header, "|---|---|---|---|---|---|---|", *rows]

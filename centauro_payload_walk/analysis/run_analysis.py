@@ -1,0 +1,234 @@
+"""All metrics of one run (JSON-ready) plus the derived traces the plots draw, computed once.
+
+A metric group whose topics are missing is {"available": false, "reason": ...}; the other groups are unaffected.
+Times in the metrics are relative to the run's first stamp.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from centauro_payload_walk.analysis import metrics as m
+from centauro_payload_walk.analysis.run_data import POLYGON_KEY, RunData
+from centauro_payload_walk.contract import FOOT_KEYS
+
+LOOP_KEYS = ("loop_time_p50_ms", "loop_time_p99_ms", "loop_time_max_ms", "deadline_misses", "rejected_inputs")
+
+
+@dataclass(frozen=True)
+class Trace:
+    """A derived signal for plotting: time relative to the run start [s] and values (n,) or (n, k)."""
+
+    t_s: np.ndarray
+    values: np.ndarray
+
+
+@dataclass(frozen=True)
+class RunAnalysis:
+    run: RunData
+    metrics: dict[str, Any]
+    traces: dict[str, Trace]  # "violation_m", "com_offset_error_m", "com_error_m", "force_sum_est_n", ...
+    violation: m.ViolationStats | None
+
+
+def analyse_run(run: RunData, criteria: m.JudgingCriteria, nominal_mass_kg: float) -> RunAnalysis:
+    analysis = _Analysis(run, criteria, nominal_mass_kg)
+    metrics = {
+        "label": run.label,
+        "source": str(run.source),
+        "duration_s": analysis.duration_s(),
+        "warnings": list(run.warnings),
+        "missing_topics": dict(sorted(run.missing.items())),
+        "zmp_violation": analysis.zmp_violation(),
+        "com_offset": analysis.com_offset(),
+        "com_offset_error": analysis.pair_error("est_com_offset", "gt_com_offset", "com_offset_error_m"),
+        "com_error": analysis.pair_error("est_com", "gt_com", "com_error_m"),
+        "vertical_force": analysis.vertical_force(),
+        "distance_walked": analysis.distance_walked(),
+        "falls": analysis.falls(),
+        "loop_times": analysis.loop_times(),
+    }
+    return RunAnalysis(run=run, metrics=metrics, traces=analysis.traces, violation=analysis.violation)
+
+
+def _unavailable(reason: str) -> dict[str, Any]:
+    return {"available": False, "reason": reason}
+
+
+def _xy(values: np.ndarray) -> list[float]:
+    return [float(values[0]), float(values[1])]
+
+
+class _Analysis:
+    def __init__(self, run: RunData, criteria: m.JudgingCriteria, nominal_mass_kg: float) -> None:
+        self.run = run
+        self.criteria = criteria
+        self.nominal_mass_kg = nominal_mass_kg
+        self.t0 = run.start_s
+        self.traces: dict[str, Trace] = {}
+        self.violation: m.ViolationStats | None = None
+
+    def _trace(self, name: str, stamp_s: np.ndarray, values: np.ndarray) -> None:
+        self.traces[name] = Trace(t_s=np.asarray(stamp_s) - self.t0, values=np.asarray(values))
+
+    def duration_s(self) -> float:
+        ends = [float(s.stamp_s[-1]) for s in self.run.series.values()]
+        return max(ends) - self.t0 if ends else 0.0
+
+    def zmp_violation(self) -> dict[str, Any]:
+        reason = self.run.unavailable("gt_cop", POLYGON_KEY)
+        polygons = self.run.support_polygon
+        if reason or polygons is None:
+            return _unavailable(reason or "no support polygons")
+        cop = self.run.series["gt_cop"]
+        i, j = m.match_nearest(cop.stamp_s, polygons.stamp_s, self.criteria.max_match_gap_s)
+        if not len(i):
+            return _unavailable("no CoP sample has a support polygon within max_match_gap_s")
+        distances = m.distances_outside_polygons(cop.values[i, :2], [polygons.vertices[k][:, :2] for k in j])
+        stats = m.violation_stats(distances, self.criteria.cop_tolerance_m)
+        self.violation = stats
+        self._trace("violation_m", cop.stamp_s[i], distances)
+        return {
+            "available": True,
+            "samples": stats.samples,
+            "violations": stats.violations,
+            "share": stats.share,
+            "distance_mean_m": stats.mean_distance_m,
+            "distance_max_m": stats.max_distance_m,
+            "samples_without_polygon": int(len(cop) - len(i)),
+        }
+
+    def com_offset(self) -> dict[str, Any]:
+        reason = self.run.unavailable("est_com_offset")
+        if reason:
+            return _unavailable(reason)
+        estimated = self.run.series["est_com_offset"]
+        result: dict[str, Any] = {
+            "available": True,
+            "estimated_mean_xy_m": _xy(estimated.values.mean(axis=0)),
+            "estimated_final_xy_m": _xy(estimated.values[-1]),
+        }
+        true = self.run.series.get("gt_com_offset")
+        if true is not None:
+            result["true_mean_xy_m"] = _xy(true.values.mean(axis=0))
+            result["true_final_xy_m"] = _xy(true.values[-1])
+        return result
+
+    def pair_error(self, estimate_key: str, truth_key: str, trace: str) -> dict[str, Any]:
+        reason = self.run.unavailable(estimate_key, truth_key)
+        if reason:
+            return _unavailable(reason)
+        estimate, truth = self.run.series[estimate_key], self.run.series[truth_key]
+        i, j = m.match_nearest(estimate.stamp_s, truth.stamp_s, self.criteria.max_match_gap_s)
+        if not len(i):
+            return _unavailable(f"no {estimate_key} sample has a {truth_key} sample within max_match_gap_s")
+        errors = np.linalg.norm(estimate.values[i, :2] - truth.values[j, :2], axis=1)
+        self._trace(trace, estimate.stamp_s[i], errors)
+        stats = m.error_stats(errors, self.criteria.small_error_m)
+        return {
+            "available": True,
+            "samples": stats.samples,
+            "mean_m": stats.mean_m,
+            "p95_m": stats.p95_m,
+            "max_m": stats.max_m,
+            "share_below_small": stats.share_below_small,
+            "small_error_m": self.criteria.small_error_m,
+        }
+
+    def _force_sum(self, prefix: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """Sum of the four feet's vertical forces at the stamps where all four have a sample."""
+        keys = [f"{prefix}_contact_force_{foot}" for foot in FOOT_KEYS]
+        if self.run.unavailable(*keys):
+            return None
+        reference = self.run.series[keys[0]]
+        rows = np.arange(len(reference))
+        total = reference.values[:, 2].copy()
+        for key in keys[1:]:
+            other = self.run.series[key]
+            i, j = m.match_nearest(reference.stamp_s[rows], other.stamp_s, self.criteria.max_match_gap_s)
+            rows, total = rows[i], total[i] + other.values[j, 2]
+        return reference.stamp_s[rows], total
+
+    def vertical_force(self) -> dict[str, Any]:
+        estimated, true = self._force_sum("est"), self._force_sum("gt")
+        if estimated is None and true is None:
+            return _unavailable(self.run.unavailable(*(f"est_contact_force_{f}" for f in FOOT_KEYS)) or "")
+        result: dict[str, Any] = {"available": True}
+        payload = self.run.series.get("gt_payload_mass")
+        if payload is None:
+            result["weight_unavailable"] = self.run.unavailable("gt_payload_mass")
+        for name, summed in (("estimated", estimated), ("true", true)):
+            if summed is None:
+                result[f"{name}_unavailable"] = "not all four feet recorded"
+                continue
+            stamps, total = summed
+            self._trace(f"force_sum_{name}_n", stamps, total)
+            result[f"{name}_sum_mean_n"] = float(total.mean())
+            result[f"{name}_sum_max_n"] = float(total.max())
+            if payload is not None:
+                weight = m.robot_weight_n(m.sample_and_hold(payload.stamp_s, payload.values.sum(axis=1), stamps),
+                                          self.nominal_mass_kg)
+                self._trace(f"weight_{name}_n", stamps, weight)
+                result["weight_mean_n"] = float(weight.mean())
+                result[f"{name}_relative_error_mean"] = float(np.mean(np.abs(total - weight) / weight))
+        return result
+
+    def distance_walked(self) -> dict[str, Any]:
+        reason = self.run.unavailable("gt_odom")
+        if reason:
+            return _unavailable(reason)
+        odom = self.run.series["gt_odom"]
+        xy = odom.values[:, :2]
+        return {
+            "available": True,
+            "forward_m": float(xy[-1, 0] - xy[0, 0]),
+            "net_displacement_m": m.net_displacement_m(xy),
+            "path_length_m": m.path_length_m(odom.stamp_s, xy, self.criteria.path_sample_period_s),
+        }
+
+    def falls(self) -> dict[str, Any]:
+        odom, contacts = self.run.series.get("gt_odom"), self.run.series.get("gt_non_foot_contacts")
+        if odom is None and contacts is None:
+            return _unavailable(self.run.unavailable("gt_odom", "gt_non_foot_contacts") or "")
+        polygons = self.run.support_polygon
+        # The ground under the start pose: the first support polygon's contact height (flat ground: 0).
+        has_ground = polygons is not None and len(polygons.vertices[0]) > 0
+        ground_z = float(polygons.vertices[0][:, 2].mean()) if polygons is not None and has_ground else 0.0
+        result = m.detect_fall(
+            odom.stamp_s if odom is not None else None,
+            odom.values if odom is not None else None,
+            ground_z,
+            contacts.stamp_s if contacts is not None else None,
+            contacts.values[:, 0] if contacts is not None else None,
+            self.criteria,
+        )
+        return {
+            "available": True,
+            "fell": result.fell,
+            "time_s": result.time_s - self.t0 if result.time_s is not None else None,
+            "reason": result.reason,
+            "start_ground_z_m": ground_z,
+            "criteria_checked": [
+                name for name, s in (("pelvis pose", odom), ("non-foot contacts", contacts)) if s is not None
+            ],
+        }
+
+    def loop_times(self) -> dict[str, Any]:
+        if not self.run.diagnostics:
+            return _unavailable(self.run.unavailable("diagnostics") or "no node status in /diagnostics")
+        nodes = {}
+        for name, node in sorted(self.run.diagnostics.items()):
+            summary: dict[str, Any] = {"samples": len(node.stamp_s)}
+            for key in LOOP_KEYS:
+                values = node.values.get(key)
+                if values is None or not np.isfinite(values).any():
+                    continue
+                finite = values[np.isfinite(values)]
+                # p50/p99 and the counters are cumulative over each node's window: report the last value;
+                # the maximum is the worst over the whole run.
+                summary[key] = float(finite.max() if key == "loop_time_max_ms" else finite[-1])
+            nodes[name] = summary
+        return {"available": True, "nodes": nodes}

@@ -1,0 +1,96 @@
+"""Tunable settings of the whole-body controller (Table II weights, task gains, limits), validated.
+
+Default values live only in config/whole_body_controller.yaml; `default_config()` reads them from there, so the
+node and the headless runner start from the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+import yaml
+
+from centauro_payload_walk.errors import ConfigError
+from centauro_payload_walk.resources import config_file
+
+NODE_NAME = "whole_body_controller"
+# (min, max) of every field; the node's parameter descriptors use the same ranges.
+RANGES: dict[str, tuple[float, float]] = {
+    "control_period_s": (1e-3, 0.05),
+    "weight_com": (1e-6, 1e3),
+    "weight_pelvis_orientation": (1e-6, 1e3),
+    "weight_legs": (0.0, 1e3),
+    "weight_arms": (0.0, 1e3),
+    "weight_upper_body": (0.0, 1e3),
+    "gain_com": (0.0, 100.0),
+    "gain_pelvis_orientation": (0.0, 100.0),
+    "gain_legs": (0.0, 100.0),
+    "gain_arms": (0.0, 100.0),
+    "gain_upper_body": (0.0, 100.0),
+    "damping": (1e-10, 1.0),
+    "velocity_limit_scale": (0.01, 1.0),
+    "reference_timeout_s": (0.005, 10.0),
+    "arm_velocity_cap_radps": (0.01, 3.0),
+}
+GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body")
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Weights w and gains K [1/s] of x_dot = v_ref + K (x_ref - x) per task, damping lambda, limits.
+
+    Level-1 weights must be positive: a level-1 task with zero weight would still bind level 2 through J_1.
+    A gain times the control period must stay below 1, or the discrete feedback would overshoot.
+    """
+
+    control_period_s: float  # integration step = the simulator's control tick
+    weight_com: float
+    weight_pelvis_orientation: float
+    weight_legs: float
+    weight_arms: float
+    weight_upper_body: float
+    gain_com: float
+    gain_pelvis_orientation: float
+    gain_legs: float
+    gain_arms: float
+    gain_upper_body: float
+    damping: float  # lambda of lambda |dq|^2, both levels
+    velocity_limit_scale: float  # fraction of the URDF joint velocity limits the QP may use
+    reference_timeout_s: float  # a reference older than this (sim time) is stale: hold the posture
+    arm_velocity_cap_radps: float  # fastest joint rate of the smoothed arm target
+
+    def __post_init__(self) -> None:
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ConfigError(item.name, f"must be a finite number, got {value!r}")
+            low, high = RANGES[item.name]
+            if not low <= value <= high:
+                raise ConfigError(item.name, f"must be in [{low:g}, {high:g}], got {value:g}")
+            object.__setattr__(self, item.name, float(value))
+        for name in GAINS:
+            if getattr(self, name) * self.control_period_s >= 1.0:
+                raise ConfigError(name, f"gain x control_period_s must be < 1, got {getattr(self, name):g} /s")
+        if self.reference_timeout_s < self.control_period_s:
+            raise ConfigError("reference_timeout_s", "must be at least one control period")
+
+    @classmethod
+    def from_parameters(cls, values: dict[str, Any]) -> ControllerConfig:
+        """From {parameter name: value}; the names are the field names (config/whole_body_controller.yaml)."""
+        missing = [item.name for item in fields(cls) if item.name not in values]
+        if missing:
+            raise ConfigError(", ".join(missing), "missing")
+        return cls(**{item.name: values[item.name] for item in fields(cls)})
+
+
+def default_parameters() -> dict[str, Any]:
+    """The `ros__parameters` of config/whole_body_controller.yaml."""
+    with open(config_file(NODE_NAME), encoding="utf-8") as stream:
+        document = yaml.safe_load(stream) or {}
+    return dict(document[NODE_NAME]["ros__parameters"])
+
+
+def default_config() -> ControllerConfig:
+    return ControllerConfig.from_parameters(default_parameters())

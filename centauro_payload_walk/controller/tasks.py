@@ -1,0 +1,208 @@
+"""Whole-body controller tasks (Table II): each gives an error and a Jacobian, combined into a weighted QP term.
+
+Every task velocity follows x_dot = v_ref + K (x_ref - x). Errors are expressed in the coordinates of the
+task velocity J @ dq (world axes, or pelvis axes for the hands), so the feedback acts along J's rows.
+Jacobians are over the full velocity vector (nv); the controller selects the columns its QP optimises.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from centauro_payload_walk.controller.kinematics import Kinematics
+from centauro_payload_walk.errors import InputError
+
+
+@dataclass(frozen=True)
+class TaskTerm:
+    """w |J dq - x_dot|^2 of one task at one instant."""
+
+    name: str
+    jacobian: np.ndarray = field(repr=False)  # (m, nv)
+    velocity: np.ndarray = field(repr=False)  # (m,) desired task velocity x_dot
+    weight: float
+    error: np.ndarray = field(repr=False)  # (m,) x_ref - x
+
+
+class Task(ABC):
+    """A task of dimension `size` with a target velocity (feed-forward) set with its target."""
+
+    def __init__(self, name: str, size: int) -> None:
+        self.name = name
+        self.size = size
+        self._target_velocity = np.zeros(size)
+
+    @abstractmethod
+    def error(self, kin: Kinematics) -> np.ndarray:
+        """(size,) x_ref - x."""
+
+    @abstractmethod
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        """(size, nv) d x / d q in the coordinates of `error`."""
+
+    def term(self, kin: Kinematics, weight: float, gain: float) -> TaskTerm:
+        error = self.error(kin)
+        return TaskTerm(self.name, self.jacobian(kin), self._target_velocity + gain * error, weight, error)
+
+    def _set_velocity(self, velocity: np.ndarray) -> None:
+        self._target_velocity = _checked(self.name, velocity, (self.size,))
+
+
+class ComTask(Task):
+    """Whole-body CoM of the nominal model, world frame."""
+
+    def __init__(self) -> None:
+        super().__init__("com", 3)
+        self._target_m = np.zeros(3)
+
+    def set_target(self, position_m: np.ndarray, velocity_mps: np.ndarray) -> None:
+        self._target_m = _checked(self.name, position_m, (3,))
+        self._set_velocity(velocity_mps)
+
+    def error(self, kin: Kinematics) -> np.ndarray:
+        return self._target_m - kin.com_m
+
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        return kin.com_jacobian
+
+
+class FrameOrientationTask(Task):
+    """Orientation of a frame in the world; error = rotation vector from current to target, world axes."""
+
+    def __init__(self, name: str, frame_id: int) -> None:
+        super().__init__(name, 3)
+        self._frame_id = frame_id
+        self._target_rotation = np.eye(3)
+
+    def set_target(self, world_R_frame: np.ndarray, angular_velocity_radps: np.ndarray) -> None:
+        self._target_rotation = _checked(self.name, world_R_frame, (3, 3))
+        self._set_velocity(angular_velocity_radps)
+
+    def error(self, kin: Kinematics) -> np.ndarray:
+        rotation = kin.placement(self._frame_id).rotation
+        return rotation @ pin.log3(rotation.T @ self._target_rotation)
+
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        return kin.frame_jacobian(self._frame_id)[3:]
+
+
+class FramePositionTask(Task):
+    """Position of a frame origin (a foot's contact point), world frame."""
+
+    def __init__(self, name: str, frame_id: int) -> None:
+        super().__init__(name, 3)
+        self._frame_id = frame_id
+        self._target_m = np.zeros(3)
+
+    def set_target(self, position_m: np.ndarray, velocity_mps: np.ndarray) -> None:
+        self._target_m = _checked(self.name, position_m, (3,))
+        self._set_velocity(velocity_mps)
+
+    def position_m(self, kin: Kinematics) -> np.ndarray:
+        return kin.placement(self._frame_id).translation.copy()
+
+    def error(self, kin: Kinematics) -> np.ndarray:
+        return self._target_m - kin.placement(self._frame_id).translation
+
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        return kin.frame_jacobian(self._frame_id)[:3]
+
+
+class FrameAxisTask(Task):
+    """Direction of one axis of a frame in the world (3,), e.g. a foot's z axis: keeps the foot's tilt.
+
+    a_dot = omega x a = -[a]x J_angular dq; rank 2, rotation about the axis itself is left free.
+    """
+
+    def __init__(self, name: str, frame_id: int, axis: int = 2) -> None:
+        super().__init__(name, 3)
+        self._frame_id = frame_id
+        self._axis = axis
+        self._target = np.eye(3)[axis]
+
+    def set_target(self, direction: np.ndarray, velocity: np.ndarray) -> None:
+        """direction (3,) unit vector in world; velocity (3,) its rate of change."""
+        direction = _checked(self.name, direction, (3,))
+        norm = float(np.linalg.norm(direction))
+        if abs(norm - 1.0) > 1e-6:
+            raise InputError(f"task {self.name}: target direction must be a unit vector, has norm {norm:.6f}")
+        self._target = direction / norm
+        self._set_velocity(velocity)
+
+    def direction(self, kin: Kinematics) -> np.ndarray:
+        return kin.placement(self._frame_id).rotation[:, self._axis].copy()
+
+    def error(self, kin: Kinematics) -> np.ndarray:
+        return self._target - kin.placement(self._frame_id).rotation[:, self._axis]
+
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        return -pin.skew(self.direction(kin)) @ kin.frame_jacobian(self._frame_id)[3:]
+
+
+class RelativePoseTask(Task):
+    """Pose of a frame (a hand) relative to the base, in base axes: [position; rotation vector] (6,).
+
+    Relative to the pelvis so the arms keep their pose while the body walks; the free-flyer moves base and hand
+    together, so its columns are zero.
+    """
+
+    def __init__(self, name: str, frame_id: int, base_frame_id: int) -> None:
+        super().__init__(name, 6)
+        self._frame_id = frame_id
+        self._base_frame_id = base_frame_id
+        self._target = pin.SE3.Identity()
+
+    def set_target(self, base_T_frame: pin.SE3, velocity: np.ndarray) -> None:
+        """velocity (6,): [linear of the frame origin; angular], relative to the base, base axes."""
+        self._target = pin.SE3(base_T_frame)
+        self._set_velocity(velocity)
+
+    def relative_placement(self, kin: Kinematics) -> pin.SE3:
+        return kin.placement(self._base_frame_id).actInv(kin.placement(self._frame_id))
+
+    def error(self, kin: Kinematics) -> np.ndarray:
+        current = self.relative_placement(kin)
+        rotation = current.rotation
+        return np.concatenate(
+            [self._target.translation - current.translation, rotation @ pin.log3(rotation.T @ self._target.rotation)]
+        )
+
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        base_rotation_t = kin.placement(self._base_frame_id).rotation.T
+        jacobian = kin.frame_jacobian(self._frame_id).copy()  # (6, nv) world axes
+        jacobian[:, :6] = 0.0
+        jacobian[:3] = base_rotation_t @ jacobian[:3]
+        jacobian[3:] = base_rotation_t @ jacobian[3:]
+        return jacobian
+
+
+class PostureTask(Task):
+    """Joint angles of a set of joints (indices into the 39 actuated joints)."""
+
+    def __init__(self, name: str, joint_indices: tuple[int, ...], nv: int) -> None:
+        super().__init__(name, len(joint_indices))
+        self._q_indices = np.array([7 + i for i in joint_indices])
+        self._jacobian = np.zeros((len(joint_indices), nv))
+        self._jacobian[np.arange(len(joint_indices)), [6 + i for i in joint_indices]] = 1.0
+        self._target_rad = np.zeros(len(joint_indices))
+
+    def set_target(self, position_rad: np.ndarray, velocity_radps: np.ndarray) -> None:
+        self._target_rad = _checked(self.name, position_rad, (self.size,))
+        self._set_velocity(velocity_radps)
+
+    def error(self, kin: Kinematics) -> np.ndarray:
+        return self._target_rad - kin.q[self._q_indices]
+
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        return self._jacobian
+
+
+def _checked(name: str, values: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    array = np.array(values, dtype=float)
+    if array.shape != shape or not np.all(np.isfinite(array)):
+        raise InputError(f"task {name}: target must be a finite array of shape {shape}, got {array.shape}")
+    return array

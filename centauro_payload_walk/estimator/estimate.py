@@ -1,0 +1,62 @@
+"""What the CoM estimator outputs every period (ROS-free, frozen, finite by construction)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from centauro_payload_walk.errors import InputError
+from centauro_payload_walk.robot_model import LEG_KEYS
+
+_VECTOR_SIZES = {
+    "com_m": 3,
+    "com_nominal_m": 3,
+    "com_offset_m": 3,
+    "com_velocity_mps": 3,
+    "cop_m": 3,
+    "pelvis_position_m": 3,
+    "pelvis_orientation_xyzw": 4,
+    "base_linear_velocity_mps": 3,
+    "base_angular_velocity_radps": 3,
+}
+
+
+@dataclass(frozen=True)
+class ComEstimate:
+    """One estimator step, world frame unless noted. Legs keyed "lf", "rf", "lh", "rh"."""
+
+    stamp_s: float
+    com_m: np.ndarray = field(repr=False)  # (3,) estimated true CoM: c_hat + c_e_hat (xy), z = nominal CoM height
+    com_nominal_m: np.ndarray = field(repr=False)  # (3,) filtered nominal-model CoM c_hat (xy), z = nominal height
+    com_offset_m: np.ndarray = field(repr=False)  # (3,) c_e_hat, z = 0
+    com_velocity_mps: np.ndarray = field(repr=False)  # (3,) c'_hat, z = 0
+    cop_m: np.ndarray = field(repr=False)  # (3,) force-weighted mean of the stance contact points
+    contact_force_n: Mapping[str, np.ndarray] = field(repr=False)  # leg -> (3,) ground force on the foot; 0 in swing
+    in_stance: Mapping[str, bool]
+    pelvis_position_m: np.ndarray = field(repr=False)  # (3,) world_T_pelvis translation (leg odometry)
+    pelvis_orientation_xyzw: np.ndarray = field(repr=False)  # (4,) world_R_pelvis (from the IMU)
+    base_linear_velocity_mps: np.ndarray = field(repr=False)  # (3,) pelvis origin velocity, world frame
+    base_angular_velocity_radps: np.ndarray = field(repr=False)  # (3,) pelvis angular velocity, pelvis frame
+    covariance_trace: float
+
+    def __post_init__(self) -> None:
+        for name, size in _VECTOR_SIZES.items():
+            object.__setattr__(self, name, _finite_vector(name, getattr(self, name), size))
+        if set(self.contact_force_n) != set(LEG_KEYS) or set(self.in_stance) != set(LEG_KEYS):
+            raise InputError(f"contact forces and stance flags need the legs {LEG_KEYS}")
+        forces = {leg: _finite_vector(f"contact_force_n[{leg}]", self.contact_force_n[leg], 3) for leg in LEG_KEYS}
+        object.__setattr__(self, "contact_force_n", forces)
+        object.__setattr__(self, "in_stance", {leg: bool(self.in_stance[leg]) for leg in LEG_KEYS})
+        if not (math.isfinite(self.stamp_s) and math.isfinite(self.covariance_trace)):
+            raise InputError("estimate stamp or covariance trace is not finite")
+
+
+def _finite_vector(name: str, values: np.ndarray, size: int) -> np.ndarray:
+    array = np.array(values, dtype=float)  # a copy, so the estimate owns its data
+    if array.shape != (size,) or not np.all(np.isfinite(array)):
+        raise InputError(f"estimate field {name} must be {size} finite values, got {array}")
+    array.setflags(write=False)
+    return array

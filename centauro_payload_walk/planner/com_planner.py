@@ -1,0 +1,440 @@
+"""The CoM motion planner of paper Sec. III-A: crawl schedule, footholds, swing trajectories and the MPC (ROS-free).
+
+Call `step()` every 10 ms of sim time; it replans every 0.1 s. The MPC starts from the planner's own reference
+state (c, c', c''), integrated exactly from its previous solution (open-loop replanning: smooth, and not corrupted
+by estimator noise). The payload enters only through c_e in z_k = c_k + c_e - c''_k / w^2 (reactive mode).
+A solve that fails, or a replanning instant with a NaN input, keeps the remainder of the previous plan.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from centauro_payload_walk.errors import InputError
+from centauro_payload_walk.planner.com_trajectory import ComTrajectory
+from centauro_payload_walk.planner.config import MAX_STEP_LENGTH_M, REPLAN_PERIOD_S, PlannerConfig
+from centauro_payload_walk.planner.footsteps import GaitFrame, touchdown_point
+from centauro_payload_walk.planner.gait import GaitState
+from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, QpData
+from centauro_payload_walk.planner.nominal_kinematics import NominalKinematics
+from centauro_payload_walk.planner.prediction import jerk_prediction
+from centauro_payload_walk.planner.qp_solver import DenseQpSolver, QpGuess, QpResult
+from centauro_payload_walk.planner.quintic import ScalarTransition
+from centauro_payload_walk.planner.reference import Foothold, PlannerReference, PlanPreview, SolveStats
+from centauro_payload_walk.planner.support_polygon import convex_hull
+from centauro_payload_walk.planner.swing import SwingTrajectory, plan_swing
+from centauro_payload_walk.planner.velocity_command import VelocityCommand
+from centauro_payload_walk.robot_model import LEG_KEYS, WHEEL_RADIUS_M, RobotModel
+from centauro_payload_walk.terrain import Terrain
+
+FOOT_RADIUS_M = 0.6  # upper bound of a foot's distance from the pelvis, for the step length of a turn
+# A plan whose CoM goes farther than this from the stance centre within its first DIVERGENCE_CHECK_S is diverging
+# (~0.15 m when walking). Later steps are not checked: without a terminal constraint every plan's tail runs off.
+MAX_COM_TO_STANCE_CENTRE_M = 0.5
+DIVERGENCE_CHECK_S = 0.5
+HEIGHT_TRANSITION_S = 1.0  # a new com_height_m (or the start-up height) is reached along a quintic this long
+
+
+class ComPlanner:
+    """Crawl-gait CoM planner. Not thread-safe: one caller drives `step()`."""
+
+    _time_s: float  # of the last step
+    _first_solve_s: float  # solves happen at _first_solve_s + k REPLAN_PERIOD_S
+    _next_solve_s: float
+
+    def __init__(self, config: PlannerConfig, robot: RobotModel, terrain: Terrain) -> None:
+        self._config = config
+        self._pending_config: PlannerConfig | None = None
+        self._robot = robot
+        self._terrain = terrain
+        self._kinematics = NominalKinematics(robot)
+        self._solver = DenseQpSolver()
+        self._qp = self._make_qp(config)
+        self._stats: SolveStats | None = None
+        self._failures = 0
+        self._last_problem: tuple[MpcProblem, QpData, QpGuess | None] | None = None
+        self._last_solution: MpcSolution | None = None
+        self._command: VelocityCommand | None = None
+        self._com_offset_xy_m = np.zeros(2)
+        self._joint_positions = self._kinematics.standing_joints()
+        self._input_faults: set[str] = set()
+        self._initialise(0.0)  # defines the state; the first step re-initialises from its joints
+        self._initialised = False
+
+    # -- public API -------------------------------------------------------------------------------------------------
+
+    @property
+    def config(self) -> PlannerConfig:
+        """The configuration the next solve will use."""
+        return self._pending_config or self._config
+
+    def set_config(self, config: PlannerConfig) -> None:
+        """Takes effect at the next solve (gains, horizon, gait timing, CoM height, foot offsets)."""
+        self._pending_config = config
+
+    @property
+    def last_solve_stats(self) -> SolveStats | None:
+        return self._stats
+
+    @property
+    def last_problem(self) -> tuple[MpcProblem, QpData, QpGuess | None] | None:
+        """The last MPC instance, the QP built from it and its warm start (for benchmarks and reproduction)."""
+        return self._last_problem
+
+    @property
+    def last_solution(self) -> MpcSolution | None:
+        """The last successful MPC solution (jerks, vertex weights, CoM and ZMP over the horizon)."""
+        return self._last_solution
+
+    @property
+    def walking(self) -> bool:
+        """True from the gait's start until it has come back to rest on four feet."""
+        return self._gait.walking or self._gait.swing is not None
+
+    def reset(self) -> None:
+        """Start over from the next step's joints (also happens when time goes backwards, e.g. a sim reset)."""
+        self._initialised = False
+
+    def step(
+        self,
+        time_s: float,
+        velocity_command: VelocityCommand | None,
+        com_offset_xy: np.ndarray | None,
+        joint_positions: np.ndarray | None,
+    ) -> PlannerReference:
+        """Advance to `time_s` (sim time) with the latest inputs (None = no new value) and return the reference."""
+        if not math.isfinite(time_s):
+            raise InputError(f"time_s must be finite, got {time_s}")
+        restart = not self._initialised or time_s < self._time_s - 1e-9
+        if restart:
+            self._command = None  # a command from before a restart (e.g. a simulator reset) is not for this run
+        self._take_inputs(velocity_command, com_offset_xy, joint_positions)
+        if restart:
+            self._initialise(time_s)
+        self._advance(time_s)
+        if time_s >= self._next_solve_s - 1e-9:
+            self._replan(time_s)
+            periods = math.floor((time_s - self._first_solve_s) / REPLAN_PERIOD_S + 1e-6) + 1
+            self._next_solve_s = self._first_solve_s + periods * REPLAN_PERIOD_S
+        return self._reference(time_s)
+
+    # -- inputs and state -------------------------------------------------------------------------------------------
+
+    def _take_inputs(
+        self, command: VelocityCommand | None, com_offset_xy: np.ndarray | None, joints: np.ndarray | None
+    ) -> None:
+        if command is not None:
+            self._command = command
+        if com_offset_xy is not None:
+            offset = np.asarray(com_offset_xy, dtype=float)
+            if offset.shape != (2,):
+                raise InputError(f"com_offset_xy must have shape (2,), got {offset.shape}")
+            self._accept("com_offset_xy", offset, "_com_offset_xy_m")
+        if joints is not None:
+            positions = np.asarray(joints, dtype=float)
+            if positions.shape != (self._robot.n_joints,):
+                raise InputError(f"joint_positions must have shape ({self._robot.n_joints},), got {positions.shape}")
+            self._accept("joint_positions", positions, "_joint_positions")
+
+    def _accept(self, name: str, value: np.ndarray, attribute: str) -> None:
+        """A NaN input is not used and blocks solving until a finite value of it arrives."""
+        if np.all(np.isfinite(value)):
+            setattr(self, attribute, value.copy())
+            self._input_faults.discard(name)
+        else:
+            self._input_faults.add(name)
+
+    def _initialise(self, time_s: float) -> None:
+        feet, com = self._kinematics.initial_stance(self._joint_positions)
+        self._footholds: dict[str, np.ndarray] = feet
+        self._swings: dict[str, SwingTrajectory | None] = dict.fromkeys(LEG_KEYS)
+        self._gait = GaitState(contact_start_s=time_s)
+        base = self._robot.q_standing
+        qx, qy, qz, qw = (float(v) for v in base[3:7])
+        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        self._frame = GaitFrame(float(base[0]), float(base[1]), yaw)
+        self._trajectory = ComTrajectory.at_rest(time_s, com[:2])
+        ground = float(np.mean([feet[leg][2] for leg in LEG_KEYS]))
+        self._height = ScalarTransition(float(com[2]) - ground, self._config.com_height_m, time_s, HEIGHT_TRANSITION_S)
+        self._pelvis_from_com_body_m = self._kinematics.pelvis_from_com_in_pelvis_frame(self._joint_positions)
+        self._preview: PlanPreview | None = None
+        self._last_good: tuple[float, QpResult, PlannerConfig] | None = None
+        self._time_s = time_s
+        self._first_solve_s = time_s
+        self._next_solve_s = time_s
+        self._initialised = True
+
+    def _walk_velocity(self, time_s: float) -> tuple[float, float, float] | None:
+        """(vx, vy, yaw rate) if the command says walk at `time_s`, else None; scaled down (all three alike) so
+        that a foot moves at most MAX_STEP_LENGTH_M per swing, i.e. per crawl cycle of 4 strides."""
+        command = self._command
+        if command is None or not command.is_active(time_s):
+            return None
+        cycle_s = 4.0 * self._config.stride_s
+        step_m = (math.hypot(command.vx_mps, command.vy_mps) + abs(command.yaw_rate_radps) * FOOT_RADIUS_M) * cycle_s
+        scale = min(1.0, MAX_STEP_LENGTH_M / step_m)
+        return command.vx_mps * scale, command.vy_mps * scale, command.yaw_rate_radps * scale
+
+    def _advance(self, time_s: float) -> None:
+        """Move the gait frame with the command, then apply touchdowns and lift-offs due by `time_s`."""
+        velocity = self._walk_velocity(time_s)
+        if self._gait.walking and velocity is not None and time_s > self._time_s:
+            self._frame = self._frame.advanced(*velocity, time_s - self._time_s)
+        self._time_s = time_s
+        cfg = self._config
+        while True:
+            swing = self._gait.swing
+            if swing is not None and swing.touchdown_s <= time_s + 1e-9:
+                trajectory = self._swings[swing.leg]
+                assert trajectory is not None
+                self._footholds[swing.leg] = trajectory.end_m
+                self._swings[swing.leg] = None
+                self._gait = self._gait.touched_down()
+                continue
+            liftoff = self._gait.next_liftoff_s(cfg.t_swing_s, cfg.t_contact_s)
+            if swing is None and liftoff is not None and liftoff <= time_s + 1e-9:
+                if velocity is None or (self._stats is not None and not self._stats.solved):
+                    # command zero or stale, or no fresh plan: stay on four feet (walking restarts at a solve)
+                    self._gait = self._gait.stopped()
+                    continue
+                leg = self._gait.next_leg
+                self._gait = self._gait.lifted(liftoff, cfg.t_swing_s)
+                touchdown_s = liftoff + cfg.t_swing_s
+                target = self._touchdown_target(leg, touchdown_s, velocity, time_s)
+                self._swings[leg] = plan_swing(
+                    leg, liftoff, touchdown_s, self._footholds[leg], target, cfg.step_height_m, self._terrain,
+                    WHEEL_RADIUS_M,
+                )
+                continue
+            break
+
+    def _touchdown_target(
+        self, leg: str, touchdown_s: float, velocity: tuple[float, float, float], now_s: float
+    ) -> np.ndarray:
+        mid_stance_s = touchdown_s + 0.5 * self._config.stance_duration_s
+        frame = self._frame.advanced(*velocity, mid_stance_s - now_s)
+        return touchdown_point(frame, leg, self._config, self._terrain, WHEEL_RADIUS_M)
+
+    # -- MPC --------------------------------------------------------------------------------------------------------
+
+    @staticmethod
+    def _make_qp(cfg: PlannerConfig) -> MpcQp:
+        prediction = jerk_prediction(cfg.horizon_steps, cfg.sample_time_s, cfg.omega_radps)
+        return MpcQp(prediction, cfg.alpha, cfg.beta, cfg.gamma, cfg.w_min, cfg.w_max)
+
+    def _apply_pending_config(self, time_s: float) -> None:
+        new, old = self._pending_config, self._config
+        self._pending_config = None
+        if new is None or new == old:
+            return
+        self._config = new
+        if new.com_height_m != old.com_height_m:
+            current = self._height.state(time_s)[0]
+            self._height = ScalarTransition(current, new.com_height_m, time_s, HEIGHT_TRANSITION_S)
+        self._qp = self._make_qp(new)
+
+    def _replan(self, time_s: float) -> None:
+        self._apply_pending_config(time_s)
+        velocity = self._walk_velocity(time_s)
+        if not self._gait.walking and velocity is not None:
+            self._gait = self._gait.started(time_s)
+        if self._input_faults:
+            self._record_failure(time_s, "nan_input", 0.0)
+            return
+        started = time.perf_counter()
+        cfg = self._config
+        n, sample_time = cfg.horizon_steps, cfg.sample_time_s
+        times = time_s + sample_time * np.arange(1, n + 1)  # (N,)
+        swings, footholds = self._horizon_swings(time_s, float(times[-1]), velocity)
+        stance = np.ones((n, 4), dtype=bool)
+        feet_xy = np.empty((n, 4, 2))
+        for i, leg in enumerate(LEG_KEYS):
+            before = time_s
+            for k, t_k in enumerate(times):
+                feet_xy[k, i] = _foot_xy(swings[leg], self._footholds[leg], float(t_k))
+                stance[k, i] = not any(_airborne(s, before, float(t_k)) for s in swings[leg])
+                before = float(t_k)
+        self._pelvis_from_com_body_m = self._kinematics.pelvis_from_com_in_pelvis_frame(self._joint_positions)
+        com_offset = self._com_offset_xy_m if cfg.use_estimated_offset else np.zeros(2)
+        initial_state = self._trajectory.state(time_s)
+        try:
+            problem = MpcProblem(
+                initial_state=initial_state,
+                com_offset_xy_m=com_offset,
+                com_to_pelvis_xy_m=self._frame_rotation() @ self._pelvis_from_com_body_m[:2],
+                stance=stance,
+                footholds_xy_m=feet_xy,
+                all_feet_centre_xy_m=feet_xy.mean(axis=1),
+            )
+        except InputError:
+            self._record_failure(time_s, "invalid_problem", time.perf_counter() - started)
+            return
+        data = self._qp.build(problem)
+        guess = self._warm_start_guess(time_s, data)
+        self._last_problem = (problem, data, guess)
+        result = self._solver.solve(data, guess)
+        elapsed = time.perf_counter() - started
+        if not result.solved:
+            self._record_failure(time_s, result.status, elapsed, result)
+            return
+        solution = self._qp.solution(problem, result.x)
+        checked = max(1, round(DIVERGENCE_CHECK_S / sample_time))
+        distance = np.linalg.norm(solution.com_xy_m[:checked] - problem.stance_centre_xy_m[:checked], axis=1)
+        if distance.max() > MAX_COM_TO_STANCE_CENTRE_M:
+            self._record_failure(time_s, "diverging", elapsed, result)  # feasible, but the CoM runs away
+            return
+        self._last_solution = solution
+        self._trajectory = ComTrajectory(time_s, sample_time, initial_state, solution.jerk_mps3)
+        self._last_good = (time_s, result, cfg)
+        self._preview = PlanPreview(
+            solve_stamp_s=time_s,
+            times_s=times,
+            com_xy_m=solution.com_xy_m,
+            zmp_xy_m=solution.zmp_xy_m,
+            com_height_m=self._com_height_state(time_s)[0],
+            footholds=tuple(footholds),
+        )
+        self._stats = SolveStats(
+            stamp_s=time_s,
+            solved=True,
+            status=result.status,
+            iterations=result.iterations,
+            solve_time_s=result.solve_time_s,
+            total_time_s=elapsed,
+            warm_start_used=result.warm_start_used,
+            failures_total=self._failures,
+        )
+
+    def _record_failure(self, time_s: float, status: str, elapsed_s: float, result: QpResult | None = None) -> None:
+        self._failures += 1
+        self._stats = SolveStats(
+            stamp_s=time_s,
+            solved=False,
+            status=status,
+            iterations=result.iterations if result is not None else 0,
+            solve_time_s=result.solve_time_s if result is not None else 0.0,
+            total_time_s=elapsed_s,
+            warm_start_used=result.warm_start_used if result is not None else False,
+            failures_total=self._failures,
+        )
+
+    def _horizon_swings(
+        self, time_s: float, until_s: float, velocity: tuple[float, float, float] | None
+    ) -> tuple[dict[str, list[SwingTrajectory]], list[Foothold]]:
+        """Per leg the swings within the horizon (the one in progress, then predicted ones), and all footholds."""
+        cfg = self._config
+        keep_walking = self._gait.walking and velocity is not None
+        phases = self._gait.upcoming_swings(cfg.t_swing_s, cfg.t_contact_s, until_s, keep_walking)
+        swings: dict[str, list[SwingTrajectory]] = {leg: [] for leg in LEG_KEYS}
+        latest = dict(self._footholds)
+        footholds = [Foothold(leg, self._gait.contact_start_s, latest[leg]) for leg in LEG_KEYS
+                     if self._swings[leg] is None]
+        for phase in phases:
+            current = self._swings[phase.leg]
+            if current is not None and current.liftoff_s == phase.liftoff_s:
+                trajectory = current
+            else:
+                assert velocity is not None
+                target = self._touchdown_target(phase.leg, phase.touchdown_s, velocity, time_s)
+                start = latest[phase.leg]
+                # only x, y of predicted swings enter the MPC; the terrain-aware apex is sized at lift-off
+                trajectory = SwingTrajectory(
+                    phase.leg, phase.liftoff_s, phase.touchdown_s, start, target,
+                    max(start[2], target[2]) + cfg.step_height_m,
+                )
+            swings[phase.leg].append(trajectory)
+            latest[phase.leg] = trajectory.end_m
+            footholds.append(Foothold(phase.leg, trajectory.touchdown_s, trajectory.end_m))
+        return swings, footholds
+
+    def _warm_start_guess(self, time_s: float, data: QpData) -> QpGuess | None:
+        """The last good solution shifted by the steps elapsed since, the tail repeating its last step."""
+        if self._last_good is None:
+            return None
+        solved_s, result, cfg = self._last_good
+        now = self._config
+        if (cfg.horizon_steps, cfg.sample_time_s) != (now.horizon_steps, now.sample_time_s):
+            return None
+        n = now.horizon_steps
+        shift = int(round((time_s - solved_s) / now.sample_time_s))
+        if not 0 < shift < n or result.x.shape[0] != data.size[0]:
+            return None
+
+        def shifted(values: np.ndarray, per_step: int) -> np.ndarray:
+            blocks = values.reshape(n, per_step)
+            return np.concatenate([blocks[shift:], np.repeat(blocks[-1:], shift, axis=0)]).ravel()
+
+        x = np.concatenate([shifted(result.x[:n], 1), shifted(result.x[n : 2 * n], 1), shifted(result.x[2 * n :], 4)])
+        return QpGuess(x=x, y=shifted(result.y, 3), z=shifted(result.z, 4))
+
+    # -- reference --------------------------------------------------------------------------------------------------
+
+    def _frame_rotation(self) -> np.ndarray:  # (2, 2) world_R_frame
+        c, s = math.cos(self._frame.yaw_rad), math.sin(self._frame.yaw_rad)
+        return np.array([[c, -s], [s, c]])
+
+    def _com_height_state(self, time_s: float) -> tuple[float, float, float]:
+        """CoM z = com height (transitioning) + mean support height of the four legs (blended during swings)."""
+        height, rate, accel = self._height.state(time_s)
+        for leg in LEG_KEYS:
+            swing = self._swings[leg]
+            ground = (float(self._footholds[leg][2]), 0.0, 0.0) if swing is None else swing.ground_height(time_s)
+            height += ground[0] / 4.0
+            rate += ground[1] / 4.0
+            accel += ground[2] / 4.0
+        return height, rate, accel
+
+    def _reference(self, time_s: float) -> PlannerReference:
+        state = self._trajectory.state(time_s)  # (3, 2)
+        z = self._com_height_state(time_s)
+        com = np.array([state[0, 0], state[0, 1], z[0]])
+        rotation = self._frame_rotation()
+        pelvis = com.copy()
+        pelvis[:2] += rotation @ self._pelvis_from_com_body_m[:2]
+        pelvis[2] += self._pelvis_from_com_body_m[2]
+        velocity = self._walk_velocity(time_s)
+        yaw_rate = velocity[2] if self._gait.walking and velocity is not None else 0.0
+        half_yaw = 0.5 * self._frame.yaw_rad
+        positions, velocities, accelerations, contact = {}, {}, {}, {}
+        for leg in LEG_KEYS:
+            swing = self._swings[leg]
+            contact[leg] = swing is None
+            if swing is None:
+                positions[leg], velocities[leg], accelerations[leg] = self._footholds[leg], np.zeros(3), np.zeros(3)
+            else:
+                positions[leg], velocities[leg], accelerations[leg] = swing.state(time_s)
+        stance_points = np.array([positions[leg] for leg in LEG_KEYS if contact[leg]])
+        return PlannerReference(
+            stamp_s=time_s,
+            com_position_m=com,
+            com_velocity_mps=np.array([state[1, 0], state[1, 1], z[1]]),
+            com_acceleration_mps2=np.array([state[2, 0], state[2, 1], z[2]]),
+            pelvis_position_m=pelvis,
+            pelvis_orientation_xyzw=np.array([0.0, 0.0, math.sin(half_yaw), math.cos(half_yaw)]),
+            pelvis_angular_velocity_radps=np.array([0.0, 0.0, yaw_rate]),
+            foot_position_m=positions,
+            foot_velocity_mps=velocities,
+            foot_acceleration_mps2=accelerations,
+            in_contact=contact,
+            support_polygon_m=convex_hull(stance_points),
+            plan=self._preview,
+        )
+
+
+def _airborne(swing: SwingTrajectory, after_s: float, until_s: float) -> bool:
+    """Is the foot in the air at some time in (after_s, until_s]? Lift-off and touchdown instants count as air,
+    so the ZMP is already inside the smaller polygon at lift-off and still inside it at touchdown."""
+    return swing.liftoff_s <= until_s + 1e-9 and swing.touchdown_s > after_s + 1e-9
+
+
+def _foot_xy(swings: list[SwingTrajectory], foothold_m: np.ndarray, time_s: float) -> np.ndarray:
+    """Planned x, y of a foot at `time_s` given its swings in time order and its current foothold."""
+    position = foothold_m
+    for swing in swings:
+        if time_s < swing.liftoff_s:
+            break
+        position = swing.position(time_s) if time_s < swing.touchdown_s else swing.end_m
+    return np.asarray(position[:2])

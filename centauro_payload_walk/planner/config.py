@@ -1,0 +1,152 @@
+"""The CoM planner's configuration (paper Sec. III-A, Table III) and its parameter ranges (ROS-free).
+
+Default values live only in config/com_planner.yaml; `default_config()` reads them from there, so the node and
+the headless runner start from the same numbers. `PARAMETER_RANGES` is the one table of ranges: the node turns it
+into parameter descriptors and `PlannerConfig` enforces it, so a value the node would reject never reaches the core.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import yaml
+
+from centauro_payload_walk.errors import ConfigError
+from centauro_payload_walk.resources import config_file
+from centauro_payload_walk.robot_model import GRAVITY_MPS2
+
+NODE_NAME = "com_planner"
+REPLAN_PERIOD_S = 0.1  # MPC at 10 Hz of sim time (paper Fig. 2)
+REFERENCE_PERIOD_S = 0.01  # references at 100 Hz
+# Eqs. (1)-(6) have no terminal constraint: a horizon that does not reach well into the four-feet phase after the
+# swing it sees lets the unstable LIPM mode grow unnoticed and the plan diverges (found by simulation: one stride
+# + 0.25 s holds for the gaits in range; one stride alone, or T = 0.2 s, diverges at 0.08 m/s).
+HORIZON_MARGIN_S = 0.25  # N T >= t_s + t_c + this
+MAX_HORIZON_S = 10.0
+MAX_STEP_LENGTH_M = 0.5  # commands are scaled so that no foot moves farther than this per swing
+
+# parameter name -> (field, min, max, description). Booleans have no range (None).
+PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
+    "alpha": ("alpha", 0.0, 1.0e3, "jerk weight alpha of eq. (4) [s^6/m^2 per step]"),
+    "beta": ("beta", 0.0, 1.0e3, "ZMP-to-stance-centre weight beta of eq. (4) [1/m^2]"),
+    "gamma": ("gamma", 0.0, 1.0e3, "pelvis-to-all-feet-centre weight gamma of eq. (4) [1/m^2]"),
+    "w_min": ("w_min", 0.0, 1.0, "lower bound of the vertex weights, eq. (5); need 4 w_min <= 1"),
+    "w_max": ("w_max", 0.0, 1.0, "upper bound of the vertex weights, eq. (5); need 3 w_max >= 1"),
+    "use_estimated_offset": ("use_estimated_offset", None, None, "true = reactive mode (c_e from the estimator), "
+                             "false = nominal mode (c_e = 0)"),
+    "horizon_steps": ("horizon_steps", 5, 200, "MPC horizon N [steps]; t_s + t_c + 0.25 s <= N T <= 10 s"),
+    "sample_time_s": ("sample_time_s", 0.02, 0.15, "MPC step T [s]"),
+    "t_swing_s": ("t_swing_s", 0.5, 3.0, "swing phase t_s of one stride [s]"),
+    "t_contact_s": ("t_contact_s", 0.3, 3.0, "four-feet contact phase t_c of one stride [s] (the ZMP crosses a "
+                    "diagonal in it)"),
+    "step_height_m": ("step_height_m", 0.02, 0.3, "swing apex above the higher of lift-off and touchdown [m]"),
+    "com_height_m": ("com_height_m", 0.4, 1.0, "CoM height h above the stance feet, omega = sqrt(g / h) [m]"),
+    "nominal_foot_front_x_m": ("foot_front_x_m", 0.2, 0.8, "front feet x in the pelvis frame at mid-stance [m]"),
+    "nominal_foot_hind_x_m": ("foot_hind_x_m", -0.6, 0.1, "hind feet x in the pelvis frame at mid-stance [m]"),
+    "nominal_foot_half_width_m": ("foot_half_width_m", 0.15, 0.6, "feet |y| in the pelvis frame at mid-stance [m]"),
+}
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Validated planner settings; every field is a node parameter (see PARAMETER_RANGES for names)."""
+
+    alpha: float
+    beta: float
+    gamma: float
+    w_min: float
+    w_max: float
+    use_estimated_offset: bool
+    horizon_steps: int
+    sample_time_s: float
+    t_swing_s: float
+    t_contact_s: float
+    step_height_m: float
+    com_height_m: float
+    foot_front_x_m: float
+    foot_hind_x_m: float
+    foot_half_width_m: float
+
+    def __post_init__(self) -> None:
+        for name, (field_name, low, high, _) in PARAMETER_RANGES.items():
+            if low is None or high is None:
+                continue
+            value = getattr(self, field_name)
+            if not (math.isfinite(value) and low <= value <= high):
+                raise ConfigError(name, f"must be in [{low}, {high}], got {value}")
+        if self.alpha + self.beta + self.gamma <= 0.0:
+            raise ConfigError("alpha", "alpha, beta and gamma are all zero: the QP has no cost")
+        if self.w_min >= self.w_max:
+            raise ConfigError("w_min", f"must be below w_max ({self.w_max}), got {self.w_min}")
+        # A convex combination of k stance feet with weights in [w_min, w_max] exists iff k w_min <= 1 <= k w_max;
+        # the crawl has 3 or 4 stance feet.
+        if 4.0 * self.w_min > 1.0:
+            raise ConfigError("w_min", f"4 w_min must be <= 1 (four stance feet), got w_min = {self.w_min}")
+        if 3.0 * self.w_max < 1.0:
+            raise ConfigError("w_max", f"3 w_max must be >= 1 (three stance feet), got w_max = {self.w_max}")
+        horizon_s = self.horizon_steps * self.sample_time_s
+        shortest = self.stride_s + HORIZON_MARGIN_S
+        if not shortest - 1e-9 <= horizon_s <= MAX_HORIZON_S + 1e-9:
+            raise ConfigError(
+                "horizon_steps",
+                f"horizon N * T = {self.horizon_steps} * {self.sample_time_s} = {horizon_s:.3f} s must be in "
+                f"[t_s + t_c + {HORIZON_MARGIN_S} = {shortest:.3f}, {MAX_HORIZON_S}] s",
+            )
+        if self.foot_front_x_m - self.foot_hind_x_m < 0.3:
+            raise ConfigError("nominal_foot_front_x_m", "front and hind feet must be at least 0.3 m apart")
+
+    @property
+    def omega_radps(self) -> float:
+        """LIPM natural frequency w = sqrt(g / h)."""
+        return math.sqrt(GRAVITY_MPS2 / self.com_height_m)
+
+    @property
+    def stride_s(self) -> float:
+        return self.t_swing_s + self.t_contact_s
+
+    @property
+    def stance_duration_s(self) -> float:
+        """How long a foot stays down between two of its swings: the other three swings and four contact phases."""
+        return 4.0 * self.stride_s - self.t_swing_s
+
+    def nominal_foot_xy_m(self, leg: str) -> tuple[float, float]:
+        """The leg's mid-stance contact point in the pelvis frame."""
+        x = self.foot_front_x_m if leg[1] == "f" else self.foot_hind_x_m
+        y = self.foot_half_width_m if leg[0] == "l" else -self.foot_half_width_m
+        return x, y
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, Any]) -> PlannerConfig:
+        """From the node's parameter values (names as in PARAMETER_RANGES / config/com_planner.yaml)."""
+        fields: dict[str, Any] = {}
+        for name, (field_name, low, _, _) in PARAMETER_RANGES.items():
+            if name not in values:
+                raise ConfigError(name, "missing")
+            value = values[name]
+            if low is None:
+                if not isinstance(value, bool):
+                    raise ConfigError(name, f"must be a bool, got {value!r}")
+                fields[field_name] = value
+            elif field_name == "horizon_steps":
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise ConfigError(name, f"must be an integer, got {value!r}")
+                fields[field_name] = value
+            else:
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise ConfigError(name, f"must be a number, got {value!r}")
+                fields[field_name] = float(value)
+        return cls(**fields)
+
+
+def default_parameters() -> dict[str, Any]:
+    """The `ros__parameters` of config/com_planner.yaml."""
+    with open(config_file(NODE_NAME), encoding="utf-8") as stream:
+        document = yaml.safe_load(stream) or {}
+    return dict(document[NODE_NAME]["ros__parameters"])
+
+
+def default_config() -> PlannerConfig:
+    return PlannerConfig.from_parameters(default_parameters())

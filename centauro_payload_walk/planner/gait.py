@@ -1,0 +1,74 @@
+"""The crawl gait schedule LF -> RH -> RF -> LH (paper Sec. II), as immutable states and transitions (ROS-free).
+
+Each stride is one leg's swing phase (t_s) followed by a four-feet contact phase (t_c). Walking starts from standing
+with a contact phase (the MPC shifts the CoM over the first support triangle before the first lift-off) and stops
+at the next planned lift-off once the command is zero or stale, so the robot always comes to rest on four feet.
+Times derive from the configuration in use, so a new t_s / t_c applies from the next phase boundary on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+CRAWL_ORDER = ("lf", "rh", "rf", "lh")
+
+
+@dataclass(frozen=True)
+class SwingPhase:
+    leg: str
+    liftoff_s: float
+    touchdown_s: float
+
+
+@dataclass(frozen=True)
+class GaitState:
+    """Standing or walking; the swing in progress; when the current (or last) four-feet phase began."""
+
+    walking: bool = False
+    next_leg_index: int = 0  # into CRAWL_ORDER
+    contact_start_s: float = 0.0
+    swing: SwingPhase | None = None
+
+    @property
+    def next_leg(self) -> str:
+        return CRAWL_ORDER[self.next_leg_index]
+
+    def next_liftoff_s(self, t_swing_s: float, t_contact_s: float) -> float | None:
+        """When the next leg lifts if walking continues (None when standing)."""
+        if not self.walking:
+            return None
+        if self.swing is not None:
+            return self.swing.touchdown_s + t_contact_s
+        return self.contact_start_s + t_contact_s
+
+    def started(self, time_s: float) -> GaitState:
+        """Begin walking from standing with a four-feet contact phase at `time_s`."""
+        return replace(self, walking=True, contact_start_s=time_s)
+
+    def stopped(self) -> GaitState:
+        return replace(self, walking=False)
+
+    def lifted(self, liftoff_s: float, t_swing_s: float) -> GaitState:
+        """The next leg lifts off at `liftoff_s`."""
+        swing = SwingPhase(self.next_leg, liftoff_s, liftoff_s + t_swing_s)
+        return replace(self, swing=swing, next_leg_index=(self.next_leg_index + 1) % len(CRAWL_ORDER))
+
+    def touched_down(self) -> GaitState:
+        """The swinging leg lands; a four-feet contact phase begins."""
+        assert self.swing is not None
+        return replace(self, swing=None, contact_start_s=self.swing.touchdown_s)
+
+    def upcoming_swings(
+        self, t_swing_s: float, t_contact_s: float, until_s: float, keep_walking: bool
+    ) -> list[SwingPhase]:
+        """The swing in progress, then (if `keep_walking`) every planned swing lifting off before `until_s`."""
+        swings = [self.swing] if self.swing is not None else []
+        liftoff = self.next_liftoff_s(t_swing_s, t_contact_s)
+        if not keep_walking or liftoff is None:
+            return swings
+        index = self.next_leg_index
+        while liftoff <= until_s + 1e-9:
+            swings.append(SwingPhase(CRAWL_ORDER[index], liftoff, liftoff + t_swing_s))
+            index = (index + 1) % len(CRAWL_ORDER)
+            liftoff += t_swing_s + t_contact_s
+        return swings

@@ -1,0 +1,199 @@
+"""`com_estimator` node: the CoM estimator of paper Sec. III-B behind its topics (see msg_defs/topics.yaml).
+
+Driven by /joint_states stamps (sim time): the first joint state of each estimator period (10 ms) is stepped with
+the IMU sample closest to its stamp, normally the one of the same tick. Recent IMU samples are kept, so the pairing
+holds when one topic's queue runs ahead of the other; a joint state whose IMU sample has not arrived yet waits for
+it until the next period starts. Malformed, stale (IMU more than max_imu_age_s off) or out-of-order input is counted
+and dropped. A stamp earlier than the last one (simulator reset) resets the estimator.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter, deque
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import Trigger
+
+from centauro_payload_walk.contract import FOOT_KEYS, service_name, topic, topic_name
+from centauro_payload_walk.errors import InputError
+from centauro_payload_walk.estimator import ComEstimate, ComEstimator, EstimatorConfig
+from centauro_payload_walk.estimator.config import CUSTOM_PRESET, PRESETS, RANGES
+from centauro_payload_walk.loop_stats import LoopStats
+from centauro_payload_walk.robot_model import BASE_FRAME, load_robot_model
+from centauro_payload_walk.ros import from_msg, to_msg
+from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
+from centauro_payload_walk.ros.node_main import run_node
+from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
+from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
+
+PARAMS = [
+    ParamSpec("preset", f"noise preset: {', '.join(PRESETS)} (paper Table I / Fig. 3) or {CUSTOM_PRESET}"),
+    ParamSpec("q_diag", "process noise diagonal (6) for [c_x, c_y, c'_x, c'_y, c_e_x, c_e_y]; preset custom only"),
+    ParamSpec("r_diag", "measurement noise diagonal (4) for [c_x, c_y, c''_x, c''_y]; preset custom only"),
+    ParamSpec("com_height_m", "LIPM CoM height h, omega = sqrt(g / h) [m]", *RANGES["com_height_m"]),
+    ParamSpec("contact_force_on_n", "normal force above which a foot enters stance [N]",
+              *RANGES["contact_force_on_n"]),
+    ParamSpec("contact_force_off_n", "normal force below which a foot leaves stance [N]",
+              *RANGES["contact_force_off_n"]),
+    ParamSpec("contact_base_row_weight", "weight of eq. (9)'s unactuated rows (0: leg torques only, 1: as printed)",
+              *RANGES["contact_base_row_weight"]),
+    ParamSpec("max_imu_age_s", "largest IMU-to-joint-state stamp difference accepted [s]", *RANGES["max_imu_age_s"]),
+    ParamSpec("initial_offset_std_m", "prior standard deviation of c_e after start / ~/reset [m]",
+              *RANGES["initial_offset_std_m"]),
+]
+_EXPLICIT_NOISE = ("q_diag", "r_diag")
+_STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary belongs to the new period
+_SAME_STAMP_S = 1e-6
+_IMU_BUFFER = 32  # recent IMU samples kept for pairing (160 ms at 200 Hz)
+
+
+class ComEstimatorNode(Node):
+    def __init__(self, node_name: str = "com_estimator", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        robot = load_robot_model()
+        self._known_joints = frozenset(robot.joint_names)
+        self._params = ConfigParameters(self, PARAMS, EstimatorConfig.from_parameters, self._on_config)
+        self.add_on_set_parameters_callback(self._check_explicit_noise)
+        self.core = ComEstimator(self._params.config, robot)
+        self._stats = LoopStats(self.core.config.period_s)
+        self._rejected: Counter[str] = Counter()
+        self._last_reason = ""
+        self._imu: deque[ImuSample] = deque(maxlen=_IMU_BUFFER)
+        self._pending: JointStateSample | None = None  # first joint state of the period, waiting for its IMU
+        self._last_period: int | None = None
+        self._last_stamp_s = -math.inf
+        self.last_estimate: ComEstimate | None = None
+        self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values)
+        self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states and /imu/data")
+
+        self._frame = topic("est_com").frame
+        keys = ["est_com", "est_com_offset", "est_com_velocity", "est_cop", "est_base_odom"]
+        types = [PointStamped, Vector3Stamped, Vector3Stamped, PointStamped, Odometry]
+        keys += [f"est_contact_force_{leg}" for leg in FOOT_KEYS]
+        types += [WrenchStamped] * len(FOOT_KEYS)
+        self._outputs = {key: self.create_publisher(t, topic_name(key), 10) for key, t in zip(keys, types)}
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
+        self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
+        self.create_service(Trigger, service_name("estimator_reset"), self._on_reset)
+
+    # --- parameters --------------------------------------------------------------------------------------------
+    def _on_config(self, config: EstimatorConfig) -> None:
+        self.core.set_config(config)
+
+    def _check_explicit_noise(self, parameters: list[Parameter]) -> SetParametersResult:
+        """q_diag / r_diag take effect only with preset custom: setting them under a named preset is refused."""
+        names = {p.name for p in parameters}
+        preset = next((p.value for p in parameters if p.name == "preset"), self._params.config.preset)
+        if names & set(_EXPLICIT_NOISE) and preset != CUSTOM_PRESET:
+            return SetParametersResult(
+                successful=False,
+                reason=f"q_diag / r_diag are used only with preset '{CUSTOM_PRESET}' (preset is '{preset}'); "
+                f"set preset:={CUSTOM_PRESET} in the same request or before",
+            )
+        return SetParametersResult(successful=True)
+
+    # --- input -------------------------------------------------------------------------------------------------
+    def _on_imu(self, msg: Imu) -> None:
+        try:
+            imu = from_msg.imu(msg)
+        except InputError as err:
+            self._reject("imu", str(err))
+            return
+        self._imu.append(imu)
+        if self._pending is not None and imu.stamp_s >= self._pending.stamp_s - _SAME_STAMP_S:
+            self._step_pending()
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        try:
+            joints = from_msg.joint_state(msg, self._known_joints)
+        except InputError as err:
+            self._reject("joint_states", str(err))
+            return
+        if joints.stamp_s < self._last_stamp_s:
+            self.get_logger().info(f"time went back to {joints.stamp_s:.3f} s: estimator reset")
+            self._reset()
+            horizon_s = joints.stamp_s + self.core.config.max_imu_age_s  # later samples are from before the reset
+            self._imu = deque((s for s in self._imu if s.stamp_s <= horizon_s), maxlen=_IMU_BUFFER)
+        self._last_stamp_s = joints.stamp_s
+        period = math.floor(joints.stamp_s / self.core.config.period_s + _STAMP_EPS)
+        if self._last_period is not None and period <= self._last_period:
+            return
+        self._last_period = period
+        if self._pending is not None:  # its IMU sample never came
+            self._step_pending()
+        self._pending = joints
+        if self._imu and self._imu[-1].stamp_s >= joints.stamp_s - _SAME_STAMP_S:
+            self._step_pending()
+
+    def _step_pending(self) -> None:
+        joints, self._pending = self._pending, None
+        if joints is None:
+            return
+        if not self._imu:
+            self._reject("estimator_step", "no IMU sample yet")
+            return
+        imu = min(self._imu, key=lambda sample: abs(sample.stamp_s - joints.stamp_s))
+        started = time.perf_counter()
+        try:
+            estimate = self.core.step(joints, imu)
+        except InputError as err:
+            self._reject("estimator_step", str(err))
+            return
+        self._stats.record(time.perf_counter() - started)
+        for key, message in to_msg.com_estimate(estimate, self._frame, BASE_FRAME).items():
+            self._outputs[key].publish(message)
+        if self.last_estimate is None:
+            self.diagnostics.set_status(DiagnosticStatus.OK, "estimating")
+        self.last_estimate = estimate
+
+    def _reject(self, what: str, reason: str) -> None:
+        self._rejected[what] += 1
+        self._last_reason = f"{what}: {reason}"
+        self.diagnostics.reject(what, reason)
+
+    # --- reset / diagnostics -----------------------------------------------------------------------------------
+    def _reset(self) -> None:
+        self.core.reset()
+        self._last_period = None
+        self._last_stamp_s = -math.inf
+        self._pending = None
+        self.last_estimate = None
+        self.diagnostics.set_status(DiagnosticStatus.WARN, "reset: waiting for input")
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._reset()
+        response.success = True
+        response.message = "estimator reset: c_e prior re-initialised, feet back at their standing positions"
+        return response
+
+    def _diagnostic_values(self) -> dict[str, object]:
+        config = self.core.config
+        values: dict[str, object] = {
+            "preset": config.preset,
+            "q_diag": list(config.process_noise_diag),
+            "r_diag": list(config.measurement_noise_diag),
+            "last_rejection": self._last_reason,
+        }
+        values.update({f"rejected_{what}": count for what, count in self._rejected.items()})
+        estimate = self.last_estimate
+        if estimate is not None:
+            values.update({
+                "covariance_trace": estimate.covariance_trace,
+                "com_offset_x_m": float(estimate.com_offset_m[0]),
+                "com_offset_y_m": float(estimate.com_offset_m[1]),
+                "stance": ",".join(leg for leg, on in estimate.in_stance.items() if on),
+            })
+        return values
+
+
+def main() -> int:
+    return run_node(ComEstimatorNode)

@@ -1,0 +1,190 @@
+"""`com_planner` node: the CoM MPC planner of paper Sec. III-A behind its topics (see msg_defs/topics.yaml).
+
+Driven by /joint_states stamps (sim time, so lockstep runs are deterministic): the first joint state at or after
+each 10 ms boundary steps the core, and the reference is published stamped with that joint state's time. The core
+replans every 0.1 s of those stamps; each new plan is published on ~/plan, zmp_plan and ~/markers. /cmd_vel carries
+no stamp: it is stamped with the latest joint-state time, so "stale after 0.5 s" is sim time, like everything else.
+/com_estimator/com is used only for the tracking-error diagnostic. Malformed input is counted and dropped; a stamp
+earlier than the last one (simulator reset) restarts the planner from the measured joints.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PointStamped, PolygonStamped, Twist, Vector3Stamped
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt8MultiArray
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from centauro_payload_walk.contract import topic, topic_name
+from centauro_payload_walk.errors import InputError
+from centauro_payload_walk.loop_stats import LoopStats
+from centauro_payload_walk.planner.com_planner import ComPlanner
+from centauro_payload_walk.planner.config import NODE_NAME, PARAMETER_RANGES, REFERENCE_PERIOD_S, PlannerConfig
+from centauro_payload_walk.planner.reference import PlannerReference
+from centauro_payload_walk.planner.velocity_command import VelocityCommand
+from centauro_payload_walk.robot_model import load_robot_model
+from centauro_payload_walk.ros import from_msg, to_msg
+from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
+from centauro_payload_walk.ros.node_main import run_node
+from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
+from centauro_payload_walk.terrain import Terrain
+
+PARAMS = [ParamSpec(name, description, low, high) for name, (_, low, high, description) in PARAMETER_RANGES.items()]
+# The terrain is part of the world the simulator built at start-up: read-only here.
+PARAMS += [
+    ParamSpec("terrain_step_enabled", "a step of terrain_step_height_m for x >= terrain_step_x_m", read_only=True),
+    ParamSpec("terrain_step_x_m", "x of the step's front edge in world [m]", -5.0, 20.0, read_only=True),
+    ParamSpec("terrain_step_height_m", "height of the step [m]", 0.0, 0.3, read_only=True),
+]
+_STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary starts the new period
+
+
+class ComPlannerNode(Node):
+    def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        robot = load_robot_model()
+        self._joint_names = robot.joint_names
+        self._params = ConfigParameters(self, PARAMS, PlannerConfig.from_parameters, self._on_config)
+        self.core = ComPlanner(self._params.config, robot, Terrain.from_parameters(self._params.values()))
+        self._stats = LoopStats(REFERENCE_PERIOD_S)
+        self._rejected: Counter[str] = Counter()
+        self._last_reason = ""
+        self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values)
+        self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states")
+
+        self._frame = topic("planner_reference").frame
+        self._reference_pub = self.create_publisher(MultiDOFJointTrajectory, topic_name("planner_reference"), 10)
+        self._contacts_pub = self.create_publisher(UInt8MultiArray, topic_name("planner_contacts"), 10)
+        self._plan_pub = self.create_publisher(Path, topic_name("planner_plan"), 10)
+        self._zmp_pub = self.create_publisher(Path, topic_name("planner_zmp_plan"), 10)
+        self._polygon_pub = self.create_publisher(PolygonStamped, topic_name("planner_support_polygon"), 10)
+        self._markers_pub = self.create_publisher(MarkerArray, topic_name("planner_markers"), 10)
+        self.create_subscription(Twist, topic_name("cmd_vel"), self._on_cmd_vel, 10)
+        self.create_subscription(Vector3Stamped, topic_name("est_com_offset"), self._on_com_offset, 10)
+        self.create_subscription(PointStamped, topic_name("est_com"), self._on_est_com, 10)
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
+
+        self._command: VelocityCommand | None = None
+        self._com_offset_xy: np.ndarray | None = None
+        self._estimated_com_xy: np.ndarray | None = None
+        self._last_stamp_s = -math.inf
+        self._last_period: int | None = None
+        self.last_reference: PlannerReference | None = None
+
+    def _on_config(self, config: PlannerConfig) -> None:
+        self.core.set_config(config)
+
+    # --- input -------------------------------------------------------------------------------------------------
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        try:
+            self._command = from_msg.velocity_command(msg, max(self._last_stamp_s, 0.0))
+        except InputError as err:
+            self._reject("cmd_vel", str(err))
+
+    def _on_com_offset(self, msg: Vector3Stamped) -> None:
+        try:
+            self._com_offset_xy = from_msg.vector3(msg.vector)[:2]
+        except InputError as err:
+            self._reject("com_offset", str(err))
+
+    def _on_est_com(self, msg: PointStamped) -> None:
+        try:
+            self._estimated_com_xy = from_msg.vector3(msg.point)[:2]
+        except InputError as err:
+            self._reject("est_com", str(err))
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        try:
+            positions = from_msg.joint_positions(msg, self._joint_names)
+        except InputError as err:
+            self._reject("joint_states", str(err))
+            return
+        stamp = from_msg.stamp_s(msg.header.stamp)
+        if stamp < self._last_stamp_s:
+            self.get_logger().info(f"time went back to {stamp:.3f} s: planner restarts from the measured joints")
+            self.core.reset()
+            self._last_period = None
+            self._command = None
+        self._last_stamp_s = stamp
+        period = math.floor(stamp / REFERENCE_PERIOD_S + _STAMP_EPS)
+        if self._last_period is not None and period <= self._last_period:
+            return
+        self._last_period = period
+        started = time.perf_counter()
+        try:
+            reference = self.core.step(stamp, self._command, self._com_offset_xy, positions)
+        except InputError as err:
+            self._reject("planner_step", str(err))
+            return
+        self._stats.record(time.perf_counter() - started)
+        self._publish(reference)
+
+    def _reject(self, what: str, reason: str) -> None:
+        self._rejected[what] += 1
+        self._last_reason = f"{what}: {reason}"
+        self.diagnostics.reject(what, reason)
+
+    # --- output ------------------------------------------------------------------------------------------------
+    def _publish(self, reference: PlannerReference) -> None:
+        stamp = reference.stamp_s
+        self._reference_pub.publish(to_msg.planner_reference(reference))
+        self._contacts_pub.publish(to_msg.contact_flags(reference.in_contact))
+        self._polygon_pub.publish(to_msg.polygon_stamped(stamp, self._frame, list(reference.support_polygon_m)))
+        stats = self.core.last_solve_stats
+        plan = reference.plan
+        if stats is not None and stats.stamp_s == stamp:  # a solve (or a skipped one) happened at this step
+            if plan is not None and plan.solve_stamp_s == stamp:
+                com = np.column_stack([plan.com_xy_m, np.full(len(plan.times_s), plan.com_height_m)])
+                ground_z = float(np.mean(reference.support_polygon_m[:, 2]))
+                zmp = np.column_stack([plan.zmp_xy_m, np.full(len(plan.times_s), ground_z)])
+                self._plan_pub.publish(to_msg.path(stamp, self._frame, plan.times_s, com))
+                self._zmp_pub.publish(to_msg.path(stamp, self._frame, plan.times_s, zmp))
+            self._markers_pub.publish(to_msg.planner_markers(reference, self._frame))
+            if stats.solved:
+                self.diagnostics.set_status(DiagnosticStatus.OK, "walking" if self.core.walking else "standing")
+            else:
+                self.diagnostics.set_status(
+                    DiagnosticStatus.ERROR, f"solve failed ({stats.status}): following the previous plan"
+                )
+        self.last_reference = reference
+
+    def _diagnostic_values(self) -> dict[str, object]:
+        config = self.core.config
+        values: dict[str, object] = {
+            "mode": "reactive" if config.use_estimated_offset else "nominal",
+            "walking": self.core.walking,
+            "last_rejection": self._last_reason,
+        }
+        values.update({f"rejected_{what}": count for what, count in self._rejected.items()})
+        stats = self.core.last_solve_stats
+        if stats is not None:
+            values.update({
+                "solve_time_ms": 1e3 * stats.solve_time_s,
+                "replan_time_ms": 1e3 * stats.total_time_s,
+                "solve_iterations": stats.iterations,
+                "solve_status": stats.status,
+                "warm_start_used": stats.warm_start_used,
+                "solve_failures_total": stats.failures_total,
+            })
+        reference = self.last_reference
+        if reference is not None and self._estimated_com_xy is not None:
+            offset = self._com_offset_xy if self._com_offset_xy is not None else np.zeros(2)
+            # planned true CoM (c + c_e) against the estimator's c_hat + c_e_hat
+            values["com_tracking_error_m"] = float(
+                np.linalg.norm(reference.com_position_m[:2] + offset - self._estimated_com_xy)
+            )
+        return values
+
+
+def main() -> int:
+    return run_node(ComPlannerNode)

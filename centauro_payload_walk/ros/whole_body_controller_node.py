@@ -1,0 +1,209 @@
+"""`whole_body_controller` node: the 2-level HQP of paper Sec. III-C behind its topics (see msg_defs/topics.yaml).
+
+Driven by /joint_states in lockstep: every joint state (sim time t) gets one ~/joint_command stamped exactly t.
+The first joint state, and any that goes back in time (simulator reset), resets the controller to the measured
+joints. Until a planner reference arrives, or when it is older than `reference_timeout_s`, the controller holds
+the posture. /imu/data is only compared with the model for diagnostics (the controller integrates its own base).
+Malformed input is counted and dropped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections import Counter
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import UInt8MultiArray
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from centauro_payload_walk.contract import topic_name
+from centauro_payload_walk.controller.config import NODE_NAME, RANGES, ControllerConfig
+from centauro_payload_walk.controller.reference import ControllerReference
+from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JOINTS, WholeBodyController
+from centauro_payload_walk.errors import InputError
+from centauro_payload_walk.loop_stats import LoopStats
+from centauro_payload_walk.robot_model import load_robot_model
+from centauro_payload_walk.ros import from_msg, to_msg
+from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
+from centauro_payload_walk.ros.node_main import run_node
+from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
+from centauro_payload_walk.sensor_samples import ImuSample
+
+_DESCRIPTIONS = {
+    "control_period_s": "integration step = the simulator's control tick [s]",
+    "weight_com": "level 1: CoM tracking weight (Table II: 1.0)",
+    "weight_pelvis_orientation": "level 1: pelvis orientation weight (Table II: 0.1)",
+    "weight_legs": "level 2: foot position + tilt weight (Table II: 1.0)",
+    "weight_arms": "level 2: hand pose (relative to the pelvis) weight (Table II: 1.0)",
+    "weight_upper_body": "level 2: torso/arm/head posture weight (Table II: 0.1)",
+    "gain_com": "CoM feedback gain K [1/s]",
+    "gain_pelvis_orientation": "pelvis orientation feedback gain K [1/s]",
+    "gain_legs": "foot feedback gain K [1/s]",
+    "gain_arms": "hand feedback gain K [1/s]",
+    "gain_upper_body": "posture feedback gain K [1/s]",
+    "damping": "lambda of lambda |dq|^2, both levels",
+    "velocity_limit_scale": "fraction of the URDF joint velocity limits the QP may use",
+    "reference_timeout_s": "hold the posture when the planner reference is older than this (sim time) [s]",
+    "arm_velocity_cap_radps": "fastest joint rate toward a new ~/arm_reference pose [rad/s]",
+}
+PARAMS = [
+    ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
+    for name in (field.name for field in dataclasses.fields(ControllerConfig))
+]
+
+
+class WholeBodyControllerNode(Node):
+    def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self._robot = load_robot_model()
+        self._joint_index = {name: i for i, name in enumerate(self._robot.joint_names)}
+        self._known_joints = frozenset(self._robot.joint_names)
+        self._arm_joints = frozenset(ARM_TARGET_JOINTS)
+        self._params = ConfigParameters(self, PARAMS, ControllerConfig.from_parameters, self._on_config)
+        self.core = WholeBodyController(self._params.config, self._robot)
+        self._stats = LoopStats(self.core.config.control_period_s)
+        self._rejected: Counter[str] = Counter()
+        self._last_reason = ""
+        self.qp_fallbacks = 0
+        self.commands_sent = 0
+        self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values)
+        self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states")
+
+        self._publisher = self.create_publisher(JointState, topic_name("joint_command"), 10)
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
+        self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
+        self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"), self._on_reference, 10)
+        self.create_subscription(UInt8MultiArray, topic_name("planner_contacts"), self._on_contacts, 10)
+        self.create_subscription(JointState, topic_name("arm_reference"), self._on_arm_reference, 10)
+
+        self._reference: ControllerReference | None = None
+        self._contacts: dict[str, bool] | None = None
+        self._imu: ImuSample | None = None
+        self._pending_arm_goal: tuple[tuple[str, ...], np.ndarray] | None = None
+        self._last_stamp_s = -math.inf
+
+    # --- parameters --------------------------------------------------------------------------------------------
+    def _on_config(self, config: ControllerConfig) -> None:
+        self.core.set_config(config)
+
+    # --- input -------------------------------------------------------------------------------------------------
+    def _on_reference(self, msg: MultiDOFJointTrajectory) -> None:
+        try:
+            self._reference = from_msg.controller_reference(msg, self._contacts)
+        except InputError as err:
+            self._reject("reference", str(err))
+
+    def _on_contacts(self, msg: UInt8MultiArray) -> None:
+        try:
+            self._contacts = from_msg.contact_flags(msg)
+        except InputError as err:
+            self._reject("contacts", str(err))
+            return
+        if self._reference is not None:
+            self._reference = dataclasses.replace(self._reference, in_contact=self._contacts)
+
+    def _on_arm_reference(self, msg: JointState) -> None:
+        try:
+            target = from_msg.joint_state(msg, self._arm_joints)
+            self.core.set_arm_target(target.names, target.position_rad)
+        except InputError as err:
+            self._reject("arm_reference", str(err))
+            return
+        if self._last_stamp_s == -math.inf:  # the first joint state resets the core: keep the goal for after it
+            self._pending_arm_goal = (target.names, target.position_rad)
+
+    def _on_imu(self, msg: Imu) -> None:
+        try:
+            self._imu = from_msg.imu(msg)
+        except InputError as err:
+            self._reject("imu", str(err))
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        started = time.perf_counter()
+        try:
+            joints = from_msg.joint_state(msg, self._known_joints)
+        except InputError as err:
+            self._reject("joint_states", str(err))
+            return
+        if joints.stamp_s == self._last_stamp_s:
+            return  # this tick has its command already
+        if joints.stamp_s < self._last_stamp_s:
+            self.get_logger().info(f"time went back to {joints.stamp_s:.3f} s: controller reset")
+            self._last_stamp_s = -math.inf
+            self._reference = None
+            self._contacts = None
+        if self._last_stamp_s == -math.inf:
+            if set(joints.names) != self._known_joints:
+                self._reject("joint_states", "the first joint state must hold all joints (it sets the posture)")
+                return
+            positions = np.empty(self._robot.n_joints)
+            positions[[self._joint_index[n] for n in joints.names]] = joints.position_rad
+            self.core.reset(positions)
+            if self._pending_arm_goal is not None:
+                self.core.set_arm_target(*self._pending_arm_goal)  # validated when it arrived
+                self._pending_arm_goal = None
+        self._last_stamp_s = joints.stamp_s
+        try:
+            command = self.core.step(joints.stamp_s, self._reference)
+        except InputError as err:
+            self._reject("controller_step", str(err))
+            return
+        out = to_msg.joint_command(command)
+        out.header.stamp = msg.header.stamp  # exactly the tick's stamp: lockstep matches it
+        self._publisher.publish(out)
+        self.commands_sent += 1
+        self._stats.record(time.perf_counter() - started)
+        self._update_status()
+
+    def _update_status(self) -> None:
+        stats = self.core.stats
+        if stats.level1_status != "solved" or stats.level2_status != "solved":
+            self.qp_fallbacks += 1
+            self.diagnostics.set_status(
+                DiagnosticStatus.WARN, f"QP fallback: level 1 {stats.level1_status}, level 2 {stats.level2_status}"
+            )
+        elif not stats.tracking:
+            reason = "no reference yet" if self._reference is None else "stale reference"
+            self.diagnostics.set_status(DiagnosticStatus.WARN, f"holding the posture: {reason}")
+        else:
+            self.diagnostics.set_status(DiagnosticStatus.OK, "tracking")
+
+    def _reject(self, what: str, reason: str) -> None:
+        self._rejected[what] += 1
+        self._last_reason = f"{what}: {reason}"
+        self.diagnostics.reject(what, reason)
+
+    # --- diagnostics -------------------------------------------------------------------------------------------
+    def _diagnostic_values(self) -> dict[str, object]:
+        stats = self.core.stats
+        values: dict[str, object] = {
+            "controller_cycle_ms": 1e3 * stats.cycle_time_s,
+            "tracking": stats.tracking,
+            "level1_status": stats.level1_status,
+            "level2_status": stats.level2_status,
+            "level1_iterations": stats.level1_iterations,
+            "level2_iterations": stats.level2_iterations,
+            "active_position_limits": stats.active_position_limits,
+            "active_velocity_limits": stats.active_velocity_limits,
+            "com_error_m": stats.com_error_m,
+            "hierarchy_residual": stats.hierarchy_residual,
+            "qp_fallbacks": self.qp_fallbacks,
+            "commands_sent": self.commands_sent,
+            "last_rejection": self._last_reason,
+        }
+        if self._reference is not None and math.isfinite(self._last_stamp_s):
+            values["reference_age_s"] = self._last_stamp_s - self._reference.stamp_s
+        if self._imu is not None:
+            values["imu_model_orientation_deg"] = math.degrees(self.core.orientation_discrepancy_rad(self._imu))
+        values.update({f"rejected_{what}": count for what, count in self._rejected.items()})
+        return values
+
+
+def main() -> int:
+    return run_node(WholeBodyControllerNode)

@@ -1,0 +1,21 @@
+# com_planner defaults (paper Sec. III-A, Table III). The one source of the planner's default values:
+# the node declares these, and the ROS-free core reads them through planner.config.default_config().
+# The terrain_* parameters come from config/shared.yaml.
+com_planner:
+  ros__parameters:
+    alpha: 1.0e-6                 # jerk weight (Table III)
+    beta: 1.0                     # ZMP -> stance-feet centre (Table III)
+    gamma: 1.0                    # pelvis -> all-feet centre (Table III)
+    w_min: 0.10                   # vertex weight bounds (Table III)
+    w_max: 0.80
+    use_estimated_offset: true    # true = reactive mode, false = nominal mode (c_e = 0)
+    horizon_steps: 20             # N (Table III)
+    sample_time_s: 0.1            # T [s] (Table III)
+    t_swing_s: 1.0                # t_s [s] (Table III)
+    t_contact_s: 0.5              # t_c [s] (Table III)
+    step_height_m: 0.09           # swing apex above the higher of lift-off and touchdown [m]
+    com_height_m: 0.735           # nominal standing CoM height [m]
+    # Mid-stance contact points in the pelvis frame = robot_model.STANDING_FOOT_XY_M
+    nominal_foot_front_x_m: 0.47
+    nominal_foot_hind_x_m: -0.217
+    nominal_foot_half_width_m: 0.355

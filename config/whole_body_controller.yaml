@@ -1,0 +1,21 @@
+# whole_body_controller defaults (paper Sec. III-C, Table II). The one source of the controller's default values:
+# the node declares these, and the ROS-free core reads them through controller.config.default_config().
+whole_body_controller:
+  ros__parameters:
+    control_period_s: 0.005        # integration step = one control tick (read-only; the simulator ticks at 200 Hz) [s]
+    # Task weights (Table II). Level 1: CoM and pelvis orientation; level 2: legs, arms (hands), upper-body posture.
+    weight_com: 1.0
+    weight_pelvis_orientation: 0.1
+    weight_legs: 1.0
+    weight_arms: 1.0
+    weight_upper_body: 0.1
+    # Task gains K of x_dot = v_ref + K (x_ref - x) [1/s]; K * control_period_s must stay below 1.
+    gain_com: 20.0
+    gain_pelvis_orientation: 20.0
+    gain_legs: 20.0
+    gain_arms: 10.0
+    gain_upper_body: 5.0
+    damping: 1.0e-4                # lambda of lambda |dq|^2 in both levels
+    velocity_limit_scale: 0.5      # fraction of the URDF joint velocity limits the QP may use
+    reference_timeout_s: 0.1       # hold the posture when the planner reference is older than this (sim time) [s]
+    arm_velocity_cap_radps: 0.5    # fastest joint rate while the arms move to a new ~/arm_reference pose [rad/s]

@@ -1,0 +1,213 @@
+"""The headless runner: planner, estimator and controller cores wired directly to the MuJoCo model, no DDS.
+
+Not a second implementation: the same core objects the nodes wrap, at the same rates (estimator and planner at
+100 Hz, MPC at 10 Hz inside the planner, controller at 200 Hz), fed in the same order as in the node graph (the
+planner and the controller use the previous estimate / reference, as a message published one tick earlier would
+arrive). Deterministic for a given seed, as fast as the CPU allows: for CI closed-loop tests and parameter sweeps.
+Its ground truth and estimates are collected as an analysis.RunData, so the judging is the bag analyzer's.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from centauro_payload_walk.analysis.metrics import JudgingCriteria
+from centauro_payload_walk.analysis.run_analysis import RunAnalysis, analyse_run
+from centauro_payload_walk.analysis.run_log import RunLog
+from centauro_payload_walk.contract import FOOT_KEYS
+from centauro_payload_walk.controller.config import ControllerConfig
+from centauro_payload_walk.controller.reference import ControllerReference
+from centauro_payload_walk.controller.whole_body_controller import WholeBodyController
+from centauro_payload_walk.estimator.com_estimator import ComEstimator
+from centauro_payload_walk.estimator.config import EstimatorConfig
+from centauro_payload_walk.estimator.estimate import ComEstimate
+from centauro_payload_walk.loop_stats import LoopStats
+from centauro_payload_walk.planner.com_planner import ComPlanner
+from centauro_payload_walk.planner.config import PlannerConfig
+from centauro_payload_walk.planner.reference import PlannerReference
+from centauro_payload_walk.planner.velocity_command import VelocityCommand
+from centauro_payload_walk.resources import parameter_defaults
+from centauro_payload_walk.robot_model import ARM_JOINTS, load_robot_model
+from centauro_payload_walk.scenario import Scenario
+from sim_bridge.simulation import GroundTruth, SimConfig, Simulation
+
+ESTIMATOR_PERIOD_S = 0.01
+PLANNER_PERIOD_S = 0.01
+
+
+def controller_reference(plan: PlannerReference) -> ControllerReference:
+    """What the controller takes from the planner's reference (the node path carries the same fields by message)."""
+    return ControllerReference(
+        stamp_s=plan.stamp_s,
+        com_position_m=plan.com_position_m,
+        com_velocity_mps=plan.com_velocity_mps,
+        pelvis_orientation_xyzw=plan.pelvis_orientation_xyzw,
+        pelvis_angular_velocity_radps=plan.pelvis_angular_velocity_radps,
+        foot_position_m=plan.foot_position_m,
+        foot_velocity_mps=plan.foot_velocity_mps,
+        in_contact=plan.in_contact,
+    )
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """A headless run: the scenario, the mode, and parameter overrides per node (names as in config/*.yaml)."""
+
+    scenario: Scenario
+    reactive: bool = True
+    duration_s: float | None = None  # None = the scenario's duration
+    seed: int = 0
+    overrides: dict[str, dict[str, Any]] = field(default_factory=dict)  # node name -> {parameter: value}
+    stop_on_fall: bool = True
+
+    def parameters(self, node: str) -> dict[str, Any]:
+        values = parameter_defaults(node)
+        values.update(
+            terrain_step_enabled=self.scenario.terrain.step_enabled,
+            terrain_step_x_m=self.scenario.terrain.step_x_m,
+            terrain_step_height_m=self.scenario.terrain.step_height_m,
+        )
+        if node == "com_planner":
+            values.update(self.scenario.planner_overrides)
+            values["use_estimated_offset"] = self.reactive
+        if node == "sim_bridge":
+            values["payload_mass_left"], values["payload_mass_right"] = self.scenario.initial_payload_kg
+            values["seed"] = self.seed
+        values.update(self.overrides.get(node, {}))
+        return values
+
+
+@dataclass(frozen=True)
+class RunResult:
+    analysis: RunAnalysis
+    sim_time_s: float
+    wall_time_s: float
+    loop_stats: dict[str, dict[str, float]]
+
+    @property
+    def metrics(self) -> dict[str, Any]:
+        return self.analysis.metrics
+
+    @property
+    def fell(self) -> bool:
+        return bool(self.metrics["falls"].get("fell", False))
+
+    @property
+    def distance_m(self) -> float:
+        return float(self.metrics["distance_walked"].get("net_displacement_m", 0.0))
+
+
+class HeadlessRunner:
+    """Runs one scenario in one process. `run()` returns the judged result; `tick()` advances 5 ms."""
+
+    def __init__(self, config: RunConfig) -> None:
+        self.config = config
+        self.robot = load_robot_model()
+        self.sim = Simulation(SimConfig.from_parameters(config.parameters("sim_bridge")), self.robot)
+        self.estimator = ComEstimator(EstimatorConfig.from_parameters(config.parameters("com_estimator")), self.robot)
+        self.planner = ComPlanner(
+            PlannerConfig.from_parameters(config.parameters("com_planner")), self.robot, config.scenario.terrain
+        )
+        self.controller = WholeBodyController(
+            ControllerConfig.from_parameters(config.parameters("whole_body_controller")), self.robot
+        )
+        self._estimate: ComEstimate | None = None
+        self._plan: PlannerReference | None = None
+        self._next_100hz_s = 0.0
+        self._arm_pose: str | None = None
+        self._log = RunLog()
+        self.stats = {name: LoopStats(period) for name, period in
+                      (("com_estimator", ESTIMATOR_PERIOD_S), ("com_planner", PLANNER_PERIOD_S),
+                       ("whole_body_controller", self.sim.config.control_period_s))}
+
+    def tick(self) -> GroundTruth:
+        """One control period of the whole loop; returns the ground truth after it."""
+        sim, t = self.sim, self.sim.time_s
+        scenario = self.config.scenario
+        pose = scenario.arm_pose_at(t)
+        if pose is not None and pose.pose != self._arm_pose:
+            self.controller.set_arm_target(ARM_JOINTS, pose.positions_rad)
+            self._arm_pose = pose.pose
+        payload = scenario.payload_at(t)
+        if payload != sim.payload_mass_kg:
+            sim.set_payload(*payload)
+
+        joints, imu = sim.joint_state(), sim.imu()
+        previous_estimate, previous_plan = self._estimate, self._plan
+        if t >= self._next_100hz_s - 1e-9:
+            self._next_100hz_s += ESTIMATOR_PERIOD_S
+            self._estimate = self._timed("com_estimator", lambda: self.estimator.step(joints, imu))
+            command = scenario.velocity_at(t)
+            velocity = VelocityCommand(t, command.vx_mps, command.vy_mps, command.yaw_rate_radps)
+            offset = None if previous_estimate is None else previous_estimate.com_offset_m[:2]
+            self._plan = self._timed(
+                "com_planner", lambda: self.planner.step(t, velocity, offset, joints.position_rad)
+            )
+            _log_estimate(self._log, self._estimate)
+        reference = None if previous_plan is None else controller_reference(previous_plan)
+        command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference))
+        sim.step(command)
+        truth = sim.ground_truth()
+        _log_truth(self._log, truth)
+        return truth
+
+    def _timed(self, name: str, work: Callable[[], Any]) -> Any:
+        started = time.perf_counter()
+        result = work()
+        self.stats[name].record(time.perf_counter() - started)
+        return result
+
+    def run(self, progress: Callable[[float], None] | None = None) -> RunResult:
+        duration = self.config.duration_s or self.config.scenario.duration_s
+        criteria = JudgingCriteria()
+        start_height = self.sim.ground_truth().pelvis_position_m[2]
+        started = time.perf_counter()
+        while self.sim.time_s < duration - 1e-9:
+            truth = self.tick()
+            if progress is not None and self.sim.tick % 40 == 0:
+                progress(self.sim.time_s)
+            fallen = (truth.pelvis_position_m[2] < start_height - (start_height - criteria.min_pelvis_height_m)
+                      or truth.non_foot_contacts > criteria.max_non_foot_contacts)
+            if fallen and self.config.stop_on_fall:
+                break
+        wall = time.perf_counter() - started
+        label = f"{self.config.scenario.name} {'reactive' if self.config.reactive else 'nominal'}"
+        for name, stats in self.stats.items():
+            self._log.add_diagnostics(f"/{name}", self.sim.time_s, stats.summary())
+        run_data = self._log.run_data(label, source="headless")
+        analysis = analyse_run(run_data, criteria, self.robot.total_mass_kg)
+        return RunResult(analysis, self.sim.time_s, wall, {n: s.summary() for n, s in self.stats.items()})
+
+
+def _log_truth(log: RunLog, truth: GroundTruth) -> None:
+    t = truth.stamp_s
+    log.add("gt_com", t, truth.com_m)
+    log.add("gt_com_offset", t, truth.com_offset_m)
+    if truth.cop_m is not None:
+        log.add("gt_cop", t, truth.cop_m)
+    log.add("gt_odom", t, np.concatenate([truth.pelvis_position_m, truth.pelvis_orientation_xyzw]))
+    log.add("gt_non_foot_contacts", t, [truth.non_foot_contacts])
+    log.add("gt_payload_mass", t, truth.payload_mass_kg)
+    for leg in FOOT_KEYS:
+        log.add(f"gt_contact_force_{leg}", t, truth.contact_force_n[leg])
+    log.add_polygon(t, truth.support_polygon_m)
+
+
+def _log_estimate(log: RunLog, estimate: ComEstimate) -> None:
+    t = estimate.stamp_s
+    log.add("est_com", t, estimate.com_m)
+    log.add("est_com_offset", t, estimate.com_offset_m)
+    for leg in FOOT_KEYS:
+        log.add(f"est_contact_force_{leg}", t, estimate.contact_force_n[leg])
+
+
+def run_scenario(scenario: Scenario, reactive: bool = True, **kwargs: Any) -> RunResult:
+    return HeadlessRunner(RunConfig(scenario=scenario, reactive=reactive, **kwargs)).run()
+
+
+

@@ -1,0 +1,160 @@
+"""WholeBodyController behaviour without the simulator: hold, staleness, stance latching, swing, arms, bad input."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from controller_scenarios import standing_reference
+
+from centauro_payload_walk.controller.config import ControllerConfig, default_config, default_parameters
+from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JOINTS, WholeBodyController
+from centauro_payload_walk.errors import ConfigError, InputError
+from centauro_payload_walk.robot_model import LEG_KEYS, foot_positions, load_robot_model
+
+DT = 0.005
+
+
+@pytest.fixture
+def controller() -> WholeBodyController:
+    return WholeBodyController(default_config(), load_robot_model())
+
+
+def model_feet(controller: WholeBodyController) -> dict[str, np.ndarray]:
+    robot = load_robot_model()
+    return foot_positions(robot, robot.model.createData(), controller.model_configuration)
+
+
+def model_com(controller: WholeBodyController) -> np.ndarray:
+    robot = load_robot_model()
+    return pin.centerOfMass(robot.model, robot.model.createData(), controller.model_configuration)
+
+
+def test_holds_the_posture_without_a_reference(controller: WholeBodyController) -> None:
+    robot = load_robot_model()
+    joints = robot.q_standing[7:].copy()
+    joints[robot.joint_index("knee_pitch_1")] -= 0.05  # measured posture differs from the standing pose
+    joints[robot.joint_index("j_wheel_2")] = 1.3  # a wheel angle is held, whatever it is
+    controller.reset(joints)
+    for k in range(50):
+        command = controller.step(k * DT, None)
+        assert command.stamp_s == k * DT
+        assert command.names == robot.joint_names
+        np.testing.assert_allclose(command.position_rad, joints, atol=1e-9)
+        assert np.abs(command.velocity_radps).max() < 1e-9
+    assert not controller.stats.tracking
+
+
+def test_a_stale_reference_is_not_tracked(controller: WholeBodyController) -> None:
+    com_start = model_com(controller)
+    far = standing_reference(0.0)
+    far = replace(far, com_position_m=far.com_position_m + np.array([0.0, 0.05, 0.0]))
+    timeout = controller.config.reference_timeout_s
+    for k in range(40):  # the reference stays at t = 0: tracked until it is older than the timeout
+        controller.step(k * DT, far)
+        assert controller.stats.tracking == (k * DT <= timeout + 1e-12)
+    moved = model_com(controller)
+    assert 0.0 < moved[1] - com_start[1] < 0.05  # followed for `timeout`, then stopped where it was
+    for k in range(40, 80):
+        controller.step(k * DT, far)
+    np.testing.assert_allclose(model_com(controller), moved, atol=1e-5)  # held since the reference went stale
+    controller.step(80 * DT, replace(far, stamp_s=80 * DT))  # fresh again: tracking resumes
+    assert controller.stats.tracking
+
+
+def test_stance_feet_hold_touchdown_and_swing_feet_follow(controller: WholeBodyController) -> None:
+    start = model_feet(controller)
+    base = standing_reference(0.0)
+    lift = np.array([0.05, 0.0, 0.08])
+    for k in range(200):
+        t = k * DT
+        reference = replace(
+            base,
+            stamp_s=t,
+            # the planner's stance-foot positions wander: a stance foot must not follow them
+            foot_position_m={leg: base.foot_position_m[leg] + (lift if leg == "lf" else 0.02) for leg in LEG_KEYS},
+            in_contact={leg: leg != "lf" for leg in LEG_KEYS},
+        )
+        controller.step(t, reference)
+    feet = model_feet(controller)
+    np.testing.assert_allclose(feet["lf"], start["lf"] + lift, atol=2e-3)
+    for leg in ("rf", "lh", "rh"):
+        np.testing.assert_allclose(feet[leg], start[leg], atol=2e-4)
+
+    touchdown = start["lf"] + np.array([0.05, 0.0, 0.0])
+    for k in range(200, 400):  # lf touches down at `touchdown`, then the planner's lf point wanders off
+        t = k * DT
+        wander = np.zeros(3) if k < 201 else np.array([0.1, 0.1, 0.0])
+        positions = dict(base.foot_position_m) | {"lf": touchdown + wander}
+        controller.step(t, replace(base, stamp_s=t, foot_position_m=positions))
+    np.testing.assert_allclose(model_feet(controller)["lf"], touchdown, atol=1e-3)
+
+
+def test_arm_target_is_reached_under_the_velocity_cap(controller: WholeBodyController) -> None:
+    robot = load_robot_model()
+    cap = 0.4
+    controller.set_config(replace(controller.config, arm_velocity_cap_radps=cap))
+    index = [robot.joint_index(n) for n in ARM_TARGET_JOINTS]
+    goal = robot.q_standing[7:][index] + np.linspace(-0.3, 0.3, len(index))
+    controller.set_arm_target(ARM_TARGET_JOINTS, goal)
+    fastest = 0.0
+    reference = standing_reference(0.0)
+    for k in range(800):
+        command = controller.step(k * DT, replace(reference, stamp_s=k * DT))
+        fastest = max(fastest, float(np.abs(command.velocity_radps[index]).max()))
+    np.testing.assert_allclose(controller.model_configuration[7:][index], goal, atol=1e-3)
+    assert cap * 0.9 < fastest < cap * 1.1  # the cap (plus a little feedback) sets the pace
+    np.testing.assert_allclose(model_com(controller), reference.com_position_m, atol=1e-4)  # level 1 unaffected
+
+
+def test_bad_arm_targets_change_nothing(controller: WholeBodyController) -> None:
+    before = controller.model_configuration
+    for names, values in (
+        (["knee_pitch_1"], [0.1]),  # not an arm joint
+        (["j_arm1_2"], [10.0]),  # beyond the limit
+        (["j_arm1_2"], [float("nan")]),
+        (["j_arm1_2", "j_arm1_3"], [0.4]),  # lengths differ
+        (["j_arm1_2", "j_arm1_2"], [0.4, 0.4]),
+    ):
+        with pytest.raises(InputError):
+            controller.set_arm_target(names, values)
+    for k in range(20):
+        controller.step(k * DT, None)
+    np.testing.assert_allclose(controller.model_configuration, before, atol=1e-9)
+
+
+def test_config_is_validated() -> None:
+    values = default_parameters()
+    assert ControllerConfig.from_parameters(values) == default_config()
+    assert default_config().weight_pelvis_orientation == 0.1  # Table II
+    for name, value in (
+        ("damping", 0.0),
+        ("weight_com", 0.0),  # a level-1 task may not be switched off
+        ("velocity_limit_scale", 1.5),
+        ("gain_com", float("nan")),
+        ("reference_timeout_s", "long"),
+    ):
+        with pytest.raises(ConfigError) as error:
+            ControllerConfig.from_parameters(values | {name: value})
+        assert error.value.field == name
+    with pytest.raises(ConfigError) as error:  # K * dt >= 1 would overshoot
+        ControllerConfig.from_parameters(values | {"control_period_s": 0.02, "gain_legs": 60.0})
+    assert error.value.field == "gain_legs"
+    with pytest.raises(ConfigError):
+        ControllerConfig.from_parameters({k: v for k, v in values.items() if k != "damping"})
+
+
+def test_reference_and_step_inputs_are_validated(controller: WholeBodyController) -> None:
+    good = standing_reference(0.0)
+    with pytest.raises(InputError):
+        replace(good, com_position_m=np.array([0.0, np.inf, 0.7]))
+    with pytest.raises(InputError):
+        replace(good, pelvis_orientation_xyzw=np.array([0.0, 0.0, 0.0, 2.0]))
+    with pytest.raises(InputError):
+        replace(good, in_contact={"lf": True})
+    with pytest.raises(InputError):
+        controller.step(float("nan"), good)
+    with pytest.raises(InputError):
+        controller.reset(np.zeros(5))

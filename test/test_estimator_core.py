@@ -1,0 +1,301 @@
+"""ComEstimator on synthetic static data from pinocchio: eq. (9) forces, stance, leg odometry, bad input (no ROS).
+
+Measurements are generated from a static equilibrium: joint torques tau = h(q) - J_c^T f for chosen ground forces f
+that balance the (possibly payload-carrying) robot, and an IMU at rest reading R^T (0, 0, g).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from centauro_payload_walk.errors import InputError
+from centauro_payload_walk.estimator import ComEstimate, ComEstimator, default_config
+from centauro_payload_walk.estimator.contact_forces import center_of_pressure, update_stance
+from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
+from centauro_payload_walk.robot_model import (
+    CONTACT_FRAMES,
+    GRAVITY_MPS2,
+    HAND_FRAMES,
+    LEG_KEYS,
+    RobotModel,
+    load_robot_model,
+)
+from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
+
+TS = 0.01
+
+
+@pytest.fixture(scope="module")
+def robot() -> RobotModel:
+    return load_robot_model()
+
+
+def with_masses(model: pin.Model, masses: list[tuple[str, float, tuple[float, float, float]]]) -> pin.Model:
+    """A copy of the model with solid spheres (frame, kg, offset in the frame) the nominal model does not know."""
+    loaded = model.copy()
+    for frame_name, mass_kg, offset in masses:
+        frame = loaded.frames[loaded.getFrameId(frame_name)]
+        sphere = pin.SE3(np.eye(3), np.array(offset)).act(pin.Inertia.FromSphere(mass_kg, 0.08))
+        loaded.inertias[frame.parentJoint] = loaded.inertias[frame.parentJoint] + frame.placement.act(sphere)
+    return loaded
+
+
+def with_hand_payloads(model: pin.Model, mass_kg: float) -> pin.Model:
+    return with_masses(model, [(frame, mass_kg, (0.0, 0.0, 0.0)) for frame in HAND_FRAMES.values()])
+
+
+def balancing_forces(truth: pin.Model, q: np.ndarray, stance: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Ground forces on the `stance` feet that hold `truth` still at q (the min-norm solution); zero elsewhere."""
+    data = truth.createData()
+    jac = np.vstack([_contact_jacobian(truth, data, q, leg) for leg in stance])  # (3 k, nv)
+    h = pin.nonLinearEffects(truth, data, q, np.zeros(truth.nv))
+    solution = np.linalg.pinv(jac[:, :6].T) @ h[:6]
+    forces = {leg: np.zeros(3) for leg in LEG_KEYS}
+    forces.update({leg: solution[3 * i:3 * i + 3] for i, leg in enumerate(stance)})
+    return forces
+
+
+def measurement(
+    robot: RobotModel, truth: pin.Model, q: np.ndarray, forces: dict[str, np.ndarray]
+) -> tuple[JointStateSample, ImuSample]:
+    """Joint state (tau = h(q) - sum J_i^T f_i) and IMU at rest of `truth` at q with ground forces `forces`."""
+    data = truth.createData()
+    h = pin.nonLinearEffects(truth, data, q, np.zeros(truth.nv))
+    tau = (h - sum(_contact_jacobian(truth, data, q, leg).T @ f for leg, f in forces.items()))[6:]
+    world_R_pelvis = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()  # imu_link is aligned with pelvis
+    joints = JointStateSample(0.0, robot.joint_names, q[7:], np.zeros(robot.n_joints), tau)
+    imu = ImuSample(0.0, q[3:7].copy(), np.zeros(3), world_R_pelvis.T @ np.array([0.0, 0.0, GRAVITY_MPS2]))
+    return joints, imu
+
+
+def static_measurement(
+    robot: RobotModel, truth: pin.Model, q: np.ndarray, stance: tuple[str, ...] = LEG_KEYS
+) -> tuple[JointStateSample, ImuSample, dict[str, np.ndarray]]:
+    forces = balancing_forces(truth, q, stance)
+    return (*measurement(robot, truth, q, forces), forces)
+
+
+def _contact_jacobian(model: pin.Model, data: pin.Data, q: np.ndarray, leg: str) -> np.ndarray:
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    return pin.getFrameJacobian(model, data, model.getFrameId(CONTACT_FRAMES[leg]), pin.LOCAL_WORLD_ALIGNED)[:3]
+
+
+def run_static(estimator: ComEstimator, joints: JointStateSample, imu: ImuSample, steps: int, t0: float = 0.0):
+    estimate = None
+    for k in range(1, steps + 1):
+        stamp = t0 + k * TS
+        estimate = estimator.step(replace(joints, stamp_s=stamp), replace(imu, stamp_s=stamp))
+    assert isinstance(estimate, ComEstimate)
+    return estimate
+
+
+def tilted(robot: RobotModel, rpy: tuple[float, float, float]) -> np.ndarray:
+    q = robot.q_standing.copy()
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(*rpy)).coeffs()
+    return q
+
+
+def feet_world(robot: RobotModel, q: np.ndarray) -> np.ndarray:
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    return np.array([data.oMf[robot.frame_id(CONTACT_FRAMES[leg])].translation for leg in LEG_KEYS])
+
+
+@pytest.mark.parametrize("rpy", [(0.0, 0.0, 0.0), (0.05, -0.04, 0.3)])
+def test_standing_forces_cop_and_zero_offset(robot: RobotModel, rpy: tuple[float, float, float]) -> None:
+    """Forces of eq. (9) reproduce the true ones; with the nominal robot the offset stays zero, also tilted/yawed."""
+    q = tilted(robot, rpy)
+    joints, imu, true_forces = static_measurement(robot, robot.model, q)
+    estimate = run_static(ComEstimator(default_config(), robot), joints, imu, 100)
+    for leg in LEG_KEYS:
+        np.testing.assert_allclose(estimate.contact_force_n[leg], true_forces[leg], atol=1e-6)
+        assert estimate.in_stance[leg]
+    fz = np.array([true_forces[leg][2] for leg in LEG_KEYS])
+    feet = feet_world(robot, q)
+    expected_cop_shift = fz @ feet / fz.sum() - pin.centerOfMass(robot.model, robot.model.createData(), q)
+    np.testing.assert_allclose(estimate.cop_m[:2] - estimate.com_nominal_m[:2], expected_cop_shift[:2], atol=1e-6)
+    # Tilted, the feet are at different heights, so the tangential forces move the CoP off the CoM by ~0.2 mm.
+    np.testing.assert_allclose(estimate.com_offset_m, 0.0, atol=1e-3)
+    np.testing.assert_allclose(estimate.com_velocity_mps, 0.0, atol=1e-4)
+    np.testing.assert_allclose(estimate.base_linear_velocity_mps, 0.0, atol=1e-12)
+    if rpy == (0.0, 0.0, 0.0):  # the world frame is the standing pose's
+        np.testing.assert_allclose(estimate.pelvis_position_m, robot.q_standing[:3], atol=1e-9)
+        np.testing.assert_allclose(estimate.com_m, pin.centerOfMass(robot.model, robot.model.createData(), q),
+                                   atol=1e-4)
+    rotation = pin.Quaternion(*np.roll(estimate.pelvis_orientation_xyzw, 1)).toRotationMatrix()
+    np.testing.assert_allclose(rotation, pin.rpy.rpyToMatrix(*rpy), atol=1e-9)
+
+
+def test_payload_offset_is_recovered_from_leg_torques(robot: RobotModel) -> None:
+    """2 x 10 kg unknown to the model: the forces and the offset (true minus nominal CoM) are still recovered.
+
+    Eq. (9) as printed (base rows at full weight) trusts the nominal model's weight and moment and so
+    underestimates the offset; that is why contact_base_row_weight defaults to 0.
+    """
+    truth = with_hand_payloads(robot.model, 10.0)
+    q = robot.q_standing
+    true_offset = pin.centerOfMass(truth, truth.createData(), q) - pin.centerOfMass(
+        robot.model, robot.model.createData(), q
+    )
+    assert true_offset[0] > 0.04
+    joints, imu, true_forces = static_measurement(robot, truth, q)
+    estimate = run_static(ComEstimator(default_config(), robot), joints, imu, 300)
+    for leg in LEG_KEYS:
+        np.testing.assert_allclose(estimate.contact_force_n[leg], true_forces[leg], atol=1e-6)
+    np.testing.assert_allclose(estimate.com_offset_m[:2], true_offset[:2], atol=2e-3)
+    np.testing.assert_allclose(estimate.com_m[:2], estimate.com_nominal_m[:2] + true_offset[:2], atol=2e-3)
+
+    literal = ComEstimator(replace(default_config(), contact_base_row_weight=1.0), robot)
+    biased = run_static(literal, joints, imu, 300)
+    assert true_offset[0] - biased.com_offset_m[0] > 0.5 * true_offset[0]
+
+
+def test_literal_eq9_is_exact_without_payload(robot: RobotModel) -> None:
+    joints, imu, true_forces = static_measurement(robot, robot.model, robot.q_standing)
+    estimator = ComEstimator(replace(default_config(), contact_base_row_weight=1.0), robot)
+    estimate = run_static(estimator, joints, imu, 3)
+    for leg in LEG_KEYS:
+        np.testing.assert_allclose(estimate.contact_force_n[leg], true_forces[leg], atol=1e-6)
+
+
+def lifted_lf(robot: RobotModel) -> np.ndarray:
+    q = robot.q_standing.copy()
+    q[7 + robot.joint_index("knee_pitch_1")] += 0.3
+    q[7 + robot.joint_index("hip_pitch_1")] -= 0.2
+    return q
+
+
+def test_swing_foot_detected_with_hysteresis_and_base_held(robot: RobotModel) -> None:
+    """LF lifts (3-foot stance): it leaves stance, carries zero force, the CoP uses the other three feet and
+    leg odometry keeps the base where the stance feet say. When its load returns it re-enters stance."""
+    # The nominal CoM lies on the RF-LH diagonal; 30 kg at the back right of the pelvis (unknown to the
+    # estimator) puts it inside the RF-LH-RH triangle, so the robot can stand with LF lifted.
+    truth = with_masses(robot.model, [("pelvis", 30.0, (-0.2, -0.3, 0.0))])
+    config = default_config()
+    estimator = ComEstimator(config, robot)
+    standing = run_static(estimator, *static_measurement(robot, truth, robot.q_standing)[:2], 20)
+    q_swing = lifted_lf(robot)
+    three_legs = ("rf", "lh", "rh")
+    joints, imu, true_forces = static_measurement(robot, truth, q_swing, three_legs)
+    assert min(true_forces[leg][2] for leg in three_legs) > config.contact_force_on_n
+    swing = run_static(estimator, joints, imu, 5, t0=0.2)
+    assert not swing.in_stance["lf"] and all(swing.in_stance[leg] for leg in three_legs)
+    np.testing.assert_array_equal(swing.contact_force_n["lf"], 0.0)
+    for leg in three_legs:
+        np.testing.assert_allclose(swing.contact_force_n[leg], true_forces[leg], atol=1e-6)
+    np.testing.assert_allclose(swing.pelvis_position_m, standing.pelvis_position_m, atol=1e-9)
+    feet = feet_world(robot, q_swing)[1:]
+    fz = np.array([true_forces[leg][2] for leg in three_legs])
+    np.testing.assert_allclose(swing.cop_m, fz @ feet / fz.sum(), atol=1e-6)
+
+    def lf_loaded_with(lf_force_n: float) -> tuple[JointStateSample, ImuSample]:
+        weight_n = pin.computeTotalMass(truth) * GRAVITY_MPS2
+        forces = {leg: np.array([0.0, 0.0, (weight_n - lf_force_n) / 3.0]) for leg in three_legs}
+        return measurement(robot, truth, robot.q_standing, forces | {"lf": np.array([0.0, 0.0, lf_force_n])})
+
+    # Back down but loaded only between the two thresholds: LF stays in swing (hysteresis) ...
+    middle = 0.5 * (config.contact_force_on_n + config.contact_force_off_n)
+    between = run_static(estimator, *lf_loaded_with(middle), 3, t0=0.3)
+    assert not between.in_stance["lf"]
+    # ... and enters stance once loaded above contact_force_on_n.
+    loaded = run_static(estimator, *lf_loaded_with(config.contact_force_on_n + 20.0), 1, t0=0.4)
+    assert loaded.in_stance["lf"]
+    assert loaded.contact_force_n["lf"][2] == pytest.approx(config.contact_force_on_n + 20.0, abs=1e-6)
+    # ... and leaves it again only below contact_force_off_n.
+    assert run_static(estimator, *lf_loaded_with(middle), 1, t0=0.5).in_stance["lf"]
+    assert not run_static(estimator, *lf_loaded_with(config.contact_force_off_n - 5.0), 1, t0=0.6).in_stance["lf"]
+
+
+def test_joint_order_does_not_matter(robot: RobotModel) -> None:
+    joints, imu, _ = static_measurement(robot, with_hand_payloads(robot.model, 5.0), robot.q_standing)
+    permutation = np.random.default_rng(0).permutation(robot.n_joints)
+    shuffled = JointStateSample(
+        0.0,
+        tuple(joints.names[i] for i in permutation),
+        joints.position_rad[permutation],
+        joints.velocity_radps[permutation],
+        joints.effort_nm[permutation],
+    )
+    a = run_static(ComEstimator(default_config(), robot), joints, imu, 10)
+    b = run_static(ComEstimator(default_config(), robot), shuffled, imu, 10)
+    np.testing.assert_array_equal(a.com_m, b.com_m)
+    np.testing.assert_array_equal(a.contact_force_n["rh"], b.contact_force_n["rh"])
+
+
+def test_bad_input_is_rejected_and_leaves_the_state_unchanged(robot: RobotModel) -> None:
+    joints, imu, _ = static_measurement(robot, with_hand_payloads(robot.model, 10.0), robot.q_standing)
+    clean, dirty = ComEstimator(default_config(), robot), ComEstimator(default_config(), robot)
+    run_static(clean, joints, imu, 10)
+    run_static(dirty, joints, imu, 10)
+    t = 0.11
+    stale_imu = replace(imu, stamp_s=t - 0.03)
+    with pytest.raises(InputError, match="stale"):
+        dirty.step(replace(joints, stamp_s=t), stale_imu)
+    with pytest.raises(InputError, match="not newer"):
+        dirty.step(replace(joints, stamp_s=0.10), replace(imu, stamp_s=0.10))
+    incomplete = JointStateSample(t, joints.names[1:], joints.position_rad[1:], joints.velocity_radps[1:],
+                                  joints.effort_nm[1:])
+    with pytest.raises(InputError, match="lacks"):
+        dirty.step(incomplete, replace(imu, stamp_s=t))
+    a = clean.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t))
+    b = dirty.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t))
+    np.testing.assert_array_equal(a.com_m, b.com_m)
+    assert a.covariance_trace == b.covariance_trace
+
+
+def test_reset_and_set_config(robot: RobotModel) -> None:
+    joints, imu, _ = static_measurement(robot, with_hand_payloads(robot.model, 10.0), robot.q_standing)
+    estimator = ComEstimator(default_config(), robot)
+    settled = run_static(estimator, joints, imu, 200)
+    # A new noise preset keeps the estimate (no jump) but changes the covariance the filter converges to.
+    estimator.set_config(replace(default_config(), preset="param-2"))
+    assert estimator.config.preset == "param-2"
+    after = run_static(estimator, joints, imu, 200, t0=2.0)
+    np.testing.assert_allclose(after.com_offset_m, settled.com_offset_m, atol=2e-3)
+    assert after.covariance_trace != pytest.approx(settled.covariance_trace, rel=1e-3)
+    # reset: the next step behaves exactly like the first step of a fresh estimator (time may restart).
+    estimator.reset()
+    first_again = estimator.step(replace(joints, stamp_s=0.01), replace(imu, stamp_s=0.01))
+    fresh = ComEstimator(replace(default_config(), preset="param-2"), robot)
+    first = fresh.step(replace(joints, stamp_s=0.01), replace(imu, stamp_s=0.01))
+    np.testing.assert_array_equal(first_again.com_offset_m, first.com_offset_m)
+    np.testing.assert_array_equal(first_again.pelvis_position_m, first.pelvis_position_m)
+
+
+def test_stance_hysteresis() -> None:
+    previous = np.array([True, True, False, False])
+    force = np.array([70.0, 50.0, 100.0, 130.0])
+    np.testing.assert_array_equal(update_stance(previous, force, 120.0, 60.0), [True, False, False, True])
+
+
+def test_cop_is_undefined_when_nothing_is_loaded() -> None:
+    feet = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    assert center_of_pressure(feet, np.array([0.2, 0.3]), np.array([True, True])) is None
+    np.testing.assert_allclose(center_of_pressure(feet, np.array([100.0, -5.0]), np.array([True, True])), feet[0])
+    np.testing.assert_allclose(center_of_pressure(feet, np.array([100.0, 300.0]), np.array([False, True])), feet[1])
+
+
+def test_leg_odometry_anchors_stance_feet() -> None:
+    anchors = np.array([[0.5, 0.3, 0.0], [0.5, -0.3, 0.0], [-0.2, 0.3, 0.0], [-0.2, -0.3, 0.0]])
+    base = np.array([0.0, 0.0, 0.8])
+    state = LegOdometryState(base_position_m=base, anchors_m=anchors)
+    all_feet = np.ones(4, dtype=bool)
+    # The base moves 5 cm forward over fixed feet: the feet appear 5 cm further back relative to the base.
+    forward = np.array([0.05, 0.0, 0.0])
+    moved = update_leg_odometry(state, anchors - base - forward, all_feet)
+    np.testing.assert_allclose(moved.base_position_m, base + forward)
+    np.testing.assert_allclose(moved.anchors_m, anchors)
+    # LF swings forward 20 cm: the base follows the three stance feet only, LF's anchor follows the foot.
+    offsets = anchors - moved.base_position_m
+    offsets[0, 0] += 0.2
+    swing = update_leg_odometry(moved, offsets, np.array([False, True, True, True]))
+    np.testing.assert_allclose(swing.base_position_m, moved.base_position_m)
+    np.testing.assert_allclose(swing.anchors_m[0], anchors[0] + [0.2, 0.0, 0.0], atol=1e-12)
+    # Nothing kept in stance: the base is held.
+    held = update_leg_odometry(swing, offsets + 1.0, np.zeros(4, dtype=bool))
+    np.testing.assert_allclose(held.base_position_m, swing.base_position_m)

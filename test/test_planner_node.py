@@ -1,0 +1,173 @@
+"""com_planner over real DDS: parameter sets through a parameter client, and the published reference stream."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PolygonStamped, Twist, Vector3Stamped
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt8MultiArray
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from centauro_payload_walk.contract import topic_name
+from centauro_payload_walk.robot_model import load_robot_model
+from centauro_payload_walk.ros.com_planner_node import ComPlannerNode
+
+ROBOT = load_robot_model()
+
+
+class Probe(Node):
+    """Plays the simulator and the estimator; keeps everything the planner publishes."""
+
+    def __init__(self) -> None:
+        super().__init__("planner_test_probe")
+        self.references: list[MultiDOFJointTrajectory] = []
+        self.contacts: list[UInt8MultiArray] = []
+        self.plans: list[Path] = []
+        self.zmp_plans: list[Path] = []
+        self.polygons: list[PolygonStamped] = []
+        self.markers: list[MarkerArray] = []
+        self.diagnostics: list[dict[str, str]] = []
+        subscriptions = [
+            (MultiDOFJointTrajectory, "planner_reference", self.references),
+            (UInt8MultiArray, "planner_contacts", self.contacts),
+            (Path, "planner_plan", self.plans),
+            (Path, "planner_zmp_plan", self.zmp_plans),
+            (PolygonStamped, "planner_support_polygon", self.polygons),
+            (MarkerArray, "planner_markers", self.markers),
+        ]
+        for msg_type, key, store in subscriptions:
+            self.create_subscription(msg_type, topic_name(key), store.append, 100)
+        self.create_subscription(DiagnosticArray, topic_name("diagnostics"), self._on_diagnostics, 10)
+        self.joints = self.create_publisher(JointState, topic_name("joint_states"), 10)
+        self.cmd_vel = self.create_publisher(Twist, topic_name("cmd_vel"), 10)
+        self.com_offset = self.create_publisher(Vector3Stamped, topic_name("est_com_offset"), 10)
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name.endswith("com_planner"):
+                self.diagnostics.append({kv.key: kv.value for kv in status.values})
+
+    def publish_joints(self, stamp_s: float, positions: np.ndarray | None = None) -> None:
+        msg = JointState(name=list(ROBOT.joint_names))
+        msg.position = (ROBOT.q_standing[7:] if positions is None else positions).tolist()
+        msg.header.stamp.sec = int(stamp_s)
+        msg.header.stamp.nanosec = int(round((stamp_s - int(stamp_s)) * 1e9))
+        self.joints.publish(msg)
+
+
+def _stamp(msg: object) -> float:
+    stamp = msg.header.stamp  # type: ignore[attr-defined]
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+@pytest.fixture
+def graph(spinner):  # type: ignore[no-untyped-def]
+    planner = spinner.add(ComPlannerNode())
+    probe = spinner.add(Probe())
+    client = AsyncParameterClient(probe, "com_planner")
+    assert client.wait_for_services(timeout_sec=10.0)
+    spinner.wait_for(lambda: probe.joints.get_subscription_count() > 0, 10.0, "planner subscribed")
+    return planner, probe, client
+
+
+def _set(client: AsyncParameterClient, spinner, atomic: bool = False, **values: object):  # type: ignore[no-untyped-def]
+    parameters = [Parameter(k, value=v) for k, v in values.items()]
+    future = client.set_parameters_atomically(parameters) if atomic else client.set_parameters(parameters)
+    spinner.wait_for(future.done, 10.0, "parameter set")
+    result = future.result()
+    return [result.result] if atomic else result.results
+
+
+def _values(client: AsyncParameterClient, spinner, *names: str) -> list[object]:  # type: ignore[no-untyped-def]
+    future = client.get_parameters(list(names))
+    spinner.wait_for(future.done, 10.0, "parameter get")
+    return [parameter_value_to_python(v) for v in future.result().values]  # type: ignore[attr-defined]
+
+
+def test_parameter_sets_are_validated_atomically(graph, spinner) -> None:  # type: ignore[no-untyped-def]
+    planner, _probe, client = graph
+    results = _set(client, spinner, atomic=True, alpha=2e-6, beta=2.0, horizon_steps=30)
+    assert results[0].successful, results[0].reason
+    assert (planner.core.config.alpha, planner.core.config.beta, planner.core.config.horizon_steps) == (2e-6, 2.0, 30)
+
+    rejected = [
+        ({"w_min": 0.3}, "w_min"),  # 4 w_min > 1
+        ({"w_min": 0.05, "w_max": 0.3}, "w_max"),  # 3 w_max < 1
+        ({"w_min": 0.5, "w_max": 0.5}, "w_min"),
+        ({"alpha": 5e-6, "w_max": 0.2}, "w_max"),  # atomic: alpha must not change either
+        ({"gamma": -1.0}, "gamma"),  # outside the descriptor range
+        ({"horizon_steps": 4}, "horizon_steps"),
+        ({"horizon_steps": 5, "sample_time_s": 0.05}, "horizon_steps"),  # 0.25 s horizon
+        ({"sample_time_s": 0.7}, "sample_time_s"),
+        ({"terrain_step_enabled": True}, "terrain_step_enabled"),  # read-only
+    ]
+    for values, culprit in rejected:
+        result = _set(client, spinner, atomic=True, **values)[0]
+        assert not result.successful, values
+        assert result.reason, values
+        if culprit != "gamma":  # rclpy's range message does not name the parameter
+            assert culprit in result.reason, (values, result.reason)
+    assert _values(client, spinner, "alpha", "beta", "w_min", "w_max", "horizon_steps") == [2e-6, 2.0, 0.1, 0.8, 30]
+    assert planner.core.config.alpha == 2e-6 and planner.core.config.w_max == 0.8
+
+    # switching to nominal mode is a plain valid set
+    assert _set(client, spinner, use_estimated_offset=False)[0].successful
+    assert not planner.core.config.use_estimated_offset
+
+
+def test_reference_stream_follows_joint_state_stamps(graph, spinner) -> None:  # type: ignore[no-untyped-def]
+    planner, probe, _client = graph
+    offset = Vector3Stamped()
+    offset.vector.x = 0.05
+    probe.com_offset.publish(offset)
+    twist = Twist()
+    twist.linear.x = 0.06
+    for i in range(0, 121):  # 0 .. 0.6 s at 200 Hz: one planner step per 10 ms boundary
+        stamp = i * 0.005
+        if i % 20 == 0:
+            probe.cmd_vel.publish(twist)
+        probe.publish_joints(stamp)
+        if i % 2 == 0:
+            spinner.wait_for(lambda: probe.references and _stamp(probe.references[-1]) >= stamp - 1e-9, 10.0,
+                             f"reference at {stamp:.3f}")
+    stamps = np.array([_stamp(m) for m in probe.references])
+    np.testing.assert_allclose(stamps, 0.01 * np.arange(61), atol=1e-9)
+    for msg in probe.references:
+        assert list(msg.joint_names) == ["com", "pelvis", "foot_lf", "foot_rf", "foot_lh", "foot_rh"]
+        point = msg.points[0]
+        numbers = [getattr(t.translation, a) for t in point.transforms for a in "xyz"]
+        numbers += [getattr(v.linear, a) for v in point.velocities + point.accelerations for a in "xyz"]
+        assert all(math.isfinite(x) for x in numbers)
+    first_com = probe.references[0].points[0].transforms[0].translation
+    assert first_com.x == pytest.approx(0.126, abs=0.002) and first_com.z == pytest.approx(0.735, abs=0.002)
+    spinner.wait_for(lambda: len(probe.plans) >= 7 and len(probe.markers) >= 7, 5.0, "plans at 10 Hz")
+    assert [round(_stamp(p), 6) for p in probe.plans] == [round(0.1 * k, 6) for k in range(7)]
+    assert len(probe.plans[-1].poses) == 20 and len(probe.zmp_plans[-1].poses) == 20
+    # walking started at 0.0 s on four feet: LF lifts at 0.5 s
+    assert [list(m.data) for m in probe.contacts[49:51]] == [[1, 1, 1, 1], [0, 1, 1, 1]]
+    assert [len(m.polygon.points) for m in probe.polygons[49:51]] == [4, 3]
+    assert planner.core.walking
+    assert {m.id for m in probe.markers[-1].markers} == {0, 1, 2, 3, 4}
+
+    # malformed input is counted and dropped; time going back restarts the planner
+    bad = ROBOT.q_standing[7:].copy()
+    bad[2] = math.nan
+    probe.publish_joints(0.61, bad)
+    spinner.wait_for(lambda: planner._rejected["joint_states"] == 1, 5.0, "NaN joint state rejected")
+    count = len(probe.references)
+    probe.publish_joints(0.0)
+    spinner.wait_for(lambda: len(probe.references) > count, 5.0, "reference after the reset")
+    assert _stamp(probe.references[-1]) == 0.0 and not planner.core.walking
+    spinner.wait_for(lambda: any("solve_status" in d for d in probe.diagnostics), 5.0, "planner diagnostics")
+    diagnostics = next(d for d in reversed(probe.diagnostics) if "solve_status" in d)
+    assert diagnostics["solve_status"] == "PROXQP_SOLVED" and diagnostics["rejected_joint_states"] == "1"
+    assert diagnostics["mode"] == "reactive"

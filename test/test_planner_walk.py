@@ -1,0 +1,350 @@
+"""ComPlanner end to end (core, no ROS): crawl schedule, footholds, swings, MPC properties and failure handling."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from centauro_payload_walk.planner.com_planner import ComPlanner
+from centauro_payload_walk.planner.config import PlannerConfig, default_config
+from centauro_payload_walk.planner.gait import CRAWL_ORDER
+from centauro_payload_walk.planner.qp_solver import QpResult
+from centauro_payload_walk.planner.reference import PlannerReference
+from centauro_payload_walk.planner.support_polygon import contains, convex_hull
+from centauro_payload_walk.planner.velocity_command import VelocityCommand
+from centauro_payload_walk.robot_model import (
+    LEG_KEYS,
+    STANDING_FOOT_XY_M,
+    WHEEL_RADIUS_M,
+    foot_positions,
+    load_robot_model,
+)
+from centauro_payload_walk.terrain import Terrain
+
+ROBOT = load_robot_model()
+DT = 0.01
+
+
+def _config(**changes: object) -> PlannerConfig:
+    return dataclasses.replace(default_config(), **changes)
+
+
+def _walk(
+    planner: ComPlanner,
+    start_s: float,
+    end_s: float,
+    command: Callable[[float], VelocityCommand | None],
+    com_offset_xy: np.ndarray | None = None,
+    on_step: Callable[[float, ComPlanner, PlannerReference], None] | None = None,
+) -> list[PlannerReference]:
+    references = []
+    for i in range(round(start_s / DT), round(end_s / DT)):
+        t = i * DT
+        reference = planner.step(t, command(t), com_offset_xy, None)
+        references.append(reference)
+        if on_step is not None:
+            on_step(t, planner, reference)
+    return references
+
+
+def _forward(speed_mps: float, from_s: float = 1.0, until_s: float = math.inf):  # type: ignore[no-untyped-def]
+    return lambda t: VelocityCommand(t, speed_mps, 0.0, 0.0) if from_s <= t < until_s else None
+
+
+def _swings(references: list[PlannerReference]) -> list[tuple[str, float, float]]:
+    """(leg, lift-off, touchdown) from the 100 Hz contact flags."""
+    swings, airborne = [], {}
+    for reference in references:
+        for leg in LEG_KEYS:
+            if not reference.in_contact[leg] and leg not in airborne:
+                airborne[leg] = reference.stamp_s
+            elif reference.in_contact[leg] and leg in airborne:
+                swings.append((leg, airborne.pop(leg), reference.stamp_s))
+    return swings
+
+
+def test_crawl_order_phase_durations_and_start_from_standing() -> None:
+    cfg = default_config()
+    references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 14.0, _forward(0.06, from_s=1.03))
+    swings = _swings(references)
+    assert [leg for leg, _, _ in swings[:8]] == list(CRAWL_ORDER) * 2
+    assert swings[0][1] == pytest.approx(1.1 + cfg.t_contact_s)  # walking starts at the next solve, on four feet
+    for (_, liftoff, touchdown), (_, next_liftoff, _) in itertools.pairwise(swings):
+        assert touchdown - liftoff == pytest.approx(cfg.t_swing_s)
+        assert next_liftoff - touchdown == pytest.approx(cfg.t_contact_s)
+    assert all(sum(not r.in_contact[leg] for leg in LEG_KEYS) <= 1 for r in references)
+    assert all(r.in_contact[leg] for r in references if r.stamp_s < 1.6 for leg in LEG_KEYS)
+
+
+@pytest.mark.parametrize("stop", ["stale", "zero"])
+def test_returns_to_four_feet_when_the_command_is_zero_or_stale(stop: str) -> None:
+    cfg = default_config()
+
+    def command(t: float) -> VelocityCommand | None:
+        if t < 5.0:
+            return VelocityCommand(t, 0.06, 0.0, 0.0)
+        return VelocityCommand(t, 0.0, 0.0, 0.0) if stop == "zero" else None
+
+    references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 12.0, command)
+    swings = _swings(references)
+    last_touchdown = swings[-1][2]
+    # the swing in progress when the command stopped (stale from 5.5 s) lands; no other leg lifts after that
+    assert last_touchdown <= 5.5 + cfg.t_swing_s + 1e-9
+    assert all(all(r.in_contact.values()) for r in references if r.stamp_s >= last_touchdown)
+    final = references[-1]
+    assert np.linalg.norm(final.com_velocity_mps) < 1e-3
+    assert contains(final.support_polygon_m, final.com_position_m[:2])
+
+
+def test_walking_resumes_with_the_next_leg_of_the_sequence() -> None:
+    def command(t: float) -> VelocityCommand | None:
+        return VelocityCommand(t, 0.06, 0.0, 0.0) if t < 3.0 or t >= 6.0 else None
+
+    swings = _swings(_walk(ComPlanner(default_config(), ROBOT, Terrain()), 0.0, 10.0, command))
+    legs = [leg for leg, _, _ in swings]
+    assert legs == list(CRAWL_ORDER[: len(legs)])
+    assert any(liftoff > 6.0 for _, liftoff, _ in swings)
+
+
+def test_touchdowns_centre_each_stance_on_the_nominal_offset() -> None:
+    cfg, speed = default_config(), 0.06
+    references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 16.0, _forward(speed, from_s=1.0))
+    by_time = {round(r.stamp_s / DT): r for r in references}
+    for leg, _, touchdown in _swings(references):
+        foothold = by_time[round(touchdown / DT)].foot_position_m[leg]
+        mid_stance_s = touchdown + 0.5 * cfg.stance_duration_s
+        frame_x = speed * (mid_stance_s - 1.0)  # the gait frame starts at the pelvis (x = 0) when walking starts
+        nominal_x, nominal_y = cfg.nominal_foot_xy_m(leg)
+        assert foothold[0] == pytest.approx(frame_x + nominal_x, abs=1e-9)
+        assert foothold[1] == pytest.approx(nominal_y, abs=1e-9)
+        assert foothold[2] == 0.0
+
+
+def test_step_footholds_heights_and_wheel_clearance() -> None:
+    terrain = Terrain(step_enabled=True, step_x_m=1.2, step_height_m=0.15)
+    cfg = default_config()
+    references = _walk(ComPlanner(cfg, ROBOT, terrain), 0.0, 32.0, _forward(0.08, until_s=28.0))
+    by_time = {round(r.stamp_s / DT): r for r in references}
+    swings = _swings(references)
+    crossed = 0
+    for leg, liftoff, touchdown in swings:
+        foothold = by_time[round(touchdown / DT)].foot_position_m[leg]
+        assert foothold[2] == terrain.height_at(foothold[0])
+        assert not 1.2 - WHEEL_RADIUS_M - 0.04 + 1e-9 < foothold[0] < 1.2 + 0.06 - 1e-9  # not on or at the edge
+        start = by_time[round(liftoff / DT)].foot_position_m[leg]
+        crossed += start[0] < 1.2 < foothold[0]
+        for i in range(round(liftoff / DT), round(touchdown / DT)):
+            x, _, z = by_time[i].foot_position_m[leg]
+            dx, dz = max(1.2 - x, 0.0), max(z + WHEEL_RADIUS_M - 0.15, 0.0)  # wheel centre to the step block
+            assert math.hypot(dx, dz) >= WHEEL_RADIUS_M - 1e-9, (leg, i * DT)
+            assert z >= terrain.height_at(x) - 1e-9
+    assert crossed == 4  # every leg went up
+    assert references[-1].com_position_m[2] == pytest.approx(cfg.com_height_m + 0.15, abs=1e-6)
+
+
+def test_every_planned_zmp_satisfies_the_vertex_constraint_over_a_gait_cycle() -> None:
+    cfg = default_config()
+    offset = np.array([0.10, 0.02])
+    solves = []
+
+    def record(t: float, planner: ComPlanner, _: PlannerReference) -> None:
+        stats = planner.last_solve_stats
+        if stats is not None and stats.stamp_s == t:
+            assert stats.solved, stats
+            solves.append((planner.last_problem[0], planner.last_solution))  # type: ignore[index]
+
+    references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 1.0 + 4 * cfg.stride_s + 1.0, _forward(0.08),
+                       offset, record)
+    assert len(solves) >= 10 * 4 * cfg.stride_s
+    by_time = {round(r.stamp_s / DT): r for r in references}
+    checked_against_contacts = 0
+    for problem, solution in solves:
+        weights = solution.vertex_weights
+        stance = problem.stance
+        assert np.all(weights >= cfg.w_min - 1e-6) and np.all(weights <= cfg.w_max + 1e-6)
+        np.testing.assert_allclose((stance * weights).sum(axis=1), 1.0, atol=1e-6)
+        np.testing.assert_allclose(np.einsum("ki,ki,kia->ka", stance, weights, problem.footholds_xy_m),
+                                   solution.zmp_xy_m, atol=1e-6)
+    # independently of the QP's flags: each planned ZMP lies in the feet the reference has in contact then
+    for reference in references:
+        plan = reference.plan
+        if plan is None or plan.solve_stamp_s != reference.stamp_s or reference.stamp_s < 1.0:
+            continue  # plans made before the command cannot know the lift-offs
+        for t_k, zmp in zip(plan.times_s, plan.zmp_xy_m):
+            later = by_time.get(round(t_k / DT))
+            if later is None:
+                continue
+            stance_feet = np.array([later.foot_position_m[leg] for leg in LEG_KEYS if later.in_contact[leg]])
+            assert contains(convex_hull(stance_feet), zmp, tolerance_m=1e-6), (reference.stamp_s, t_k)
+            checked_against_contacts += 1
+    assert checked_against_contacts > 500
+
+
+@pytest.mark.parametrize("gamma", [0.0, 1.0])
+def test_standing_com_converges_to_the_support_centre(gamma: float) -> None:
+    """With four feet and no command, the CoM settles where beta's and gamma's pulls balance.
+
+    Both references are the four-feet centre, so the nominal-mode optimum is c = centre - gamma d / (beta + gamma):
+    the support centre itself when gamma = 0 (d = pelvis - CoM is 12.6 cm backwards on CENTAURO).
+    """
+    cfg = _config(gamma=gamma, use_estimated_offset=False)
+    planner = ComPlanner(cfg, ROBOT, Terrain())
+    final = _walk(planner, 0.0, 6.0, lambda t: None)[-1]
+    centre = np.mean([final.foot_position_m[leg][:2] for leg in LEG_KEYS], axis=0)
+    d = final.pelvis_position_m[:2] - final.com_position_m[:2]
+    expected = centre - gamma / (cfg.beta + gamma) * d
+    np.testing.assert_allclose(final.com_position_m[:2], expected, atol=1e-3)
+    assert np.linalg.norm(final.com_velocity_mps) < 1e-3
+    if gamma == 0.0:
+        np.testing.assert_allclose(final.com_position_m[:2], centre, atol=1e-3)
+
+
+def test_large_beta_puts_the_zmp_at_the_stance_centre() -> None:
+    offset = np.array([0.08, 0.03])
+    errors = {}
+    for beta in (1.0, 1000.0):
+        planner = ComPlanner(_config(beta=beta), ROBOT, Terrain())
+        final = _walk(planner, 0.0, 6.0, lambda t: None, offset)[-1]
+        centre = np.mean([final.foot_position_m[leg][:2] for leg in LEG_KEYS], axis=0)
+        assert final.plan is not None
+        errors[beta] = float(np.linalg.norm(final.plan.zmp_xy_m - centre, axis=1).max())
+    # static optimum: |z - centre| = gamma / (beta + gamma) |c_e - d| (0.104 m at beta = 1); the horizon's tail adds
+    # a little to the receding-horizon steady state
+    assert errors[1000.0] < 2.5e-3
+    assert errors[1.0] > 0.05
+
+
+@pytest.mark.parametrize(("gamma", "expected_shift_m"), [(0.0, 0.10), (1.0, 0.05)])
+def test_reactive_mode_moves_the_nominal_com_back_by_the_offset_share(gamma: float, expected_shift_m: float) -> None:
+    """At standstill the planned true CoM c + c_e moves by beta / (beta + gamma) of c_e towards the centre."""
+    offset = np.array([0.10, 0.0])
+    com = {}
+    for reactive in (True, False):
+        planner = ComPlanner(_config(gamma=gamma, use_estimated_offset=reactive), ROBOT, Terrain())
+        com[reactive] = _walk(planner, 0.0, 6.0, lambda t: None, offset)[-1].com_position_m
+    shift = com[False] - com[True]
+    assert shift[0] == pytest.approx(expected_shift_m, abs=2e-3)
+    assert abs(shift[1]) < 1e-3
+
+
+def test_references_are_continuous_and_finite_while_walking() -> None:
+    references = _walk(ComPlanner(default_config(), ROBOT, Terrain()), 0.0, 14.0, _forward(0.08), np.array([0.1, 0]))
+    for before, after in itertools.pairwise(references):
+        # one 10 ms step: no jumps at replanning (the MPC starts from the reference state; only the jerk changes)
+        np.testing.assert_allclose(after.com_position_m, before.com_position_m + DT * before.com_velocity_mps,
+                                   atol=1e-4)
+        np.testing.assert_allclose(after.com_velocity_mps, before.com_velocity_mps + DT * before.com_acceleration_mps2,
+                                   atol=2e-3)
+        # the acceleration ramps with the (cheap, alpha = 1e-6) jerk: ~20 m/s^3 when the ZMP crosses a diagonal
+        np.testing.assert_allclose(after.com_acceleration_mps2, before.com_acceleration_mps2, atol=0.3)
+        for leg in LEG_KEYS:
+            assert np.linalg.norm(after.foot_position_m[leg] - before.foot_position_m[leg]) < 0.02
+    # and the CoM velocity follows the command on average over a cycle
+    last_cycle = [r for r in references if r.stamp_s >= 8.0]
+    advance = last_cycle[-1].com_position_m[0] - last_cycle[0].com_position_m[0]
+    assert advance / (last_cycle[-1].stamp_s - last_cycle[0].stamp_s) == pytest.approx(0.08, rel=0.2)
+
+
+def test_nan_input_keeps_the_remainder_of_the_previous_plan() -> None:
+    planner = ComPlanner(default_config(), ROBOT, Terrain())
+    _walk(planner, 0.0, 3.0, _forward(0.06))
+    plan = planner.step(3.0, VelocityCommand(3.0, 0.06, 0, 0), None, None).plan
+    assert plan is not None and plan.solve_stamp_s == 3.0
+    nan_offset = np.array([math.nan, 0.0])
+    for i in range(1, 31):
+        t = 3.0 + i * DT
+        reference = planner.step(t, VelocityCommand(t, 0.06, 0, 0), nan_offset, None)
+        stats = planner.last_solve_stats
+        assert stats is not None
+        if i % 10 == 0:
+            assert not stats.solved and stats.status == "nan_input"
+            assert reference.plan is plan
+            k = i // 10 - 1
+            np.testing.assert_allclose(reference.com_position_m[:2], plan.com_xy_m[k], atol=1e-12)
+    reference = planner.step(3.31, VelocityCommand(3.31, 0.06, 0, 0), np.zeros(2), None)
+    assert planner.step(3.4, VelocityCommand(3.4, 0.06, 0, 0), None, None).plan.solve_stamp_s == 3.4  # type: ignore
+    assert planner.last_solve_stats.solved  # type: ignore[union-attr]
+    joints = ROBOT.q_standing[7:].copy()
+    joints[3] = math.nan
+    planner.step(3.5, VelocityCommand(3.5, 0.06, 0, 0), None, joints)
+    assert planner.last_solve_stats.status == "nan_input"  # type: ignore[union-attr]
+
+
+def test_failed_solve_keeps_the_previous_plan_and_counts(monkeypatch: pytest.MonkeyPatch) -> None:
+    planner = ComPlanner(default_config(), ROBOT, Terrain())
+    _walk(planner, 0.0, 3.0, _forward(0.06))
+    plan = planner.step(3.0, VelocityCommand(3.0, 0.06, 0, 0), None, None).plan
+    solver = planner._solver  # inject a solver failure
+
+    def failing(data, guess=None):  # type: ignore[no-untyped-def]
+        x = np.full(data.size[0], math.nan)
+        return QpResult(x=x, y=np.zeros(data.size[1]), z=np.zeros(data.size[2]), solved=False,
+                        status="PROXQP_MAX_ITER_REACHED", iterations=1000, solve_time_s=0.0, warm_start_used=True,
+                        primal_residual=1.0)
+
+    monkeypatch.setattr(solver, "solve", failing)
+    references = _walk(planner, 3.01, 3.6, _forward(0.06))
+    stats = planner.last_solve_stats
+    assert stats is not None and not stats.solved and stats.failures_total == 5
+    assert all(r.plan is plan for r in references)
+    assert plan is not None
+    for reference in references:
+        assert all(np.all(np.isfinite(v)) for v in (reference.com_position_m, reference.com_velocity_mps))
+        hits = np.flatnonzero(np.isclose(plan.times_s, reference.stamp_s))
+        if hits.size:
+            np.testing.assert_allclose(reference.com_position_m[:2], plan.com_xy_m[hits[0]], atol=1e-12)
+    monkeypatch.undo()
+    planner.step(3.6, VelocityCommand(3.6, 0.06, 0, 0), None, None)
+    assert planner.last_solve_stats.solved  # type: ignore[union-attr]
+
+
+def test_new_config_applies_at_the_next_solve() -> None:
+    planner = ComPlanner(default_config(), ROBOT, Terrain())
+    _walk(planner, 0.0, 2.01, _forward(0.06))  # last solve at 2.0
+    planner.set_config(_config(horizon_steps=30, sample_time_s=0.05))
+    reference = planner.step(2.05, VelocityCommand(2.05, 0.06, 0, 0), None, None)
+    assert reference.plan is not None and len(reference.plan.times_s) == 20
+    assert planner.config.horizon_steps == 30
+    reference = planner.step(2.1, VelocityCommand(2.1, 0.06, 0, 0), None, None)
+    assert reference.plan is not None and len(reference.plan.times_s) == 30
+    np.testing.assert_allclose(np.diff(reference.plan.times_s), 0.05)
+    assert not planner.last_solve_stats.warm_start_used  # type: ignore[union-attr]  # new size, new QP
+    planner.step(2.2, VelocityCommand(2.2, 0.06, 0, 0), None, None)
+    assert planner.last_solve_stats.warm_start_used  # type: ignore[union-attr]
+
+
+def test_com_height_change_is_a_smooth_transition() -> None:
+    planner = ComPlanner(default_config(), ROBOT, Terrain())
+    _walk(planner, 0.0, 2.0, lambda t: None)
+    planner.set_config(_config(com_height_m=0.70))
+    heights = [r.com_position_m[2] for r in _walk(planner, 2.0, 4.0, lambda t: None)]
+    assert heights[0] == pytest.approx(0.735)
+    assert heights[-1] == pytest.approx(0.70)
+    assert np.max(np.abs(np.diff(heights))) < 0.001
+
+
+def test_initialises_from_the_measured_joints_and_restarts_when_time_goes_back() -> None:
+    joints = ROBOT.q_standing[7:].copy()
+    joints[ROBOT.joint_index("hip_yaw_1")] += 0.1
+    q = ROBOT.q_from_joints(pin.XYZQUATToSE3(ROBOT.q_standing[:7]), joints)
+    data = ROBOT.model.createData()
+    expected_feet = foot_positions(ROBOT, data, q)
+    expected_com = pin.centerOfMass(ROBOT.model, data, q)
+    planner = ComPlanner(default_config(), ROBOT, Terrain())
+    first = planner.step(0.0, None, None, joints)
+    for leg in LEG_KEYS:
+        np.testing.assert_allclose(first.foot_position_m[leg], expected_feet[leg], atol=1e-12)
+    np.testing.assert_allclose(first.com_position_m, expected_com, atol=1e-9)
+    assert np.linalg.norm(expected_feet["lf"][:2] - STANDING_FOOT_XY_M["lf"]) > 0.01
+    _walk(planner, 0.01, 3.0, _forward(0.06))
+    restarted = planner.step(0.0, None, None, ROBOT.q_standing[7:])
+    for leg in LEG_KEYS:
+        np.testing.assert_allclose(restarted.foot_position_m[leg][:2], STANDING_FOOT_XY_M[leg], atol=1e-9)
+    assert all(restarted.in_contact.values())
+    assert not planner.walking  # the command from before the restart is forgotten
