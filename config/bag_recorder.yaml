@@ -8,6 +8,6 @@ bag_recorder:
     chunk_size_bytes: 1048576    # a chunk is closed (compressed, CRC'd, written) when it reaches this size [bytes]
     flush_period_s: 1.0          # ... or at least this often: bounds what a killed recorder loses [s]
     write_period_s: 0.05         # received messages are written to the bag at this steady pace [s]
-    discovery_period_s: 1.0      # how often new topics are looked for [s]
+    discovery_period_s: 0.1      # how often new topics are looked for [s] (as ros2 bag record polls)
     queue_depth: 100             # subscription queue depth per topic (keep-last)
     max_duration_s: 0.0          # stop and finalise the bag after this long (steady clock) [s]; 0 = until stopped

@@ -15,7 +15,7 @@ whole_body_controller:
     gain_legs: 20.0
     gain_arms: 10.0
     gain_upper_body: 5.0
-    damping: 1.0e-4                # lambda of lambda |dq|^2 in both levels
+    damping: 1.0e-3                # lambda of lambda |dq|^2 in both levels; 1e-4 let a straight swing knee chatter +-v_max at 100 Hz
     velocity_limit_scale: 0.5      # fraction of the URDF joint velocity limits the QP may use
     reference_timeout_s: 0.1       # hold the posture when the planner reference is older than this (sim time) [s]
     arm_velocity_cap_radps: 0.5    # fastest joint rate while the arms move to a new ~/arm_reference pose [rad/s]

@@ -79,6 +79,13 @@ topics:
     publisher: sim_bridge
     rate_hz: 200
     fields: {point: "true CoP/ZMP from foot contact forces (force-weighted contact points) [m]; not published when no foot touches"}
+  gt_zmp:
+    name: /sim/ground_truth/zmp
+    type: geometry_msgs/msg/PointStamped
+    frame: world
+    publisher: sim_bridge
+    rate_hz: 200
+    fields: {point: "LIPM ZMP of the true motion (= centroidal moment pivot): where the line from the true CoM along the total ground reaction force meets the contact height, c_xy - (c_z - z_c) F_xy / F_z [m]. Unlike the CoP (inside the contacts by physics), it leaves the support polygon when the motion breaks the planner's ZMP model (angular momentum, tipping). Not published when no foot touches"}
   gt_support_polygon:
     name: /sim/ground_truth/support_polygon
     type: geometry_msgs/msg/PolygonStamped

@@ -76,6 +76,7 @@ class SimBridgeNode(Node):
         self._pub_offset = self.create_publisher(Vector3Stamped, topic_name("gt_com_offset"), qos)
         self._pub_payload = self.create_publisher(Float64MultiArray, topic_name("gt_payload_mass"), qos)
         self._pub_cop = self.create_publisher(PointStamped, topic_name("gt_cop"), qos)
+        self._pub_zmp = self.create_publisher(PointStamped, topic_name("gt_zmp"), qos)
         self._pub_polygon = self.create_publisher(PolygonStamped, topic_name("gt_support_polygon"), qos)
         self._pub_odom = self.create_publisher(Odometry, topic_name("gt_odom"), qos)
         self._pub_non_foot = self.create_publisher(UInt32, topic_name("gt_non_foot_contacts"), qos)
@@ -168,8 +169,9 @@ class SimBridgeNode(Node):
         self._pub_com.publish(to_msg.point_stamped(t, "world", truth.com_m))
         self._pub_offset.publish(to_msg.vector3_stamped(t, "world", truth.com_offset_m))
         self._pub_payload.publish(Float64MultiArray(data=list(truth.payload_mass_kg)))
-        if truth.cop_m is not None:
+        if truth.cop_m is not None and truth.zmp_m is not None:
             self._pub_cop.publish(to_msg.point_stamped(t, "world", truth.cop_m))
+            self._pub_zmp.publish(to_msg.point_stamped(t, "world", truth.zmp_m))
         self._pub_polygon.publish(to_msg.polygon_stamped(t, "world", list(truth.support_polygon_m)))
         self._pub_odom.publish(to_msg.odometry(
             t, "world", "pelvis", truth.pelvis_position_m, truth.pelvis_orientation_xyzw,

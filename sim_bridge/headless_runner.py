@@ -188,8 +188,9 @@ def _log_truth(log: RunLog, truth: GroundTruth) -> None:
     t = truth.stamp_s
     log.add("gt_com", t, truth.com_m)
     log.add("gt_com_offset", t, truth.com_offset_m)
-    if truth.cop_m is not None:
+    if truth.cop_m is not None and truth.zmp_m is not None:
         log.add("gt_cop", t, truth.cop_m)
+        log.add("gt_zmp", t, truth.zmp_m)
     log.add("gt_odom", t, np.concatenate([truth.pelvis_position_m, truth.pelvis_orientation_xyzw]))
     log.add("gt_non_foot_contacts", t, [truth.non_foot_contacts])
     log.add("gt_payload_mass", t, truth.payload_mass_kg)

@@ -88,6 +88,7 @@ class GroundTruth:
     com_m: np.ndarray  # (3,) whole-body CoM including payload
     com_offset_m: np.ndarray  # (3,) true CoM minus nominal-model (payload-free) CoM at the true configuration
     cop_m: np.ndarray | None  # (3,) force-weighted foot contact point; None when no foot touches
+    zmp_m: np.ndarray | None  # (3,) LIPM ZMP of the true motion (centroidal moment pivot); None when no foot touches
     support_polygon_m: np.ndarray  # (k, 3) CCW hull of the feet in contact (z = their mean contact height)
     contact_force_n: dict[str, np.ndarray]  # leg -> (3,)
     foot_position_m: dict[str, np.ndarray]  # leg -> (3,) lowest point of the foot sphere
@@ -251,6 +252,10 @@ class Simulation:
             foot_position[leg] = centre - np.array([0.0, 0.0, m.geom_size[geom][0]])
         fz_total = sum(max(f[2], 0.0) for f in forces.values())
         cop = sum(weighted_points.values()) / fz_total if fz_total > CONTACT_FORCE_THRESHOLD_N else None
+        zmp = None
+        if cop is not None:
+            total_force = sum(forces.values())
+            zmp = np.array([*(com[:2] - (com[2] - cop[2]) * total_force[:2] / total_force[2]), cop[2]])
         stance_points = np.array([
             weighted_points[leg] / forces[leg][2] for leg in CONTACT_FRAMES if in_contact[leg]
         ]).reshape(-1, 3)
@@ -266,6 +271,7 @@ class Simulation:
             com_m=com,
             com_offset_m=com - com_nominal,
             cop_m=cop,
+            zmp_m=zmp,
             support_polygon_m=polygon,
             contact_force_n=forces,
             foot_position_m=foot_position,

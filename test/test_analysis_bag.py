@@ -30,7 +30,8 @@ class SyntheticRun:
     """What the bag was built from: the known answers."""
 
     stamps_s: np.ndarray
-    violation_distances_m: list[float] = field(default_factory=list)
+    cop_outside_m: list[float] = field(default_factory=list)
+    zmp_outside_m: list[float] = field(default_factory=list)
     offset_errors_m: list[float] = field(default_factory=list)
     forward_m: float = 0.0
     fall_time_s: float | None = None
@@ -104,7 +105,7 @@ def write_synthetic_bag(
     fall_at_sample: int | None = None,
     wall_clock_offset_s: float | None = None,
 ) -> SyntheticRun:
-    """A walk at 0.1 m/s whose true CoP is outside the support square in exactly every 4th sample.
+    """A walk at 0.1 m/s; the true CoP is outside the support rectangle in every 4th sample, the ZMP in every 10th.
 
     wall_clock_offset_s: log times on a wall clock running at twice the sim rate from this offset (recorder without
     use_sim_time); otherwise log time = stamp.
@@ -114,8 +115,8 @@ def write_synthetic_bag(
     nominal = load_robot_model().total_mass_kg
     weight_n = (nominal + sum(PAYLOAD_KG)) * GRAVITY_MPS2
     specs = {key: topic(key) for key in (
-        "clock", "gt_cop", "gt_support_polygon", "gt_odom", "gt_com", "gt_com_offset", "est_com", "est_com_offset",
-        "gt_non_foot_contacts", "gt_payload_mass", "diagnostics",
+        "clock", "gt_cop", "gt_zmp", "gt_support_polygon", "gt_odom", "gt_com", "gt_com_offset", "est_com",
+        "est_com_offset", "gt_non_foot_contacts", "gt_payload_mass", "diagnostics",
         *(f"gt_contact_force_{f}" for f in FOOT_KEYS), *(f"est_contact_force_{f}" for f in FOOT_KEYS),
     ) if key not in skip}
     with BagWriter(path, chunk_size_bytes=16 * 1024) as writer:
@@ -141,11 +142,18 @@ def write_synthetic_bag(
             put("gt_support_polygon", stamp, _msg("gt_support_polygon", stamp, square))
             if k % 4 == 0:
                 outside = 0.01 * (1 + (k // 4) % 5)
-                known.violation_distances_m.append(outside)
+                known.cop_outside_m.append(outside)
                 cop_y = HALF_WIDTH_M + outside
             else:
                 cop_y = 0.5 * HALF_WIDTH_M * np.sin(k)  # anywhere inside
             put("gt_cop", stamp, _msg("gt_cop", stamp, (x + 0.05, cop_y, 0.0)))
+            if k % 10 == 5:
+                outside = 0.002 * (1 + (k // 10) % 3)
+                known.zmp_outside_m.append(outside)
+                zmp_y = -HALF_WIDTH_M - outside
+            else:
+                zmp_y = 0.9 * HALF_WIDTH_M * np.cos(k)
+            put("gt_zmp", stamp, _msg("gt_zmp", stamp, (x - 0.05, zmp_y, 0.0)))
             put("gt_com_offset", stamp, _msg("gt_com_offset", stamp, true_offset))
             put("gt_com", stamp, _msg("gt_com", stamp, (x + 0.1, -0.01, 0.7)))
             for foot in FOOT_KEYS:
@@ -183,12 +191,14 @@ def test_known_answers_from_a_synthetic_bag(tmp_path: Path) -> None:
     known = write_synthetic_bag(tmp_path / "walk")
     assert _analyze(str(tmp_path / "walk"), "--out", str(tmp_path / "out")) == 0
     (run,) = _metrics(tmp_path / "out")
-    zmp = run["zmp_violation"]
-    assert zmp["samples"] == len(known.stamps_s)
-    assert zmp["violations"] == len(known.violation_distances_m)
-    assert zmp["share"] == pytest.approx(0.25, abs=1e-12)
-    assert zmp["distance_mean_m"] == pytest.approx(np.mean(known.violation_distances_m), abs=1e-9)
-    assert zmp["distance_max_m"] == pytest.approx(max(known.violation_distances_m), abs=1e-9)
+    expected = (("cop_violation", known.cop_outside_m, 0.25), ("zmp_violation", known.zmp_outside_m, 0.1))
+    for group, outside, share in expected:
+        stats = run[group]
+        assert stats["samples"] == len(known.stamps_s)
+        assert stats["violations"] == len(outside)
+        assert stats["share"] == pytest.approx(share, abs=1e-12)
+        assert stats["distance_mean_m"] == pytest.approx(np.mean(outside), abs=1e-9)
+        assert stats["distance_max_m"] == pytest.approx(max(outside), abs=1e-9)
 
     error = run["com_offset_error"]
     assert error["samples"] == len(known.offset_errors_m)
@@ -215,9 +225,10 @@ def test_known_answers_from_a_synthetic_bag(tmp_path: Path) -> None:
     assert run["duration_s"] == pytest.approx(known.stamps_s[-1] - known.stamps_s[0])
 
     report = (tmp_path / "out" / "report.md").read_text()
-    assert "| CoP outside the support polygon [% of samples] | 25.00 |" in report
+    assert "| true CoP outside the support polygon [% of samples] | 25.00 |" in report
+    assert "| true ZMP outside the support polygon [% of samples] | 10.00 |" in report
     for png in ("fig3_com_estimation", "fig5_com_offset", "fig6_contact_forces", "fig7_vertical_force_sum",
-                "fig8_zmp_violation"):
+                "fig8_zmp_violation", "fig8_cop_violation"):
         path = tmp_path / "out" / f"{png}.png"
         assert path.stat().st_size < 200_000, f"{png} is {path.stat().st_size} bytes"
         assert f"({png}.png)" in report
@@ -249,14 +260,15 @@ def test_several_bags_side_by_side_and_a_missing_topic(tmp_path: Path, capsys: p
     assert _analyze(str(tmp_path / "reactive"), str(tmp_path / "nominal"), "--out", str(out)) == 0
     reactive, nominal = _metrics(out)
     assert (reactive["label"], nominal["label"]) == ("reactive", "nominal")
-    assert reactive["zmp_violation"]["available"]
-    assert nominal["zmp_violation"] == {"available": False, "reason": f"topic {topic('gt_cop').name} is not in the bag"}
+    assert reactive["cop_violation"]["available"] and nominal["zmp_violation"]["available"]
+    assert nominal["cop_violation"] == {"available": False, "reason": f"topic {topic('gt_cop').name} is not in the bag"}
     assert "estimated_sum_mean_n" not in nominal["vertical_force"]
     assert nominal["vertical_force"]["true_relative_error_mean"] == pytest.approx(0.0, abs=1e-9)
     assert nominal["com_offset_error"]["available"] and nominal["distance_walked"]["available"]
     report = (out / "report.md").read_text()
     assert "| metric | reactive | nominal |" in report
-    assert "| CoP outside the support polygon [% of samples] | 25.00 | n/a |" in report
+    assert "| true CoP outside the support polygon [% of samples] | 25.00 | n/a |" in report
+    assert "| true ZMP outside the support polygon [% of samples] | 10.00 | 10.00 |" in report
     assert (out / "fig6_contact_forces_reactive.png").is_file() and (out / "fig6_contact_forces_nominal.png").is_file()
     assert "reactive:" in capsys.readouterr().out
 
@@ -304,7 +316,7 @@ def test_bad_files_give_one_error_line(tmp_path: Path, capsys: pytest.CaptureFix
     assert not (tmp_path / "out" / "metrics.json").exists()
 
 
-def test_truncated_and_corrupted_bags_are_analysed_up_to_the_damage(
+def test_a_cut_bag_is_analysed_up_to_the_cut_and_a_corrupt_one_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     known = write_synthetic_bag(tmp_path / "good", samples=1000)
@@ -314,14 +326,12 @@ def test_truncated_and_corrupted_bags_are_analysed_up_to_the_damage(
     (cut / "cut_0.mcap").write_bytes(data[: len(data) // 2])  # as a killed recorder leaves it: no metadata.yaml
     assert _analyze(str(cut), "--out", str(tmp_path / "out_cut"), "--no-plots") == 0
     err = capsys.readouterr().err
-    assert "warning: cut:" in err and "Traceback" not in err
-    samples = _metrics(tmp_path / "out_cut")[0]["zmp_violation"]["samples"]
+    assert "warning: cut: cut_0.mcap: cut off inside the record" in err and "Traceback" not in err
+    samples = _metrics(tmp_path / "out_cut")[0]["cop_violation"]["samples"]
     assert 0 < samples < len(known.stamps_s)
 
     flipped = bytearray(data)
-    flipped[len(data) // 3] ^= 0xFF  # inside a compressed chunk: its CRC or its decompression fails
+    flipped[len(data) // 3] ^= 0xFF  # inside a complete compressed chunk: its CRC or its decompression fails
     corrupt = tmp_path / "corrupt.mcap"
     corrupt.write_bytes(bytes(flipped))
-    run = load_run(corrupt, "corrupt")
-    assert any("damaged" in w for w in run.warnings)
-    assert 0 < len(run.series["gt_cop"]) < len(known.stamps_s)
+    _assert_clean_error(capsys, _analyze(str(corrupt), "--out", str(tmp_path / "out_corrupt")), "is corrupt")

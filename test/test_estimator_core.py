@@ -299,3 +299,12 @@ def test_leg_odometry_anchors_stance_feet() -> None:
     # Nothing kept in stance: the base is held.
     held = update_leg_odometry(swing, offsets + 1.0, np.zeros(4, dtype=bool))
     np.testing.assert_allclose(held.base_position_m, swing.base_position_m)
+
+
+def test_lever_second_difference_is_exact_for_uneven_stamps() -> None:
+    from centauro_payload_walk.estimator.com_estimator import _second_difference
+
+    accel = np.array([0.3, -1.2, 0.5])
+    samples = tuple((t, 0.5 * accel * t**2 + np.array([0.1, 0.2, 0.3]) * t) for t in (1.0, 1.01, 1.025))
+    np.testing.assert_allclose(_second_difference(samples), accel, atol=1e-9)
+    np.testing.assert_allclose(_second_difference(samples[1:]), np.zeros(3))  # no history yet: no correction

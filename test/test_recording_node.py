@@ -155,9 +155,9 @@ def test_sigkill_leaves_an_analysable_bag(spinner, tmp_path: Path, capsys) -> No
     assert not (bag / "metadata.yaml").exists()
     out = tmp_path / "analysis"
     assert payload_walk(["analyze", str(bag), "--out", str(out), "--quiet", "--no-plots"]) == 0
-    assert "not finalised" in capsys.readouterr().err
-    zmp = json.loads((out / "metrics.json").read_text())["runs"][0]["zmp_violation"]
-    assert zmp["samples"] == 100 and zmp["share"] == pytest.approx(0.25)
+    assert "warning: killed: killed_0.mcap:" in capsys.readouterr().err  # not finalised, or cut inside a record
+    cop = json.loads((out / "metrics.json").read_text())["runs"][0]["cop_violation"]
+    assert cop["samples"] == 100 and cop["share"] == pytest.approx(0.25)
 
 
 def test_record_command_stops_after_its_duration(tmp_path: Path) -> None:

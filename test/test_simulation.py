@@ -92,3 +92,20 @@ def test_bad_inputs_raise_and_change_nothing() -> None:
         JointCommand(0.0, ("knee_pitch_1",), np.array([np.nan]), np.zeros(1))
     with pytest.raises(ConfigError):
         SimConfig(control_period_s=0.0055)
+
+
+def test_zmp_equals_cop_at_rest_and_moves_ahead_of_it_under_a_push(settled: Simulation) -> None:
+    truth = settled.ground_truth()
+    assert truth.zmp_m is not None and truth.cop_m is not None
+    np.testing.assert_allclose(truth.zmp_m[:2], truth.cop_m[:2], atol=5e-3)  # no angular momentum at rest
+    sim = Simulation()
+    for _ in range(100):
+        sim.step()
+    standing = sim.ground_truth()
+    pelvis = sim.model.body("pelvis").id
+    sim.data.xfrc_applied[pelvis, :3] = [300.0, 0.0, 0.0]  # pushed forward: the ground pulls back
+    for _ in range(20):
+        sim.step()
+    pushed = sim.ground_truth()
+    assert pushed.contact_force_n["lf"][0] + pushed.contact_force_n["lh"][0] < 0.0
+    assert pushed.zmp_m[0] - standing.zmp_m[0] > 0.1  # ~ h F_x / F_z = 0.74 * 300 / 1149 = 0.19 m

@@ -1,8 +1,9 @@
-"""Reads the messages of selected topics from a rosbag2 MCAP directory or a single .mcap file, tolerantly.
+"""Reads the messages of selected topics from a rosbag2 MCAP directory or a single .mcap file.
 
-The files are read sequentially (no summary or metadata.yaml needed), checking chunk and data CRCs. A file that
-ends early or is damaged (a recorder killed mid-chunk, a cut copy) yields every message before the damage and
-a warning; only a file with nothing readable in it is an error (BagError).
+The files are read sequentially (no summary or metadata.yaml needed), checking chunk and data CRCs. A file cut
+off inside a record (a recorder killed mid-chunk, an interrupted copy) yields every message before the cut and a
+warning. A complete record that fails its CRC or does not decompress is corruption: BagError, as is a file with
+nothing readable in it.
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ def read_bag(
     reader.finish_warnings()
     if not sum(reader.counts.values()):
         problems = "; ".join(reader.warnings)
-        raise BagError(path, "holds no messages" + (f" ({problems})" if problems else ""))
+        raise BagError(path, "holds no readable message" + (f" ({problems})" if problems else ""))
     return BagContents(
         path=path,
         files=tuple(files),
@@ -143,14 +144,14 @@ class _Reader:
             except InvalidMagic:
                 raise BagError(file, "is not an MCAP file (no MCAP magic at its start)") from None
             except _DAMAGE as err:
-                if seen_header and isinstance(err, EndOfFile) and position == size:
-                    return  # ends after a complete record: not finalised, but nothing is damaged
                 if not seen_header:
                     raise BagError(file, f"is not a readable MCAP file ({_describe(err)})") from None
-                self.warnings.append(
-                    f"{file.name}: damaged or cut off near byte {stream.tell()} of {size} ({_describe(err)}); "
-                    "using the messages before it"
-                )
+                if position == size:
+                    return  # ends after a complete record: not finalised, but nothing is damaged
+                if not _ends_inside_record(stream, position, size):
+                    reason = f"is corrupt: the record at byte {position} is damaged ({_describe(err)})"
+                    raise BagError(file, reason) from None
+                self.warnings.append(f"{file.name}: cut off inside the record at byte {position} of {size}")
                 return
             seen_header = seen_header or isinstance(record, Header)
             count += 1
@@ -183,6 +184,13 @@ class _Reader:
             self._bad_messages[topic] = self._bad_messages.get(topic, 0) + 1
             return
         self.messages[topic].append((record.log_time, decoded))
+
+
+def _ends_inside_record(stream: BinaryIO, position: int, size: int) -> bool:
+    """True if the record starting at `position` (opcode, uint64 length, body) runs past the end of the file."""
+    stream.seek(position)
+    head = stream.read(9)
+    return len(head) < 9 or position + 9 + struct.unpack("<Q", head[1:])[0] > size
 
 
 def _describe(err: BaseException) -> str:

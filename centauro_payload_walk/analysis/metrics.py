@@ -1,7 +1,7 @@
 """The judging of a run as pure functions on numpy arrays (ROS-free).
 
-One implementation for the offline analyzer and the live monitor of the scenario driver: ZMP/CoP violation of
-the support polygon (paper Fig. 8), falls, distance walked, estimation errors, pairing of samples by time.
+One implementation for the offline analyzer and the live monitor of the scenario driver: CoP/ZMP outside the
+support polygon (paper Fig. 8), falls, distance walked, estimation errors, pairing of samples by time.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ class JudgingCriteria:
     min_pelvis_height_m: float = 0.45  # pelvis lower than this above the start ground = fallen
     max_tilt_deg: float = 30.0  # pelvis z axis further than this from vertical = fallen
     max_non_foot_contacts: int = 0  # more ground contacts of non-foot geometry than this = fallen
-    cop_tolerance_m: float = 1e-6  # a CoP closer than this outside the polygon counts as inside (round-off)
+    polygon_tolerance_m: float = 1e-6  # a CoP/ZMP closer than this outside the polygon counts as inside (round-off)
     small_error_m: float = 0.03  # paper Fig. 3: the CoM-offset error is "often less than 3 cm"
     # Path length from pelvis positions one crawl cycle apart (4 x (t_s 1.0 + t_c 0.5) s): the gait's sway cancels.
     path_sample_period_s: float = 6.0
@@ -33,7 +33,7 @@ class JudgingCriteria:
         for name in ("min_pelvis_height_m", "max_tilt_deg", "path_sample_period_s"):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(name, f"must be > 0, got {getattr(self, name)}")
-        for name in ("cop_tolerance_m", "small_error_m", "max_match_gap_s", "max_non_foot_contacts"):
+        for name in ("polygon_tolerance_m", "small_error_m", "max_match_gap_s", "max_non_foot_contacts"):
             if getattr(self, name) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
 

@@ -1,7 +1,8 @@
 """The paper's figures (Zhao et al. 2021) from analysed runs, as small PNGs (matplotlib, Agg backend).
 
 Fig. 3 estimated vs true CoM and the CoM-offset error; Fig. 5/10 CoM offset; Fig. 6 contact forces;
-Fig. 7 sum of vertical forces vs weight; Fig. 8/11/12 share of ZMP violations and distances, runs side by side.
+Fig. 7 sum of vertical forces vs weight; Fig. 8/11/12 share of samples with the true ZMP (and CoP) outside the
+support polygon and the distances, runs side by side.
 """
 
 from __future__ import annotations
@@ -56,7 +57,8 @@ def write_plots(analyses: Sequence[RunAnalysis], out_dir: Path) -> list[Plot]:
         _com_offset(analyses, out_dir),
         *(_contact_forces(a, out_dir, len(analyses) > 1) for a in analyses),
         _force_sum(analyses, out_dir),
-        _zmp_violation(analyses, out_dir),
+        _violation(analyses, out_dir, "zmp", "ZMP"),
+        _violation(analyses, out_dir, "cop", "CoP"),
     ]
     return [p for p in plots if p is not None]
 
@@ -175,21 +177,22 @@ def _force_sum(analyses: Sequence[RunAnalysis], out_dir: Path) -> Plot | None:
     return Plot(_save(figure, out_dir / "fig7_vertical_force_sum.png"), caption)
 
 
-def _zmp_violation(analyses: Sequence[RunAnalysis], out_dir: Path) -> Plot | None:
-    runs = [(a.run.label, a.violation) for a in analyses if a.violation is not None]
+def _violation(analyses: Sequence[RunAnalysis], out_dir: Path, name: str, point: str) -> Plot | None:
+    runs = [(a.run.label, a.violations[name]) for a in analyses if name in a.violations]
     if not runs:
         return None
     figure, (left, right) = plt.subplots(1, 2, figsize=_WIDE)
     labels = [label for label, _ in runs]
     left.bar(labels, [100.0 * v.share for _, v in runs], color=[f"C{i}" for i in range(len(runs))])
-    left.set_ylabel("samples with the CoP outside the support polygon [%]")
+    left.set_ylabel(f"samples with the {point} outside the support polygon [%]")
     distances = [100.0 * v.distances_m for _, v in runs]
     right.boxplot(distances, tick_labels=labels, flierprops={"marker": "+", "markeredgecolor": "red"})
     right.set_ylabel("distance outside when violated [cm]")
     for axis in (left, right):
         axis.grid(alpha=0.3, axis="y")
         axis.tick_params(axis="x", labelrotation=20)
-    return Plot(_save(figure, out_dir / "fig8_zmp_violation.png"), "Fig. 8/11/12: ZMP violation share and distances")
+    caption = f"Fig. 8/11/12: true {point} outside the support polygon, share of samples and distance"
+    return Plot(_save(figure, out_dir / f"fig8_{name}_violation.png"), caption)
 
 
 def _slug(label: str) -> str:

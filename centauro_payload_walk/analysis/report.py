@@ -80,9 +80,14 @@ def _fall(metrics: dict[str, Any]) -> str:
 
 _ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
     ("duration [s]", lambda r: _number(r.get("duration_s"), 1.0, 1)),
-    ("CoP outside the support polygon [% of samples]", lambda r: _number(_get(r, "zmp_violation", "share"), 100.0)),
-    ("distance outside when violated, mean / max [cm]",
+    ("true ZMP outside the support polygon [% of samples]",
+     lambda r: _number(_get(r, "zmp_violation", "share"), 100.0)),
+    ("ZMP distance outside when violated, mean / max [cm]",
      lambda r: _pair(r, "zmp_violation", ("distance_mean_m", "distance_max_m"), 100.0)),
+    ("true CoP outside the support polygon [% of samples]",
+     lambda r: _number(_get(r, "cop_violation", "share"), 100.0)),
+    ("CoP distance outside when violated, mean / max [cm]",
+     lambda r: _pair(r, "cop_violation", ("distance_mean_m", "distance_max_m"), 100.0)),
     ("CoM-offset estimation error, mean / p95 / max [cm]",
      lambda r: _pair(r, "com_offset_error", ("mean_m", "p95_m", "max_m"), 100.0)),
     ("CoM-offset error below 3 cm [% of samples]",

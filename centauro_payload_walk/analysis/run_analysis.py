@@ -30,8 +30,8 @@ class Trace:
 class RunAnalysis:
     run: RunData
     metrics: dict[str, Any]
-    traces: dict[str, Trace]  # "violation_m", "com_offset_error_m", "com_error_m", "force_sum_est_n", ...
-    violation: m.ViolationStats | None
+    traces: dict[str, Trace]  # "cop_outside_m", "zmp_outside_m", "com_offset_error_m", "force_sum_estimated_n", ...
+    violations: dict[str, m.ViolationStats]  # "cop" / "zmp" -> outside-the-support-polygon statistics
 
 
 def analyse_run(run: RunData, criteria: m.JudgingCriteria, nominal_mass_kg: float) -> RunAnalysis:
@@ -42,7 +42,10 @@ def analyse_run(run: RunData, criteria: m.JudgingCriteria, nominal_mass_kg: floa
         "duration_s": analysis.duration_s(),
         "warnings": list(run.warnings),
         "missing_topics": dict(sorted(run.missing.items())),
-        "zmp_violation": analysis.zmp_violation(),
+        # The CoP of the contact forces cannot leave the contacts' hull (unilateral forces); the true ZMP of the
+        # motion can, which is the paper's stability measure (Fig. 8). Both are judged the same way.
+        "cop_violation": analysis.polygon_violation("cop", "gt_cop"),
+        "zmp_violation": analysis.polygon_violation("zmp", "gt_zmp"),
         "com_offset": analysis.com_offset(),
         "com_offset_error": analysis.pair_error("est_com_offset", "gt_com_offset", "com_offset_error_m"),
         "com_error": analysis.pair_error("est_com", "gt_com", "com_error_m"),
@@ -51,7 +54,7 @@ def analyse_run(run: RunData, criteria: m.JudgingCriteria, nominal_mass_kg: floa
         "falls": analysis.falls(),
         "loop_times": analysis.loop_times(),
     }
-    return RunAnalysis(run=run, metrics=metrics, traces=analysis.traces, violation=analysis.violation)
+    return RunAnalysis(run=run, metrics=metrics, traces=analysis.traces, violations=analysis.violations)
 
 
 def _unavailable(reason: str) -> dict[str, Any]:
@@ -69,7 +72,7 @@ class _Analysis:
         self.nominal_mass_kg = nominal_mass_kg
         self.t0 = run.start_s
         self.traces: dict[str, Trace] = {}
-        self.violation: m.ViolationStats | None = None
+        self.violations: dict[str, m.ViolationStats] = {}
 
     def _trace(self, name: str, stamp_s: np.ndarray, values: np.ndarray) -> None:
         self.traces[name] = Trace(t_s=np.asarray(stamp_s) - self.t0, values=np.asarray(values))
@@ -78,19 +81,20 @@ class _Analysis:
         ends = [float(s.stamp_s[-1]) for s in self.run.series.values()]
         return max(ends) - self.t0 if ends else 0.0
 
-    def zmp_violation(self) -> dict[str, Any]:
-        reason = self.run.unavailable("gt_cop", POLYGON_KEY)
+    def polygon_violation(self, name: str, key: str) -> dict[str, Any]:
+        """How often and how far the point series `key` is outside the true support polygon."""
+        reason = self.run.unavailable(key, POLYGON_KEY)
         polygons = self.run.support_polygon
         if reason or polygons is None:
             return _unavailable(reason or "no support polygons")
-        cop = self.run.series["gt_cop"]
-        i, j = m.match_nearest(cop.stamp_s, polygons.stamp_s, self.criteria.max_match_gap_s)
+        points = self.run.series[key]
+        i, j = m.match_nearest(points.stamp_s, polygons.stamp_s, self.criteria.max_match_gap_s)
         if not len(i):
-            return _unavailable("no CoP sample has a support polygon within max_match_gap_s")
-        distances = m.distances_outside_polygons(cop.values[i, :2], [polygons.vertices[k][:, :2] for k in j])
-        stats = m.violation_stats(distances, self.criteria.cop_tolerance_m)
-        self.violation = stats
-        self._trace("violation_m", cop.stamp_s[i], distances)
+            return _unavailable(f"no {key} sample has a support polygon within max_match_gap_s")
+        distances = m.distances_outside_polygons(points.values[i, :2], [polygons.vertices[k][:, :2] for k in j])
+        stats = m.violation_stats(distances, self.criteria.polygon_tolerance_m)
+        self.violations[name] = stats
+        self._trace(f"{name}_outside_m", points.stamp_s[i], distances)
         return {
             "available": True,
             "samples": stats.samples,
@@ -98,7 +102,7 @@ class _Analysis:
             "share": stats.share,
             "distance_mean_m": stats.mean_distance_m,
             "distance_max_m": stats.max_distance_m,
-            "samples_without_polygon": int(len(cop) - len(i)),
+            "samples_without_polygon": int(len(points) - len(i)),
         }
 
     def com_offset(self) -> dict[str, Any]:

@@ -21,6 +21,7 @@ SERIES_KEYS = (
     "gt_com",
     "gt_com_offset",
     "gt_cop",
+    "gt_zmp",
     "gt_odom",
     "gt_non_foot_contacts",
     "gt_payload_mass",

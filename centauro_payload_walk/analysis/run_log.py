@@ -49,12 +49,12 @@ class RunLog:
             ordered = sorted(self._polygons, key=lambda p: p[0])
             polygons = PolygonSeries(stamp_s=np.array([p[0] for p in ordered]), vertices=tuple(p[1] for p in ordered))
         diagnostics = {}
-        for node, rows in self._diagnostics.items():
-            keys = sorted({k for _, values in rows for k in values})
+        for node, statuses in self._diagnostics.items():
+            keys = sorted({k for _, values in statuses for k in values})
             diagnostics[node] = NodeDiagnostics(
                 name=node,
-                stamp_s=np.array([r[0] for r in rows]),
-                values={k: np.array([values.get(k, np.nan) for _, values in rows]) for k in keys},
+                stamp_s=np.array([stamp for stamp, _ in statuses]),
+                values={k: np.array([values.get(k, np.nan) for _, values in statuses]) for k in keys},
             )
         missing = {key: "no samples" for key in SERIES_KEYS if key not in series}
         if polygons is None:

@@ -86,9 +86,9 @@ def _fail(message: str) -> int:
 
 def _one_line(metrics: dict) -> str:
     parts = [f"{metrics['label']}: {metrics['duration_s']:.1f} s"]
-    zmp = metrics["zmp_violation"]
-    if zmp.get("available"):
-        parts.append(f"CoP outside {100 * zmp['share']:.1f}% of samples")
+    for group, point in (("zmp_violation", "ZMP"), ("cop_violation", "CoP")):
+        if metrics[group].get("available"):
+            parts.append(f"{point} outside {100 * metrics[group]['share']:.1f}% of samples")
     error = metrics["com_offset_error"]
     if error.get("available"):
         parts.append(f"CoM-offset error mean {100 * error['mean_m']:.1f} cm")

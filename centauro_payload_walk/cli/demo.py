@@ -1,11 +1,16 @@
-"""The main job. `--scenario stand`: sim_bridge in lockstep with a stand commander, 2 x 10 kg in the hands for 10 s of
-sim time; prints pelvis height drift, the true CoM shift the payload causes, and contact forces vs weight."""
+"""The main job: the paper's test-1 (flat ground, 2 x 10 kg in the hands) walked by the node graph in reactive and
+in nominal mode, each recorded as an MCAP bag under bags/, then both bags analysed side by side (report, plots).
+
+`--scenario stand` instead holds the robot standing with the payload (bridge + stand commander) and prints pelvis
+height drift, the true CoM shift the payload causes and the sum of contact forces against the weight.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -14,14 +19,45 @@ from centauro_payload_walk.resources import config_file
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenario", default="stand", choices=["stand"], help="what to run (default: %(default)s)")
-    parser.add_argument("--payload-kg", type=float, default=10.0, help="payload per hand [kg] (default: %(default)s)")
-    parser.add_argument("--duration", type=float, default=10.0, help="sim time to hold [s] (default: %(default)s)")
-    parser.add_argument("--wall-timeout", type=float, default=300.0, help="give up after this wall time [s]")
+    parser.add_argument("--scenario", default="test-1",
+                        help="a walking scenario run in both modes, or 'stand' (default: %(default)s)")
+    parser.add_argument("--bags", type=Path, default=Path("bags"), help="where the bags go (default: %(default)s)")
+    parser.add_argument("--out", type=Path, default=Path("results"), help="analysis output (default: %(default)s)")
+    parser.add_argument("--payload-kg", type=float, default=10.0, help="stand: payload per hand [kg]")
+    parser.add_argument("--duration", type=float, default=10.0, help="stand: sim time to hold [s]")
+    parser.add_argument("--wall-timeout", type=float, default=400.0, help="give up a run after this wall time [s]")
+    parser.add_argument("--verbose", action="store_true", help="print the nodes' logs")
 
 
 def run(args: argparse.Namespace) -> int:
-    return run_stand(args.payload_kg, args.duration, args.wall_timeout)
+    if args.scenario == "stand":
+        return run_stand(args.payload_kg, args.duration, args.wall_timeout)
+    return run_walk(args.scenario, args.bags, args.out, args.wall_timeout, not args.verbose)
+
+
+def run_walk(scenario: str, bags_dir: Path, out_dir: Path, wall_timeout_s: float, quiet: bool) -> int:
+    """Both modes through the node graph, recorded; then `payload_walk analyze` on the two bags."""
+    from centauro_payload_walk.cli import analyze
+    from centauro_payload_walk.cli.up import graph_nodes, run_graph
+
+    stamp = time.strftime("%Y%m%d_%H%M%S")
+    bags = []
+    for mode in ("reactive", "nominal"):
+        bag = bags_dir / f"{scenario}-{mode}-{stamp}"
+        print(f"== {scenario} in {mode} mode, recording {bag} ...", flush=True)
+        started = time.monotonic()
+        code = run_graph(graph_nodes(scenario, mode, [], bag, out_dir / f"{scenario}-{mode}"), wall_timeout_s, quiet)
+        print(f"   done in {time.monotonic() - started:.0f} s wall (exit {code})", flush=True)
+        if code != 0:
+            return code
+        bags.append(bag)
+    print(f"== analysing {len(bags)} bags -> {out_dir}", flush=True)
+    args = argparse.Namespace(bags=bags, out=out_dir, label=[f"{scenario} reactive", f"{scenario} nominal"],
+                              no_plots=False, quiet=True)
+    code = analyze.run(args)
+    if code == 0:
+        print((out_dir / "report.md").read_text(encoding="utf-8").split("## Plots")[0])
+    return code
 
 
 def run_stand(payload_kg: float, duration_s: float, wall_timeout_s: float) -> int:

@@ -5,11 +5,13 @@ One `step` per estimator period T_s (0.01 s). Per step:
 2. Base velocity from the feet that were in stance (their contact points do not move).
 3. Contact forces, eq. (9), for all four feet -> stance hysteresis -> forces over the stance feet only.
 4. Leg odometry: base position from the feet kept in stance; the nominal CoM c = model CoM at that pose.
-5. CoP u_c = force-weighted mean of the stance contact points; c'' = world_R_imu * f_imu - g.
+5. CoP u_c = force-weighted mean of the stance contact points; c'' = world_R_imu * f_imu - g + lever term (below).
 6. Kalman predict (with the previous u_c) and update with y = [c, c''].
 
-The IMU-to-CoM lever arm (~0.15 m on the trunk) is ignored, as in the paper: the trunk turns slowly in a crawl
-gait (|omega| < 0.3 rad/s gives omega^2 r < 0.015 m/s^2, far below R's 0.1 m/s^2 acceleration noise).
+The IMU measures the pelvis, not the CoM: c'' = a_imu + d^2/dt^2 (c - p_imu), the second difference over the last
+three steps of the CoM-from-IMU vector (world axes, nominal model at the measured joints and orientation). The paper
+takes a_imu as c''; the two differ while the trunk moves over still feet or rocks (alpha x r at the IMU). Measured
+in test-1 (50 ms means): pelvis 1.1-1.3x the CoM acceleration in weight shifts, up to 0.5 m/s^2 apart.
 
 A step is computed on copies of the state and committed only when it produced a finite estimate, so bad input
 raises InputError and leaves the estimator exactly as it was.
@@ -51,6 +53,7 @@ class _State:
     in_stance: np.ndarray = field(repr=False)  # (4,) bool, LEG_KEYS order
     cop_m: np.ndarray = field(repr=False)  # (3,) last defined CoP (held while airborne)
     base_velocity_mps: np.ndarray = field(repr=False)  # (3,) world
+    lever_m: tuple[tuple[float, np.ndarray], ...] = ()  # last <= 2 (stamp, CoM - IMU (3,) world axes), newest last
 
 
 class ComEstimator:
@@ -61,6 +64,7 @@ class ComEstimator:
         self._model = robot.model
         self._data = robot.model.createData()
         self._contact_ids = [robot.frame_id(CONTACT_FRAMES[leg]) for leg in LEG_KEYS]
+        self._imu_id = robot.frame_id(IMU_FRAME)
         self._pelvis_R_imu = self._imu_mounting(robot)  # (3, 3)
         standing = foot_positions(robot, self._data, robot.q_standing)
         self._standing_anchors_m = np.array([standing[leg] for leg in LEG_KEYS])  # (4, 3)
@@ -139,7 +143,9 @@ class ComEstimator:
         cop = center_of_pressure(feet_m, forces[:, 2], in_stance)
         if cop is None:
             cop = previous.cop_m if previous is not None else np.append(com_nominal[:2], 0.0)
-        accel_world = world_R_imu @ imu.linear_acceleration_mps2 + _GRAVITY_WORLD
+        lever = com_from_base - data.oMf[self._imu_id].translation
+        lever_history = (*(previous.lever_m if previous is not None else ()), (joints.stamp_s, lever))
+        accel_world = world_R_imu @ imu.linear_acceleration_mps2 + _GRAVITY_WORLD + _second_difference(lever_history)
         y = np.concatenate([com_nominal[:2], accel_world[:2]])
 
         if previous is None:
@@ -173,6 +179,7 @@ class ComEstimator:
             in_stance=in_stance,
             cop_m=estimate.cop_m,
             base_velocity_mps=base_velocity,
+            lever_m=lever_history[-2:],
         )
         return estimate
 
@@ -210,6 +217,14 @@ class ComEstimator:
         if imu.parentJoint != pelvis.parentJoint:
             raise ModelError(f"{IMU_FRAME} is not on the {BASE_FRAME} body")
         return np.asarray(pelvis.placement.rotation.T @ imu.placement.rotation)
+
+
+def _second_difference(history: tuple[tuple[float, np.ndarray], ...]) -> np.ndarray:
+    """d^2/dt^2 (3,) of the newest three (stamp, vector) samples (zero until three exist)."""
+    if len(history) < 3:
+        return np.zeros(3)
+    (t0, r0), (t1, r1), (t2, r2) = history[-3:]
+    return 2.0 * ((r2 - r1) / (t2 - t1) - (r1 - r0) / (t1 - t0)) / (t2 - t0)
 
 
 def _rotation(quat_xyzw: np.ndarray) -> np.ndarray:

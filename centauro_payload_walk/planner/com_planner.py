@@ -18,7 +18,7 @@ from centauro_payload_walk.planner.com_trajectory import ComTrajectory
 from centauro_payload_walk.planner.config import MAX_STEP_LENGTH_M, REPLAN_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.footsteps import GaitFrame, touchdown_point
 from centauro_payload_walk.planner.gait import GaitState
-from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, QpData
+from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, QpData, shift_solution
 from centauro_payload_walk.planner.nominal_kinematics import NominalKinematics
 from centauro_payload_walk.planner.prediction import jerk_prediction
 from centauro_payload_walk.planner.qp_solver import DenseQpSolver, QpGuess, QpResult
@@ -196,8 +196,9 @@ class ComPlanner:
                 continue
             liftoff = self._gait.next_liftoff_s(cfg.t_swing_s, cfg.t_contact_s)
             if swing is None and liftoff is not None and liftoff <= time_s + 1e-9:
-                if velocity is None or (self._stats is not None and not self._stats.solved):
-                    # command zero or stale, or no fresh plan: stay on four feet (walking restarts at a solve)
+                if velocity is None or not self._plan_covers_swing(liftoff + cfg.t_swing_s):
+                    # command zero or stale, or no plan made for this swing: stay on four feet; walking restarts
+                    # (with a contact phase) at a solve that sees an active command
                     self._gait = self._gait.stopped()
                     continue
                 leg = self._gait.next_leg
@@ -210,6 +211,11 @@ class ComPlanner:
                 )
                 continue
             break
+
+    def _plan_covers_swing(self, touchdown_s: float) -> bool:
+        """Was the CoM plan in use made while walking (so it knows the lift-off), and does it last to touchdown?"""
+        plan = self._trajectory
+        return plan.start_s >= self._gait.started_s - 1e-9 and plan.end_s >= touchdown_s - 1e-9
 
     def _touchdown_target(
         self, leg: str, touchdown_s: float, velocity: tuple[float, float, float], now_s: float
@@ -362,13 +368,7 @@ class ComPlanner:
         shift = int(round((time_s - solved_s) / now.sample_time_s))
         if not 0 < shift < n or result.x.shape[0] != data.size[0]:
             return None
-
-        def shifted(values: np.ndarray, per_step: int) -> np.ndarray:
-            blocks = values.reshape(n, per_step)
-            return np.concatenate([blocks[shift:], np.repeat(blocks[-1:], shift, axis=0)]).ravel()
-
-        x = np.concatenate([shifted(result.x[:n], 1), shifted(result.x[n : 2 * n], 1), shifted(result.x[2 * n :], 4)])
-        return QpGuess(x=x, y=shifted(result.y, 3), z=shifted(result.z, 4))
+        return QpGuess(*shift_solution(result.x, result.y, result.z, n, shift))
 
     # -- reference --------------------------------------------------------------------------------------------------
 

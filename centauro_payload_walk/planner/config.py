@@ -23,9 +23,9 @@ REPLAN_PERIOD_S = 0.1  # MPC at 10 Hz of sim time (paper Fig. 2)
 REFERENCE_PERIOD_S = 0.01  # references at 100 Hz
 # Eqs. (1)-(6) have no terminal constraint: a horizon that does not reach well into the four-feet phase after the
 # swing it sees lets the unstable LIPM mode grow unnoticed and the plan diverges (found by simulation: one stride
-# + 0.25 s holds for the gaits in range; one stride alone, or T = 0.2 s, diverges at 0.08 m/s).
+# + 0.25 s holds for the gaits in range; one stride alone, or T > 0.1 s, can diverge at full step length).
 HORIZON_MARGIN_S = 0.25  # N T >= t_s + t_c + this
-MAX_HORIZON_S = 10.0
+MAX_HORIZON_S = 8.0
 MAX_STEP_LENGTH_M = 0.5  # commands are scaled so that no foot moves farther than this per swing
 
 # parameter name -> (field, min, max, description). Booleans have no range (None).
@@ -37,10 +37,11 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
     "w_max": ("w_max", 0.0, 1.0, "upper bound of the vertex weights, eq. (5); need 3 w_max >= 1"),
     "use_estimated_offset": ("use_estimated_offset", None, None, "true = reactive mode (c_e from the estimator), "
                              "false = nominal mode (c_e = 0)"),
-    "horizon_steps": ("horizon_steps", 5, 200, "MPC horizon N [steps]; t_s + t_c + 0.25 s <= N T <= 10 s"),
-    "sample_time_s": ("sample_time_s", 0.02, 0.15, "MPC step T [s]"),
-    "t_swing_s": ("t_swing_s", 0.5, 3.0, "swing phase t_s of one stride [s]"),
-    "t_contact_s": ("t_contact_s", 0.3, 3.0, "four-feet contact phase t_c of one stride [s] (the ZMP crosses a "
+    "horizon_steps": ("horizon_steps", 5, 200, "MPC horizon N [steps]; t_s + t_c + 0.25 s <= N T <= 8 s"),
+    "sample_time_s": ("sample_time_s", 0.02, 0.1, "MPC step T [s]; at most the 0.1 s replanning period (longer "
+                      "steps leave the plan diverging)"),
+    "t_swing_s": ("t_swing_s", 0.5, 2.0, "swing phase t_s of one stride [s]"),
+    "t_contact_s": ("t_contact_s", 0.3, 2.0, "four-feet contact phase t_c of one stride [s] (the ZMP crosses a "
                     "diagonal in it)"),
     "step_height_m": ("step_height_m", 0.02, 0.3, "swing apex above the higher of lift-off and touchdown [m]"),
     "com_height_m": ("com_height_m", 0.4, 1.0, "CoM height h above the stance feet, omega = sqrt(g / h) [m]"),

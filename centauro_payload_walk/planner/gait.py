@@ -25,6 +25,7 @@ class GaitState:
     """Standing or walking; the swing in progress; when the current (or last) four-feet phase began."""
 
     walking: bool = False
+    started_s: float = 0.0  # when walking (last) started
     next_leg_index: int = 0  # into CRAWL_ORDER
     contact_start_s: float = 0.0
     swing: SwingPhase | None = None
@@ -43,7 +44,7 @@ class GaitState:
 
     def started(self, time_s: float) -> GaitState:
         """Begin walking from standing with a four-feet contact phase at `time_s`."""
-        return replace(self, walking=True, contact_start_s=time_s)
+        return replace(self, walking=True, started_s=time_s, contact_start_s=time_s)
 
     def stopped(self) -> GaitState:
         return replace(self, walking=False)

@@ -154,3 +154,18 @@ class MpcQp:
         return MpcSolution(
             jerk_mps3=jerk, vertex_weights=x[2 * n :].reshape(n, N_LEGS).copy(), com_xy_m=com, zmp_xy_m=zmp
         )
+
+
+def shift_solution(
+    x: np.ndarray, y: np.ndarray, z: np.ndarray, n_steps: int, shift: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Primal x and duals y (equalities), z (bounds) of a solve moved `shift` steps earlier, the tail repeating the
+    last step: the warm start for a solve `shift` steps later (layout of MpcQp)."""
+
+    def shifted(values: np.ndarray, per_step: int) -> np.ndarray:
+        blocks = values.reshape(n_steps, per_step)
+        return np.concatenate([blocks[shift:], np.repeat(blocks[-1:], shift, axis=0)]).ravel()
+
+    n = n_steps
+    x_new = np.concatenate([shifted(x[:n], 1), shifted(x[n : 2 * n], 1), shifted(x[2 * n :], N_LEGS)])
+    return x_new, shifted(y, 3), shifted(z, N_LEGS)

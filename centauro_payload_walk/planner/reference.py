@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.contract import FOOT_KEYS as LEG_KEYS  # = robot_model.LEG_KEYS, without pinocchio
+from centauro_payload_walk.errors import InputError
 
 
 def _finite(name: str, values: object, shape: tuple[int, ...]) -> np.ndarray:

@@ -117,7 +117,7 @@ class ScenarioDriver(Node):
     # --- judging -----------------------------------------------------------------------------------------------
     def _subscribe_ground_truth(self) -> None:
         log = self._log
-        points = {"gt_com": PointStamped, "gt_cop": PointStamped, "est_com": PointStamped}
+        points = {"gt_com": PointStamped, "gt_cop": PointStamped, "gt_zmp": PointStamped, "est_com": PointStamped}
         vectors = {"gt_com_offset": Vector3Stamped, "est_com_offset": Vector3Stamped}
         for key, msg_type in {**points, **vectors}.items():
             field = "point" if msg_type is PointStamped else "vector"

@@ -1,0 +1,49 @@
+"""Closed loop in MuJoCo through the headless runner (tier 3): the same cores the nodes wrap, no DDS."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from centauro_payload_walk.ros import from_msg, to_msg
+from centauro_payload_walk.scenario import load_scenario
+from sim_bridge.headless_runner import HeadlessRunner, RunConfig, controller_reference
+
+pytestmark = pytest.mark.scenario
+TEST_1 = load_scenario("test-1")
+
+
+def test_headless_runner_is_deterministic() -> None:
+    runs = []
+    for _ in range(2):
+        runner = HeadlessRunner(RunConfig(scenario=TEST_1, reactive=True, duration_s=5.0))
+        poses = [runner.tick().pelvis_position_m for _ in range(1000)]
+        runs.append(np.array(poses))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert np.ptp(runs[0][:, 0]) > 0.005  # it did move (walking starts at 4 s)
+
+
+def test_planner_reference_reaches_the_controller_the_same_way_by_message_and_in_process() -> None:
+    runner = HeadlessRunner(RunConfig(scenario=TEST_1, reactive=True, duration_s=6.0))
+    while runner.sim.time_s < 5.0:  # a swing is under way
+        runner.tick()
+    plan = runner._plan
+    assert plan is not None and not all(plan.in_contact.values())
+    direct = controller_reference(plan)
+    by_message = from_msg.controller_reference(to_msg.planner_reference(plan), plan.in_contact)
+    assert by_message.stamp_s == pytest.approx(direct.stamp_s)
+    for name in ("com_position_m", "com_velocity_mps", "pelvis_orientation_xyzw", "pelvis_angular_velocity_radps"):
+        np.testing.assert_allclose(getattr(by_message, name), getattr(direct, name), atol=1e-12)
+    for leg in plan.in_contact:
+        np.testing.assert_allclose(by_message.foot_position_m[leg], direct.foot_position_m[leg], atol=1e-12)
+        np.testing.assert_allclose(by_message.foot_velocity_mps[leg], direct.foot_velocity_mps[leg], atol=1e-12)
+    assert by_message.in_contact == direct.in_contact
+
+
+def test_short_test_1_reactive_walks_with_the_payload() -> None:
+    result = HeadlessRunner(RunConfig(scenario=TEST_1, reactive=True, duration_s=16.0)).run()
+    metrics = result.metrics
+    assert not result.fell, metrics["falls"]
+    assert metrics["distance_walked"]["forward_m"] >= 0.5
+    errors = metrics["com_offset_error"]
+    assert errors["available"] and errors["max_m"] < 0.10

@@ -1,0 +1,80 @@
+"""The node graph as users run it: `payload_walk up` (separate processes over DDS) and `payload_walk param`."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from rclpy.parameter import Parameter
+
+from centauro_payload_walk.scenario import load_scenario
+from sim_bridge.bridge_node import SimBridgeNode
+from sim_bridge.headless_runner import HeadlessRunner, RunConfig
+
+BIN = Path(sys.executable).parent
+SHORT_TEST_1 = {
+    "description": "test-1, shortened for CI",
+    "duration_s": 9.0,
+    "payload_kg": {"left": 10.0, "right": 10.0},
+    "arm_poses": [{"t": 0.0, "pose": "pose-1"}],
+    "cmd_vel": [{"t": 0.0, "vx": 0.0}, {"t": 3.0, "vx": 0.07}],
+}
+
+
+def _payload_walk(*args: str, timeout: float = 300.0) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(BIN / "payload_walk"), *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.scenario
+def test_node_graph_and_headless_runner_give_the_same_outcome(tmp_path: Path) -> None:
+    scenario_file = tmp_path / "short-test-1.yaml"
+    scenario_file.write_text(yaml.safe_dump(SHORT_TEST_1))
+    result = _payload_walk("up", "--scenario", str(scenario_file), "--mode", "reactive", "--quiet",
+                           "--results-dir", str(tmp_path / "results"))
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    graph = json.loads((tmp_path / "results" / "metrics.json").read_text())
+    headless = HeadlessRunner(RunConfig(scenario=load_scenario(str(scenario_file)), reactive=True)).run().metrics
+    assert graph["falls"]["fell"] == headless["falls"]["fell"]
+    assert graph["distance_walked"]["forward_m"] == pytest.approx(headless["distance_walked"]["forward_m"], abs=0.05)
+    assert headless["distance_walked"]["forward_m"] > 0.1  # it walked, so the comparison means something
+
+
+def test_up_exits_non_zero_when_a_node_dies(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"com_planner": {"ros__parameters": {"w_min": 0.5}}}))  # 4 w_min > 1: infeasible
+    result = _payload_walk("up", "--scenario", "test-1", "--params-file", str(bad), "--quiet", "--wall-timeout", "120")
+    assert result.returncode == 1
+    assert "died" in result.stderr and "com_planner" in result.stderr
+
+
+def test_up_rejects_an_unknown_scenario() -> None:
+    result = _payload_walk("up", "--scenario", "no-such-scenario")
+    assert result.returncode == 2
+    assert "no scenario 'no-such-scenario'" in result.stderr and "test-1" in result.stderr
+
+
+def test_param_command_mirrors_ros2_param(spinner) -> None:  # type: ignore[no-untyped-def]
+    bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("command_timeout", value=0.05)]))
+    listed = _payload_walk("param", "list", "/sim_bridge", timeout=60)
+    assert listed.returncode == 0 and "  payload_mass_left\n" in listed.stdout
+    got = _payload_walk("param", "get", "/sim_bridge", "payload_mass_left", timeout=60)
+    assert (got.returncode, got.stdout) == (0, "Double value is: 0.0\n")
+    ok = _payload_walk("param", "set", "/sim_bridge", "payload_mass_left", "12.5", timeout=60)
+    assert (ok.returncode, ok.stdout) == (0, "Set parameter successful\n")
+    assert bridge.sim.payload_mass_kg[0] == 12.5
+    refused = _payload_walk("param", "set", "/sim_bridge", "payload_mass_left", "45.0", timeout=60)
+    assert refused.returncode == 0 and refused.stderr.startswith("Setting parameter failed")  # as ros2 param
+    assert bridge.sim.payload_mass_kg[0] == 12.5
+    atomic = _payload_walk("param", "set", "--atomic", "/sim_bridge", "payload_mass_right", "5.0",
+                           "control_period", "0.0055", timeout=60)
+    assert atomic.stderr.startswith("Setting parameters atomically failed") and bridge.sim.payload_mass_kg[1] == 0.0
+    dumped = yaml.safe_load(_payload_walk("param", "dump", "/sim_bridge", timeout=60).stdout)
+    assert dumped["/sim_bridge"]["ros__parameters"]["payload_mass_left"] == 12.5
+    missing = _payload_walk("param", "get", "/sim_bridge", "nope", timeout=60)
+    assert (missing.returncode, missing.stderr) == (1, "Parameter not set\n")
+    absent = _payload_walk("param", "get", "/no_such_node", "x", "--timeout", "1", timeout=60)
+    assert (absent.returncode, absent.stderr) == (1, "Node not found\n")
