@@ -45,5 +45,7 @@ def test_short_test_1_reactive_walks_with_the_payload() -> None:
     metrics = result.metrics
     assert not result.fell, metrics["falls"]
     assert metrics["distance_walked"]["forward_m"] >= 0.5
-    errors = metrics["com_offset_error"]
-    assert errors["available"] and errors["max_m"] < 0.10
+    trace = result.analysis.traces["com_offset_error_m"]
+    settled = trace.values[trace.t_s >= 3.0]  # the filter starts from c_e = 0 while the arms move to pose-1
+    assert len(settled) > 1000
+    assert np.median(settled) < 0.03 and np.max(settled) <= 0.05  # issue 6 acceptance
