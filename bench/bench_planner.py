@@ -94,6 +94,7 @@ def main() -> None:
     parser.add_argument("--horizons", type=int, nargs="+", default=[10, 20, 40, 80])
     args = parser.parse_args()
     warnings.filterwarnings("ignore", category=PendingDeprecationWarning)  # osqp about its own defaults
+    warnings.filterwarnings("ignore", message="OSQP exited")  # counted in the "unsolved" column
     config = default_config()
     problems = record_problems(max(args.horizons), args.duration)
     print(f"MPC QP, {len(problems)} replanning instants of a {args.duration:g} s crawl at 0.08 m/s, T = 0.1 s; "

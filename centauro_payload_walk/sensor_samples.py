@@ -7,14 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from centauro_payload_walk.errors import InputError
-
-
-def _finite(name: str, values: np.ndarray) -> np.ndarray:
-    array = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(array)):
-        raise InputError(f"{name} contains NaN or inf")
-    array.setflags(write=False)
-    return array
+from centauro_payload_walk.validation import finite_array
 
 
 @dataclass(frozen=True)
@@ -30,7 +23,7 @@ class JointStateSample:
     def __post_init__(self) -> None:
         n = len(self.names)
         for label in ("position_rad", "velocity_radps", "effort_nm"):
-            array = _finite(label, getattr(self, label))
+            array = finite_array(label, getattr(self, label))
             if array.shape != (n,):
                 raise InputError(f"{label} has {array.size} entries for {n} joint names")
             object.__setattr__(self, label, array)
@@ -49,7 +42,7 @@ class ImuSample:
 
     def __post_init__(self) -> None:
         for label, size in (("orientation_xyzw", 4), ("angular_velocity_radps", 3), ("linear_acceleration_mps2", 3)):
-            array = _finite(label, getattr(self, label))
+            array = finite_array(label, getattr(self, label))
             if array.shape != (size,):
                 raise InputError(f"{label} must have {size} entries, got {array.size}")
             object.__setattr__(self, label, array)
@@ -70,7 +63,7 @@ class JointCommand:
     def __post_init__(self) -> None:
         n = len(self.names)
         for label in ("position_rad", "velocity_radps"):
-            array = _finite(label, getattr(self, label))
+            array = finite_array(label, getattr(self, label))
             if array.shape != (n,):
                 raise InputError(f"{label} has {array.size} entries for {n} joint names")
             object.__setattr__(self, label, array)

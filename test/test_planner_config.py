@@ -33,7 +33,11 @@ def test_defaults_are_table_iii() -> None:
         ({"horizon_steps": 500}, "horizon_steps"),
         ({"horizon_steps": 5, "sample_time_s": 0.05}, "horizon_steps"),  # 0.25 s horizon
         ({"sample_time_s": 0.0}, "sample_time_s"),
-        ({"sample_time_s": 0.9}, "sample_time_s"),
+        ({"sample_time_s": 0.15, "horizon_steps": 20}, "sample_time_s"),  # longer than the replanning period
+        ({"horizon_steps": 17}, "horizon_steps"),  # 1.7 s < t_s + t_c + 0.25 s
+        ({"t_swing_s": 2.0, "horizon_steps": 25}, "horizon_steps"),  # the shortest horizon grows with the stride
+        ({"t_swing_s": 2.5, "horizon_steps": 40}, "t_swing_s"),
+        ({"t_contact_s": 0.2}, "t_contact_s"),
         ({"t_swing_s": 0.0}, "t_swing_s"),
         ({"com_height_m": 2.0}, "com_height_m"),
         ({"nominal_foot_front_x_m": 0.2, "nominal_foot_hind_x_m": 0.05}, "nominal_foot_front_x_m"),
@@ -53,7 +57,15 @@ def test_invalid_values_are_rejected_naming_the_parameter(changes: dict[str, obj
 
 @pytest.mark.parametrize(
     "changes",
-    [{"w_min": 0.25, "w_max": 0.34}, {"w_min": 0.0}, {"gamma": 0.0}, {"horizon_steps": 80}, {"sample_time_s": 0.05}],
+    [
+        {"w_min": 0.25, "w_max": 0.34},
+        {"w_min": 0.0},
+        {"gamma": 0.0},
+        {"horizon_steps": 18},
+        {"horizon_steps": 80},
+        {"sample_time_s": 0.05, "horizon_steps": 40},
+        {"t_swing_s": 2.0, "t_contact_s": 2.0, "horizon_steps": 43},
+    ],
 )
 def test_edge_values_are_accepted(changes: dict[str, object]) -> None:
     values = default_parameters()

@@ -137,8 +137,8 @@ def test_reference_stream_follows_joint_state_stamps(graph, spinner) -> None:  #
             probe.cmd_vel.publish(twist)
         probe.publish_joints(stamp)
         if i % 2 == 0:
-            spinner.wait_for(lambda: probe.references and _stamp(probe.references[-1]) >= stamp - 1e-9, 10.0,
-                             f"reference at {stamp:.3f}")
+            spinner.wait_for(lambda s=stamp: bool(probe.references) and _stamp(probe.references[-1]) >= s - 1e-9,
+                             10.0, f"reference at {stamp:.3f}")
     stamps = np.array([_stamp(m) for m in probe.references])
     np.testing.assert_allclose(stamps, 0.01 * np.arange(61), atol=1e-9)
     for msg in probe.references:

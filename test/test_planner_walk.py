@@ -190,19 +190,18 @@ def test_every_planned_zmp_satisfies_the_vertex_constraint_over_a_gait_cycle() -
 def test_standing_com_converges_to_the_support_centre(gamma: float) -> None:
     """With four feet and no command, the CoM settles where beta's and gamma's pulls balance.
 
-    Both references are the four-feet centre, so the nominal-mode optimum is c = centre - gamma d / (beta + gamma):
-    the support centre itself when gamma = 0 (d = pelvis - CoM is 12.6 cm backwards on CENTAURO).
+    Both references are the four-feet centre, so the nominal-mode optimum is c = centre - gamma d / (beta + gamma)
+    with d = (pelvis point above the nominal stance centre) - CoM, ~0 at the standing pose: the support centre.
     """
     cfg = _config(gamma=gamma, use_estimated_offset=False)
     planner = ComPlanner(cfg, ROBOT, Terrain())
     final = _walk(planner, 0.0, 6.0, lambda t: None)[-1]
     centre = np.mean([final.foot_position_m[leg][:2] for leg in LEG_KEYS], axis=0)
-    d = final.pelvis_position_m[:2] - final.com_position_m[:2]
+    d = final.pelvis_position_m[:2] + cfg.stance_centre_xy_m - final.com_position_m[:2]  # yaw 0
     expected = centre - gamma / (cfg.beta + gamma) * d
     np.testing.assert_allclose(final.com_position_m[:2], expected, atol=1e-3)
     assert np.linalg.norm(final.com_velocity_mps) < 1e-3
-    if gamma == 0.0:
-        np.testing.assert_allclose(final.com_position_m[:2], centre, atol=1e-3)
+    np.testing.assert_allclose(final.com_position_m[:2], centre, atol=2e-3)
 
 
 def test_large_beta_puts_the_zmp_at_the_stance_centre() -> None:
@@ -214,10 +213,10 @@ def test_large_beta_puts_the_zmp_at_the_stance_centre() -> None:
         centre = np.mean([final.foot_position_m[leg][:2] for leg in LEG_KEYS], axis=0)
         assert final.plan is not None
         errors[beta] = float(np.linalg.norm(final.plan.zmp_xy_m - centre, axis=1).max())
-    # static optimum: |z - centre| = gamma / (beta + gamma) |c_e - d| (0.104 m at beta = 1); the horizon's tail adds
-    # a little to the receding-horizon steady state
+    # static optimum: |z - centre| = gamma / (beta + gamma) |c_e - d| (0.043 m at beta = 1, d ~ 0); the horizon's
+    # tail adds a little to the receding-horizon steady state
     assert errors[1000.0] < 2.5e-3
-    assert errors[1.0] > 0.05
+    assert errors[1.0] > 0.03
 
 
 @pytest.mark.parametrize(("gamma", "expected_shift_m"), [(0.0, 0.10), (1.0, 0.05)])
@@ -307,12 +306,12 @@ def test_failed_solve_keeps_the_previous_plan_and_counts(monkeypatch: pytest.Mon
 def test_new_config_applies_at_the_next_solve() -> None:
     planner = ComPlanner(default_config(), ROBOT, Terrain())
     _walk(planner, 0.0, 2.01, _forward(0.06))  # last solve at 2.0
-    planner.set_config(_config(horizon_steps=30, sample_time_s=0.05))
+    planner.set_config(_config(horizon_steps=40, sample_time_s=0.05))
     reference = planner.step(2.05, VelocityCommand(2.05, 0.06, 0, 0), None, None)
     assert reference.plan is not None and len(reference.plan.times_s) == 20
-    assert planner.config.horizon_steps == 30
+    assert planner.config.horizon_steps == 40
     reference = planner.step(2.1, VelocityCommand(2.1, 0.06, 0, 0), None, None)
-    assert reference.plan is not None and len(reference.plan.times_s) == 30
+    assert reference.plan is not None and len(reference.plan.times_s) == 40
     np.testing.assert_allclose(np.diff(reference.plan.times_s), 0.05)
     assert not planner.last_solve_stats.warm_start_used  # type: ignore[union-attr]  # new size, new QP
     planner.step(2.2, VelocityCommand(2.2, 0.06, 0, 0), None, None)
@@ -348,3 +347,71 @@ def test_initialises_from_the_measured_joints_and_restarts_when_time_goes_back()
         np.testing.assert_allclose(restarted.foot_position_m[leg][:2], STANDING_FOOT_XY_M[leg], atol=1e-9)
     assert all(restarted.in_contact.values())
     assert not planner.walking  # the command from before the restart is forgotten
+
+
+@pytest.mark.parametrize(
+    ("t_swing_s", "t_contact_s", "sample_time_s", "horizon_steps"),
+    [(1.0, 0.5, 0.1, 18), (0.5, 0.3, 0.1, 11), (2.0, 0.3, 0.1, 26), (1.0, 0.3, 0.05, 31)],
+)
+def test_stays_bounded_at_the_shortest_allowed_horizon(
+    t_swing_s: float, t_contact_s: float, sample_time_s: float, horizon_steps: int
+) -> None:
+    """At full step length with a large offset, the shortest horizon the config accepts keeps the plan bounded."""
+    cfg = _config(t_swing_s=t_swing_s, t_contact_s=t_contact_s, sample_time_s=sample_time_s,
+                  horizon_steps=horizon_steps)
+    planner = ComPlanner(cfg, ROBOT, Terrain())
+    worst = 0.0
+    for reference in _walk(planner, 0.0, 20.0, _forward(0.5), np.array([0.10, 0.0])):
+        centre = np.mean([reference.foot_position_m[leg][:2] for leg in LEG_KEYS], axis=0)
+        worst = max(worst, float(np.linalg.norm(reference.com_position_m[:2] - centre)))
+    assert worst < 0.3
+    assert planner.last_solve_stats.failures_total == 0  # type: ignore[union-attr]
+    swings = _swings(_walk(planner, 20.0, 20.0 + 8 * cfg.stride_s, _forward(0.5)))
+    assert len(swings) >= 7  # still walking (0.5 m/s is scaled to the step-length limit, not refused)
+
+
+def test_a_diverging_plan_is_refused_and_walking_stops(monkeypatch: pytest.MonkeyPatch) -> None:
+    cfg = _config()
+    planner = ComPlanner(cfg, ROBOT, Terrain())
+    statuses = []
+    solve = planner._solver.solve
+
+    def runaway_after_5_s(data, guess=None):  # type: ignore[no-untyped-def]
+        result = solve(data, guess)
+        if planner._time_s < 5.0:
+            return result
+        return dataclasses.replace(result, x=result.x * 1e3)  # jerks that drive the CoM off in the first 0.5 s
+
+    monkeypatch.setattr(planner._solver, "solve", runaway_after_5_s)
+
+    def record(t: float, p: ComPlanner, _: PlannerReference) -> None:
+        stats = p.last_solve_stats
+        if stats is not None and stats.stamp_s == t:
+            statuses.append((t, stats.status))
+
+    references = _walk(planner, 0.0, 12.0, _forward(0.08), np.array([0.10, 0.0]), record)
+    first = next(t for t, status in statuses if status == "diverging")
+    swings = _swings(references)
+    assert all(liftoff <= first + 1e-9 for _, liftoff, _ in swings)  # no leg lifts on a refused plan
+    assert all(all(r.in_contact.values()) for r in references if r.stamp_s > swings[-1][2])
+
+
+def test_legs_lift_only_while_the_plan_covers_their_swing(monkeypatch: pytest.MonkeyPatch) -> None:
+    cfg = default_config()
+    planner = ComPlanner(cfg, ROBOT, Terrain())
+    _walk(planner, 0.0, 3.01, _forward(0.06))  # RH lifted at 3.0; the 3.0 plan lasts until 5.0
+
+    def failing(data, guess=None):  # type: ignore[no-untyped-def]
+        return QpResult(x=np.zeros(data.size[0]), y=np.zeros(data.size[1]), z=np.zeros(data.size[2]), solved=False,
+                        status="PROXQP_MAX_ITER_REACHED", iterations=1000, solve_time_s=0.0, warm_start_used=True,
+                        primal_residual=1.0)
+
+    monkeypatch.setattr(planner._solver, "solve", failing)
+    during = _walk(planner, 3.01, 6.0, _forward(0.06))
+    monkeypatch.undo()
+    after = _walk(planner, 6.0, 9.0, _forward(0.06))
+    swings = _swings(during + after)
+    # RH (3.0 - 4.0) lands; RF would lift at 4.5 and land at 5.5, after the plan's end: it waits
+    assert [leg for leg, _, _ in swings] == ["rh", "rf"]
+    assert swings[1][1] == pytest.approx(6.5)  # walking restarted at the 6.0 solve, with a contact phase
+    assert all(all(r.in_contact.values()) for r in during if r.stamp_s >= 4.0)

@@ -224,18 +224,23 @@ def _polygons(messages: tuple[tuple[int, Any], ...]) -> PolygonSeries | None:
     return PolygonSeries(stamp_s=np.array([r[0] for r in rows]), vertices=tuple(r[1] for r in rows))
 
 
+def numeric_values(status: Any) -> dict[str, float]:
+    """The numeric key/values of a DiagnosticStatus; text values (solver status, paths) are left out."""
+    numeric = {}
+    for pair in status.values:
+        try:
+            numeric[pair.key] = float(pair.value)
+        except ValueError:
+            continue
+    return numeric
+
+
 def _diagnostics(messages: tuple[tuple[int, Any], ...]) -> dict[str, NodeDiagnostics]:
     per_node: dict[str, list[tuple[float, dict[str, float]]]] = {}
     for _, msg in messages:
         stamp = _stamp_s(msg)
         for status in msg.status:
-            numeric = {}
-            for pair in status.values:
-                try:
-                    numeric[pair.key] = float(pair.value)
-                except ValueError:
-                    continue  # text values (solver status, paths) are not plotted or summarised
-            per_node.setdefault(status.name, []).append((stamp, numeric))
+            per_node.setdefault(status.name, []).append((stamp, numeric_values(status)))
     result = {}
     for name, rows in per_node.items():
         rows.sort(key=lambda r: r[0])

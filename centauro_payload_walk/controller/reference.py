@@ -8,19 +8,14 @@ import numpy as np
 
 from centauro_payload_walk.contract import FOOT_KEYS as LEG_KEYS  # = robot_model.LEG_KEYS, without pinocchio
 from centauro_payload_walk.errors import InputError
+from centauro_payload_walk.validation import finite_array
 
 # joint_names of /com_planner/reference (msg_defs/topics.yaml key planner_reference), in contract order
 REFERENCE_ENTRIES = ("com", "pelvis", *(f"foot_{leg}" for leg in LEG_KEYS))
 
 
 def _vector(name: str, values: object, size: int) -> np.ndarray:
-    array = np.array(values, dtype=float)
-    if array.shape != (size,):
-        raise InputError(f"{name} must have shape ({size},), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise InputError(f"{name} contains NaN or inf")
-    array.setflags(write=False)
-    return array
+    return finite_array(name, values, (size,))
 
 
 @dataclass(frozen=True)

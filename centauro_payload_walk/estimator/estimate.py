@@ -10,6 +10,7 @@ import numpy as np
 
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.robot_model import LEG_KEYS
+from centauro_payload_walk.validation import finite_array
 
 _VECTOR_SIZES = {
     "com_m": 3,
@@ -55,8 +56,4 @@ class ComEstimate:
 
 
 def _finite_vector(name: str, values: np.ndarray, size: int) -> np.ndarray:
-    array = np.array(values, dtype=float)  # a copy, so the estimate owns its data
-    if array.shape != (size,) or not np.all(np.isfinite(array)):
-        raise InputError(f"estimate field {name} must be {size} finite values, got {array}")
-    array.setflags(write=False)
-    return array
+    return finite_array(f"estimate field {name}", values, (size,))  # a copy: the estimate owns its data

@@ -270,7 +270,7 @@ class ComPlanner:
             problem = MpcProblem(
                 initial_state=initial_state,
                 com_offset_xy_m=com_offset,
-                com_to_pelvis_xy_m=self._frame_rotation() @ self._pelvis_from_com_body_m[:2],
+                com_to_pelvis_xy_m=self._frame_rotation() @ (self._pelvis_from_com_body_m[:2] + cfg.stance_centre_xy_m),
                 stance=stance,
                 footholds_xy_m=feet_xy,
                 all_feet_centre_xy_m=feet_xy.mean(axis=1),

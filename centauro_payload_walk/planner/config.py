@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import yaml
 
 from centauro_payload_walk.errors import ConfigError
@@ -37,7 +38,7 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
     "w_max": ("w_max", 0.0, 1.0, "upper bound of the vertex weights, eq. (5); need 3 w_max >= 1"),
     "use_estimated_offset": ("use_estimated_offset", None, None, "true = reactive mode (c_e from the estimator), "
                              "false = nominal mode (c_e = 0)"),
-    "horizon_steps": ("horizon_steps", 5, 200, "MPC horizon N [steps]; t_s + t_c + 0.25 s <= N T <= 8 s"),
+    "horizon_steps": ("horizon_steps", 5, 100, "MPC horizon N [steps]; t_s + t_c + 0.25 s <= N T <= 8 s"),
     "sample_time_s": ("sample_time_s", 0.02, 0.1, "MPC step T [s]; at most the 0.1 s replanning period (longer "
                       "steps leave the plan diverging)"),
     "t_swing_s": ("t_swing_s", 0.5, 2.0, "swing phase t_s of one stride [s]"),
@@ -112,6 +113,18 @@ class PlannerConfig:
     def stance_duration_s(self) -> float:
         """How long a foot stays down between two of its swings: the other three swings and four contact phases."""
         return 4.0 * self.stride_s - self.t_swing_s
+
+    @property
+    def stance_centre_xy_m(self) -> np.ndarray:
+        """(2,) The point of the pelvis above the centre of its nominal footholds, in the pelvis frame.
+
+        The paper's gamma term pulls "the geometric centre of the pelvis" over the all-feet centre so that the legs
+        are evenly stretched. For CENTAURO the legs are evenly stretched (at their nominal offsets) when this point,
+        not the hip centre (the pelvis frame origin), is over the feet: the nominal footholds are 0.127 m ahead of
+        the hips. With the hip centre, beta and gamma disagree by that much at standstill and the planned CoM sits
+        6 cm ahead of the support centre even without payload, which tips the crawl forward on every front swing.
+        """
+        return np.array([(self.foot_front_x_m + self.foot_hind_x_m) / 2.0, 0.0])
 
     def nominal_foot_xy_m(self, leg: str) -> tuple[float, float]:
         """The leg's mid-stance contact point in the pelvis frame."""

@@ -24,6 +24,7 @@ from std_msgs.msg import Float64MultiArray, UInt32
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
 from centauro_payload_walk.analysis.report import summary_table
 from centauro_payload_walk.analysis.run_analysis import RunAnalysis, analyse_run
+from centauro_payload_walk.analysis.run_data import numeric_values
 from centauro_payload_walk.analysis.run_log import RunLog
 from centauro_payload_walk.contract import FOOT_KEYS, topic_name
 from centauro_payload_walk.errors import ConfigError
@@ -155,13 +156,7 @@ class ScenarioDriver(Node):
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
-            values = {}
-            for pair in status.values:
-                try:
-                    values[pair.key] = float(pair.value)
-                except ValueError:
-                    continue
-            self._log.add_diagnostics(status.name, self.sim_time_s, values)
+            self._log.add_diagnostics(status.name, self.sim_time_s, numeric_values(status))
 
 
 def main() -> int:
