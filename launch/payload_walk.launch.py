@@ -9,11 +9,12 @@ every node, so it can override any default of config/*.yaml.
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from launch import LaunchDescription
 
 PACKAGE = "centauro_payload_walk"
 NODES = ("sim_bridge", "com_estimator", "com_planner", "whole_body_controller", "scenario_driver")

@@ -21,7 +21,6 @@ from centauro_payload_walk.analysis.run_analysis import RunAnalysis, analyse_run
 from centauro_payload_walk.analysis.run_log import RunLog
 from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.controller.config import ControllerConfig
-from centauro_payload_walk.controller.reference import ControllerReference
 from centauro_payload_walk.controller.whole_body_controller import WholeBodyController
 from centauro_payload_walk.estimator.com_estimator import ComEstimator
 from centauro_payload_walk.estimator.config import EstimatorConfig
@@ -38,20 +37,6 @@ from sim_bridge.simulation import GroundTruth, SimConfig, Simulation
 
 ESTIMATOR_PERIOD_S = 0.01
 PLANNER_PERIOD_S = 0.01
-
-
-def controller_reference(plan: PlannerReference) -> ControllerReference:
-    """What the controller takes from the planner's reference (the node path carries the same fields by message)."""
-    return ControllerReference(
-        stamp_s=plan.stamp_s,
-        com_position_m=plan.com_position_m,
-        com_velocity_mps=plan.com_velocity_mps,
-        pelvis_orientation_xyzw=plan.pelvis_orientation_xyzw,
-        pelvis_angular_velocity_radps=plan.pelvis_angular_velocity_radps,
-        foot_position_m=plan.foot_position_m,
-        foot_velocity_mps=plan.foot_velocity_mps,
-        in_contact=plan.in_contact,
-    )
 
 
 @dataclass(frozen=True)
@@ -149,7 +134,7 @@ class HeadlessRunner:
                 "com_planner", lambda: self.planner.step(t, velocity, offset, joints.position_rad)
             )
             _log_estimate(self._log, self._estimate)
-        reference = None if previous_plan is None else controller_reference(previous_plan)
+        reference = None if previous_plan is None else previous_plan.controller_reference()
         command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference))
         sim.step(command)
         truth = sim.ground_truth()

@@ -251,10 +251,10 @@ class Simulation:
             centre = d.geom_xpos[geom]
             foot_position[leg] = centre - np.array([0.0, 0.0, m.geom_size[geom][0]])
         fz_total = sum(max(f[2], 0.0) for f in forces.values())
-        cop = sum(weighted_points.values()) / fz_total if fz_total > CONTACT_FORCE_THRESHOLD_N else None
-        zmp = None
-        if cop is not None:
-            total_force = sum(forces.values())
+        total_force = np.sum(list(forces.values()), axis=0)  # (3,)
+        cop = zmp = None
+        if fz_total > CONTACT_FORCE_THRESHOLD_N:
+            cop = np.sum(list(weighted_points.values()), axis=0) / fz_total
             zmp = np.array([*(com[:2] - (com[2] - cop[2]) * total_force[:2] / total_force[2]), cop[2]])
         stance_points = np.array([
             weighted_points[leg] / forces[leg][2] for leg in CONTACT_FRAMES if in_contact[leg]

@@ -7,7 +7,7 @@ import pytest
 
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.scenario import load_scenario
-from sim_bridge.headless_runner import HeadlessRunner, RunConfig, controller_reference
+from sim_bridge.headless_runner import HeadlessRunner, RunConfig
 
 pytestmark = pytest.mark.scenario
 TEST_1 = load_scenario("test-1")
@@ -29,7 +29,7 @@ def test_planner_reference_reaches_the_controller_the_same_way_by_message_and_in
         runner.tick()
     plan = runner._plan
     assert plan is not None and not all(plan.in_contact.values())
-    direct = controller_reference(plan)
+    direct = plan.controller_reference()
     by_message = from_msg.controller_reference(to_msg.planner_reference(plan), plan.in_contact)
     assert by_message.stamp_s == pytest.approx(direct.stamp_s)
     for name in ("com_position_m", "com_velocity_mps", "pelvis_orientation_xyzw", "pelvis_angular_velocity_radps"):

@@ -38,7 +38,8 @@ class Recorder(Node):
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joints, 100)
         self.create_subscription(PointStamped, topic_name("gt_com"), self._on_com, 100)
         self.create_subscription(Odometry, topic_name("gt_odom"), self._on_odom, 100)
-        self.create_subscription(UInt32, topic_name("gt_non_foot_contacts"), lambda m: self.non_foot.append(m.data), 100)
+        self.create_subscription(UInt32, topic_name("gt_non_foot_contacts"),
+                                 lambda m: self.non_foot.append(m.data), 100)
         for leg in FOOT_KEYS:
             self.create_subscription(WrenchStamped, topic_name(f"gt_contact_force_{leg}"),
                                      lambda m, leg=leg: self.forces[leg].append((_t(m), m.wrench.force.z)), 100)
@@ -89,7 +90,7 @@ def bridge_graph(spinner):  # type: ignore[no-untyped-def]
 
 
 def test_standing_with_payload_lockstep(bridge_graph, spinner) -> None:  # type: ignore[no-untyped-def]
-    bridge, recorder, _commander, client = bridge_graph
+    _bridge, recorder, _commander, client = bridge_graph
     robot = load_robot_model()
     spinner.wait_for(lambda: recorder.latest_time() >= 1.0, 60.0, "1 s of sim time")
 

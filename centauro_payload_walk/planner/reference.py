@@ -7,17 +7,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from centauro_payload_walk.contract import FOOT_KEYS as LEG_KEYS  # = robot_model.LEG_KEYS, without pinocchio
+from centauro_payload_walk.controller.reference import ControllerReference
 from centauro_payload_walk.errors import InputError
+from centauro_payload_walk.validation import finite_array
 
-
-def _finite(name: str, values: object, shape: tuple[int, ...]) -> np.ndarray:
-    array = np.array(values, dtype=float)
-    if array.shape != shape:
-        raise InputError(f"{name} must have shape {shape}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise InputError(f"{name} contains NaN or inf")
-    array.setflags(write=False)
-    return array
+_finite = finite_array
 
 
 @dataclass(frozen=True)
@@ -101,3 +95,16 @@ class PlannerReference:
             raise InputError(f"in_contact must have exactly the legs {LEG_KEYS}")
         polygon = np.asarray(self.support_polygon_m)
         object.__setattr__(self, "support_polygon_m", _finite("support_polygon_m", polygon, (polygon.shape[0], 3)))
+
+    def controller_reference(self) -> ControllerReference:
+        """What the whole-body controller tracks; the node sends the same fields by message (to_msg/from_msg)."""
+        return ControllerReference(
+            stamp_s=self.stamp_s,
+            com_position_m=self.com_position_m,
+            com_velocity_mps=self.com_velocity_mps,
+            pelvis_orientation_xyzw=self.pelvis_orientation_xyzw,
+            pelvis_angular_velocity_radps=self.pelvis_angular_velocity_radps,
+            foot_position_m=self.foot_position_m,
+            foot_velocity_mps=self.foot_velocity_mps,
+            in_contact=self.in_contact,
+        )

@@ -173,19 +173,7 @@ def contact_flags(in_contact: dict[str, bool]) -> UInt8MultiArray:
 
 def planner_reference(reference: PlannerReference) -> MultiDOFJointTrajectory:
     """/com_planner/reference from the planner core: controller_reference's layout plus the accelerations."""
-    msg = controller_reference(
-        ControllerReference(
-            stamp_s=reference.stamp_s,
-            com_position_m=reference.com_position_m,
-            com_velocity_mps=reference.com_velocity_mps,
-            pelvis_orientation_xyzw=reference.pelvis_orientation_xyzw,
-            pelvis_angular_velocity_radps=reference.pelvis_angular_velocity_radps,
-            foot_position_m=reference.foot_position_m,
-            foot_velocity_mps=reference.foot_velocity_mps,
-            in_contact=reference.in_contact,
-        ),
-        reference.pelvis_position_m,
-    )
+    msg = controller_reference(reference.controller_reference(), reference.pelvis_position_m)
     msg.points[0].accelerations = [Twist(linear=vector3(reference.com_acceleration_mps2)), Twist()] + [
         Twist(linear=vector3(reference.foot_acceleration_mps2[leg])) for leg in FOOT_KEYS
     ]
