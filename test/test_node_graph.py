@@ -38,8 +38,9 @@ def test_node_graph_and_headless_runner_give_the_same_outcome(tmp_path: Path) ->
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     graph = json.loads((tmp_path / "results" / "metrics.json").read_text())
     headless = HeadlessRunner(RunConfig(scenario=load_scenario(str(scenario_file)), reactive=True)).run().metrics
-    assert graph["falls"]["fell"] == headless["falls"]["fell"]
-    assert graph["distance_walked"]["forward_m"] == pytest.approx(headless["distance_walked"]["forward_m"], abs=0.05)
+    distances = (graph["distance_walked"]["forward_m"], headless["distance_walked"]["forward_m"])
+    assert graph["falls"]["fell"] == headless["falls"]["fell"], (graph["falls"], headless["falls"])
+    assert distances[0] == pytest.approx(distances[1], abs=0.05), distances
     assert headless["distance_walked"]["forward_m"] > 0.1  # it walked, so the comparison means something
 
 

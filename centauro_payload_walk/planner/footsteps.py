@@ -65,5 +65,5 @@ def touchdown_point(
         below = terrain.step_x_m - wheel_radius_m - EDGE_RISER_CLEARANCE_M
         above = terrain.step_x_m + EDGE_SETBACK_M
         if below < x < above:
-            x = below if x - below < above - x else above
+            x = below
     return np.array([x, y, terrain.height_at(float(x), float(y))])

@@ -17,7 +17,9 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.timer import Timer
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import UInt8MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -33,7 +35,7 @@ from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
-from centauro_payload_walk.sensor_samples import ImuSample
+from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
 
 _DESCRIPTIONS = {
     "control_period_s": "integration step = the simulator's control tick [s]",
@@ -56,6 +58,15 @@ PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
     for name in (field.name for field in dataclasses.fields(ControllerConfig))
 ]
+
+
+REFERENCE_WAIT_S = 0.2  # wall clock; then the tick goes on with the reference it has (the core holds if stale)
+PLANNER_PERIOD_S = 0.01
+
+
+def _needed_reference_s(tick_s: float) -> float:
+    """Stamp of the planner reference a tick at `tick_s` uses: the last 100 Hz step at least 5 ms before it."""
+    return math.floor((tick_s - 0.005) / PLANNER_PERIOD_S + 1e-6) * PLANNER_PERIOD_S - 1e-6
 
 
 class WholeBodyControllerNode(Node):
@@ -87,6 +98,9 @@ class WholeBodyControllerNode(Node):
         self._imu: ImuSample | None = None
         self._pending_arm_goal: tuple[tuple[str, ...], np.ndarray] | None = None
         self._last_stamp_s = -math.inf
+        self._pending: tuple[JointState, JointStateSample, float] | None = None
+        self._pending_timer: Timer | None = None
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
     # --- parameters --------------------------------------------------------------------------------------------
     def _on_config(self, config: ControllerConfig) -> None:
@@ -98,6 +112,9 @@ class WholeBodyControllerNode(Node):
             self._reference = from_msg.controller_reference(msg, self._contacts)
         except InputError as err:
             self._reject("reference", str(err))
+            return
+        if self._pending is not None and self._reference.stamp_s >= _needed_reference_s(self._pending[1].stamp_s):
+            self._flush_pending()
 
     def _on_contacts(self, msg: UInt8MultiArray) -> None:
         try:
@@ -126,6 +143,8 @@ class WholeBodyControllerNode(Node):
 
     def _on_joint_states(self, msg: JointState) -> None:
         started = time.perf_counter()
+        if self._pending is not None:  # a newer tick: the bridge gave up waiting for the pending one
+            self._flush_pending()
         try:
             joints = from_msg.joint_state(msg, self._known_joints)
         except InputError as err:
@@ -149,6 +168,23 @@ class WholeBodyControllerNode(Node):
                 self.core.set_arm_target(*self._pending_arm_goal)  # validated when it arrived
                 self._pending_arm_goal = None
         self._last_stamp_s = joints.stamp_s
+        if self._reference is not None and self._reference.stamp_s < _needed_reference_s(joints.stamp_s):
+            # Lockstep across the graph: this tick's command uses the planner's reference of the last 10 ms step
+            # (what the headless runner does); wait for it, up to REFERENCE_WAIT_S of wall time.
+            self._pending = (msg, joints, started)
+            self._pending_timer = self.create_timer(REFERENCE_WAIT_S, self._flush_pending, clock=self._wall)
+            return
+        self._command(msg, joints, started)
+
+    def _flush_pending(self) -> None:
+        if self._pending_timer is not None:
+            self.destroy_timer(self._pending_timer)
+            self._pending_timer = None
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            self._command(*pending)
+
+    def _command(self, msg: JointState, joints: JointStateSample, started: float) -> None:
         try:
             command = self.core.step(joints.stamp_s, self._reference)
         except InputError as err:
