@@ -148,6 +148,28 @@ def test_step_footholds_heights_and_wheel_clearance() -> None:
     assert references[-1].com_position_m[2] == pytest.approx(cfg.com_height_m + 0.15, abs=1e-6)
 
 
+def test_a_foothold_near_the_edge_dodges_it_towards_where_the_leg_is_at_touchdown() -> None:
+    # walking, a foot lands half a stroke ahead of its nominal point around the body, at the far end of its reach:
+    # moving it off the edge must not push it even farther out
+    step_x, speed = 0.9, 0.06
+    terrain = Terrain(step_enabled=True, step_x_m=step_x, step_height_m=0.15)
+    cfg = default_config()
+    references = _walk(ComPlanner(cfg, ROBOT, terrain), 0.0, 26.0, _forward(speed))
+    by_time = {round(r.stamp_s / DT): r for r in references}
+    below, above = step_x - WHEEL_RADIUS_M - 0.04, step_x + 0.06
+    dodged = 0
+    for leg, _, touchdown in _swings(references):
+        nominal_x = cfg.nominal_foot_xy_m(leg)[0]
+        unmoved_x = speed * (touchdown + 0.5 * cfg.stance_duration_s - 1.0) + nominal_x
+        if not below < unmoved_x < above:
+            continue
+        dodged += 1
+        body_x = speed * (touchdown - 1.0) + nominal_x
+        nearer = below if abs(body_x - below) < abs(above - body_x) else above
+        assert by_time[round(touchdown / DT)].foot_position_m[leg][0] == pytest.approx(nearer, abs=1e-9), leg
+    assert dodged >= 2
+
+
 def test_every_planned_zmp_satisfies_the_vertex_constraint_over_a_gait_cycle() -> None:
     cfg = default_config()
     offset = np.array([0.10, 0.02])

@@ -222,7 +222,8 @@ class ComPlanner:
     ) -> np.ndarray:
         mid_stance_s = touchdown_s + 0.5 * self._config.stance_duration_s
         frame = self._frame.advanced(*velocity, mid_stance_s - now_s)
-        return touchdown_point(frame, leg, self._config, self._terrain, WHEEL_RADIUS_M)
+        at_touchdown = self._frame.advanced(*velocity, touchdown_s - now_s)
+        return touchdown_point(frame, leg, self._config, self._terrain, WHEEL_RADIUS_M, at_touchdown)
 
     # -- MPC --------------------------------------------------------------------------------------------------------
 

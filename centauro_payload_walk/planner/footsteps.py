@@ -9,7 +9,8 @@ predicted at the middle of that foot's coming stance, t_td + (3 t_s + 4 t_c) / 2
 commanded speed, the foot then passes under its nominal position at mid-stance, so each leg's stroke is symmetric
 about its nominal offset (the legs are stretched as little and as evenly as the speed allows, which is also what
 the gamma term asks of the CoM). Height: the terrain under the touchdown point; on a step the point is moved out of
-a band around the edge so the wheel neither lands on the edge nor rubs the riser.
+a band around the edge so the wheel neither lands on the edge nor rubs the riser, to the side that does not stretch
+the leg further (see touchdown_point).
 """
 
 from __future__ import annotations
@@ -57,13 +58,25 @@ class GaitFrame:
 
 
 def touchdown_point(
-    frame_at_mid_stance: GaitFrame, leg: str, config: PlannerConfig, terrain: Terrain, wheel_radius_m: float
+    frame_at_mid_stance: GaitFrame,
+    leg: str,
+    config: PlannerConfig,
+    terrain: Terrain,
+    wheel_radius_m: float,
+    frame_at_touchdown: GaitFrame | None = None,
 ) -> np.ndarray:
-    """Contact point (3,) for `leg` given the frame predicted at the middle of its coming stance."""
+    """Contact point (3,) for `leg` given the frame predicted at the middle of its coming stance.
+
+    A point in the band around a step edge goes to the side nearer the leg's nominal point around
+    `frame_at_touchdown` (default: the mid-stance frame): walking, a foot touches down half a stroke ahead of that
+    point, already at the far end of its reach (test-3: 0.82 m ahead of the pelvis for a front leg whose IK stops at
+    0.66 m), so dodging the edge further out lands the real wheel on the edge.
+    """
     x, y = frame_at_mid_stance.point(config.nominal_foot_xy_m(leg))
     if terrain.step_enabled:
         below = terrain.step_x_m - wheel_radius_m - EDGE_RISER_CLEARANCE_M
         above = terrain.step_x_m + EDGE_SETBACK_M
         if below < x < above:
-            x = below
+            body_x = float((frame_at_touchdown or frame_at_mid_stance).point(config.nominal_foot_xy_m(leg))[0])
+            x = below if abs(body_x - below) < abs(above - body_x) else above
     return np.array([x, y, terrain.height_at(float(x), float(y))])
