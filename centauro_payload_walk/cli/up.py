@@ -29,7 +29,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params-file", type=Path, action="append", default=[],
                         help="extra ROS 2 parameter file applied last to every node (repeatable)")
     parser.add_argument("--record", type=Path, default=None, help="record an MCAP bag into this new directory")
-    parser.add_argument("--results-dir", type=Path, default=None, help="write the judged metrics.json here")
+    parser.add_argument("--results-dir", type=Path, default=None,
+                        help="write the judged metrics.json here (default with --record: <bag>-judged/ beside the bag)")
     parser.add_argument("--wall-timeout", type=float, default=1800.0, help="stop after this much wall time [s]")
     parser.add_argument("--quiet", action="store_true", help="do not print the nodes' logs")
 
@@ -61,8 +62,11 @@ def graph_nodes(scenario_name: str, mode: str, extra_params: list[Path], record:
 
 
 def run(args: argparse.Namespace) -> int:
+    results_dir = args.results_dir
+    if results_dir is None and args.record is not None:
+        results_dir = args.record.parent / f"{args.record.name}-judged"
     try:
-        nodes = graph_nodes(args.scenario, args.mode, args.params_file, args.record, args.results_dir)
+        nodes = graph_nodes(args.scenario, args.mode, args.params_file, args.record, results_dir)
     except ConfigError as err:
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2
