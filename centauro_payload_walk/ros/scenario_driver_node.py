@@ -8,6 +8,7 @@ is the bag analyzer's (analysis.run_analysis) on samples collected live.
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +80,7 @@ class ScenarioDriver(Node):
             return
         scenario = self.scenario
         if t >= self._next_cmd_s:
+            started = time.perf_counter()
             self._next_cmd_s = t + 1.0 / float(self._params.config["cmd_vel_rate"])
             step = scenario.velocity_at(t)
             twist = Twist()
@@ -91,6 +93,7 @@ class ScenarioDriver(Node):
                 if pose.pose != self._arm_pose:
                     self.get_logger().info(f"t={t:.2f} s: arm pose {pose.pose}")
                     self._arm_pose = pose.pose
+            self._stats.record(time.perf_counter() - started)
         payload = scenario.payload_at(t)
         if payload != self._payload:
             self._payload = payload
