@@ -5,25 +5,33 @@ from __future__ import annotations
 import numpy as np
 
 
-def convex_hull_ccw(points_xy: np.ndarray) -> np.ndarray:
-    """Counter-clockwise convex hull (monotone chain) of (n, 2) points; collinear points dropped. Returns (k, 2)."""
-    points = np.unique(np.asarray(points_xy, dtype=float).reshape(-1, 2), axis=0)
-    if len(points) <= 2:
-        return points
+def convex_hull_ccw(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull (monotone chain) in the xy plane of (n, k >= 2) points; other columns (e.g. z)
+    ride along. Collinear and xy-duplicate points are dropped. Returns (h, k)."""
+    rows = np.asarray(points, dtype=float)
+    if rows.size == 0:
+        return np.zeros((0, rows.shape[-1] if rows.ndim == 2 else 2))
+    order = np.lexsort((rows[:, 1], rows[:, 0]))
+    sorted_rows = rows[order]
+    if len(sorted_rows):
+        distinct = np.ones(len(sorted_rows), dtype=bool)
+        distinct[1:] = np.any(np.diff(sorted_rows[:, :2], axis=0) != 0.0, axis=1)
+        sorted_rows = sorted_rows[distinct]
+    if len(sorted_rows) <= 2:
+        return sorted_rows
 
     def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
         return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
 
-    lower: list[np.ndarray] = []
-    for p in points:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0.0:
-            lower.pop()
-        lower.append(p)
-    upper: list[np.ndarray] = []
-    for p in points[::-1]:
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0.0:
-            upper.pop()
-        upper.append(p)
+    def chain(sequence: np.ndarray) -> list[np.ndarray]:
+        hull: list[np.ndarray] = []
+        for p in sequence:
+            while len(hull) >= 2 and cross(hull[-2], hull[-1], p) <= 0.0:
+                hull.pop()
+            hull.append(p)
+        return hull
+
+    lower, upper = chain(sorted_rows), chain(sorted_rows[::-1])
     return np.array(lower[:-1] + upper[:-1])
 
 

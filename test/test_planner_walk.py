@@ -11,12 +11,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from centauro_payload_walk.geometry2d import convex_hull_ccw, signed_distance_to_polygon
 from centauro_payload_walk.planner.com_planner import ComPlanner
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
 from centauro_payload_walk.planner.gait import CRAWL_ORDER
 from centauro_payload_walk.planner.qp_solver import QpResult
 from centauro_payload_walk.planner.reference import PlannerReference
-from centauro_payload_walk.planner.support_polygon import contains, convex_hull
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.robot_model import (
     LEG_KEYS,
@@ -99,7 +99,7 @@ def test_returns_to_four_feet_when_the_command_is_zero_or_stale(stop: str) -> No
     assert all(all(r.in_contact.values()) for r in references if r.stamp_s >= last_touchdown)
     final = references[-1]
     assert np.linalg.norm(final.com_velocity_mps) < 1e-3
-    assert contains(final.support_polygon_m, final.com_position_m[:2])
+    assert signed_distance_to_polygon(final.com_position_m[:2], final.support_polygon_m[:, :2]) <= 0.0
 
 
 def test_walking_resumes_with_the_next_leg_of_the_sequence() -> None:
@@ -203,7 +203,8 @@ def test_every_planned_zmp_satisfies_the_vertex_constraint_over_a_gait_cycle() -
             if later is None:
                 continue
             stance_feet = np.array([later.foot_position_m[leg] for leg in LEG_KEYS if later.in_contact[leg]])
-            assert contains(convex_hull(stance_feet), zmp, tolerance_m=1e-6), (reference.stamp_s, t_k)
+            hull = convex_hull_ccw(stance_feet)[:, :2]
+            assert signed_distance_to_polygon(zmp, hull) <= 1e-6, (reference.stamp_s, t_k)
             checked_against_contacts += 1
     assert checked_against_contacts > 500
 

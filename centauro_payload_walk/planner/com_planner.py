@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from centauro_payload_walk.errors import InputError
+from centauro_payload_walk.geometry2d import convex_hull_ccw
 from centauro_payload_walk.planner.com_trajectory import ComTrajectory
 from centauro_payload_walk.planner.config import MAX_STEP_LENGTH_M, REPLAN_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.footsteps import GaitFrame, touchdown_point
@@ -24,7 +25,6 @@ from centauro_payload_walk.planner.prediction import jerk_prediction
 from centauro_payload_walk.planner.qp_solver import DenseQpSolver, QpGuess, QpResult
 from centauro_payload_walk.planner.quintic import ScalarTransition
 from centauro_payload_walk.planner.reference import Foothold, PlannerReference, PlanPreview, SolveStats
-from centauro_payload_walk.planner.support_polygon import convex_hull
 from centauro_payload_walk.planner.swing import SwingTrajectory, plan_swing
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.robot_model import LEG_KEYS, WHEEL_RADIUS_M, RobotModel
@@ -420,7 +420,7 @@ class ComPlanner:
             foot_velocity_mps=velocities,
             foot_acceleration_mps2=accelerations,
             in_contact=contact,
-            support_polygon_m=convex_hull(stance_points),
+            support_polygon_m=convex_hull_ccw(stance_points),
             plan=self._preview,
         )
 
