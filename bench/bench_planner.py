@@ -22,10 +22,10 @@ from scipy import sparse
 
 from centauro_payload_walk.planner.com_planner import ComPlanner
 from centauro_payload_walk.planner.config import default_config
-from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, QpData, shift_solution
+from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, shift_solution
 from centauro_payload_walk.planner.prediction import jerk_prediction
-from centauro_payload_walk.planner.qp_solver import DenseQpSolver, QpGuess
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
+from centauro_payload_walk.qp_solver import DenseQpSolver, QpData, QpGuess
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.terrain import Terrain
 

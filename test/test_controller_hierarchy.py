@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 
 from centauro_payload_walk.controller.config import default_config
-from centauro_payload_walk.controller.qp import DenseQpSolver, build_problem
+from centauro_payload_walk.controller.qp import build_problem, level_solver
 from centauro_payload_walk.controller.reference import ControllerReference
 from centauro_payload_walk.controller.tasks import TaskTerm
 from centauro_payload_walk.controller.whole_body_controller import WholeBodyController
@@ -117,7 +117,7 @@ def test_limits_hold_for_targets_far_beyond_them() -> None:
 
 
 def test_qp_level_matches_an_independent_bounded_least_squares() -> None:
-    """build_problem + DenseQpSolver against scipy's lsq_linear on sum_i w_i |J_i x - v_i|^2 + lambda |x|^2."""
+    """build_problem + level_solver against scipy's lsq_linear on sum_i w_i |J_i x - v_i|^2 + lambda |x|^2."""
     from scipy.optimize import lsq_linear
 
     rng = np.random.default_rng(11)
@@ -128,7 +128,7 @@ def test_qp_level_matches_an_independent_bounded_least_squares() -> None:
     ]
     columns = np.arange(1, n + 1)  # a column subset, as the controller drops the wheels
     lower, upper = -0.3 * np.ones(n), 0.4 * np.ones(n)
-    solver = DenseQpSolver(n, 0)
+    solver = level_solver(n, 0)
     for _ in range(3):  # warm starts must not change the answer
         solution = solver.solve(build_problem(terms, columns, damping, lower, upper))
         assert solution.solved

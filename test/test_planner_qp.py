@@ -10,7 +10,7 @@ from scipy import sparse
 
 from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp
 from centauro_payload_walk.planner.prediction import jerk_prediction
-from centauro_payload_walk.planner.qp_solver import DenseQpSolver
+from centauro_payload_walk.qp_solver import DenseQpSolver
 from centauro_payload_walk.robot_model import GRAVITY_MPS2, LEG_KEYS, STANDING_FOOT_XY_M
 
 OMEGA = math.sqrt(GRAVITY_MPS2 / 0.735)

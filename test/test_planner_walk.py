@@ -15,9 +15,9 @@ from centauro_payload_walk.geometry2d import convex_hull_ccw, signed_distance_to
 from centauro_payload_walk.planner.com_planner import ComPlanner
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
 from centauro_payload_walk.planner.gait import CRAWL_ORDER
-from centauro_payload_walk.planner.qp_solver import QpResult
 from centauro_payload_walk.planner.reference import PlannerReference
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
+from centauro_payload_walk.qp_solver import QpResult
 from centauro_payload_walk.robot_model import (
     LEG_KEYS,
     STANDING_FOOT_XY_M,

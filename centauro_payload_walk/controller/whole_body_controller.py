@@ -36,7 +36,7 @@ import pinocchio as pin
 from centauro_payload_walk.controller.arm_target import ArmTarget
 from centauro_payload_walk.controller.config import ControllerConfig
 from centauro_payload_walk.controller.kinematics import Kinematics
-from centauro_payload_walk.controller.qp import DenseQpSolver, QpSolution, build_problem
+from centauro_payload_walk.controller.qp import build_problem, level_solver
 from centauro_payload_walk.controller.reference import ControllerReference
 from centauro_payload_walk.controller.tasks import (
     ComTask,
@@ -47,6 +47,7 @@ from centauro_payload_walk.controller.tasks import (
     RelativePoseTask,
 )
 from centauro_payload_walk.errors import ConfigError, InputError
+from centauro_payload_walk.qp_solver import QpResult
 from centauro_payload_walk.robot_model import (
     ARM_JOINTS,
     BASE_FRAME,
@@ -85,8 +86,8 @@ class ControllerStats:
 class HierarchySolution:
     """One tick's two levels: QP results and velocities over nv (wheels zero)."""
 
-    level1: QpSolution
-    level2: QpSolution
+    level1: QpResult
+    level2: QpResult
     dq1: np.ndarray = field(repr=False)  # (nv,) dq_1*
     dq2: np.ndarray = field(repr=False)  # (nv,) dq_2, the velocity that is integrated and commanded
     j1: np.ndarray = field(repr=False)  # (6, nv) level-1 Jacobian [CoM; pelvis angular velocity]
@@ -132,8 +133,8 @@ class WholeBodyController:
         self._tracking = False
         self._stance_point_m: dict[str, np.ndarray | None] = {}  # latched stance target; None while swinging
         n = len(self._columns)
-        self._level1 = DenseQpSolver(n, 0)
-        self._level2 = DenseQpSolver(n, self._com_task.size + self._pelvis_task.size)
+        self._level1 = level_solver(n, 0)
+        self._level2 = level_solver(n, self._com_task.size + self._pelvis_task.size)
         self.reset()
 
     @property

@@ -19,14 +19,14 @@ from centauro_payload_walk.planner.com_trajectory import ComTrajectory
 from centauro_payload_walk.planner.config import MAX_STEP_LENGTH_M, REPLAN_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.footsteps import GaitFrame, touchdown_point
 from centauro_payload_walk.planner.gait import GaitState
-from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, QpData, shift_solution
+from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, shift_solution
 from centauro_payload_walk.planner.nominal_kinematics import NominalKinematics
 from centauro_payload_walk.planner.prediction import jerk_prediction
-from centauro_payload_walk.planner.qp_solver import DenseQpSolver, QpGuess, QpResult
 from centauro_payload_walk.planner.quintic import ScalarTransition
 from centauro_payload_walk.planner.reference import Foothold, PlannerReference, PlanPreview, SolveStats
 from centauro_payload_walk.planner.swing import SwingTrajectory, plan_swing
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
+from centauro_payload_walk.qp_solver import DenseQpSolver, QpData, QpGuess, QpResult
 from centauro_payload_walk.robot_model import LEG_KEYS, WHEEL_RADIUS_M, RobotModel
 from centauro_payload_walk.terrain import Terrain
 

@@ -1,4 +1,5 @@
-"""The MPC of paper eqs. (1)-(6) as a dense QP in proxsuite's form (building only; solving is qp_solver.py).
+"""The MPC of paper eqs. (1)-(6) as a dense QP in proxsuite's form (building only; solving is
+centauro_payload_walk.qp_solver).
 
 Decision vector (6): x = [j^x_1..j^x_N, j^y_1..j^y_N, w_{1,1}..w_{1,4}, ..., w_{N,1}..w_{N,4}] (6N), legs in
 robot_model.LEG_KEYS order. Per step k = 1..N and axis:
@@ -18,6 +19,7 @@ import numpy as np
 
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.planner.prediction import JerkPrediction
+from centauro_payload_walk.qp_solver import QpData
 
 N_LEGS = 4
 
@@ -58,26 +60,6 @@ class MpcProblem:
     def stance_centre_xy_m(self) -> np.ndarray:  # (N, 2) z_ref_k
         counts = self.stance.sum(axis=1, keepdims=True)
         return np.einsum("ki,kia->ka", self.stance, self.footholds_xy_m) / counts
-
-
-@dataclass(frozen=True)
-class QpData:
-    """min 1/2 x'Hx + g'x  s.t.  A x = b,  lower <= C x <= upper (proxsuite's dense form)."""
-
-    H: np.ndarray = field(repr=False)  # (n, n)
-    g: np.ndarray = field(repr=False)  # (n,)
-    A: np.ndarray = field(repr=False)  # (n_eq, n)
-    b: np.ndarray = field(repr=False)  # (n_eq,)
-    C: np.ndarray = field(repr=False)  # (n_in, n)
-    lower: np.ndarray = field(repr=False)  # (n_in,) l
-    upper: np.ndarray = field(repr=False)  # (n_in,) u
-
-    @property
-    def size(self) -> tuple[int, int, int]:
-        return self.H.shape[0], self.A.shape[0], self.C.shape[0]
-
-    def as_dict(self) -> dict[str, np.ndarray]:
-        return {"H": self.H, "g": self.g, "A": self.A, "b": self.b, "C": self.C, "l": self.lower, "u": self.upper}
 
 
 @dataclass(frozen=True)
