@@ -129,9 +129,11 @@ class HeadlessRunner:
             self._estimate = self._timed("com_estimator", lambda: self.estimator.step(joints, imu))
             command = scenario.velocity_at(t)
             velocity = VelocityCommand(t, command.vx_mps, command.vy_mps, command.yaw_rate_radps)
-            offset = None if previous_estimate is None else previous_estimate.com_offset_m[:2]
+            offset = pelvis = None
+            if previous_estimate is not None:
+                offset, pelvis = previous_estimate.com_offset_m[:2], previous_estimate.pelvis_position_m[:2]
             self._plan = self._timed(
-                "com_planner", lambda: self.planner.step(t, velocity, offset, joints.position_rad)
+                "com_planner", lambda: self.planner.step(t, velocity, offset, joints.position_rad, pelvis)
             )
             _log_estimate(self._log, self._estimate)
         reference = None if previous_plan is None else previous_plan.controller_reference()

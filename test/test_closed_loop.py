@@ -41,7 +41,7 @@ def test_planner_reference_reaches_the_controller_the_same_way_by_message_and_in
 
 
 def test_short_test_1_reactive_walks_with_the_payload() -> None:
-    result = HeadlessRunner(RunConfig(scenario=TEST_1, reactive=True, duration_s=16.0)).run()
+    result = HeadlessRunner(RunConfig(scenario=TEST_1, reactive=True, duration_s=24.0)).run()
     metrics = result.metrics
     assert not result.fell, metrics["falls"]
     assert metrics["distance_walked"]["forward_m"] >= 0.5

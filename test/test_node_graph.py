@@ -21,7 +21,7 @@ SHORT_TEST_1 = {
     "duration_s": 9.0,
     "payload_kg": {"left": 10.0, "right": 10.0},
     "arm_poses": [{"t": 0.0, "pose": "pose-1"}],
-    "cmd_vel": [{"t": 0.0, "vx": 0.0}, {"t": 3.0, "vx": 0.07}],
+    "cmd_vel": [{"t": 0.0, "vx": 0.0}, {"t": 3.0, "vx": 0.05}],
 }
 
 

@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.geometry2d import convex_hull_ccw, signed_distance_to_polygon
 from centauro_payload_walk.planner.com_planner import ComPlanner
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
@@ -168,6 +169,29 @@ def test_a_foothold_near_the_edge_dodges_it_towards_where_the_leg_is_at_touchdow
         nearer = below if abs(body_x - below) < abs(above - body_x) else above
         assert by_time[round(touchdown / DT)].foot_position_m[leg][0] == pytest.approx(nearer, abs=1e-9), leg
     assert dodged >= 2
+
+
+@pytest.mark.parametrize("lag_m", [0.0, 0.25])
+def test_the_step_is_placed_where_the_estimated_pelvis_says_the_robot_is(lag_m: float) -> None:
+    # the real robot lags the plan by lag_m (leg odometry says so): the step is lag_m nearer in the plan's frame
+    step_x = 1.2
+    terrain = Terrain(step_enabled=True, step_x_m=step_x, step_height_m=0.15)
+    planner = ComPlanner(default_config(), ROBOT, terrain)
+    command = _forward(0.08, until_s=28.0)
+    references = []
+    for i in range(round(32.0 / DT)):
+        t = i * DT
+        planned_pelvis_xy = references[-1].pelvis_position_m[:2] if references else None
+        estimated = None if planned_pelvis_xy is None else planned_pelvis_xy - np.array([lag_m, 0.0])
+        references.append(planner.step(t, command(t), None, None, estimated))
+    by_time = {round(r.stamp_s / DT): r for r in references}
+    seen_edge_x = step_x + lag_m
+    for leg, _, touchdown in _swings(references):
+        foothold = by_time[round(touchdown / DT)].foot_position_m[leg]
+        assert foothold[2] == (0.15 if foothold[0] >= seen_edge_x - 0.01 else 0.0), (leg, touchdown)
+        assert not seen_edge_x - WHEEL_RADIUS_M - 0.04 + 0.01 < foothold[0] < seen_edge_x + 0.06 - 0.01
+    with pytest.raises(InputError):
+        planner.step(32.0, None, None, None, np.zeros(3))
 
 
 def test_every_planned_zmp_satisfies_the_vertex_constraint_over_a_gait_cycle() -> None:

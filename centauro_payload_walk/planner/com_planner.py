@@ -50,6 +50,7 @@ class ComPlanner:
         self._pending_config: PlannerConfig | None = None
         self._robot = robot
         self._terrain = terrain
+        self._estimated_pelvis_xy_m: np.ndarray | None = None
         self._kinematics = NominalKinematics(robot)
         self._solver = DenseQpSolver()
         self._qp = self._make_qp(config)
@@ -104,14 +105,22 @@ class ComPlanner:
         velocity_command: VelocityCommand | None,
         com_offset_xy: np.ndarray | None,
         joint_positions: np.ndarray | None,
+        pelvis_position_xy_m: np.ndarray | None = None,
     ) -> PlannerReference:
-        """Advance to `time_s` (sim time) with the latest inputs (None = no new value) and return the reference."""
+        """Advance to `time_s` (sim time) with the latest inputs (None = no new value) and return the reference.
+
+        `pelvis_position_xy_m` is the estimated pelvis position in the world (leg odometry). The plan lives in the
+        frame of the controller's integrated model, which drifts from the world as the real robot lags behind it
+        (5-15 cm per crawl cycle with a payload, measured); the terrain map is in the world. Footholds are placed
+        on the terrain shifted by (planned - estimated) pelvis position, i.e. where the step is relative to the real
+        robot, as an onboard perception would see it. None: the terrain as given (no drift correction).
+        """
         if not math.isfinite(time_s):
             raise InputError(f"time_s must be finite, got {time_s}")
         restart = not self._initialised or time_s < self._time_s - 1e-9
         if restart:
             self._command = None  # a command from before a restart (e.g. a simulator reset) is not for this run
-        self._take_inputs(velocity_command, com_offset_xy, joint_positions)
+        self._take_inputs(velocity_command, com_offset_xy, joint_positions, pelvis_position_xy_m)
         if restart:
             self._initialise(time_s)
         self._advance(time_s)
@@ -124,10 +133,20 @@ class ComPlanner:
     # -- inputs and state -------------------------------------------------------------------------------------------
 
     def _take_inputs(
-        self, command: VelocityCommand | None, com_offset_xy: np.ndarray | None, joints: np.ndarray | None
+        self,
+        command: VelocityCommand | None,
+        com_offset_xy: np.ndarray | None,
+        joints: np.ndarray | None,
+        pelvis_xy: np.ndarray | None,
     ) -> None:
         if command is not None:
             self._command = command
+        if pelvis_xy is not None:
+            position = np.asarray(pelvis_xy, dtype=float)
+            if position.shape != (2,):
+                raise InputError(f"pelvis_position_xy_m must have shape (2,), got {position.shape}")
+            if np.all(np.isfinite(position)):  # a NaN estimate is ignored: the last good one stays
+                self._estimated_pelvis_xy_m = position.copy()
         if com_offset_xy is not None:
             offset = np.asarray(com_offset_xy, dtype=float)
             if offset.shape != (2,):
@@ -206,8 +225,8 @@ class ComPlanner:
                 touchdown_s = liftoff + cfg.t_swing_s
                 target = self._touchdown_target(leg, touchdown_s, velocity, time_s)
                 self._swings[leg] = plan_swing(
-                    leg, liftoff, touchdown_s, self._footholds[leg], target, cfg.step_height_m, self._terrain,
-                    WHEEL_RADIUS_M,
+                    leg, liftoff, touchdown_s, self._footholds[leg], target, cfg.step_height_m,
+                    self._terrain_seen(time_s), WHEEL_RADIUS_M,
                 )
                 continue
             break
@@ -223,7 +242,15 @@ class ComPlanner:
         mid_stance_s = touchdown_s + 0.5 * self._config.stance_duration_s
         frame = self._frame.advanced(*velocity, mid_stance_s - now_s)
         at_touchdown = self._frame.advanced(*velocity, touchdown_s - now_s)
-        return touchdown_point(frame, leg, self._config, self._terrain, WHEEL_RADIUS_M, at_touchdown)
+        return touchdown_point(frame, leg, self._config, self._terrain_seen(now_s), WHEEL_RADIUS_M, at_touchdown)
+
+    def _terrain_seen(self, time_s: float) -> Terrain:
+        """The terrain in the plan's frame: shifted by how far the planned pelvis is ahead of the estimated one."""
+        if self._estimated_pelvis_xy_m is None or not self._terrain.step_enabled:
+            return self._terrain
+        com_xy = self._trajectory.state(time_s)[0]
+        planned_pelvis_xy = com_xy + self._frame_rotation() @ self._pelvis_from_com_body_m[:2]
+        return self._terrain.shifted(float(planned_pelvis_xy[0] - self._estimated_pelvis_xy_m[0]))
 
     # -- MPC --------------------------------------------------------------------------------------------------------
 
