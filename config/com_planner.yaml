@@ -19,3 +19,5 @@ com_planner:
     nominal_foot_front_x_m: 0.47
     nominal_foot_hind_x_m: -0.217
     nominal_foot_half_width_m: 0.355
+    # Node only (lockstep): wall-clock wait of a step for the estimate of the previous step; 0 = no wait [s]
+    input_wait_s: 0.2

@@ -7,6 +7,7 @@ Closed loop: sim_bridge (lockstep) + the controller node + a test node that publ
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -123,6 +124,15 @@ def test_parameters_are_validated_and_atomic(spinner) -> None:  # type: ignore[n
     assert descriptor.floating_point_range[0].from_value == pytest.approx(0.01)
     assert descriptor.floating_point_range[0].to_value == pytest.approx(1.0)
 
+    # the node-only lockstep wait: range [0, 5] s, default from config/whole_body_controller.yaml
+    assert node.get_parameter("input_wait_s").value == 0.2
+    for bad in (-0.01, 5.01, math.nan, "long"):
+        result = set_parameters(False, input_wait_s=bad)[0]
+        assert not result.successful and result.reason, bad
+    assert not set_parameters(True, input_wait_s=6.0, gain_legs=12.0)[0].successful
+    assert node._wait.wait_s == 0.2 and node.core.config == before
+    assert set_parameters(False, input_wait_s=0.0)[0].successful and node._wait.wait_s == 0.0
+
 
 def test_holds_posture_and_drops_malformed_input(spinner) -> None:  # type: ignore[no-untyped-def]
     node = spinner.add(WholeBodyControllerNode())
@@ -158,6 +168,48 @@ def test_holds_posture_and_drops_malformed_input(spinner) -> None:  # type: igno
     latest = harness.diagnostics[-1]
     assert latest["rejected_reference"] == "2" and latest["rejected_arm_reference"] == "2"
     assert latest["level1_status"] == "solved" and "active_velocity_limits" in latest
+
+
+def _set_parameters_ok(node: Node, client_node: Node, spinner, **values: object) -> bool:  # type: ignore[no-untyped-def]
+    client = AsyncParameterClient(client_node, node.get_name())
+    assert client.wait_for_services(timeout_sec=10.0)
+    future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+    spinner.wait_for(future.done, 10.0, "parameter set")
+    return all(r.successful for r in future.result().results)
+
+
+def test_tick_waits_for_the_reference_of_the_previous_planner_step(spinner) -> None:  # type: ignore[no-untyped-def]
+    node = spinner.add(WholeBodyControllerNode(parameter_overrides=[Parameter("input_wait_s", value=2.0)]))
+    harness = spinner.add(Harness())
+    harness.publish_references = False
+    spinner.wait_for(lambda: node.count_subscribers(topic_name("joint_command")) > 0, 10.0, "discovery")
+    spinner.wait_for(lambda: harness.count_subscribers(topic_name("joint_states")) > 1, 10.0, "discovery")
+
+    def publish_reference(t: float) -> None:
+        harness.reference_publisher.publish(to_msg.controller_reference(standing_reference(t), np.zeros(3)))
+
+    def tick(k: int) -> None:
+        count = len(harness.commands)
+        harness.joint_publisher.publish(_standing_joint_state(k * 0.005))
+        spinner.wait_for(lambda: len(harness.commands) > count, 5.0, f"command {k}")
+
+    publish_reference(0.0)
+    spinner.wait_for(lambda: node._reference is not None, 5.0, "reference received")
+    for k in range(3):  # 0, 5 and 10 ms use the planner step of 0 ms
+        tick(k)
+    harness.joint_publisher.publish(_standing_joint_state(0.015))  # needs the planner step of 10 ms
+    time.sleep(0.3)
+    assert len(harness.commands) == 3, "ticked without the reference of 10 ms"
+    publish_reference(0.01)
+    spinner.wait_for(lambda: len(harness.commands) == 4, 2.0, "command after the late reference")
+    assert node._wait.late_steps == 0 and node._reference.stamp_s == pytest.approx(0.01)
+
+    assert _set_parameters_ok(node, harness, spinner, input_wait_s=0.3)
+    tick(4)  # 20 ms: still the step of 10 ms
+    sent = time.monotonic()
+    tick(5)  # 25 ms: the step of 20 ms never comes
+    assert time.monotonic() - sent >= 0.3 and node._wait.late_steps == 1
+    assert _t(harness.commands[-1]) == pytest.approx(0.025)
 
 
 def test_arm_goal_sent_before_the_first_joint_state_is_kept(spinner) -> None:  # type: ignore[no-untyped-def]

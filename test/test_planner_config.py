@@ -14,7 +14,7 @@ def test_defaults_are_table_iii() -> None:
     assert (cfg.w_min, cfg.w_max, cfg.t_swing_s, cfg.t_contact_s) == (0.10, 0.80, 1.0, 0.5)
     assert cfg.use_estimated_offset
     assert cfg.stance_duration_s == pytest.approx(5.0)
-    assert set(default_parameters()) == set(PARAMETER_RANGES)
+    assert set(default_parameters()) == set(PARAMETER_RANGES) | {"input_wait_s"}  # input_wait_s: node only
 
 
 @pytest.mark.parametrize(

@@ -1,14 +1,16 @@
-"""com_planner over real DDS: parameter sets through a parameter client, and the published reference stream."""
+"""com_planner over real DDS: parameter sets through a parameter client, the published reference stream, and the
+lockstep wait for the estimate of the previous step."""
 
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PolygonStamped, Twist, Vector3Stamped
-from nav_msgs.msg import Path
+from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
@@ -50,6 +52,7 @@ class Probe(Node):
         self.joints = self.create_publisher(JointState, topic_name("joint_states"), 10)
         self.cmd_vel = self.create_publisher(Twist, topic_name("cmd_vel"), 10)
         self.com_offset = self.create_publisher(Vector3Stamped, topic_name("est_com_offset"), 10)
+        self.odom = self.create_publisher(Odometry, topic_name("est_base_odom"), 10)
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
@@ -62,6 +65,24 @@ class Probe(Node):
         msg.header.stamp.sec = int(stamp_s)
         msg.header.stamp.nanosec = int(round((stamp_s - int(stamp_s)) * 1e9))
         self.joints.publish(msg)
+
+    def publish_offset(self, stamp_s: float, x_m: float) -> None:
+        """What the estimator publishes for its step at `stamp_s`."""
+        msg = Vector3Stamped()
+        msg.header.stamp.sec = int(stamp_s)
+        msg.header.stamp.nanosec = int(round((stamp_s - int(stamp_s)) * 1e9))
+        msg.vector.x = x_m
+        self.com_offset.publish(msg)
+
+
+    def publish_pelvis(self, stamp_s: float, x_m: float, y_m: float) -> None:
+        """The estimator's leg odometry of its step at `stamp_s`."""
+        msg = Odometry()
+        msg.header.stamp.sec = int(stamp_s)
+        msg.header.stamp.nanosec = int(round((stamp_s - int(stamp_s)) * 1e9))
+        msg.pose.pose.position.x, msg.pose.pose.position.y = x_m, y_m
+        msg.pose.pose.orientation.w = 1.0
+        self.odom.publish(msg)
 
 
 def _stamp(msg: object) -> float:
@@ -126,9 +147,6 @@ def test_parameter_sets_are_validated_atomically(graph, spinner) -> None:  # typ
 
 def test_reference_stream_follows_joint_state_stamps(graph, spinner) -> None:  # type: ignore[no-untyped-def]
     planner, probe, _client = graph
-    offset = Vector3Stamped()
-    offset.vector.x = 0.05
-    probe.com_offset.publish(offset)
     twist = Twist()
     twist.linear.x = 0.06
     for i in range(0, 121):  # 0 .. 0.6 s at 200 Hz: one planner step per 10 ms boundary
@@ -137,6 +155,7 @@ def test_reference_stream_follows_joint_state_stamps(graph, spinner) -> None:  #
             probe.cmd_vel.publish(twist)
         probe.publish_joints(stamp)
         if i % 2 == 0:
+            probe.publish_offset(stamp, 0.05)  # as the estimator does for the step it just made
             spinner.wait_for(lambda s=stamp: bool(probe.references) and _stamp(probe.references[-1]) >= s - 1e-9,
                              10.0, f"reference at {stamp:.3f}")
     stamps = np.array([_stamp(m) for m in probe.references])
@@ -170,4 +189,122 @@ def test_reference_stream_follows_joint_state_stamps(graph, spinner) -> None:  #
     spinner.wait_for(lambda: any("solve_status" in d for d in probe.diagnostics), 5.0, "planner diagnostics")
     diagnostics = next(d for d in reversed(probe.diagnostics) if "solve_status" in d)
     assert diagnostics["solve_status"] == "PROXQP_SOLVED" and diagnostics["rejected_joint_states"] == "1"
-    assert diagnostics["mode"] == "reactive"
+    assert diagnostics["mode"] == "reactive" and diagnostics["late_estimates"] == "0"
+
+
+def _spy_on_offsets(planner: ComPlannerNode) -> dict[object, tuple[float, ...] | None]:
+    """{step stamp: the CoM offset the node handed to the core at that step}."""
+    used: dict[float, tuple[float, ...] | None] = {}
+    step = planner.core.step
+
+    def spy(time_s, command, com_offset_xy, joints, pelvis_xy=None):  # type: ignore[no-untyped-def]
+        used[round(time_s, 6)] = None if com_offset_xy is None else tuple(float(v) for v in com_offset_xy)
+        used[("pelvis", round(time_s, 6))] = None if pelvis_xy is None else tuple(float(v) for v in pelvis_xy)
+        return step(time_s, command, com_offset_xy, joints, pelvis_xy)
+
+    planner.core.step = spy  # type: ignore[method-assign]
+    return used
+
+
+def _reference_count_stays(probe: Probe, count: int, seconds: float) -> bool:
+    time.sleep(seconds)
+    return len(probe.references) == count
+
+
+def test_step_waits_for_the_late_estimate_of_the_previous_step(graph, spinner) -> None:  # type: ignore[no-untyped-def]
+    planner, probe, client = graph
+    assert _set(client, spinner, input_wait_s=2.0)[0].successful
+    used = _spy_on_offsets(planner)
+
+    def reference_at(k: int) -> None:
+        spinner.wait_for(lambda: bool(probe.references) and _stamp(probe.references[-1]) >= 0.01 * k - 1e-9,
+                         5.0, f"reference at {0.01 * k:.2f}")
+
+    probe.publish_joints(0.0)  # the first step has no previous estimate: it does not wait
+    reference_at(0)
+    probe.publish_joints(0.01)
+    assert _reference_count_stays(probe, 1, 0.3), "stepped without the estimate of 0.00 s"
+    probe.publish_offset(0.0, 0.04)  # 0.3 s late, well within the 2 s wait
+    reference_at(1)
+    # the estimate of the current step overtakes its joint state: it is not the one this step waits for
+    probe.publish_offset(0.02, 0.09)
+    probe.publish_joints(0.02)
+    assert _reference_count_stays(probe, 2, 0.3), "stepped with the estimate of its own step"
+    probe.publish_offset(0.01, 0.05)
+    reference_at(2)
+    probe.publish_joints(0.03)  # its estimate (0.02 s) is already there
+    reference_at(3)
+    for k in range(4, 10):
+        probe.publish_offset(0.01 * (k - 1), 0.0)
+        probe.publish_joints(0.01 * k)
+        reference_at(k)
+    probe.publish_joints(0.1)  # a replanning step: its plan must use the late estimate
+    assert _reference_count_stays(probe, 10, 0.3)
+    probe.publish_offset(0.09, 0.08)
+    reference_at(10)
+    assert [used[round(0.01 * k, 6)] for k in range(5)] == [None, (0.04, 0.0), (0.05, 0.0), (0.09, 0.0), (0.0, 0.0)]
+    assert used[0.1] == (0.08, 0.0) and planner._wait.late_steps == 0
+    problem = planner.core.last_problem[0]  # the MPC instance solved at 0.1 s
+    np.testing.assert_allclose(problem.com_offset_xy_m, [0.08, 0.0])
+    spinner.wait_for(lambda: len(probe.plans) >= 2, 5.0, "the plan of 0.1 s")
+    end_x = [p.poses[-1].pose.position.x for p in probe.plans[:2]]  # standing still: only c_e changed the plan
+    assert abs(end_x[1] - end_x[0]) > 0.01, end_x
+
+
+def test_the_estimated_pelvis_of_the_estimate_step_reaches_the_core(graph, spinner) -> None:  # type: ignore[no-untyped-def]
+    planner, probe, client = graph
+    assert _set(client, spinner, input_wait_s=2.0)[0].successful
+    used = _spy_on_offsets(planner)
+    probe.publish_joints(0.0)
+    spinner.wait_for(lambda: len(probe.references) == 1, 5.0, "reference at 0.00")
+    probe.publish_pelvis(0.0, 0.30, -0.02)
+    probe.publish_pelvis(0.01, 0.90, 0.0)  # a later step's odometry: not this step's
+    probe.publish_offset(0.0, 0.04)
+    spinner.wait_for(lambda: ("pelvis", 0.0) in used, 2.0, "the first step")
+    probe.publish_joints(0.01)
+    spinner.wait_for(lambda: len(probe.references) == 2, 5.0, "reference at 0.01")
+    assert used[("pelvis", 0.0)] is None and used[("pelvis", 0.01)] == pytest.approx((0.30, -0.02))
+
+
+def test_step_gives_up_after_the_wait_and_a_reset_drops_it(graph, spinner) -> None:  # type: ignore[no-untyped-def]
+    planner, probe, client = graph
+    assert _set(client, spinner, input_wait_s=0.3)[0].successful
+    used = _spy_on_offsets(planner)
+    probe.publish_joints(0.0)
+    spinner.wait_for(lambda: len(probe.references) == 1, 5.0, "reference at 0.00")
+    sent = time.monotonic()
+    probe.publish_joints(0.01)  # no estimate of 0.00 s ever comes
+    spinner.wait_for(lambda: len(probe.references) == 2, 5.0, "reference at 0.01 after the wait")
+    assert time.monotonic() - sent >= 0.3 and _stamp(probe.references[-1]) == pytest.approx(0.01)
+    assert used[0.01] is None and planner._wait.late_steps == 1
+    spinner.wait_for(lambda: any(d.get("late_estimates") == "1" for d in probe.diagnostics), 3.0, "/diagnostics")
+
+    # a step held when time goes back belongs to a run that is gone: dropped, and the new first step does not wait
+    assert _set(client, spinner, input_wait_s=5.0)[0].successful
+    probe.publish_joints(0.02)
+    assert _reference_count_stays(probe, 2, 0.2)
+    probe.publish_joints(0.0)
+    spinner.wait_for(lambda: len(probe.references) == 3, 2.0, "reference right after the reset")
+    assert _stamp(probe.references[-1]) == 0.0
+    probe.publish_offset(0.01, 0.05)  # would have released the dropped step
+    assert _reference_count_stays(probe, 3, 0.2) and 0.02 not in used
+    assert planner._wait.late_steps == 1
+
+    # 0 = do not wait: the step goes on at once, counted as late
+    assert _set(client, spinner, input_wait_s=0.0)[0].successful
+    probe.publish_joints(0.01)
+    spinner.wait_for(lambda: len(probe.references) == 4, 2.0, "reference without waiting")
+    assert planner._wait.late_steps == 2
+
+
+def test_input_wait_parameter_is_validated(graph, spinner) -> None:  # type: ignore[no-untyped-def]
+    planner, _probe, client = graph
+    assert _values(client, spinner, "input_wait_s") == [0.2]  # config/com_planner.yaml
+    for bad in (-0.1, 5.5, math.nan, "long"):
+        result = _set(client, spinner, input_wait_s=bad)[0]
+        assert not result.successful and result.reason, bad
+    result = _set(client, spinner, atomic=True, input_wait_s=9.0, alpha=3e-6)[0]  # one bad value spoils the set
+    assert not result.successful
+    assert _values(client, spinner, "input_wait_s", "alpha") == [0.2, 1e-6]
+    assert planner._wait.wait_s == 0.2 and planner.core.config.alpha == 1e-6
+    assert _set(client, spinner, input_wait_s=5.0)[0].successful and planner._wait.wait_s == 5.0

@@ -4,21 +4,26 @@ Driven by /joint_states stamps (sim time, so lockstep runs are deterministic): t
 each 10 ms boundary steps the core, and the reference is published stamped with that joint state's time. The core
 replans every 0.1 s of those stamps; each new plan is published on ~/plan, zmp_plan and ~/markers. /cmd_vel carries
 no stamp: it is stamped with the latest joint-state time, so "stale after 0.5 s" is sim time, like everything else.
-/com_estimator/com is used only for the tracking-error diagnostic. Malformed input is counted and dropped; a stamp
-earlier than the last one (simulator reset) restarts the planner from the measured joints.
+A step uses the estimated CoM offset of the previous step (as the headless runner does), never a newer one, and waits
+for it up to `input_wait_s` of wall time (ros/input_wait.py), except for the first step after start or a reset. It
+waits in nominal mode too: the estimator always runs in the graph, so the wait costs nothing, and the core's inputs
+stay the same whatever the mode (the mode can be switched at any time). /com_estimator/com is used only for the
+tracking-error diagnostic. Malformed input is counted and dropped; a stamp earlier than the last one (simulator
+reset) drops a held step and restarts the planner from the measured joints.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections import Counter
+from collections import Counter, deque
+from functools import partial
 from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PolygonStamped, Twist, Vector3Stamped
-from nav_msgs.msg import Path
+from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray
@@ -35,6 +40,7 @@ from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
+from centauro_payload_walk.ros.input_wait import INPUT_WAIT_PARAM, InputWait
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 from centauro_payload_walk.terrain import Terrain
@@ -45,8 +51,15 @@ PARAMS += [
     ParamSpec("terrain_step_enabled", "a step of terrain_step_height_m for x >= terrain_step_x_m", read_only=True),
     ParamSpec("terrain_step_x_m", "x of the step's front edge in world [m]", -5.0, 20.0, read_only=True),
     ParamSpec("terrain_step_height_m", "height of the step [m]", 0.0, 0.3, read_only=True),
+    INPUT_WAIT_PARAM,
 ]
 _STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary starts the new period
+_SAME_STAMP_S = 1e-6
+_OFFSETS_KEPT = 4  # the previous step's estimate, and the current step's if it overtook its joint state
+
+
+def _node_config(values: dict[str, Any]) -> tuple[PlannerConfig, float]:
+    return PlannerConfig.from_parameters(values), float(values[INPUT_WAIT_PARAM.name])
 
 
 class ComPlannerNode(Node):
@@ -54,8 +67,10 @@ class ComPlannerNode(Node):
         super().__init__(node_name, **kwargs)
         robot = load_robot_model()
         self._joint_names = robot.joint_names
-        self._params = ConfigParameters(self, PARAMS, PlannerConfig.from_parameters, self._on_config)
-        self.core = ComPlanner(self._params.config, robot, Terrain.from_parameters(self._params.values()))
+        self._params = ConfigParameters(self, PARAMS, _node_config, self._on_config)
+        config, wait_s = self._params.config
+        self.core = ComPlanner(config, robot, Terrain.from_parameters(self._params.values()))
+        self._wait = InputWait(self, wait_s)
         self._stats = LoopStats(REFERENCE_PERIOD_S)
         self._rejected: Counter[str] = Counter()
         self._last_reason = ""
@@ -72,17 +87,22 @@ class ComPlannerNode(Node):
         self.create_subscription(Twist, topic_name("cmd_vel"), self._on_cmd_vel, 10)
         self.create_subscription(Vector3Stamped, topic_name("est_com_offset"), self._on_com_offset, 10)
         self.create_subscription(PointStamped, topic_name("est_com"), self._on_est_com, 10)
+        self.create_subscription(Odometry, topic_name("est_base_odom"), self._on_base_odom, 10)
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
 
         self._command: VelocityCommand | None = None
-        self._com_offset_xy: np.ndarray | None = None
+        self._com_offsets: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp [s], (2,))
+        self._com_offset_xy: np.ndarray | None = None  # the one the last step used
         self._estimated_com_xy: np.ndarray | None = None
+        self._pelvis_xy: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp [s], (2,)) odometry
         self._last_stamp_s = -math.inf
         self._last_period: int | None = None
+        self._last_step_s: float | None = None  # None: no step since start or the last reset
         self.last_reference: PlannerReference | None = None
 
-    def _on_config(self, config: PlannerConfig) -> None:
-        self.core.set_config(config)
+    def _on_config(self, config: tuple[PlannerConfig, float]) -> None:
+        self.core.set_config(config[0])
+        self._wait.wait_s = config[1]
 
     # --- input -------------------------------------------------------------------------------------------------
     def _on_cmd_vel(self, msg: Twist) -> None:
@@ -93,15 +113,27 @@ class ComPlannerNode(Node):
 
     def _on_com_offset(self, msg: Vector3Stamped) -> None:
         try:
-            self._com_offset_xy = from_msg.vector3(msg.vector)[:2]
+            offset_xy = from_msg.vector3(msg.vector)[:2]
         except InputError as err:
             self._reject("com_offset", str(err))
+            return
+        stamp = from_msg.stamp_s(msg.header.stamp)
+        self._com_offsets.append((stamp, offset_xy))
+        self._wait.offer(stamp)
 
     def _on_est_com(self, msg: PointStamped) -> None:
         try:
             self._estimated_com_xy = from_msg.vector3(msg.point)[:2]
         except InputError as err:
             self._reject("est_com", str(err))
+
+    def _on_base_odom(self, msg: Odometry) -> None:
+        try:
+            pelvis_xy = from_msg.vector3(msg.pose.pose.position)[:2]
+        except InputError as err:
+            self._reject("base_odom", str(err))
+            return
+        self._pelvis_xy.append((from_msg.stamp_s(msg.header.stamp), pelvis_xy))
 
     def _on_joint_states(self, msg: JointState) -> None:
         try:
@@ -112,17 +144,51 @@ class ComPlannerNode(Node):
         stamp = from_msg.stamp_s(msg.header.stamp)
         if stamp < self._last_stamp_s:
             self.get_logger().info(f"time went back to {stamp:.3f} s: planner restarts from the measured joints")
+            self._wait.cancel()
             self.core.reset()
             self._last_period = None
+            self._last_step_s = None
             self._command = None
+            self._com_offsets.clear()
+            self._pelvis_xy.clear()
         self._last_stamp_s = stamp
         period = math.floor(stamp / REFERENCE_PERIOD_S + _STAMP_EPS)
         if self._last_period is not None and period <= self._last_period:
             return
         self._last_period = period
+        self._wait.release()  # a new period: the step held in the last one goes on without its estimate
+        previous_s, self._last_step_s = self._last_step_s, stamp
+        step = partial(self._step, stamp, self._command, positions)
+        estimate = self._offset_before(stamp)
+        if previous_s is not None and (estimate is None or estimate[0] < previous_s - _SAME_STAMP_S):
+            self._wait.hold(previous_s - _SAME_STAMP_S, step, before_s=stamp - _SAME_STAMP_S)
+        else:
+            step()
+
+    def _offset_before(self, stamp: float) -> tuple[float, np.ndarray] | None:
+        """The newest estimated offset stamped before `stamp` (a newer one belongs to a later step)."""
+        earlier = [entry for entry in self._com_offsets if entry[0] < stamp - _SAME_STAMP_S]
+        return max(earlier, key=lambda entry: entry[0]) if earlier else None
+
+    def _pelvis_before(self, stamp: float, estimate_stamp: float | None) -> np.ndarray | None:
+        """The odometry of the estimate's step (same stamp) if it came, else the newest one before `stamp`."""
+        earlier = [entry for entry in self._pelvis_xy if entry[0] < stamp - _SAME_STAMP_S]
+        if not earlier:
+            return None
+        if estimate_stamp is not None:
+            for entry_stamp, pelvis_xy in earlier:
+                if abs(entry_stamp - estimate_stamp) < _SAME_STAMP_S:
+                    return pelvis_xy
+        return max(earlier, key=lambda entry: entry[0])[1]
+
+    def _step(self, stamp: float, command: VelocityCommand | None, positions: np.ndarray) -> None:
+        estimate = self._offset_before(stamp)
+        if estimate is not None:
+            self._com_offset_xy = estimate[1]
+        pelvis_xy = self._pelvis_before(stamp, None if estimate is None else estimate[0])
         started = time.perf_counter()
         try:
-            reference = self.core.step(stamp, self._command, self._com_offset_xy, positions)
+            reference = self.core.step(stamp, command, self._com_offset_xy, positions, pelvis_xy)
         except InputError as err:
             self._reject("planner_step", str(err))
             return
@@ -163,6 +229,7 @@ class ComPlannerNode(Node):
         values: dict[str, object] = {
             "mode": "reactive" if config.use_estimated_offset else "nominal",
             "walking": self.core.walking,
+            "late_estimates": self._wait.late_steps,
             "last_rejection": self._last_reason,
         }
         values.update({f"rejected_{what}": count for what, count in self._rejected.items()})

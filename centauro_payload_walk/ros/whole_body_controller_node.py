@@ -2,9 +2,10 @@
 
 Driven by /joint_states in lockstep: every joint state (sim time t) gets one ~/joint_command stamped exactly t.
 The first joint state, and any that goes back in time (simulator reset), resets the controller to the measured
-joints. Until a planner reference arrives, or when it is older than `reference_timeout_s`, the controller holds
-the posture. /imu/data is only compared with the model for diagnostics (the controller integrates its own base).
-Malformed input is counted and dropped.
+joints. A tick uses the planner reference of the last 10 ms step before it (as the headless runner does) and waits
+for it up to `input_wait_s` of wall time (ros/input_wait.py). Until a planner reference arrives, or when it is older
+than `reference_timeout_s`, the controller holds the posture. /imu/data is only compared with the model for
+diagnostics (the controller integrates its own base). Malformed input is counted and dropped.
 """
 
 from __future__ import annotations
@@ -13,13 +14,12 @@ import dataclasses
 import math
 import time
 from collections import Counter
+from functools import partial
 from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.timer import Timer
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import UInt8MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -33,6 +33,7 @@ from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
+from centauro_payload_walk.ros.input_wait import INPUT_WAIT_PARAM, InputWait
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
@@ -57,16 +58,17 @@ _DESCRIPTIONS = {
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
     for name in (field.name for field in dataclasses.fields(ControllerConfig))
-]
-
-
-REFERENCE_WAIT_S = 0.2  # wall clock; then the tick goes on with the reference it has (the core holds if stale)
+] + [INPUT_WAIT_PARAM]  # after the wait the tick goes on with the reference it has (the core holds if stale)
 PLANNER_PERIOD_S = 0.01
 
 
 def _needed_reference_s(tick_s: float) -> float:
     """Stamp of the planner reference a tick at `tick_s` uses: the last 100 Hz step at least 5 ms before it."""
     return math.floor((tick_s - 0.005) / PLANNER_PERIOD_S + 1e-6) * PLANNER_PERIOD_S - 1e-6
+
+
+def _node_config(values: dict[str, Any]) -> tuple[ControllerConfig, float]:
+    return ControllerConfig.from_parameters(values), float(values[INPUT_WAIT_PARAM.name])
 
 
 class WholeBodyControllerNode(Node):
@@ -76,8 +78,10 @@ class WholeBodyControllerNode(Node):
         self._joint_index = {name: i for i, name in enumerate(self._robot.joint_names)}
         self._known_joints = frozenset(self._robot.joint_names)
         self._arm_joints = frozenset(ARM_TARGET_JOINTS)
-        self._params = ConfigParameters(self, PARAMS, ControllerConfig.from_parameters, self._on_config)
-        self.core = WholeBodyController(self._params.config, self._robot)
+        self._params = ConfigParameters(self, PARAMS, _node_config, self._on_config)
+        config, wait_s = self._params.config
+        self.core = WholeBodyController(config, self._robot)
+        self._wait = InputWait(self, wait_s)
         self._stats = LoopStats(self.core.config.control_period_s)
         self._rejected: Counter[str] = Counter()
         self._last_reason = ""
@@ -98,13 +102,11 @@ class WholeBodyControllerNode(Node):
         self._imu: ImuSample | None = None
         self._pending_arm_goal: tuple[tuple[str, ...], np.ndarray] | None = None
         self._last_stamp_s = -math.inf
-        self._pending: tuple[JointState, JointStateSample, float] | None = None
-        self._pending_timer: Timer | None = None
-        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
     # --- parameters --------------------------------------------------------------------------------------------
-    def _on_config(self, config: ControllerConfig) -> None:
-        self.core.set_config(config)
+    def _on_config(self, config: tuple[ControllerConfig, float]) -> None:
+        self.core.set_config(config[0])
+        self._wait.wait_s = config[1]
 
     # --- input -------------------------------------------------------------------------------------------------
     def _on_reference(self, msg: MultiDOFJointTrajectory) -> None:
@@ -113,8 +115,7 @@ class WholeBodyControllerNode(Node):
         except InputError as err:
             self._reject("reference", str(err))
             return
-        if self._pending is not None and self._reference.stamp_s >= _needed_reference_s(self._pending[1].stamp_s):
-            self._flush_pending()
+        self._wait.offer(self._reference.stamp_s)
 
     def _on_contacts(self, msg: UInt8MultiArray) -> None:
         try:
@@ -143,8 +144,7 @@ class WholeBodyControllerNode(Node):
 
     def _on_joint_states(self, msg: JointState) -> None:
         started = time.perf_counter()
-        if self._pending is not None:  # a newer tick: the bridge gave up waiting for the pending one
-            self._flush_pending()
+        self._wait.release()  # a newer tick: the bridge gave up waiting for the held one
         try:
             joints = from_msg.joint_state(msg, self._known_joints)
         except InputError as err:
@@ -168,21 +168,11 @@ class WholeBodyControllerNode(Node):
                 self.core.set_arm_target(*self._pending_arm_goal)  # validated when it arrived
                 self._pending_arm_goal = None
         self._last_stamp_s = joints.stamp_s
-        if self._reference is not None and self._reference.stamp_s < _needed_reference_s(joints.stamp_s):
-            # Lockstep across the graph: this tick's command uses the planner's reference of the last 10 ms step
-            # (what the headless runner does); wait for it, up to REFERENCE_WAIT_S of wall time.
-            self._pending = (msg, joints, started)
-            self._pending_timer = self.create_timer(REFERENCE_WAIT_S, self._flush_pending, clock=self._wall)
+        needed_s = _needed_reference_s(joints.stamp_s)
+        if self._reference is not None and self._reference.stamp_s < needed_s:
+            self._wait.hold(needed_s, partial(self._command, msg, joints, started))
             return
         self._command(msg, joints, started)
-
-    def _flush_pending(self) -> None:
-        if self._pending_timer is not None:
-            self.destroy_timer(self._pending_timer)
-            self._pending_timer = None
-        if self._pending is not None:
-            pending, self._pending = self._pending, None
-            self._command(*pending)
 
     def _command(self, msg: JointState, joints: JointStateSample, started: float) -> None:
         try:
@@ -231,6 +221,7 @@ class WholeBodyControllerNode(Node):
             "hierarchy_residual": stats.hierarchy_residual,
             "qp_fallbacks": self.qp_fallbacks,
             "commands_sent": self.commands_sent,
+            "late_references": self._wait.late_steps,
             "last_rejection": self._last_reason,
         }
         if self._reference is not None and math.isfinite(self._last_stamp_s):
