@@ -13,6 +13,9 @@ com_planner:
     sample_time_s: 0.1            # T [s] (Table III)
     t_swing_s: 1.0                # t_s [s] (Table III)
     t_contact_s: 0.5              # t_c [s] (Table III)
+    # Per swing = per crawl cycle (4 strides, 6 s): 0.30 m caps the speed at 0.05 m/s. A front foot then lands
+    # 0.125 m ahead of its nominal point; at 0.42 m (0.07 m/s) it landed at the leg's reach with a payload (measured).
+    max_step_length_m: 0.30
     step_height_m: 0.09           # swing apex above the higher of lift-off and touchdown [m]
     com_height_m: 0.735           # nominal standing CoM height [m]
     # Mid-stance contact points in the pelvis frame = robot_model.STANDING_FOOT_XY_M

@@ -7,7 +7,7 @@ import pytest
 
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.scenario import load_scenario
-from sim_bridge.headless_runner import HeadlessRunner, RunConfig
+from sim_bridge.headless_runner import HeadlessRunner, RunConfig, RunResult
 
 pytestmark = pytest.mark.scenario
 TEST_1 = load_scenario("test-1")
@@ -40,8 +40,15 @@ def test_planner_reference_reaches_the_controller_the_same_way_by_message_and_in
     assert by_message.in_contact == direct.in_contact
 
 
-def test_short_test_1_reactive_walks_with_the_payload() -> None:
-    result = HeadlessRunner(RunConfig(scenario=TEST_1, reactive=True, duration_s=24.0)).run()
+@pytest.fixture(scope="module")
+def short_test_1() -> dict[str, RunResult]:
+    """test-1 for 30 s (26 s of walking, four crawl cycles) in both modes."""
+    return {mode: HeadlessRunner(RunConfig(scenario=TEST_1, reactive=mode == "reactive", duration_s=30.0)).run()
+            for mode in ("reactive", "nominal")}
+
+
+def test_short_test_1_reactive_walks_with_the_payload(short_test_1: dict[str, RunResult]) -> None:
+    result = short_test_1["reactive"]
     metrics = result.metrics
     assert not result.fell, metrics["falls"]
     assert metrics["distance_walked"]["forward_m"] >= 0.5
@@ -49,3 +56,12 @@ def test_short_test_1_reactive_walks_with_the_payload() -> None:
     settled = trace.values[trace.t_s >= 3.0]  # the filter starts from c_e = 0 while the arms move to pose-1
     assert len(settled) > 1000
     assert np.median(settled) < 0.03 and np.max(settled) <= 0.05  # issue 6 acceptance
+
+
+def test_short_test_1_reactive_leaves_the_support_polygon_less_than_nominal(
+    short_test_1: dict[str, RunResult],
+) -> None:
+    reactive, nominal = (short_test_1[mode].metrics["zmp_violation"] for mode in ("reactive", "nominal"))
+    assert not short_test_1["nominal"].fell
+    assert reactive["share"] < nominal["share"], (reactive["share"], nominal["share"])
+    assert reactive["distance_max_m"] < nominal["distance_max_m"], (reactive, nominal)

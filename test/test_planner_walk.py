@@ -114,7 +114,7 @@ def test_walking_resumes_with_the_next_leg_of_the_sequence() -> None:
 
 
 def test_touchdowns_centre_each_stance_on_the_nominal_offset() -> None:
-    cfg, speed = default_config(), 0.06
+    cfg, speed = _config(max_step_length_m=0.5), 0.06  # 0.36 m steps: above the default cap
     references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 16.0, _forward(speed, from_s=1.0))
     by_time = {round(r.stamp_s / DT): r for r in references}
     for leg, _, touchdown in _swings(references):
@@ -127,9 +127,23 @@ def test_touchdowns_centre_each_stance_on_the_nominal_offset() -> None:
         assert foothold[2] == 0.0
 
 
+@pytest.mark.parametrize("max_step_m", [0.30, 0.18])
+def test_a_fast_command_is_scaled_to_the_step_length_cap(max_step_m: float) -> None:
+    cfg = _config(max_step_length_m=max_step_m)
+    references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 16.0, _forward(0.08, from_s=1.0))
+    by_time = {round(r.stamp_s / DT): r for r in references}
+    speed = max_step_m / (4.0 * cfg.stride_s)  # what the planner walks: one step per crawl cycle
+    swings = _swings(references)
+    assert len(swings) >= 8
+    for leg, _, touchdown in swings:
+        frame_x = speed * (touchdown + 0.5 * cfg.stance_duration_s - 1.0)
+        foothold = by_time[round(touchdown / DT)].foot_position_m[leg]
+        assert foothold[0] == pytest.approx(frame_x + cfg.nominal_foot_xy_m(leg)[0], abs=1e-9)
+
+
 def test_step_footholds_heights_and_wheel_clearance() -> None:
     terrain = Terrain(step_enabled=True, step_x_m=1.2, step_height_m=0.15)
-    cfg = default_config()
+    cfg = _config(max_step_length_m=0.5)
     references = _walk(ComPlanner(cfg, ROBOT, terrain), 0.0, 32.0, _forward(0.08, until_s=28.0))
     by_time = {round(r.stamp_s / DT): r for r in references}
     swings = _swings(references)
@@ -154,7 +168,7 @@ def test_a_foothold_near_the_edge_dodges_it_towards_where_the_leg_is_at_touchdow
     # moving it off the edge must not push it even farther out
     step_x, speed = 0.9, 0.06
     terrain = Terrain(step_enabled=True, step_x_m=step_x, step_height_m=0.15)
-    cfg = default_config()
+    cfg = _config(max_step_length_m=0.5)
     references = _walk(ComPlanner(cfg, ROBOT, terrain), 0.0, 26.0, _forward(speed))
     by_time = {round(r.stamp_s / DT): r for r in references}
     below, above = step_x - WHEEL_RADIUS_M - 0.04, step_x + 0.06
@@ -280,7 +294,8 @@ def test_reactive_mode_moves_the_nominal_com_back_by_the_offset_share(gamma: flo
 
 
 def test_references_are_continuous_and_finite_while_walking() -> None:
-    references = _walk(ComPlanner(default_config(), ROBOT, Terrain()), 0.0, 14.0, _forward(0.08), np.array([0.1, 0]))
+    planner = ComPlanner(_config(max_step_length_m=0.5), ROBOT, Terrain())
+    references = _walk(planner, 0.0, 14.0, _forward(0.08), np.array([0.1, 0]))
     for before, after in itertools.pairwise(references):
         # one 10 ms step: no jumps at replanning (the MPC starts from the reference state; only the jerk changes)
         np.testing.assert_allclose(after.com_position_m, before.com_position_m + DT * before.com_velocity_mps,

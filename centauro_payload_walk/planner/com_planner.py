@@ -16,7 +16,7 @@ import numpy as np
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.geometry2d import convex_hull_ccw
 from centauro_payload_walk.planner.com_trajectory import ComTrajectory
-from centauro_payload_walk.planner.config import MAX_STEP_LENGTH_M, REPLAN_PERIOD_S, PlannerConfig
+from centauro_payload_walk.planner.config import REPLAN_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.footsteps import GaitFrame, touchdown_point
 from centauro_payload_walk.planner.gait import GaitState
 from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, shift_solution
@@ -188,13 +188,13 @@ class ComPlanner:
 
     def _walk_velocity(self, time_s: float) -> tuple[float, float, float] | None:
         """(vx, vy, yaw rate) if the command says walk at `time_s`, else None; scaled down (all three alike) so
-        that a foot moves at most MAX_STEP_LENGTH_M per swing, i.e. per crawl cycle of 4 strides."""
+        that a foot moves at most max_step_length_m per swing, i.e. per crawl cycle of 4 strides."""
         command = self._command
         if command is None or not command.is_active(time_s):
             return None
         cycle_s = 4.0 * self._config.stride_s
         step_m = (math.hypot(command.vx_mps, command.vy_mps) + abs(command.yaw_rate_radps) * FOOT_RADIUS_M) * cycle_s
-        scale = min(1.0, MAX_STEP_LENGTH_M / step_m)
+        scale = min(1.0, self._config.max_step_length_m / step_m)
         return command.vx_mps * scale, command.vy_mps * scale, command.yaw_rate_radps * scale
 
     def _advance(self, time_s: float) -> None:

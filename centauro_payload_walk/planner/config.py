@@ -27,7 +27,6 @@ REFERENCE_PERIOD_S = 0.01  # references at 100 Hz
 # + 0.25 s holds for the gaits in range; one stride alone, or T > 0.1 s, can diverge at full step length).
 HORIZON_MARGIN_S = 0.25  # N T >= t_s + t_c + this
 MAX_HORIZON_S = 8.0
-MAX_STEP_LENGTH_M = 0.5  # commands are scaled so that no foot moves farther than this per swing
 
 # parameter name -> (field, min, max, description). Booleans have no range (None).
 PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
@@ -44,6 +43,8 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
     "t_swing_s": ("t_swing_s", 0.5, 2.0, "swing phase t_s of one stride [s]"),
     "t_contact_s": ("t_contact_s", 0.3, 2.0, "four-feet contact phase t_c of one stride [s] (the ZMP crosses a "
                     "diagonal in it)"),
+    "max_step_length_m": ("max_step_length_m", 0.05, 0.6, "farthest a foot moves per swing [m]; faster commands "
+                          "are scaled down (all three components alike) to this"),
     "step_height_m": ("step_height_m", 0.02, 0.3, "swing apex above the higher of lift-off and touchdown [m]"),
     "com_height_m": ("com_height_m", 0.4, 1.0, "CoM height h above the stance feet, omega = sqrt(g / h) [m]"),
     "nominal_foot_front_x_m": ("foot_front_x_m", 0.2, 0.8, "front feet x in the pelvis frame at mid-stance [m]"),
@@ -66,6 +67,7 @@ class PlannerConfig:
     sample_time_s: float
     t_swing_s: float
     t_contact_s: float
+    max_step_length_m: float
     step_height_m: float
     com_height_m: float
     foot_front_x_m: float
