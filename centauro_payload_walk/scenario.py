@@ -55,6 +55,19 @@ class Scenario:
     terrain: Terrain = field(default_factory=Terrain)
     planner_overrides: dict[str, Any] = field(default_factory=dict)
 
+    def node_parameters(self, reactive: bool) -> dict[str, dict[str, Any]]:
+        """What nodes must start with for this scenario, beyond config/*.yaml (node name -> {parameter: value}).
+
+        The one place that says it: `payload_walk up`, the launch file and the headless runner all use it.
+        """
+        terrain = {"terrain_step_enabled": self.terrain.step_enabled, "terrain_step_x_m": self.terrain.step_x_m,
+                   "terrain_step_height_m": self.terrain.step_height_m}
+        left_kg, right_kg = self.initial_payload_kg
+        return {
+            "sim_bridge": {**terrain, "payload_mass_left": left_kg, "payload_mass_right": right_kg},
+            "com_planner": {**terrain, **self.planner_overrides, "use_estimated_offset": reactive},
+        }
+
     def velocity_at(self, t_s: float) -> VelocityStep:
         current = VelocityStep(0.0)
         for step in self.velocity_profile:

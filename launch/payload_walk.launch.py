@@ -2,8 +2,9 @@
 
     ros2 launch centauro_payload_walk payload_walk.launch.py scenario:=test-1 mode:=reactive record:=true
 
-The same nodes and parameter files as `payload_walk up` (the pip route). `params_file` (optional) is applied last to
-every node, so it can override any default of config/*.yaml.
+The same nodes, parameter files and scenario start parameters (terrain, payload, planner overrides:
+`Scenario.node_parameters`) as `payload_walk up` (the pip route). `params_file` (optional) is applied last to every
+node, so it can override any default of config/*.yaml.
 """
 
 import os
@@ -14,6 +15,7 @@ from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from centauro_payload_walk.scenario import load_scenario
 from launch import LaunchDescription
 
 PACKAGE = "centauro_payload_walk"
@@ -26,14 +28,14 @@ def _nodes(context, *args, **kwargs):
     if mode not in ("reactive", "nominal"):
         raise RuntimeError(f"mode must be 'reactive' or 'nominal', got '{mode}'")
     user_params = LaunchConfiguration("params_file").perform(context)
+    scenario = LaunchConfiguration("scenario").perform(context)
+    start = load_scenario(scenario).node_parameters(reactive=mode == "reactive")  # terrain, payload, planner
     actions = []
     for name in NODES:
         params = [os.path.join(share, "config", "shared.yaml"), os.path.join(share, "config", f"{name}.yaml")]
-        overrides = {"use_sim_time": name != "sim_bridge"}
-        if name == "com_planner":
-            overrides["use_estimated_offset"] = mode == "reactive"
+        overrides = {"use_sim_time": name != "sim_bridge", **start.get(name, {})}
         if name == "scenario_driver":
-            overrides["scenario"] = LaunchConfiguration("scenario").perform(context)
+            overrides["scenario"] = scenario
         params.append(overrides)
         if user_params:
             params.append(user_params)

@@ -52,16 +52,8 @@ class RunConfig:
 
     def parameters(self, node: str) -> dict[str, Any]:
         values = parameter_defaults(node)
-        values.update(
-            terrain_step_enabled=self.scenario.terrain.step_enabled,
-            terrain_step_x_m=self.scenario.terrain.step_x_m,
-            terrain_step_height_m=self.scenario.terrain.step_height_m,
-        )
-        if node == "com_planner":
-            values.update(self.scenario.planner_overrides)
-            values["use_estimated_offset"] = self.reactive
+        values.update(self.scenario.node_parameters(self.reactive).get(node, {}))
         if node == "sim_bridge":
-            values["payload_mass_left"], values["payload_mass_right"] = self.scenario.initial_payload_kg
             values["seed"] = self.seed
         values.update(self.overrides.get(node, {}))
         return values

@@ -38,14 +38,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def graph_nodes(scenario_name: str, mode: str, extra_params: list[Path], record: Path | None,
                 results_dir: Path | None) -> list[NodeProcess]:
     """The node processes of one run (validated scenario; raises ConfigError)."""
-    scenario = load_scenario(scenario_name)
-    terrain = {"terrain_step_enabled": scenario.terrain.step_enabled, "terrain_step_x_m": scenario.terrain.step_x_m,
-               "terrain_step_height_m": scenario.terrain.step_height_m}
+    start = load_scenario(scenario_name).node_parameters(reactive=mode == "reactive")
     overrides: dict[str, dict[str, object]] = {
-        "sim_bridge": {**terrain, "payload_mass_left": scenario.initial_payload_kg[0],
-                       "payload_mass_right": scenario.initial_payload_kg[1]},
+        "sim_bridge": start["sim_bridge"],
         "com_estimator": {},
-        "com_planner": {**terrain, **scenario.planner_overrides, "use_estimated_offset": mode == "reactive"},
+        "com_planner": start["com_planner"],
         "whole_body_controller": {},
         "scenario_driver": {"scenario": scenario_name,
                             "results_dir": str(results_dir) if results_dir is not None else ""},
