@@ -212,6 +212,29 @@ def test_tick_waits_for_the_reference_of_the_previous_planner_step(spinner) -> N
     assert _t(harness.commands[-1]) == pytest.approx(0.025)
 
 
+def test_a_reference_that_overtakes_its_tick_is_not_used(spinner) -> None:  # type: ignore[no-untyped-def]
+    node = spinner.add(WholeBodyControllerNode())
+    harness = spinner.add(Harness())
+    harness.publish_references = False
+    spinner.wait_for(lambda: node.count_subscribers(topic_name("joint_command")) > 0, 10.0, "discovery")
+    spinner.wait_for(lambda: harness.count_subscribers(topic_name("joint_states")) > 1, 10.0, "discovery")
+    used: list[float | None] = []
+    step = node.core.step
+
+    def spy(time_s, reference):  # type: ignore[no-untyped-def]
+        used.append(None if reference is None else reference.stamp_s)
+        return step(time_s, reference)
+
+    node.core.step = spy  # type: ignore[method-assign]
+    for t in (0.0, 0.01, 0.02):  # the planner's step of 20 ms arrives before the tick of 20 ms
+        harness.reference_publisher.publish(to_msg.controller_reference(standing_reference(t), np.zeros(3)))
+    spinner.wait_for(lambda: len(node._references) == 3, 5.0, "references received")
+    for k, t in enumerate((0.02, 0.025)):
+        harness.joint_publisher.publish(_standing_joint_state(t))
+        spinner.wait_for(lambda k=k: len(harness.commands) > k, 5.0, f"command at {t}")
+    assert used == [pytest.approx(0.01), pytest.approx(0.02)]  # as the headless runner: the previous step's plan
+
+
 def test_arm_goal_sent_before_the_first_joint_state_is_kept(spinner) -> None:  # type: ignore[no-untyped-def]
     node = spinner.add(WholeBodyControllerNode())
     harness = spinner.add(Harness())

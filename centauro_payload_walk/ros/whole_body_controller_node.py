@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections import Counter
+from collections import Counter, deque
 from functools import partial
 from typing import Any
 
@@ -62,6 +62,9 @@ PARAMS = [
 PLANNER_PERIOD_S = 0.01
 
 
+_REFERENCES_KEPT = 4  # the planner runs at most a step or two ahead of a tick in lockstep
+
+
 def _needed_reference_s(tick_s: float) -> float:
     """Stamp of the planner reference a tick at `tick_s` uses: the last 100 Hz step at least 5 ms before it."""
     return math.floor((tick_s - 0.005) / PLANNER_PERIOD_S + 1e-6) * PLANNER_PERIOD_S - 1e-6
@@ -97,7 +100,8 @@ class WholeBodyControllerNode(Node):
         self.create_subscription(UInt8MultiArray, topic_name("planner_contacts"), self._on_contacts, 10)
         self.create_subscription(JointState, topic_name("arm_reference"), self._on_arm_reference, 10)
 
-        self._reference: ControllerReference | None = None
+        self._reference: ControllerReference | None = None  # the newest received
+        self._references: deque[ControllerReference] = deque(maxlen=_REFERENCES_KEPT)
         self._contacts: dict[str, bool] | None = None
         self._imu: ImuSample | None = None
         self._pending_arm_goal: tuple[tuple[str, ...], np.ndarray] | None = None
@@ -115,6 +119,7 @@ class WholeBodyControllerNode(Node):
         except InputError as err:
             self._reject("reference", str(err))
             return
+        self._references.append(self._reference)
         self._wait.offer(self._reference.stamp_s)
 
     def _on_contacts(self, msg: UInt8MultiArray) -> None:
@@ -125,6 +130,7 @@ class WholeBodyControllerNode(Node):
             return
         if self._reference is not None:
             self._reference = dataclasses.replace(self._reference, in_contact=self._contacts)
+            self._references[-1] = self._reference
 
     def _on_arm_reference(self, msg: JointState) -> None:
         try:
@@ -156,6 +162,7 @@ class WholeBodyControllerNode(Node):
             self.get_logger().info(f"time went back to {joints.stamp_s:.3f} s: controller reset")
             self._last_stamp_s = -math.inf
             self._reference = None
+            self._references.clear()
             self._contacts = None
         if self._last_stamp_s == -math.inf:
             if set(joints.names) != self._known_joints:
@@ -174,9 +181,17 @@ class WholeBodyControllerNode(Node):
             return
         self._command(msg, joints, started)
 
+    def _reference_for(self, tick_s: float) -> ControllerReference | None:
+        """The newest reference of a planner step this tick may use: one that overtook it is not (lockstep)."""
+        needed_s = _needed_reference_s(tick_s)
+        usable = [r for r in self._references if r.stamp_s <= needed_s + 2e-6]
+        if usable:
+            return max(usable, key=lambda r: r.stamp_s)
+        return min(self._references, key=lambda r: r.stamp_s) if self._references else None
+
     def _command(self, msg: JointState, joints: JointStateSample, started: float) -> None:
         try:
-            command = self.core.step(joints.stamp_s, self._reference)
+            command = self.core.step(joints.stamp_s, self._reference_for(joints.stamp_s))
         except InputError as err:
             self._reject("controller_step", str(err))
             return
