@@ -2,7 +2,20 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def yaw_rad(quaternion_xyzw: np.ndarray) -> float:
+    """Heading (rotation about world z, ZYX convention) of an orientation given as a quaternion (x, y, z, w)."""
+    x, y, z, w = (float(v) for v in quaternion_xyzw)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def planar_pose(position_m: np.ndarray, quaternion_xyzw: np.ndarray) -> np.ndarray:
+    """(3,) x, y [m], yaw [rad] of a 3-D pose."""
+    return np.array([float(position_m[0]), float(position_m[1]), yaw_rad(quaternion_xyzw)])
 
 
 def convex_hull_ccw(points: np.ndarray) -> np.ndarray:

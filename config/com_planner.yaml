@@ -16,6 +16,7 @@ com_planner:
     # Per swing = per crawl cycle (4 strides, 6 s): 0.30 m caps the speed at 0.05 m/s. A front foot then lands
     # 0.125 m ahead of its nominal point; at 0.42 m (0.07 m/s) it landed at the leg's reach with a payload (measured).
     max_step_length_m: 0.30
+    heading_gain: 0.3             # [1/s] keeps the real robot on the commanded heading (IMU yaw); 0 = off
     step_height_m: 0.09           # swing apex above the higher of lift-off and touchdown [m]
     com_height_m: 0.735           # nominal standing CoM height [m]
     # Mid-stance contact points in the pelvis frame = robot_model.STANDING_FOOT_XY_M

@@ -25,6 +25,7 @@ from centauro_payload_walk.controller.whole_body_controller import WholeBodyCont
 from centauro_payload_walk.estimator.com_estimator import ComEstimator
 from centauro_payload_walk.estimator.config import EstimatorConfig
 from centauro_payload_walk.estimator.estimate import ComEstimate
+from centauro_payload_walk.geometry2d import planar_pose
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.com_planner import ComPlanner
 from centauro_payload_walk.planner.config import PlannerConfig
@@ -123,7 +124,8 @@ class HeadlessRunner:
             velocity = VelocityCommand(t, command.vx_mps, command.vy_mps, command.yaw_rate_radps)
             offset = pelvis = None
             if previous_estimate is not None:
-                offset, pelvis = previous_estimate.com_offset_m[:2], previous_estimate.pelvis_position_m[:2]
+                offset = previous_estimate.com_offset_m[:2]
+                pelvis = planar_pose(previous_estimate.pelvis_position_m, previous_estimate.pelvis_orientation_xyzw)
             self._plan = self._timed(
                 "com_planner", lambda: self.planner.step(t, velocity, offset, joints.position_rad, pelvis)
             )

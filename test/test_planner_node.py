@@ -197,10 +197,10 @@ def _spy_on_offsets(planner: ComPlannerNode) -> dict[object, tuple[float, ...] |
     used: dict[float, tuple[float, ...] | None] = {}
     step = planner.core.step
 
-    def spy(time_s, command, com_offset_xy, joints, pelvis_xy=None):  # type: ignore[no-untyped-def]
+    def spy(time_s, command, com_offset_xy, joints, pelvis_pose=None):  # type: ignore[no-untyped-def]
         used[round(time_s, 6)] = None if com_offset_xy is None else tuple(float(v) for v in com_offset_xy)
-        used[("pelvis", round(time_s, 6))] = None if pelvis_xy is None else tuple(float(v) for v in pelvis_xy)
-        return step(time_s, command, com_offset_xy, joints, pelvis_xy)
+        used[("pelvis", round(time_s, 6))] = None if pelvis_pose is None else tuple(float(v) for v in pelvis_pose)
+        return step(time_s, command, com_offset_xy, joints, pelvis_pose)
 
     planner.core.step = spy  # type: ignore[method-assign]
     return used
@@ -263,7 +263,12 @@ def test_the_estimated_pelvis_of_the_estimate_step_reaches_the_core(graph, spinn
     spinner.wait_for(lambda: ("pelvis", 0.0) in used, 2.0, "the first step")
     probe.publish_joints(0.01)
     spinner.wait_for(lambda: len(probe.references) == 2, 5.0, "reference at 0.01")
-    assert used[("pelvis", 0.0)] is None and used[("pelvis", 0.01)] == pytest.approx((0.30, -0.02))
+    assert used[("pelvis", 0.0)] is None and used[("pelvis", 0.01)] == pytest.approx((0.30, -0.02, 0.0))
+    bad = Odometry()
+    bad.pose.pose.orientation.w = 0.0  # all-zero quaternion: not an orientation
+    probe.odom.publish(bad)
+    spinner.wait_for(lambda: planner._rejected["base_odom"] == 1, 2.0, "the malformed odometry counted")
+    assert len(planner._pelvis_poses) == 2
 
 
 def test_step_gives_up_after_the_wait_and_a_reset_drops_it(graph, spinner) -> None:  # type: ignore[no-untyped-def]

@@ -196,7 +196,7 @@ def test_the_step_is_placed_where_the_estimated_pelvis_says_the_robot_is(lag_m: 
     for i in range(round(32.0 / DT)):
         t = i * DT
         planned_pelvis_xy = references[-1].pelvis_position_m[:2] if references else None
-        estimated = None if planned_pelvis_xy is None else planned_pelvis_xy - np.array([lag_m, 0.0])
+        estimated = None if planned_pelvis_xy is None else np.array([*(planned_pelvis_xy - [lag_m, 0.0]), 0.0])
         references.append(planner.step(t, command(t), None, None, estimated))
     by_time = {round(r.stamp_s / DT): r for r in references}
     seen_edge_x = step_x + lag_m
@@ -205,7 +205,24 @@ def test_the_step_is_placed_where_the_estimated_pelvis_says_the_robot_is(lag_m: 
         assert foothold[2] == (0.15 if foothold[0] >= seen_edge_x - 0.01 else 0.0), (leg, touchdown)
         assert not seen_edge_x - WHEEL_RADIUS_M - 0.04 + 0.01 < foothold[0] < seen_edge_x + 0.06 - 0.01
     with pytest.raises(InputError):
-        planner.step(32.0, None, None, None, np.zeros(3))
+        planner.step(32.0, None, None, None, np.zeros(2))  # (x, y, yaw) needed
+
+
+@pytest.mark.parametrize(("gain", "real_yaw_rad"), [(0.3, 0.1), (0.3, -0.5), (0.0, 0.1), (0.3, 0.0)])
+def test_walking_turns_the_plan_against_the_estimated_heading_error(gain: float, real_yaw_rad: float) -> None:
+    # the real robot faces real_yaw_rad while the command is straight ahead: the plan turns the other way
+    planner = ComPlanner(_config(heading_gain=gain), ROBOT, Terrain())
+    command = _forward(0.05, from_s=1.0)
+    yaws = []
+    for i in range(round(8.0 / DT)):
+        t = i * DT
+        reference = planner.step(t, command(t), None, None, np.array([0.0, 0.0, real_yaw_rad]))
+        x, y, z, w = reference.pelvis_orientation_xyzw
+        yaws.append(math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+    walked_s = 7.0 - DT
+    expected_rate = -max(-0.05, min(0.05, gain * real_yaw_rad))  # capped at MAX_HEADING_RATE_RADPS
+    assert yaws[round(1.0 / DT)] == pytest.approx(0.0, abs=1e-9)
+    assert yaws[-1] == pytest.approx(expected_rate * walked_s, abs=2e-3)
 
 
 def test_every_planned_zmp_satisfies_the_vertex_constraint_over_a_gait_cycle() -> None:

@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from centauro_payload_walk.errors import InputError
-from centauro_payload_walk.geometry2d import convex_hull_ccw
+from centauro_payload_walk.geometry2d import convex_hull_ccw, yaw_rad
 from centauro_payload_walk.planner.com_trajectory import ComTrajectory
 from centauro_payload_walk.planner.config import REPLAN_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.footsteps import GaitFrame, touchdown_point
@@ -30,6 +30,7 @@ from centauro_payload_walk.qp_solver import DenseQpSolver, QpData, QpGuess, QpRe
 from centauro_payload_walk.robot_model import LEG_KEYS, WHEEL_RADIUS_M, RobotModel
 from centauro_payload_walk.terrain import Terrain
 
+MAX_HEADING_RATE_RADPS = 0.05  # heading correction at most this [rad/s]: ~3 deg per crawl stride
 FOOT_RADIUS_M = 0.6  # upper bound of a foot's distance from the pelvis, for the step length of a turn
 # A plan whose CoM goes farther than this from the stance centre within its first DIVERGENCE_CHECK_S is diverging
 # (~0.15 m when walking). Later steps are not checked: without a terminal constraint every plan's tail runs off.
@@ -50,7 +51,7 @@ class ComPlanner:
         self._pending_config: PlannerConfig | None = None
         self._robot = robot
         self._terrain = terrain
-        self._estimated_pelvis_xy_m: np.ndarray | None = None
+        self._estimated_pelvis_pose: np.ndarray | None = None  # (3,) x [m], y [m], yaw [rad] in world
         self._kinematics = NominalKinematics(robot)
         self._solver = DenseQpSolver()
         self._qp = self._make_qp(config)
@@ -105,22 +106,25 @@ class ComPlanner:
         velocity_command: VelocityCommand | None,
         com_offset_xy: np.ndarray | None,
         joint_positions: np.ndarray | None,
-        pelvis_position_xy_m: np.ndarray | None = None,
+        pelvis_pose_estimate: np.ndarray | None = None,
     ) -> PlannerReference:
         """Advance to `time_s` (sim time) with the latest inputs (None = no new value) and return the reference.
 
-        `pelvis_position_xy_m` is the estimated pelvis position in the world (leg odometry). The plan lives in the
-        frame of the controller's integrated model, which drifts from the world as the real robot lags behind it
-        (5-15 cm per crawl cycle with a payload, measured); the terrain map is in the world. Footholds are placed
-        on the terrain shifted by (planned - estimated) pelvis position, i.e. where the step is relative to the real
-        robot, as an onboard perception would see it. None: the terrain as given (no drift correction).
+        `pelvis_pose_estimate` (3,) is the estimated pelvis pose in the world: x, y [m] (leg odometry), yaw [rad]
+        (IMU). The plan lives in the frame of the controller's integrated model, which drifts from the world as the
+        real robot lags behind it (5-15 cm per crawl cycle with a payload, measured) and turns away from it (up to
+        12 deg at the step of test-3); the terrain map and the commanded heading are in the world. So footholds are
+        placed on the terrain shifted by (planned - estimated) pelvis x, where the step is relative to the real
+        robot, as an onboard perception would see it; and while walking the frame turns at the commanded yaw rate
+        plus heading_gain times (commanded heading - estimated yaw), so the real robot keeps the commanded heading.
+        None: neither correction.
         """
         if not math.isfinite(time_s):
             raise InputError(f"time_s must be finite, got {time_s}")
         restart = not self._initialised or time_s < self._time_s - 1e-9
         if restart:
             self._command = None  # a command from before a restart (e.g. a simulator reset) is not for this run
-        self._take_inputs(velocity_command, com_offset_xy, joint_positions, pelvis_position_xy_m)
+        self._take_inputs(velocity_command, com_offset_xy, joint_positions, pelvis_pose_estimate)
         if restart:
             self._initialise(time_s)
         self._advance(time_s)
@@ -137,16 +141,16 @@ class ComPlanner:
         command: VelocityCommand | None,
         com_offset_xy: np.ndarray | None,
         joints: np.ndarray | None,
-        pelvis_xy: np.ndarray | None,
+        pelvis_pose: np.ndarray | None,
     ) -> None:
         if command is not None:
             self._command = command
-        if pelvis_xy is not None:
-            position = np.asarray(pelvis_xy, dtype=float)
-            if position.shape != (2,):
-                raise InputError(f"pelvis_position_xy_m must have shape (2,), got {position.shape}")
-            if np.all(np.isfinite(position)):  # a NaN estimate is ignored: the last good one stays
-                self._estimated_pelvis_xy_m = position.copy()
+        if pelvis_pose is not None:
+            pose = np.asarray(pelvis_pose, dtype=float)
+            if pose.shape != (3,):
+                raise InputError(f"pelvis_pose_estimate must have shape (3,) (x, y, yaw), got {pose.shape}")
+            if np.all(np.isfinite(pose)):  # a NaN estimate is ignored: the last good one stays
+                self._estimated_pelvis_pose = pose.copy()
         if com_offset_xy is not None:
             offset = np.asarray(com_offset_xy, dtype=float)
             if offset.shape != (2,):
@@ -172,9 +176,9 @@ class ComPlanner:
         self._swings: dict[str, SwingTrajectory | None] = dict.fromkeys(LEG_KEYS)
         self._gait = GaitState(contact_start_s=time_s)
         base = self._robot.q_standing
-        qx, qy, qz, qw = (float(v) for v in base[3:7])
-        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        yaw = yaw_rad(base[3:7])
         self._frame = GaitFrame(float(base[0]), float(base[1]), yaw)
+        self._commanded_heading_rad = yaw  # integral of the commanded yaw rate: where the real robot should face
         self._trajectory = ComTrajectory.at_rest(time_s, com[:2])
         ground = float(np.mean([feet[leg][2] for leg in LEG_KEYS]))
         self._height = ScalarTransition(float(com[2]) - ground, self._config.com_height_m, time_s, HEIGHT_TRANSITION_S)
@@ -186,7 +190,7 @@ class ComPlanner:
         self._next_solve_s = time_s
         self._initialised = True
 
-    def _walk_velocity(self, time_s: float) -> tuple[float, float, float] | None:
+    def _scaled_command(self, time_s: float) -> tuple[float, float, float] | None:
         """(vx, vy, yaw rate) if the command says walk at `time_s`, else None; scaled down (all three alike) so
         that a foot moves at most max_step_length_m per swing, i.e. per crawl cycle of 4 strides."""
         command = self._command
@@ -197,11 +201,23 @@ class ComPlanner:
         scale = min(1.0, self._config.max_step_length_m / step_m)
         return command.vx_mps * scale, command.vy_mps * scale, command.yaw_rate_radps * scale
 
+    def _walk_velocity(self, time_s: float) -> tuple[float, float, float] | None:
+        """The scaled command plus the heading correction: the frame's velocity while walking."""
+        velocity = self._scaled_command(time_s)
+        if velocity is None or self._estimated_pelvis_pose is None:
+            return velocity
+        error = math.remainder(self._commanded_heading_rad - float(self._estimated_pelvis_pose[2]), math.tau)
+        correction = min(max(self._config.heading_gain * error, -MAX_HEADING_RATE_RADPS), MAX_HEADING_RATE_RADPS)
+        return velocity[0], velocity[1], velocity[2] + correction
+
     def _advance(self, time_s: float) -> None:
         """Move the gait frame with the command, then apply touchdowns and lift-offs due by `time_s`."""
         velocity = self._walk_velocity(time_s)
         if self._gait.walking and velocity is not None and time_s > self._time_s:
             self._frame = self._frame.advanced(*velocity, time_s - self._time_s)
+            command = self._scaled_command(time_s)
+            assert command is not None
+            self._commanded_heading_rad += command[2] * (time_s - self._time_s)
         self._time_s = time_s
         cfg = self._config
         while True:
@@ -246,11 +262,11 @@ class ComPlanner:
 
     def _terrain_seen(self, time_s: float) -> Terrain:
         """The terrain in the plan's frame: shifted by how far the planned pelvis is ahead of the estimated one."""
-        if self._estimated_pelvis_xy_m is None or not self._terrain.step_enabled:
+        if self._estimated_pelvis_pose is None or not self._terrain.step_enabled:
             return self._terrain
         com_xy = self._trajectory.state(time_s)[0]
         planned_pelvis_xy = com_xy + self._frame_rotation() @ self._pelvis_from_com_body_m[:2]
-        return self._terrain.shifted(float(planned_pelvis_xy[0] - self._estimated_pelvis_xy_m[0]))
+        return self._terrain.shifted(float(planned_pelvis_xy[0] - self._estimated_pelvis_pose[0]))
 
     # -- MPC --------------------------------------------------------------------------------------------------------
 

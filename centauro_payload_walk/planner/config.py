@@ -45,6 +45,8 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
                     "diagonal in it)"),
     "max_step_length_m": ("max_step_length_m", 0.05, 0.6, "farthest a foot moves per swing [m]; faster commands "
                           "are scaled down (all three components alike) to this"),
+    "heading_gain": ("heading_gain", 0.0, 2.0, "heading hold while walking [1/s]: yaw-rate correction per rad of "
+                     "(commanded heading - estimated yaw), at most 0.05 rad/s; 0 = off"),
     "step_height_m": ("step_height_m", 0.02, 0.3, "swing apex above the higher of lift-off and touchdown [m]"),
     "com_height_m": ("com_height_m", 0.4, 1.0, "CoM height h above the stance feet, omega = sqrt(g / h) [m]"),
     "nominal_foot_front_x_m": ("foot_front_x_m", 0.2, 0.8, "front feet x in the pelvis frame at mid-stance [m]"),
@@ -68,6 +70,7 @@ class PlannerConfig:
     t_swing_s: float
     t_contact_s: float
     max_step_length_m: float
+    heading_gain: float
     step_height_m: float
     com_height_m: float
     foot_front_x_m: float

@@ -94,7 +94,7 @@ class ComPlannerNode(Node):
         self._com_offsets: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp [s], (2,))
         self._com_offset_xy: np.ndarray | None = None  # the one the last step used
         self._estimated_com_xy: np.ndarray | None = None
-        self._pelvis_xy: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp [s], (2,)) odometry
+        self._pelvis_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp, (x, y, yaw))
         self._last_stamp_s = -math.inf
         self._last_period: int | None = None
         self._last_step_s: float | None = None  # None: no step since start or the last reset
@@ -129,11 +129,11 @@ class ComPlannerNode(Node):
 
     def _on_base_odom(self, msg: Odometry) -> None:
         try:
-            pelvis_xy = from_msg.vector3(msg.pose.pose.position)[:2]
+            pose = from_msg.planar_pose(msg.pose.pose)
         except InputError as err:
             self._reject("base_odom", str(err))
             return
-        self._pelvis_xy.append((from_msg.stamp_s(msg.header.stamp), pelvis_xy))
+        self._pelvis_poses.append((from_msg.stamp_s(msg.header.stamp), pose))
 
     def _on_joint_states(self, msg: JointState) -> None:
         try:
@@ -150,7 +150,7 @@ class ComPlannerNode(Node):
             self._last_step_s = None
             self._command = None
             self._com_offsets.clear()
-            self._pelvis_xy.clear()
+            self._pelvis_poses.clear()
         self._last_stamp_s = stamp
         period = math.floor(stamp / REFERENCE_PERIOD_S + _STAMP_EPS)
         if self._last_period is not None and period <= self._last_period:
@@ -172,23 +172,23 @@ class ComPlannerNode(Node):
 
     def _pelvis_before(self, stamp: float, estimate_stamp: float | None) -> np.ndarray | None:
         """The odometry of the estimate's step (same stamp) if it came, else the newest one before `stamp`."""
-        earlier = [entry for entry in self._pelvis_xy if entry[0] < stamp - _SAME_STAMP_S]
+        earlier = [entry for entry in self._pelvis_poses if entry[0] < stamp - _SAME_STAMP_S]
         if not earlier:
             return None
         if estimate_stamp is not None:
-            for entry_stamp, pelvis_xy in earlier:
+            for entry_stamp, pose in earlier:
                 if abs(entry_stamp - estimate_stamp) < _SAME_STAMP_S:
-                    return pelvis_xy
+                    return pose
         return max(earlier, key=lambda entry: entry[0])[1]
 
     def _step(self, stamp: float, command: VelocityCommand | None, positions: np.ndarray) -> None:
         estimate = self._offset_before(stamp)
         if estimate is not None:
             self._com_offset_xy = estimate[1]
-        pelvis_xy = self._pelvis_before(stamp, None if estimate is None else estimate[0])
+        pelvis_pose = self._pelvis_before(stamp, None if estimate is None else estimate[0])
         started = time.perf_counter()
         try:
-            reference = self.core.step(stamp, command, self._com_offset_xy, positions, pelvis_xy)
+            reference = self.core.step(stamp, command, self._com_offset_xy, positions, pelvis_pose)
         except InputError as err:
             self._reject("planner_step", str(err))
             return
