@@ -1,0 +1,34 @@
+"""Planar geometry (geometry2d): hull, signed distance, yaw of an orientation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from centauro_payload_walk.geometry2d import convex_hull_ccw, planar_pose, signed_distance_to_polygon, yaw_rad
+
+
+def test_hull_is_ccw_drops_inner_points_and_keeps_extra_columns() -> None:
+    points = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 2.0], [1.0, 1.0, 3.0], [0.0, 1.0, 4.0], [0.5, 0.5, 9.0]])
+    hull = convex_hull_ccw(points)
+    assert len(hull) == 4 and 9.0 not in hull[:, 2]
+    x, y = hull[:, 0], hull[:, 1]
+    assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) == pytest.approx(1.0)  # positive area: CCW
+
+
+def test_signed_distance_is_negative_inside_and_euclidean_outside() -> None:
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    assert signed_distance_to_polygon(np.array([0.5, 0.5]), square) == pytest.approx(-0.5)
+    assert signed_distance_to_polygon(np.array([2.0, 2.0]), square) == pytest.approx(math.sqrt(2.0))
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.3, -2.0, 3.1])
+def test_yaw_of_a_tilted_orientation_is_its_heading(yaw: float) -> None:
+    rotation = pin.rpy.rpyToMatrix(0.1, -0.2, yaw)  # roll and pitch do not change the heading (ZYX)
+    q = pin.Quaternion(rotation)
+    xyzw = np.array([q.x, q.y, q.z, q.w])
+    assert yaw_rad(xyzw) == pytest.approx(yaw, abs=1e-9)
+    np.testing.assert_allclose(planar_pose(np.array([1.0, -2.0, 0.7]), xyzw), [1.0, -2.0, yaw], atol=1e-9)
