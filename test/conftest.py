@@ -59,6 +59,16 @@ class SpinningExecutor:
             time.sleep(0.01)
         raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
 
+    def set_parameters(self, client, atomic: bool = False, **values: object) -> list:  # type: ignore[no-untyped-def]
+        """Set parameters through an AsyncParameterClient; one SetParametersResult per value (one if atomic)."""
+        from rclpy.parameter import Parameter
+
+        parameters = [Parameter(name, value=value) for name, value in values.items()]
+        future = client.set_parameters_atomically(parameters) if atomic else client.set_parameters(parameters)
+        self.wait_for(future.done, 10.0, f"parameter set {sorted(values)}")
+        result = future.result()
+        return [result.result] if atomic else list(result.results)
+
     def shutdown(self) -> None:
         for executor in self._executors:
             executor.shutdown(timeout_sec=2.0)

@@ -97,11 +97,7 @@ def test_parameters_are_validated_and_atomic(spinner) -> None:  # type: ignore[n
     assert client.wait_for_services(timeout_sec=10.0)
 
     def set_parameters(atomic: bool, **values: object):  # type: ignore[no-untyped-def]
-        parameters = [Parameter(k, value=v) for k, v in values.items()]
-        future = client.set_parameters_atomically(parameters) if atomic else client.set_parameters(parameters)
-        spinner.wait_for(future.done, 10.0, "parameter set")
-        result = future.result()
-        return [result.result] if atomic else list(result.results)
+        return spinner.set_parameters(client, atomic, **values)
 
     results = set_parameters(False, weight_upper_body=0.3, gain_com=15.0)
     assert all(r.successful for r in results)
@@ -173,9 +169,7 @@ def test_holds_posture_and_drops_malformed_input(spinner) -> None:  # type: igno
 def _set_parameters_ok(node: Node, client_node: Node, spinner, **values: object) -> bool:  # type: ignore[no-untyped-def]
     client = AsyncParameterClient(client_node, node.get_name())
     assert client.wait_for_services(timeout_sec=10.0)
-    future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
-    spinner.wait_for(future.done, 10.0, "parameter set")
-    return all(r.successful for r in future.result().results)
+    return all(r.successful for r in spinner.set_parameters(client, **values))
 
 
 def test_tick_waits_for_the_reference_of_the_previous_planner_step(spinner) -> None:  # type: ignore[no-untyped-def]

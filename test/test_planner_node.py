@@ -12,7 +12,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PolygonStamped, Twist, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
-from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray
@@ -100,14 +100,6 @@ def graph(spinner):  # type: ignore[no-untyped-def]
     return planner, probe, client
 
 
-def _set(client: AsyncParameterClient, spinner, atomic: bool = False, **values: object):  # type: ignore[no-untyped-def]
-    parameters = [Parameter(k, value=v) for k, v in values.items()]
-    future = client.set_parameters_atomically(parameters) if atomic else client.set_parameters(parameters)
-    spinner.wait_for(future.done, 10.0, "parameter set")
-    result = future.result()
-    return [result.result] if atomic else result.results
-
-
 def _values(client: AsyncParameterClient, spinner, *names: str) -> list[object]:  # type: ignore[no-untyped-def]
     future = client.get_parameters(list(names))
     spinner.wait_for(future.done, 10.0, "parameter get")
@@ -116,7 +108,7 @@ def _values(client: AsyncParameterClient, spinner, *names: str) -> list[object]:
 
 def test_parameter_sets_are_validated_atomically(graph, spinner) -> None:  # type: ignore[no-untyped-def]
     planner, _probe, client = graph
-    results = _set(client, spinner, atomic=True, alpha=2e-6, beta=2.0, horizon_steps=30)
+    results = spinner.set_parameters(client, atomic=True, alpha=2e-6, beta=2.0, horizon_steps=30)
     assert results[0].successful, results[0].reason
     assert (planner.core.config.alpha, planner.core.config.beta, planner.core.config.horizon_steps) == (2e-6, 2.0, 30)
 
@@ -132,7 +124,7 @@ def test_parameter_sets_are_validated_atomically(graph, spinner) -> None:  # typ
         ({"terrain_step_enabled": True}, "terrain_step_enabled"),  # read-only
     ]
     for values, culprit in rejected:
-        result = _set(client, spinner, atomic=True, **values)[0]
+        result = spinner.set_parameters(client, atomic=True, **values)[0]
         assert not result.successful, values
         assert result.reason, values
         if culprit != "gamma":  # rclpy's range message does not name the parameter
@@ -141,7 +133,7 @@ def test_parameter_sets_are_validated_atomically(graph, spinner) -> None:  # typ
     assert planner.core.config.alpha == 2e-6 and planner.core.config.w_max == 0.8
 
     # switching to nominal mode is a plain valid set
-    assert _set(client, spinner, use_estimated_offset=False)[0].successful
+    assert spinner.set_parameters(client, use_estimated_offset=False)[0].successful
     assert not planner.core.config.use_estimated_offset
 
 
@@ -213,7 +205,7 @@ def _reference_count_stays(probe: Probe, count: int, seconds: float) -> bool:
 
 def test_step_waits_for_the_late_estimate_of_the_previous_step(graph, spinner) -> None:  # type: ignore[no-untyped-def]
     planner, probe, client = graph
-    assert _set(client, spinner, input_wait_s=2.0)[0].successful
+    assert spinner.set_parameters(client, input_wait_s=2.0)[0].successful
     used = _spy_on_offsets(planner)
 
     def reference_at(k: int) -> None:
@@ -253,7 +245,7 @@ def test_step_waits_for_the_late_estimate_of_the_previous_step(graph, spinner) -
 
 def test_the_estimated_pelvis_of_the_estimate_step_reaches_the_core(graph, spinner) -> None:  # type: ignore[no-untyped-def]
     planner, probe, client = graph
-    assert _set(client, spinner, input_wait_s=2.0)[0].successful
+    assert spinner.set_parameters(client, input_wait_s=2.0)[0].successful
     used = _spy_on_offsets(planner)
     probe.publish_joints(0.0)
     spinner.wait_for(lambda: len(probe.references) == 1, 5.0, "reference at 0.00")
@@ -273,7 +265,7 @@ def test_the_estimated_pelvis_of_the_estimate_step_reaches_the_core(graph, spinn
 
 def test_step_gives_up_after_the_wait_and_a_reset_drops_it(graph, spinner) -> None:  # type: ignore[no-untyped-def]
     planner, probe, client = graph
-    assert _set(client, spinner, input_wait_s=0.3)[0].successful
+    assert spinner.set_parameters(client, input_wait_s=0.3)[0].successful
     used = _spy_on_offsets(planner)
     probe.publish_joints(0.0)
     spinner.wait_for(lambda: len(probe.references) == 1, 5.0, "reference at 0.00")
@@ -285,7 +277,7 @@ def test_step_gives_up_after_the_wait_and_a_reset_drops_it(graph, spinner) -> No
     spinner.wait_for(lambda: any(d.get("late_estimates") == "1" for d in probe.diagnostics), 3.0, "/diagnostics")
 
     # a step held when time goes back belongs to a run that is gone: dropped, and the new first step does not wait
-    assert _set(client, spinner, input_wait_s=5.0)[0].successful
+    assert spinner.set_parameters(client, input_wait_s=5.0)[0].successful
     probe.publish_joints(0.02)
     assert _reference_count_stays(probe, 2, 0.2)
     probe.publish_joints(0.0)
@@ -296,7 +288,7 @@ def test_step_gives_up_after_the_wait_and_a_reset_drops_it(graph, spinner) -> No
     assert planner._wait.late_steps == 1
 
     # 0 = do not wait: the step goes on at once, counted as late
-    assert _set(client, spinner, input_wait_s=0.0)[0].successful
+    assert spinner.set_parameters(client, input_wait_s=0.0)[0].successful
     probe.publish_joints(0.01)
     spinner.wait_for(lambda: len(probe.references) == 4, 2.0, "reference without waiting")
     assert planner._wait.late_steps == 2
@@ -306,10 +298,10 @@ def test_input_wait_parameter_is_validated(graph, spinner) -> None:  # type: ign
     planner, _probe, client = graph
     assert _values(client, spinner, "input_wait_s") == [0.2]  # config/com_planner.yaml
     for bad in (-0.1, 5.5, math.nan, "long"):
-        result = _set(client, spinner, input_wait_s=bad)[0]
+        result = spinner.set_parameters(client, input_wait_s=bad)[0]
         assert not result.successful and result.reason, bad
-    result = _set(client, spinner, atomic=True, input_wait_s=9.0, alpha=3e-6)[0]  # one bad value spoils the set
+    result = spinner.set_parameters(client, atomic=True, input_wait_s=9.0, alpha=3e-6)[0]  # one bad value: no change
     assert not result.successful
     assert _values(client, spinner, "input_wait_s", "alpha") == [0.2, 1e-6]
     assert planner._wait.wait_s == 0.2 and planner.core.config.alpha == 1e-6
-    assert _set(client, spinner, input_wait_s=5.0)[0].successful and planner._wait.wait_s == 5.0
+    assert spinner.set_parameters(client, input_wait_s=5.0)[0].successful and planner._wait.wait_s == 5.0

@@ -46,9 +46,8 @@ class PlanWatcher(Node):
 
 
 def _set(client: AsyncParameterClient, spinner, **values: object) -> None:  # type: ignore[no-untyped-def]
-    future = client.set_parameters_atomically([Parameter(k, value=v) for k, v in values.items()])
-    spinner.wait_for(future.done, 10.0, f"set {values}")
-    assert future.result().result.successful, future.result().result.reason
+    result = spinner.set_parameters(client, atomic=True, **values)[0]
+    assert result.successful, result.reason
 
 
 @pytest.mark.scenario

@@ -71,14 +71,6 @@ def _t(msg: object) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
-def _set(client: AsyncParameterClient, spinner, atomic: bool = False, **values: float):  # type: ignore[no-untyped-def]
-    parameters = [Parameter(k, value=v) for k, v in values.items()]
-    future = client.set_parameters_atomically(parameters) if atomic else client.set_parameters(parameters)
-    spinner.wait_for(future.done, 10.0, "parameter set")
-    result = future.result()
-    return [result.result] if atomic else result.results
-
-
 @pytest.fixture
 def bridge_graph(spinner):  # type: ignore[no-untyped-def]
     bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("command_timeout", value=0.2)]))
@@ -97,7 +89,7 @@ def test_standing_with_payload_lockstep(bridge_graph, spinner) -> None:  # type:
     # Payload-free CoM and configuration at t ~ 1 s, then add 2 x 10 kg through the parameter service.
     t_before, com_before = recorder.com[-1]
     q_before = _configuration(robot, recorder, t_before)
-    results = _set(client, spinner, payload_mass_left=10.0, payload_mass_right=10.0)
+    results = spinner.set_parameters(client, payload_mass_left=10.0, payload_mass_right=10.0)
     assert all(r.successful for r in results)
     t_added = recorder.latest_time()
     spinner.wait_for(lambda: recorder.latest_time() >= t_added + 10.0, 120.0, "10 s of sim time with payload")
@@ -150,9 +142,9 @@ def test_bad_commands_and_parameters_are_rejected(bridge_graph, spinner) -> None
     spinner.wait_for(lambda: any(d.get("rejected_inputs") == "4" for d in recorder.diagnostics), 5.0,
                      "rejections on /diagnostics")
 
-    results = _set(client, spinner, payload_mass_left=40.0)
+    results = spinner.set_parameters(client, payload_mass_left=40.0)
     assert not results[0].successful
-    results = _set(client, spinner, atomic=True, payload_mass_left=5.0, control_period=0.0055)  # both rejected
+    results = spinner.set_parameters(client, atomic=True, payload_mass_left=5.0, control_period=0.0055)  # both rejected
     assert not results[0].successful and "control_period" in results[0].reason
     assert bridge.sim.payload_mass_kg == (0.0, 0.0)
     assert bridge.get_parameter("payload_mass_left").value == 0.0

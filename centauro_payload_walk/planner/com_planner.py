@@ -202,8 +202,10 @@ class ComPlanner:
         return command.vx_mps * scale, command.vy_mps * scale, command.yaw_rate_radps * scale
 
     def _walk_velocity(self, time_s: float) -> tuple[float, float, float] | None:
-        """The scaled command plus the heading correction: the frame's velocity while walking."""
-        velocity = self._scaled_command(time_s)
+        """The frame's velocity while walking: the scaled command plus the heading correction."""
+        return self._heading_corrected(self._scaled_command(time_s))
+
+    def _heading_corrected(self, velocity: tuple[float, float, float] | None) -> tuple[float, float, float] | None:
         if velocity is None or self._estimated_pelvis_pose is None:
             return velocity
         error = math.remainder(self._commanded_heading_rad - float(self._estimated_pelvis_pose[2]), math.tau)
@@ -212,11 +214,10 @@ class ComPlanner:
 
     def _advance(self, time_s: float) -> None:
         """Move the gait frame with the command, then apply touchdowns and lift-offs due by `time_s`."""
-        velocity = self._walk_velocity(time_s)
-        if self._gait.walking and velocity is not None and time_s > self._time_s:
+        command = self._scaled_command(time_s)
+        velocity = self._heading_corrected(command)
+        if self._gait.walking and command is not None and velocity is not None and time_s > self._time_s:
             self._frame = self._frame.advanced(*velocity, time_s - self._time_s)
-            command = self._scaled_command(time_s)
-            assert command is not None
             self._commanded_heading_rad += command[2] * (time_s - self._time_s)
         self._time_s = time_s
         cfg = self._config

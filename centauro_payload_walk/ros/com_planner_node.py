@@ -159,33 +159,20 @@ class ComPlannerNode(Node):
         self._wait.release()  # a new period: the step held in the last one goes on without its estimate
         previous_s, self._last_step_s = self._last_step_s, stamp
         step = partial(self._step, stamp, self._command, positions)
-        estimate = self._offset_before(stamp)
+        estimate = _newest_before(self._com_offsets, stamp)  # a newer one belongs to a later step
         if previous_s is not None and (estimate is None or estimate[0] < previous_s - _SAME_STAMP_S):
             self._wait.hold(previous_s - _SAME_STAMP_S, step, before_s=stamp - _SAME_STAMP_S)
         else:
             step()
 
-    def _offset_before(self, stamp: float) -> tuple[float, np.ndarray] | None:
-        """The newest estimated offset stamped before `stamp` (a newer one belongs to a later step)."""
-        earlier = [entry for entry in self._com_offsets if entry[0] < stamp - _SAME_STAMP_S]
-        return max(earlier, key=lambda entry: entry[0]) if earlier else None
-
-    def _pelvis_before(self, stamp: float, estimate_stamp: float | None) -> np.ndarray | None:
-        """The odometry of the estimate's step (same stamp) if it came, else the newest one before `stamp`."""
-        earlier = [entry for entry in self._pelvis_poses if entry[0] < stamp - _SAME_STAMP_S]
-        if not earlier:
-            return None
-        if estimate_stamp is not None:
-            for entry_stamp, pose in earlier:
-                if abs(entry_stamp - estimate_stamp) < _SAME_STAMP_S:
-                    return pose
-        return max(earlier, key=lambda entry: entry[0])[1]
-
     def _step(self, stamp: float, command: VelocityCommand | None, positions: np.ndarray) -> None:
-        estimate = self._offset_before(stamp)
+        estimate = _newest_before(self._com_offsets, stamp)
+        pelvis_before_s = stamp
         if estimate is not None:
             self._com_offset_xy = estimate[1]
-        pelvis_pose = self._pelvis_before(stamp, None if estimate is None else estimate[0])
+            pelvis_before_s = min(stamp, estimate[0] + 2.0 * _SAME_STAMP_S)  # the odometry of the estimate's step
+        pelvis = _newest_before(self._pelvis_poses, pelvis_before_s)
+        pelvis_pose = None if pelvis is None else pelvis[1]
         started = time.perf_counter()
         try:
             reference = self.core.step(stamp, command, self._com_offset_xy, positions, pelvis_pose)
@@ -251,6 +238,14 @@ class ComPlannerNode(Node):
                 np.linalg.norm(reference.com_position_m[:2] + offset - self._estimated_com_xy)
             )
         return values
+
+
+def _newest_before(
+    entries: deque[tuple[float, np.ndarray]], before_s: float
+) -> tuple[float, np.ndarray] | None:
+    """The newest (stamp, value) stamped before `before_s`."""
+    earlier = [entry for entry in entries if entry[0] < before_s - _SAME_STAMP_S]
+    return max(earlier, key=lambda entry: entry[0]) if earlier else None
 
 
 def main() -> int:
