@@ -27,8 +27,9 @@ def main() -> None:
     args = parser.parse_args()
     print(f"\nscenarios, headless runner, {os.cpu_count()} cores")
     print("| scenario | mode | fell | forward [m] | ZMP outside [%] | ZMP dist. mean / max [cm] | CoP outside [%] "
-          "| offset error after 3 s, median / max [cm] | pelvis x min [m] | sim / wall [s] |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
+          "| offset error after 3 s, median / max [cm] | feet on the step, max / end | pelvis x min [m] "
+          "| sim / wall [s] |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name in args.scenarios:
         for mode in args.modes:
             result = HeadlessRunner(RunConfig(scenario=load_scenario(name), reactive=mode == "reactive")).run()
@@ -38,10 +39,14 @@ def main() -> None:
             settled = trace.values[trace.t_s >= 3.0] if trace is not None else np.zeros(0)
             error = f"{_cm(float(np.median(settled)))} / {_cm(float(settled.max()))}" if len(settled) else "n/a"
             fell = f"yes ({falls['time_s']:.1f} s: {falls['reason']})" if falls.get("fell") else "no"
+            raised = m["raised_ground"]
+            first = raised.get("all_four_raised_first_s")
+            feet_up = f"{raised['max_feet_raised']} / {raised['final_feet_raised']}" if raised["available"] else "n/a"
+            feet_up += f" (4 at {first:.1f} s)" if first is not None else ""
             pelvis_x = result.analysis.run.series["gt_odom"].values[:, 0].min()
             print(f"| {name} | {mode} | {fell} | {m['distance_walked']['forward_m']:.2f} | "
                   f"{100 * zmp['share']:.1f} | {_cm(zmp['distance_mean_m'])} / {_cm(zmp['distance_max_m'])} | "
-                  f"{100 * cop['share']:.2f} | {error} | {pelvis_x:.2f} | "
+                  f"{100 * cop['share']:.2f} | {error} | {feet_up} | {pelvis_x:.2f} | "
                   f"{result.sim_time_s:.0f} / {result.wall_time_s:.0f} |", flush=True)
 
 

@@ -9,13 +9,16 @@ sim_bridge:
     physics_timestep: 0.001     # [s] MuJoCo timestep (1 kHz)
     torque_noise_std: 0.0       # [N m] Gaussian noise on the measured joint torques
     seed: 0                     # noise seed
-    # Joint impedance (position actuators), per group; applied at the next ~/reset
-    kp_leg: 3000.0
-    kd_leg: 30.0
+    # Joint impedance (position actuators), per group; applied at the next ~/reset.
+    # Legs 4500 (was 3000): less sag under 137 kg + payload. Wheels 3000 (was 300; the torque limit, 35 N m, still
+    # caps them): a held wheel at 300 turned under the traction of a loaded foot, and on the step's edge the
+    # sphere rolled off (test-3 fell at 22 s). Both together get test-3 up the step; either alone does not.
+    kp_leg: 4500.0
+    kd_leg: 45.0
     kp_ankle: 1500.0
     kd_ankle: 15.0
-    kp_wheel: 300.0
-    kd_wheel: 3.0
+    kp_wheel: 3000.0
+    kd_wheel: 30.0
     kp_torso: 2000.0
     kd_torso: 20.0
     kp_arm: 1500.0

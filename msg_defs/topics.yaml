@@ -92,7 +92,7 @@ topics:
     frame: world
     publisher: sim_bridge
     rate_hz: 200
-    fields: {polygon: "counter-clockwise convex hull (xy, z = mean contact height) of the feet in contact"}
+    fields: {polygon: "counter-clockwise convex hull (xy) of the feet in contact, z = each vertex's contact height"}
   gt_odom:
     name: /sim/ground_truth/odom
     type: nav_msgs/msg/Odometry

@@ -11,11 +11,13 @@ the non-foot geoms keep their collision shapes so that a knee or the pelvis touc
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from centauro_payload_walk.errors import ConfigError, ModelError
+from centauro_payload_walk.resources import parameter_defaults
 from centauro_payload_walk.robot_model import (
     CONTACT_FRAMES,
     HAND_FRAMES,
@@ -47,20 +49,22 @@ def joint_group(name: str) -> str:
     return "head"
 
 
+def _default_gains(prefix: str) -> dict[str, float]:
+    values = parameter_defaults("sim_bridge")  # config/sim_bridge.yaml is the one source of the defaults
+    return {group: float(values[f"{prefix}_{group}"]) for group in JOINT_GROUPS}
+
+
 @dataclass(frozen=True)
 class PdGains:
     """Joint stiffness [N m/rad] and damping [N m s/rad] per group, emulating CENTAURO's joint impedance."""
 
-    kp: dict[str, float] = field(
-        default_factory=lambda: {
-            "leg": 3000.0, "ankle": 1500.0, "wheel": 300.0, "torso": 2000.0, "arm": 1500.0, "wrist": 300.0, "head": 50.0
-        }
-    )
-    kd: dict[str, float] = field(
-        default_factory=lambda: {
-            "leg": 30.0, "ankle": 15.0, "wheel": 3.0, "torso": 20.0, "arm": 15.0, "wrist": 3.0, "head": 1.0
-        }
-    )
+    kp: dict[str, float] = field(default_factory=lambda: _default_gains("kp"))
+    kd: dict[str, float] = field(default_factory=lambda: _default_gains("kd"))
+
+    @classmethod
+    def from_parameters(cls, values: dict[str, Any]) -> PdGains:
+        return cls(kp={g: float(values[f"kp_{g}"]) for g in JOINT_GROUPS},
+                   kd={g: float(values[f"kd_{g}"]) for g in JOINT_GROUPS})
 
     def __post_init__(self) -> None:
         for label, gains in (("kp", self.kp), ("kd", self.kd)):

@@ -17,7 +17,6 @@ from centauro_payload_walk.robot_model import CONTACT_FRAMES, HAND_FRAMES, Robot
 from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
 from centauro_payload_walk.terrain import Terrain
 from sim_bridge.mujoco_model import (
-    JOINT_GROUPS,
     PAYLOAD_RADIUS_M,
     CentauroMjModel,
     PdGains,
@@ -57,14 +56,10 @@ class SimConfig:
     @classmethod
     def from_parameters(cls, values: dict[str, Any]) -> SimConfig:
         """From sim_bridge's parameters (config/sim_bridge.yaml + config/shared.yaml); raises ConfigError."""
-        gains = PdGains(
-            kp={g: float(values[f"kp_{g}"]) for g in JOINT_GROUPS},
-            kd={g: float(values[f"kd_{g}"]) for g in JOINT_GROUPS},
-        )
         model = SimModelConfig(
             physics_timestep_s=float(values["physics_timestep"]),
             terrain=Terrain.from_parameters(values),
-            gains=gains,
+            gains=PdGains.from_parameters(values),
         )
         return cls(
             model=model,
@@ -89,7 +84,7 @@ class GroundTruth:
     com_offset_m: np.ndarray  # (3,) true CoM minus nominal-model (payload-free) CoM at the true configuration
     cop_m: np.ndarray | None  # (3,) force-weighted foot contact point; None when no foot touches
     zmp_m: np.ndarray | None  # (3,) LIPM ZMP of the true motion (centroidal moment pivot); None when no foot touches
-    support_polygon_m: np.ndarray  # (k, 3) CCW hull of the feet in contact (z = their mean contact height)
+    support_polygon_m: np.ndarray  # (k, 3) CCW hull of the feet in contact (z = each foot's contact height)
     contact_force_n: dict[str, np.ndarray]  # leg -> (3,)
     foot_position_m: dict[str, np.ndarray]  # leg -> (3,) lowest point of the foot sphere
     in_contact: dict[str, bool]
@@ -260,8 +255,7 @@ class Simulation:
             weighted_points[leg] / forces[leg][2] for leg in CONTACT_FRAMES if in_contact[leg]
         ]).reshape(-1, 3)
         if len(stance_points):
-            hull = convex_hull_ccw(stance_points[:, :2])
-            polygon = np.column_stack([hull, np.full(len(hull), stance_points[:, 2].mean())])
+            polygon = convex_hull_ccw(stance_points)  # each vertex keeps its own contact height
         else:
             polygon = np.zeros((0, 3))
 

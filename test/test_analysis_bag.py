@@ -61,7 +61,7 @@ def _msg(key: str, stamp_s: float, value) -> object:  # type: ignore[no-untyped-
         wrench = T["geometry_msgs/msg/Wrench"](force=_vec("Vector3", value), torque=_vec("Vector3", (0, 0, 0)))
         return T[kind](header=_header(stamp_s), wrench=wrench)
     if kind == "geometry_msgs/msg/PolygonStamped":
-        points = [T["geometry_msgs/msg/Point32"](x=float(x), y=float(y), z=0.0) for x, y in value]
+        points = [T["geometry_msgs/msg/Point32"](x=float(x), y=float(y), z=float(z)) for x, y, z in value]
         return T[kind](header=_header(stamp_s), polygon=T["geometry_msgs/msg/Polygon"](points=points))
     if kind == "nav_msgs/msg/Odometry":
         zero = (0.0, 0.0, 0.0)
@@ -137,8 +137,10 @@ def write_synthetic_bag(
                 known.fall_time_s = stamp - start_s
             put("clock", stamp, _msg("clock", stamp, None))
             put("gt_odom", stamp, _msg("gt_odom", stamp, (x, 0.0, pelvis_z)))
-            square = [(x - HALF_LENGTH_M, -HALF_WIDTH_M), (x + HALF_LENGTH_M, -HALF_WIDTH_M),
-                      (x + HALF_LENGTH_M, HALF_WIDTH_M), (x - HALF_LENGTH_M, HALF_WIDTH_M)]
+            # climbing a 15 cm step: the front feet are up from sample 500, the hind ones from 800
+            front_z, hind_z = 0.15 * (k >= 500), 0.15 * (k >= 800)
+            square = [(x - HALF_LENGTH_M, -HALF_WIDTH_M, hind_z), (x + HALF_LENGTH_M, -HALF_WIDTH_M, front_z),
+                      (x + HALF_LENGTH_M, HALF_WIDTH_M, front_z), (x - HALF_LENGTH_M, HALF_WIDTH_M, hind_z)]
             put("gt_support_polygon", stamp, _msg("gt_support_polygon", stamp, square))
             if k % 4 == 0:
                 outside = 0.01 * (1 + (k // 4) % 5)
@@ -218,6 +220,10 @@ def test_known_answers_from_a_synthetic_bag(tmp_path: Path) -> None:
     assert walked["forward_m"] == pytest.approx(known.forward_m)
     assert walked["path_length_m"] == pytest.approx(known.forward_m)
     assert run["falls"]["available"] and not run["falls"]["fell"]
+    assert run["falls"]["start_ground_z_m"] == 0.0
+    raised = run["raised_ground"]
+    assert (raised["max_feet_raised"], raised["final_feet_raised"]) == (4, 4)
+    assert raised["all_four_raised_first_s"] == pytest.approx(known.stamps_s[800] - known.stamps_s[0])
 
     node = run["loop_times"]["nodes"]["/com_estimator"]
     assert node["loop_time_max_ms"] == pytest.approx(known.loop_max_ms)
@@ -227,6 +233,7 @@ def test_known_answers_from_a_synthetic_bag(tmp_path: Path) -> None:
     report = (tmp_path / "out" / "report.md").read_text()
     assert "| true CoP outside the support polygon [% of samples] | 25.00 |" in report
     assert "| true ZMP outside the support polygon [% of samples] | 10.00 |" in report
+    assert "| feet on raised ground (step), max / at the end | 4 / 4 (all four from 8.0 s) |" in report
     for png in ("fig3_com_estimation", "fig5_com_offset", "fig6_contact_forces", "fig7_vertical_force_sum",
                 "fig8_zmp_violation", "fig8_cop_violation"):
         path = tmp_path / "out" / f"{png}.png"

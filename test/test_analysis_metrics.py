@@ -94,8 +94,18 @@ def test_error_stats_and_weight() -> None:
     assert m.robot_weight_n(np.array([0.0, 20.0]), 100.0).tolist() == pytest.approx([981.0, 1177.2])
 
 
+def test_raised_vertices_are_counted_against_the_start_ground() -> None:
+    flat = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    half_up = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.15], [1.0, 1.0, 0.15], [0.0, 1.0, 0.049]])
+    counts = m.raised_vertex_counts([flat, half_up, np.zeros((0, 3))], ground_z_m=0.0, raised_m=0.05)
+    assert counts.tolist() == [0, 2, 0]
+    assert m.raised_vertex_counts([half_up], ground_z_m=0.1, raised_m=0.05).tolist() == [0]  # started up there
+
+
 def test_criteria_are_validated() -> None:
     with pytest.raises(ConfigError, match="max_tilt_deg"):
         m.JudgingCriteria(max_tilt_deg=0.0)
     with pytest.raises(ConfigError, match="max_match_gap_s"):
         m.JudgingCriteria(max_match_gap_s=-1.0)
+    with pytest.raises(ConfigError, match="raised_foot_m"):
+        m.JudgingCriteria(raised_foot_m=0.0)

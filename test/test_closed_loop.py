@@ -65,3 +65,12 @@ def test_short_test_1_reactive_leaves_the_support_polygon_less_than_nominal(
     assert not short_test_1["nominal"].fell
     assert reactive["share"] < nominal["share"], (reactive["share"], nominal["share"])
     assert reactive["distance_max_m"] < nominal["distance_max_m"], (reactive, nominal)
+
+
+def test_test_3_reactive_gets_all_four_feet_onto_the_step_with_the_payload() -> None:
+    # the whole scenario (50 s): the 15 cm step is at x 0.9, the hind feet start at x -0.22
+    result = HeadlessRunner(RunConfig(scenario=load_scenario("test-3"), reactive=True)).run()
+    assert not result.fell, result.metrics["falls"]
+    raised = result.metrics["raised_ground"]
+    assert raised["all_four_raised_first_s"] is not None, raised
+    assert raised["final_feet_raised"] == 4, raised

@@ -185,9 +185,10 @@ def test_a_foothold_near_the_edge_dodges_it_towards_where_the_leg_is_at_touchdow
     assert dodged >= 2
 
 
-@pytest.mark.parametrize("lag_m", [0.0, 0.25])
-def test_the_step_is_placed_where_the_estimated_pelvis_says_the_robot_is(lag_m: float) -> None:
-    # the real robot lags the plan by lag_m (leg odometry says so): the step is lag_m nearer in the plan's frame
+@pytest.mark.parametrize(("lag_m", "seen_shift_m"), [(0.0, 0.0), (0.25, 0.25), (25.0, 1.0)])
+def test_the_step_is_placed_where_the_estimated_pelvis_says_the_robot_is(lag_m: float, seen_shift_m: float) -> None:
+    # the real robot lags the plan by lag_m (leg odometry says so): the step is lag_m nearer in the plan's frame;
+    # an estimate 25 m behind has lost the robot: the shift stops at 1 m (unbounded, the shifted terrain is invalid)
     step_x = 1.2
     terrain = Terrain(step_enabled=True, step_x_m=step_x, step_height_m=0.15)
     planner = ComPlanner(default_config(), ROBOT, terrain)
@@ -199,7 +200,7 @@ def test_the_step_is_placed_where_the_estimated_pelvis_says_the_robot_is(lag_m: 
         estimated = None if planned_pelvis_xy is None else np.array([*(planned_pelvis_xy - [lag_m, 0.0]), 0.0])
         references.append(planner.step(t, command(t), None, None, estimated))
     by_time = {round(r.stamp_s / DT): r for r in references}
-    seen_edge_x = step_x + lag_m
+    seen_edge_x = step_x + seen_shift_m
     for leg, _, touchdown in _swings(references):
         foothold = by_time[round(touchdown / DT)].foot_position_m[leg]
         assert foothold[2] == (0.15 if foothold[0] >= seen_edge_x - 0.01 else 0.0), (leg, touchdown)

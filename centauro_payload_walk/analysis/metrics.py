@@ -28,9 +28,10 @@ class JudgingCriteria:
     # Path length from pelvis positions one crawl cycle apart (4 x (t_s 1.0 + t_c 0.5) s): the gait's sway cancels.
     path_sample_period_s: float = 6.0
     max_match_gap_s: float = 0.006  # samples of two topics pair up if their stamps differ by at most this
+    raised_foot_m: float = 0.05  # a support-polygon vertex this far above the start ground stands on raised ground
 
     def __post_init__(self) -> None:
-        for name in ("min_pelvis_height_m", "max_tilt_deg", "path_sample_period_s"):
+        for name in ("min_pelvis_height_m", "max_tilt_deg", "path_sample_period_s", "raised_foot_m"):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(name, f"must be > 0, got {getattr(self, name)}")
         for name in ("polygon_tolerance_m", "small_error_m", "max_match_gap_s", "max_non_foot_contacts"):
@@ -161,6 +162,11 @@ def detect_fall(
         return FallResult(fell=False, time_s=None, reason="")
     time_s = min(t for t, _ in candidates)
     return FallResult(fell=True, time_s=time_s, reason="; ".join(why for t, why in sorted(candidates) if t == time_s))
+
+
+def raised_vertex_counts(polygons: Sequence[np.ndarray], ground_z_m: float, raised_m: float) -> np.ndarray:
+    """(n,) per support polygon (k_i, 3): how many of its vertices (feet) are at least raised_m above the ground."""
+    return np.array([int(np.sum(vertices[:, 2] >= ground_z_m + raised_m)) for vertices in polygons], dtype=int)
 
 
 def path_length_m(stamp_s: np.ndarray, xy: np.ndarray, sample_period_s: float) -> float:

@@ -52,6 +52,7 @@ def analyse_run(run: RunData, criteria: m.JudgingCriteria, nominal_mass_kg: floa
         "vertical_force": analysis.vertical_force(),
         "distance_walked": analysis.distance_walked(),
         "falls": analysis.falls(),
+        "raised_ground": analysis.raised_ground(),
         "loop_times": analysis.loop_times(),
     }
     return RunAnalysis(run=run, metrics=metrics, traces=analysis.traces, violations=analysis.violations)
@@ -193,14 +194,17 @@ class _Analysis:
             "path_length_m": m.path_length_m(odom.stamp_s, xy, self.criteria.path_sample_period_s),
         }
 
+    def _start_ground_z(self) -> float:
+        """The ground under the start pose: the first support polygon's contact height (flat ground: 0)."""
+        polygons = self.run.support_polygon
+        has_ground = polygons is not None and len(polygons.vertices[0]) > 0
+        return float(polygons.vertices[0][:, 2].mean()) if polygons is not None and has_ground else 0.0
+
     def falls(self) -> dict[str, Any]:
         odom, contacts = self.run.series.get("gt_odom"), self.run.series.get("gt_non_foot_contacts")
         if odom is None and contacts is None:
             return _unavailable(self.run.unavailable("gt_odom", "gt_non_foot_contacts") or "")
-        polygons = self.run.support_polygon
-        # The ground under the start pose: the first support polygon's contact height (flat ground: 0).
-        has_ground = polygons is not None and len(polygons.vertices[0]) > 0
-        ground_z = float(polygons.vertices[0][:, 2].mean()) if polygons is not None and has_ground else 0.0
+        ground_z = self._start_ground_z()
         result = m.detect_fall(
             odom.stamp_s if odom is not None else None,
             odom.values if odom is not None else None,
@@ -218,6 +222,23 @@ class _Analysis:
             "criteria_checked": [
                 name for name, s in (("pelvis pose", odom), ("non-foot contacts", contacts)) if s is not None
             ],
+        }
+
+    def raised_ground(self) -> dict[str, Any]:
+        """Feet standing on ground higher than the start (test-3: the step), from the true support polygon."""
+        polygons = self.run.support_polygon
+        if polygons is None or not len(polygons):
+            return _unavailable(self.run.unavailable(POLYGON_KEY) or "no support polygons")
+        threshold = self.criteria.raised_foot_m
+        counts = m.raised_vertex_counts(polygons.vertices, self._start_ground_z(), threshold)
+        total = np.array([len(vertices) for vertices in polygons.vertices])
+        all_up = np.flatnonzero((counts == 4) & (total == 4))
+        return {
+            "available": True,
+            "max_feet_raised": int(counts.max()),
+            "all_four_raised_first_s": float(polygons.stamp_s[all_up[0]] - self.t0) if len(all_up) else None,
+            "final_feet_raised": int(counts[-1]),
+            "raised_foot_m": threshold,
         }
 
     def loop_times(self) -> dict[str, Any]:

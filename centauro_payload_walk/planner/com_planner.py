@@ -36,6 +36,7 @@ FOOT_RADIUS_M = 0.6  # upper bound of a foot's distance from the pelvis, for the
 # (~0.15 m when walking). Later steps are not checked: without a terminal constraint every plan's tail runs off.
 MAX_COM_TO_STANCE_CENTRE_M = 0.5
 DIVERGENCE_CHECK_S = 0.5
+MAX_SEEN_TERRAIN_SHIFT_M = 1.0  # a lag beyond this is an estimate that lost the robot (fallen, diverged), not a lag
 HEIGHT_TRANSITION_S = 1.0  # a new com_height_m (or the start-up height) is reached along a quintic this long
 
 
@@ -267,7 +268,8 @@ class ComPlanner:
             return self._terrain
         com_xy = self._trajectory.state(time_s)[0]
         planned_pelvis_xy = com_xy + self._frame_rotation() @ self._pelvis_from_com_body_m[:2]
-        return self._terrain.shifted(float(planned_pelvis_xy[0] - self._estimated_pelvis_pose[0]))
+        lag_m = float(planned_pelvis_xy[0] - self._estimated_pelvis_pose[0])
+        return self._terrain.shifted(min(max(lag_m, -MAX_SEEN_TERRAIN_SHIFT_M), MAX_SEEN_TERRAIN_SHIFT_M))
 
     # -- MPC --------------------------------------------------------------------------------------------------------
 
