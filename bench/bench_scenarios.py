@@ -27,7 +27,7 @@ def main() -> None:
     args = parser.parse_args()
     print(f"\nscenarios, headless runner, {os.cpu_count()} cores")
     print("| scenario | mode | fell | forward [m] | ZMP outside [%] | ZMP dist. mean / max [cm] | CoP outside [%] "
-          "| offset error after 3 s, median / max [cm] | feet on the step, max / end | pelvis x min [m] "
+          "| offset error after 3 s, median / max [cm] | feet on the step, max | pelvis x min [m] "
           "| sim / wall [s] |")
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name in args.scenarios:
@@ -41,8 +41,8 @@ def main() -> None:
             fell = f"yes ({falls['time_s']:.1f} s: {falls['reason']})" if falls.get("fell") else "no"
             raised = m["raised_ground"]
             first = raised.get("all_four_raised_first_s")
-            feet_up = f"{raised['max_feet_raised']} / {raised['final_feet_raised']}" if raised["available"] else "n/a"
-            feet_up += f" (4 at {first:.1f} s)" if first is not None else ""
+            feet_up = str(raised["max_feet_raised"]) if raised["available"] else "n/a"
+            feet_up += f" (all four at {first:.1f} s)" if first is not None else ""
             pelvis_x = result.analysis.run.series["gt_odom"].values[:, 0].min()
             print(f"| {name} | {mode} | {fell} | {m['distance_walked']['forward_m']:.2f} | "
                   f"{100 * zmp['share']:.1f} | {_cm(zmp['distance_mean_m'])} / {_cm(zmp['distance_max_m'])} | "

@@ -222,7 +222,7 @@ def test_known_answers_from_a_synthetic_bag(tmp_path: Path) -> None:
     assert run["falls"]["available"] and not run["falls"]["fell"]
     assert run["falls"]["start_ground_z_m"] == 0.0
     raised = run["raised_ground"]
-    assert (raised["max_feet_raised"], raised["final_feet_raised"]) == (4, 4)
+    assert raised["max_feet_raised"] == 4
     assert raised["all_four_raised_first_s"] == pytest.approx(known.stamps_s[800] - known.stamps_s[0])
 
     node = run["loop_times"]["nodes"]["/com_estimator"]
@@ -233,7 +233,7 @@ def test_known_answers_from_a_synthetic_bag(tmp_path: Path) -> None:
     report = (tmp_path / "out" / "report.md").read_text()
     assert "| true CoP outside the support polygon [% of samples] | 25.00 |" in report
     assert "| true ZMP outside the support polygon [% of samples] | 10.00 |" in report
-    assert "| feet on raised ground (step), max / at the end | 4 / 4 (all four from 8.0 s) |" in report
+    assert "| loaded feet on raised ground (step), max | 4 (all four from 8.0 s) |" in report
     for png in ("fig3_com_estimation", "fig5_com_offset", "fig6_contact_forces", "fig7_vertical_force_sum",
                 "fig8_zmp_violation", "fig8_cop_violation"):
         path = tmp_path / "out" / f"{png}.png"

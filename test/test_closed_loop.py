@@ -68,9 +68,10 @@ def test_short_test_1_reactive_leaves_the_support_polygon_less_than_nominal(
 
 
 def test_test_3_reactive_gets_all_four_feet_onto_the_step_with_the_payload() -> None:
-    # the whole scenario (50 s): the 15 cm step is at x 0.9, the hind feet start at x -0.22
+    # the whole scenario (70 s): the 15 cm step is at x 0.9, the hind feet start at x -0.22
     result = HeadlessRunner(RunConfig(scenario=load_scenario("test-3"), reactive=True)).run()
     assert not result.fell, result.metrics["falls"]
     raised = result.metrics["raised_ground"]
     assert raised["all_four_raised_first_s"] is not None, raised
-    assert raised["final_feet_raised"] == 4, raised
+    pelvis_z = result.analysis.run.series["gt_odom"].values[:, 2]
+    assert pelvis_z[-1] - pelvis_z[0] > 0.10  # the body is up there too, not only the feet

@@ -83,8 +83,7 @@ def _raised(metrics: dict[str, Any]) -> str:
     if not raised.get("available"):
         return _NA
     first = raised["all_four_raised_first_s"]
-    up = f"{raised['max_feet_raised']} / {raised['final_feet_raised']}"
-    return up if first is None else f"{up} (all four from {first:.1f} s)"
+    return str(raised["max_feet_raised"]) + ("" if first is None else f" (all four from {first:.1f} s)")
 
 
 _ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
@@ -111,7 +110,7 @@ _ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
      lambda r: _number(_get(r, "vertical_force", "estimated_relative_error_mean"), 100.0, 1)),
     ("distance walked, forward / path length [m]",
      lambda r: _pair(r, "distance_walked", ("forward_m", "path_length_m"), 1.0)),
-    ("feet on raised ground (step), max / at the end", _raised),
+    ("loaded feet on raised ground (step), max", _raised),
     ("fell", _fall),
 )
 

@@ -225,7 +225,7 @@ class _Analysis:
         }
 
     def raised_ground(self) -> dict[str, Any]:
-        """Feet standing on ground higher than the start (test-3: the step), from the true support polygon."""
+        """Loaded feet on ground higher than the start (test-3: the step), from the true support polygon's vertices."""
         polygons = self.run.support_polygon
         if polygons is None or not len(polygons):
             return _unavailable(self.run.unavailable(POLYGON_KEY) or "no support polygons")
@@ -237,7 +237,6 @@ class _Analysis:
             "available": True,
             "max_feet_raised": int(counts.max()),
             "all_four_raised_first_s": float(polygons.stamp_s[all_up[0]] - self.t0) if len(all_up) else None,
-            "final_feet_raised": int(counts[-1]),
             "raised_foot_m": threshold,
         }
 
