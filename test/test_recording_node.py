@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point, Point32, PointStamped, Polygon, PolygonStamped, WrenchStamped
 from mcap.reader import make_reader
 from rclpy.node import Node
@@ -92,11 +93,13 @@ def test_live_round_trip_with_selection_and_sim_time(spinner, tmp_path: Path) ->
         assert mcap.get_summary().statistics.message_count == 90
 
 
-def _start_recorder(bag: Path, topics: str) -> subprocess.Popen[bytes]:
+def _start_recorder(
+    bag: Path, topics: str, flush_period_s: float = 0.2, write_period_s: float = 0.05
+) -> subprocess.Popen[bytes]:
     return subprocess.Popen(
         [sys.executable, "-m", "centauro_payload_walk.ros.recorder_node", "--ros-args",
-         "-p", f"bag_path:={bag}", "-p", f"topics:={topics}",
-         "-p", "discovery_period_s:=0.1", "-p", "flush_period_s:=0.2"],
+         "-p", f"bag_path:={bag}", "-p", f"topics:={topics}", "-p", "discovery_period_s:=0.1",
+         "-p", f"flush_period_s:={flush_period_s}", "-p", f"write_period_s:={write_period_s}"],
         cwd=REPO, env=os.environ.copy(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
     )
 
@@ -117,11 +120,22 @@ def test_signal_finalises_the_bag_with_nothing_lost(spinner, tmp_path: Path, sig
     bag = tmp_path / "signalled"
     source = spinner.add(Node("signal_source"))
     publisher = source.create_publisher(PointStamped, "/rec_sig/points", 100)
-    process = _start_recorder(bag, "/rec_sig/points")
+    received = {"count": 0}  # the recorder's own count (written + queued) from its /diagnostics
+
+    def on_diagnostics(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == "/bag_recorder":
+                values = {kv.key: kv.value for kv in status.values}
+                received["count"] = int(values["messages_written"]) + int(values["queued_messages"])
+
+    source.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
+    # written every 10 s, flushed every 600 s: at the signal the messages are queued or in the open chunk
+    process = _start_recorder(bag, "/rec_sig/points", flush_period_s=600.0, write_period_s=10.0)
     try:
         spinner.wait_for(lambda: publisher.get_subscription_count() > 0, 20.0, "recorder subscription")
         _publish_all(publisher, [_point(i) for i in range(200)])
-        time.sleep(0.5)  # delivered; most still in the open chunk (flush every 0.2 s, 1 MiB chunks)
+        # what the recorder never took from DDS it cannot write: signal once it has all 200
+        spinner.wait_for(lambda: received["count"] == 200, 20.0, "200 messages received by the recorder")
     finally:
         output = _stop(process, sig)
     assert process.returncode == 0, output
