@@ -200,6 +200,9 @@ def test_the_step_is_placed_where_the_estimated_pelvis_says_the_robot_is(lag_m: 
         estimated = None if planned_pelvis_xy is None else np.array([*(planned_pelvis_xy - [lag_m, 0.0]), 0.0])
         references.append(planner.step(t, command(t), None, None, estimated))
     by_time = {round(r.stamp_s / DT): r for r in references}
+    lag = planner.pelvis_lag_m
+    assert lag is not None
+    np.testing.assert_allclose(lag, [lag_m, 0.0], atol=1e-6)  # reported in full, also beyond the terrain cap
     seen_edge_x = step_x + seen_shift_m
     for leg, _, touchdown in _swings(references):
         foothold = by_time[round(touchdown / DT)].foot_position_m[leg]

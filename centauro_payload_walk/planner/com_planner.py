@@ -93,6 +93,15 @@ class ComPlanner:
         return self._last_solution
 
     @property
+    def pelvis_lag_m(self) -> np.ndarray | None:
+        """(2,) planned minus estimated pelvis position, in the gait frame's axes (forward, left) [m]: how far the real
+        robot is behind its plan; None without a pose estimate."""
+        if self._estimated_pelvis_pose is None:
+            return None
+        lag_world = self._planned_pelvis_xy(self._time_s) - self._estimated_pelvis_pose[:2]
+        return np.asarray(self._frame_rotation().T @ lag_world)
+
+    @property
     def walking(self) -> bool:
         """True from the gait's start until it has come back to rest on four feet."""
         return self._gait.walking or self._gait.swing is not None
@@ -266,10 +275,12 @@ class ComPlanner:
         """The terrain in the plan's frame: shifted by how far the planned pelvis is ahead of the estimated one."""
         if self._estimated_pelvis_pose is None or not self._terrain.step_enabled:
             return self._terrain
-        com_xy = self._trajectory.state(time_s)[0]
-        planned_pelvis_xy = com_xy + self._frame_rotation() @ self._pelvis_from_com_body_m[:2]
-        lag_m = float(planned_pelvis_xy[0] - self._estimated_pelvis_pose[0])
+        lag_m = float(self._planned_pelvis_xy(time_s)[0] - self._estimated_pelvis_pose[0])
         return self._terrain.shifted(min(max(lag_m, -MAX_SEEN_TERRAIN_SHIFT_M), MAX_SEEN_TERRAIN_SHIFT_M))
+
+    def _planned_pelvis_xy(self, time_s: float) -> np.ndarray:
+        com_xy = self._trajectory.state(time_s)[0]
+        return np.asarray(com_xy + self._frame_rotation() @ self._pelvis_from_com_body_m[:2])
 
     # -- MPC --------------------------------------------------------------------------------------------------------
 

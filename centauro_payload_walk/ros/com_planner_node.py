@@ -230,6 +230,9 @@ class ComPlannerNode(Node):
                 "warm_start_used": stats.warm_start_used,
                 "solve_failures_total": stats.failures_total,
             })
+        lag = self.core.pelvis_lag_m
+        if lag is not None:  # the real robot behind its plan (the controller's open-loop model runs ahead)
+            values["pelvis_lag_forward_m"], values["pelvis_lag_left_m"] = float(lag[0]), float(lag[1])
         reference = self.last_reference
         if reference is not None and self._estimated_com_xy is not None:
             offset = self._com_offset_xy if self._com_offset_xy is not None else np.zeros(2)
