@@ -198,6 +198,16 @@ def _spy_on_offsets(planner: ComPlannerNode) -> dict[object, tuple[float, ...] |
     return used
 
 
+def _first_step_spied(graph, spinner, input_wait_s: float) -> dict[object, tuple[float, ...] | None]:  # type: ignore[no-untyped-def]
+    """Sets input_wait_s, spies on the core's inputs, and lets the first step (joints at 0.00 s) through."""
+    planner, probe, client = graph
+    assert spinner.set_parameters(client, input_wait_s=input_wait_s)[0].successful
+    used = _spy_on_offsets(planner)
+    probe.publish_joints(0.0)  # the first step has no previous estimate: it does not wait
+    spinner.wait_for(lambda: len(probe.references) == 1, 5.0, "reference at 0.00")
+    return used
+
+
 def _reference_count_stays(probe: Probe, count: int, seconds: float) -> bool:
     time.sleep(seconds)
     return len(probe.references) == count
@@ -244,11 +254,8 @@ def test_step_waits_for_the_late_estimate_of_the_previous_step(graph, spinner) -
 
 
 def test_the_estimated_pelvis_of_the_estimate_step_reaches_the_core(graph, spinner) -> None:  # type: ignore[no-untyped-def]
-    planner, probe, client = graph
-    assert spinner.set_parameters(client, input_wait_s=2.0)[0].successful
-    used = _spy_on_offsets(planner)
-    probe.publish_joints(0.0)
-    spinner.wait_for(lambda: len(probe.references) == 1, 5.0, "reference at 0.00")
+    planner, probe, _ = graph
+    used = _first_step_spied(graph, spinner, input_wait_s=2.0)
     probe.publish_pelvis(0.0, 0.30, -0.02)
     probe.publish_pelvis(0.01, 0.90, 0.0)  # a later step's odometry: not this step's
     probe.publish_offset(0.0, 0.04)
@@ -268,10 +275,7 @@ def test_the_estimated_pelvis_of_the_estimate_step_reaches_the_core(graph, spinn
 
 def test_step_gives_up_after_the_wait_and_a_reset_drops_it(graph, spinner) -> None:  # type: ignore[no-untyped-def]
     planner, probe, client = graph
-    assert spinner.set_parameters(client, input_wait_s=0.3)[0].successful
-    used = _spy_on_offsets(planner)
-    probe.publish_joints(0.0)
-    spinner.wait_for(lambda: len(probe.references) == 1, 5.0, "reference at 0.00")
+    used = _first_step_spied(graph, spinner, input_wait_s=0.3)
     sent = time.monotonic()
     probe.publish_joints(0.01)  # no estimate of 0.00 s ever comes
     spinner.wait_for(lambda: len(probe.references) == 2, 5.0, "reference at 0.01 after the wait")
