@@ -23,21 +23,18 @@ from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.controller.config import ControllerConfig
 from centauro_payload_walk.controller.whole_body_controller import WholeBodyController
 from centauro_payload_walk.estimator.com_estimator import ComEstimator
-from centauro_payload_walk.estimator.config import EstimatorConfig
+from centauro_payload_walk.estimator.config import ESTIMATOR_PERIOD_S, EstimatorConfig
 from centauro_payload_walk.estimator.estimate import ComEstimate
 from centauro_payload_walk.geometry2d import planar_pose
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.com_planner import ComPlanner
-from centauro_payload_walk.planner.config import PlannerConfig
+from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.reference import PlannerReference
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.resources import parameter_defaults
 from centauro_payload_walk.robot_model import ARM_JOINTS, load_robot_model
 from centauro_payload_walk.scenario import Scenario
 from sim_bridge.simulation import GroundTruth, SimConfig, Simulation
-
-ESTIMATOR_PERIOD_S = 0.01
-PLANNER_PERIOD_S = 0.01
 
 
 @dataclass(frozen=True)
@@ -100,7 +97,7 @@ class HeadlessRunner:
         self._arm_pose: str | None = None
         self._log = RunLog()
         self.stats = {name: LoopStats(period) for name, period in
-                      (("com_estimator", ESTIMATOR_PERIOD_S), ("com_planner", PLANNER_PERIOD_S),
+                      (("com_estimator", ESTIMATOR_PERIOD_S), ("com_planner", REFERENCE_PERIOD_S),
                        ("whole_body_controller", self.sim.config.control_period_s))}
 
     def tick(self) -> GroundTruth:

@@ -14,10 +14,6 @@ from centauro_payload_walk.validation import finite_array
 REFERENCE_ENTRIES = ("com", "pelvis", *(f"foot_{leg}" for leg in LEG_KEYS))
 
 
-def _vector(name: str, values: object, size: int) -> np.ndarray:
-    return finite_array(name, values, (size,))
-
-
 @dataclass(frozen=True)
 class ControllerReference:
     """Planner reference for `stamp_s` (sim time), world frame; legs keyed by robot_model.LEG_KEYS.
@@ -40,8 +36,8 @@ class ControllerReference:
             raise InputError("stamp_s is NaN or inf")
         object.__setattr__(self, "stamp_s", float(self.stamp_s))
         for name in ("com_position_m", "com_velocity_mps", "pelvis_angular_velocity_radps"):
-            object.__setattr__(self, name, _vector(name, getattr(self, name), 3))
-        quaternion = _vector("pelvis_orientation_xyzw", self.pelvis_orientation_xyzw, 4)
+            object.__setattr__(self, name, finite_array(name, getattr(self, name), (3,)))
+        quaternion = finite_array("pelvis_orientation_xyzw", self.pelvis_orientation_xyzw, (4,))
         norm = float(np.linalg.norm(quaternion))
         if abs(norm - 1.0) > 1e-3:
             raise InputError(f"pelvis_orientation_xyzw has norm {norm:.4f}, expected 1")
@@ -55,11 +51,11 @@ class ControllerReference:
         object.__setattr__(
             self,
             "foot_position_m",
-            {leg: _vector(f"foot_position_m[{leg}]", self.foot_position_m[leg], 3) for leg in LEG_KEYS},
+            {leg: finite_array(f"foot_position_m[{leg}]", self.foot_position_m[leg], (3,)) for leg in LEG_KEYS},
         )
         object.__setattr__(
             self,
             "foot_velocity_mps",
-            {leg: _vector(f"foot_velocity_mps[{leg}]", self.foot_velocity_mps[leg], 3) for leg in LEG_KEYS},
+            {leg: finite_array(f"foot_velocity_mps[{leg}]", self.foot_velocity_mps[leg], (3,)) for leg in LEG_KEYS},
         )
         object.__setattr__(self, "in_contact", {leg: bool(self.in_contact[leg]) for leg in LEG_KEYS})

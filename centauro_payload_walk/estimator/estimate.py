@@ -44,16 +44,14 @@ class ComEstimate:
     covariance_trace: float
 
     def __post_init__(self) -> None:
-        for name, size in _VECTOR_SIZES.items():
-            object.__setattr__(self, name, _finite_vector(name, getattr(self, name), size))
+        for name, size in _VECTOR_SIZES.items():  # copies: the estimate owns its data
+            object.__setattr__(self, name, finite_array(f"estimate field {name}", getattr(self, name), (size,)))
         if set(self.contact_force_n) != set(LEG_KEYS) or set(self.in_stance) != set(LEG_KEYS):
             raise InputError(f"contact forces and stance flags need the legs {LEG_KEYS}")
-        forces = {leg: _finite_vector(f"contact_force_n[{leg}]", self.contact_force_n[leg], 3) for leg in LEG_KEYS}
+        forces = {leg: finite_array(f"estimate field contact_force_n[{leg}]", self.contact_force_n[leg], (3,))
+                  for leg in LEG_KEYS}
         object.__setattr__(self, "contact_force_n", forces)
         object.__setattr__(self, "in_stance", {leg: bool(self.in_stance[leg]) for leg in LEG_KEYS})
         if not (math.isfinite(self.stamp_s) and math.isfinite(self.covariance_trace)):
             raise InputError("estimate stamp or covariance trace is not finite")
 
-
-def _finite_vector(name: str, values: np.ndarray, size: int) -> np.ndarray:
-    return finite_array(f"estimate field {name}", values, (size,))  # a copy: the estimate owns its data

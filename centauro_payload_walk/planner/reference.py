@@ -11,8 +11,6 @@ from centauro_payload_walk.controller.reference import ControllerReference
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.validation import finite_array
 
-_finite = finite_array
-
 
 @dataclass(frozen=True)
 class Foothold:
@@ -36,9 +34,9 @@ class PlanPreview:
 
     def __post_init__(self) -> None:
         n = np.asarray(self.times_s).shape[0]
-        object.__setattr__(self, "times_s", _finite("times_s", self.times_s, (n,)))
-        object.__setattr__(self, "com_xy_m", _finite("com_xy_m", self.com_xy_m, (n, 2)))
-        object.__setattr__(self, "zmp_xy_m", _finite("zmp_xy_m", self.zmp_xy_m, (n, 2)))
+        object.__setattr__(self, "times_s", finite_array("times_s", self.times_s, (n,)))
+        object.__setattr__(self, "com_xy_m", finite_array("com_xy_m", self.com_xy_m, (n, 2)))
+        object.__setattr__(self, "zmp_xy_m", finite_array("zmp_xy_m", self.zmp_xy_m, (n, 2)))
 
 
 @dataclass(frozen=True)
@@ -82,19 +80,20 @@ class PlannerReference:
             raise InputError("stamp_s is NaN or inf")
         for name in ("com_position_m", "com_velocity_mps", "com_acceleration_mps2", "pelvis_position_m",
                      "pelvis_angular_velocity_radps"):
-            object.__setattr__(self, name, _finite(name, getattr(self, name), (3,)))
+            object.__setattr__(self, name, finite_array(name, getattr(self, name), (3,)))
         object.__setattr__(
-            self, "pelvis_orientation_xyzw", _finite("pelvis_orientation_xyzw", self.pelvis_orientation_xyzw, (4,))
+            self, "pelvis_orientation_xyzw", finite_array("pelvis_orientation_xyzw", self.pelvis_orientation_xyzw, (4,))
         )
         for name in ("foot_position_m", "foot_velocity_mps", "foot_acceleration_mps2"):
             mapping = getattr(self, name)
             if set(mapping) != set(LEG_KEYS):
                 raise InputError(f"{name} must have exactly the legs {LEG_KEYS}, got {sorted(mapping)}")
-            object.__setattr__(self, name, {leg: _finite(f"{name}[{leg}]", mapping[leg], (3,)) for leg in LEG_KEYS})
+            vectors = {leg: finite_array(f"{name}[{leg}]", mapping[leg], (3,)) for leg in LEG_KEYS}
+            object.__setattr__(self, name, vectors)
         if set(self.in_contact) != set(LEG_KEYS):
             raise InputError(f"in_contact must have exactly the legs {LEG_KEYS}")
         polygon = np.asarray(self.support_polygon_m)
-        object.__setattr__(self, "support_polygon_m", _finite("support_polygon_m", polygon, (polygon.shape[0], 3)))
+        object.__setattr__(self, "support_polygon_m", finite_array("support_polygon_m", polygon, (polygon.shape[0], 3)))
 
     def controller_reference(self) -> ControllerReference:
         """What the whole-body controller tracks; the node sends the same fields by message (to_msg/from_msg)."""

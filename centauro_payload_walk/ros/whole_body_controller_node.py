@@ -30,6 +30,7 @@ from centauro_payload_walk.controller.reference import ControllerReference
 from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JOINTS, WholeBodyController
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.loop_stats import LoopStats
+from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
@@ -59,15 +60,12 @@ PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
     for name in (field.name for field in dataclasses.fields(ControllerConfig))
 ] + [INPUT_WAIT_PARAM]  # after the wait the tick goes on with the reference it has (the core holds if stale)
-PLANNER_PERIOD_S = 0.01
-
-
 _REFERENCES_KEPT = 4  # the planner runs at most a step or two ahead of a tick in lockstep
 
 
-def _needed_reference_s(tick_s: float) -> float:
-    """Stamp of the planner reference a tick at `tick_s` uses: the last 100 Hz step at least 5 ms before it."""
-    return math.floor((tick_s - 0.005) / PLANNER_PERIOD_S + 1e-6) * PLANNER_PERIOD_S - 1e-6
+def _needed_reference_s(tick_s: float, control_period_s: float) -> float:
+    """Stamp of the planner reference a tick at `tick_s` uses: the last 100 Hz step at least one tick before it."""
+    return math.floor((tick_s - control_period_s) / REFERENCE_PERIOD_S + 1e-6) * REFERENCE_PERIOD_S - 1e-6
 
 
 def _node_config(values: dict[str, Any]) -> tuple[ControllerConfig, float]:
@@ -175,7 +173,7 @@ class WholeBodyControllerNode(Node):
                 self.core.set_arm_target(*self._pending_arm_goal)  # validated when it arrived
                 self._pending_arm_goal = None
         self._last_stamp_s = joints.stamp_s
-        needed_s = _needed_reference_s(joints.stamp_s)
+        needed_s = _needed_reference_s(joints.stamp_s, self.core.config.control_period_s)
         if self._reference is not None and self._reference.stamp_s < needed_s:
             self._wait.hold(needed_s, partial(self._command, msg, joints, started))
             return
@@ -183,7 +181,7 @@ class WholeBodyControllerNode(Node):
 
     def _reference_for(self, tick_s: float) -> ControllerReference | None:
         """The newest reference of a planner step this tick may use: one that overtook it is not (lockstep)."""
-        needed_s = _needed_reference_s(tick_s)
+        needed_s = _needed_reference_s(tick_s, self.core.config.control_period_s)
         usable = [r for r in self._references if r.stamp_s <= needed_s + 2e-6]
         if usable:
             return max(usable, key=lambda r: r.stamp_s)
