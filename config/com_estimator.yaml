@@ -17,3 +17,12 @@ com_estimator:
     contact_base_row_weight: 0.0
     max_imu_age_s: 0.02           # an IMU sample older (or newer) than this w.r.t. the joint state is stale [s]
     initial_offset_std_m: 0.15    # prior standard deviation of c_e after start / reset [m]
+    # Online payload identification (estimator/payload_identification.py). Its output is published and recorded
+    # only: nothing consumes it (the planner and controller never see it).
+    payload_window_s: 3.0              # mean of the force-sum mass over this window: two crawl strides [s]
+    payload_change_window_s: 1.5       # newest span compared with the window before it to detect a change [s]
+    payload_change_threshold_kg: 4.0   # a jump larger than this restarts the window (walking noise of 1.5 s means: ~1.2 kg std)
+    payload_mass_tolerance_kg: 2.0     # the window's standard error at which the mass confidence reaches 0 [kg]
+    payload_offset_std_m: 0.013        # standard deviation of the filter's c_e (median CoM-offset error, test-1) [m]
+    payload_location_tolerance_m: 0.2  # location standard deviation at which its confidence reaches 0 [m]
+    payload_min_mass_kg: 1.0           # lighter: "no payload", not located [kg]

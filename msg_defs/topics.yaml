@@ -72,6 +72,13 @@ topics:
     publisher: sim_bridge
     rate_hz: 200
     fields: {data: "[left hand payload, right hand payload] [kg]; total robot weight = (117.118 kg + sum) * 9.81"}
+  gt_payload_location:
+    name: /sim/ground_truth/payload_location
+    type: geometry_msgs/msg/PointStamped
+    frame: pelvis
+    publisher: sim_bridge
+    rate_hz: 200
+    fields: {point: "mass-weighted centre of the two hand payloads in the pelvis frame [m] (the hands' midpoint when both are empty)"}
   gt_cop:
     name: /sim/ground_truth/cop
     type: geometry_msgs/msg/PointStamped
@@ -163,6 +170,35 @@ topics:
     publisher: com_estimator
     rate_hz: 100
     fields: {pose: "world_T_pelvis from IMU orientation + stance-leg odometry", twist: "pelvis velocity: linear in world (stance-leg kinematics), angular in pelvis frame (gyro)"}
+  est_payload_mass:
+    name: /com_estimator/payload/mass
+    type: geometry_msgs/msg/InertiaStamped
+    frame: pelvis
+    publisher: com_estimator
+    rate_hz: 100
+    fields:
+      inertia.m: "identified total payload mass [kg], >= 0: mean over payload_window_s (3 s) of sum f_z / g - M since the last detected change; M = 117.1 kg nominal model"
+      inertia.com: "identified payload centre in the pelvis frame [m], the same point as payload/location"
+      inertia.ixx..izz: "zero: a point mass, its inertia is not identified"
+  est_payload_location:
+    name: /com_estimator/payload/location
+    type: geometry_msgs/msg/PointStamped
+    frame: pelvis
+    publisher: com_estimator
+    rate_hz: 100
+    fields: {point: "identified payload centre in the pelvis frame [m]: x, y = nominal CoM + (M + m) / m * c_e (window means, horizontal heading frame); z is not observable from a horizontal CoM offset and is the hands' height weighted by the left/right split"}
+  est_payload_hands:
+    name: /com_estimator/payload/hands
+    type: std_msgs/msg/Float64MultiArray
+    publisher: com_estimator
+    rate_hz: 100
+    fields: {data: "[left hand, right hand] payload [kg] (same layout as /sim/ground_truth/payload_mass): non-negative least squares of m_L + m_R = m and the first-moment rows m_L (h_L - c_n - c_e) + m_R (h_R - c_n - c_e) = M c_e (x, y), with the hands h_L, h_R of the nominal model as the candidate locations; layout.dim[0].label = 'left,right'"}
+  est_payload_confidence:
+    name: /com_estimator/payload/confidence
+    type: std_msgs/msg/Float64MultiArray
+    publisher: com_estimator
+    rate_hz: 100
+    fields: {data: "[mass, location] confidence in [0, 1]; 0 = not usable. mass = settled x quiet: settled = time since the last detected change (or start) / payload_window_s; quiet = 1 - standard error of the window mean (4 batch means) / payload_mass_tolerance_kg, low while walking or with noisy forces. location (also for hands) = mass confidence x (1 - sigma_p / payload_location_tolerance_m), sigma_p = (M + m) / m * payload_offset_std_m; 0 below payload_min_mass_kg. layout.dim[0].label = 'mass,location'"}
   planner_reference:
     name: /com_planner/reference
     type: trajectory_msgs/msg/MultiDOFJointTrajectory

@@ -75,6 +75,7 @@ class SimBridgeNode(Node):
         self._pub_com = self.create_publisher(PointStamped, topic_name("gt_com"), qos)
         self._pub_offset = self.create_publisher(Vector3Stamped, topic_name("gt_com_offset"), qos)
         self._pub_payload = self.create_publisher(Float64MultiArray, topic_name("gt_payload_mass"), qos)
+        self._pub_payload_location = self.create_publisher(PointStamped, topic_name("gt_payload_location"), qos)
         self._pub_cop = self.create_publisher(PointStamped, topic_name("gt_cop"), qos)
         self._pub_zmp = self.create_publisher(PointStamped, topic_name("gt_zmp"), qos)
         self._pub_polygon = self.create_publisher(PolygonStamped, topic_name("gt_support_polygon"), qos)
@@ -169,6 +170,7 @@ class SimBridgeNode(Node):
         self._pub_com.publish(to_msg.point_stamped(t, "world", truth.com_m))
         self._pub_offset.publish(to_msg.vector3_stamped(t, "world", truth.com_offset_m))
         self._pub_payload.publish(Float64MultiArray(data=list(truth.payload_mass_kg)))
+        self._pub_payload_location.publish(to_msg.point_stamped(t, "pelvis", truth.payload_location_m))
         if truth.cop_m is not None and truth.zmp_m is not None:
             self._pub_cop.publish(to_msg.point_stamped(t, "world", truth.cop_m))
             self._pub_zmp.publish(to_msg.point_stamped(t, "world", truth.zmp_m))

@@ -25,6 +25,11 @@ from centauro_payload_walk.controller.whole_body_controller import WholeBodyCont
 from centauro_payload_walk.estimator.com_estimator import ComEstimator
 from centauro_payload_walk.estimator.config import ESTIMATOR_PERIOD_S, EstimatorConfig
 from centauro_payload_walk.estimator.estimate import ComEstimate
+from centauro_payload_walk.estimator.payload_identification import (
+    PayloadEstimate,
+    PayloadIdConfig,
+    PayloadIdentifier,
+)
 from centauro_payload_walk.geometry2d import planar_pose
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.com_planner import ComPlanner
@@ -85,6 +90,8 @@ class HeadlessRunner:
         self.robot = load_robot_model()
         self.sim = Simulation(SimConfig.from_parameters(config.parameters("sim_bridge")), self.robot)
         self.estimator = ComEstimator(EstimatorConfig.from_parameters(config.parameters("com_estimator")), self.robot)
+        self.payload_id = PayloadIdentifier(PayloadIdConfig.from_parameters(config.parameters("com_estimator")),
+                                            self.robot.total_mass_kg)  # logged for judging, consumed by nothing
         self.planner = ComPlanner(
             PlannerConfig.from_parameters(config.parameters("com_planner")), self.robot, config.scenario.terrain
         )
@@ -126,7 +133,7 @@ class HeadlessRunner:
             self._plan = self._timed(
                 "com_planner", lambda: self.planner.step(t, velocity, offset, joints.position_rad, pelvis)
             )
-            _log_estimate(self._log, self._estimate)
+            _log_estimate(self._log, self._estimate, self.payload_id.step(self._estimate))
         reference = None if previous_plan is None else previous_plan.controller_reference()
         command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference))
         sim.step(command)
@@ -172,17 +179,23 @@ def _log_truth(log: RunLog, truth: GroundTruth) -> None:
     log.add("gt_odom", t, np.concatenate([truth.pelvis_position_m, truth.pelvis_orientation_xyzw]))
     log.add("gt_non_foot_contacts", t, [truth.non_foot_contacts])
     log.add("gt_payload_mass", t, truth.payload_mass_kg)
+    log.add("gt_payload_location", t, truth.payload_location_m)
     for leg in FOOT_KEYS:
         log.add(f"gt_contact_force_{leg}", t, truth.contact_force_n[leg])
     log.add_polygon(t, truth.support_polygon_m)
 
 
-def _log_estimate(log: RunLog, estimate: ComEstimate) -> None:
+def _log_estimate(log: RunLog, estimate: ComEstimate, payload: PayloadEstimate | None) -> None:
     t = estimate.stamp_s
     log.add("est_com", t, estimate.com_m)
     log.add("est_com_offset", t, estimate.com_offset_m)
     for leg in FOOT_KEYS:
         log.add(f"est_contact_force_{leg}", t, estimate.contact_force_n[leg])
+    if payload is not None:  # the same layouts as the com_estimator's payload topics
+        log.add("est_payload_mass", t, [payload.mass_kg, *payload.location_m])
+        log.add("est_payload_location", t, payload.location_m)
+        log.add("est_payload_hands", t, payload.hand_mass_kg.values())
+        log.add("est_payload_confidence", t, [payload.mass_confidence, payload.location_confidence])
 
 
 def run_scenario(scenario: Scenario, reactive: bool = True, **kwargs: Any) -> RunResult:

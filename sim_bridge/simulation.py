@@ -95,6 +95,8 @@ class GroundTruth:
     pelvis_angular_velocity_radps: np.ndarray  # (3,) pelvis frame
     payload_mass_kg: tuple[float, float]  # (left, right)
     total_mass_kg: float
+    # (3,) mass-weighted centre of the hand payloads in the pelvis frame (the hands' midpoint when both are empty)
+    payload_location_m: np.ndarray
 
 
 class Simulation:
@@ -260,6 +262,10 @@ class Simulation:
             polygon = np.zeros((0, 3))
 
         w, x, y, z = d.qpos[3:7]
+        payload_masses = m.body_mass[self._payload_bodies]
+        weights = payload_masses / payload_masses.sum() if payload_masses.sum() > 0.0 else np.full(2, 0.5)
+        pelvis_R_world = d.xmat[self.mj.robot_root_body].reshape(3, 3).T
+        payload_location = pelvis_R_world @ (weights @ d.xipos[self._payload_bodies] - d.qpos[0:3])
         return GroundTruth(
             stamp_s=self.time_s,
             com_m=com,
@@ -277,6 +283,7 @@ class Simulation:
             pelvis_angular_velocity_radps=d.qvel[3:6].copy(),
             payload_mass_kg=self._payload_kg,
             total_mass_kg=total,
+            payload_location_m=payload_location,
         )
 
     def _subtree_bodies(self, root: int) -> np.ndarray:

@@ -29,9 +29,16 @@ class JudgingCriteria:
     path_sample_period_s: float = 6.0
     max_match_gap_s: float = 0.006  # samples of two topics pair up if their stamps differ by at most this
     raised_foot_m: float = 0.05  # a support-polygon vertex this far above the start ground stands on raised ground
+    # Payload identification: an estimate within these of the truth is "settled"; confident = confidence >= 0.5
+    payload_mass_tolerance_kg: float = 2.0  # 10 % of the paper's 2 x 10 kg
+    payload_hand_tolerance_kg: float = 3.0
+    payload_location_tolerance_m: float = 0.10
+    payload_confident: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("min_pelvis_height_m", "max_tilt_deg", "path_sample_period_s", "raised_foot_m"):
+        for name in ("min_pelvis_height_m", "max_tilt_deg", "path_sample_period_s", "raised_foot_m",
+                     "payload_mass_tolerance_kg", "payload_hand_tolerance_kg", "payload_location_tolerance_m",
+                     "payload_confident"):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(name, f"must be > 0, got {getattr(self, name)}")
         for name in ("polygon_tolerance_m", "small_error_m", "max_match_gap_s", "max_non_foot_contacts"):
@@ -208,3 +215,37 @@ def sample_and_hold(stamp_s: np.ndarray, values: np.ndarray, query_s: np.ndarray
 def robot_weight_n(payload_total_kg: np.ndarray, nominal_mass_kg: float) -> np.ndarray:
     """Weight of robot + payload [N] for payload totals (n,) [kg]."""
     return (nominal_mass_kg + np.asarray(payload_total_kg, dtype=float)) * GRAVITY_MPS2
+
+
+@dataclass(frozen=True)
+class Settling:
+    """When an error (n,) sampled at t (n,) entered its tolerance for good, and how large it was from then on."""
+
+    time_s: float | None  # from the segment start; None = never settled
+    error_mean: float | None  # over the samples after settling
+    error_max: float | None
+
+
+def settling(t_s: np.ndarray, errors: np.ndarray, tolerance: float) -> Settling:
+    """Settling of errors (n,) at times t_s (n,) relative to the segment start: the first sample after which every
+    error stays within `tolerance` to the segment's end."""
+    errors = np.asarray(errors, dtype=float)
+    if errors.size == 0:
+        return Settling(None, None, None)
+    outside = np.flatnonzero(errors > tolerance)
+    first = 0 if outside.size == 0 else int(outside[-1]) + 1
+    if first >= errors.size:
+        return Settling(None, None, None)
+    after = errors[first:]
+    return Settling(float(t_s[first]), float(after.mean()), float(after.max()))
+
+
+def change_segments(stamp_s: np.ndarray, values: np.ndarray, end_s: float) -> list[tuple[float, float, np.ndarray]]:
+    """(start, end, value) spans over which values (n, k) stay the same; the first starts at stamp_s[0]."""
+    values = np.asarray(values, dtype=float).reshape(len(stamp_s), -1)
+    if not len(stamp_s):
+        return []
+    changed = np.flatnonzero(np.any(np.abs(np.diff(values, axis=0)) > 1e-9, axis=1)) + 1
+    starts = [0, *changed.tolist()]
+    stops = [float(stamp_s[i]) for i in changed] + [float(end_s)]
+    return [(float(stamp_s[i]), stop, values[i].copy()) for i, stop in zip(starts, stops)]

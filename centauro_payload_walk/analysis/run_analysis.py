@@ -53,6 +53,7 @@ def analyse_run(run: RunData, criteria: m.JudgingCriteria, nominal_mass_kg: floa
         "distance_walked": analysis.distance_walked(),
         "falls": analysis.falls(),
         "raised_ground": analysis.raised_ground(),
+        "payload_identification": analysis.payload_identification(),
         "loop_times": analysis.loop_times(),
     }
     return RunAnalysis(run=run, metrics=metrics, traces=analysis.traces, violations=analysis.violations)
@@ -60,6 +61,25 @@ def analyse_run(run: RunData, criteria: m.JudgingCriteria, nominal_mass_kg: floa
 
 def _unavailable(reason: str) -> dict[str, Any]:
     return {"available": False, "reason": reason}
+
+
+def _settling(result: m.Settling) -> dict[str, Any]:
+    return {"settling_s": result.time_s, "error_mean": result.error_mean, "error_max": result.error_max}
+
+
+def _worst_settling(segments: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per quantity over the segments: the longest settling (None if one never settled) and the largest error after."""
+    worst: dict[str, Any] = {}
+    for quantity in ("mass", "hands", "location"):
+        results = [s[quantity] for s in segments if quantity in s]
+        if not results:
+            continue
+        never = any(r["settling_s"] is None for r in results)
+        settled = [r for r in results if r["settling_s"] is not None]
+        worst[f"{quantity}_settling_max_s"] = None if never else max(r["settling_s"] for r in settled)
+        worst[f"{quantity}_never_settled"] = sum(r["settling_s"] is None for r in results)
+        worst[f"{quantity}_error_after_settling_max"] = max((r["error_max"] for r in settled), default=None)
+    return worst
 
 
 def _xy(values: np.ndarray) -> list[float]:
@@ -239,6 +259,57 @@ class _Analysis:
             "all_four_raised_first_s": float(polygons.stamp_s[all_up[0]] - self.t0) if len(all_up) else None,
             "raised_foot_m": threshold,
         }
+
+    def payload_identification(self) -> dict[str, Any]:
+        """The identified payload against the truth, per span of constant true payload (start, pick-up, drop)."""
+        keys = ("est_payload_mass", "est_payload_hands", "est_payload_confidence", "gt_payload_mass")
+        reason = self.run.unavailable(*keys)
+        if reason:
+            return _unavailable(reason)
+        series = {key: self.run.series[key] for key in (*keys, "gt_payload_location") if key in self.run.series}
+        estimate = series["est_payload_mass"]
+        t = estimate.stamp_s
+
+        def at(key: str) -> np.ndarray:  # (n, k) series `key` at the estimate stamps
+            return m.sample_and_hold(series[key].stamp_s, series[key].values, t)
+
+        hands, confidence = at("est_payload_hands"), at("est_payload_confidence")
+        truth = series["gt_payload_mass"]
+        true_hands = m.sample_and_hold(truth.stamp_s, truth.values, t)
+        mass_error = np.abs(estimate.values[:, 0] - true_hands.sum(axis=1))
+        hand_error = np.max(np.abs(hands - true_hands), axis=1)
+        location = series.get("gt_payload_location")
+        location_error = (np.linalg.norm(estimate.values[:, 1:3] - at("gt_payload_location")[:, :2], axis=1)
+                          if location is not None else None)
+        self._trace("payload_mass_estimated_kg", t, estimate.values[:, 0])
+        self._trace("payload_mass_true_kg", t, true_hands.sum(axis=1))
+        self._trace("payload_mass_confidence", t, confidence[:, 0])
+        c = self.criteria
+        segments = []
+        for start, stop, true in m.change_segments(truth.stamp_s, truth.values, float(t[-1]) + 1e-9):
+            rows = (t >= start) & (t < stop)
+            if not rows.any():
+                continue
+            since = t[rows] - start
+            confident = confidence[rows, 0] >= c.payload_confident
+            segment: dict[str, Any] = {
+                "start_s": start - self.t0,
+                "duration_s": stop - start,
+                "true_hand_kg": [float(v) for v in true],
+                "mass": _settling(m.settling(since, mass_error[rows], c.payload_mass_tolerance_kg)),
+                "mass_error_last_1s_kg": float(mass_error[rows][since >= since[-1] - 1.0].mean()),
+                "hands": _settling(m.settling(since, hand_error[rows], c.payload_hand_tolerance_kg)),
+                "confident_share": float(confident.mean()),
+                "first_confident_s": float(since[confident][0]) if confident.any() else None,
+                "confident_mass_error_max_kg": float(mass_error[rows][confident].max()) if confident.any() else None,
+            }
+            if location_error is not None and float(np.sum(true)) > c.payload_mass_tolerance_kg:
+                segment["location"] = _settling(m.settling(since, location_error[rows],
+                                                           c.payload_location_tolerance_m))
+            segments.append(segment)
+        return {"available": True, "segments": segments, **_worst_settling(segments),
+                "tolerances": {"mass_kg": c.payload_mass_tolerance_kg, "hands_kg": c.payload_hand_tolerance_kg,
+                               "location_m": c.payload_location_tolerance_m, "confident": c.payload_confident}}
 
     def loop_times(self) -> dict[str, Any]:
         if not self.run.diagnostics:

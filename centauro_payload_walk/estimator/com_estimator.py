@@ -34,6 +34,7 @@ from centauro_payload_walk.robot_model import (
     BASE_FRAME,
     CONTACT_FRAMES,
     GRAVITY_MPS2,
+    HAND_FRAMES,
     IMU_FRAME,
     LEG_KEYS,
     RobotModel,
@@ -65,6 +66,7 @@ class ComEstimator:
         self._data = robot.model.createData()
         self._contact_ids = [robot.frame_id(CONTACT_FRAMES[leg]) for leg in LEG_KEYS]
         self._imu_id = robot.frame_id(IMU_FRAME)
+        self._hand_ids = {side: robot.frame_id(frame) for side, frame in HAND_FRAMES.items()}
         self._pelvis_R_imu = self._imu_mounting(robot)  # (3, 3)
         standing = foot_positions(robot, self._data, robot.q_standing)
         self._standing_anchors_m = np.array([standing[leg] for leg in LEG_KEYS])  # (4, 3)
@@ -104,7 +106,7 @@ class ComEstimator:
         velocity = joints.velocity_radps[order]
         torque = joints.effort_nm[order]
 
-        world_R_imu = _rotation(imu.orientation_xyzw)
+        world_R_imu = rotation_from_xyzw(imu.orientation_xyzw)
         world_R_pelvis = world_R_imu @ self._pelvis_R_imu.T
         omega_pelvis = self._pelvis_R_imu @ imu.angular_velocity_radps  # (3,) pelvis frame
         quat_xyzw = pin.Quaternion(world_R_pelvis).normalized().coeffs().copy()
@@ -171,6 +173,7 @@ class ComEstimator:
             base_linear_velocity_mps=base_velocity,
             base_angular_velocity_radps=omega_pelvis,
             covariance_trace=float(np.trace(posterior.p)),
+            hand_position_m={side: data.oMf[i].translation for side, i in self._hand_ids.items()},
         )  # validates finiteness before anything is committed
         self._state = _State(
             stamp_s=joints.stamp_s,
@@ -227,6 +230,7 @@ def _second_difference(history: tuple[tuple[float, np.ndarray], ...]) -> np.ndar
     return 2.0 * ((r2 - r1) / (t2 - t1) - (r1 - r0) / (t1 - t0)) / (t2 - t0)
 
 
-def _rotation(quat_xyzw: np.ndarray) -> np.ndarray:
+def rotation_from_xyzw(quat_xyzw: np.ndarray) -> np.ndarray:
+    """world_R_body (3, 3) of a quaternion (x, y, z, w), normalised."""
     x, y, z, w = (float(v) for v in quat_xyzw)
     return np.asarray(pin.Quaternion(w, x, y, z).normalized().toRotationMatrix())

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from centauro_payload_walk.errors import InputError
-from centauro_payload_walk.robot_model import LEG_KEYS
+from centauro_payload_walk.robot_model import HAND_FRAMES, LEG_KEYS
 from centauro_payload_walk.validation import finite_array
 
 _VECTOR_SIZES = {
@@ -42,6 +42,9 @@ class ComEstimate:
     base_linear_velocity_mps: np.ndarray = field(repr=False)  # (3,) pelvis origin velocity, world frame
     base_angular_velocity_radps: np.ndarray = field(repr=False)  # (3,) pelvis angular velocity, pelvis frame
     covariance_trace: float
+    # side ("left", "right") -> (3,) hand centre (payload attachment point) minus the pelvis origin, world axes,
+    # nominal model at the measured joints and IMU orientation
+    hand_position_m: Mapping[str, np.ndarray] = field(repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         for name, size in _VECTOR_SIZES.items():  # copies: the estimate owns its data
@@ -52,6 +55,11 @@ class ComEstimate:
                   for leg in LEG_KEYS}
         object.__setattr__(self, "contact_force_n", forces)
         object.__setattr__(self, "in_stance", {leg: bool(self.in_stance[leg]) for leg in LEG_KEYS})
+        if self.hand_position_m and set(self.hand_position_m) != set(HAND_FRAMES):
+            raise InputError(f"hand positions need the sides {tuple(HAND_FRAMES)}")
+        hands = {side: finite_array(f"estimate field hand_position_m[{side}]", value, (3,))
+                 for side, value in self.hand_position_m.items()}
+        object.__setattr__(self, "hand_position_m", hands)
         if not (math.isfinite(self.stamp_s) and math.isfinite(self.covariance_trace)):
             raise InputError("estimate stamp or covariance trace is not finite")
 

@@ -15,18 +15,21 @@ from collections import Counter, deque
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import InertiaStamped, PointStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from centauro_payload_walk.contract import FOOT_KEYS, service_name, topic, topic_name
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.estimator import ComEstimate, ComEstimator, EstimatorConfig
 from centauro_payload_walk.estimator.config import CUSTOM_PRESET, PRESETS, RANGES
+from centauro_payload_walk.estimator.payload_identification import RANGES as PAYLOAD_RANGES
+from centauro_payload_walk.estimator.payload_identification import PayloadIdConfig, PayloadIdentifier
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.robot_model import BASE_FRAME, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
@@ -50,6 +53,21 @@ PARAMS = [
     ParamSpec("initial_offset_std_m", "prior standard deviation of c_e after start / ~/reset [m]",
               *RANGES["initial_offset_std_m"]),
 ]
+PAYLOAD_PARAMS = [  # payload identification: published and recorded, consumed by nothing
+    ParamSpec("payload_window_s", "mean of the force-sum mass over this window [s]",
+              *PAYLOAD_RANGES["payload_window_s"]),
+    ParamSpec("payload_change_window_s", "newest span compared with the window before it to detect a change [s]",
+              *PAYLOAD_RANGES["payload_change_window_s"]),
+    ParamSpec("payload_change_threshold_kg", "a jump larger than this restarts the window [kg]",
+              *PAYLOAD_RANGES["payload_change_threshold_kg"]),
+    ParamSpec("payload_mass_tolerance_kg", "window standard error at which the mass confidence is 0 [kg]",
+              *PAYLOAD_RANGES["payload_mass_tolerance_kg"]),
+    ParamSpec("payload_offset_std_m", "standard deviation of the filter's c_e [m]",
+              *PAYLOAD_RANGES["payload_offset_std_m"]),
+    ParamSpec("payload_location_tolerance_m", "location standard deviation at which its confidence is 0 [m]",
+              *PAYLOAD_RANGES["payload_location_tolerance_m"]),
+    ParamSpec("payload_min_mass_kg", "lighter: no payload, not located [kg]", *PAYLOAD_RANGES["payload_min_mass_kg"]),
+]
 _EXPLICIT_NOISE = ("q_diag", "r_diag")
 _STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary belongs to the new period
 _SAME_STAMP_S = 1e-6
@@ -64,6 +82,9 @@ class ComEstimatorNode(Node):
         self._params = ConfigParameters(self, PARAMS, EstimatorConfig.from_parameters, self._on_config)
         self.add_on_set_parameters_callback(self._check_explicit_noise)
         self.core = ComEstimator(self._params.config, robot)
+        self._payload_params = ConfigParameters(self, PAYLOAD_PARAMS, PayloadIdConfig.from_parameters,
+                                                lambda config: self.payload_id.set_config(config))
+        self.payload_id = PayloadIdentifier(self._payload_params.config, robot.total_mass_kg)
         self._stats = LoopStats(self.core.config.period_s)
         self._rejected: Counter[str] = Counter()
         self._last_reason = ""
@@ -80,6 +101,8 @@ class ComEstimatorNode(Node):
         types = [PointStamped, Vector3Stamped, Vector3Stamped, PointStamped, Odometry]
         keys += [f"est_contact_force_{leg}" for leg in FOOT_KEYS]
         types += [WrenchStamped] * len(FOOT_KEYS)
+        keys += ["est_payload_mass", "est_payload_location", "est_payload_hands", "est_payload_confidence"]
+        types += [InertiaStamped, PointStamped, Float64MultiArray, Float64MultiArray]
         self._outputs = {key: self.create_publisher(t, topic_name(key), 10) for key, t in zip(keys, types)}
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
         self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
@@ -149,7 +172,11 @@ class ComEstimatorNode(Node):
             self._reject("estimator_step", str(err))
             return
         self._stats.record(time.perf_counter() - started)
-        for key, message in to_msg.com_estimate(estimate, self._frame, BASE_FRAME).items():
+        messages = to_msg.com_estimate(estimate, self._frame, BASE_FRAME)
+        payload = self.payload_id.step(estimate)
+        if payload is not None:
+            messages.update(to_msg.payload_estimate(payload, BASE_FRAME))
+        for key, message in messages.items():
             self._outputs[key].publish(message)
         if self.last_estimate is None:
             self.diagnostics.set_status(DiagnosticStatus.OK, "estimating")
@@ -163,6 +190,7 @@ class ComEstimatorNode(Node):
     # --- reset / diagnostics -----------------------------------------------------------------------------------
     def _reset(self) -> None:
         self.core.reset()
+        self.payload_id.reset()
         self._last_period = None
         self._last_stamp_s = -math.inf
         self._pending = None

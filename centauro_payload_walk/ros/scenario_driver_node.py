@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped, PolygonStamped, Twist, Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import InertiaStamped, PointStamped, PolygonStamped, Twist, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -121,7 +121,8 @@ class ScenarioDriver(Node):
     # --- judging -----------------------------------------------------------------------------------------------
     def _subscribe_ground_truth(self) -> None:
         log = self._log
-        points = {"gt_com": PointStamped, "gt_cop": PointStamped, "gt_zmp": PointStamped, "est_com": PointStamped}
+        points = {"gt_com": PointStamped, "gt_cop": PointStamped, "gt_zmp": PointStamped, "est_com": PointStamped,
+                  "gt_payload_location": PointStamped}
         vectors = {"gt_com_offset": Vector3Stamped, "est_com_offset": Vector3Stamped}
         for key, msg_type in {**points, **vectors}.items():
             field = "point" if msg_type is PointStamped else "vector"
@@ -136,6 +137,10 @@ class ScenarioDriver(Node):
                                  lambda m: log.add("gt_non_foot_contacts", self.sim_time_s, [m.data]), 50)
         self.create_subscription(Float64MultiArray, topic_name("gt_payload_mass"),
                                  lambda m: log.add("gt_payload_mass", self.sim_time_s, m.data), 50)
+        for key in ("est_payload_hands", "est_payload_confidence"):
+            self.create_subscription(Float64MultiArray, topic_name(key),
+                                     lambda m, key=key: log.add(key, self.sim_time_s, m.data), 50)
+        self.create_subscription(InertiaStamped, topic_name("est_payload_mass"), self._on_payload_mass, 50)
         self.create_subscription(DiagnosticArray, topic_name("diagnostics"), self._on_diagnostics, 20)
 
     def _sampler(self, key: str, field: str):  # type: ignore[no-untyped-def]
@@ -153,6 +158,10 @@ class ScenarioDriver(Node):
     def _on_odom(self, msg: Odometry) -> None:
         p, o = msg.pose.pose.position, msg.pose.pose.orientation
         self._log.add("gt_odom", from_msg.stamp_s(msg.header.stamp), (p.x, p.y, p.z, o.x, o.y, o.z, o.w))
+
+    def _on_payload_mass(self, msg: InertiaStamped) -> None:
+        c = msg.inertia.com
+        self._log.add("est_payload_mass", from_msg.stamp_s(msg.header.stamp), (msg.inertia.m, c.x, c.y, c.z))
 
     def _on_polygon(self, msg: PolygonStamped) -> None:
         self._log.add_polygon(from_msg.stamp_s(msg.header.stamp), [(p.x, p.y, p.z) for p in msg.polygon.points])

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import (
+    InertiaStamped,
     Point,
     Point32,
     PointStamped,
@@ -24,7 +25,7 @@ from geometry_msgs.msg import (
 from nav_msgs.msg import Odometry, Path
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import ColorRGBA, Header, MultiArrayDimension, UInt8MultiArray
+from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension, UInt8MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -34,6 +35,7 @@ from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointS
 
 if TYPE_CHECKING:  # annotations only: keeps pinocchio out of nodes that do not estimate
     from centauro_payload_walk.estimator.estimate import ComEstimate
+    from centauro_payload_walk.estimator.payload_identification import PayloadEstimate
     from centauro_payload_walk.planner.reference import PlannerReference
 
 
@@ -144,6 +146,28 @@ def com_estimate(estimate: ComEstimate, frame_id: str, child_frame_id: str) -> d
     for leg, force in estimate.contact_force_n.items():
         messages[f"est_contact_force_{leg}"] = wrench_stamped(t, frame_id, force)
     return messages
+
+
+def labelled_array(labels: Sequence[str], values: Sequence[float]) -> Float64MultiArray:
+    """A Float64MultiArray whose one layout dimension names its entries ("left,right")."""
+    msg = Float64MultiArray(data=[float(v) for v in values])
+    msg.layout.dim = [MultiArrayDimension(label=",".join(labels), size=len(labels), stride=len(labels))]
+    return msg
+
+
+def payload_estimate(estimate: PayloadEstimate, frame_id: str) -> dict[str, object]:
+    """The identified payload (topics.yaml est_payload_*), keyed by contract topic key."""
+    t = estimate.stamp_s
+    mass = InertiaStamped(header=header(t, frame_id))
+    mass.inertia.m = float(estimate.mass_kg)
+    mass.inertia.com = vector3(estimate.location_m)
+    return {
+        "est_payload_mass": mass,
+        "est_payload_location": point_stamped(t, frame_id, estimate.location_m),
+        "est_payload_hands": labelled_array(tuple(estimate.hand_mass_kg), tuple(estimate.hand_mass_kg.values())),
+        "est_payload_confidence": labelled_array(("mass", "location"),
+                                                 (estimate.mass_confidence, estimate.location_confidence)),
+    }
 
 
 def controller_reference(reference: ControllerReference, pelvis_position_m: np.ndarray) -> MultiDOFJointTrajectory:
