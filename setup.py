@@ -30,6 +30,7 @@ setup(
         (f"share/{PACKAGE}/scenarios", glob("scenarios/*.yaml")),
     ],
     install_requires=["setuptools"],
+    extras_require={"ray": ["ray==2.61.0"]},  # payload_walk sweep --ray; the pin is requirements-ray.txt's
     zip_safe=True,
     maintainer="centauro_payload_walk developers",
     maintainer_email="dev@centauro-payload-walk.invalid",

@@ -13,6 +13,7 @@ SUBCOMMANDS = {
     "record": ("centauro_payload_walk.cli.record", "record topics into a rosbag2 MCAP directory"),
     "analyze": ("centauro_payload_walk.cli.analyze", "analyse one or more bags: metrics.json, report, plots"),
     "param": ("centauro_payload_walk.cli.param", "list/get/set/dump parameters of a running node (like ros2 param)"),
+    "sweep": ("centauro_payload_walk.cli.sweep", "run a campaign of headless runs (local pool or Ray), or report it"),
 }
 
 
