@@ -59,10 +59,10 @@ def run(args: argparse.Namespace) -> int:
             return 0
         if args.dry_run:
             done = ResultsFile(results_path, results_columns(campaign)).finished(not args.retry_failed)
-            pending = [c for c in campaign.cases() if c.case_id not in done]
+            pending = [c for c in campaign.cases if c.case_id not in done]
             for case in pending:
                 print(case.case_id, dict(case.inputs))
-            print(f"{len(pending)} of {len(campaign.cases())} cases to run")
+            print(f"{len(pending)} of {len(campaign.cases)} cases to run")
             return 0
         backend: Any = (RayCluster(args.ray, args.workers) if args.ray
                         else LocalPool(args.workers) if args.workers else LocalPool())

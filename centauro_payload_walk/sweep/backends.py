@@ -19,9 +19,11 @@ from centauro_payload_walk.sweep.case_runner import RUN_COLUMNS, run_case
 
 RowCallback = Callable[[Case, dict[str, Any]], None]
 RAY_LOCAL = "local"
-# Ray's single-machine mode: its node address is the loopback address and every server binds to it
-# (checked with `ss -ltnp`; without it GCS, raylet and workers listen on all interfaces).
+# Ray on loopback only: its single-machine mode (read when ray is imported) plus node address 127.0.0.1; then GCS,
+# raylet, workers and agents bind 127.0.0.1 (checked with `ss -ltnp`, Ray 2.61.0). With either alone they listen
+# on all interfaces or the machine's address.
 RAY_LOOPBACK_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
+RAY_LOOPBACK_INIT: dict[str, Any] = {"_node_ip_address": "127.0.0.1", "include_dashboard": False}
 
 
 def error_row(message: str) -> dict[str, Any]:
@@ -65,6 +67,8 @@ class RayCluster:
     num_cpus: int | None = None
 
     def run(self, cases: Sequence[Case], on_row: RowCallback) -> None:
+        if self.address == RAY_LOCAL:
+            os.environ.update(RAY_LOOPBACK_ENV)  # before ray is imported: it reads it then
         try:
             import ray
         except ImportError:
@@ -73,8 +77,7 @@ class RayCluster:
         started_here = not ray.is_initialized()
         if started_here:
             if self.address == RAY_LOCAL:
-                os.environ.update(RAY_LOOPBACK_ENV)
-                ray.init(num_cpus=self.num_cpus, include_dashboard=False, log_to_driver=False)
+                ray.init(num_cpus=self.num_cpus, log_to_driver=False, **RAY_LOOPBACK_INIT)
             else:
                 ray.init(address=self.address, log_to_driver=False)
         pending: dict[Any, Case] = {}

@@ -25,6 +25,7 @@ import json
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -191,8 +192,10 @@ class Campaign:
     def base_scenario(self) -> Scenario:
         return load_scenario(self.scenario)
 
-    def cases(self) -> list[Case]:
-        """Every case, in a deterministic order (grid: the parameters' order; random: the sampler's)."""
+    @cached_property
+    def cases(self) -> tuple[Case, ...]:
+        """Every case, in a deterministic order (grid: the parameters' order; random: the sampler's); expanded and
+        checked once, at parse time, so what runs is what was validated."""
         base = self.base_scenario
         duration = float(self.duration_s if self.duration_s is not None else base.duration_s)
         names = [name for name, _ in self.parameters]
@@ -207,7 +210,7 @@ class Campaign:
         cases = [Case(self.scenario, duration, tuple(zip(names, combo))) for combo in combos]
         for case in cases:
             _check_case(case, base)
-        return cases
+        return tuple(cases)
 
 
 def _draw(rng: np.random.Generator, name: str, spec: Any) -> Any:
@@ -286,7 +289,7 @@ def parse_campaign(data: Any, name: str = "campaign", source: str = "") -> Campa
     campaign = Campaign(name=str(data.get("name", name)), scenario=str(scenario), duration_s=duration,
                         sample=str(sample), parameters=tuple(specs),
                         samples=samples, sample_seed=sample_seed, source=source)
-    campaign.cases()  # every case's configuration is built once: a clash fails here, naming the case
+    _ = campaign.cases  # every case's configuration is built once: a clash fails here, naming the case
     return campaign
 
 

@@ -8,6 +8,7 @@ from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -84,7 +85,7 @@ def capacity_table(cases: Sequence[Outcome]) -> list[str]:
             if best is None:
                 cells.append("none walked" if group else "-")
                 continue
-            share = np.nanmean([c.zmp_share for c in group if c.payload_kg == best] or [math.nan])
+            share = _nan_reduce(np.mean, [c.zmp_share for c in group if c.payload_kg == best])
             cells.append(f"{best:g} / {100 * share:.1f}")
         lines.append(f"| {gamma:g} | " + " | ".join(cells) + " |")
     return lines
@@ -99,8 +100,9 @@ def best_gains_table(cases: Sequence[Outcome], top: int = 10) -> list[str]:
     for gains, group in groups.items():
         falls = sum(c.fell or not c.ok for c in group)
         best = capacity(group)
-        share = float(np.nanmean([c.zmp_share for c in group if c.ok and not c.fell] or [math.nan]))
-        worst = float(np.nanmax([c.zmp_max_m for c in group if c.ok and not c.fell] or [math.nan]))
+        walked = [c for c in group if c.ok and not c.fell]
+        share = _nan_reduce(np.mean, [c.zmp_share for c in walked])
+        worst = _nan_reduce(np.max, [c.zmp_max_m for c in walked])
         ranked.append((falls, -(best if best is not None else -1.0), share, gains, len(group), best, worst))
     ranked.sort(key=lambda r: (r[0], r[1], r[2] if math.isfinite(r[2]) else math.inf))
     names = [name for name, _ in (ranked[0][3] if ranked else ())]
@@ -110,6 +112,12 @@ def best_gains_table(cases: Sequence[Outcome], top: int = 10) -> list[str]:
         lines.append("| " + " | ".join(value for _, value in gains) + f" | {count} | {falls} | "
                      f"{'-' if best is None else f'{best:g}'} | {_pct(share)} | {_cm(worst)} |")
     return lines
+
+
+def _nan_reduce(reduce: Any, values: Sequence[float]) -> float:
+    """reduce over the finite values (NaN if there are none)."""
+    finite = [v for v in values if math.isfinite(v)]
+    return float(reduce(finite)) if finite else math.nan
 
 
 def _pct(value: float) -> str:
@@ -139,7 +147,7 @@ def draw_capacity_map(cases: Sequence[Outcome], path: Path) -> Path:
                 group = [c for c in cases if c.mode == mode and c.gamma == gamma and c.payload_kg == payload]
                 if not group:
                     continue
-                share[i, j] = np.nanmean([c.zmp_share for c in group] or [math.nan]) * 100.0
+                share[i, j] = _nan_reduce(np.mean, [c.zmp_share for c in group]) * 100.0
                 fell = sum(c.fell or not c.ok for c in group)
                 label = f"{share[i, j]:.0f}" if math.isfinite(share[i, j]) else ""
                 ax.text(j, i, label + (f"\nfell {fell}/{len(group)}" if fell else ""), ha="center", va="center",
@@ -173,9 +181,9 @@ def write_report(rows: Sequence[dict[str, str]], out_dir: Path, title: str) -> t
              f"{len(rows)} cases ({len(errors)} errors), {wall / 60:.1f} min of run wall time summed over workers, "
              f"hosts: {', '.join(hosts)}.", "", "## Capacity (largest payload walked without a fall)", ""]
     lines += capacity_table(cases)
-    lines += ["", "## Best gains", ""] + best_gains_table(cases)
+    lines += ["", "## Best gains", "", *best_gains_table(cases)]
     if errors:
-        lines += ["", "## Errors", ""] + [f"- `{r['case_id']}`: {r['error']}" for r in errors]
+        lines += ["", "## Errors", "", *(f"- `{r['case_id']}`: {r['error']}" for r in errors)]
     out_dir.mkdir(parents=True, exist_ok=True)
     if cases:
         draw_capacity_map(cases, out_dir / MAP_FILE)

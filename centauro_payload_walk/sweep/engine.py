@@ -41,7 +41,7 @@ def run_campaign(campaign: Campaign, results_path: Path, backend: Backend, retry
                  ) -> CampaignProgress:
     """Runs every case without a row in `results_path` (with retry_failed: also those that failed)."""
     results = ResultsFile(results_path, results_columns(campaign))
-    cases = campaign.cases()
+    cases = campaign.cases
     done = results.finished(include_errors=not retry_failed)
     pending = [case for case in cases if case.case_id not in done]
     progress = CampaignProgress(total=len(cases), skipped=len(cases) - len(pending))

@@ -25,7 +25,9 @@ class ResultsFile:
         self.columns = tuple(columns)
         if self.path.exists() and self.path.stat().st_size > 0:
             header = self._header()
-            if header != self.columns:
+            if set(header) == set(self.columns):
+                self.columns = header  # the same campaign with its parameters listed in another order
+            else:
                 raise CampaignError("results", f"{self.path} has the columns {list(header)}, this campaign writes "
                                     f"{list(self.columns)}: use another --results file")
 
