@@ -9,12 +9,13 @@ from typing import Any
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import InertiaStamped, PointStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from test_estimator_core import static_measurement, with_hand_payloads
 
@@ -30,6 +31,10 @@ OUTPUT_TYPES: dict[str, Any] = {
     "est_cop": PointStamped,
     "est_base_odom": Odometry,
     **{f"est_contact_force_{leg}": WrenchStamped for leg in FOOT_KEYS},
+    "est_payload_mass": InertiaStamped,
+    "est_payload_location": PointStamped,
+    "est_payload_hands": Float64MultiArray,
+    "est_payload_confidence": Float64MultiArray,
 }
 
 
@@ -106,6 +111,11 @@ def test_outputs_are_published_and_bad_input_is_dropped(graph) -> None:  # type:
     spinner.wait_for(lambda: steps() >= 6 and all_received(), 10.0, "every output")  # (a loaded CI may go stale)
     assert probe.received["est_com"][-1].header.frame_id == "world"
     assert probe.received["est_base_odom"][-1].child_frame_id == "pelvis"
+    mass = probe.received["est_payload_mass"][-1]  # the probe's robot holds 10 kg in each hand, standing still
+    assert mass.header.frame_id == "pelvis" and mass.inertia.m == pytest.approx(20.0, abs=1.0)
+    hands = probe.received["est_payload_hands"][-1]
+    assert hands.layout.dim[0].label == "left,right" and list(hands.data) == pytest.approx([10.0, 10.0], abs=1.5)
+    assert probe.received["est_payload_confidence"][-1].layout.dim[0].label == "mass,location"
 
     bad_joints = probe.joint_msg(0.150)
     bad_joints.position[3] = math.nan

@@ -42,6 +42,7 @@ def test_node_graph_and_headless_runner_give_the_same_outcome(tmp_path: Path) ->
     assert graph["falls"]["fell"] == headless["falls"]["fell"], (graph["falls"], headless["falls"])
     assert distances[0] == pytest.approx(distances[1], abs=0.05), distances
     assert headless["distance_walked"]["forward_m"] > 0.1  # it walked, so the comparison means something
+    assert graph["payload_identification"]["available"], graph["payload_identification"]  # recorded, judged
 
 
 def test_up_exits_non_zero_when_a_node_dies(tmp_path: Path) -> None:
