@@ -86,6 +86,18 @@ def _raised(metrics: dict[str, Any]) -> str:
     return str(raised["max_feet_raised"]) + ("" if first is None else f" (all four from {first:.1f} s)")
 
 
+def _payload(metrics: dict[str, Any], quantity: str, scale: float) -> str:
+    """Slowest settling over the constant-payload spans / largest error after it; "never" if a span never settled."""
+    payload = metrics.get("payload_identification", {})
+    if not payload.get("available") or f"{quantity}_never_settled" not in payload:
+        return _NA
+    error = _number(payload[f"{quantity}_error_after_settling_max"], scale)
+    never = payload[f"{quantity}_never_settled"]
+    if never:
+        return f"never in {never} of {len(payload['segments'])} spans / {error}"
+    return f"{_number(payload[f'{quantity}_settling_max_s'])} / {error}"
+
+
 _ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
     ("duration [s]", lambda r: _number(r.get("duration_s"), 1.0, 1)),
     ("true ZMP outside the support polygon [% of samples]",
@@ -111,6 +123,10 @@ _ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
     ("distance walked, forward / path length [m]",
      lambda r: _pair(r, "distance_walked", ("forward_m", "path_length_m"), 1.0)),
     ("loaded feet on raised ground (step), max", _raised),
+    ("payload mass: slowest settling [s] / largest error after [kg]", lambda r: _payload(r, "mass", 1.0)),
+    ("payload per hand: slowest settling [s] / largest error after [kg]", lambda r: _payload(r, "hands", 1.0)),
+    ("payload location (xy): slowest settling [s] / largest error after [cm]",
+     lambda r: _payload(r, "location", 100.0)),
     ("fell", _fall),
 )
 
