@@ -292,6 +292,8 @@ class _Analysis:
                 continue
             since = t[rows] - start
             confident = confidence[rows, 0] >= c.payload_confident
+            # a causal estimate cannot know of a change before the data shows it: judged from 0.5 s after the start
+            judged = confident & (since >= 0.5)
             segment: dict[str, Any] = {
                 "start_s": start - self.t0,
                 "duration_s": stop - start,
@@ -301,7 +303,7 @@ class _Analysis:
                 "hands": _settling(m.settling(since, hand_error[rows], c.payload_hand_tolerance_kg)),
                 "confident_share": float(confident.mean()),
                 "first_confident_s": float(since[confident][0]) if confident.any() else None,
-                "confident_mass_error_max_kg": float(mass_error[rows][confident].max()) if confident.any() else None,
+                "confident_mass_error_max_kg": float(mass_error[rows][judged].max()) if judged.any() else None,
             }
             if location_error is not None and float(np.sum(true)) > c.payload_mass_tolerance_kg:
                 segment["location"] = _settling(m.settling(since, location_error[rows],

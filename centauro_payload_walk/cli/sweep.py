@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"{len(pending)} of {len(campaign.cases)} cases to run")
             return 0
         backend: Any = (RayCluster(args.ray, args.workers) if args.ray
-                        else LocalPool(args.workers) if args.workers else LocalPool())
+                        else LocalPool(args.workers) if args.workers is not None else LocalPool())
         started = time.monotonic()
 
         def report(progress: Any, case: Any, row: dict[str, Any] | None) -> None:
