@@ -53,10 +53,10 @@ def write_payload_bag(path: Path) -> None:
             if not changed:
                 mass, hands, where, confidence = 0.3, (0.2, 0.1), location, (0.9, 0.0)
             elif t < CHANGE_S + 1.0 - 1e-9:
-                mass, hands, where, confidence = 7.0, (3.5, 3.5), location + [0.3, 0.0, 0.0], (0.0, 0.0)
+                mass, hands, where, confidence = 7.0, (3.5, 3.5), location + np.array([0.3, 0.0, 0.0]), (0.0, 0.0)
             else:
                 error = 0.3 if t < CHANGE_S + 2.0 - 1e-9 else 0.05
-                mass, hands, where = 15.5, (10.0, 5.5), location + [error, 0.0, 0.0]
+                mass, hands, where = 15.5, (10.0, 5.5), location + np.array([error, 0.0, 0.0])
                 confidence = (0.8, 0.4) if t >= CHANGE_S + 2.0 - 1e-9 else (0.2, 0.0)
             put("clock", t, _msg("clock", t, None))
             put("gt_payload_mass", t, _array("left,right", truth))
