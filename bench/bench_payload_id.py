@@ -28,6 +28,18 @@ def _settled(result: dict[str, Any] | None, scale: float, unit: str) -> str:
             f"{scale * result['error_max']:.1f} {unit}")
 
 
+def _within(segment: dict[str, Any]) -> str:
+    parts = []
+    for quantity, scale, unit in (("mass", 1.0, "kg"), ("hands", 1.0, "kg"), ("location", 100.0, "cm")):
+        result = segment.get(quantity)
+        if result is None or result["error_median_after_3s"] is None:
+            parts.append("-")
+            continue
+        parts.append(f"{scale * result['error_median_after_3s']:.1f} {unit}, "
+                     f"{100 * result['within_share_after_3s']:.0f} %")
+    return "; ".join(parts)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--scenarios", nargs="+", default=SCENARIOS)
@@ -35,8 +47,9 @@ def main() -> None:
     args = parser.parse_args()
     print(f"\npayload identification, headless runner, {os.cpu_count()} cores")
     print("| scenario | mode | from [s] | true L / R [kg] | mass: settling, then error mean / max "
-          "| per hand | location (xy) | mass error, last 1 s [kg] | confident (>= 0.5) share, max mass error |")
-    print("|---|---|---:|---|---|---|---|---:|---|")
+          "| per hand | location (xy) | from 3 s on: median error, share within (mass; hand; location) "
+          "| mass error, last 1 s [kg] | confident (>= 0.5) share, max mass error |")
+    print("|---|---|---:|---|---|---|---|---|---:|---|")
     for name in args.scenarios:
         for mode in args.modes:
             result = HeadlessRunner(RunConfig(scenario=load_scenario(name), reactive=mode == "reactive")).run()
@@ -47,7 +60,8 @@ def main() -> None:
                 error = segment["confident_mass_error_max_kg"]
                 print(f"| {name}{fell} | {mode} | {segment['start_s']:.0f} | {left:g} / {right:g} | "
                       f"{_settled(segment['mass'], 1.0, 'kg')} | {_settled(segment['hands'], 1.0, 'kg')} | "
-                      f"{_settled(segment.get('location'), 100.0, 'cm')} | {segment['mass_error_last_1s_kg']:.1f} | "
+                      f"{_settled(segment.get('location'), 100.0, 'cm')} | {_within(segment)} | "
+                      f"{segment['mass_error_last_1s_kg']:.1f} | "
                       f"{100 * segment['confident_share']:.0f} %, "
                       f"{'-' if error is None else f'{error:.1f} kg'} |", flush=True)
 

@@ -81,6 +81,8 @@ def test_payload_identification_metrics_from_a_bag(tmp_path: Path) -> None:
     assert loaded["mass"]["error_mean"] == pytest.approx(0.5) and loaded["mass"]["error_max"] == pytest.approx(0.5)
     assert loaded["hands"]["settling_s"] == pytest.approx(1.0) and loaded["hands"]["error_max"] == pytest.approx(0.5)
     assert loaded["location"]["settling_s"] == pytest.approx(2.0)
+    assert loaded["mass"]["error_median_after_3s"] == pytest.approx(0.5)
+    assert loaded["mass"]["within_share_after_3s"] == 1.0 and loaded["location"]["within_share_after_3s"] == 1.0
     assert loaded["location"]["error_max"] == pytest.approx(0.05, abs=1e-6)
     assert loaded["confident_share"] == pytest.approx(4.0 / 6.0, abs=0.01)
     assert loaded["first_confident_s"] == pytest.approx(2.0) and loaded["confident_mass_error_max_kg"] == 0.5

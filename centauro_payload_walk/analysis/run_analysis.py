@@ -63,8 +63,15 @@ def _unavailable(reason: str) -> dict[str, Any]:
     return {"available": False, "reason": reason}
 
 
-def _settling(result: m.Settling) -> dict[str, Any]:
-    return {"settling_s": result.time_s, "error_mean": result.error_mean, "error_max": result.error_max}
+_SETTLED_AFTER_S = 3.0  # the identification's window: "within" counts from then on
+
+
+def _settling(result: m.Settling, errors: np.ndarray, since_s: np.ndarray, tolerance: float) -> dict[str, Any]:
+    """Settling, plus the median error and the share of samples within tolerance from 3 s into the span on."""
+    later = errors[since_s >= _SETTLED_AFTER_S]
+    return {"settling_s": result.time_s, "error_mean": result.error_mean, "error_max": result.error_max,
+            "error_median_after_3s": float(np.median(later)) if later.size else None,
+            "within_share_after_3s": float(np.mean(later <= tolerance)) if later.size else None}
 
 
 def _worst_settling(segments: list[dict[str, Any]]) -> dict[str, Any]:
@@ -298,16 +305,18 @@ class _Analysis:
                 "start_s": start - self.t0,
                 "duration_s": stop - start,
                 "true_hand_kg": [float(v) for v in true],
-                "mass": _settling(m.settling(since, mass_error[rows], c.payload_mass_tolerance_kg)),
+                "mass": _settling(m.settling(since, mass_error[rows], c.payload_mass_tolerance_kg),
+                                  mass_error[rows], since, c.payload_mass_tolerance_kg),
                 "mass_error_last_1s_kg": float(mass_error[rows][since >= since[-1] - 1.0].mean()),
-                "hands": _settling(m.settling(since, hand_error[rows], c.payload_hand_tolerance_kg)),
+                "hands": _settling(m.settling(since, hand_error[rows], c.payload_hand_tolerance_kg),
+                                   hand_error[rows], since, c.payload_hand_tolerance_kg),
                 "confident_share": float(confident.mean()),
                 "first_confident_s": float(since[confident][0]) if confident.any() else None,
                 "confident_mass_error_max_kg": float(mass_error[rows][judged].max()) if judged.any() else None,
             }
             if location_error is not None and float(np.sum(true)) > c.payload_mass_tolerance_kg:
-                segment["location"] = _settling(m.settling(since, location_error[rows],
-                                                           c.payload_location_tolerance_m))
+                segment["location"] = _settling(m.settling(since, location_error[rows], c.payload_location_tolerance_m),
+                                                location_error[rows], since, c.payload_location_tolerance_m)
             segments.append(segment)
         return {"available": True, "segments": segments, **_worst_settling(segments),
                 "tolerances": {"mass_kg": c.payload_mass_tolerance_kg, "hands_kg": c.payload_hand_tolerance_kg,
