@@ -31,7 +31,6 @@ Confidence, each in [0, 1]:
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -116,13 +115,38 @@ class PayloadEstimate:
             raise InputError(f"payload estimate not finite or without both hands: {self}")
 
 
-@dataclass(frozen=True)
-class _Sample:
-    stamp_s: float
-    mass_kg: float
-    offset_xy_m: np.ndarray  # (2,) c_e, heading frame
-    com_m: np.ndarray  # (3,) nominal CoM minus pelvis origin, heading frame
-    hands_m: np.ndarray  # (2, 3) left, right hand minus pelvis origin, heading frame
+class _Samples:
+    """The recent samples as rows of one numpy buffer: stamp, mass, c_e (2), nominal CoM (3), hands (2 x 3), all in
+    the heading frame relative to the pelvis origin. Appending and forgetting are O(1) amortised."""
+
+    T, MASS, OFFSET, COM, HANDS, WIDTH = 0, 1, slice(2, 4), slice(4, 7), slice(7, 13), 13
+
+    def __init__(self, capacity: int = 4096) -> None:
+        self._rows = np.empty((capacity, self.WIDTH))
+        self._first = self._end = 0
+
+    def __len__(self) -> int:
+        return self._end - self._first
+
+    @property
+    def rows(self) -> np.ndarray:  # (n, WIDTH) view, oldest first
+        return self._rows[self._first:self._end]
+
+    def append(self, row: np.ndarray) -> None:
+        if self._end == len(self._rows):  # full: move the kept rows to the front
+            kept = self.rows.copy()
+            self._rows[: len(kept)] = kept
+            self._first, self._end = 0, len(kept)
+            if self._end == len(self._rows):
+                self._rows = np.vstack([self._rows, np.empty_like(self._rows)])
+        self._rows[self._end] = row
+        self._end += 1
+
+    def forget_before(self, stamp_s: float) -> None:
+        self._first += int(np.searchsorted(self.rows[:, self.T], stamp_s, side="left"))
+
+    def clear(self) -> None:
+        self._first = self._end = 0
 
 
 class PayloadIdentifier:
@@ -132,7 +156,7 @@ class PayloadIdentifier:
         if not nominal_mass_kg > 0.0:
             raise ConfigError("nominal_mass_kg", f"must be > 0, got {nominal_mass_kg}")
         self._nominal_mass_kg = nominal_mass_kg
-        self._samples: deque[_Sample] = deque()
+        self._samples = _Samples()
         self._start_s: float | None = None  # start of the current window (start-up or the last change)
         self._last_change_s: float | None = None
         self._jump_kg = 0.0  # how far the newest samples are from the window: a change under way
@@ -149,40 +173,39 @@ class PayloadIdentifier:
         self._jump_kg = 0.0
 
     def step(self, estimate: ComEstimate) -> PayloadEstimate | None:
-        sample = self._sample(estimate)
-        if sample is None:  # nothing loaded: airborne or fallen
-            return self._estimate(estimate, None) if self._samples else None
+        row = self._sample(estimate)
+        if row is None:  # nothing loaded: airborne or fallen
+            return self._estimate(estimate, loaded=False) if len(self._samples) else None
+        now_s = estimate.stamp_s
         if self._start_s is None:
-            self._start_s = sample.stamp_s
-        self._samples.append(sample)
-        self._forget(sample.stamp_s)
-        self._jump_kg = self._detect_change(sample.stamp_s)
-        return self._estimate(estimate, sample)
+            self._start_s = now_s
+        self._samples.append(row)
+        self._samples.forget_before(now_s - self.config.window_s - self.config.change_window_s)
+        self._jump_kg = self._detect_change(now_s)
+        return self._estimate(estimate, loaded=True)
 
     # --- samples -----------------------------------------------------------------------------------------------
-    def _sample(self, estimate: ComEstimate) -> _Sample | None:
+    def _sample(self, estimate: ComEstimate) -> np.ndarray | None:
+        """The estimate as a _Samples row; None when the forces carry less than half the nominal weight."""
         if set(estimate.hand_position_m) != set(HAND_SIDES):
             raise InputError("the estimate has no hand positions (ComEstimate.hand_position_m)")
         force_z = float(sum(f[2] for f in estimate.contact_force_n.values()))
-        nominal_weight = self._nominal_mass_kg * GRAVITY_MPS2
-        if force_z < _MIN_LOADED_SHARE * nominal_weight:
+        if force_z < _MIN_LOADED_SHARE * self._nominal_mass_kg * GRAVITY_MPS2:
             return None
         heading_R_world = _heading_rotation(estimate.pelvis_orientation_xyzw).T
-        com = heading_R_world @ (estimate.com_nominal_m - estimate.pelvis_position_m)
-        offset = (heading_R_world @ estimate.com_offset_m)[:2]
-        hands = np.array([heading_R_world @ estimate.hand_position_m[side] for side in HAND_SIDES])
-        return _Sample(estimate.stamp_s, force_z / GRAVITY_MPS2 - self._nominal_mass_kg, offset, com, hands)
-
-    def _forget(self, now_s: float) -> None:
-        horizon_s = now_s - self.config.window_s - self.config.change_window_s
-        while self._samples and self._samples[0].stamp_s < horizon_s:
-            self._samples.popleft()
+        row = np.empty(_Samples.WIDTH)
+        row[_Samples.T] = estimate.stamp_s
+        row[_Samples.MASS] = force_z / GRAVITY_MPS2 - self._nominal_mass_kg
+        row[_Samples.OFFSET] = (heading_R_world @ estimate.com_offset_m)[:2]
+        row[_Samples.COM] = heading_R_world @ (estimate.com_nominal_m - estimate.pelvis_position_m)
+        row[_Samples.HANDS] = np.concatenate([heading_R_world @ estimate.hand_position_m[side] for side in HAND_SIDES])
+        return row
 
     def _detect_change(self, now_s: float) -> float:
         """Restarts the window on a change; returns |recent mean - window mean| [kg] (0 while the window fills)."""
         config = self.config
-        stamps = np.array([s.stamp_s for s in self._samples])
-        masses = np.array([s.mass_kg for s in self._samples])
+        rows = self._samples.rows
+        stamps, masses = rows[:, _Samples.T], rows[:, _Samples.MASS]
         recent = stamps > now_s - config.change_window_s
         start_s = self._start_s if self._start_s is not None else -math.inf
         before = ~recent & (stamps >= max(start_s, now_s - config.change_window_s - config.window_s))
@@ -197,27 +220,26 @@ class PayloadIdentifier:
         return jump
 
     # --- estimate ----------------------------------------------------------------------------------------------
-    def _window(self, now_s: float) -> list[_Sample]:
-        start_s = max(self._start_s if self._start_s is not None else -math.inf, now_s - self.config.window_s)
-        return [s for s in self._samples if s.stamp_s >= start_s]
-
-    def _estimate(self, estimate: ComEstimate, sample: _Sample | None) -> PayloadEstimate:
+    def _estimate(self, estimate: ComEstimate, loaded: bool) -> PayloadEstimate:
         config = self.config
         now_s = estimate.stamp_s
-        window = self._window(now_s) or [self._samples[-1]]
-        masses = np.array([s.mass_kg for s in window])
-        stamps = np.array([s.stamp_s for s in window])
+        rows = self._samples.rows
+        start_s = max(self._start_s if self._start_s is not None else -math.inf, now_s - config.window_s)
+        window = rows[rows[:, _Samples.T] >= start_s]
+        if not len(window):
+            window = rows[-1:]
+        masses = window[:, _Samples.MASS]
         mass = float(masses.mean())
-        std = _batch_means_error(stamps, masses, _BLOCKS)
-        start_s = self._start_s if self._start_s is not None else now_s
-        settled = min(1.0, max(0.0, (now_s - start_s) / config.window_s)) if sample is not None else 0.0
+        std = _batch_means_error(window[:, _Samples.T], masses, _BLOCKS)
+        started_s = self._start_s if self._start_s is not None else now_s
+        settled = min(1.0, max(0.0, (now_s - started_s) / config.window_s)) if loaded else 0.0
         quiet = max(0.0, 1.0 - std / config.mass_tolerance_kg) if math.isfinite(std) else 0.0
         steady = max(0.0, 1.0 - self._jump_kg / config.change_threshold_kg)
         mass_confidence = settled * quiet * steady
 
-        offset = np.mean([s.offset_xy_m for s in window], axis=0)  # (2,)
-        com = np.mean([s.com_m for s in window], axis=0)  # (3,)
-        hands = np.mean([s.hands_m for s in window], axis=0)  # (2, 3)
+        means = window.mean(axis=0)
+        offset, com = means[_Samples.OFFSET], means[_Samples.COM]
+        hands = means[_Samples.HANDS].reshape(2, 3)
         split = self._split(max(mass, 0.0), std, offset, com, hands)
         located_mass = max(mass, config.min_mass_kg, 1e-3)
         weights = split / split.sum() if split.sum() > 0.0 else np.full(2, 0.5)
@@ -250,7 +272,8 @@ class PayloadIdentifier:
         lever = (hands[:, :2] - com[:2] - offset).T  # (2 axes, 2 hands)
         a = np.vstack([np.ones((1, 2)) / mass_std, lever / moment_std])  # (3, 2)
         b = np.concatenate([[mass / mass_std], self._nominal_mass_kg * offset / moment_std])  # (3,)
-        solution = np.linalg.lstsq(a, b, rcond=None)[0]
+        normal = a.T @ a  # (2, 2); singular only if both hands coincide with the CoM
+        solution = np.linalg.solve(normal, a.T @ b) if abs(np.linalg.det(normal)) > 1e-12 else np.zeros(2)
         if np.all(solution >= 0.0):
             return solution
         best = np.zeros(2)
@@ -270,9 +293,11 @@ def _batch_means_error(stamps_s: np.ndarray, values: np.ndarray, blocks: int) ->
         return math.inf
     edges = np.linspace(stamps_s[0], stamps_s[-1] + 1e-9, blocks + 1)
     index = np.clip(np.searchsorted(edges, stamps_s, side="right") - 1, 0, blocks - 1)
-    means = [values[index == k].mean() for k in range(blocks) if np.any(index == k)]
-    if len(means) < 2:
+    counts = np.bincount(index, minlength=blocks)
+    filled = counts > 0
+    if np.count_nonzero(filled) < 2:
         return math.inf
+    means = np.bincount(index, weights=values, minlength=blocks)[filled] / counts[filled]
     return float(np.std(means, ddof=1) / math.sqrt(len(means)))
 
 
