@@ -138,8 +138,11 @@ def draw_capacity_map(cases: Sequence[Outcome], path: Path) -> Path:
     modes = sorted({c.mode for c in cases})
     payloads = sorted({c.payload_kg for c in cases})
     gammas = sorted({c.gamma for c in cases})
-    figure, axes = plt.subplots(1, len(modes), figsize=(5.0 * len(modes), 3.8), squeeze=False, sharey=True)
+    figure, axes = plt.subplots(1, len(modes), figsize=(5.0 * len(modes), 3.8), squeeze=False, sharey=True,
+                                constrained_layout=True)
     image = None
+    top = 100.0 * _nan_reduce(np.max, [c.zmp_share for c in cases])
+    top = max(1.0, top if math.isfinite(top) else 1.0)
     for ax, mode in zip(axes[0], modes):
         share = np.full((len(gammas), len(payloads)), np.nan)
         for i, gamma in enumerate(gammas):
@@ -150,10 +153,10 @@ def draw_capacity_map(cases: Sequence[Outcome], path: Path) -> Path:
                 share[i, j] = _nan_reduce(np.mean, [c.zmp_share for c in group]) * 100.0
                 fell = sum(c.fell or not c.ok for c in group)
                 label = f"{share[i, j]:.0f}" if math.isfinite(share[i, j]) else ""
+                dark = math.isfinite(share[i, j]) and share[i, j] > 0.6 * top
                 ax.text(j, i, label + (f"\nfell {fell}/{len(group)}" if fell else ""), ha="center", va="center",
-                        fontsize=7, color="black")
-        image = ax.imshow(share, origin="lower", aspect="auto", cmap="viridis_r", vmin=0.0,
-                          vmax=max(1.0, float(np.nanmax(share)) if np.isfinite(share).any() else 1.0))
+                        fontsize=8, color="white" if dark else "black")
+        image = ax.imshow(share, origin="lower", aspect="auto", cmap="viridis_r", vmin=0.0, vmax=top)
         caps = [capacity([c for c in cases if c.mode == mode and c.gamma == g]) for g in gammas]
         ax.plot([payloads.index(p) if p is not None else -0.5 for p in caps], range(len(gammas)), "r-o",
                 label="capacity (largest payload, no fall)")
@@ -164,7 +167,7 @@ def draw_capacity_map(cases: Sequence[Outcome], path: Path) -> Path:
         ax.legend(loc="upper left", fontsize=7)
     axes[0][0].set_ylabel("gamma")
     if image is not None:
-        figure.colorbar(image, ax=axes[0].tolist(), shrink=0.8)
+        figure.colorbar(image, ax=axes[0].tolist(), shrink=0.9, label="ZMP outside [% of samples]")
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=110)
     plt.close(figure)
