@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Creates .venv (Python 3.11) with the pinned ROS 2 Jazzy wheels and everything else, and installs this package
-# editable. Idempotent: re-running only re-checks the pins. VENV=path overrides the location.
+# editable, then builds the interface packages PyPI lacks (interfaces/: tf2_msgs). Idempotent: re-running only
+# re-checks the pins. VENV=path overrides the location.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=${VENV:-.venv}
@@ -13,4 +14,5 @@ fi
 "$VENV/bin/pip" install --quiet --disable-pip-version-check -r requirements.txt
 "$VENV/bin/pip" install --quiet --disable-pip-version-check --no-deps -r requirements-nodeps.txt
 "$VENV/bin/pip" install --quiet --disable-pip-version-check --no-deps -e .
+VENV="$VENV" ./scripts/build_interfaces.sh
 echo "venv ready: $VENV ($("$VENV/bin/python" --version))"
