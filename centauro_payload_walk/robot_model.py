@@ -34,6 +34,7 @@ ARM_JOINTS = LEFT_ARM_JOINTS + RIGHT_ARM_JOINTS
 UPPER_BODY_JOINTS = ("torso_yaw", *ARM_JOINTS, "d435_head_joint", "velodyne_joint")
 WHEEL_RADIUS_M = 0.124
 GRAVITY_MPS2 = 9.81
+_MESH_PACKAGE_URI = "package://example-robot-data/"  # how the URDF names its meshes
 # Standing stance: contact points in the pelvis frame (x, y), on the ground plane z = 0. Symmetric version
 # of example-robot-data's q0, whose left-front leg is tilted and 7 mm off the ground.
 STANDING_FOOT_XY_M = {"lf": (0.47, 0.355), "rf": (0.47, -0.355), "lh": (-0.217, 0.355), "rh": (-0.217, -0.355)}
@@ -101,6 +102,18 @@ class RobotModel:
     @property
     def total_mass_kg(self) -> float:
         return float(pin.computeTotalMass(self.model))
+
+    def urdf_text(self, mesh_root: str) -> str:
+        """The URDF with its `package://example-robot-data/` mesh references rooted at `mesh_root` instead.
+
+        MuJoCo takes a directory, RViz and Foxglove a URI (`file://` + directory: no ROS package to resolve).
+        """
+        text = self.urdf_path.read_text(encoding="utf-8")
+        return text.replace(_MESH_PACKAGE_URI, f"{mesh_root.rstrip('/')}/")
+
+    def robot_description(self) -> str:
+        """/robot_description: the URDF the simulator is built from, meshes as file:// URIs on this machine."""
+        return self.urdf_text(self.mesh_dir.as_uri())
 
     def q_from_joints(self, world_T_pelvis: pin.SE3, joint_positions: np.ndarray) -> np.ndarray:
         """Assemble a full configuration (46,) from a base pose and the 39 joint angles."""

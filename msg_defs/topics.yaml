@@ -19,6 +19,27 @@ topics:
       position: measured joint angle [rad]
       velocity: measured joint rate [rad/s]
       effort: measured joint torque = actuator torque (+ optional noise) [N m]
+  robot_description:
+    name: /robot_description
+    type: std_msgs/msg/String
+    publisher: sim_bridge
+    qos: {durability: transient_local, reliability: reliable, depth: 1}
+    rate_hz: once (latched)
+    fields: {data: "the URDF the simulator is built from (example-robot-data's CENTAURO), meshes as file:// URIs"}
+  tf:
+    name: /tf
+    type: tf2_msgs/msg/TFMessage
+    publisher: sim_bridge
+    qos: {durability: volatile, reliability: reliable, depth: 100}
+    rate_hz: visuals_rate_hz (sim_bridge parameter, default 50; 0 = off)
+    fields: {transforms: "world -> pelvis (ground truth) and parent link -> child link of the 39 revolute joints (nominal model at the measured joint angles), stamped with the sim time"}
+  tf_static:
+    name: /tf_static
+    type: tf2_msgs/msg/TFMessage
+    publisher: sim_bridge
+    qos: {durability: transient_local, reliability: reliable, depth: 1}
+    rate_hz: once (latched)
+    fields: {transforms: "parent link -> child link of the URDF's 16 fixed joints (imu_link, contact_1..4, hands, cameras)"}
   imu:
     name: /imu/data
     type: sensor_msgs/msg/Imu
@@ -108,6 +129,13 @@ topics:
     publisher: sim_bridge
     rate_hz: 200
     fields: {pose: world_T_pelvis, twist: "pelvis twist (linear in world, angular in pelvis frame)"}
+  gt_markers:
+    name: /sim/ground_truth/markers
+    type: visualization_msgs/msg/MarkerArray
+    frame: world
+    publisher: sim_bridge
+    rate_hz: visuals_rate_hz (sim_bridge parameter, default 50)
+    fields: {markers: "evaluation only: true support polygon (ns ground_truth id 0), true CoM (1), its ground projection (2, 3), true ZMP (4, deleted while no foot touches)"}
   gt_contact_force_lf: &gt_force
     name: /sim/ground_truth/contact_forces/lf
     type: geometry_msgs/msg/WrenchStamped

@@ -29,6 +29,7 @@ from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 from sim_bridge.mujoco_model import JOINT_GROUPS
 from sim_bridge.simulation import MAX_PAYLOAD_KG, SimConfig, Simulation
+from sim_bridge.visuals_publisher import VisualsPublisher
 
 PARAMS = [
     ParamSpec("payload_mass_left", "left-hand payload [kg], 0 = none; applied at once", 0.0, MAX_PAYLOAD_KG),
@@ -39,6 +40,8 @@ PARAMS = [
     ParamSpec("physics_timestep", "MuJoCo timestep [s]; applied at the next ~/reset", 0.0001, 0.005),
     ParamSpec("torque_noise_std", "Gaussian noise on measured joint torques [N m]", 0.0, 50.0),
     ParamSpec("seed", "noise seed", 0, 2**31 - 1),
+    ParamSpec("visuals_rate_hz", "/tf and ground-truth markers per second of sim time (0 = off)", 0.0, 1000.0,
+              read_only=True),
     ParamSpec("terrain_step_enabled", "a step of terrain_step_height_m from terrain_step_x_m on; at the next ~/reset"),
     ParamSpec("terrain_step_x_m", "x of the step's front edge [m]", -5.0, 20.0),
     ParamSpec("terrain_step_height_m", "step height [m]", 0.01, 0.3),
@@ -85,6 +88,7 @@ class SimBridgeNode(Node):
             leg: self.create_publisher(WrenchStamped, topic_name(f"gt_contact_force_{leg}"), qos) for leg in FOOT_KEYS
         }
         self._imu_frame = topic("imu").frame
+        self._visuals = VisualsPublisher(self, self._robot, float(self._params.values()["visuals_rate_hz"]))
         self.create_subscription(JointState, topic_name("joint_command"), self._on_command, qos)
         self.create_service(Trigger, service_name("sim_reset"), self._on_reset)
 
@@ -164,7 +168,8 @@ class SimBridgeNode(Node):
         sim = self.sim
         t = sim.time_s
         self._pub_clock.publish(to_msg.clock(t))
-        self._pub_joints.publish(to_msg.joint_state(sim.joint_state()))
+        joints = sim.joint_state()
+        self._pub_joints.publish(to_msg.joint_state(joints))
         self._pub_imu.publish(to_msg.imu(sim.imu(), self._imu_frame))
         truth = sim.ground_truth()
         self._pub_com.publish(to_msg.point_stamped(t, "world", truth.com_m))
@@ -182,6 +187,7 @@ class SimBridgeNode(Node):
         self._pub_non_foot.publish(UInt32(data=truth.non_foot_contacts))
         for leg, publisher in self._pub_forces.items():
             publisher.publish(to_msg.wrench_stamped(t, "world", truth.contact_force_n[leg]))
+        self._visuals.publish(t, joints.position_rad, truth)
         self._waiting_since = time.monotonic()
 
     def _diagnostic_values(self) -> dict[str, object]:

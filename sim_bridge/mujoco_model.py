@@ -112,8 +112,7 @@ class CentauroMjModel:
 
 
 def _urdf_text(robot: RobotModel) -> str:
-    text = robot.urdf_path.read_text(encoding="utf-8")
-    text = text.replace("package://example-robot-data/", f"{robot.mesh_dir}/")
+    text = robot.urdf_text(str(robot.mesh_dir))
     marker = '<robot name="centauro">'
     if marker not in text:
         raise ModelError(f"unexpected URDF header in {robot.urdf_path}")

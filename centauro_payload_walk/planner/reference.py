@@ -31,10 +31,12 @@ class PlanPreview:
     zmp_xy_m: np.ndarray = field(repr=False)  # (N, 2) planned ZMP (with c_e in reactive mode)
     com_height_m: float  # z of the CoM reference at the solve (for drawing the path)
     footholds: tuple[Foothold, ...]  # current stance points and planned touchdowns within the horizon
+    vertex_weights: np.ndarray = field(repr=False)  # (N, 4) eq. (5) weights per foot (LEG_KEYS), 0 for a swing foot
 
     def __post_init__(self) -> None:
         n = np.asarray(self.times_s).shape[0]
         object.__setattr__(self, "times_s", finite_array("times_s", self.times_s, (n,)))
+        object.__setattr__(self, "vertex_weights", finite_array("vertex_weights", self.vertex_weights, (n, 4)))
         object.__setattr__(self, "com_xy_m", finite_array("com_xy_m", self.com_xy_m, (n, 2)))
         object.__setattr__(self, "zmp_xy_m", finite_array("zmp_xy_m", self.zmp_xy_m, (n, 2)))
 

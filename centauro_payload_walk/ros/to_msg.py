@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -17,6 +18,7 @@ from geometry_msgs.msg import (
     PoseStamped,
     Quaternion,
     Transform,
+    TransformStamped,
     Twist,
     Vector3,
     Vector3Stamped,
@@ -26,6 +28,7 @@ from nav_msgs.msg import Odometry, Path
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension, UInt8MultiArray
+from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -37,6 +40,9 @@ if TYPE_CHECKING:  # annotations only: keeps pinocchio out of nodes that do not 
     from centauro_payload_walk.estimator.estimate import ComEstimate
     from centauro_payload_walk.estimator.payload_identification import PayloadEstimate
     from centauro_payload_walk.planner.reference import PlannerReference
+    from centauro_payload_walk.robot_transforms import FrameTransforms
+
+VERTEX_WEIGHT_BAR_M = 0.3  # /com_planner/markers: bar height of a vertex weight of 1
 
 
 def time_msg(stamp_s: float) -> Time:
@@ -214,29 +220,134 @@ def path(stamp_s: float, frame_id: str, times_s: np.ndarray, positions_m: np.nda
     return msg
 
 
+def _marker(
+    header_now: Header, ns: str, marker_id: int, kind: int, rgba: tuple[float, float, float, float], size: float
+) -> Marker:
+    m = Marker(header=header_now, ns=ns, id=marker_id, type=kind, action=Marker.ADD)
+    m.pose.orientation.w = 1.0
+    m.scale = Vector3(x=size, y=size, z=size)
+    m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+    return m
+
+
+def _closed_line(marker: Marker, vertices: Sequence[np.ndarray]) -> Marker:
+    marker.points = [point(v) for v in [*vertices, *vertices[:1]]]
+    return marker
+
+
 def planner_markers(reference: PlannerReference, frame_id: str) -> MarkerArray:
-    """/com_planner/markers: support polygon, planned ZMP and CoM, current CoM, footholds (RViz / Foxglove)."""
+    """/com_planner/markers: support polygon, planned ZMP and CoM, current CoM, footholds, vertex weights."""
     header_now = header(reference.stamp_s, frame_id)
     ground_z = float(np.mean(reference.support_polygon_m[:, 2])) if len(reference.support_polygon_m) else 0.0
-
-    def marker(marker_id: int, kind: int, rgba: tuple[float, float, float, float], size: float) -> Marker:
-        m = Marker(header=header_now, ns="com_planner", id=marker_id, type=kind, action=Marker.ADD)
-        m.pose.orientation.w = 1.0
-        m.scale = Vector3(x=size, y=size, z=size)
-        m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
-        return m
-
-    polygon = marker(0, Marker.LINE_STRIP, (0.1, 0.8, 0.1, 1.0), 0.01)
-    vertices = list(reference.support_polygon_m)
-    polygon.points = [point(v) for v in vertices + vertices[:1]]
-    com = marker(3, Marker.SPHERE, (0.1, 0.3, 1.0, 1.0), 0.05)
+    ns = "com_planner"
+    polygon = _closed_line(_marker(header_now, ns, 0, Marker.LINE_STRIP, (0.1, 0.8, 0.1, 1.0), 0.01),
+                           list(reference.support_polygon_m))
+    com = _marker(header_now, ns, 3, Marker.SPHERE, (0.1, 0.3, 1.0, 1.0), 0.05)
     com.pose.position = point(reference.com_position_m)
-    zmp = marker(1, Marker.LINE_STRIP, (1.0, 0.2, 0.1, 1.0), 0.008)
-    com_plan = marker(2, Marker.LINE_STRIP, (0.1, 0.3, 1.0, 0.8), 0.008)
-    footholds = marker(4, Marker.SPHERE_LIST, (1.0, 0.7, 0.0, 0.9), 0.04)
+    zmp = _marker(header_now, ns, 1, Marker.LINE_STRIP, (1.0, 0.2, 0.1, 1.0), 0.008)
+    com_plan = _marker(header_now, ns, 2, Marker.LINE_STRIP, (0.1, 0.3, 1.0, 0.8), 0.008)
+    footholds = _marker(header_now, ns, 4, Marker.SPHERE_LIST, (1.0, 0.7, 0.0, 0.9), 0.04)
+    markers = [polygon, zmp, com_plan, com, footholds]
     plan = reference.plan
     if plan is not None:
         zmp.points = [point(np.array([x, y, ground_z])) for x, y in plan.zmp_xy_m]
         com_plan.points = [point(np.array([x, y, plan.com_height_m])) for x, y in plan.com_xy_m]
         footholds.points = [point(f.position_m) for f in plan.footholds]
-    return MarkerArray(markers=[polygon, zmp, com_plan, com, footholds])
+        # eq. (5)'s weights of the first horizon step: a bar on each foot, 0.3 m tall for weight 1
+        for index, (leg, weight) in enumerate(zip(FOOT_KEYS, plan.vertex_weights[0])):
+            bar = _marker(header_now, "vertex_weights", index, Marker.CYLINDER, (0.6, 0.1, 0.8, 0.8), 0.04)
+            height = max(float(weight), 0.0) * VERTEX_WEIGHT_BAR_M
+            bar.scale.z = max(height, 1e-3)
+            bar.pose.position = point(reference.foot_position_m[leg] + np.array([0.0, 0.0, 0.5 * height]))
+            label = _marker(header_now, "vertex_weight_labels", index, Marker.TEXT_VIEW_FACING,
+                            (1.0, 1.0, 1.0, 1.0), 0.05)
+            label.text = f"{leg} {weight:.2f}"
+            label.pose.position = point(reference.foot_position_m[leg] + np.array([0.0, 0.0, height + 0.05]))
+            markers += [bar, label]
+    return MarkerArray(markers=markers)
+
+
+def ground_truth_markers(
+    stamp_s: float, frame_id: str, support_polygon_m: np.ndarray, com_m: np.ndarray, zmp_m: np.ndarray | None
+) -> MarkerArray:
+    """/sim/ground_truth/markers (evaluation only): true support polygon, ZMP, CoM and its ground projection."""
+    header_now = header(stamp_s, frame_id)
+    ns = "ground_truth"
+    ground_z = float(np.mean(support_polygon_m[:, 2])) if len(support_polygon_m) else 0.0
+    polygon = _closed_line(_marker(header_now, ns, 0, Marker.LINE_STRIP, (0.0, 0.9, 0.9, 1.0), 0.012),
+                           list(support_polygon_m))
+    com = _marker(header_now, ns, 1, Marker.SPHERE, (1.0, 1.0, 0.0, 1.0), 0.06)
+    com.pose.position = point(com_m)
+    projection = _marker(header_now, ns, 2, Marker.CYLINDER, (1.0, 1.0, 0.0, 1.0), 0.06)
+    projection.scale.z = 0.005
+    projection.pose.position = point(np.array([com_m[0], com_m[1], ground_z]))
+    drop = _marker(header_now, ns, 3, Marker.LINE_LIST, (1.0, 1.0, 0.0, 0.6), 0.005)
+    drop.points = [point(com_m), point(np.array([com_m[0], com_m[1], ground_z]))]
+    zmp = _marker(header_now, ns, 4, Marker.SPHERE, (1.0, 0.0, 1.0, 1.0), 0.05)
+    if zmp_m is None:  # no foot touches: no ZMP
+        zmp.action = Marker.DELETE
+    else:
+        zmp.pose.position = point(zmp_m)
+    return MarkerArray(markers=[polygon, com, projection, drop, zmp])
+
+
+def tf_message(stamp_s: float, transforms: Sequence[FrameTransforms]) -> TFMessage:
+    """/tf or /tf_static: one TransformStamped per parent -> child transform."""
+    stamp = time_msg(stamp_s)
+    items = []
+    for group in transforms:
+        for parent, child, (tx, ty, tz), (qx, qy, qz, qw) in zip(
+            group.parent_frames, group.child_frames, group.translation_m.tolist(), group.rotation_xyzw.tolist()
+        ):
+            items.append(TransformStamped(
+                header=Header(stamp=stamp, frame_id=parent),
+                child_frame_id=child,
+                transform=Transform(translation=Vector3(x=tx, y=ty, z=tz), rotation=Quaternion(x=qx, y=qy, z=qz, w=qw)),
+            ))
+    return TFMessage(transforms=items)
+
+
+class TfMessageEncoder:
+    """/tf as CDR bytes for Publisher.publish, for a fixed list of parent -> child frames.
+
+    Building 40 TransformStamped objects and having rclpy convert them costs ~6 ms a message on this machine
+    (bench/bench_tf.py); the frames never change, so the CDR image (XCDR1 little endian, as rmw_fastrtps
+    serializes) is laid out once and each message only writes the stamps and the 7 doubles per transform.
+    """
+
+    def __init__(self, parent_frames: Sequence[str], child_frames: Sequence[str]) -> None:
+        image = bytearray(b"\x00\x01\x00\x00")  # encapsulation: CDR little endian; body offsets count from 4
+
+        def align(size: int) -> None:
+            image.extend(b"\x00" * (-(len(image) - 4) % size))
+
+        def string(text: str) -> None:
+            data = text.encode() + b"\x00"
+            align(4)
+            image.extend(struct.pack("<I", len(data)) + data)
+
+        image.extend(struct.pack("<I", len(child_frames)))
+        stamps, values = [], []
+        for parent, child in zip(parent_frames, child_frames, strict=True):
+            align(4)
+            stamps.append(len(image))
+            image.extend(b"\x00" * 8)  # int32 sec, uint32 nanosec
+            string(parent)
+            string(child)
+            align(8)
+            values.append(len(image))
+            image.extend(b"\x00" * 56)  # translation xyz, rotation xyzw: float64
+        self._image = image
+        self._stamp_words = np.array(stamps, dtype=np.intp) // 4  # stamps are 4-aligned like the image start
+        self._value_words = (np.array(values, dtype=np.intp) - 4)[:, None] // 8 + np.arange(7)  # (n, 7)
+
+    def encode(self, stamp_s: float, translation_m: np.ndarray, rotation_xyzw: np.ndarray) -> bytes:
+        """CDR of the TFMessage with every transform stamped `stamp_s`; translation (n, 3), rotation (n, 4)."""
+        buffer = bytearray(self._image)
+        words = np.frombuffer(buffer, dtype="<u4", count=len(buffer) // 4)
+        doubles = np.frombuffer(buffer, dtype="<f8", offset=4, count=(len(buffer) - 4) // 8)
+        total_ns = int(round(stamp_s * 1e9))
+        words[self._stamp_words] = total_ns // 1_000_000_000
+        words[self._stamp_words + 1] = total_ns % 1_000_000_000
+        doubles[self._value_words] = np.concatenate([translation_m, rotation_xyzw], axis=1)
+        return bytes(buffer)

@@ -1,0 +1,59 @@
+"""What RViz and Foxglove need to show the simulated robot, published by the bridge.
+
+/robot_description and /tf_static once (transient local: late joiners and recorders get them), /tf and the
+ground-truth markers every 1 / rate_hz of sim time: world -> pelvis from the ground truth, each link from the
+measured joint angles (robot_transforms, the nominal model; robot_state_publisher's job in a ROS install).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import MarkerArray
+
+from centauro_payload_walk.contract import topic_name
+from centauro_payload_walk.robot_model import RobotModel
+from centauro_payload_walk.robot_transforms import RobotTransforms
+from centauro_payload_walk.ros import to_msg
+from sim_bridge.simulation import GroundTruth
+
+WORLD_FRAME = "world"
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # tf2_ros's default for /tf
+
+
+class VisualsPublisher:
+    def __init__(self, node: Node, robot: RobotModel, rate_hz: float) -> None:
+        self._period_s = 1.0 / rate_hz if rate_hz > 0.0 else None
+        self._next_s = -np.inf
+        self._last_s = -np.inf
+        self._transforms = RobotTransforms(robot)
+        self._description = node.create_publisher(String, topic_name("robot_description"), LATCHED)
+        self._static = node.create_publisher(TFMessage, topic_name("tf_static"), LATCHED)
+        self._tf = node.create_publisher(TFMessage, topic_name("tf"), TF_QOS)
+        self._markers = node.create_publisher(MarkerArray, topic_name("gt_markers"), 10)
+        self._description.publish(String(data=robot.robot_description()))
+        self._static.publish(to_msg.tf_message(0.0, [self._transforms.static]))
+        joints = self._transforms.moving(robot.q_standing[7:])
+        self._encoder = to_msg.TfMessageEncoder(
+            (WORLD_FRAME, *joints.parent_frames), (self._transforms.base_frame, *joints.child_frames)
+        )
+
+    def publish(self, stamp_s: float, joint_positions_rad: np.ndarray, truth: GroundTruth) -> None:
+        """Publishes /tf and the markers if 1 / rate_hz of sim time has passed (or the clock went back: reset)."""
+        if self._period_s is None or (self._last_s <= stamp_s < self._next_s):
+            return
+        self._last_s = stamp_s
+        self._next_s = stamp_s + self._period_s - 1e-9
+        joints = self._transforms.moving(joint_positions_rad)
+        self._tf.publish(self._encoder.encode(
+            stamp_s,
+            np.vstack([truth.pelvis_position_m, joints.translation_m]),
+            np.vstack([truth.pelvis_orientation_xyzw, joints.rotation_xyzw]),
+        ))
+        self._markers.publish(to_msg.ground_truth_markers(
+            stamp_s, WORLD_FRAME, truth.support_polygon_m, truth.com_m, truth.zmp_m
+        ))
