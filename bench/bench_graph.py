@@ -15,6 +15,7 @@ from pathlib import Path
 
 from centauro_payload_walk.cli.up import graph_nodes, run_graph
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
+from centauro_payload_walk.scenario import load_scenario
 
 
 def main() -> None:
@@ -27,7 +28,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         results = Path(tmp)
         started = time.monotonic()
-        code = run_graph(graph_nodes(args.scenario, args.mode, [], None, results), 1800.0, quiet=True)
+        nodes = graph_nodes(args.scenario, args.mode, [], None, results)
+        code = run_graph(nodes, 1800.0, quiet=True, total_sim_s=load_scenario(args.scenario).duration_s)
         wall = time.monotonic() - started
         metrics = json.loads((results / "metrics.json").read_text())
     sim = metrics["duration_s"]

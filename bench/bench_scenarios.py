@@ -8,10 +8,12 @@ Same cores and judging as the node graph (sim_bridge.headless_runner); prints on
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 
 import numpy as np
 
+from centauro_payload_walk.analysis.progress import StderrProgress
 from centauro_payload_walk.scenario import load_scenario
 from sim_bridge.headless_runner import HeadlessRunner, RunConfig
 
@@ -32,7 +34,11 @@ def main() -> None:
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name in args.scenarios:
         for mode in args.modes:
-            result = HeadlessRunner(RunConfig(scenario=load_scenario(name), reactive=mode == "reactive")).run()
+            scenario = load_scenario(name)
+            progress = StderrProgress(f"{name} {mode}", unit="s of sim", scale=1.0)
+            runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=mode == "reactive"))
+            result = runner.run(functools.partial(progress.update, total=scenario.duration_s))
+            progress.finish()
             m = result.metrics
             zmp, cop, falls = m["zmp_violation"], m["cop_violation"], m["falls"]
             trace = result.analysis.traces.get("com_offset_error_m")

@@ -46,3 +46,7 @@ class BagError(PayloadWalkError):
         super().__init__(f"{path}: {reason}")
         self.path = path
         self.reason = reason
+
+
+class RenderError(PayloadWalkError):
+    """A replay cannot be rendered: no offscreen OpenGL, no video encoder, or an unwritable output."""

@@ -83,8 +83,9 @@ class RobotTransforms:
             return data.oMf[model.getFrameId(link, pin.FrameType.BODY)]
 
         fixed = [j for j in joints if j.kind == "fixed"]
-        self.static = _transforms([(j.parent_link, j.child_link, link_pose(j.parent_link).actInv(link_pose(j.child_link)))
-                                   for j in fixed])
+        self.static = _transforms([
+            (j.parent_link, j.child_link, link_pose(j.parent_link).actInv(link_pose(j.child_link))) for j in fixed
+        ])
         # parent_T_child(q) = parent_T_child(q0) * Rot(axis, q - q0); the axis is the joint's, in the child frame.
         origins, axes = [], []
         for index, joint in enumerate(ordered):

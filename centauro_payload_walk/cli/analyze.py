@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         nominal_mass_kg = load_robot_model().total_mass_kg
         for bag, label in zip(args.bags, labels):
-            progress = None if args.quiet else StderrProgress(label)
+            progress = None if args.quiet else StderrProgress(f"reading {label}")
             run_data = load_run(bag, label, progress)
             if progress is not None:
                 progress.finish()

@@ -39,6 +39,7 @@ def run_walk(scenario: str, bags_dir: Path, out_dir: Path, wall_timeout_s: float
     """Both modes through the node graph, recorded; then `payload_walk analyze` on the two bags."""
     from centauro_payload_walk.cli import analyze
     from centauro_payload_walk.cli.up import graph_nodes, run_graph
+    from centauro_payload_walk.scenario import load_scenario
 
     stamp = time.strftime("%Y%m%d_%H%M%S")
     bags = []
@@ -46,14 +47,15 @@ def run_walk(scenario: str, bags_dir: Path, out_dir: Path, wall_timeout_s: float
         bag = bags_dir / f"{scenario}-{mode}-{stamp}"
         print(f"== {scenario} in {mode} mode, recording {bag} ...", flush=True)
         started = time.monotonic()
-        code = run_graph(graph_nodes(scenario, mode, [], bag, out_dir / f"{scenario}-{mode}"), wall_timeout_s, quiet)
+        nodes = graph_nodes(scenario, mode, [], bag, out_dir / f"{scenario}-{mode}")
+        code = run_graph(nodes, wall_timeout_s, quiet, load_scenario(scenario).duration_s)
         print(f"   done in {time.monotonic() - started:.0f} s wall (exit {code})", flush=True)
         if code != 0:
             return code
         bags.append(bag)
     print(f"== analysing {len(bags)} bags -> {out_dir}", flush=True)
     args = argparse.Namespace(bags=bags, out=out_dir, label=[f"{scenario} reactive", f"{scenario} nominal"],
-                              no_plots=False, quiet=True)
+                              no_plots=False, quiet=False)
     code = analyze.run(args)
     if code == 0:
         print((out_dir / "report.md").read_text(encoding="utf-8").split("## Plots")[0])

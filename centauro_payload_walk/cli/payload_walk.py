@@ -12,6 +12,7 @@ SUBCOMMANDS = {
     "demo": ("centauro_payload_walk.cli.demo", "the main job: stand/walk with payload, record, print the analysis"),
     "record": ("centauro_payload_walk.cli.record", "record topics into a rosbag2 MCAP directory"),
     "analyze": ("centauro_payload_walk.cli.analyze", "analyse one or more bags: metrics.json, report, plots"),
+    "render": ("centauro_payload_walk.cli.render", "video (MP4/GIF) or snapshots of bags replayed in the MuJoCo model"),
     "param": ("centauro_payload_walk.cli.param", "list/get/set/dump parameters of a running node (like ros2 param)"),
     "sweep": ("centauro_payload_walk.cli.sweep", "run a campaign of headless runs (local pool or Ray), or report it"),
 }

@@ -67,11 +67,17 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as err:
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2
-    return run_graph(nodes, args.wall_timeout, args.quiet)
+    return run_graph(nodes, args.wall_timeout, args.quiet, load_scenario(args.scenario).duration_s)
 
 
-def run_graph(nodes: list[NodeProcess], wall_timeout_s: float, quiet: bool = False) -> int:
-    """Run until the scenario driver exits; 0 if it finished and no other node died."""
+def run_graph(nodes: list[NodeProcess], wall_timeout_s: float, quiet: bool = False,
+              total_sim_s: float | None = None) -> int:
+    """Run until the scenario driver exits; 0 if it finished and no other node died.
+
+    With `total_sim_s` (the scenario's duration) a terminal shows the sim time reached, rate and ETA.
+    """
+    from centauro_payload_walk.ros.sim_clock_progress import SimClockProgress
+
     stop_requested = []
 
     def request_stop(signum: int, frame: FrameType | None) -> None:
@@ -79,6 +85,7 @@ def run_graph(nodes: list[NodeProcess], wall_timeout_s: float, quiet: bool = Fal
 
     previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
     started = time.monotonic()
+    progress = SimClockProgress("sim time", total_sim_s)
     try:
         with ProcessGraph(nodes, quiet=quiet) as graph:
             while not stop_requested:
@@ -91,9 +98,10 @@ def run_graph(nodes: list[NodeProcess], wall_timeout_s: float, quiet: bool = Fal
                 if time.monotonic() - started > wall_timeout_s:
                     print(f"payload_walk up: wall timeout {wall_timeout_s:g} s", file=sys.stderr)
                     return 1
-                time.sleep(0.1)
+                progress.wait(0.1)
             died = graph.stop()
     finally:
+        progress.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     if stop_requested:
