@@ -27,9 +27,9 @@ from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
+from centauro_payload_walk.ros.visuals_publisher import VisualsPublisher
 from sim_bridge.mujoco_model import JOINT_GROUPS
 from sim_bridge.simulation import MAX_PAYLOAD_KG, SimConfig, Simulation
-from sim_bridge.visuals_publisher import VisualsPublisher
 
 PARAMS = [
     ParamSpec("payload_mass_left", "left-hand payload [kg], 0 = none; applied at once", 0.0, MAX_PAYLOAD_KG),

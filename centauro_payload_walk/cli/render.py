@@ -54,6 +54,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> None:
+    suffix = args.out.suffix.lower()
+    if args.snapshots is None and suffix not in (".mp4", ".gif"):
+        raise ValueError(f"{args.out}: the output must end in .mp4 or .gif (or use --snapshots N with a .png)")
+    if args.snapshots is not None and suffix != ".png":
+        raise ValueError(f"{args.out}: --snapshots writes a .png")
     if not 16 <= args.width <= 4096 or not 16 <= args.height <= 4096:
         raise ValueError(f"--width and --height must be in [16, 4096] px, got {args.width} x {args.height}")
     if args.snapshots is not None and not 1 <= args.snapshots <= 50:
@@ -63,15 +68,11 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def _render(args: argparse.Namespace, labels: list[str]) -> int:
-    from centauro_payload_walk.render.gl_backend import select_gl_backend
-
-    backend = select_gl_backend()  # before anything imports mujoco
     import numpy as np
 
     from centauro_payload_walk.analysis.progress import StderrProgress
+    from centauro_payload_walk.render.gl_backend import select_gl_backend
     from centauro_payload_walk.render.replay import load_replay
-    from centauro_payload_walk.render.scene import SceneRenderer
-    from centauro_payload_walk.render.video import VideoWriter, compose, frame_times_s, write_snapshot_strip
     from centauro_payload_walk.robot_model import load_robot_model
 
     robot = load_robot_model()
@@ -87,6 +88,10 @@ def _render(args: argparse.Namespace, labels: list[str]) -> int:
         end_s = min(end_s, args.end)
     if end_s <= args.start:
         raise ValueError(f"--start {args.start} s is past the end of the run(s) ({end_s:.1f} s)")
+    backend = select_gl_backend()  # before anything imports mujoco
+    from centauro_payload_walk.render.scene import SceneRenderer
+    from centauro_payload_walk.render.video import VideoWriter, compose, frame_times_s, write_snapshot_strip
+
     renderer = SceneRenderer(args.width, args.height, robot=robot)
     started = time.monotonic()
     try:

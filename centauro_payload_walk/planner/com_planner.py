@@ -360,7 +360,7 @@ class ComPlanner:
             zmp_xy_m=solution.zmp_xy_m,
             com_height_m=self._com_height_state(time_s)[0],
             footholds=tuple(footholds),
-            vertex_weights=solution.vertex_weights,
+            vertex_weights=solution.vertex_weights * problem.stance,  # a swing foot's weight is free: not shown
         )
         self._stats = SolveStats(
             stamp_s=time_s,

@@ -31,7 +31,7 @@ class PlanPreview:
     zmp_xy_m: np.ndarray = field(repr=False)  # (N, 2) planned ZMP (with c_e in reactive mode)
     com_height_m: float  # z of the CoM reference at the solve (for drawing the path)
     footholds: tuple[Foothold, ...]  # current stance points and planned touchdowns within the horizon
-    vertex_weights: np.ndarray = field(repr=False)  # (N, 4) eq. (5) weights per foot (LEG_KEYS), 0 for a swing foot
+    vertex_weights: np.ndarray = field(repr=False)  # (N, 4) eq. (5) w_ki s_ki per foot (LEG_KEYS): 0 in swing
 
     def __post_init__(self) -> None:
         n = np.asarray(self.times_s).shape[0]

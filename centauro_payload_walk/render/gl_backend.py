@@ -34,9 +34,11 @@ def probe(backend: str, timeout_s: float = 60.0) -> str | None:
 
 def select_gl_backend(candidates: tuple[str, ...] | None = None) -> str:
     """Sets and returns the first working backend, MUJOCO_GL's first if set; RenderError if none works."""
-    if "mujoco" in sys.modules:
-        raise RenderError("mujoco was imported before the GL backend was chosen; select_gl_backend() must run first")
     requested = os.environ.get("MUJOCO_GL")
+    if "mujoco" in sys.modules:  # its platform is fixed already (e.g. by a test session): keep what it has
+        if requested:
+            return requested
+        raise RenderError("mujoco was imported without MUJOCO_GL: set MUJOCO_GL=egl (or osmesa) before the import")
     order = candidates or tuple(dict.fromkeys([requested, *CANDIDATES] if requested else CANDIDATES))
     failures = []
     for backend in order:

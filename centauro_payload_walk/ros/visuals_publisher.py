@@ -1,4 +1,4 @@
-"""What RViz and Foxglove need to show the simulated robot, published by the bridge.
+"""What RViz and Foxglove need to show the simulated robot, published by the bridge (one helper, few calls).
 
 /robot_description and /tf_static once (transient local: late joiners and recorders get them), /tf and the
 ground-truth markers every 1 / rate_hz of sim time: world -> pelvis from the ground truth, each link from the
@@ -6,6 +6,8 @@ measured joint angles (robot_transforms, the nominal model; robot_state_publishe
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 from rclpy.node import Node
@@ -18,7 +20,6 @@ from centauro_payload_walk.contract import topic_name
 from centauro_payload_walk.robot_model import RobotModel
 from centauro_payload_walk.robot_transforms import RobotTransforms
 from centauro_payload_walk.ros import to_msg
-from sim_bridge.simulation import GroundTruth
 
 WORLD_FRAME = "world"
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
@@ -42,8 +43,12 @@ class VisualsPublisher:
             (WORLD_FRAME, *joints.parent_frames), (self._transforms.base_frame, *joints.child_frames)
         )
 
-    def publish(self, stamp_s: float, joint_positions_rad: np.ndarray, truth: GroundTruth) -> None:
-        """Publishes /tf and the markers if 1 / rate_hz of sim time has passed (or the clock went back: reset)."""
+    def publish(self, stamp_s: float, joint_positions_rad: np.ndarray, truth: Any) -> None:
+        """Publishes /tf and the markers if 1 / rate_hz of sim time has passed (or the clock went back: reset).
+
+        `truth`: the simulator's ground truth (sim_bridge.simulation.GroundTruth: pelvis pose, support polygon, CoM,
+        ZMP).
+        """
         if self._period_s is None or (self._last_s <= stamp_s < self._next_s):
             return
         self._last_s = stamp_s
