@@ -109,3 +109,32 @@ def test_bridge_publishes_the_robot_for_rviz_and_foxglove(spinner) -> None:  # t
     assert zmp.action == 0 and len(markers[0].points) == 5
     xs, ys = [p.x for p in markers[0].points], [p.y for p in markers[0].points]
     assert min(xs) < zmp.pose.position.x < max(xs) and min(ys) < zmp.pose.position.y < max(ys)
+
+
+def test_a_recorder_joining_later_still_records_the_latched_robot(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    from rosbags.rosbag2 import Reader
+
+    from centauro_payload_walk.ros.recorder_node import BagRecorder
+    from sim_bridge.bridge_node import SimBridgeNode
+
+    bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("lockstep", value=False)]))
+    spinner.wait_for(lambda: bridge.sim.time_s > 0.3, 30.0, "the bridge stepping")
+    bag = tmp_path / "visuals"
+    recorder = spinner.add(BagRecorder(parameter_overrides=[
+        Parameter("bag_path", value=str(bag)),
+        Parameter("topics", value="/tf /tf_static /robot_description"),
+        Parameter("discovery_period_s", value=0.1),
+    ]))
+    spinner.wait_for(lambda: recorder._writer.summary().message_count > 30, 30.0, "transforms recorded")
+    recorder.finish()
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(bag) as reader:
+        connections = {c.topic: c for c in reader.connections}
+        assert connections["/tf"].digest == connections["/tf_static"].digest == UPSTREAM_JAZZY_TF_MESSAGE_HASH
+        assert connections["/tf_static"].ext.offered_qos_profiles[0].durability.name == "TRANSIENT_LOCAL"
+        latched = {c.topic: [store.deserialize_cdr(d, c.msgtype) for c, _, d in reader.messages([c])]
+                   for c in (connections["/tf_static"], connections["/robot_description"])}
+    # at least once (an earlier test's bridge, just destroyed, may still be discovered and deliver its copy)
+    assert latched["/robot_description"] and {m.data for m in latched["/robot_description"]} == {
+        ROBOT.robot_description()}
+    assert latched["/tf_static"] and all(len(m.transforms) == 16 for m in latched["/tf_static"])
