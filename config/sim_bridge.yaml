@@ -9,7 +9,8 @@ sim_bridge:
     physics_timestep: 0.001     # [s] MuJoCo timestep (1 kHz)
     torque_noise_std: 0.0       # [N m] Gaussian noise on the measured joint torques
     seed: 0                     # noise seed
-    visuals_rate_hz: 50.0       # [Hz, sim time] /tf and /sim/ground_truth/markers (0 = off); read at start-up
+    tf_rate_hz: 50.0            # [Hz, sim time] /tf for RViz / Foxglove (0 = off); read at start-up
+    ground_truth_markers_rate_hz: 10.0  # [Hz, sim time] /sim/ground_truth/markers (0 = off); read at start-up
     # Joint impedance (position actuators), per group; applied at the next ~/reset.
     # Legs 4500 (was 3000): less sag under 137 kg + payload. Wheels 3000 (was 300; the torque limit, 35 N m, still
     # caps them): a held wheel at 300 turned under the traction of a loaded foot, and on the step's edge the

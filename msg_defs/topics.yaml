@@ -31,7 +31,7 @@ topics:
     type: tf2_msgs/msg/TFMessage
     publisher: sim_bridge
     qos: {durability: volatile, reliability: reliable, depth: 100}
-    rate_hz: visuals_rate_hz (sim_bridge parameter, default 50; 0 = off)
+    rate_hz: tf_rate_hz (sim_bridge parameter, default 50; 0 = off)
     fields: {transforms: "world -> pelvis (ground truth) and parent link -> child link of the 39 revolute joints (nominal model at the measured joint angles), stamped with the sim time"}
   tf_static:
     name: /tf_static
@@ -134,7 +134,7 @@ topics:
     type: visualization_msgs/msg/MarkerArray
     frame: world
     publisher: sim_bridge
-    rate_hz: visuals_rate_hz (sim_bridge parameter, default 50)
+    rate_hz: ground_truth_markers_rate_hz (sim_bridge parameter, default 10; 0 = off)
     fields: {markers: "evaluation only: true support polygon (ns ground_truth id 0), true CoM (1), its ground projection (2, 3), true ZMP (4, deleted while no foot touches)"}
   gt_contact_force_lf: &gt_force
     name: /sim/ground_truth/contact_forces/lf

@@ -40,8 +40,9 @@ PARAMS = [
     ParamSpec("physics_timestep", "MuJoCo timestep [s]; applied at the next ~/reset", 0.0001, 0.005),
     ParamSpec("torque_noise_std", "Gaussian noise on measured joint torques [N m]", 0.0, 50.0),
     ParamSpec("seed", "noise seed", 0, 2**31 - 1),
-    ParamSpec("visuals_rate_hz", "/tf and ground-truth markers per second of sim time (0 = off)", 0.0, 1000.0,
-              read_only=True),
+    ParamSpec("tf_rate_hz", "/tf messages per second of sim time (0 = off)", 0.0, 1000.0, read_only=True),
+    ParamSpec("ground_truth_markers_rate_hz", "/sim/ground_truth/markers per second of sim time (0 = off)", 0.0,
+              1000.0, read_only=True),
     ParamSpec("terrain_step_enabled", "a step of terrain_step_height_m from terrain_step_x_m on; at the next ~/reset"),
     ParamSpec("terrain_step_x_m", "x of the step's front edge [m]", -5.0, 20.0),
     ParamSpec("terrain_step_height_m", "step height [m]", 0.01, 0.3),
@@ -88,7 +89,9 @@ class SimBridgeNode(Node):
             leg: self.create_publisher(WrenchStamped, topic_name(f"gt_contact_force_{leg}"), qos) for leg in FOOT_KEYS
         }
         self._imu_frame = topic("imu").frame
-        self._visuals = VisualsPublisher(self, self._robot, float(self._params.values()["visuals_rate_hz"]))
+        rates = self._params.values()
+        self._visuals = VisualsPublisher(self, self._robot, float(rates["tf_rate_hz"]),
+                                         float(rates["ground_truth_markers_rate_hz"]))
         self.create_subscription(JointState, topic_name("joint_command"), self._on_command, qos)
         self.create_service(Trigger, service_name("sim_reset"), self._on_reset)
 

@@ -97,7 +97,7 @@ def test_bridge_publishes_the_robot_for_rviz_and_foxglove(spinner) -> None:  # t
     assert latest[0].header.frame_id == "world" and latest[0].child_frame_id == "pelvis" and len(latest) == 40
     stamps = np.array([m.transforms[0].header.stamp.sec + 1e-9 * m.transforms[0].header.stamp.nanosec
                        for m in got["tf"]])
-    assert np.diff(stamps) == pytest.approx(0.02, abs=1e-6)  # visuals_rate_hz 50 in sim time (4 ticks of 5 ms)
+    assert np.diff(stamps) == pytest.approx(0.02, abs=1e-6)  # tf_rate_hz 50 in sim time (4 ticks of 5 ms)
     for name in ("/tf", "/tf_static"):
         publishers = probe.get_publishers_info_by_topic(name)
         assert [str(p.topic_type_hash) for p in publishers] == [UPSTREAM_JAZZY_TF_MESSAGE_HASH]

@@ -1,8 +1,9 @@
 """What RViz and Foxglove need to show the simulated robot, published by the bridge (one helper, few calls).
 
-/robot_description and /tf_static once (transient local: late joiners and recorders get them), /tf and the
-ground-truth markers every 1 / rate_hz of sim time: world -> pelvis from the ground truth, each link from the
-measured joint angles (robot_transforms, the nominal model; robot_state_publisher's job in a ROS install).
+/robot_description and /tf_static once (transient local: late joiners and recorders get them); /tf every 1 / tf_rate_hz
+of sim time: world -> pelvis from the ground truth, each link from the measured joint angles (robot_transforms, the
+nominal model; robot_state_publisher's job in a ROS install); the ground-truth markers every 1 / markers_rate_hz
+(a MarkerArray costs ~5x a /tf message as precomputed CDR: bench/bench_tf.py).
 """
 
 from __future__ import annotations
@@ -26,11 +27,25 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, relia
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # tf2_ros's default for /tf
 
 
-class VisualsPublisher:
-    def __init__(self, node: Node, robot: RobotModel, rate_hz: float) -> None:
+class _Schedule:
+    """Due every `period_s` of sim time; a clock that goes back (~/reset) restarts it."""
+
+    def __init__(self, rate_hz: float) -> None:
         self._period_s = 1.0 / rate_hz if rate_hz > 0.0 else None
-        self._next_s = -np.inf
         self._last_s = -np.inf
+        self._next_s = -np.inf
+
+    def due(self, stamp_s: float) -> bool:
+        if self._period_s is None or self._last_s <= stamp_s < self._next_s:
+            return False
+        self._last_s, self._next_s = stamp_s, stamp_s + self._period_s - 1e-9
+        return True
+
+
+class VisualsPublisher:
+    def __init__(self, node: Node, robot: RobotModel, tf_rate_hz: float, markers_rate_hz: float) -> None:
+        self._tf_due = _Schedule(tf_rate_hz)
+        self._markers_due = _Schedule(markers_rate_hz)
         self._transforms = RobotTransforms(robot)
         self._description = node.create_publisher(String, topic_name("robot_description"), LATCHED)
         self._static = node.create_publisher(TFMessage, topic_name("tf_static"), LATCHED)
@@ -44,21 +59,19 @@ class VisualsPublisher:
         )
 
     def publish(self, stamp_s: float, joint_positions_rad: np.ndarray, truth: Any) -> None:
-        """Publishes /tf and the markers if 1 / rate_hz of sim time has passed (or the clock went back: reset).
+        """/tf and the markers, each when its period of sim time has passed.
 
         `truth`: the simulator's ground truth (sim_bridge.simulation.GroundTruth: pelvis pose, support polygon, CoM,
         ZMP).
         """
-        if self._period_s is None or (self._last_s <= stamp_s < self._next_s):
-            return
-        self._last_s = stamp_s
-        self._next_s = stamp_s + self._period_s - 1e-9
-        joints = self._transforms.moving(joint_positions_rad)
-        self._tf.publish(self._encoder.encode(
-            stamp_s,
-            np.vstack([truth.pelvis_position_m, joints.translation_m]),
-            np.vstack([truth.pelvis_orientation_xyzw, joints.rotation_xyzw]),
-        ))
-        self._markers.publish(to_msg.ground_truth_markers(
-            stamp_s, WORLD_FRAME, truth.support_polygon_m, truth.com_m, truth.zmp_m
-        ))
+        if self._tf_due.due(stamp_s):
+            joints = self._transforms.moving(joint_positions_rad)
+            self._tf.publish(self._encoder.encode(
+                stamp_s,
+                np.vstack([truth.pelvis_position_m, joints.translation_m]),
+                np.vstack([truth.pelvis_orientation_xyzw, joints.rotation_xyzw]),
+            ))
+        if self._markers_due.due(stamp_s):
+            self._markers.publish(to_msg.ground_truth_markers(
+                stamp_s, WORLD_FRAME, truth.support_polygon_m, truth.com_m, truth.zmp_m
+            ))
