@@ -43,7 +43,7 @@ class SimClockProgress:
             return
         self._executor.spin_once(timeout_sec=timeout_s)
         assert self._total_s is not None
-        self._progress.update(self._latest_s, self._total_s)
+        self._progress.update(min(self._latest_s, self._total_s), self._total_s)  # the graph runs on while it ends
 
     def close(self) -> None:
         self._progress.finish()
