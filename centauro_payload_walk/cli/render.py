@@ -35,6 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--end", type=float, default=None, help="sim time from the run start [s] to stop at")
     parser.add_argument("--snapshots", type=int, default=None, metavar="N",
                         help="instead of a video: N frames evenly over the run, one row per bag (PNG)")
+    parser.add_argument("--scenario", default=None, metavar="NAME",
+                        help="draw this scenario's terrain (e.g. test-3's step; bags do not record it)")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
 
 
@@ -74,7 +76,10 @@ def _render(args: argparse.Namespace, labels: list[str]) -> int:
     from centauro_payload_walk.render.gl_backend import select_gl_backend
     from centauro_payload_walk.render.replay import load_replay
     from centauro_payload_walk.robot_model import load_robot_model
+    from centauro_payload_walk.scenario import load_scenario
+    from centauro_payload_walk.terrain import Terrain
 
+    terrain = load_scenario(args.scenario).terrain if args.scenario else Terrain()  # ConfigError: a ValueError
     robot = load_robot_model()
     replays = []
     for bag, label in zip(args.bags, labels):
@@ -92,7 +97,7 @@ def _render(args: argparse.Namespace, labels: list[str]) -> int:
     from centauro_payload_walk.render.scene import SceneRenderer
     from centauro_payload_walk.render.video import VideoWriter, compose, frame_times_s, write_snapshot_strip
 
-    renderer = SceneRenderer(args.width, args.height, robot=robot)
+    renderer = SceneRenderer(args.width, args.height, robot=robot, terrain=terrain)
     started = time.monotonic()
     try:
         if args.snapshots is not None:
