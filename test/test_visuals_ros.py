@@ -97,12 +97,13 @@ def test_bridge_publishes_the_robot_for_rviz_and_foxglove(spinner) -> None:  # t
     assert latest[0].header.frame_id == "world" and latest[0].child_frame_id == "pelvis" and len(latest) == 40
     stamps = np.array([m.transforms[0].header.stamp.sec + 1e-9 * m.transforms[0].header.stamp.nanosec
                        for m in got["tf"]])
-    assert np.diff(stamps) == pytest.approx(0.02, abs=1e-6)  # tf_rate_hz 50 in sim time (4 ticks of 5 ms)
-    for name in ("/tf", "/tf_static"):
+    # tf_rate_hz 50 in sim time (4 ticks of 5 ms); unique: other tests' bridges in this domain stamp the same grid
+    assert np.diff(np.unique(stamps)) == pytest.approx(0.02, abs=1e-6)
+    for name in ("/tf", "/tf_static"):  # every publisher seen (earlier tests' bridges may still be discovered)
         publishers = probe.get_publishers_info_by_topic(name)
-        assert [str(p.topic_type_hash) for p in publishers] == [UPSTREAM_JAZZY_TF_MESSAGE_HASH]
-    static = probe.get_publishers_info_by_topic("/tf_static")[0].qos_profile
-    assert static.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        assert publishers and {str(p.topic_type_hash) for p in publishers} == {UPSTREAM_JAZZY_TF_MESSAGE_HASH}
+    static = probe.get_publishers_info_by_topic("/tf_static")
+    assert all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in static)
     markers = got["markers"][-1].markers
     assert {(m.ns, m.id) for m in markers} == {("ground_truth", i) for i in range(5)}
     zmp = markers[4]  # standing on four feet: the true ZMP is drawn, inside the support polygon
