@@ -36,6 +36,7 @@ def _node(sim_seconds: float, lockstep: bool, with_commander: bool) -> tuple[flo
 
     rclpy.init()
     bridge = SimBridgeNode(parameter_overrides=[Parameter("lockstep", value=lockstep),
+                                                Parameter("lockstep_outputs", value=["joint_command"]),
                                                 Parameter("command_timeout", value=0.05)])
     executor = SingleThreadedExecutor()
     executor.add_node(bridge)

@@ -1,7 +1,16 @@
-"""Timing of the whole node graph on a test-1 run (separate processes over DDS, lockstep):
-real-time factor, and each node's loop time p50/p99/max and deadline misses from its /diagnostics.
+"""The node graph against the headless runner, side by side in one run: real-time factors, their ratio, CPU per node.
 
-    .venv/bin/python bench/bench_graph.py [--scenario test-1] [--mode reactive]
+    .venv/bin/python bench/bench_graph.py [--scenario test-1] [--mode reactive] [--seconds 76]
+        [--configs lockstep lockstep+record realtime realtime+record] [--variant NAME:VAR=VALUE,...]
+        [--bin NAME:/other/venv/bin] [--repeat 1]
+
+First the headless runner (sim_bridge/headless_runner.py) runs the scenario for `--seconds` in this process; then
+`payload_walk up`'s node list runs it once per configuration (lockstep or real-time, with or without the bag
+recorder) and per variant (environment variables, e.g. PAYLOAD_WALK_EXECUTOR=single, or the executables of another
+venv, e.g. a checkout of main: the before/after of a change in the same run). Per run: the graph's real-time
+factor (sim time over wall time, both counted from 1 s of sim time on, i.e. without the start-up), its ratio to
+the headless runner's, each node's CPU time per simulated second over the same span (/proc, all threads), the
+controller's missed ticks and each node's loop p99 against its period (/diagnostics), the judged true-ZMP share.
 """
 
 from __future__ import annotations
@@ -9,37 +18,219 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import tempfile
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from centauro_payload_walk.cli.up import graph_nodes, run_graph
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from graph_run import process_cpu_seconds, short_scenario
+
+from centauro_payload_walk.cli.process_graph import NodeProcess, ProcessGraph
+from centauro_payload_walk.cli.up import graph_nodes
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 from centauro_payload_walk.scenario import load_scenario
+from sim_bridge.headless_runner import HeadlessRunner, RunConfig
+
+_SKIP_SIM_S = 1.0  # start-up (imports, model loading, discovery) ends before: CPU and wall are counted from here
+
+
+@dataclass(frozen=True)
+class Variant:
+    name: str
+    env: dict[str, str] = field(default_factory=dict)
+    bin_dir: Path | None = None  # executables of another venv (None = this one)
+
+
+@dataclass(frozen=True)
+class GraphRun:
+    label: str
+    exit_code: int
+    sim_s: float
+    rtf: float
+    cpu_s: dict[str, float]
+    metrics: dict
+    status: dict[str, dict[str, float]]  # node -> the last numeric /diagnostics values
+
+
+class DiagnosticsListener:
+    """Keeps the last numeric /diagnostics values of every node (its own rclpy context, spun in a thread)."""
+
+    def __init__(self) -> None:
+        import threading
+
+        import rclpy
+        import rclpy.signals
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+
+        from centauro_payload_walk.analysis.run_data import numeric_values
+        from centauro_payload_walk.contract import topic_name
+
+        self.last: dict[str, dict[str, float]] = {}
+        self._context = rclpy.Context()
+        rclpy.init(context=self._context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self._node = rclpy.create_node("bench_graph_diagnostics", context=self._context)
+
+        def on_status(msg: DiagnosticArray) -> None:
+            for status in msg.status:
+                self.last[status.name] = numeric_values(status)
+
+        self._node.create_subscription(DiagnosticArray, topic_name("diagnostics"), on_status, 50)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            while self._context.ok():
+                self._executor.spin_once(timeout_sec=0.1)
+        except ExternalShutdownException:
+            pass
+
+    def close(self) -> None:
+        self._context.try_shutdown()
+        self._thread.join(timeout=2.0)
+        self._node.destroy_node()
+
+
+def _variant(text: str, with_bin: bool) -> Variant:
+    name, _, rest = text.partition(":")
+    if with_bin:
+        return Variant(name, bin_dir=Path(rest))
+    env = dict(item.split("=", 1) for item in rest.split(",") if item)
+    return Variant(name, env=env)
+
+
+def run_graph_once(scenario: Path, mode: str, realtime: bool, record: bool, variant: Variant,
+                   workdir: Path) -> GraphRun:
+    results = workdir / "judged"
+    bag = workdir / "bag" if record else None
+    nodes = graph_nodes(str(scenario), mode, [], bag, results, realtime=realtime)
+    if variant.bin_dir is not None:
+        nodes = [NodeProcess(str(variant.bin_dir / n.executable), n.name, n.params_files, n.parameters,
+                             n.use_sim_time) for n in nodes]
+    saved = {k: os.environ.get(k) for k in variant.env}
+    os.environ.update(variant.env)
+    cpu: dict[str, float] = {}
+    listener = DiagnosticsListener()
+    try:
+        with ProcessGraph(nodes, quiet=True) as graph:
+            pids = graph.pids()
+            started = time.monotonic()
+            base: tuple[float, float, dict[str, float]] | None = None  # (sim, wall, cpu) once walking started
+            sim_now = wall_now = 0.0
+            while "scenario_driver" not in graph.dead() and time.monotonic() - started < 1800:
+                for name, pid in pids.items():
+                    cpu[name] = process_cpu_seconds(pid) or cpu.get(name, 0.0)
+                sim_now = listener.last.get("/sim_bridge", {}).get("sim_time_s", 0.0)
+                wall_now = time.monotonic()
+                if base is None and sim_now >= _SKIP_SIM_S:
+                    base = (sim_now, wall_now, dict(cpu))
+                time.sleep(0.25)
+            code = graph.dead().get("scenario_driver", 1)
+    finally:
+        listener.close()
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+    metrics = json.loads((results / "metrics.json").read_text()) if (results / "metrics.json").exists() else {}
+    status = {name.split("/")[-1]: values for name, values in listener.last.items()}
+    label = f"{'real-time' if realtime else 'lockstep'}{' + recording' if record else ''}, {variant.name}"
+    if base is None or sim_now <= base[0]:
+        return GraphRun(label, code, 0.0, 0.0, {}, metrics, status)
+    sim_s = sim_now - base[0]
+    return GraphRun(label, code, sim_s, sim_s / (wall_now - base[1]),
+                    {name: cpu[name] - base[2].get(name, 0.0) for name in cpu}, metrics, status)
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="test-1")
     parser.add_argument("--mode", default="reactive", choices=("reactive", "nominal"))
+    parser.add_argument("--seconds", type=float, default=None, help="sim time (default: the scenario's)")
+    parser.add_argument("--configs", nargs="+", default=["lockstep", "lockstep+record", "realtime",
+                                                         "realtime+record"])
+    parser.add_argument("--variant", action="append", default=[], help="NAME:VAR=VALUE,... (environment)")
+    parser.add_argument("--bin", action="append", default=[], help="NAME:/path/to/other/venv/bin")
+    parser.add_argument("--repeat", type=int, default=1)
     args = parser.parse_args()
     apply_local_dds_defaults()
-    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_DOMAIN_ID", str(31 + os.getpid() % 9))
+    variants = [_variant(v, False) for v in args.variant] + [_variant(b, True) for b in args.bin]
+    variants = variants or [Variant("this branch")]
+    seconds = args.seconds or load_scenario(args.scenario).duration_s
+    started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    runs: list[GraphRun] = []
+    headless: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
-        results = Path(tmp)
-        started = time.monotonic()
-        nodes = graph_nodes(args.scenario, args.mode, [], None, results)
-        code = run_graph(nodes, 1800.0, quiet=True, total_sim_s=load_scenario(args.scenario).duration_s)
-        wall = time.monotonic() - started
-        metrics = json.loads((results / "metrics.json").read_text())
-    sim = metrics["duration_s"]
-    print(f"\nnode graph, {args.scenario} {args.mode}, lockstep, {os.cpu_count()} cores, exit {code}")
-    print(f"sim time {sim:.1f} s, wall time {wall:.1f} s (incl. ~5 s start-up): real-time factor {sim / wall:.2f}")
-    print("| node | loop p50 [ms] | loop p99 [ms] | loop max [ms] | deadline misses | rejected inputs |")
-    print("|---|---:|---:|---:|---:|---:|")
-    for node, values in sorted(metrics["loop_times"].get("nodes", {}).items()):
-        print(f"| {node} | {values['loop_time_p50_ms']:.2f} | {values['loop_time_p99_ms']:.2f} | "
-              f"{values['loop_time_max_ms']:.2f} | {values['deadline_misses']:.0f} | {values['rejected_inputs']:.0f} |")
+        scenario = short_scenario(Path(tmp), seconds, args.scenario)
+        for _ in range(args.repeat):
+            result = HeadlessRunner(RunConfig(scenario=load_scenario(str(scenario)),
+                                              reactive=args.mode == "reactive")).run()
+            headless.append(result.sim_time_s / result.wall_time_s)
+            print(f"headless runner: {headless[-1]:.2f}x real time", flush=True)
+            for config in args.configs:
+                for variant in variants:
+                    workdir = Path(tmp) / f"run{len(runs)}"
+                    workdir.mkdir()
+                    run = run_graph_once(scenario, args.mode, config.startswith("realtime"),
+                                         config.endswith("+record"), variant, workdir)
+                    runs.append(run)
+                    print(f"{run.label}: exit {run.exit_code}, {run.rtf:.2f}x real time", flush=True)
+    headless_rtf = sum(headless) / len(headless)
+    print(f"\nnode graph vs headless runner, {args.scenario} {args.mode}, {seconds:g} s sim, {os.cpu_count()} cores, "
+          f"started {started}; headless runner {', '.join(f'{h:.2f}' for h in headless)}x real time")
+    _print_summary(runs, headless_rtf)
+    _print_cpu(runs)
+    _print_loops(runs)
+
+
+def _zmp_share(metrics: dict) -> float:
+    return float(metrics.get("zmp_violation", {}).get("share", float("nan")))
+
+
+def _print_summary(runs: list[GraphRun], headless_rtf: float) -> None:
+    print("| run | exit | real-time factor | / headless | CPU [core-s per sim s] | controller missed ticks "
+          "| ZMP outside [%] | forward [m] | fell |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---|")
+    for run in runs:
+        bridge = run.status.get("sim_bridge", {})
+        total = sum(run.cpu_s.values()) / max(run.sim_s, 1e-9)
+        walked = run.metrics.get("distance_walked", {}).get("forward_m", float("nan"))
+        print(f"| {run.label} | {run.exit_code} | {run.rtf:.2f} | {run.rtf / headless_rtf:.2f} | {total:.2f} | "
+              f"{bridge.get('missed_ticks', float('nan')):.0f} | {100 * _zmp_share(run.metrics):.1f} | "
+              f"{walked:.2f} | {run.metrics.get('falls', {}).get('fell', '?')} |")
+
+
+def _print_cpu(runs: list[GraphRun]) -> None:
+    names = sorted({n for run in runs for n in run.cpu_s})
+    print("\nCPU per node [core-seconds per simulated second]")
+    print("| run | " + " | ".join(names) + " |")
+    print("|---|" + "---:|" * len(names))
+    for run in runs:
+        cells = [f"{run.cpu_s[n] / max(run.sim_s, 1e-9):.2f}" if n in run.cpu_s else "-" for n in names]
+        print(f"| {run.label} | " + " | ".join(cells) + " |")
+
+
+def _print_loops(runs: list[GraphRun]) -> None:
+    print("\nloop time p99 / period [ms] and deadline misses per node (/diagnostics)")
+    names = sorted({n for run in runs for n in run.status})
+    print("| run | " + " | ".join(names) + " |")
+    print("|---|" + "---:|" * len(names))
+    for run in runs:
+        cells = []
+        for name in names:
+            v = run.status.get(name)
+            cells.append("-" if v is None else f"{v['loop_time_p99_ms']:.1f} / {v['period_ms']:.0f}, "
+                                               f"{v['deadline_misses']:.0f}")
+        print(f"| {run.label} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -3,8 +3,11 @@ sim_bridge:
   ros__parameters:
     payload_mass_left: 0.0      # [kg] payload in the left hand (0 = none); changeable while running
     payload_mass_right: 0.0     # [kg] payload in the right hand
-    lockstep: true              # true: each 5 ms tick waits for the command stamped for it
-    command_timeout: 0.5        # [s, wall clock] lockstep: hold the last command after this and count a miss
+    lockstep: true              # true: tick k+1 waits for the outputs due at tick k (sim_bridge/lockstep.py)
+    # ... the command every tick, the estimate and the planner reference at 10 ms boundaries (read at start)
+    lockstep_outputs: [joint_command, est_com_offset, planner_reference]
+    command_timeout: 0.5        # [s, wall clock] lockstep: an output this late is absent until it publishes again
+    startup_timeout: 30.0       # [s, wall clock] lockstep: tick 0 waits this long for every awaited output
     control_period: 0.005       # [s] one control tick (200 Hz)
     physics_timestep: 0.001     # [s] MuJoCo timestep (1 kHz)
     torque_noise_std: 0.0       # [N m] Gaussian noise on the measured joint torques

@@ -1,12 +1,22 @@
 """`sim_bridge` node: the MuJoCo CENTAURO behind the robot's ROS interface (see msg_defs/topics.yaml).
 
-Lockstep (default): after publishing the sensors of tick k it waits for the joint command stamped t_k, then steps;
-after `command_timeout` seconds of wall clock it steps anyway with the last command and counts a miss.
-Real-time: steps on a wall-clock timer at the control period with whatever command arrived last.
+Lockstep (default): the bridge is the graph's only waiting participant (sim_bridge/lockstep.py). After publishing
+tick k it steps once the command stamped t_k and, at 10 ms boundaries, the estimator's and the planner's outputs
+stamped t_k (their header stamps read from the raw CDR bytes, never deserialised) are in; an output that misses
+`command_timeout` of wall clock is marked absent until it publishes again; without a command the bridge steps on
+the wall clock with the last command held. Which outputs are awaited: `lockstep_outputs`.
+Real-time: steps on a wall-clock timer at the control period with whatever command arrived last; a tick whose
+command did not come before the next step counts as missed.
+
+Publishing: every topic has one preallocated message that each tick fills again (measured: a third of the
+publishing cost); the sensors go out first, then the evaluation-only ground truth. A new topic is one entry in
+`_topics` and one line in `_publish_sensors` or `_publish_ground_truth`.
 """
 
 from __future__ import annotations
 
+import functools
+import struct
 import time
 from typing import Any
 
@@ -18,24 +28,40 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, UInt32
 from std_srvs.srv import Trigger
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from centauro_payload_walk.contract import FOOT_KEYS, service_name, topic, topic_name
 from centauro_payload_walk.errors import ConfigError, InputError
+from centauro_payload_walk.estimator.config import ESTIMATOR_PERIOD_S
 from centauro_payload_walk.loop_stats import LoopStats
+from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 from centauro_payload_walk.ros.visuals_publisher import VisualsPublisher
+from centauro_payload_walk.sensor_samples import JointStateSample
+from sim_bridge.lockstep import COMMAND, LockstepBarrier
 from sim_bridge.mujoco_model import JOINT_GROUPS
-from sim_bridge.simulation import MAX_PAYLOAD_KG, SimConfig, Simulation
+from sim_bridge.simulation import MAX_PAYLOAD_KG, GroundTruth, SimConfig, Simulation
+
+# The outputs lockstep can wait for: contract key -> (message type, period [s]).
+LOCKSTEP_OUTPUTS: dict[str, tuple[type, float]] = {
+    COMMAND: (JointState, 0.0),  # every tick
+    "est_com_offset": (Vector3Stamped, ESTIMATOR_PERIOD_S),
+    "planner_reference": (MultiDOFJointTrajectory, REFERENCE_PERIOD_S),
+}
 
 PARAMS = [
     ParamSpec("payload_mass_left", "left-hand payload [kg], 0 = none; applied at once", 0.0, MAX_PAYLOAD_KG),
     ParamSpec("payload_mass_right", "right-hand payload [kg], 0 = none; applied at once", 0.0, MAX_PAYLOAD_KG),
-    ParamSpec("lockstep", "true: each tick waits for its command; false: real-time stepping"),
-    ParamSpec("command_timeout", "lockstep: wall-clock wait for a tick's command [s]", 0.001, 10.0),
+    ParamSpec("lockstep", "true: each tick waits for the outputs due at the last one; false: real-time stepping"),
+    ParamSpec("lockstep_outputs", f"outputs lockstep waits for, of {sorted(LOCKSTEP_OUTPUTS)}; read at start",
+              read_only=True),
+    ParamSpec("command_timeout", "lockstep: wall-clock wait for a tick's outputs before they count as absent [s]",
+              0.001, 10.0),
+    ParamSpec("startup_timeout", "lockstep: wall-clock wait at tick 0 for the first outputs [s]", 0.0, 600.0),
     ParamSpec("control_period", "control tick [s]; applied at the next ~/reset", 0.001, 0.05),
     ParamSpec("physics_timestep", "MuJoCo timestep [s]; applied at the next ~/reset", 0.0001, 0.005),
     ParamSpec("torque_noise_std", "Gaussian noise on measured joint torques [N m]", 0.0, 50.0),
@@ -51,10 +77,24 @@ PARAMS = [
               f"{group} joints; applied at the next ~/reset", 0.01, 20000.0)
     for group in JOINT_GROUPS for kind in ("kp", "kd")
 ]
+_CDR_STAMP = {0: struct.Struct(">iI"), 1: struct.Struct("<iI")}  # encapsulation byte 1: 0 big, 1 little endian
 
 
-def _bridge_config(values: dict[str, Any]) -> tuple[SimConfig, bool, float]:
-    return SimConfig.from_parameters(values), bool(values["lockstep"]), float(values["command_timeout"])
+def _bridge_config(values: dict[str, Any]) -> tuple[SimConfig, bool, float, float, tuple[str, ...]]:
+    outputs = tuple(values["lockstep_outputs"])
+    unknown = sorted(set(outputs) - set(LOCKSTEP_OUTPUTS))
+    if unknown:
+        raise ConfigError("lockstep_outputs", f"unknown outputs {unknown}; known: {sorted(LOCKSTEP_OUTPUTS)}")
+    return (SimConfig.from_parameters(values), bool(values["lockstep"]), float(values["command_timeout"]),
+            float(values["startup_timeout"]), outputs)
+
+
+def header_stamp_s(data: bytes) -> float:
+    """header.stamp of a serialised message that starts with a std_msgs/Header (CDR, either byte order) [s]."""
+    if len(data) < 12 or data[1] not in _CDR_STAMP:
+        raise InputError(f"not a CDR message with a header ({len(data)} bytes)")
+    sec, nanosec = _CDR_STAMP[data[1]].unpack_from(data, 4)
+    return sec + 1e-9 * nanosec
 
 
 class SimBridgeNode(Node):
@@ -63,51 +103,58 @@ class SimBridgeNode(Node):
         self._robot = load_robot_model()
         self._known_joints = frozenset(self._robot.joint_names)
         self._params = ConfigParameters(self, PARAMS, _bridge_config, self._on_config)
-        sim_config, self._lockstep, self._timeout_s = self._params.config
+        sim_config, self._lockstep, self._timeout_s, self._startup_timeout_s, awaited = self._params.config
         self.sim = Simulation(sim_config, self._robot)
         self._stats = LoopStats(sim_config.control_period_s)
-        self.missed_ticks = 0
+        self.missed_ticks = 0  # ticks stepped without their command
         self.late_commands = 0
+        self._awaited = awaited
+        self._barrier = self._new_barrier()
+        self._command_stamp_s: float | None = None  # of the last command applied
         self._wall_started = time.monotonic()
         self._sim_started = 0.0
         self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values)
 
         qos = 10
-        self._pub_clock = self.create_publisher(ClockMsg, topic_name("clock"), qos)
-        self._pub_joints = self.create_publisher(JointState, topic_name("joint_states"), qos)
-        self._pub_imu = self.create_publisher(Imu, topic_name("imu"), qos)
-        self._pub_com = self.create_publisher(PointStamped, topic_name("gt_com"), qos)
-        self._pub_offset = self.create_publisher(Vector3Stamped, topic_name("gt_com_offset"), qos)
-        self._pub_payload = self.create_publisher(Float64MultiArray, topic_name("gt_payload_mass"), qos)
-        self._pub_payload_location = self.create_publisher(PointStamped, topic_name("gt_payload_location"), qos)
-        self._pub_cop = self.create_publisher(PointStamped, topic_name("gt_cop"), qos)
-        self._pub_zmp = self.create_publisher(PointStamped, topic_name("gt_zmp"), qos)
-        self._pub_polygon = self.create_publisher(PolygonStamped, topic_name("gt_support_polygon"), qos)
-        self._pub_odom = self.create_publisher(Odometry, topic_name("gt_odom"), qos)
-        self._pub_non_foot = self.create_publisher(UInt32, topic_name("gt_non_foot_contacts"), qos)
-        self._pub_forces = {
-            leg: self.create_publisher(WrenchStamped, topic_name(f"gt_contact_force_{leg}"), qos) for leg in FOOT_KEYS
-        }
+        self._topics: dict[str, tuple[Any, Any]] = {}  # contract key -> (publisher, preallocated message)
+        for key, msg_type in [
+            ("clock", ClockMsg), ("joint_states", JointState), ("imu", Imu),
+            ("gt_com", PointStamped), ("gt_com_offset", Vector3Stamped), ("gt_payload_mass", Float64MultiArray),
+            ("gt_payload_location", PointStamped), ("gt_cop", PointStamped), ("gt_zmp", PointStamped),
+            ("gt_support_polygon", PolygonStamped),
+            ("gt_odom", Odometry), ("gt_non_foot_contacts", UInt32),
+            *[(f"gt_contact_force_{leg}", WrenchStamped) for leg in FOOT_KEYS],
+        ]:
+            self._topics[key] = (self.create_publisher(msg_type, topic_name(key), qos), msg_type())
         self._imu_frame = topic("imu").frame
         rates = self._params.values()
         self._visuals = VisualsPublisher(self, self._robot, float(rates["tf_rate_hz"]),
                                          float(rates["ground_truth_markers_rate_hz"]))
-        self.create_subscription(JointState, topic_name("joint_command"), self._on_command, qos)
+        self.create_subscription(JointState, topic_name(COMMAND), self._on_command, qos)
+        for key, (msg_type, _) in LOCKSTEP_OUTPUTS.items():
+            if key != COMMAND and key in awaited:
+                self.create_subscription(msg_type, topic_name(key), functools.partial(self._on_output, key), qos,
+                                         raw=True)
         self.create_service(Trigger, service_name("sim_reset"), self._on_reset)
 
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self._waiting_since = time.monotonic()
         self._poll_timer = self.create_timer(self._poll_period(), self._on_timer, clock=self._wall)
         self._publish_state()
+        self._barrier.start_tick(0, self._last_publish_s)
 
     # --- parameters --------------------------------------------------------------------------------------------
+    def _new_barrier(self) -> LockstepBarrier:
+        period = self.sim.config.control_period_s
+        periods = {key: max(1, round(LOCKSTEP_OUTPUTS[key][1] / period)) for key in self._awaited}
+        return LockstepBarrier.for_outputs(periods, period, self._timeout_s, self._startup_timeout_s)
+
     def _poll_period(self) -> float:
         if self._lockstep:
             return min(0.005, self._timeout_s / 4)
         return self.sim.config.control_period_s
 
-    def _on_config(self, config: tuple[SimConfig, bool, float]) -> None:
-        sim_config, lockstep, timeout_s = config
+    def _on_config(self, config: tuple[SimConfig, bool, float, float, tuple[str, ...]]) -> None:
+        sim_config, lockstep, timeout_s, startup_timeout_s, _ = config
         self.sim.set_payload(sim_config.payload_mass_left_kg, sim_config.payload_mass_right_kg)
         self.sim.config = SimConfig(
             model=self.sim.config.model,  # structural: takes effect at ~/reset
@@ -117,6 +164,7 @@ class SimBridgeNode(Node):
             torque_noise_std_nm=sim_config.torque_noise_std_nm,
             seed=sim_config.seed,
         )
+        self._barrier.timeout_s, self._barrier.startup_timeout_s = timeout_s, startup_timeout_s
         if (lockstep, timeout_s) != (self._lockstep, self._timeout_s):
             self._lockstep, self._timeout_s = lockstep, timeout_s
             self._poll_timer.cancel()
@@ -132,7 +180,10 @@ class SimBridgeNode(Node):
             response.success, response.message = False, str(err)
             return response
         self._wall_started, self._sim_started = time.monotonic(), 0.0
+        self._barrier = self._new_barrier()
+        self._command_stamp_s = None
         self._publish_state()
+        self._barrier.start_tick(0, self._last_publish_s)
         response.success = True
         response.message = f"reset to the standing pose, payload {self.sim.payload_mass_kg} kg"
         return response
@@ -146,56 +197,86 @@ class SimBridgeNode(Node):
             return
         if not self._lockstep:
             self.sim.apply(command)
+            self._command_stamp_s = command.stamp_s
             return
-        tick_s = self.sim.time_s
-        if abs(command.stamp_s - tick_s) > 0.25 * self.sim.config.control_period_s:
+        if abs(command.stamp_s - self.sim.time_s) > 0.25 * self.sim.config.control_period_s:
             self.late_commands += 1  # for an earlier tick (after a timeout) or from a stray publisher
+        else:
+            self.sim.apply(command)
+            self._command_stamp_s = command.stamp_s
+        self._arrived(COMMAND, command.stamp_s)
+
+    def _on_output(self, key: str, data: bytes) -> None:
+        try:
+            stamp_s = header_stamp_s(data)
+        except InputError as err:
+            self.diagnostics.reject(key, str(err))
             return
-        self.sim.apply(command)
-        self._advance()
+        if self._lockstep:
+            self._arrived(key, stamp_s)
+
+    def _arrived(self, key: str, stamp_s: float) -> None:
+        self._barrier.arrived(key, stamp_s)
+        if self._barrier.ready(time.monotonic()):
+            self._advance()
 
     def _on_timer(self) -> None:
         if not self._lockstep:
             self._advance()
-        elif time.monotonic() - self._waiting_since > self._timeout_s:
-            self.missed_ticks += 1
+            return
+        now = time.monotonic()
+        self._barrier.expire(now)
+        if self._barrier.ready(now):
             self._advance()
+        elif self._barrier.tick == 0 and now - self._last_publish_s > self._timeout_s:
+            self._publish_state()  # tick 0 again, for nodes that subscribed after it went out
 
     def _advance(self) -> None:
         started = time.perf_counter()
+        tick_s = self.sim.time_s
+        if self._command_stamp_s is not None and self._command_stamp_s < tick_s - 1e-6:
+            self.missed_ticks += 1  # stepping on an older command (lockstep: absent controller; real time: late)
         self.sim.step()
         self._publish_state()
+        self._barrier.start_tick(self.sim.tick, self._last_publish_s)
         self._stats.record(time.perf_counter() - started)
 
     def _publish_state(self) -> None:
-        sim = self.sim
-        t = sim.time_s
-        self._pub_clock.publish(to_msg.clock(t))
-        joints = sim.joint_state()
-        self._pub_joints.publish(to_msg.joint_state(joints))
-        self._pub_imu.publish(to_msg.imu(sim.imu(), self._imu_frame))
-        truth = sim.ground_truth()
-        self._pub_com.publish(to_msg.point_stamped(t, "world", truth.com_m))
-        self._pub_offset.publish(to_msg.vector3_stamped(t, "world", truth.com_offset_m))
-        self._pub_payload.publish(Float64MultiArray(data=list(truth.payload_mass_kg)))
-        self._pub_payload_location.publish(to_msg.point_stamped(t, "pelvis", truth.payload_location_m))
-        if truth.cop_m is not None and truth.zmp_m is not None:
-            self._pub_cop.publish(to_msg.point_stamped(t, "world", truth.cop_m))
-            self._pub_zmp.publish(to_msg.point_stamped(t, "world", truth.zmp_m))
-        self._pub_polygon.publish(to_msg.polygon_stamped(t, "world", list(truth.support_polygon_m)))
-        self._pub_odom.publish(to_msg.odometry(
-            t, "world", "pelvis", truth.pelvis_position_m, truth.pelvis_orientation_xyzw,
-            truth.pelvis_linear_velocity_mps, truth.pelvis_angular_velocity_radps,
-        ))
-        self._pub_non_foot.publish(UInt32(data=truth.non_foot_contacts))
-        for leg, publisher in self._pub_forces.items():
-            publisher.publish(to_msg.wrench_stamped(t, "world", truth.contact_force_n[leg]))
+        t, joints, truth = self.sim.time_s, self.sim.joint_state(), self.sim.ground_truth()
+        self._publish_sensors(t, joints)
+        self._publish_ground_truth(truth)
         self._visuals.publish(t, joints.position_rad, truth)
-        self._waiting_since = time.monotonic()
+        self._last_publish_s = time.monotonic()
+
+    def _publish(self, key: str, fill: Any, *args: Any) -> None:
+        publisher, msg = self._topics[key]
+        publisher.publish(fill(*args, out=msg))
+
+    def _publish_sensors(self, t: float, joints: JointStateSample) -> None:
+        self._publish("clock", to_msg.clock, t)
+        self._publish("joint_states", to_msg.joint_state, joints)
+        self._publish("imu", to_msg.imu, self.sim.imu(), self._imu_frame)
+
+    def _publish_ground_truth(self, truth: GroundTruth) -> None:
+        t = truth.stamp_s
+        self._publish("gt_com", to_msg.point_stamped, t, "world", truth.com_m)
+        self._publish("gt_com_offset", to_msg.vector3_stamped, t, "world", truth.com_offset_m)
+        self._publish("gt_payload_mass", to_msg.float64_multi_array, truth.payload_mass_kg)
+        self._publish("gt_payload_location", to_msg.point_stamped, t, "pelvis", truth.payload_location_m)
+        if truth.cop_m is not None and truth.zmp_m is not None:
+            self._publish("gt_cop", to_msg.point_stamped, t, "world", truth.cop_m)
+            self._publish("gt_zmp", to_msg.point_stamped, t, "world", truth.zmp_m)
+        self._publish("gt_support_polygon", to_msg.polygon_stamped, t, "world", list(truth.support_polygon_m))
+        self._publish("gt_odom", to_msg.odometry, t, "world", "pelvis", truth.pelvis_position_m,
+                      truth.pelvis_orientation_xyzw, truth.pelvis_linear_velocity_mps,
+                      truth.pelvis_angular_velocity_radps)
+        self._publish("gt_non_foot_contacts", to_msg.uint32, truth.non_foot_contacts)
+        for leg in FOOT_KEYS:
+            self._publish(f"gt_contact_force_{leg}", to_msg.wrench_stamped, t, "world", truth.contact_force_n[leg])
 
     def _diagnostic_values(self) -> dict[str, object]:
         wall = time.monotonic() - self._wall_started
-        return {
+        values: dict[str, object] = {
             "sim_time_s": self.sim.time_s,
             "real_time_factor": (self.sim.time_s - self._sim_started) / wall if wall > 0 else 0.0,
             "lockstep": self._lockstep,
@@ -203,6 +284,11 @@ class SimBridgeNode(Node):
             "late_commands": self.late_commands,
             "payload_mass_kg": f"{self.sim.payload_mass_kg[0]:g},{self.sim.payload_mass_kg[1]:g}",
         }
+        if self._lockstep:
+            for key, output in self._barrier.outputs.items():
+                values[f"absent_{key}"] = not output.present
+                values[f"missed_deadlines_{key}"] = output.misses
+        return values
 
 
 def main() -> int:

@@ -254,12 +254,14 @@ def test_arm_goal_sent_before_the_first_joint_state_is_kept(spinner) -> None:  #
 @pytest.fixture
 def closed_loop(spinner):  # type: ignore[no-untyped-def]
     from sim_bridge.bridge_node import SimBridgeNode
+    from sim_bridge.lockstep import COMMAND
 
     def start(sway_m: float):  # type: ignore[no-untyped-def]
         controller = spinner.add(WholeBodyControllerNode())
         harness = spinner.add(Harness(sway_m))
         spinner.wait_for(lambda: harness.count_publishers(topic_name("joint_command")) > 0, 10.0, "controller")
-        bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("command_timeout", value=0.5)]))
+        bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("command_timeout", value=0.5),
+                                                                Parameter("lockstep_outputs", value=[COMMAND])]))
         return bridge, controller, harness
 
     return start

@@ -178,7 +178,8 @@ def test_reference_stream_follows_joint_state_stamps(graph, spinner) -> None:  #
     probe.publish_joints(0.0)
     spinner.wait_for(lambda: len(probe.references) > count, 5.0, "reference after the reset")
     assert _stamp(probe.references[-1]) == 0.0 and not planner.core.walking
-    spinner.wait_for(lambda: any("solve_status" in d for d in probe.diagnostics), 5.0, "planner diagnostics")
+    spinner.wait_for(lambda: any(d.get("rejected_joint_states") == "1" for d in probe.diagnostics), 5.0,
+                     "the rejection on /diagnostics")
     diagnostics = next(d for d in reversed(probe.diagnostics) if "solve_status" in d)
     assert diagnostics["solve_status"] == "PROXQP_SOLVED" and diagnostics["rejected_joint_states"] == "1"
     assert diagnostics["mode"] == "reactive" and diagnostics["late_estimates"] == "0"
@@ -283,22 +284,30 @@ def test_step_gives_up_after_the_wait_and_a_reset_drops_it(graph, spinner) -> No
     assert used[0.01] is None and planner._wait.late_steps == 1
     spinner.wait_for(lambda: any(d.get("late_estimates") == "1" for d in probe.diagnostics), 3.0, "/diagnostics")
 
+    # the estimator missed a wait: absent, so the next step does not wait for it; it is back once it publishes
+    assert planner._wait.absent
+    probe.publish_joints(0.02)
+    spinner.wait_for(lambda: len(probe.references) == 3, 2.0, "reference at 0.02 without waiting")
+    assert planner._wait.late_steps == 2
+    probe.publish_offset(0.0, 0.0)  # an estimate (of any step): present again
+    spinner.wait_for(lambda: not planner._wait.absent, 2.0, "estimator present again")
+
     # a step held when time goes back belongs to a run that is gone: dropped, and the new first step does not wait
     assert spinner.set_parameters(client, input_wait_s=5.0)[0].successful
-    probe.publish_joints(0.02)
-    assert _reference_count_stays(probe, 2, 0.2)
+    probe.publish_joints(0.03)
+    assert _reference_count_stays(probe, 3, 0.2)
     probe.publish_joints(0.0)
-    spinner.wait_for(lambda: len(probe.references) == 3, 2.0, "reference right after the reset")
+    spinner.wait_for(lambda: len(probe.references) == 4, 2.0, "reference right after the reset")
     assert _stamp(probe.references[-1]) == 0.0
-    probe.publish_offset(0.01, 0.05)  # would have released the dropped step
-    assert _reference_count_stays(probe, 3, 0.2) and 0.02 not in used
-    assert planner._wait.late_steps == 1
+    probe.publish_offset(0.02, 0.05)  # would have released the dropped step
+    assert _reference_count_stays(probe, 4, 0.2) and 0.03 not in used
+    assert planner._wait.late_steps == 2
 
     # 0 = do not wait: the step goes on at once, counted as late
     assert spinner.set_parameters(client, input_wait_s=0.0)[0].successful
     probe.publish_joints(0.01)
-    spinner.wait_for(lambda: len(probe.references) == 4, 2.0, "reference without waiting")
-    assert planner._wait.late_steps == 2
+    spinner.wait_for(lambda: len(probe.references) == 5, 2.0, "reference without waiting")
+    assert planner._wait.late_steps == 3
 
 
 def test_input_wait_parameter_is_validated(graph, spinner) -> None:  # type: ignore[no-untyped-def]

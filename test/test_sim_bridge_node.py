@@ -21,6 +21,7 @@ from centauro_payload_walk.contract import FOOT_KEYS, topic_name
 from centauro_payload_walk.robot_model import GRAVITY_MPS2, HAND_FRAMES, load_robot_model
 from centauro_payload_walk.ros.stand_commander_node import StandCommander
 from sim_bridge.bridge_node import SimBridgeNode
+from sim_bridge.lockstep import COMMAND
 
 
 class Recorder(Node):
@@ -73,7 +74,8 @@ def _t(msg: object) -> float:
 
 @pytest.fixture
 def bridge_graph(spinner):  # type: ignore[no-untyped-def]
-    bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("command_timeout", value=0.2)]))
+    bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("command_timeout", value=0.2),
+                                                          Parameter("lockstep_outputs", value=[COMMAND])]))
     recorder = spinner.add(Recorder())
     commander = spinner.add(StandCommander())
     client = AsyncParameterClient(recorder, "sim_bridge")

@@ -70,7 +70,8 @@ def run_stand(payload_kg: float, duration_s: float, wall_timeout_s: float) -> in
 
     nodes = [
         NodeProcess("sim_bridge", "sim_bridge", (config_file("shared"), config_file("sim_bridge")),
-                    {"payload_mass_left": payload_kg, "payload_mass_right": payload_kg}, use_sim_time=False),
+                    {"payload_mass_left": payload_kg, "payload_mass_right": payload_kg,
+                     "lockstep_outputs": ["joint_command"]}, use_sim_time=False),  # only a stand commander answers
         NodeProcess("stand_commander", "stand_commander", use_sim_time=True),
     ]
     rclpy.init()

@@ -100,6 +100,10 @@ class ProcessGraph:
                     self._out.write(f"[{prefix}] {line}")
                     self._out.flush()
 
+    def pids(self) -> dict[str, int]:
+        """Process id of each node (for CPU accounting and profilers)."""
+        return {n: p.pid for n, p in self._processes.items()}
+
     def dead(self) -> dict[str, int]:
         """Processes that exited on their own (name -> exit code)."""
         return {n: p.returncode for n, p in self._processes.items() if p.poll() is not None}

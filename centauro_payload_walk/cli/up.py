@@ -18,6 +18,7 @@ from types import FrameType
 from centauro_payload_walk.cli.process_graph import NodeProcess, ProcessGraph
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.resources import config_file
+from centauro_payload_walk.run_mode import timing_parameters
 from centauro_payload_walk.scenario import available_scenarios, load_scenario
 
 CONTROL_NODES = ("sim_bridge", "com_estimator", "com_planner", "whole_body_controller")
@@ -33,12 +34,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the judged metrics.json here (default with --record: <bag>-judged/ beside the bag)")
     parser.add_argument("--wall-timeout", type=float, default=1800.0, help="stop after this much wall time [s]")
     parser.add_argument("--quiet", action="store_true", help="do not print the nodes' logs")
+    parser.add_argument("--realtime", action="store_true",
+                        help="the simulator steps on the wall clock and no node waits for an input (default: lockstep)")
 
 
 def graph_nodes(scenario_name: str, mode: str, extra_params: list[Path], record: Path | None,
-                results_dir: Path | None) -> list[NodeProcess]:
+                results_dir: Path | None, realtime: bool = False) -> list[NodeProcess]:
     """The node processes of one run (validated scenario; raises ConfigError)."""
     start = load_scenario(scenario_name).node_parameters(reactive=mode == "reactive")
+    timing = timing_parameters(realtime)
     overrides: dict[str, dict[str, object]] = {
         "sim_bridge": start["sim_bridge"],
         "com_estimator": {},
@@ -48,8 +52,8 @@ def graph_nodes(scenario_name: str, mode: str, extra_params: list[Path], record:
                             "results_dir": str(results_dir) if results_dir is not None else ""},
     }
     nodes = [
-        NodeProcess(name, name, (config_file("shared"), config_file(name), *extra_params), values,
-                    use_sim_time=name != "sim_bridge")
+        NodeProcess(name, name, (config_file("shared"), config_file(name), *extra_params),
+                    {**values, **timing.get(name, {})}, use_sim_time=name != "sim_bridge")
         for name, values in overrides.items()
     ]
     if record is not None:
@@ -63,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     if results_dir is None and args.record is not None:
         results_dir = args.record.parent / f"{args.record.name}-judged"
     try:
-        nodes = graph_nodes(args.scenario, args.mode, args.params_file, args.record, results_dir)
+        nodes = graph_nodes(args.scenario, args.mode, args.params_file, args.record, results_dir, args.realtime)
     except ConfigError as err:
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2

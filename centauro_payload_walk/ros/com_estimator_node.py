@@ -104,6 +104,7 @@ class ComEstimatorNode(Node):
         keys += ["est_payload_mass", "est_payload_location", "est_payload_hands", "est_payload_confidence"]
         types += [InertiaStamped, PointStamped, Float64MultiArray, Float64MultiArray]
         self._outputs = {key: self.create_publisher(t, topic_name(key), 10) for key, t in zip(keys, types)}
+        self._messages: dict[str, object] | None = None
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
         self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
         self.create_service(Trigger, service_name("estimator_reset"), self._on_reset)
@@ -172,7 +173,8 @@ class ComEstimatorNode(Node):
             self._reject("estimator_step", str(err))
             return
         self._stats.record(time.perf_counter() - started)
-        messages = to_msg.com_estimate(estimate, self._frame, BASE_FRAME)
+        self._messages = to_msg.com_estimate(estimate, self._frame, BASE_FRAME, self._messages)  # filled again
+        messages = dict(self._messages)
         payload = self.payload_id.step(estimate)
         if payload is not None:
             messages.update(to_msg.payload_estimate(payload, BASE_FRAME))

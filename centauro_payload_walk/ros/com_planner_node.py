@@ -217,6 +217,8 @@ class ComPlannerNode(Node):
             "mode": "reactive" if config.use_estimated_offset else "nominal",
             "walking": self.core.walking,
             "late_estimates": self._wait.late_steps,
+            "held_for_estimate": self._wait.held_steps,
+            "estimate_absent": self._wait.absent,
             "last_rejection": self._last_reason,
         }
         values.update({f"rejected_{what}": count for what, count in self._rejected.items()})

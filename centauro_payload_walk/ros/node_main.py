@@ -1,30 +1,57 @@
-"""The Jazzy node entry-point shape shared by every executable."""
+"""The Jazzy node entry-point shape shared by every executable.
+
+The executor is rclpy's EventsExecutor (C++ event queue; rclpy.experimental in 7.1.6): on the node graph it took
+the executor's own Python work out of every callback (bench/profile_graph.py). Its `spin()` does not return when
+the context shuts down (SIGINT/SIGTERM, rclpy 7.1.6: measured, it hangs), so the loop spins once at a time while the
+context is ok; each `spin_once` waits at most `_SPIN_TIMEOUT_S` and returns as soon as one callback ran.
+"""
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable, Sequence
 
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 
+_SPIN_TIMEOUT_S = 0.1
+EXECUTOR_ENV = "PAYLOAD_WALK_EXECUTOR"  # "events" (default) or "single" (rclpy's SingleThreadedExecutor)
 
-def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None, multithreaded: bool = False) -> int:
+
+def make_executor(context: object | None = None) -> object:
+    """The executor every node process spins (see the module docstring)."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
+
+    if os.environ.get(EXECUTOR_ENV, "events") == "single":
+        return SingleThreadedExecutor(context=context)  # type: ignore[arg-type]
+    return EventsExecutor(context=context)  # type: ignore[arg-type]
+
+
+def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None) -> int:
     """rclpy.init / spin / catch KeyboardInterrupt + ExternalShutdownException / destroy / try_shutdown."""
+    return run_nodes([make_node], args)
+
+
+def run_nodes(makers: Sequence[Callable[[], object]], args: Sequence[str] | None = None) -> int:
+    """Several nodes in one process on one executor (the same shape as run_node)."""
     apply_local_dds_defaults()
     import rclpy
-    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=list(args) if args is not None else sys.argv)
-    node = None
+    nodes: list[object] = []
     try:
-        node = make_node()
-        executor = MultiThreadedExecutor(num_threads=2) if multithreaded else SingleThreadedExecutor()
-        executor.add_node(node)  # type: ignore[arg-type]
-        executor.spin()
+        executor = make_executor()
+        for make_node in makers:
+            nodes.append(make_node())
+            executor.add_node(nodes[-1])  # type: ignore[attr-defined]
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()  # type: ignore[attr-defined]
         rclpy.try_shutdown()
     return 0

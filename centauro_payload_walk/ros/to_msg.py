@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import array
 import struct
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -27,7 +28,7 @@ from geometry_msgs.msg import (
 from nav_msgs.msg import Odometry, Path
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension, UInt8MultiArray
+from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension, UInt8MultiArray, UInt32
 from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
@@ -45,44 +46,78 @@ if TYPE_CHECKING:  # annotations only: keeps pinocchio out of nodes that do not 
 VERTEX_WEIGHT_BAR_M = 0.3  # /com_planner/markers: bar height of a vertex weight of 1
 
 
+MsgT = TypeVar("MsgT")
+
+
 def time_msg(stamp_s: float) -> Time:
     total_ns = int(round(stamp_s * 1e9))
     return Time(sec=total_ns // 1_000_000_000, nanosec=total_ns % 1_000_000_000)
 
 
-def clock(stamp_s: float) -> Clock:
-    return Clock(clock=time_msg(stamp_s))
+def set_time(msg: Time, stamp_s: float) -> None:
+    """Fill a preallocated stamp: re-filling a message costs a few field sets, building one costs ~20x more."""
+    total_ns = int(round(stamp_s * 1e9))
+    msg.sec, msg.nanosec = total_ns // 1_000_000_000, total_ns % 1_000_000_000
+
+
+def set_xyz(msg: object, values: np.ndarray) -> None:
+    """Fill a preallocated Point / Vector3 (x, y, z) from (3,)."""
+    msg.x, msg.y, msg.z = float(values[0]), float(values[1]), float(values[2])  # type: ignore[attr-defined]
+
+
+def float64_sequence(values: np.ndarray) -> array.array:
+    """A float64[] field value: the generated setter takes array('d') without a per-element check, and it
+    serialises as one block (half the time of a list, measured)."""
+    out = array.array("d")
+    out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return out
+
+
+def clock(stamp_s: float, out: Clock | None = None) -> Clock:
+    msg = out if out is not None else Clock()
+    set_time(msg.clock, stamp_s)
+    return msg
 
 
 def header(stamp_s: float, frame_id: str = "") -> Header:
     return Header(stamp=time_msg(stamp_s), frame_id=frame_id)
 
 
-def joint_state(sample: JointStateSample) -> JointState:
-    return JointState(
-        header=header(sample.stamp_s),
-        name=list(sample.names),
-        position=sample.position_rad.tolist(),
-        velocity=sample.velocity_radps.tolist(),
-        effort=sample.effort_nm.tolist(),
-    )
+def _stamped(msg: MsgT, stamp_s: float, frame_id: str) -> MsgT:
+    """`msg` (new, or one to fill again) with its header set."""
+    set_time(msg.header.stamp, stamp_s)  # type: ignore[attr-defined]
+    if msg.header.frame_id != frame_id:  # type: ignore[attr-defined]
+        msg.header.frame_id = frame_id  # type: ignore[attr-defined]
+    return msg
 
 
-def joint_command(command: JointCommand) -> JointState:
-    return JointState(
-        header=header(command.stamp_s),
-        name=list(command.names),
-        position=command.position_rad.tolist(),
-        velocity=command.velocity_radps.tolist(),
-    )
+def joint_state(sample: JointStateSample, out: JointState | None = None) -> JointState:
+    """`out`: a message to fill again (its names are replaced only when they differ)."""
+    msg = _stamped(out if out is not None else JointState(), sample.stamp_s, "")
+    if tuple(msg.name) != sample.names:
+        msg.name = list(sample.names)
+    msg.position = float64_sequence(sample.position_rad)
+    msg.velocity = float64_sequence(sample.velocity_radps)
+    msg.effort = float64_sequence(sample.effort_nm)
+    return msg
 
 
-def imu(sample: ImuSample, frame_id: str) -> Imu:
-    msg = Imu(header=header(sample.stamp_s, frame_id))
+def joint_command(command: JointCommand, out: JointState | None = None) -> JointState:
+    """`out`: a message to fill again (its names are replaced only when they differ)."""
+    msg = _stamped(out if out is not None else JointState(), command.stamp_s, "")
+    if tuple(msg.name) != command.names:
+        msg.name = list(command.names)
+    msg.position = float64_sequence(command.position_rad)
+    msg.velocity = float64_sequence(command.velocity_radps)
+    return msg
+
+
+def imu(sample: ImuSample, frame_id: str, out: Imu | None = None) -> Imu:
+    msg = _stamped(out if out is not None else Imu(), sample.stamp_s, frame_id)
     x, y, z, w = sample.orientation_xyzw.tolist()
     msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = x, y, z, w
-    msg.angular_velocity = vector3(sample.angular_velocity_radps)
-    msg.linear_acceleration = vector3(sample.linear_acceleration_mps2)
+    set_xyz(msg.angular_velocity, sample.angular_velocity_radps)
+    set_xyz(msg.linear_acceleration, sample.linear_acceleration_mps2)
     return msg
 
 
@@ -96,22 +131,32 @@ def point(values: np.ndarray) -> Point:
     return Point(x=x, y=y, z=z)
 
 
-def point_stamped(stamp_s: float, frame_id: str, values: np.ndarray) -> PointStamped:
-    return PointStamped(header=header(stamp_s, frame_id), point=point(values))
-
-
-def vector3_stamped(stamp_s: float, frame_id: str, values: np.ndarray) -> Vector3Stamped:
-    return Vector3Stamped(header=header(stamp_s, frame_id), vector=vector3(values))
-
-
-def wrench_stamped(stamp_s: float, frame_id: str, force_n: np.ndarray) -> WrenchStamped:
-    msg = WrenchStamped(header=header(stamp_s, frame_id))
-    msg.wrench.force = vector3(force_n)
+def point_stamped(stamp_s: float, frame_id: str, values: np.ndarray, out: PointStamped | None = None) -> PointStamped:
+    msg = _stamped(out if out is not None else PointStamped(), stamp_s, frame_id)
+    set_xyz(msg.point, values)
     return msg
 
 
-def polygon_stamped(stamp_s: float, frame_id: str, vertices: Sequence[np.ndarray]) -> PolygonStamped:
-    msg = PolygonStamped(header=header(stamp_s, frame_id))
+def vector3_stamped(
+    stamp_s: float, frame_id: str, values: np.ndarray, out: Vector3Stamped | None = None
+) -> Vector3Stamped:
+    msg = _stamped(out if out is not None else Vector3Stamped(), stamp_s, frame_id)
+    set_xyz(msg.vector, values)
+    return msg
+
+
+def wrench_stamped(
+    stamp_s: float, frame_id: str, force_n: np.ndarray, out: WrenchStamped | None = None
+) -> WrenchStamped:
+    msg = _stamped(out if out is not None else WrenchStamped(), stamp_s, frame_id)
+    set_xyz(msg.wrench.force, force_n)
+    return msg
+
+
+def polygon_stamped(
+    stamp_s: float, frame_id: str, vertices: Sequence[np.ndarray], out: PolygonStamped | None = None
+) -> PolygonStamped:
+    msg = _stamped(out if out is not None else PolygonStamped(), stamp_s, frame_id)
     msg.polygon.points = [
         Point32(x=float(v[0]), y=float(v[1]), z=float(v[2]) if len(v) > 2 else 0.0) for v in vertices
     ]
@@ -126,31 +171,52 @@ def odometry(
     orientation_xyzw: np.ndarray,
     linear_velocity_mps: np.ndarray,
     angular_velocity_radps: np.ndarray,
+    out: Odometry | None = None,
 ) -> Odometry:
-    msg = Odometry(header=header(stamp_s, frame_id), child_frame_id=child_frame_id)
-    msg.pose.pose.position = point(position_m)
+    msg = _stamped(out if out is not None else Odometry(), stamp_s, frame_id)
+    if msg.child_frame_id != child_frame_id:
+        msg.child_frame_id = child_frame_id
+    set_xyz(msg.pose.pose.position, position_m)
     o = msg.pose.pose.orientation
     o.x, o.y, o.z, o.w = (float(v) for v in orientation_xyzw)
-    msg.twist.twist.linear = vector3(linear_velocity_mps)
-    msg.twist.twist.angular = vector3(angular_velocity_radps)
+    set_xyz(msg.twist.twist.linear, linear_velocity_mps)
+    set_xyz(msg.twist.twist.angular, angular_velocity_radps)
     return msg
 
 
-def com_estimate(estimate: ComEstimate, frame_id: str, child_frame_id: str) -> dict[str, object]:
-    """The com_estimator's outputs, keyed by contract topic key (est_com, ..., est_base_odom)."""
+def float64_multi_array(values: Sequence[float], out: Float64MultiArray | None = None) -> Float64MultiArray:
+    msg = out if out is not None else Float64MultiArray()
+    msg.data = float64_sequence(np.asarray(values, dtype=float))
+    return msg
+
+
+def uint32(value: int, out: UInt32 | None = None) -> UInt32:
+    msg = out if out is not None else UInt32()
+    msg.data = int(value)
+    return msg
+
+
+def com_estimate(
+    estimate: ComEstimate, frame_id: str, child_frame_id: str, out: dict[str, object] | None = None
+) -> dict[str, object]:
+    """The com_estimator's outputs, keyed by contract topic key (est_com, ..., est_base_odom); `out`: the
+    messages of an earlier call, filled again."""
     t = estimate.stamp_s
+    old = out or {}
     messages: dict[str, object] = {
-        "est_com": point_stamped(t, frame_id, estimate.com_m),
-        "est_com_offset": vector3_stamped(t, frame_id, estimate.com_offset_m),
-        "est_com_velocity": vector3_stamped(t, frame_id, estimate.com_velocity_mps),
-        "est_cop": point_stamped(t, frame_id, estimate.cop_m),
+        "est_com": point_stamped(t, frame_id, estimate.com_m, old.get("est_com")),  # type: ignore[arg-type]
+        "est_com_offset": vector3_stamped(t, frame_id, estimate.com_offset_m, old.get("est_com_offset")),  # type: ignore[arg-type]
+        "est_com_velocity": vector3_stamped(t, frame_id, estimate.com_velocity_mps, old.get("est_com_velocity")),  # type: ignore[arg-type]
+        "est_cop": point_stamped(t, frame_id, estimate.cop_m, old.get("est_cop")),  # type: ignore[arg-type]
         "est_base_odom": odometry(
             t, frame_id, child_frame_id, estimate.pelvis_position_m, estimate.pelvis_orientation_xyzw,
             estimate.base_linear_velocity_mps, estimate.base_angular_velocity_radps,
+            old.get("est_base_odom"),  # type: ignore[arg-type]
         ),
     }
     for leg, force in estimate.contact_force_n.items():
-        messages[f"est_contact_force_{leg}"] = wrench_stamped(t, frame_id, force)
+        key = f"est_contact_force_{leg}"
+        messages[key] = wrench_stamped(t, frame_id, force, old.get(key))  # type: ignore[arg-type]
     return messages
 
 

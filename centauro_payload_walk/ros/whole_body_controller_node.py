@@ -92,6 +92,7 @@ class WholeBodyControllerNode(Node):
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states")
 
         self._publisher = self.create_publisher(JointState, topic_name("joint_command"), 10)
+        self._command_msg = JointState()
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
         self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
         self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"), self._on_reference, 10)
@@ -193,7 +194,7 @@ class WholeBodyControllerNode(Node):
         except InputError as err:
             self._reject("controller_step", str(err))
             return
-        out = to_msg.joint_command(command)
+        out = to_msg.joint_command(command, self._command_msg)  # one message, filled again every tick
         out.header.stamp = msg.header.stamp  # exactly the tick's stamp: lockstep matches it
         self._publisher.publish(out)
         self.commands_sent += 1
@@ -235,6 +236,8 @@ class WholeBodyControllerNode(Node):
             "qp_fallbacks": self.qp_fallbacks,
             "commands_sent": self.commands_sent,
             "late_references": self._wait.late_steps,
+            "held_for_reference": self._wait.held_steps,
+            "reference_absent": self._wait.absent,
             "last_rejection": self._last_reason,
         }
         if self._reference is not None and math.isfinite(self._last_stamp_s):

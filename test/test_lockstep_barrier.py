@@ -1,0 +1,64 @@
+"""The simulator's lockstep barrier (sim_bridge/lockstep.py), ROS-free: what a tick waits for, absence, pacing."""
+
+from __future__ import annotations
+
+from sim_bridge.lockstep import COMMAND, LockstepBarrier
+
+PERIOD_S = 0.005
+
+
+def _barrier() -> LockstepBarrier:
+    barrier = LockstepBarrier.for_outputs({COMMAND: 1, "est": 2, "plan": 2}, PERIOD_S, timeout_s=0.5,
+                                          startup_timeout_s=10.0)
+    barrier.start_tick(0, now_wall_s=0.0)
+    return barrier
+
+
+def test_a_tick_waits_for_every_output_due_at_it() -> None:
+    barrier = _barrier()
+    assert barrier.waiting_for == {COMMAND, "est", "plan"}  # tick 0 is a 10 ms boundary
+    barrier.arrived(COMMAND, 0.0)
+    barrier.arrived("est", 0.0)
+    assert not barrier.ready(0.001)
+    barrier.arrived("plan", 0.005)  # not this tick's output: still waiting
+    assert not barrier.ready(0.001)
+    barrier.arrived("plan", 0.0)
+    assert barrier.ready(0.001)
+    barrier.start_tick(1, 0.002)  # 5 ms: only the command is due
+    assert barrier.waiting_for == {COMMAND}
+    barrier.arrived(COMMAND, PERIOD_S)
+    assert barrier.ready(0.003)
+
+
+def test_a_late_output_is_absent_until_it_publishes_again() -> None:
+    barrier = _barrier()
+    for key in (COMMAND, "est", "plan"):
+        barrier.arrived(key, 0.0)
+    barrier.start_tick(2, 1.0)
+    barrier.arrived(COMMAND, 2 * PERIOD_S)
+    barrier.arrived("plan", 2 * PERIOD_S)
+    assert barrier.expire(1.4) == [] and not barrier.ready(1.4)  # deadline 0.5 s not yet passed
+    assert barrier.expire(1.6) == ["est"] and barrier.ready(1.6)
+    assert not barrier.outputs["est"].present and barrier.outputs["est"].misses == 1
+    barrier.start_tick(4, 1.7)
+    assert barrier.waiting_for == {COMMAND, "plan"}  # the absent estimator is not waited for
+    barrier.arrived("est", 2 * PERIOD_S)  # a late output of an earlier tick: it is alive
+    barrier.start_tick(6, 1.8)
+    assert barrier.waiting_for == {COMMAND, "est", "plan"}
+
+
+def test_without_a_command_the_simulator_steps_on_the_wall_clock() -> None:
+    barrier = _barrier()
+    barrier.expire(20.0)  # nothing answered tick 0 within the start-up timeout
+    assert all(not o.present for o in barrier.outputs.values())
+    barrier.start_tick(1, 20.0)
+    assert barrier.waiting_for == frozenset()
+    assert not barrier.ready(20.0 + 0.5 * PERIOD_S)  # not faster than real time
+    assert barrier.ready(20.0 + PERIOD_S)
+
+
+def test_tick_zero_waits_for_the_start_up_timeout() -> None:
+    barrier = _barrier()
+    barrier.arrived(COMMAND, 0.0)
+    assert barrier.expire(5.0) == [] and not barrier.ready(5.0)  # past the tick timeout, within the start-up one
+    assert barrier.expire(10.5) == ["est", "plan"] and barrier.ready(10.5)
