@@ -15,6 +15,7 @@ from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from centauro_payload_walk.run_mode import timing_parameters
 from centauro_payload_walk.scenario import load_scenario
 from launch import LaunchDescription
 
@@ -30,10 +31,14 @@ def _nodes(context, *args, **kwargs):
     user_params = LaunchConfiguration("params_file").perform(context)
     scenario = LaunchConfiguration("scenario").perform(context)
     start = load_scenario(scenario).node_parameters(reactive=mode == "reactive")  # terrain, payload, planner
+    realtime = LaunchConfiguration("realtime").perform(context).lower()
+    if realtime not in ("true", "false"):
+        raise RuntimeError(f"realtime must be 'true' or 'false', got '{realtime}'")
+    timing = timing_parameters(realtime == "true")  # lockstep (default) or real time
     actions = []
     for name in NODES:
         params = [os.path.join(share, "config", "shared.yaml"), os.path.join(share, "config", f"{name}.yaml")]
-        overrides = {"use_sim_time": name != "sim_bridge", **start.get(name, {})}
+        overrides = {"use_sim_time": name != "sim_bridge", **start.get(name, {}), **timing.get(name, {})}
         if name == "scenario_driver":
             overrides["scenario"] = scenario
         params.append(overrides)
@@ -56,5 +61,7 @@ def generate_launch_description():
         DeclareLaunchArgument("mode", default_value="reactive", description="reactive | nominal"),
         DeclareLaunchArgument("params_file", default_value="", description="extra parameter file, applied last"),
         DeclareLaunchArgument("record", default_value="false", description="record an MCAP bag"),
+        DeclareLaunchArgument("realtime", default_value="false",
+                              description="true: the simulator steps on the wall clock, no node waits for inputs"),
         OpaqueFunction(function=_nodes),
     ])

@@ -12,6 +12,7 @@ from typing import Any
 import pytest
 
 from centauro_payload_walk.resources import share_dir
+from centauro_payload_walk.run_mode import timing_parameters
 from centauro_payload_walk.scenario import load_scenario
 
 LAUNCH_FILE = Path(__file__).resolve().parent.parent / "launch" / "payload_walk.launch.py"
@@ -61,7 +62,8 @@ def launch_module(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
 
 
 def _node_parameters(launch_module: types.ModuleType, **arguments: str) -> dict[str, list[Any]]:
-    context = {"mode": "reactive", "params_file": "", "record": "false", "scenario": "test-1", **arguments}
+    context = {"mode": "reactive", "params_file": "", "record": "false", "realtime": "false", "scenario": "test-1",
+               **arguments}
     nodes = launch_module._nodes(context)
     return {node.kwargs["name"]: node.kwargs["parameters"] for node in nodes}
 
@@ -95,3 +97,14 @@ def test_launch_starts_the_graph_with_the_scenario_start_parameters(
 def test_launch_refuses_an_unknown_mode(launch_module: types.ModuleType) -> None:
     with pytest.raises(RuntimeError, match="mode must be"):
         _node_parameters(launch_module, mode="sideways")
+
+
+def test_launch_realtime_argument_sets_the_timing_parameters(launch_module: types.ModuleType) -> None:
+    lockstep = _node_parameters(launch_module)
+    realtime = _node_parameters(launch_module, realtime="true")
+    assert "lockstep" not in lockstep["sim_bridge"][2]  # the config/ default: lockstep
+    for name, values in timing_parameters(True).items():
+        assert {k: realtime[name][2][k] for k in values} == values, name
+    assert realtime["sim_bridge"][2]["lockstep"] is False
+    with pytest.raises(RuntimeError, match="realtime must be"):
+        _node_parameters(launch_module, realtime="maybe")

@@ -45,6 +45,20 @@ def test_node_graph_and_headless_runner_give_the_same_outcome(tmp_path: Path) ->
     assert graph["payload_identification"]["available"], graph["payload_identification"]  # recorded, judged
 
 
+@pytest.mark.scenario
+def test_node_graph_walks_in_real_time(tmp_path: Path) -> None:
+    """--realtime: the simulator on the wall clock, no node waits; the short test-1 still walks without a fall."""
+    scenario_file = tmp_path / "short-test-1.yaml"
+    scenario_file.write_text(yaml.safe_dump(SHORT_TEST_1))
+    result = _payload_walk("up", "--scenario", str(scenario_file), "--realtime", "--quiet",
+                           "--results-dir", str(tmp_path / "results"))
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    graph = json.loads((tmp_path / "results" / "metrics.json").read_text())
+    assert not graph["falls"]["fell"], graph["falls"]
+    assert graph["distance_walked"]["forward_m"] > 0.1
+    assert graph["duration_s"] >= SHORT_TEST_1["duration_s"] - 0.1
+
+
 def test_up_exits_non_zero_when_a_node_dies(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({"com_planner": {"ros__parameters": {"w_min": 0.5}}}))  # 4 w_min > 1: infeasible
