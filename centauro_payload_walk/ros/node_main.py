@@ -4,11 +4,17 @@ The executor is rclpy's EventsExecutor (C++ event queue; rclpy.experimental in 7
 the executor's own Python work out of every callback (bench/profile_graph.py). Its `spin()` does not return when
 the context shuts down (SIGINT/SIGTERM, rclpy 7.1.6: measured, it hangs), so the loop spins once at a time while the
 context is ok; each `spin_once` waits at most `_SPIN_TIMEOUT_S` and returns as soon as one callback ran.
+
+Signals: SIGINT/SIGTERM only set a flag that the loop reads between callbacks, so a shutdown never raises inside a
+callback (KeyboardInterrupt there is logged by the EventsExecutor as a fatal callback error with its traceback, and
+the SingleThreadedExecutor could die in take_message on a context shut down under it). The process then destroys
+its nodes (the recorder finalises its bag) and exits 0. A node ends its own run with `node.context.try_shutdown()`.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from collections.abc import Callable, Sequence
 
@@ -29,7 +35,7 @@ def make_executor(context: object | None = None) -> object:
 
 
 def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None) -> int:
-    """rclpy.init / spin / catch KeyboardInterrupt + ExternalShutdownException / destroy / try_shutdown."""
+    """rclpy.init / spin until SIGINT, SIGTERM or shutdown / destroy / try_shutdown."""
     return run_nodes([make_node], args)
 
 
@@ -38,20 +44,28 @@ def run_nodes(makers: Sequence[Callable[[], object]], args: Sequence[str] | None
     apply_local_dds_defaults()
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=list(args) if args is not None else sys.argv)
+    stop_requested: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, frame: stop_requested.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=list(args) if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[object] = []
     try:
         executor = make_executor()
         for make_node in makers:
+            if stop_requested:
+                break
             nodes.append(make_node())
             executor.add_node(nodes[-1])  # type: ignore[attr-defined]
-        while rclpy.ok():
+        while rclpy.ok() and not stop_requested:
             executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     finally:
         for node in reversed(nodes):
             node.destroy_node()  # type: ignore[attr-defined]
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return 0

@@ -116,7 +116,7 @@ class ScenarioDriver(Node):
             self.get_logger().info(f"wrote {path / 'metrics.json'}")
         if bool(self._params.config["exit_when_done"]):
             self.get_logger().info("scenario done")
-            raise SystemExit(0)
+            self.context.try_shutdown()  # ends this process's spin (ros/node_main.py), exit 0
 
     # --- judging -----------------------------------------------------------------------------------------------
     def _subscribe_ground_truth(self) -> None:
