@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterType
 from rclpy.node import Node
@@ -18,6 +18,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt32
 
 from centauro_payload_walk.contract import FOOT_KEYS, topic_name
+from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.robot_model import GRAVITY_MPS2, HAND_FRAMES, load_robot_model
 from centauro_payload_walk.ros.stand_commander_node import StandCommander
 from sim_bridge.bridge_node import SimBridgeNode
@@ -164,3 +165,57 @@ def _configuration(robot, recorder: Recorder, t: float) -> np.ndarray:  # type: 
     joints = min(recorder.joint_states, key=lambda m: abs(_t(m) - t))
     positions = dict(zip(joints.name, joints.position))
     return np.concatenate([pose, [positions[n] for n in robot.joint_names]])
+
+
+class FakeEstimator(Node):
+    """Answers every 10 ms tick with /com_estimator/com_offset stamped for it, while `alive`."""
+
+    def __init__(self) -> None:
+        super().__init__("bridge_test_fake_estimator")
+        self.alive = True
+        self.answered: list[float] = []
+        self._publisher = self.create_publisher(Vector3Stamped, topic_name("est_com_offset"), 10)
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joints, 10)
+
+    def _on_joints(self, msg: JointState) -> None:
+        t = _t(msg)
+        if self.alive and round(t / 0.005) % 2 == 0 and (not self.answered or t > self.answered[-1]):
+            self._publisher.publish(Vector3Stamped(header=msg.header))
+            self.answered.append(t)
+
+
+def test_lockstep_waits_for_an_awaited_output_and_goes_on_without_a_silent_one(spinner) -> None:  # type: ignore[no-untyped-def]
+    estimator = spinner.add(FakeEstimator())
+    spinner.add(StandCommander())
+    bridge = spinner.add(SimBridgeNode(parameter_overrides=[
+        Parameter("command_timeout", value=0.2), Parameter("lockstep_outputs", value=[COMMAND, "est_com_offset"])]))
+    spinner.wait_for(lambda: bridge.sim.time_s >= 0.5, 60.0, "0.5 s of sim time")
+    # every 10 ms tick was answered before the next one went out: no tick stepped without the estimate
+    answered = np.array(estimator.answered)
+    assert np.allclose(np.diff(answered[answered <= 0.45]), 0.01)
+    assert bridge._barrier.outputs["est_com_offset"].misses == 0
+
+    estimator.alive = False  # the estimator goes silent: one timeout, then the simulator no longer waits
+    silent_at = bridge.sim.time_s
+    spinner.wait_for(lambda: bridge.sim.time_s >= silent_at + 0.5, 30.0, "sim time goes on without the estimate")
+    output = bridge._barrier.outputs["est_com_offset"]
+    assert not output.present and output.misses == 1
+    assert bridge._diagnostic_values()["absent_est_com_offset"] is True
+
+    estimator.alive = True  # back: waited for again
+    spinner.wait_for(lambda: output.present, 10.0, "estimator present again")
+    back_at = bridge.sim.time_s
+    spinner.wait_for(lambda: bridge.sim.time_s >= back_at + 0.3, 30.0, "sim time with the estimator back")
+    assert output.misses == 1 and bridge.missed_ticks == 0
+
+
+def test_header_stamp_is_read_from_the_raw_bytes() -> None:
+    from rclpy.serialization import serialize_message
+
+    from sim_bridge.bridge_node import header_stamp_s
+
+    msg = Vector3Stamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = 12, 345_000_000, "world"
+    assert header_stamp_s(serialize_message(msg)) == pytest.approx(12.345, abs=1e-9)
+    with pytest.raises(InputError):
+        header_stamp_s(b"\x00\x07")

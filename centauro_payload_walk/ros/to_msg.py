@@ -92,23 +92,24 @@ def _stamped(msg: MsgT, stamp_s: float, frame_id: str) -> MsgT:
 
 
 def joint_state(sample: JointStateSample, out: JointState | None = None) -> JointState:
-    """`out`: a message to fill again (its names are replaced only when they differ)."""
-    msg = _stamped(out if out is not None else JointState(), sample.stamp_s, "")
-    if tuple(msg.name) != sample.names:
-        msg.name = list(sample.names)
-    msg.position = float64_sequence(sample.position_rad)
-    msg.velocity = float64_sequence(sample.velocity_radps)
-    msg.effort = float64_sequence(sample.effort_nm)
-    return msg
+    """`out`: a message to fill again."""
+    return _joints(out, sample.stamp_s, sample.names, sample.position_rad, sample.velocity_radps, sample.effort_nm)
 
 
 def joint_command(command: JointCommand, out: JointState | None = None) -> JointState:
-    """`out`: a message to fill again (its names are replaced only when they differ)."""
-    msg = _stamped(out if out is not None else JointState(), command.stamp_s, "")
-    if tuple(msg.name) != command.names:
-        msg.name = list(command.names)
-    msg.position = float64_sequence(command.position_rad)
-    msg.velocity = float64_sequence(command.velocity_radps)
+    """`out`: a message to fill again."""
+    return _joints(out, command.stamp_s, command.names, command.position_rad, command.velocity_radps)
+
+
+def _joints(out: JointState | None, stamp_s: float, names: tuple[str, ...], position: np.ndarray,
+            velocity: np.ndarray, effort: np.ndarray | None = None) -> JointState:
+    msg = _stamped(out if out is not None else JointState(), stamp_s, "")
+    if tuple(msg.name) != names:  # a refilled message keeps its names
+        msg.name = list(names)
+    msg.position = float64_sequence(position)
+    msg.velocity = float64_sequence(velocity)
+    if effort is not None:
+        msg.effort = float64_sequence(effort)
     return msg
 
 
