@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -94,3 +95,32 @@ def test_param_command_mirrors_ros2_param(spinner) -> None:  # type: ignore[no-u
     assert (missing.returncode, missing.stderr) == (1, "Parameter not set\n")
     absent = _payload_walk("param", "get", "/no_such_node", "x", "--timeout", "1", timeout=60)
     assert (absent.returncode, absent.stderr) == (1, "Node not found\n")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_nodes_exit_cleanly_on_a_signal_while_running(sig: int, spinner) -> None:  # type: ignore[no-untyped-def]
+    """The simulator and the controller in lockstep, signalled mid-run: both exit 0 without a traceback."""
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from centauro_payload_walk.contract import topic_name
+    from centauro_payload_walk.resources import config_file
+
+    watcher = spinner.add(Node("signal_watcher"))
+    commands: list[JointState] = []
+    watcher.create_subscription(JointState, topic_name("joint_command"), commands.append, 10)
+    bridge_args = ["--params-file", str(config_file("shared")), "--params-file", str(config_file("sim_bridge")),
+                   "-p", "lockstep_outputs:=[joint_command]"]
+    controller_args = ["--params-file", str(config_file("whole_body_controller")), "-p", "use_sim_time:=true"]
+    processes = [subprocess.Popen([str(BIN / name), "--ros-args", *args], stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, text=True)
+                 for name, args in (("sim_bridge", bridge_args), ("whole_body_controller", controller_args))]
+    try:
+        spinner.wait_for(lambda: len(commands) > 50, 120.0, "the controller commanding the simulator")
+    finally:
+        for process in processes:
+            process.send_signal(sig)
+        outputs = [process.communicate(timeout=30)[0] for process in processes]
+    for process, output in zip(processes, outputs):
+        assert process.returncode == 0, output[-3000:]
+        assert "Traceback" not in output and "Exception" not in output, output[-3000:]
