@@ -4,10 +4,11 @@ Driven by /joint_states stamps (sim time, so lockstep runs are deterministic): t
 each 10 ms boundary steps the core, and the reference is published stamped with that joint state's time. The core
 replans every 0.1 s of those stamps; each new plan is published on ~/plan, zmp_plan and ~/markers. /cmd_vel carries
 no stamp: it is stamped with the latest joint-state time, so "stale after 0.5 s" is sim time, like everything else.
-A step uses the estimated CoM offset of the previous step (as the headless runner does), never a newer one, and waits
-for it up to `input_wait_s` of wall time (ros/input_wait.py), except for the first step after start or a reset. It
-waits in nominal mode too: the estimator always runs in the graph, so the wait costs nothing, and the core's inputs
-stay the same whatever the mode (the mode can be switched at any time). /com_estimator/com is used only for the
+A step uses the estimated CoM offset of the previous step (as the headless runner does), never a newer one. In
+lockstep the simulator published the step's joint state only after that estimate; a step whose estimate DDS has not
+delivered yet is held until it arrives, at most `input_wait_s` of wall time (ros/input_wait.py; 0 in real time),
+except for the first step after start or a reset. It is held in nominal mode too: the core's inputs stay the same
+whatever the mode (the mode can be switched at any time). /com_estimator/com is used only for the
 tracking-error diagnostic. Malformed input is counted and dropped; a stamp earlier than the last one (simulator
 reset) drops a held step and restarts the planner from the measured joints.
 """

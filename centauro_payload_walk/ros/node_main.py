@@ -21,7 +21,8 @@ from collections.abc import Callable, Sequence
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 
 _SPIN_TIMEOUT_S = 0.1
-EXECUTOR_ENV = "PAYLOAD_WALK_EXECUTOR"  # "events" (default) or "single" (rclpy's SingleThreadedExecutor)
+# "events" (default) or "single" (rclpy's SingleThreadedExecutor): the switch bench/bench_graph.py measures it with
+EXECUTOR_ENV = "PAYLOAD_WALK_EXECUTOR"
 
 
 def make_executor(context: object | None = None) -> object:
@@ -36,11 +37,6 @@ def make_executor(context: object | None = None) -> object:
 
 def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None) -> int:
     """rclpy.init / spin until SIGINT, SIGTERM or shutdown / destroy / try_shutdown."""
-    return run_nodes([make_node], args)
-
-
-def run_nodes(makers: Sequence[Callable[[], object]], args: Sequence[str] | None = None) -> int:
-    """Several nodes in one process on one executor (the same shape as run_node)."""
     apply_local_dds_defaults()
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -50,20 +46,17 @@ def run_nodes(makers: Sequence[Callable[[], object]], args: Sequence[str] | None
     previous = {s: signal.signal(s, lambda signum, frame: stop_requested.append(signum))
                 for s in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(args=list(args) if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    nodes: list[object] = []
+    node = None
     try:
         executor = make_executor()
-        for make_node in makers:
-            if stop_requested:
-                break
-            nodes.append(make_node())
-            executor.add_node(nodes[-1])  # type: ignore[attr-defined]
+        node = make_node()
+        executor.add_node(node)  # type: ignore[attr-defined]
         while rclpy.ok() and not stop_requested:
             executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
     except ExternalShutdownException:
         pass
     finally:
-        for node in reversed(nodes):
+        if node is not None:
             node.destroy_node()  # type: ignore[attr-defined]
         rclpy.try_shutdown()
         for sig, handler in previous.items():
