@@ -1,12 +1,13 @@
 """`whole_body_controller` node: the 2-level HQP of paper Sec. III-C behind its topics (see msg_defs/topics.yaml).
 
-Driven by /joint_states in lockstep: every joint state (sim time t) gets one ~/joint_command stamped exactly t.
-The first joint state, and any that goes back in time (simulator reset), resets the controller to the measured
-joints. A tick uses the planner reference of the last 10 ms step before it (as the headless runner does); in
-lockstep the simulator published the tick only after that reference, and a tick whose reference DDS has not
-delivered yet is held until it arrives, at most `input_wait_s` of wall time (ros/input_wait.py; 0 in real time). Until a planner reference arrives, or when it is older
-than `reference_timeout_s`, the controller holds the posture. /imu/data is only compared with the model for
-diagnostics (the controller integrates its own base). Malformed input is counted and dropped.
+Driven by /joint_states in lockstep: every joint state (sim time t) gets one ~/joint_command stamped exactly t. The
+first joint state, and any that goes back in time (simulator reset), resets the controller to the measured joints. A
+tick uses the planner reference of the last 10 ms step before it (as the headless runner does); in lockstep the
+simulator published the tick only after that reference, and a tick whose reference DDS has not delivered yet is held
+until it arrives, at most `input_wait_s` of wall time (ros/input_wait.py; 0 in real time). Until a planner reference
+arrives, or when it is older than `reference_timeout_s`, the controller holds the posture. /imu/data is only
+compared with the model for diagnostics (the controller integrates its own base). Malformed input is counted and
+dropped.
 """
 
 from __future__ import annotations
