@@ -260,7 +260,8 @@ def closed_loop(spinner):  # type: ignore[no-untyped-def]
         controller = spinner.add(WholeBodyControllerNode())
         harness = spinner.add(Harness(sway_m))
         spinner.wait_for(lambda: harness.count_publishers(topic_name("joint_command")) > 0, 10.0, "controller")
-        bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("command_timeout", value=0.5),
+        # 2 s: missed_ticks == 0 below means no tick went without its command, not that the machine was idle
+        bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("command_timeout", value=2.0),
                                                                 Parameter("lockstep_outputs", value=[COMMAND])]))
         return bridge, controller, harness
 

@@ -75,7 +75,8 @@ def test_up_rejects_an_unknown_scenario() -> None:
 
 
 def test_param_command_mirrors_ros2_param(spinner) -> None:  # type: ignore[no-untyped-def]
-    bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("command_timeout", value=0.05)]))
+    # nobody answers: held at tick 0 for the whole test (it only talks to the parameter services)
+    bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("startup_timeout", value=600.0)]))
     listed = _payload_walk("param", "list", "/sim_bridge", timeout=60)
     assert listed.returncode == 0 and "  payload_mass_left\n" in listed.stdout
     got = _payload_walk("param", "get", "/sim_bridge", "payload_mass_left", timeout=60)
