@@ -162,7 +162,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=1)
     args = parser.parse_args()
     apply_local_dds_defaults()
-    os.environ.setdefault("ROS_DOMAIN_ID", str(31 + os.getpid() % 9))
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     variants = [_variant(v, False) for v in args.variant] + [_variant(b, True) for b in args.bin]
     variants = variants or [Variant("this branch")]
     seconds = args.seconds or load_scenario(args.scenario).duration_s

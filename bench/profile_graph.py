@@ -104,7 +104,7 @@ def main() -> None:
     parser.add_argument("--settle-s", type=float, default=8.0, help="wall time before sampling starts")
     args = parser.parse_args()
     apply_local_dds_defaults()
-    os.environ.setdefault("ROS_DOMAIN_ID", str(31 + os.getpid() % 9))
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     with tempfile.TemporaryDirectory() as tmp:
         scenario = short_scenario(Path(tmp), args.seconds)
         bag = Path(tmp) / "bag" if args.record else None
