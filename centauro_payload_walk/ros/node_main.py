@@ -43,17 +43,24 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None)
     from rclpy.signals import SignalHandlerOptions
 
     stop_requested: list[int] = []
-    previous = {s: signal.signal(s, lambda signum, frame: stop_requested.append(signum))
-                for s in (signal.SIGINT, signal.SIGTERM)}
+    spinning = False
+
+    def on_signal(signum: int, frame: object) -> None:
+        stop_requested.append(signum)
+        if not spinning:  # still building the node (model loading takes seconds): no callback to spoil, leave now
+            raise KeyboardInterrupt
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(args=list(args) if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         executor = make_executor()
         node = make_node()
         executor.add_node(node)  # type: ignore[attr-defined]
+        spinning = True
         while rclpy.ok() and not stop_requested:
             executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
-    except ExternalShutdownException:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None:

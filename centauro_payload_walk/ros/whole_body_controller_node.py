@@ -95,7 +95,9 @@ class WholeBodyControllerNode(Node):
 
         self._publisher = self.create_publisher(JointState, topic_name("joint_command"), 10)
         self._command_msg = JointState()
-        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
+        # depth 1: a controller running late (real time) skips to the newest tick instead of working off a backlog
+        # of stale ones; in lockstep the simulator never has more than one tick out
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 1)
         self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
         self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"), self._on_reference, 10)
         self.create_subscription(UInt8MultiArray, topic_name("planner_contacts"), self._on_contacts, 10)
