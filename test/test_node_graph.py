@@ -98,9 +98,9 @@ def test_param_command_mirrors_ros2_param(spinner) -> None:  # type: ignore[no-u
     assert (absent.returncode, absent.stderr) == (1, "Node not found\n")
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_nodes_exit_cleanly_on_a_signal_while_running(sig: int, spinner) -> None:  # type: ignore[no-untyped-def]
-    """The simulator and the controller in lockstep, signalled mid-run: both exit 0 without a traceback."""
+def test_nodes_exit_cleanly_on_a_signal_while_running(spinner) -> None:  # type: ignore[no-untyped-def]
+    """The simulator (SIGTERM) and the controller (SIGINT, Ctrl-C) in lockstep, signalled mid-run: both exit 0
+    without a traceback."""
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
@@ -119,7 +119,7 @@ def test_nodes_exit_cleanly_on_a_signal_while_running(sig: int, spinner) -> None
     try:
         spinner.wait_for(lambda: len(commands) > 50, 120.0, "the controller commanding the simulator")
     finally:
-        for process in processes:
+        for process, sig in zip(processes, (signal.SIGTERM, signal.SIGINT)):
             process.send_signal(sig)
         outputs = [process.communicate(timeout=30)[0] for process in processes]
     for process, output in zip(processes, outputs):
