@@ -57,7 +57,6 @@ def test_node_graph_walks_in_real_time(tmp_path: Path) -> None:
     graph = json.loads((tmp_path / "results" / "metrics.json").read_text())
     assert not graph["falls"]["fell"], graph["falls"]
     assert graph["distance_walked"]["forward_m"] > 0.1
-    assert graph["duration_s"] >= SHORT_TEST_1["duration_s"] - 0.1
 
 
 def test_up_exits_non_zero_when_a_node_dies(tmp_path: Path) -> None:

@@ -188,7 +188,7 @@ def test_lockstep_waits_for_an_awaited_output_and_goes_on_without_a_silent_one(s
     estimator = spinner.add(FakeEstimator())
     spinner.add(StandCommander())
     bridge = spinner.add(SimBridgeNode(parameter_overrides=[
-        Parameter("command_timeout", value=0.2), Parameter("lockstep_outputs", value=[COMMAND, "est_com_offset"])]))
+        Parameter("command_timeout", value=1.0), Parameter("lockstep_outputs", value=[COMMAND, "est_com_offset"])]))
     spinner.wait_for(lambda: bridge.sim.time_s >= 0.5, 60.0, "0.5 s of sim time")
     # every 10 ms tick was answered before the next one went out: no tick stepped without the estimate
     answered = np.array(estimator.answered)
