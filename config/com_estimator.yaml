@@ -17,6 +17,10 @@ com_estimator:
     contact_base_row_weight: 0.0
     max_imu_age_s: 0.02           # an IMU sample older (or newer) than this w.r.t. the joint state is stale [s]
     initial_offset_std_m: 0.15    # prior standard deviation of c_e after start / reset [m]
+    # true: the prior mean of c_e after start / reset is the force balance's CoP minus the nominal CoM (a restarted
+    # estimator under 20 kg starts near the true offset); false: 0, as the paper starts
+    initial_offset_from_forces: true
+    imu_missed_periods: 10.0      # 10 ms periods (sim time) without an IMU sample -> degraded mode no_imu
     # Online payload identification (estimator/payload_identification.py). Its output is published and recorded
     # only: nothing consumes it (the planner and controller never see it).
     payload_window_s: 3.0              # mean of the force-sum mass over this window: two crawl strides [s]

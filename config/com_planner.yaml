@@ -25,3 +25,6 @@ com_planner:
     nominal_foot_half_width_m: 0.355
     # Node only (lockstep): wall-clock wait of a step for the estimate of the previous step; 0 = no wait [s]
     input_wait_s: 0.2
+    # Degraded modes (node only), a few missed periods of sim time, not a wait per step:
+    estimate_missed_periods: 10.0     # 10 ms periods without an estimate -> no_estimate (reactive: rest on four feet)
+    controller_missed_periods: 20.0   # 10 ms periods without a command -> no_controller (rest; re-plan when back)

@@ -5,3 +5,7 @@
     terrain_step_enabled: false
     terrain_step_x_m: 1.2       # x of the step's front edge in world [m]
     terrain_step_height_m: 0.15 # paper test-3 [m]
+    # [s, wall clock] after the first /joint_states, this long without one is degraded mode no_joint_states in the
+    # estimator, planner and controller (sim time stops with the simulator, so this one is wall clock); lockstep
+    # holds a tick at most command_timeout (0.5 s)
+    sensor_timeout_s: 1.0

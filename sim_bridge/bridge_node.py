@@ -16,7 +16,6 @@ publishing cost); the sensors go out first, then the evaluation-only ground trut
 from __future__ import annotations
 
 import functools
-import struct
 import time
 from typing import Any
 
@@ -31,6 +30,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from centauro_payload_walk.contract import FOOT_KEYS, service_name, topic, topic_name
+from centauro_payload_walk.degraded_modes import DegradedMode, Level
 from centauro_payload_walk.errors import ConfigError, InputError
 from centauro_payload_walk.estimator.config import ESTIMATOR_PERIOD_S
 from centauro_payload_walk.loop_stats import LoopStats
@@ -77,7 +77,12 @@ PARAMS = [
               f"{group} joints; applied at the next ~/reset", 0.01, 20000.0)
     for group in JOINT_GROUPS for kind in ("kp", "kd")
 ]
-_CDR_STAMP = {0: struct.Struct(">iI"), 1: struct.Struct("<iI")}  # encapsulation byte 1: 0 big, 1 little endian
+
+
+MODES = (
+    DegradedMode("no_command", COMMAND, Level.WARN,
+                 "holds the last command (lockstep: after command_timeout, then steps on the wall clock)"),
+)
 
 
 def _bridge_config(values: dict[str, Any]) -> tuple[SimConfig, bool, float, float, tuple[str, ...]]:
@@ -87,14 +92,6 @@ def _bridge_config(values: dict[str, Any]) -> tuple[SimConfig, bool, float, floa
         raise ConfigError("lockstep_outputs", f"unknown outputs {unknown}; known: {sorted(LOCKSTEP_OUTPUTS)}")
     return (SimConfig.from_parameters(values), bool(values["lockstep"]), float(values["command_timeout"]),
             float(values["startup_timeout"]), outputs)
-
-
-def header_stamp_s(data: bytes) -> float:
-    """header.stamp of a serialised message that starts with a std_msgs/Header (CDR, either byte order) [s]."""
-    if len(data) < 12 or data[1] not in _CDR_STAMP:
-        raise InputError(f"not a CDR message with a header ({len(data)} bytes)")
-    sec, nanosec = _CDR_STAMP[data[1]].unpack_from(data, 4)
-    return sec + 1e-9 * nanosec
 
 
 class SimBridgeNode(Node):
@@ -113,7 +110,7 @@ class SimBridgeNode(Node):
         self._command_stamp_s: float | None = None  # of the last command applied
         self._wall_started = time.monotonic()
         self._sim_started = 0.0
-        self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values)
+        self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values, modes=MODES)
 
         qos = 10
         self._topics: dict[str, tuple[Any, Any]] = {}  # contract key -> (publisher, preallocated message)
@@ -208,7 +205,7 @@ class SimBridgeNode(Node):
 
     def _on_output(self, key: str, data: bytes) -> None:
         try:
-            stamp_s = header_stamp_s(data)
+            stamp_s = from_msg.header_stamp_s(data)
         except InputError as err:
             self.diagnostics.reject(key, str(err))
             return
@@ -240,6 +237,16 @@ class SimBridgeNode(Node):
         self._publish_state()
         self._barrier.start_tick(self.sim.tick, self._last_publish_s)
         self._stats.record(time.perf_counter() - started)
+        self.diagnostics.set_mode("no_command", self._command_silent(), self.sim.time_s)
+
+    def _command_silent(self) -> bool:
+        """Lockstep: the barrier gave up on the command; real time: none for command_timeout of sim time."""
+        if self._command_stamp_s is None:
+            return False
+        command = self._barrier.outputs.get(COMMAND)
+        if self._lockstep and command is not None:
+            return not command.present
+        return self.sim.time_s - self._command_stamp_s > self._timeout_s
 
     def _publish_state(self) -> None:
         t, joints, truth = self.sim.time_s, self.sim.joint_state(), self.sim.ground_truth()

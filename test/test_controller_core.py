@@ -158,3 +158,23 @@ def test_reference_and_step_inputs_are_validated(controller: WholeBodyController
         controller.step(float("nan"), good)
     with pytest.raises(InputError):
         controller.reset(np.zeros(5))
+
+
+def test_a_reference_in_a_shifted_frame_moves_the_model_base_not_the_feet(controller: WholeBodyController) -> None:
+    """A restarted planner plans from the measured stance in its own frame (here 0.4 m behind and 3 cm to the
+    side): the controller shifts its model onto it; the joints (the command) stay, no foot is dragged."""
+    joints_before = controller.model_configuration[7:].copy()
+    for k in range(20):
+        controller.step(k * DT, standing_reference(k * DT))
+    assert controller.realignments == 0
+    shift = np.array([-0.4, 0.03, 0.0])
+    for k in range(20, 120):
+        reference = standing_reference(k * DT)
+        reference = replace(reference, com_position_m=reference.com_position_m + shift,
+                            foot_position_m={leg: p + shift for leg, p in reference.foot_position_m.items()})
+        command = controller.step(k * DT, reference)
+    assert controller.realignments == 1
+    np.testing.assert_allclose(command.position_rad, joints_before, atol=2e-3)
+    start = foot_positions(load_robot_model(), load_robot_model().model.createData(), load_robot_model().q_standing)
+    for leg, point in model_feet(controller).items():
+        np.testing.assert_allclose(point, start[leg] + shift, atol=2e-3)

@@ -308,3 +308,21 @@ def test_lever_second_difference_is_exact_for_uneven_stamps() -> None:
     samples = tuple((t, 0.5 * accel * t**2 + np.array([0.1, 0.2, 0.3]) * t) for t in (1.0, 1.01, 1.025))
     np.testing.assert_allclose(_second_difference(samples), accel, atol=1e-9)
     np.testing.assert_allclose(_second_difference(samples[1:]), np.zeros(3))  # no history yet: no correction
+
+
+def test_a_restart_under_a_payload_starts_from_the_force_balance(robot: RobotModel) -> None:
+    """An estimator (re)started under 2 x 10 kg starts at the force balance's offset (CoP - nominal CoM), not at
+    0. Standing still the first update would find it from c'' = 0 anyway; with an untrusted accelerometer (walking:
+    c'' is noisy) a zero prior stays near 0 for the first step, the force-balance prior does not."""
+    truth = with_hand_payloads(robot.model, 10.0)
+    q = robot.q_standing
+    true_offset = pin.centerOfMass(truth, truth.createData(), q) - pin.centerOfMass(
+        robot.model, robot.model.createData(), q
+    )
+    joints, imu, _ = static_measurement(robot, truth, q)
+    noisy_accelerometer = replace(default_config(), preset="custom", r_diag=(1e-6, 1e-6, 1e3, 1e3))
+    first = run_static(ComEstimator(noisy_accelerometer, robot), joints, imu, 1, t0=30.0)
+    np.testing.assert_allclose(first.com_offset_m[:2], true_offset[:2], atol=2e-3)
+    paper = run_static(ComEstimator(replace(noisy_accelerometer, initial_offset_from_forces=False), robot), joints,
+                       imu, 1, t0=30.0)
+    assert abs(paper.com_offset_m[0]) < 0.5 * true_offset[0]

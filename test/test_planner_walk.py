@@ -498,3 +498,57 @@ def test_legs_lift_only_while_the_plan_covers_their_swing(monkeypatch: pytest.Mo
     assert [leg for leg, _, _ in swings] == ["rh", "rf"]
     assert swings[1][1] == pytest.approx(6.5)  # walking restarted at the 6.0 solve, with a contact phase
     assert all(all(r.in_contact.values()) for r in during if r.stamp_s >= 4.0)
+
+
+def test_come_to_rest_lands_the_swing_and_starts_no_new_step() -> None:
+    """The degraded mode of a planner without estimate or controller: with the command still on, the swing in
+    progress lands and no foot lifts again until the rest is lifted."""
+    planner = ComPlanner(default_config(), ROBOT, Terrain())
+    _walk(planner, 0.0, 4.0, _forward(0.05))
+    assert planner.walking
+    planner.come_to_rest()
+    cfg = planner.config
+    references = _walk(planner, 4.0, 4.0 + cfg.t_swing_s + cfg.t_contact_s + 4.0, _forward(0.05))
+    settle = round((cfg.t_swing_s + 0.05) / DT)
+    assert not planner.walking
+    assert all(all(r.in_contact.values()) for r in references[settle:])  # on four feet from then on
+    com = np.array([r.com_position_m[:2] for r in references[-100:]])
+    assert np.ptp(com, axis=0).max() < 0.01  # and the CoM came to rest
+    planner.come_to_rest(False)
+    assert _swings(_walk(planner, 12.0, 16.0, _forward(0.05)))  # walks on
+
+
+def test_a_planner_started_mid_swing_lands_the_airborne_foot_first() -> None:
+    """Restarted from a measured stance with a foot 6 cm up: that foot comes down first, straight, then the crawl
+    goes on with the next leg."""
+    joints = ROBOT.q_standing[7:].copy()
+    first = ComPlanner(default_config(), ROBOT, Terrain())
+    first.step(0.0, None, None, joints)
+    references = _walk(first, 0.01, 6.0, _forward(0.05, from_s=0.0))
+    in_air = next(r for r in references
+                  if not r.in_contact["lf"] and r.foot_position_m["lf"][2] - r.foot_position_m["rf"][2] > 0.06)
+    # the controller's model at that instant (IK of the nominal model onto the reference) is what the robot
+    # measures: reproduce it with the joints that put lf at the reference's height
+    from centauro_payload_walk.controller.config import default_config as controller_config
+    from centauro_payload_walk.controller.whole_body_controller import WholeBodyController
+
+    controller = WholeBodyController(controller_config(), ROBOT)
+    controller.reset(joints)
+    for r in references[: references.index(in_air) + 1]:
+        command = controller.step(r.stamp_s, r)
+    lifted_joints = command.position_rad
+    restarted = ComPlanner(default_config(), ROBOT, Terrain())
+    after = _walk_with_joints(restarted, 0.0, 3.0, lifted_joints)
+    assert not after[0].in_contact["lf"] and all(after[0].in_contact[leg] for leg in ("rf", "lh", "rh"))
+    landed = next(r for r in after if r.in_contact["lf"])
+    assert landed.stamp_s == pytest.approx(0.5 * default_config().t_swing_s, abs=0.011)
+    start_xy = after[0].foot_position_m["lf"][:2]
+    np.testing.assert_allclose(landed.foot_position_m["lf"][:2], start_xy, atol=1e-6)  # straight down
+    stance_z = np.mean([after[0].foot_position_m[leg][2] for leg in ("rf", "lh", "rh")])
+    assert landed.foot_position_m["lf"][2] == pytest.approx(stance_z, abs=0.01)
+    swings = _swings(_walk(restarted, 3.0, 9.0, _forward(0.05, from_s=3.0)))
+    assert swings[0][0] == "rh"  # the crawl goes on after lf
+
+
+def _walk_with_joints(planner: ComPlanner, start_s: float, end_s: float, joints: np.ndarray) -> list[PlannerReference]:
+    return [planner.step(i * DT, None, None, joints) for i in range(round(start_s / DT), round(end_s / DT))]

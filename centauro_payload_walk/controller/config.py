@@ -33,6 +33,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "velocity_limit_scale": (0.01, 1.0),
     "reference_timeout_s": (0.005, 10.0),
     "arm_velocity_cap_radps": (0.01, 3.0),
+    "realign_threshold_m": (0.005, 10.0),
 }
 GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body")
 
@@ -60,6 +61,7 @@ class ControllerConfig:
     velocity_limit_scale: float  # fraction of the URDF joint velocity limits the QP may use
     reference_timeout_s: float  # a reference older than this (sim time) is stale: hold the posture
     arm_velocity_cap_radps: float  # fastest joint rate of the smoothed arm target
+    realign_threshold_m: float  # stance footholds of a reference this far from the held ones: re-anchor the model
 
     def __post_init__(self) -> None:
         for item in fields(self):

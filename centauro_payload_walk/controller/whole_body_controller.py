@@ -132,6 +132,7 @@ class WholeBodyController:
 
         self._tracking = False
         self._stance_point_m: dict[str, np.ndarray | None] = {}  # latched stance target; None while swinging
+        self._realignments = 0
         n = len(self._columns)
         self._level1 = level_solver(n, 0)
         self._level2 = level_solver(n, self._com_task.size + self._pelvis_task.size)
@@ -313,7 +314,31 @@ class WholeBodyController:
             task.set_target(point, np.zeros(3))
             self._tilt_tasks[leg].set_target(self._tilt_tasks[leg].direction(kin), np.zeros(3))
 
+    @property
+    def realignments(self) -> int:
+        """How often the model was shifted onto a reference's frame (see `_realign`)."""
+        return self._realignments
+
+    def _realign(self, reference: ControllerReference) -> None:
+        """A planner that (re)started from the measured stance plans in a frame of its own: its stance footholds
+        are where the feet are, shifted by how far the old frame had drifted. Dragging the held stance feet there
+        would push the robot over; the floating base of the model (and what it holds) is shifted instead, by the
+        mean difference of the stance feet both hold. The joints, hence the command, do not move."""
+        held = {leg: point for leg, point in self._stance_point_m.items()
+                if point is not None and reference.in_contact[leg]}
+        if len(held) < 2:
+            return
+        shift = np.mean([reference.foot_position_m[leg] - point for leg, point in held.items()], axis=0)
+        if float(np.linalg.norm(shift)) <= self._config.realign_threshold_m:
+            return
+        self._q[:3] += shift
+        self._kin.update(self._q)
+        for leg, point in held.items():
+            self._stance_point_m[leg] = point + shift
+        self._realignments += 1
+
     def _set_reference_targets(self, reference: ControllerReference) -> None:
+        self._realign(reference)
         self._com_task.set_target(reference.com_position_m, reference.com_velocity_mps)
         x, y, z, w = reference.pelvis_orientation_xyzw
         rotation = pin.Quaternion(w, x, y, z).toRotationMatrix()

@@ -154,7 +154,11 @@ class ComEstimator:
             r, offset_std = self._config.measurement_noise_diag, self._config.initial_offset_std_m
             velocity_std = _INITIAL_VELOCITY_STD_MPS
             std = (np.sqrt(r[0]), np.sqrt(r[1]), velocity_std, velocity_std, offset_std, offset_std)
-            prior = OffsetKalmanFilter.initial_state(com_nominal[:2], std)
+            offset = np.zeros(2)
+            if self._config.initial_offset_from_forces and in_stance.sum() >= 3:
+                # quasi-static: the CoP of the contact forces is the true CoM's ground projection
+                offset = cop[:2] - com_nominal[:2]
+            prior = OffsetKalmanFilter.initial_state(com_nominal[:2], std, offset)
         else:
             prior = self._filter.predict(previous.filter, previous.cop_m[:2])
         posterior = self._filter.update(prior, y, cop[:2])

@@ -51,6 +51,9 @@ class EstimatorConfig:
     contact_base_row_weight: float
     max_imu_age_s: float
     initial_offset_std_m: float
+    # True: the first step after a start or reset takes c_e from the force balance (CoP - nominal CoM) instead of
+    # 0, so an estimator restarted under a payload does not start from a zero offset
+    initial_offset_from_forces: bool = True
     period_s: float = ESTIMATOR_PERIOD_S
 
     def __post_init__(self) -> None:
@@ -62,6 +65,8 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and low <= value <= high):
                 raise ConfigError(name, f"must be in [{low}, {high}], got {value}")
+        if not isinstance(self.initial_offset_from_forces, bool):
+            raise ConfigError("initial_offset_from_forces", f"must be a bool, got {self.initial_offset_from_forces!r}")
         if self.contact_force_off_n >= self.contact_force_on_n:
             raise ConfigError(
                 "contact_force_off_n",
@@ -93,6 +98,7 @@ class EstimatorConfig:
                 "contact_base_row_weight": float(values["contact_base_row_weight"]),
                 "max_imu_age_s": float(values["max_imu_age_s"]),
                 "initial_offset_std_m": float(values["initial_offset_std_m"]),
+                "initial_offset_from_forces": values["initial_offset_from_forces"],
             }
         except KeyError as err:
             raise ConfigError(str(err.args[0]), "missing") from None

@@ -75,10 +75,13 @@ class OffsetKalmanFilter:
             raise ConfigError("q_diag/r_diag", f"need 6 and 4 entries, got {len(q_diag)} and {len(r_diag)}")
 
     @staticmethod
-    def initial_state(com_xy_m: np.ndarray, std_diag: Sequence[float]) -> FilterState:
-        """At rest at the measured CoM, zero offset, covariance diag(std^2)."""
+    def initial_state(com_xy_m: np.ndarray, std_diag: Sequence[float],
+                      offset_xy_m: np.ndarray | None = None) -> FilterState:
+        """At rest at the measured CoM, offset `offset_xy_m` (default 0), covariance diag(std^2)."""
         x = np.zeros(6)
         x[0:2] = com_xy_m
+        if offset_xy_m is not None:
+            x[4:6] = offset_xy_m
         return FilterState(x=x, p=np.diag(np.square(np.asarray(std_diag, dtype=float))))
 
     def predict(self, state: FilterState, u_xy_m: np.ndarray) -> FilterState:

@@ -24,7 +24,7 @@ from centauro_payload_walk.planner.nominal_kinematics import NominalKinematics
 from centauro_payload_walk.planner.prediction import jerk_prediction
 from centauro_payload_walk.planner.quintic import ScalarTransition
 from centauro_payload_walk.planner.reference import Foothold, PlannerReference, PlanPreview, SolveStats
-from centauro_payload_walk.planner.swing import SwingTrajectory, plan_swing
+from centauro_payload_walk.planner.swing import SwingTrajectory, plan_swing, wheel_floor_height
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.qp_solver import DenseQpSolver, QpData, QpGuess, QpResult
 from centauro_payload_walk.robot_model import LEG_KEYS, WHEEL_RADIUS_M, RobotModel
@@ -38,6 +38,10 @@ MAX_COM_TO_STANCE_CENTRE_M = 0.5
 DIVERGENCE_CHECK_S = 0.5
 MAX_SEEN_TERRAIN_SHIFT_M = 1.0  # a lag beyond this is an estimate that lost the robot (fallen, diverged), not a lag
 HEIGHT_TRANSITION_S = 1.0  # a new com_height_m (or the start-up height) is reached along a quintic this long
+# At (re)initialisation a foot this far above the ground under it is in the air (the planner restarted while the
+# robot was mid-swing): it is landed first, straight down, in LANDING_SHARE of a swing time
+AIRBORNE_FOOT_M = 0.03
+LANDING_SHARE = 0.5
 
 
 class ComPlanner:
@@ -58,6 +62,7 @@ class ComPlanner:
         self._qp = self._make_qp(config)
         self._stats: SolveStats | None = None
         self._failures = 0
+        self._resting = False  # come_to_rest(): no new steps, whatever the command
         self._last_problem: tuple[MpcProblem, QpData, QpGuess | None] | None = None
         self._last_solution: MpcSolution | None = None
         self._command: VelocityCommand | None = None
@@ -105,6 +110,15 @@ class ComPlanner:
     def walking(self) -> bool:
         """True from the gait's start until it has come back to rest on four feet."""
         return self._gait.walking or self._gait.swing is not None
+
+    @property
+    def resting(self) -> bool:
+        return self._resting
+
+    def come_to_rest(self, resting: bool = True) -> None:
+        """True: start no new step (the swing in progress lands, the CoM settles over four feet), as for a zero
+        command; False: follow the command again. The degraded mode of a node whose inputs fell silent."""
+        self._resting = bool(resting)
 
     def reset(self) -> None:
         """Start over from the next step's joints (also happens when time goes backwards, e.g. a sim reset)."""
@@ -199,12 +213,31 @@ class ComPlanner:
         self._first_solve_s = time_s
         self._next_solve_s = time_s
         self._initialised = True
+        self._land_airborne_foot(time_s)
+
+    def _land_airborne_foot(self, time_s: float) -> None:
+        """Started from a measured stance with a foot in the air: that foot lands first, straight down, and the
+        crawl goes on with the leg after it. The ground under each foot is the terrain, levelled on the lowest foot
+        (the pelvis height of the standing pose is not the measured one)."""
+        terrain = self._terrain_seen(time_s)
+        floor = {leg: wheel_floor_height(terrain, float(p[0]), float(p[1]), WHEEL_RADIUS_M)
+                 for leg, p in self._footholds.items()}
+        level = min(float(self._footholds[leg][2]) - floor[leg] for leg in LEG_KEYS)
+        height = {leg: float(self._footholds[leg][2]) - floor[leg] - level for leg in LEG_KEYS}
+        leg = max(LEG_KEYS, key=lambda name: height[name])
+        if height[leg] <= AIRBORNE_FOOT_M:
+            return
+        start = self._footholds[leg]
+        target = np.array([start[0], start[1], floor[leg] + level])
+        touchdown_s = time_s + LANDING_SHARE * self._config.t_swing_s
+        self._swings[leg] = SwingTrajectory(leg, time_s, touchdown_s, start, target, float(start[2]))
+        self._gait = self._gait.landing(leg, time_s, touchdown_s)
 
     def _scaled_command(self, time_s: float) -> tuple[float, float, float] | None:
         """(vx, vy, yaw rate) if the command says walk at `time_s`, else None; scaled down (all three alike) so
         that a foot moves at most max_step_length_m per swing, i.e. per crawl cycle of 4 strides."""
         command = self._command
-        if command is None or not command.is_active(time_s):
+        if command is None or self._resting or not command.is_active(time_s):
             return None
         cycle_s = 4.0 * self._config.stride_s
         step_m = (math.hypot(command.vx_mps, command.vy_mps) + abs(command.yaw_rate_radps) * FOOT_RADIUS_M) * cycle_s

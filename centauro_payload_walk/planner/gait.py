@@ -54,6 +54,13 @@ class GaitState:
         swing = SwingPhase(self.next_leg, liftoff_s, liftoff_s + t_swing_s)
         return replace(self, swing=swing, next_leg_index=(self.next_leg_index + 1) % len(CRAWL_ORDER))
 
+    def landing(self, leg: str, liftoff_s: float, touchdown_s: float) -> GaitState:
+        """Standing, but `leg` is still in the air (a restart mid-swing) and lands at `touchdown_s`; the crawl
+        goes on with the leg after it."""
+        index = CRAWL_ORDER.index(leg)
+        return replace(self, walking=False, swing=SwingPhase(leg, liftoff_s, touchdown_s),
+                       next_leg_index=(index + 1) % len(CRAWL_ORDER), contact_start_s=liftoff_s)
+
     def touched_down(self) -> GaitState:
         """The swinging leg lands; a four-feet contact phase begins."""
         assert self.swing is not None

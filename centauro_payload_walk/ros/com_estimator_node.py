@@ -25,6 +25,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from centauro_payload_walk.contract import FOOT_KEYS, service_name, topic, topic_name
+from centauro_payload_walk.degraded_modes import DegradedMode, Level, SilenceDetector
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.estimator import ComEstimate, ComEstimator, EstimatorConfig
 from centauro_payload_walk.estimator.config import CUSTOM_PRESET, PRESETS, RANGES
@@ -34,6 +35,7 @@ from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.robot_model import BASE_FRAME, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
+from centauro_payload_walk.ros.input_wait import SENSOR_TIMEOUT_PARAM
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
@@ -52,7 +54,18 @@ PARAMS = [
     ParamSpec("max_imu_age_s", "largest IMU-to-joint-state stamp difference accepted [s]", *RANGES["max_imu_age_s"]),
     ParamSpec("initial_offset_std_m", "prior standard deviation of c_e after start / ~/reset [m]",
               *RANGES["initial_offset_std_m"]),
+    ParamSpec("initial_offset_from_forces", "c_e after start / ~/reset from the force balance (CoP - nominal CoM); "
+              "false: 0, as the paper"),
 ]
+LIVENESS_PARAMS = [
+    ParamSpec("imu_missed_periods", "/imu/data is silent after this many 10 ms periods of sim time without a sample: "
+              "degraded mode no_imu", 1.0, 1000.0),
+    SENSOR_TIMEOUT_PARAM,
+]
+MODES = (
+    DegradedMode("no_imu", "imu", Level.ERROR, "publishes no estimate (the planner keeps the last offset)"),
+    DegradedMode("no_joint_states", "joint_states", Level.ERROR, "no estimate: the simulator (the robot) is silent"),
+)
 PAYLOAD_PARAMS = [  # payload identification: published and recorded, consumed by nothing
     ParamSpec("payload_window_s", "mean of the force-sum mass over this window [s]",
               *PAYLOAD_RANGES["payload_window_s"]),
@@ -93,8 +106,11 @@ class ComEstimatorNode(Node):
         self._last_period: int | None = None
         self._last_stamp_s = -math.inf
         self.last_estimate: ComEstimate | None = None
-        self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values)
+        self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values, modes=MODES)
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states and /imu/data")
+        self._liveness_params = ConfigParameters(self, LIVENESS_PARAMS, dict, self._on_liveness)
+        self._imu_watch = SilenceDetector(self.core.config.period_s, 1.0)
+        self._on_liveness(self._liveness_params.config)
 
         self._frame = topic("est_com").frame
         keys = ["est_com", "est_com_offset", "est_com_velocity", "est_cop", "est_base_odom"]
@@ -112,6 +128,10 @@ class ComEstimatorNode(Node):
     # --- parameters --------------------------------------------------------------------------------------------
     def _on_config(self, config: EstimatorConfig) -> None:
         self.core.set_config(config)
+
+    def _on_liveness(self, values: dict[str, Any]) -> None:
+        self._imu_watch.max_missed_periods = float(values["imu_missed_periods"])
+        self.diagnostics.watch_wall("no_joint_states", float(values[SENSOR_TIMEOUT_PARAM.name]))
 
     def _check_explicit_noise(self, parameters: list[Parameter]) -> SetParametersResult:
         """q_diag / r_diag take effect only with preset custom: setting them under a named preset is refused."""
@@ -133,6 +153,7 @@ class ComEstimatorNode(Node):
             self._reject("imu", str(err))
             return
         self._imu.append(imu)
+        self._imu_watch.heard(imu.stamp_s)
         if self._pending is not None and imu.stamp_s >= self._pending.stamp_s - _SAME_STAMP_S:
             self._step_pending()
 
@@ -142,8 +163,10 @@ class ComEstimatorNode(Node):
         except InputError as err:
             self._reject("joint_states", str(err))
             return
+        self.diagnostics.heard_wall("no_joint_states")
         if joints.stamp_s < self._last_stamp_s:
             self.get_logger().info(f"time went back to {joints.stamp_s:.3f} s: estimator reset")
+            self._imu_watch.reset()
             self._reset()
             horizon_s = joints.stamp_s + self.core.config.max_imu_age_s  # later samples are from before the reset
             self._imu = deque((s for s in self._imu if s.stamp_s <= horizon_s), maxlen=_IMU_BUFFER)
@@ -152,6 +175,7 @@ class ComEstimatorNode(Node):
         if self._last_period is not None and period <= self._last_period:
             return
         self._last_period = period
+        self.diagnostics.set_mode("no_imu", self._imu_watch.silent(joints.stamp_s), joints.stamp_s)
         if self._pending is not None:  # its IMU sample never came
             self._step_pending()
         self._pending = joints

@@ -32,6 +32,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from centauro_payload_walk.contract import topic, topic_name
+from centauro_payload_walk.degraded_modes import DegradedMode, Level, SilenceDetector
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.com_planner import ComPlanner
@@ -41,7 +42,7 @@ from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
-from centauro_payload_walk.ros.input_wait import INPUT_WAIT_PARAM, InputWait
+from centauro_payload_walk.ros.input_wait import INPUT_WAIT_PARAM, SENSOR_TIMEOUT_PARAM, InputWait
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 from centauro_payload_walk.terrain import Terrain
@@ -53,14 +54,29 @@ PARAMS += [
     ParamSpec("terrain_step_x_m", "x of the step's front edge in world [m]", -5.0, 20.0, read_only=True),
     ParamSpec("terrain_step_height_m", "height of the step [m]", 0.0, 0.3, read_only=True),
     INPUT_WAIT_PARAM,
+    ParamSpec("estimate_missed_periods", "the estimate is silent after this many 10 ms periods of sim time without "
+              "one: degraded mode no_estimate (reactive: no new step, rest on four feet)", 1.0, 1000.0),
+    ParamSpec("controller_missed_periods", "the controller is silent after this many 10 ms periods of sim time "
+              "without a command: degraded mode no_controller (no new step; re-plan from the measured stance when "
+              "it is back)", 1.0, 10000.0),
+    SENSOR_TIMEOUT_PARAM,
 ]
+MODES = (
+    DegradedMode("no_estimate", "est_com_offset", Level.WARN,
+                 "keeps the last offset; reactive: starts no new step, comes to rest on four feet"),
+    DegradedMode("no_controller", "joint_command", Level.WARN,
+                 "starts no new step; re-plans from the measured stance when the controller is back"),
+    DegradedMode("no_joint_states", "joint_states", Level.ERROR, "no step: the simulator (the robot) is silent"),
+)
 _STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary starts the new period
 _SAME_STAMP_S = 1e-6
 _OFFSETS_KEPT = 4  # the previous step's estimate, and the current step's if it overtook its joint state
 
 
-def _node_config(values: dict[str, Any]) -> tuple[PlannerConfig, float]:
-    return PlannerConfig.from_parameters(values), float(values[INPUT_WAIT_PARAM.name])
+def _node_config(values: dict[str, Any]) -> tuple[PlannerConfig, float, dict[str, float]]:
+    liveness = {name: float(values[name])
+                for name in ("estimate_missed_periods", "controller_missed_periods", SENSOR_TIMEOUT_PARAM.name)}
+    return PlannerConfig.from_parameters(values), float(values[INPUT_WAIT_PARAM.name]), liveness
 
 
 class ComPlannerNode(Node):
@@ -69,14 +85,18 @@ class ComPlannerNode(Node):
         robot = load_robot_model()
         self._joint_names = robot.joint_names
         self._params = ConfigParameters(self, PARAMS, _node_config, self._on_config)
-        config, wait_s = self._params.config
+        config, wait_s, liveness = self._params.config
         self.core = ComPlanner(config, robot, Terrain.from_parameters(self._params.values()))
         self._wait = InputWait(self, wait_s)
         self._stats = LoopStats(REFERENCE_PERIOD_S)
         self._rejected: Counter[str] = Counter()
         self._last_reason = ""
-        self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values)
+        self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values, modes=MODES)
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states")
+        self._estimate_watch = SilenceDetector(REFERENCE_PERIOD_S, liveness["estimate_missed_periods"])
+        self._controller_watch = SilenceDetector(REFERENCE_PERIOD_S, liveness["controller_missed_periods"])
+        self.diagnostics.watch_wall("no_joint_states", liveness[SENSOR_TIMEOUT_PARAM.name])
+        self.replans_from_measured_stance = 0
 
         self._frame = topic("planner_reference").frame
         self._reference_pub = self.create_publisher(MultiDOFJointTrajectory, topic_name("planner_reference"), 10)
@@ -90,6 +110,8 @@ class ComPlannerNode(Node):
         self.create_subscription(PointStamped, topic_name("est_com"), self._on_est_com, 10)
         self.create_subscription(Odometry, topic_name("est_base_odom"), self._on_base_odom, 10)
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
+        # liveness only: the stamp is read from the raw bytes, the 39-joint message is never deserialised
+        self.create_subscription(JointState, topic_name("joint_command"), self._on_joint_command, 10, raw=True)
 
         self._command: VelocityCommand | None = None
         self._com_offsets: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp [s], (2,))
@@ -101,9 +123,12 @@ class ComPlannerNode(Node):
         self._last_step_s: float | None = None  # None: no step since start or the last reset
         self.last_reference: PlannerReference | None = None
 
-    def _on_config(self, config: tuple[PlannerConfig, float]) -> None:
+    def _on_config(self, config: tuple[PlannerConfig, float, dict[str, float]]) -> None:
         self.core.set_config(config[0])
         self._wait.wait_s = config[1]
+        self._estimate_watch.max_missed_periods = config[2]["estimate_missed_periods"]
+        self._controller_watch.max_missed_periods = config[2]["controller_missed_periods"]
+        self.diagnostics.watch_wall("no_joint_states", config[2][SENSOR_TIMEOUT_PARAM.name])
 
     # --- input -------------------------------------------------------------------------------------------------
     def _on_cmd_vel(self, msg: Twist) -> None:
@@ -120,7 +145,14 @@ class ComPlannerNode(Node):
             return
         stamp = from_msg.stamp_s(msg.header.stamp)
         self._com_offsets.append((stamp, offset_xy))
+        self._estimate_watch.heard(stamp)
         self._wait.offer(stamp)
+
+    def _on_joint_command(self, data: bytes) -> None:
+        try:
+            self._controller_watch.heard(from_msg.header_stamp_s(data))
+        except InputError as err:
+            self._reject("joint_command", str(err))
 
     def _on_est_com(self, msg: PointStamped) -> None:
         try:
@@ -143,6 +175,7 @@ class ComPlannerNode(Node):
             self._reject("joint_states", str(err))
             return
         stamp = from_msg.stamp_s(msg.header.stamp)
+        self.diagnostics.heard_wall("no_joint_states")
         if stamp < self._last_stamp_s:
             self.get_logger().info(f"time went back to {stamp:.3f} s: planner restarts from the measured joints")
             self._wait.cancel()
@@ -152,11 +185,14 @@ class ComPlannerNode(Node):
             self._command = None
             self._com_offsets.clear()
             self._pelvis_poses.clear()
+            self._estimate_watch.reset()
+            self._controller_watch.reset()
         self._last_stamp_s = stamp
         period = math.floor(stamp / REFERENCE_PERIOD_S + _STAMP_EPS)
         if self._last_period is not None and period <= self._last_period:
             return
         self._last_period = period
+        self._check_inputs(stamp)
         self._wait.release()  # a new period: the step held in the last one goes on without its estimate
         previous_s, self._last_step_s = self._last_step_s, stamp
         step = partial(self._step, stamp, self._command, positions)
@@ -165,6 +201,18 @@ class ComPlannerNode(Node):
             self._wait.hold(previous_s - _SAME_STAMP_S, step, before_s=stamp - _SAME_STAMP_S)
         else:
             step()
+
+    def _check_inputs(self, stamp: float) -> None:
+        """Degraded modes on sim time; the core's gait comes to rest while one that needs it is active."""
+        no_estimate = self._estimate_watch.silent(stamp)
+        no_controller = self._controller_watch.silent(stamp)
+        self.diagnostics.set_mode("no_estimate", no_estimate, stamp)
+        controller_back = self.diagnostics.modes.is_active("no_controller") and not no_controller
+        self.diagnostics.set_mode("no_controller", no_controller, stamp)
+        if controller_back:  # the robot stood still while the plan went on: start over from where it stands
+            self.core.reset()
+            self.replans_from_measured_stance += 1
+        self.core.come_to_rest(no_controller or (no_estimate and self.core.config.use_estimated_offset))
 
     def _step(self, stamp: float, command: VelocityCommand | None, positions: np.ndarray) -> None:
         estimate = _newest_before(self._com_offsets, stamp)
@@ -220,6 +268,8 @@ class ComPlannerNode(Node):
             "late_estimates": self._wait.late_steps,
             "held_for_estimate": self._wait.held_steps,
             "estimate_absent": self._wait.absent,
+            "resting": self.core.resting,
+            "replans_from_measured_stance": self.replans_from_measured_stance,
             "last_rejection": self._last_reason,
         }
         values.update({f"rejected_{what}": count for what, count in self._rejected.items()})

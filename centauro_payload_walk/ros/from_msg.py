@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -23,6 +24,17 @@ from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointS
 
 def stamp_s(stamp: Time) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
+
+
+_CDR_STAMP = {0: struct.Struct(">iI"), 1: struct.Struct("<iI")}  # encapsulation byte 1: 0 big, 1 little endian
+
+
+def header_stamp_s(data: bytes) -> float:
+    """header.stamp of a serialised message that starts with a std_msgs/Header (CDR, either byte order) [s]."""
+    if len(data) < 12 or data[1] not in _CDR_STAMP:
+        raise InputError(f"not a CDR message with a header ({len(data)} bytes)")
+    sec, nanosec = _CDR_STAMP[data[1]].unpack_from(data, 4)
+    return sec + 1e-9 * nanosec
 
 
 def joint_state(msg: JointState, known_names: frozenset[str] | None = None) -> JointStateSample:

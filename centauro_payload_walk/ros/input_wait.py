@@ -29,6 +29,14 @@ INPUT_WAIT_PARAM = ParamSpec(
     5.0,
 )
 
+SENSOR_TIMEOUT_PARAM = ParamSpec(
+    "sensor_timeout_s",
+    "wall clock without /joint_states after the first one: degraded mode no_joint_states (the simulator, hence "
+    "sim time, stopped) [s]",
+    0.05,
+    600.0,
+)
+
 
 class InputWait:
     """At most one held step: runs when an input stamped in [needed_s, before_s) is offered, or after `wait_s`."""

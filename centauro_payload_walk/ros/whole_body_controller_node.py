@@ -30,13 +30,14 @@ from centauro_payload_walk.contract import topic_name
 from centauro_payload_walk.controller.config import NODE_NAME, RANGES, ControllerConfig
 from centauro_payload_walk.controller.reference import ControllerReference
 from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JOINTS, WholeBodyController
+from centauro_payload_walk.degraded_modes import DegradedMode, Level
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
-from centauro_payload_walk.ros.input_wait import INPUT_WAIT_PARAM, InputWait
+from centauro_payload_walk.ros.input_wait import INPUT_WAIT_PARAM, SENSOR_TIMEOUT_PARAM, InputWait
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
@@ -57,11 +58,19 @@ _DESCRIPTIONS = {
     "velocity_limit_scale": "fraction of the URDF joint velocity limits the QP may use",
     "reference_timeout_s": "hold the posture when the planner reference is older than this (sim time) [s]",
     "arm_velocity_cap_radps": "fastest joint rate toward a new ~/arm_reference pose [rad/s]",
+    "realign_threshold_m": "stance footholds this far (mean) from the held ones: shift the model's base onto the "
+                           "reference's frame (a restarted planner) [m]",
 }
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
     for name in (field.name for field in dataclasses.fields(ControllerConfig))
-] + [INPUT_WAIT_PARAM]  # after the wait the tick goes on with the reference it has (the core holds if stale)
+] + [INPUT_WAIT_PARAM, SENSOR_TIMEOUT_PARAM]  # after the wait the tick goes on with the reference it has
+MODES = (
+    # the core holds once the reference is older than reference_timeout_s (sim time): that is this mode
+    DegradedMode("no_reference", "planner_reference", Level.WARN,
+                 "holds the current stance and posture (every foot latched where it is)"),
+    DegradedMode("no_joint_states", "joint_states", Level.ERROR, "no command: the simulator (the robot) is silent"),
+)
 _REFERENCES_KEPT = 4  # the planner runs at most a step or two ahead of a tick in lockstep
 
 
@@ -70,8 +79,9 @@ def _needed_reference_s(tick_s: float, control_period_s: float) -> float:
     return math.floor((tick_s - control_period_s) / REFERENCE_PERIOD_S + 1e-6) * REFERENCE_PERIOD_S - 1e-6
 
 
-def _node_config(values: dict[str, Any]) -> tuple[ControllerConfig, float]:
-    return ControllerConfig.from_parameters(values), float(values[INPUT_WAIT_PARAM.name])
+def _node_config(values: dict[str, Any]) -> tuple[ControllerConfig, float, float]:
+    return (ControllerConfig.from_parameters(values), float(values[INPUT_WAIT_PARAM.name]),
+            float(values[SENSOR_TIMEOUT_PARAM.name]))
 
 
 class WholeBodyControllerNode(Node):
@@ -82,7 +92,7 @@ class WholeBodyControllerNode(Node):
         self._known_joints = frozenset(self._robot.joint_names)
         self._arm_joints = frozenset(ARM_TARGET_JOINTS)
         self._params = ConfigParameters(self, PARAMS, _node_config, self._on_config)
-        config, wait_s = self._params.config
+        config, wait_s, sensor_timeout_s = self._params.config
         self.core = WholeBodyController(config, self._robot)
         self._wait = InputWait(self, wait_s)
         self._stats = LoopStats(self.core.config.control_period_s)
@@ -90,7 +100,10 @@ class WholeBodyControllerNode(Node):
         self._last_reason = ""
         self.qp_fallbacks = 0
         self.commands_sent = 0
-        self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values)
+        self.duplicate_ticks = 0  # joint states of a tick already commanded (dropped, counted)
+        self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values, modes=MODES)
+        self.diagnostics.watch_wall("no_joint_states", sensor_timeout_s)
+        self._had_reference = False  # before the first reference the controller is starting, not degraded
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states")
 
         self._publisher = self.create_publisher(JointState, topic_name("joint_command"), 10)
@@ -111,9 +124,10 @@ class WholeBodyControllerNode(Node):
         self._last_stamp_s = -math.inf
 
     # --- parameters --------------------------------------------------------------------------------------------
-    def _on_config(self, config: tuple[ControllerConfig, float]) -> None:
+    def _on_config(self, config: tuple[ControllerConfig, float, float]) -> None:
         self.core.set_config(config[0])
         self._wait.wait_s = config[1]
+        self.diagnostics.watch_wall("no_joint_states", config[2])
 
     # --- input -------------------------------------------------------------------------------------------------
     def _on_reference(self, msg: MultiDOFJointTrajectory) -> None:
@@ -159,7 +173,9 @@ class WholeBodyControllerNode(Node):
         except InputError as err:
             self._reject("joint_states", str(err))
             return
+        self.diagnostics.heard_wall("no_joint_states")
         if joints.stamp_s == self._last_stamp_s:
+            self.duplicate_ticks += 1
             return  # this tick has its command already
         if joints.stamp_s < self._last_stamp_s:
             self.get_logger().info(f"time went back to {joints.stamp_s:.3f} s: controller reset")
@@ -167,6 +183,7 @@ class WholeBodyControllerNode(Node):
             self._reference = None
             self._references.clear()
             self._contacts = None
+            self._had_reference = False
         if self._last_stamp_s == -math.inf:
             if set(joints.names) != self._known_joints:
                 self._reject("joint_states", "the first joint state must hold all joints (it sets the posture)")
@@ -198,6 +215,9 @@ class WholeBodyControllerNode(Node):
         except InputError as err:
             self._reject("controller_step", str(err))
             return
+        self._had_reference = self._had_reference or self._reference is not None
+        self.diagnostics.set_mode("no_reference", self._had_reference and not self.core.stats.tracking,
+                                  joints.stamp_s)
         out = to_msg.joint_command(command, self._command_msg)  # one message, filled again every tick
         out.header.stamp = msg.header.stamp  # exactly the tick's stamp: lockstep matches it
         self._publisher.publish(out)
@@ -242,6 +262,8 @@ class WholeBodyControllerNode(Node):
             "late_references": self._wait.late_steps,
             "held_for_reference": self._wait.held_steps,
             "reference_absent": self._wait.absent,
+            "realignments": self.core.realignments,
+            "duplicate_ticks": self.duplicate_ticks,
             "last_rejection": self._last_reason,
         }
         if self._reference is not None and math.isfinite(self._last_stamp_s):
