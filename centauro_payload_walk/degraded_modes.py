@@ -37,6 +37,7 @@ class DegradedMode:
     input: str  # the silent input (contract key of its topic)
     level: Level
     behaviour: str  # what the node does while in this mode
+    clock: str = "sim"  # the clock of its silence and times: "sim", or "wall" (since the node started)
 
 
 @dataclass
@@ -143,7 +144,8 @@ class DegradedModes:
     def message(self) -> str:
         """One line naming every active mode, its input and since when ('' if none)."""
         return "; ".join(
-            f"{mode.name} since {self._state[mode.name].since_s:.2f} s ({mode.input} silent): {mode.behaviour}"
+            f"{mode.name} since {self._state[mode.name].since_s:.2f} s {mode.clock} time ({mode.input} silent): "
+            f"{mode.behaviour}"
             for mode in self.active()
         )
 

@@ -7,5 +7,5 @@
     terrain_step_height_m: 0.15 # paper test-3 [m]
     # [s, wall clock] after the first /joint_states, this long without one is degraded mode no_joint_states in the
     # estimator, planner and controller (sim time stops with the simulator, so this one is wall clock); lockstep
-    # holds a tick at most command_timeout (0.5 s)
-    sensor_timeout_s: 1.0
+    # holds a tick for command_timeout (0.5 s) per silent output, and a loaded machine adds to it
+    sensor_timeout_s: 2.0

@@ -4,10 +4,14 @@
 
 The same nodes, parameter files and scenario start parameters (terrain, payload, planner overrides:
 `Scenario.node_parameters`) as `payload_walk up` (the pip route). `params_file` (optional) is applied last to every
-node, so it can override any default of config/*.yaml.
+node, so it can override any default of config/*.yaml. `respawn:=true` restarts the estimator, planner or
+controller when it dies, as `payload_walk up --respawn`: each node's runtime parameter dump (runtime_parameters.py)
+is its last parameter file, so a restarted node has every change made to its predecessor.
 """
 
 import os
+import tempfile
+from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
@@ -15,7 +19,9 @@ from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from centauro_payload_walk.cli.process_graph import RESPAWNABLE
 from centauro_payload_walk.run_mode import timing_parameters
+from centauro_payload_walk.runtime_parameters import DUMP_PARAMETER, dump_path, write_dump
 from centauro_payload_walk.scenario import load_scenario
 from launch import LaunchDescription
 
@@ -35,16 +41,26 @@ def _nodes(context, *args, **kwargs):
     if realtime not in ("true", "false"):
         raise RuntimeError(f"realtime must be 'true' or 'false', got '{realtime}'")
     timing = timing_parameters(realtime == "true")  # lockstep (default) or real time
+    respawn = LaunchConfiguration("respawn").perform(context).lower()
+    if respawn not in ("true", "false"):
+        raise RuntimeError(f"respawn must be 'true' or 'false', got '{respawn}'")
+    dumps = Path(tempfile.mkdtemp(prefix="payload_walk_runtime_"))
     actions = []
     for name in NODES:
         params = [os.path.join(share, "config", "shared.yaml"), os.path.join(share, "config", f"{name}.yaml")]
-        overrides = {"use_sim_time": name != "sim_bridge", **start.get(name, {}), **timing.get(name, {})}
+        dump = dump_path(dumps, name)
+        overrides = {"use_sim_time": name != "sim_bridge", **start.get(name, {}), **timing.get(name, {}),
+                     DUMP_PARAMETER: str(dump)}
         if name == "scenario_driver":
             overrides["scenario"] = scenario
         params.append(overrides)
         if user_params:
             params.append(user_params)
-        actions.append(Node(package=PACKAGE, executable=name, name=name, parameters=params, output="screen"))
+        write_dump(dump, "/" + name, {"use_sim_time": name != "sim_bridge"})
+        params.append(str(dump))  # last: a respawned node starts with the changes made at runtime
+        restart = respawn == "true" and name in RESPAWNABLE
+        actions.append(Node(package=PACKAGE, executable=name, name=name, parameters=params, output="screen",
+                            respawn=restart, respawn_delay=1.0 if restart else 0.0))
     actions.append(Node(
         package=PACKAGE, executable="bag_recorder", name="bag_recorder", output="screen",
         parameters=[os.path.join(share, "config", "bag_recorder.yaml"), {"use_sim_time": True}],
@@ -63,5 +79,7 @@ def generate_launch_description():
         DeclareLaunchArgument("record", default_value="false", description="record an MCAP bag"),
         DeclareLaunchArgument("realtime", default_value="false",
                               description="true: the simulator steps on the wall clock, no node waits for inputs"),
+        DeclareLaunchArgument("respawn", default_value="false",
+                              description="true: restart the estimator, planner or controller when it dies"),
         OpaqueFunction(function=_nodes),
     ])

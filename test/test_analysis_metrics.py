@@ -109,3 +109,13 @@ def test_criteria_are_validated() -> None:
         m.JudgingCriteria(max_match_gap_s=-1.0)
     with pytest.raises(ConfigError, match="raised_foot_m"):
         m.JudgingCriteria(raised_foot_m=0.0)
+
+
+def test_degraded_time_adds_up_over_restarts_of_a_node() -> None:
+    import numpy as np
+
+    from centauro_payload_walk.analysis.run_analysis import _restarted_total
+
+    # 2.0 s, then the node restarted (counter from 0 again) and 0.5 s more; NaN where a status lacked the key
+    assert _restarted_total(np.array([0.0, 1.0, 2.0, np.nan, 0.0, 0.2, 0.5])) == 2.5
+    assert _restarted_total(np.array([np.nan])) == 0.0

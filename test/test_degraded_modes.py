@@ -32,7 +32,7 @@ def test_modes_are_entered_and_left_once_timed_and_counted() -> None:
     assert entered is not None and entered.entered and entered.at_s == 1.0
     assert modes.set("no_estimate", True, 1.5) is None  # logged once, not per check
     assert modes.level == Level.WARN and modes.since_s("no_estimate") == 1.0
-    assert "no_estimate since 1.00 s (est_com_offset silent): rests" in modes.message()
+    assert "no_estimate since 1.00 s sim time (est_com_offset silent): rests" in modes.message()
     modes.set("no_joint_states", True, 1.5)
     assert modes.level == Level.ERROR
     left = modes.set("no_estimate", False, 3.0)

@@ -62,10 +62,13 @@ def launch_module(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
 
 
 def _node_parameters(launch_module: types.ModuleType, **arguments: str) -> dict[str, list[Any]]:
+    return {name: node.kwargs["parameters"] for name, node in _launched(launch_module, **arguments).items()}
+
+
+def _launched(launch_module: types.ModuleType, **arguments: str) -> dict[str, Any]:
     context = {"mode": "reactive", "params_file": "", "record": "false", "realtime": "false", "scenario": "test-1",
-               **arguments}
-    nodes = launch_module._nodes(context)
-    return {node.kwargs["name"]: node.kwargs["parameters"] for node in nodes}
+               "respawn": "false", **arguments}
+    return {node.kwargs["name"]: node for node in launch_module._nodes(context)}
 
 
 @pytest.mark.parametrize(("scenario", "mode"), [("test-3", "reactive"), ("test-4", "nominal")])
@@ -79,9 +82,10 @@ def test_launch_starts_the_graph_with_the_scenario_start_parameters(
     for name, values in parameters.items():
         if name == "bag_recorder":
             continue
-        files, overrides, user_file = values[:2], values[2], values[3]
+        files, overrides, user_file, dump = values[:2], values[2], values[3], values[4]
         assert [Path(f).name for f in files] == ["shared.yaml", f"{name}.yaml"]
-        assert user_file == "/tmp/mine.yaml"  # last: it overrides everything
+        assert user_file == "/tmp/mine.yaml"  # it overrides everything but the runtime changes
+        assert dump == overrides["parameter_dump_file"] and Path(dump).exists()  # last
         for key, value in expected.get(name, {}).items():
             assert overrides[key] == value, (name, key)
         assert overrides["use_sim_time"] is (name != "sim_bridge")
@@ -108,3 +112,12 @@ def test_launch_realtime_argument_sets_the_timing_parameters(launch_module: type
     assert realtime["sim_bridge"][2]["lockstep"] is False
     with pytest.raises(RuntimeError, match="realtime must be"):
         _node_parameters(launch_module, realtime="maybe")
+
+
+def test_launch_respawn_argument_restarts_the_control_nodes(launch_module: types.ModuleType) -> None:
+    assert not any(node.kwargs["respawn"] for name, node in _launched(launch_module).items() if name != "bag_recorder")
+    respawned = {name for name, node in _launched(launch_module, respawn="true").items()
+                 if node.kwargs.get("respawn")}
+    assert respawned == {"com_estimator", "com_planner", "whole_body_controller"}
+    with pytest.raises(RuntimeError, match="respawn must be"):
+        _node_parameters(launch_module, respawn="maybe")

@@ -69,6 +69,15 @@ def _xy(metrics: dict[str, Any], group: str, key: str) -> str:
     return _NA if value is None else f"{100 * value[0]:.1f}, {100 * value[1]:.1f}"
 
 
+def _degraded(metrics: dict[str, Any]) -> str:
+    degraded = metrics.get("degraded_modes", {})
+    if not degraded.get("available"):
+        return _NA
+    cells = [f"{node.lstrip('/')} {mode} {values['time_s']:.1f} ({values['entries']})"
+             for node, modes in degraded["nodes"].items() for mode, values in modes.items()]
+    return "; ".join(cells) or "none"
+
+
 def _fall(metrics: dict[str, Any]) -> str:
     falls = metrics.get("falls", {})
     if not falls.get("available"):
@@ -127,6 +136,7 @@ _ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
     ("payload per hand: slowest settling [s] / largest error after [kg]", lambda r: _payload(r, "hands", 1.0)),
     ("payload location (xy): slowest settling [s] / largest error after [cm]",
      lambda r: _payload(r, "location", 100.0)),
+    ("degraded modes: node mode time [s] (entries)", lambda r: _degraded(r)),
     ("fell", _fall),
 )
 

@@ -55,8 +55,18 @@ def analyse_run(run: RunData, criteria: m.JudgingCriteria, nominal_mass_kg: floa
         "raised_ground": analysis.raised_ground(),
         "payload_identification": analysis.payload_identification(),
         "loop_times": analysis.loop_times(),
+        "degraded_modes": analysis.degraded_modes(),
     }
     return RunAnalysis(run=run, metrics=metrics, traces=analysis.traces, violations=analysis.violations)
+
+
+def _restarted_total(counter: np.ndarray) -> float:
+    """The sum of a running total over restarts of its node: the last value before each drop, plus the last."""
+    values = counter[np.isfinite(counter)]
+    if values.size == 0:
+        return 0.0
+    drops = np.flatnonzero(np.diff(values) < 0.0)
+    return float(values[drops].sum() + values[-1])
 
 
 def _unavailable(reason: str) -> dict[str, Any]:
@@ -321,6 +331,25 @@ class _Analysis:
         return {"available": True, "segments": segments, **_worst_settling(segments),
                 "tolerances": {"mass_kg": c.payload_mass_tolerance_kg, "hands_kg": c.payload_hand_tolerance_kg,
                                "location_m": c.payload_location_tolerance_m, "confident": c.payload_confident}}
+
+    def degraded_modes(self) -> dict[str, Any]:
+        """Per node and degraded mode: time spent in it [s] and how often it was entered (degraded_modes.py).
+
+        The nodes publish running totals; a node that restarted starts them again from 0, so the totals of each
+        run of a node (between two drops of the counter) are added up."""
+        if not self.run.diagnostics:
+            return _unavailable(self.run.unavailable("diagnostics") or "no node status in /diagnostics")
+        nodes: dict[str, dict[str, Any]] = {}
+        for name, node in sorted(self.run.diagnostics.items()):
+            modes = sorted(key.removeprefix("degraded_").removesuffix("_time_s") for key in node.values
+                           if key.startswith("degraded_") and key.endswith("_time_s"))
+            for mode in modes:
+                time_s = _restarted_total(node.values[f"degraded_{mode}_time_s"])
+                entries = _restarted_total(node.values.get(f"degraded_{mode}_entries", np.zeros(0)))
+                if entries > 0 or time_s > 0.0:
+                    nodes.setdefault(name, {})[mode] = {"time_s": time_s, "entries": int(round(entries))}
+        total = sum(mode["time_s"] for modes in nodes.values() for mode in modes.values())
+        return {"available": True, "degraded": bool(nodes), "time_s_total": total, "nodes": nodes}
 
     def loop_times(self) -> dict[str, Any]:
         if not self.run.diagnostics:

@@ -16,6 +16,12 @@ from typing import TextIO
 import yaml
 
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
+from centauro_payload_walk.runtime_parameters import DUMP_PARAMETER, dump_path, write_dump
+
+# Restarted by --respawn when they die: the nodes whose state the robot can do without for a while. The simulator is
+# the world (its death ends the run), the scenario driver's exit ends the run, and a restarted recorder could not
+# write into its bag again.
+RESPAWNABLE = ("com_estimator", "com_planner", "whole_body_controller")
 
 
 @dataclass(frozen=True)
@@ -29,7 +35,8 @@ class NodeProcess:
     use_sim_time: bool = True
 
     def command(self, overrides_dir: Path) -> list[str]:
-        """The command line; `parameters` go into a params file of their own, passed last.
+        """The command line; `parameters` go into a params file of their own, then the node's runtime dump
+        (runtime_parameters.py, created if missing), last.
 
         Not `-p`: with two or more --params-file arguments, rcl lets the files win over `-p` (seen with Jazzy's
         rcl 9.2), while among files the last one wins.
@@ -37,14 +44,13 @@ class NodeProcess:
         args = [_executable_path(self.executable), "--ros-args", "-r", f"__node:={self.name}"]
         for path in self.params_files:
             args += ["--params-file", str(path)]
-        overrides = dict(self.parameters)
-        if self.use_sim_time:
-            overrides["use_sim_time"] = True
-        if overrides:
-            path = overrides_dir / f"{self.name}.overrides.yaml"
-            path.write_text(yaml.safe_dump({self.name: {"ros__parameters": overrides}}), encoding="utf-8")
-            args += ["--params-file", str(path)]
-        return args
+        dump = dump_path(overrides_dir, self.name)
+        overrides = {**self.parameters, "use_sim_time": self.use_sim_time, DUMP_PARAMETER: str(dump)}
+        path = overrides_dir / f"{self.name}.overrides.yaml"
+        path.write_text(yaml.safe_dump({self.name: {"ros__parameters": overrides}}), encoding="utf-8")
+        if not dump.exists():
+            write_dump(dump, "/" + self.name, {"use_sim_time": self.use_sim_time})
+        return [*args, "--params-file", str(path), "--params-file", str(dump)]
 
 
 def _executable_path(name: str) -> str:
@@ -56,7 +62,8 @@ def _executable_path(name: str) -> str:
 class ProcessGraph:
     """Context manager: `with ProcessGraph(nodes) as graph: ...`; stops everything on exit."""
 
-    def __init__(self, nodes: list[NodeProcess], out: TextIO | None = None, quiet: bool = False) -> None:
+    def __init__(self, nodes: list[NodeProcess], out: TextIO | None = None, quiet: bool = False,
+                 respawn: bool = False) -> None:
         self.nodes = nodes
         self._out = out or sys.stdout
         self._quiet = quiet
@@ -65,6 +72,10 @@ class ProcessGraph:
         self._lock = threading.Lock()
         self._overrides = tempfile.TemporaryDirectory(prefix="payload_walk_params_")
         self.stopping = False
+        self.respawn = respawn
+        self.restarts: dict[str, list[int]] = {}  # node -> exit codes of the runs that died and were restarted
+        self._env: dict[str, str] = {}
+        self._width = 0
 
     def __enter__(self) -> ProcessGraph:
         self.start()
@@ -74,23 +85,47 @@ class ProcessGraph:
         self.stop()
 
     def start(self) -> None:
-        env = dict(apply_local_dds_defaults(dict(os.environ)))
-        env["PYTHONUNBUFFERED"] = "1"
-        width = max(len(n.name) for n in self.nodes)
+        self._env = dict(apply_local_dds_defaults(dict(os.environ)))
+        self._env["PYTHONUNBUFFERED"] = "1"
+        self._width = max(len(n.name) for n in self.nodes)
         for node in self.nodes:
             try:
-                process = subprocess.Popen(
-                    node.command(Path(self._overrides.name)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                    text=True, env=env,
-                    start_new_session=True,  # Ctrl-C reaches the children only through us, so stopping is ordered
-                )
+                self._launch(node)
             except OSError:
                 self.stop()
                 raise
-            self._processes[node.name] = process
-            thread = threading.Thread(target=self._pump, args=(node.name.ljust(width), process), daemon=True)
-            thread.start()
-            self._threads.append(thread)
+
+    def _launch(self, node: NodeProcess) -> None:
+        process = subprocess.Popen(
+            node.command(Path(self._overrides.name)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            text=True, env=self._env,
+            start_new_session=True,  # Ctrl-C reaches the children only through us, so stopping is ordered
+        )
+        self._processes[node.name] = process
+        thread = threading.Thread(target=self._pump, args=(node.name.ljust(self._width), process), daemon=True)
+        thread.start()
+        self._threads.append(thread)
+
+    def respawn_dead(self) -> dict[str, int]:
+        """With `respawn`: start again every RESPAWNABLE node that died (same command: its resolved parameters,
+        then its runtime dump). Returns the nodes restarted now with the exit code of their dead run."""
+        if not self.respawn or self.stopping:
+            return {}
+        restarted = {}
+        for node in self.nodes:
+            code = self._processes[node.name].poll()
+            if node.name in RESPAWNABLE and code is not None:
+                self.restarts.setdefault(node.name, []).append(code)
+                self._note(f"payload_walk up: {node.name} died ({code}): restarting it "
+                           f"(restart {len(self.restarts[node.name])}) with its parameters and runtime changes")
+                self._launch(node)
+                restarted[node.name] = code
+        return restarted
+
+    def _note(self, text: str) -> None:
+        with self._lock:
+            self._out.write(text + "\n")
+            self._out.flush()
 
     def _pump(self, prefix: str, process: subprocess.Popen[str]) -> None:
         assert process.stdout is not None

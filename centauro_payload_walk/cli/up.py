@@ -15,13 +15,14 @@ import time
 from pathlib import Path
 from types import FrameType
 
-from centauro_payload_walk.cli.process_graph import NodeProcess, ProcessGraph
+from centauro_payload_walk.cli.process_graph import RESPAWNABLE, NodeProcess, ProcessGraph
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.resources import config_file
 from centauro_payload_walk.run_mode import timing_parameters
 from centauro_payload_walk.scenario import available_scenarios, load_scenario
 
 CONTROL_NODES = ("sim_bridge", "com_estimator", "com_planner", "whole_body_controller")
+MAX_RESTARTS = 5  # per node and run: one that keeps dying ends the run
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -36,6 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="do not print the nodes' logs")
     parser.add_argument("--realtime", action="store_true",
                         help="the simulator steps on the wall clock and no node waits for an input (default: lockstep)")
+    parser.add_argument("--respawn", action="store_true",
+                        help="restart the estimator, planner or controller when it dies, with its parameters and "
+                             "every change made to them at runtime (default: a dead node ends the run)")
 
 
 def graph_nodes(scenario_name: str, mode: str, extra_params: list[Path], record: Path | None,
@@ -71,12 +75,13 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as err:
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2
-    return run_graph(nodes, args.wall_timeout, args.quiet, load_scenario(args.scenario).duration_s)
+    return run_graph(nodes, args.wall_timeout, args.quiet, load_scenario(args.scenario).duration_s, args.respawn)
 
 
 def run_graph(nodes: list[NodeProcess], wall_timeout_s: float, quiet: bool = False,
-              total_sim_s: float | None = None) -> int:
-    """Run until the scenario driver exits; 0 if it finished and no other node died.
+              total_sim_s: float | None = None, respawn: bool = False) -> int:
+    """Run until the scenario driver exits; 0 if it finished and no other node died (with `respawn`: no node that
+    is not restarted, see process_graph.RESPAWNABLE).
 
     With `total_sim_s` (the scenario's duration) a terminal shows the sim time reached, rate and ETA.
     """
@@ -91,19 +96,31 @@ def run_graph(nodes: list[NodeProcess], wall_timeout_s: float, quiet: bool = Fal
     started = time.monotonic()
     progress = SimClockProgress("sim time", total_sim_s)
     try:
-        with ProcessGraph(nodes, quiet=quiet) as graph:
+        with ProcessGraph(nodes, quiet=quiet, respawn=respawn) as graph:
+            killed: dict[str, int] = {}  # died by a signal, not restarted: the others go on degraded
             while not stop_requested:
+                graph.respawn_dead()
                 dead = graph.dead()
                 if "scenario_driver" in dead:
                     break
-                if dead:
+                fatal = {n: c for n, c in dead.items() if c >= 0 or n not in RESPAWNABLE}
+                if fatal or any(len(codes) > MAX_RESTARTS for codes in graph.restarts.values()):
+                    # exited on its own (refused its parameters, crashed: it would again), is the world, or
+                    # keeps dying
                     print(f"payload_walk up: node(s) died: {dead}", file=sys.stderr)
                     return 1
+                for name in set(dead) - set(killed):
+                    print(f"payload_walk up: {name} was killed ({dead[name]}); the others go on in their degraded "
+                          f"modes (--respawn restarts it)", file=sys.stderr)
+                killed = dead
                 if time.monotonic() - started > wall_timeout_s:
                     print(f"payload_walk up: wall timeout {wall_timeout_s:g} s", file=sys.stderr)
                     return 1
                 progress.wait(0.1)
             died = graph.stop()
+            if graph.restarts:
+                print(f"payload_walk up: restarted {graph.restarts} (node: exit codes of the dead runs)",
+                      file=sys.stderr)
     finally:
         progress.close()
         for sig, handler in previous.items():

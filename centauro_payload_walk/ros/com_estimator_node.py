@@ -64,7 +64,8 @@ LIVENESS_PARAMS = [
 ]
 MODES = (
     DegradedMode("no_imu", "imu", Level.ERROR, "publishes no estimate (the planner keeps the last offset)"),
-    DegradedMode("no_joint_states", "joint_states", Level.ERROR, "no estimate: the simulator (the robot) is silent"),
+    DegradedMode("no_joint_states", "joint_states", Level.ERROR,
+                 "no estimate: the simulator (the robot) is silent", "wall"),
 )
 PAYLOAD_PARAMS = [  # payload identification: published and recorded, consumed by nothing
     ParamSpec("payload_window_s", "mean of the force-sum mass over this window [s]",

@@ -66,7 +66,8 @@ MODES = (
                  "keeps the last offset; reactive: starts no new step, comes to rest on four feet"),
     DegradedMode("no_controller", "joint_command", Level.WARN,
                  "starts no new step; re-plans from the measured stance when the controller is back"),
-    DegradedMode("no_joint_states", "joint_states", Level.ERROR, "no step: the simulator (the robot) is silent"),
+    DegradedMode("no_joint_states", "joint_states", Level.ERROR,
+                 "no step: the simulator (the robot) is silent", "wall"),
 )
 _STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary starts the new period
 _SAME_STAMP_S = 1e-6

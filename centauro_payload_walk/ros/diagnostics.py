@@ -33,6 +33,7 @@ class NodeDiagnostics:
         self._extra = extra
         self.modes = DegradedModes(modes)
         self._wall_watches: dict[str, SilenceDetector] = {}
+        self._started_wall_s = time.monotonic()
         self._level = DiagnosticStatus.OK
         self._message = "ok"
         self._last_reject_log_ns = 0
@@ -51,12 +52,15 @@ class NodeDiagnostics:
             return False
         logger = self._node.get_logger()
         mode = event.mode
+        when = f"{event.at_s:.2f} s ({mode.clock} time)"
         if event.entered:
-            text = f"degraded mode {mode.name} at {event.at_s:.2f} s: {mode.input} silent; {mode.behaviour}"
-            (logger.error if mode.level >= Level.ERROR else logger.warning)(text)
+            text = f"degraded mode {mode.name} at {when}: {mode.input} silent; {mode.behaviour}"
+            if mode.level >= Level.ERROR:  # one call site per severity: rclpy refuses to change it between calls
+                logger.error(text)
+            else:
+                logger.warning(text)
         else:
-            logger.info(f"left degraded mode {mode.name} at {event.at_s:.2f} s after {event.lasted_s:.2f} s: "
-                        f"{mode.input} is back")
+            logger.info(f"left degraded mode {mode.name} at {when} after {event.lasted_s:.2f} s: {mode.input} is back")
         self.publish()  # at once, not at the next 1 Hz status
         return True
 
@@ -67,13 +71,17 @@ class NodeDiagnostics:
 
     def heard_wall(self, name: str) -> None:
         watch = self._wall_watches[name]
-        now = time.monotonic()
+        now = self._wall_s()
         watch.heard(now)
         if self.modes.is_active(name):
             self.set_mode(name, False, now)
 
+    def _wall_s(self) -> float:
+        """Wall clock since the node started [s] (the clock of its wall-clock modes)."""
+        return time.monotonic() - self._started_wall_s
+
     def _check_wall_watches(self) -> None:
-        now = time.monotonic()
+        now = self._wall_s()
         for name, watch in self._wall_watches.items():
             if watch.silent(now):
                 self.set_mode(name, True, now)

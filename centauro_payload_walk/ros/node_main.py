@@ -35,6 +35,29 @@ def make_executor(context: object | None = None) -> object:
     return EventsExecutor(context=context)  # type: ignore[arg-type]
 
 
+def keep_runtime_parameters(node: object) -> None:
+    """Every parameter the node accepts from now on goes into its runtime dump (runtime_parameters.py), when the
+    launcher gave it one (`parameter_dump_file`)."""
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    from centauro_payload_walk.runtime_parameters import DUMP_PARAMETER, read_dump, write_dump
+
+    descriptor = ParameterDescriptor(description="the node's runtime parameter changes are written here, for a "
+                                     "restarted node ('' = nowhere); set by the launcher", read_only=True)
+    path = str(node.declare_parameter(DUMP_PARAMETER, "", descriptor).value)  # type: ignore[attr-defined]
+    if not path:
+        return
+    fqn = node.get_fully_qualified_name()  # type: ignore[attr-defined]
+    changed = read_dump(path, fqn)  # a restarted node keeps what its predecessor had changed
+
+    def record(parameters: list) -> None:  # type: ignore[type-arg]
+        changed.update({p.name: p.value if isinstance(p.value, (bool, int, float, str)) else list(p.value)
+                        for p in parameters})
+        write_dump(path, fqn, changed)
+
+    node.add_post_set_parameters_callback(record)  # type: ignore[attr-defined]
+
+
 def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None) -> int:
     """rclpy.init / spin until SIGINT, SIGTERM or shutdown / destroy / try_shutdown."""
     apply_local_dds_defaults()
@@ -56,6 +79,7 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None)
     try:
         executor = make_executor()
         node = make_node()
+        keep_runtime_parameters(node)
         executor.add_node(node)  # type: ignore[attr-defined]
         spinning = True
         while rclpy.ok() and not stop_requested:

@@ -69,7 +69,8 @@ MODES = (
     # the core holds once the reference is older than reference_timeout_s (sim time): that is this mode
     DegradedMode("no_reference", "planner_reference", Level.WARN,
                  "holds the current stance and posture (every foot latched where it is)"),
-    DegradedMode("no_joint_states", "joint_states", Level.ERROR, "no command: the simulator (the robot) is silent"),
+    DegradedMode("no_joint_states", "joint_states", Level.ERROR,
+                 "no command: the simulator (the robot) is silent", "wall"),
 )
 _REFERENCES_KEPT = 4  # the planner runs at most a step or two ahead of a tick in lockstep
 

@@ -1,0 +1,197 @@
+"""Real signals to real node processes of `payload_walk up`, at given sim times, and what the graph did about it.
+
+A watcher node in the test process follows /clock, the true pelvis (/sim/ground_truth/odom) and every node's
+degraded modes on /diagnostics; the faults go to the processes `payload_walk up` started (found as its children
+by executable name, again after a restart). One `Fault` row of the README's fault table per injected fault.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+BIN = Path(sys.executable).parent
+# Who notices which dead node first: (node, degraded mode) on /diagnostics.
+WATCHED_BY = {
+    "com_estimator": ("/com_planner", "no_estimate"),
+    "com_planner": ("/whole_body_controller", "no_reference"),
+    "whole_body_controller": ("/sim_bridge", "no_command"),
+}
+
+
+def walk_scenario(duration_s: float, walk_from_s: float = 2.0) -> dict[str, Any]:
+    return {
+        "description": "test-1 reactive (2 x 10 kg, pose-1), shortened for fault injection",
+        "duration_s": duration_s,
+        "payload_kg": {"left": 10.0, "right": 10.0},
+        "arm_poses": [{"t": 0.0, "pose": "pose-1"}],
+        "cmd_vel": [{"t": 0.0, "vx": 0.0}, {"t": walk_from_s, "vx": 0.05}],
+    }
+
+
+@dataclass
+class Fault:
+    at_s: float  # sim time of the signal
+    node: str
+    kind: str  # "kill" (SIGKILL) or "stop" (SIGSTOP, SIGCONT after stop_s of wall clock)
+    stop_s: float = 2.0
+    sent_s: float | None = None  # sim time it was sent
+    degraded_s: float | None = None  # sim time the watching node entered its degraded mode
+    recovered_s: float | None = None  # sim time it left it
+    x_at_recovery_m: float | None = None
+
+
+@dataclass
+class Watch:
+    """What the watcher saw; filled from the spinner's threads."""
+
+    sim_time_s: float = -1.0
+    pelvis_x_m: float = 0.0
+    pelvis_z_min_m: float = 10.0
+    pelvis_x_history: list[tuple[float, float]] = field(default_factory=list)  # (sim time, x), every 0.1 s
+    modes: dict[tuple[str, str], tuple[bool, float]] = field(default_factory=dict)  # -> (active, since_s)
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+
+def watch_graph(spinner: Any) -> Watch:
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Odometry
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+
+    from centauro_payload_walk.contract import topic_name
+
+    watch = Watch()
+    node = spinner.add(Node(f"fault_watcher_{os.getpid()}"))
+
+    def on_clock(msg: Clock) -> None:
+        watch.sim_time_s = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+    def on_odom(msg: Odometry) -> None:
+        with watch.lock:
+            watch.pelvis_x_m = msg.pose.pose.position.x
+            if not watch.pelvis_x_history or watch.sim_time_s >= watch.pelvis_x_history[-1][0] + 0.1:
+                watch.pelvis_x_history.append((watch.sim_time_s, watch.pelvis_x_m))
+            if watch.sim_time_s > 1.0:
+                watch.pelvis_z_min_m = min(watch.pelvis_z_min_m, msg.pose.pose.position.z)
+
+    def on_diagnostics(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            values = {pair.key: pair.value for pair in status.values}
+            for key, value in values.items():
+                if key.startswith("degraded_") and f"{key}_since_s" in values:
+                    with watch.lock:
+                        watch.modes[(status.name, key.removeprefix("degraded_"))] = (
+                            value == "True", float(values[f"{key}_since_s"]))
+
+    node.create_subscription(Clock, topic_name("clock"), on_clock, 10)
+    node.create_subscription(Odometry, topic_name("gt_odom"), on_odom, 10)
+    node.create_subscription(DiagnosticArray, topic_name("diagnostics"), on_diagnostics, 50)
+    return watch
+
+
+def node_pid(parent_pid: int, executable: str) -> int | None:
+    listing = subprocess.run(["ps", "-o", "pid=,args=", "--ppid", str(parent_pid)], capture_output=True, text=True)
+    for line in listing.stdout.splitlines():
+        pid, _, args = line.strip().partition(" ")
+        if any(token.endswith("/" + executable) for token in args.split(" ")[:2]):  # python <console script>
+            return int(pid)
+    return None
+
+
+@dataclass
+class FaultRun:
+    returncode: int
+    output: str
+    metrics: dict[str, Any]
+    faults: list[Fault]
+    watch: Watch
+
+    def table_rows(self, respawn: bool) -> list[str]:
+        rows = []
+        end_x = self.watch.pelvis_x_m
+        for fault in self.faults:
+            to_degraded = _delta(fault.degraded_s, fault.sent_s)
+            to_recover = _delta(fault.recovered_s, fault.sent_s)
+            after = "-" if fault.x_at_recovery_m is None else f"{end_x - fault.x_at_recovery_m:.2f}"
+            fell = "yes" if self.metrics["falls"]["fell"] else "no"
+            rows.append(f"| {fault.kind} {fault.node} | {'yes' if respawn else 'no'} | {fell} | {to_degraded} | "
+                        f"{to_recover} | {after} |")
+        return rows
+
+
+def _delta(later: float | None, earlier: float | None) -> str:
+    return "-" if later is None or earlier is None else f"{later - earlier:.2f}"
+
+
+def run_with_faults(spinner: Any, tmp_path: Path, faults: list[Fault], duration_s: float, respawn: bool,
+                    extra_args: tuple[str, ...] = (), wall_timeout_s: float = 600.0) -> FaultRun:
+    scenario = tmp_path / "faults.yaml"
+    scenario.write_text(yaml.safe_dump(walk_scenario(duration_s)))
+    watch = watch_graph(spinner)
+    args = [str(BIN / "payload_walk"), "up", "--scenario", str(scenario), "--results-dir", str(tmp_path / "judged"),
+            "--wall-timeout", str(wall_timeout_s), *(["--respawn"] if respawn else []), *extra_args]
+    up = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(up.stdout or ()), daemon=True)
+    reader.start()
+    pending = sorted(faults, key=lambda f: f.at_s)
+    try:
+        while up.poll() is None:
+            time.sleep(0.02)
+            for fault in list(pending):
+                if watch.sim_time_s >= fault.at_s:
+                    pending.remove(fault)
+                    _inject(up.pid, fault, watch)
+            _note_modes(faults, watch)
+        up.wait(timeout=60)
+    finally:
+        if up.poll() is None:
+            up.send_signal(signal.SIGINT)
+            up.wait(timeout=60)
+        reader.join(timeout=10)
+    _note_modes(faults, watch)
+    metrics_file = tmp_path / "judged" / "metrics.json"
+    metrics = json.loads(metrics_file.read_text()) if metrics_file.exists() else {}
+    return FaultRun(up.returncode, "".join(lines), metrics, faults, watch)
+
+
+def _inject(up_pid: int, fault: Fault, watch: Watch) -> None:
+    pid = node_pid(up_pid, fault.node)
+    assert pid is not None, f"no {fault.node} process under payload_walk up"
+    fault.sent_s = watch.sim_time_s
+    if fault.kind == "kill":
+        os.kill(pid, signal.SIGKILL)
+        return
+    os.kill(pid, signal.SIGSTOP)
+    threading.Timer(fault.stop_s, os.kill, (pid, signal.SIGCONT)).start()
+
+
+def _note_modes(faults: list[Fault], watch: Watch) -> None:
+    with watch.lock:
+        for fault in faults:
+            if fault.sent_s is None:
+                continue
+            active, since_s = watch.modes.get(WATCHED_BY[fault.node], (False, -1.0))
+            if active and fault.degraded_s is None and since_s >= fault.sent_s - 0.5:
+                fault.degraded_s = since_s
+            if not active and fault.degraded_s is not None and fault.recovered_s is None:
+                fault.recovered_s = watch.sim_time_s
+                fault.x_at_recovery_m = watch.pelvis_x_m
+
+
+def moved_m(watch: Watch, from_s: float, to_s: float) -> float:
+    """How far the true pelvis went forward between two sim times."""
+    def x_at(t: float) -> float:
+        return min(watch.pelvis_x_history, key=lambda sample: abs(sample[0] - t))[1]
+    return x_at(to_s) - x_at(from_s)

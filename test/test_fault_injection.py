@@ -1,0 +1,60 @@
+"""Fault injection in the node graph (`payload_walk up`, test-1 reactive with 2 x 10 kg): SIGKILL of the estimator,
+planner and controller with and without --respawn, and each paused by SIGSTOP for 2 s. With respawn the robot does
+not fall and walks on; without, it comes to rest and does not fall. Real signals to real processes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from fault_injection import Fault, moved_m, run_with_faults
+
+NODES = ("com_estimator", "com_planner", "whole_body_controller")
+
+
+def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
+    assert run.metrics, run.output[-4000:]
+    assert not run.metrics["falls"]["fell"], (what, run.metrics["falls"], run.output[-3000:])
+
+
+@pytest.mark.scenario
+def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    faults = [Fault(4.0, "com_estimator", "kill"), Fault(11.0, "com_planner", "kill"),
+              Fault(18.0, "whole_body_controller", "kill")]
+    run = run_with_faults(spinner, tmp_path, faults, duration_s=28.0, respawn=True)
+    print("\n".join(run.table_rows(respawn=True)))
+    assert run.returncode == 0, run.output[-4000:]
+    _assert_walked(run, "respawn")
+    for fault in faults:
+        assert fault.degraded_s is not None and fault.recovered_s is not None, (fault, run.output[-4000:])
+        assert f"{fault.node} died (-9): restarting" in run.output
+    assert moved_m(run.watch, faults[-1].recovered_s + 0.5, 28.0) > 0.05  # walks on after the last restart
+    degraded = run.metrics["degraded_modes"]["nodes"]
+    assert degraded["/com_planner"]["no_estimate"]["entries"] >= 1
+    assert degraded["/whole_body_controller"]["no_reference"]["time_s"] > 0.0
+
+
+@pytest.mark.scenario
+@pytest.mark.parametrize("node", NODES)
+def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_path: Path, node: str) -> None:  # type: ignore[no-untyped-def]
+    fault = Fault(5.0, node, "kill")
+    run = run_with_faults(spinner, tmp_path, [fault], duration_s=13.0, respawn=False)
+    print("\n".join(run.table_rows(respawn=False)))
+    assert run.returncode == 1, run.output[-4000:]  # a node died: reported, but the others went on
+    assert f"{node} was killed (-9); the others go on" in run.output
+    _assert_walked(run, node)
+    assert fault.degraded_s is not None and fault.recovered_s is None, fault
+    assert abs(moved_m(run.watch, 10.0, 13.0)) < 0.02  # at rest
+
+
+@pytest.mark.scenario
+def test_nodes_paused_for_two_seconds_rejoin(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    faults = [Fault(4.0, "com_estimator", "stop"), Fault(9.0, "com_planner", "stop"),
+              Fault(14.0, "whole_body_controller", "stop")]
+    run = run_with_faults(spinner, tmp_path, faults, duration_s=22.0, respawn=False)
+    print("\n".join(run.table_rows(respawn=False)))
+    assert run.returncode == 0, run.output[-4000:]
+    _assert_walked(run, "SIGSTOP")
+    for fault in faults:
+        assert fault.degraded_s is not None and fault.recovered_s is not None, (fault, run.output[-4000:])
+    assert moved_m(run.watch, faults[-1].recovered_s + 0.5, 22.0) > 0.03
