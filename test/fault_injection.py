@@ -59,6 +59,7 @@ class Watch:
     pelvis_x_m: float = 0.0
     pelvis_z_min_m: float = 10.0
     pelvis_x_history: list[tuple[float, float]] = field(default_factory=list)  # (sim time, x), every 0.1 s
+    clock_history: list[tuple[float, float]] = field(default_factory=list)  # (wall time, sim time), every 0.1 s
     modes: dict[tuple[str, str], tuple[bool, float]] = field(default_factory=dict)  # -> (active, since_s)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -76,6 +77,8 @@ def watch_graph(spinner: Any) -> Watch:
 
     def on_clock(msg: Clock) -> None:
         watch.sim_time_s = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        if not watch.clock_history or watch.sim_time_s >= watch.clock_history[-1][1] + 0.1:
+            watch.clock_history.append((time.monotonic(), watch.sim_time_s))
 
     def on_odom(msg: Odometry) -> None:
         with watch.lock:
@@ -101,7 +104,8 @@ def watch_graph(spinner: Any) -> Watch:
 
 
 def node_pid(parent_pid: int, executable: str) -> int | None:
-    listing = subprocess.run(["ps", "-o", "pid=,args=", "--ppid", str(parent_pid)], capture_output=True, text=True)
+    listing = subprocess.run(["ps", "-ww", "-o", "pid=,args=", "--ppid", str(parent_pid)], capture_output=True,
+                             text=True)
     for line in listing.stdout.splitlines():
         pid, _, args = line.strip().partition(" ")
         if any(token.endswith("/" + executable) for token in args.split(" ")[:2]):  # python <console script>
@@ -118,16 +122,34 @@ class FaultRun:
     watch: Watch
 
     def table_rows(self, respawn: bool) -> list[str]:
+        """README's fault table: fault | respawn | fell | to degraded [s] | to recover [s] | walked after the
+        recovery to the end [m] | real-time factor before the fault / while the fault lasted."""
         rows = []
         end_x = self.watch.pelvis_x_m
+        end_s = self.watch.sim_time_s
         for fault in self.faults:
             to_degraded = _delta(fault.degraded_s, fault.sent_s)
             to_recover = _delta(fault.recovered_s, fault.sent_s)
             after = "-" if fault.x_at_recovery_m is None else f"{end_x - fault.x_at_recovery_m:.2f}"
-            fell = "yes" if self.metrics["falls"]["fell"] else "no"
+            fell = "yes" if self.metrics.get("falls", {}).get("fell", True) else "no"
+            sent = fault.sent_s if fault.sent_s is not None else end_s
+            before = real_time_factor(self.watch, max(sent - 2.0, 1.0), sent)
+            during = real_time_factor(self.watch, sent, fault.recovered_s if fault.recovered_s is not None else end_s)
             rows.append(f"| {fault.kind} {fault.node} | {'yes' if respawn else 'no'} | {fell} | {to_degraded} | "
-                        f"{to_recover} | {after} |")
+                        f"{to_recover} | {after} | {_number(before)} / {_number(during)} |")
         return rows
+
+
+def real_time_factor(watch: Watch, from_s: float, to_s: float) -> float | None:
+    """Sim time over wall time between two sim times (None if the span was not seen)."""
+    seen = [(wall, sim) for wall, sim in watch.clock_history if from_s <= sim <= to_s]
+    if len(seen) < 2 or seen[-1][0] <= seen[0][0]:
+        return None
+    return (seen[-1][1] - seen[0][1]) / (seen[-1][0] - seen[0][0])
+
+
+def _number(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f}"
 
 
 def _delta(later: float | None, earlier: float | None) -> str:
@@ -152,7 +174,11 @@ def run_with_faults(spinner: Any, tmp_path: Path, faults: list[Fault], duration_
             for fault in list(pending):
                 if watch.sim_time_s >= fault.at_s:
                     pending.remove(fault)
-                    _inject(up.pid, fault, watch)
+                    if not _inject(up.pid, fault, watch):
+                        listing = subprocess.run(["ps", "-o", "pid=,args=", "--ppid", str(up.pid)], capture_output=True,
+                                                 text=True).stdout
+                        raise AssertionError(f"no {fault.node} under payload_walk up:\n{listing}\n"
+                                             + "".join(lines)[-6000:])
             _note_modes(faults, watch)
         up.wait(timeout=60)
     finally:
@@ -166,15 +192,22 @@ def run_with_faults(spinner: Any, tmp_path: Path, faults: list[Fault], duration_
     return FaultRun(up.returncode, "".join(lines), metrics, faults, watch)
 
 
-def _inject(up_pid: int, fault: Fault, watch: Watch) -> None:
-    pid = node_pid(up_pid, fault.node)
-    assert pid is not None, f"no {fault.node} process under payload_walk up"
+def _inject(up_pid: int, fault: Fault, watch: Watch) -> bool:
+    pid = None
+    for _ in range(20):  # a node being restarted right now appears within a moment
+        pid = node_pid(up_pid, fault.node)
+        if pid is not None:
+            break
+        time.sleep(0.1)
+    if pid is None:
+        return False
     fault.sent_s = watch.sim_time_s
     if fault.kind == "kill":
         os.kill(pid, signal.SIGKILL)
-        return
+        return True
     os.kill(pid, signal.SIGSTOP)
     threading.Timer(fault.stop_s, os.kill, (pid, signal.SIGCONT)).start()
+    return True
 
 
 def _note_modes(faults: list[Fault], watch: Watch) -> None:
