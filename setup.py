@@ -6,14 +6,11 @@ from setuptools import find_packages, setup
 
 PACKAGE = "centauro_payload_walk"
 
+# Every node executable enters through ros/node_entry.py (signal handlers before the heavy imports).
+NODE_EXECUTABLES = ("sim_bridge", "stand_commander", "com_estimator", "com_planner", "whole_body_controller",
+                    "scenario_driver", "bag_recorder")
 EXECUTABLES = {
-    "sim_bridge": "sim_bridge.bridge_node:main",
-    "stand_commander": "centauro_payload_walk.ros.stand_commander_node:main",
-    "com_estimator": "centauro_payload_walk.ros.com_estimator_node:main",
-    "com_planner": "centauro_payload_walk.ros.com_planner_node:main",
-    "whole_body_controller": "centauro_payload_walk.ros.whole_body_controller_node:main",
-    "scenario_driver": "centauro_payload_walk.ros.scenario_driver_node:main",
-    "bag_recorder": "centauro_payload_walk.ros.recorder_node:main",
+    **{name: f"centauro_payload_walk.ros.node_entry:{name}" for name in NODE_EXECUTABLES},
     "payload_walk": "centauro_payload_walk.cli.payload_walk:main",
 }
 

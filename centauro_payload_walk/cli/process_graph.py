@@ -21,6 +21,7 @@ from centauro_payload_walk.runtime_parameters import DUMP_PARAMETER, dump_path, 
 # Restarted by --respawn when they die: the nodes whose state the robot can do without for a while. The simulator is
 # the world (its death ends the run), the scenario driver's exit ends the run, and a restarted recorder could not
 # write into its bag again.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 RESPAWNABLE = ("com_estimator", "com_planner", "whole_body_controller")
 
 
@@ -72,6 +73,7 @@ class ProcessGraph:
         self._lock = threading.Lock()
         self._overrides = tempfile.TemporaryDirectory(prefix="payload_walk_params_")
         self.stopping = False
+        self.exit_codes: dict[str, int] = {}  # every node's (last run's) exit code, once stopped
         self.respawn = respawn
         self.restarts: dict[str, list[int]] = {}  # node -> exit codes of the runs that died and were restarted
         self._env: dict[str, str] = {}
@@ -96,11 +98,17 @@ class ProcessGraph:
                 raise
 
     def _launch(self, node: NodeProcess) -> None:
-        process = subprocess.Popen(
-            node.command(Path(self._overrides.name)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-            text=True, env=self._env,
-            start_new_session=True,  # Ctrl-C reaches the children only through us, so stopping is ordered
-        )
+        # The child inherits this thread's signal mask: it starts with the stop signals blocked, and its entry point
+        # (ros/node_entry.py) unblocks them once it handles them, so a stop during its interpreter start-up waits.
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        try:
+            process = subprocess.Popen(
+                node.command(Path(self._overrides.name)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                text=True, env=self._env,
+                start_new_session=True,  # Ctrl-C reaches the children only through us, so stopping is ordered
+            )
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         self._processes[node.name] = process
         thread = threading.Thread(target=self._pump, args=(node.name.ljust(self._width), process), daemon=True)
         thread.start()
@@ -159,5 +167,6 @@ class ProcessGraph:
                 process.wait()
         for thread in self._threads:
             thread.join(timeout=1.0)
+        self.exit_codes = {name: int(p.returncode) for name, p in self._processes.items()}
         self._overrides.cleanup()
         return died_early

@@ -118,6 +118,7 @@ def run_graph(nodes: list[NodeProcess], wall_timeout_s: float, quiet: bool = Fal
                     return 1
                 progress.wait(0.1)
             died = graph.stop()
+            print(f"payload_walk up: every node stopped; exit codes {graph.exit_codes}", file=sys.stderr)
             if graph.restarts:
                 print(f"payload_walk up: restarted {graph.restarts} (node: exit codes of the dead runs)",
                       file=sys.stderr)

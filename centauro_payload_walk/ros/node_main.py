@@ -8,7 +8,9 @@ context is ok; each `spin_once` waits at most `_SPIN_TIMEOUT_S` and returns as s
 Signals: SIGINT/SIGTERM only set a flag that the loop reads between callbacks, so a shutdown never raises inside a
 callback (KeyboardInterrupt there is logged by the EventsExecutor as a fatal callback error with its traceback, and
 the SingleThreadedExecutor could die in take_message on a context shut down under it). The process then destroys
-its nodes (the recorder finalises its bag) and exits 0. A node ends its own run with `node.context.try_shutdown()`.
+its nodes (the recorder finalises its bag) and exits 0. While the node is still being built, see `run_node`;
+signals during the imports before are ros/node_entry.py's. A node ends its own run with
+`node.context.try_shutdown()`.
 """
 
 from __future__ import annotations
@@ -58,35 +60,47 @@ def keep_runtime_parameters(node: object) -> None:
     node.add_post_set_parameters_callback(record)  # type: ignore[attr-defined]
 
 
-def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None) -> int:
-    """rclpy.init / spin until SIGINT, SIGTERM or shutdown / destroy / try_shutdown."""
+def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
+             interrupt_building: bool = True) -> int:
+    """rclpy.init / spin until SIGINT, SIGTERM or shutdown / destroy / try_shutdown.
+
+    A signal while `make_node` runs interrupts it (KeyboardInterrupt: model loading takes seconds, more under load,
+    and a launcher kills what does not stop within 10 s), and whatever the interrupted constructor raises then is
+    the stop, not an error. `interrupt_building=False` (the recorder: its constructor opens the bag) keeps the
+    signal until the node is built and then destroys it, so what it opened is closed properly.
+    """
     apply_local_dds_defaults()
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
     stop_requested: list[int] = []
-    spinning = False
+    building = True
 
     def on_signal(signum: int, frame: object) -> None:
-        stop_requested.append(signum)
-        if not spinning:  # still building the node (model loading takes seconds): no callback to spoil, leave now
+        stop_requested.append(signum)  # read between callbacks
+        if building and interrupt_building:
             raise KeyboardInterrupt
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(args=list(args) if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
+        rclpy.init(args=list(args) if args is not None else sys.argv,
+                   signal_handler_options=SignalHandlerOptions.NO)
         executor = make_executor()
         node = make_node()
         keep_runtime_parameters(node)
         executor.add_node(node)  # type: ignore[attr-defined]
-        spinning = True
+        building = False
         while rclpy.ok() and not stop_requested:
             executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if not (building and stop_requested):  # e.g. a C extension turning the KeyboardInterrupt into its own error
+            raise
     finally:
+        building = False
         if node is not None:
             node.destroy_node()  # type: ignore[attr-defined]
         rclpy.try_shutdown()

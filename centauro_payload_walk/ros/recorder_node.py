@@ -185,7 +185,7 @@ def _request_qos(publishers: list[Any], depth: int) -> QoSProfile:
 
 def main(args: list[str] | None = None, **node_kwargs: Any) -> int:
     try:
-        return run_node(lambda: BagRecorder(**node_kwargs), args=args)
+        return run_node(lambda: BagRecorder(**node_kwargs), args=args, interrupt_building=False)  # opens the bag
     except (BagError, ConfigError) as err:
         print(f"{NODE_NAME}: error: {err}", file=sys.stderr)
         return 2
