@@ -14,6 +14,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -157,7 +158,10 @@ def _delta(later: float | None, earlier: float | None) -> str:
 
 
 def run_with_faults(spinner: Any, tmp_path: Path, faults: list[Fault], duration_s: float, respawn: bool,
-                    extra_args: tuple[str, ...] = (), wall_timeout_s: float = 600.0) -> FaultRun:
+                    extra_args: tuple[str, ...] = (), wall_timeout_s: float = 600.0,
+                    actions: tuple[tuple[float, Callable[[], None]], ...] = ()) -> FaultRun:
+    """`payload_walk up` of a walk of `duration_s`, the faults injected and the `actions` (sim time, call) run
+    (from this thread) at their sim times."""
     scenario = tmp_path / "faults.yaml"
     scenario.write_text(yaml.safe_dump(walk_scenario(duration_s)))
     watch = watch_graph(spinner)
@@ -168,9 +172,12 @@ def run_with_faults(spinner: Any, tmp_path: Path, faults: list[Fault], duration_
     reader = threading.Thread(target=lambda: lines.extend(up.stdout or ()), daemon=True)
     reader.start()
     pending = sorted(faults, key=lambda f: f.at_s)
+    calls = sorted(actions, key=lambda a: a[0])
     try:
         while up.poll() is None:
             time.sleep(0.02)
+            while calls and watch.sim_time_s >= calls[0][0]:
+                calls.pop(0)[1]()
             for fault in list(pending):
                 if watch.sim_time_s >= fault.at_s:
                     pending.remove(fault)

@@ -4,10 +4,14 @@ not fall and walks on; without, it comes to rest and does not fall. Real signals
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
-from fault_injection import Fault, moved_m, run_with_faults
+from fault_injection import Fault, moved_m, real_time_factor, run_with_faults
+from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
 
 NODES = ("com_estimator", "com_planner", "whole_body_controller")
 
@@ -21,8 +25,23 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = [Fault(4.0, "com_estimator", "kill"), Fault(11.0, "com_planner", "kill"),
               Fault(18.0, "whole_body_controller", "kill")]
-    run = run_with_faults(spinner, tmp_path, faults, duration_s=28.0, respawn=True)
+    prober = spinner.add(Node(f"respawn_prober_{os.getpid()}"))
+    client = AsyncParameterClient(prober, "com_planner")
+    heading_gain: list[object] = []
+
+    def retune() -> None:  # a runtime change the restarted planner must have
+        assert spinner.set_parameters(client, heading_gain=0.25)[0].successful
+
+    def read_back() -> None:
+        assert client.wait_for_services(timeout_sec=60.0)
+        future = client.get_parameters(["heading_gain"])
+        spinner.wait_for(future.done, 30.0, "the restarted planner's parameters")
+        heading_gain.append(parameter_value_to_python(future.result().values[0]))
+
+    run = run_with_faults(spinner, tmp_path, faults, duration_s=28.0, respawn=True,
+                          actions=((8.0, retune), (faults[1].at_s + 6.0, read_back)))
     print("\n".join(run.table_rows(respawn=True)))
+    assert heading_gain == [0.25], heading_gain
     assert run.returncode == 0, run.output[-4000:]
     _assert_walked(run, "respawn")
     for fault in faults:
@@ -45,6 +64,10 @@ def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_pat
     _assert_walked(run, node)
     assert fault.degraded_s is not None and fault.recovered_s is None, fault
     assert abs(moved_m(run.watch, 10.0, 13.0)) < 0.02  # at rest
+    # lockstep goes on without the dead node: no stall below the pace it had (0.05x before issue 17)
+    before = real_time_factor(run.watch, 2.0, fault.at_s)
+    after = real_time_factor(run.watch, fault.at_s + 1.0, 13.0)
+    assert before is not None and after is not None and after >= 0.5 * before, (before, after)
 
 
 @pytest.mark.scenario
