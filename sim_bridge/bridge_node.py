@@ -41,7 +41,7 @@ from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 from centauro_payload_walk.ros.visuals_publisher import VisualsPublisher
-from centauro_payload_walk.sensor_samples import JointStateSample
+from centauro_payload_walk.sensor_samples import JointCommand, JointStateSample
 from sim_bridge.lockstep import COMMAND, LockstepBarrier
 from sim_bridge.mujoco_model import JOINT_GROUPS
 from sim_bridge.simulation import MAX_PAYLOAD_KG, GroundTruth, SimConfig, Simulation
@@ -193,15 +193,21 @@ class SimBridgeNode(Node):
             self.diagnostics.reject("joint command", str(err))
             return
         if not self._lockstep:
-            self.sim.apply(command)
-            self._command_stamp_s = command.stamp_s
+            self._apply(command)
             return
         if abs(command.stamp_s - self.sim.time_s) > 0.25 * self.sim.config.control_period_s:
             self.late_commands += 1  # for an earlier tick (after a timeout) or from a stray publisher
         else:
+            self._apply(command)
+        self._arrived(COMMAND, command.stamp_s)  # even refused: this tick's answer came; the last command holds
+
+    def _apply(self, command: JointCommand) -> None:
+        try:
             self.sim.apply(command)
-            self._command_stamp_s = command.stamp_s
-        self._arrived(COMMAND, command.stamp_s)
+        except InputError as err:
+            self.diagnostics.reject("joint command", str(err))
+            return
+        self._command_stamp_s = command.stamp_s
 
     def _on_output(self, key: str, data: bytes) -> None:
         try:

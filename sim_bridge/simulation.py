@@ -26,6 +26,8 @@ from sim_bridge.mujoco_model import (
 
 MAX_PAYLOAD_KG = 30.0
 CONTACT_FORCE_THRESHOLD_N = 1.0  # a foot with less normal force is not "in contact" for the support polygon
+COMMAND_LIMIT_MARGIN_RAD = 0.5  # a joint command further outside the joint range is refused
+COMMAND_VELOCITY_FACTOR = 10.0  # and one with a velocity feed-forward above this times the velocity limit
 
 
 @dataclass(frozen=True)
@@ -110,6 +112,10 @@ class Simulation:
         self.data = mujoco.MjData(self.model)
         self._scratch = mujoco.MjData(self.model)
         self._index = {name: i for i, name in enumerate(self.mj.joint_names)}
+        # (39,) each, in the same order: what a command may ask for (a finite 1e308 made MuJoCo reset the world)
+        self._q_ref_low = self.robot.joint_lower_rad - COMMAND_LIMIT_MARGIN_RAD
+        self._q_ref_high = self.robot.joint_upper_rad + COMMAND_LIMIT_MARGIN_RAD
+        self._dq_ref_max = COMMAND_VELOCITY_FACTOR * self.robot.joint_velocity_limit
         self._rng = np.random.default_rng(self.config.seed)
         self._payload_kg = (0.0, 0.0)
         self._robot_bodies = self._subtree_bodies(self.mj.robot_root_body)
@@ -168,10 +174,19 @@ class Simulation:
         self.tick += 1
 
     def apply(self, command: JointCommand) -> None:
+        """Hold `command` from now on; raises InputError (nothing changes) for an unknown joint or a reference
+        outside the joint's range by more than COMMAND_LIMIT_MARGIN_RAD, or faster than COMMAND_VELOCITY_FACTOR
+        times its velocity limit."""
         try:
             idx = np.array([self._index[n] for n in command.names])
         except KeyError as err:
             raise InputError(f"unknown joint name {err.args[0]!r}") from None
+        outside = (command.position_rad < self._q_ref_low[idx]) | (command.position_rad > self._q_ref_high[idx])
+        too_fast = np.abs(command.velocity_radps) > self._dq_ref_max[idx]
+        if outside.any() or too_fast.any():
+            names = [command.names[i] for i in np.flatnonzero(outside | too_fast)]
+            raise InputError(f"command outside the joint range (+-{COMMAND_LIMIT_MARGIN_RAD} rad) or above "
+                             f"{COMMAND_VELOCITY_FACTOR:g} x its velocity limit for {names[:5]}")
         self._q_ref[idx] = command.position_rad
         self._dq_ref[idx] = command.velocity_radps
         self._apply_command()
