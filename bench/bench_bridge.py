@@ -31,7 +31,8 @@ def _node(sim_seconds: float, lockstep: bool, with_commander: bool) -> tuple[flo
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from centauro_payload_walk.cli.process_graph import NodeProcess, ProcessGraph
+    from centauro_payload_walk.cli.process_graph import ProcessGraph
+    from centauro_payload_walk.graph_parameters import NodeStart
     from sim_bridge.bridge_node import SimBridgeNode
 
     rclpy.init()
@@ -39,7 +40,7 @@ def _node(sim_seconds: float, lockstep: bool, with_commander: bool) -> tuple[flo
                                                 Parameter("command_timeout", value=0.05)])
     executor = SingleThreadedExecutor()
     executor.add_node(bridge)
-    commander = [NodeProcess("stand_commander", "stand_commander")] if with_commander else []
+    commander = [NodeStart("stand_commander", "stand_commander", {"use_sim_time": True})] if with_commander else []
     try:
         with ProcessGraph(commander, quiet=True) if commander else _Null():
             if with_commander:  # let discovery settle, then measure

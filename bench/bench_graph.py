@@ -13,7 +13,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from centauro_payload_walk.cli.up import graph_nodes, run_graph
+from centauro_payload_walk.cli.up import run_graph
+from centauro_payload_walk.graph_parameters import graph_starts
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 from centauro_payload_walk.scenario import load_scenario
 
@@ -28,7 +29,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         results = Path(tmp)
         started = time.monotonic()
-        nodes = graph_nodes(args.scenario, args.mode, [], None, results)
+        nodes = graph_starts(args.scenario, args.mode, results_dir=str(results))
         code = run_graph(nodes, 1800.0, quiet=True, total_sim_s=load_scenario(args.scenario).duration_s)
         wall = time.monotonic() - started
         metrics = json.loads((results / "metrics.json").read_text())

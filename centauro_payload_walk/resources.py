@@ -11,7 +11,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-import yaml
+from centauro_payload_walk.parameter_files import read_parameter_file, resolve
 
 PACKAGE_NAME = "centauro_payload_walk"
 _SOURCE_ROOT = Path(__file__).resolve().parent.parent
@@ -52,17 +52,10 @@ def config_file(node_name: str) -> Path:
 
 
 def parameter_defaults(node_name: str) -> dict[str, Any]:
-    """`ros__parameters` of config/shared.yaml ('/**') overlaid by those of config/<node_name>.yaml.
+    """`ros__parameters` of config/shared.yaml ('/**') overlaid by those of config/<node_name>.yaml, typed as rcl
+    types them (parameter_files), so a node declares each default with the type rcl gives the same file.
 
     The one source of parameter defaults: nodes declare them, the headless runner builds its configs from them.
     """
-    defaults = _section(config_file("shared"), "/**")
-    defaults.update(_section(config_file(node_name), node_name))
-    return defaults
-
-
-def _section(path: Path, node_name: str) -> dict[str, Any]:
-    with open(path, encoding="utf-8") as stream:
-        document = yaml.safe_load(stream) or {}
-    section = document.get(node_name) or document.get("/**") or {}
-    return dict(section.get("ros__parameters", {}))
+    return resolve("/" + node_name, (read_parameter_file(config_file("shared")),
+                                     read_parameter_file(config_file(node_name))))

@@ -2,6 +2,7 @@
 scenario_driver:
   ros__parameters:
     scenario: test-1        # name in scenarios/ or a path to a scenario YAML
+    mode: reactive          # the planner mode this run should have (reactive | nominal); checked, see scenario_applied
     results_dir: ""         # write <results_dir>/metrics.json at the end ("" = do not write)
     exit_when_done: true    # shut the driver down after the scenario's duration (the launcher then stops the graph)
     cmd_vel_rate: 10.0      # [Hz, sim time] /cmd_vel publication rate

@@ -2,59 +2,62 @@
 
     ros2 launch centauro_payload_walk payload_walk.launch.py scenario:=test-1 mode:=reactive record:=true
 
-The same nodes, parameter files and scenario start parameters (terrain, payload, planner overrides:
-`Scenario.node_parameters`) as `payload_walk up` (the pip route). `params_file` (optional) is applied last to every
-node, so it can override any default of config/*.yaml.
+A thin shell over graph_parameters.graph_starts, which `payload_walk up` uses too: the same nodes, and each node gets
+the same single parameter file (config/shared.yaml, config/<node>.yaml, the scenario's start parameters, the mode
+and use_sim_time, then `params_file` last, resolved with the precedence documented in graph_parameters).
+Not `parameters=[files..., {dict}]`: launch_ros writes a dict under `/**`, which loses to the node-name entries of
+config/*.yaml whatever the order (parameter_files explains rcl's rule).
 """
 
 import os
+import shutil
+import tempfile
+from pathlib import Path
 
-from ament_index_python.packages import get_package_share_directory
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
-from launch.conditions import IfCondition
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, RegisterEventHandler, SetEnvironmentVariable
+from launch.event_handlers import OnShutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from centauro_payload_walk.scenario import load_scenario
+from centauro_payload_walk.graph_parameters import graph_starts
 from launch import LaunchDescription
 
 PACKAGE = "centauro_payload_walk"
-NODES = ("sim_bridge", "com_estimator", "com_planner", "whole_body_controller", "scenario_driver")
+ARGUMENTS = (  # name, default, description
+    ("scenario", "test-1", "scenario name (scenarios/*.yaml) or path"),
+    ("mode", "reactive", "reactive | nominal"),
+    ("params_file", "", "ROS 2 parameter file applied after config/ and the scenario (see graph_parameters.py)"),
+    ("record", "false", "true: record an MCAP bag"),
+    ("bag_path", "", "with record: the bag directory ('' = bags/run_<time> under the working directory)"),
+    ("results_dir", "", "where the scenario driver writes metrics.json ('' = <bag_path>-judged with a bag_path, "
+                        "else none)"),
+)
+
+
+def _flag(name, text):
+    if text.lower() not in ("true", "false", "1", "0"):
+        raise ValueError(f"{name} must be true or false, got '{text}'")
+    return text.lower() in ("true", "1")
 
 
 def _nodes(context, *args, **kwargs):
-    share = get_package_share_directory(PACKAGE)
-    mode = LaunchConfiguration("mode").perform(context)
-    if mode not in ("reactive", "nominal"):
-        raise RuntimeError(f"mode must be 'reactive' or 'nominal', got '{mode}'")
-    user_params = LaunchConfiguration("params_file").perform(context)
-    scenario = LaunchConfiguration("scenario").perform(context)
-    start = load_scenario(scenario).node_parameters(reactive=mode == "reactive")  # terrain, payload, planner
-    actions = []
-    for name in NODES:
-        params = [os.path.join(share, "config", "shared.yaml"), os.path.join(share, "config", f"{name}.yaml")]
-        overrides = {"use_sim_time": name != "sim_bridge", **start.get(name, {})}
-        if name == "scenario_driver":
-            overrides["scenario"] = scenario
-        params.append(overrides)
-        if user_params:
-            params.append(user_params)
-        actions.append(Node(package=PACKAGE, executable=name, name=name, parameters=params, output="screen"))
-    actions.append(Node(
-        package=PACKAGE, executable="bag_recorder", name="bag_recorder", output="screen",
-        parameters=[os.path.join(share, "config", "bag_recorder.yaml"), {"use_sim_time": True}],
-        condition=IfCondition(LaunchConfiguration("record")),
-    ))
-    return actions
+    value = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
+    starts = graph_starts(value["scenario"], value["mode"], [value["params_file"]] if value["params_file"] else [],
+                          bag_path=value["bag_path"] if _flag("record", value["record"]) else None,
+                          results_dir=value["results_dir"] or None)
+    directory = Path(tempfile.mkdtemp(prefix="payload_walk_params_"))
+    return [
+        RegisterEventHandler(OnShutdown(on_shutdown=lambda event, context: shutil.rmtree(directory, True))),
+        *(Node(package=PACKAGE, executable=start.executable, name=start.name, output="screen",
+               parameters=[str(start.write_parameter_file(directory))]) for start in starts),
+    ]
 
 
 def generate_launch_description():
     return LaunchDescription([
         SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE",
                                os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")),
-        DeclareLaunchArgument("scenario", default_value="test-1", description="scenario name (scenarios/*.yaml)"),
-        DeclareLaunchArgument("mode", default_value="reactive", description="reactive | nominal"),
-        DeclareLaunchArgument("params_file", default_value="", description="extra parameter file, applied last"),
-        DeclareLaunchArgument("record", default_value="false", description="record an MCAP bag"),
+        *(DeclareLaunchArgument(name, default_value=default, description=description)
+          for name, default, description in ARGUMENTS),
         OpaqueFunction(function=_nodes),
     ])

@@ -1,23 +1,43 @@
-"""launch/payload_walk.launch.py without a ROS install: its node list and parameters, against stand-ins of the launch
-API (PyPI has no launch wheels). What is checked is ours: which nodes start, with which files and start parameters."""
+"""launch/payload_walk.launch.py: the real node executables, started the way launch_ros starts them from the Node
+actions the launch file returns, read back over their parameter services (real rcl precedence and typing).
+
+Only the launch API around the Node actions is a stand-in (PyPI has no launch wheels); what launch_ros then does
+with `parameters=[...]` is reproduced from its source (launched_graph.launch_ros_command), and the nodes are ours.
+test_real_ros2_launch runs the real `ros2 launch` where it is installed.
+"""
 
 from __future__ import annotations
 
 import importlib.util
+import os
+import shutil
+import signal
+import subprocess
 import sys
+import time
 import types
 from pathlib import Path
 from typing import Any
 
 import pytest
+import yaml
 
+from centauro_payload_walk.cli import payload_walk, up
+from centauro_payload_walk.errors import ConfigError
+from centauro_payload_walk.graph_parameters import NodeStart, graph_starts
 from centauro_payload_walk.resources import share_dir
-from centauro_payload_walk.scenario import load_scenario
+from centauro_payload_walk.scenario import available_scenarios
+from launched_graph import differences, launch_ros_command, read_parameters, running
 
 LAUNCH_FILE = Path(__file__).resolve().parent.parent / "launch" / "payload_walk.launch.py"
+USER_FILE = {  # a `/**` file as users write them, plus `ros2 param dump`-style (/name) and bare-name entries
+    "/**": {"ros__parameters": {"gamma": 0.25, "payload_mass_left": 5.0, "contact_force_on_n": 130.0}},
+    "/com_planner": {"ros__parameters": {"w_max": 0.7, "use_estimated_offset": False}},
+    "whole_body_controller": {"ros__parameters": {"gain_com": 15.0}},
+}
 
 
-class _Recorded:
+class _Action:
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         self.args, self.kwargs = args, kwargs
 
@@ -30,16 +50,35 @@ class _LaunchConfiguration:
         return context[self.name]
 
 
-def _stub_modules() -> dict[str, types.ModuleType]:
+class _IfCondition:  # launch's rule: 'true'/'1' or 'false'/'0', any case
+    def __init__(self, predicate: _LaunchConfiguration) -> None:
+        self.predicate = predicate
+
+    def evaluate(self, context: dict[str, str]) -> bool:
+        text = self.predicate.perform(context).lower()
+        assert text in ("true", "1", "false", "0"), text
+        return text in ("true", "1")
+
+
+class _Node(_Action):
+    pass
+
+
+class _OnShutdown(_Action):
+    pass
+
+
+def _launch_stand_ins() -> dict[str, types.ModuleType]:
     modules = {}
     for name, attributes in {
-        "launch": {"LaunchDescription": _Recorded},
-        "launch.actions": {"DeclareLaunchArgument": _Recorded, "OpaqueFunction": _Recorded,
-                           "SetEnvironmentVariable": _Recorded},
-        "launch.conditions": {"IfCondition": _Recorded},
+        "launch": {"LaunchDescription": _Action},
+        "launch.actions": {"DeclareLaunchArgument": _Action, "OpaqueFunction": _Action,
+                           "SetEnvironmentVariable": _Action, "RegisterEventHandler": _Action},
+        "launch.conditions": {"IfCondition": _IfCondition},
+        "launch.event_handlers": {"OnShutdown": _OnShutdown},
         "launch.substitutions": {"LaunchConfiguration": _LaunchConfiguration},
         "launch_ros": {},
-        "launch_ros.actions": {"Node": _Recorded},
+        "launch_ros.actions": {"Node": _Node},
         "ament_index_python": {},
         "ament_index_python.packages": {"get_package_share_directory": lambda package: str(share_dir())},
     }.items():
@@ -51,7 +90,7 @@ def _stub_modules() -> dict[str, types.ModuleType]:
 
 @pytest.fixture()
 def launch_module(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
-    for name, module in _stub_modules().items():
+    for name, module in _launch_stand_ins().items():
         monkeypatch.setitem(sys.modules, name, module)
     spec = importlib.util.spec_from_file_location("payload_walk_launch", LAUNCH_FILE)
     assert spec is not None and spec.loader is not None
@@ -60,38 +99,164 @@ def launch_module(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
     return module
 
 
-def _node_parameters(launch_module: types.ModuleType, **arguments: str) -> dict[str, list[Any]]:
-    context = {"mode": "reactive", "params_file": "", "record": "false", "scenario": "test-1", **arguments}
-    nodes = launch_module._nodes(context)
-    return {node.kwargs["name"]: node.kwargs["parameters"] for node in nodes}
+def _arguments(launch_module: types.ModuleType, **arguments: str) -> dict[str, str]:
+    description = launch_module.generate_launch_description()
+    declared = {a.args[0]: a.kwargs["default_value"] for a in description.args[0] if "default_value" in a.kwargs}
+    assert set(arguments) <= set(declared), f"not launch arguments: {set(arguments) - set(declared)}"
+    return {**declared, **arguments}
 
 
-@pytest.mark.parametrize(("scenario", "mode"), [("test-3", "reactive"), ("test-4", "nominal")])
-def test_launch_starts_the_graph_with_the_scenario_start_parameters(
-    launch_module: types.ModuleType, scenario: str, mode: str
-) -> None:
-    parameters = _node_parameters(launch_module, scenario=scenario, mode=mode, params_file="/tmp/mine.yaml")
-    assert set(parameters) == {"sim_bridge", "com_estimator", "com_planner", "whole_body_controller",
-                               "scenario_driver", "bag_recorder"}
-    expected = load_scenario(scenario).node_parameters(reactive=mode == "reactive")
-    for name, values in parameters.items():
-        if name == "bag_recorder":
-            continue
-        files, overrides, user_file = values[:2], values[2], values[3]
-        assert [Path(f).name for f in files] == ["shared.yaml", f"{name}.yaml"]
-        assert user_file == "/tmp/mine.yaml"  # last: it overrides everything
-        for key, value in expected.get(name, {}).items():
-            assert overrides[key] == value, (name, key)
-        assert overrides["use_sim_time"] is (name != "sim_bridge")
-    assert parameters["scenario_driver"][2]["scenario"] == scenario
-    planner = parameters["com_planner"][2]
-    assert planner["use_estimated_offset"] is (mode == "reactive")
-    if scenario == "test-3":
-        assert planner["terrain_step_enabled"] and parameters["sim_bridge"][2]["terrain_step_enabled"]
+def _launch(launch_module: types.ModuleType, **arguments: str) -> tuple[list[dict[str, Any]], list[Any]]:
+    """The Node actions' keyword arguments (those whose condition holds) and the other actions of `_nodes`."""
+    context = _arguments(launch_module, **arguments)
+    actions = launch_module._nodes(context)
+    nodes = [a.kwargs for a in actions if isinstance(a, _Node)
+             and ("condition" not in a.kwargs or a.kwargs["condition"].evaluate(context))]
+    return nodes, [a for a in actions if not isinstance(a, _Node)]
+
+
+def _shut_down(others: list[Any]) -> None:
+    for action in others:  # RegisterEventHandler(OnShutdown(on_shutdown=...))
+        handler = action.args[0] if action.args else None
+        if isinstance(handler, _OnShutdown):
+            handler.kwargs["on_shutdown"](None, None)
+
+
+def _up_nodes(monkeypatch: pytest.MonkeyPatch, *argv: str) -> tuple[NodeStart, ...]:
+    """What `payload_walk up ARGV` would start (its run_graph intercepted)."""
+    captured: list[tuple[NodeStart, ...]] = []
+    monkeypatch.setattr(up, "run_graph", lambda nodes, *args, **kwargs: captured.append(tuple(nodes)) or 0)
+    assert payload_walk.main(["up", *argv]) == 0
+    return captured[0]
+
+
+def _file_parameters(node: dict[str, Any]) -> dict[str, Any]:
+    from centauro_payload_walk.parameter_files import read_parameter_file, resolve
+
+    return resolve("/" + node["name"], [read_parameter_file(p) for p in node["parameters"]])
+
+
+@pytest.mark.parametrize("scenario", available_scenarios())
+def test_launch_gives_every_node_what_payload_walk_up_gives(launch_module: types.ModuleType,
+                                                            monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+                                                            scenario: str) -> None:
+    user_file = tmp_path / "mine.yaml"
+    user_file.write_text(yaml.safe_dump(USER_FILE))
+    bag = str(tmp_path / "bag")
+    for mode in ("reactive", "nominal"):
+        for params_file in ("", str(user_file)):
+            for record in (False, True):
+                launch_args = {"scenario": scenario, "mode": mode, "params_file": params_file}
+                up_args = ["--scenario", scenario, "--mode", mode]
+                if params_file:
+                    up_args += ["--params-file", params_file]
+                if record:
+                    launch_args.update(record="true", bag_path=bag)
+                    up_args += ["--record", bag]
+                nodes, others = _launch(launch_module, **launch_args)
+                launched = {node["name"]: _file_parameters(node) for node in nodes}
+                assert all(len(node["parameters"]) == 1 for node in nodes)  # one resolved file, no rcl precedence
+                assert launched == {n.name: dict(n.parameters) for n in _up_nodes(monkeypatch, *up_args)}
+                assert ("bag_recorder" in launched) is record
+                _shut_down(others)
+                assert not Path(nodes[0]["parameters"][0]).exists()  # the temporary files go with the launch
+
+
+def test_launch_refuses_bad_arguments(launch_module: types.ModuleType) -> None:
+    with pytest.raises(ConfigError, match="mode: must be one of"):
+        _launch(launch_module, mode="sideways")
+    with pytest.raises(ValueError, match="record must be true or false"):
+        _launch(launch_module, record="yes please")
+    with pytest.raises(ConfigError, match="no scenario 'test-9'"):
+        _launch(launch_module, scenario="test-9")
+
+
+def _check_test_3_nominal(params: dict[str, dict[str, Any]]) -> None:
+    """What the issue found wrong: written out by hand, not taken from graph_starts."""
+    bridge, planner, driver = params["sim_bridge"], params["com_planner"], params["scenario_driver"]
+    assert (bridge["payload_mass_left"], bridge["payload_mass_right"]) == (10.0, 10.0)
+    assert planner["use_estimated_offset"] is False
+    assert (driver["scenario"], driver["mode"]) == ("test-3", "nominal")
+    for node in (bridge, planner):
+        assert (node["terrain_step_enabled"], node["terrain_step_x_m"], node["terrain_step_height_m"]) == (
+            True, 0.9, 0.15)
+    assert params["bag_recorder"]["bag_path"] == ""  # record:=true without bag_path: the recorder names the bag
+    assert bridge["use_sim_time"] is False
+    assert all(params[n]["use_sim_time"] is True for n in params if n != "sim_bridge")
+
+
+def _check_test_1_reactive_with_user_file(params: dict[str, dict[str, Any]]) -> None:
+    bridge, planner = params["sim_bridge"], params["com_planner"]
+    assert (bridge["payload_mass_left"], bridge["payload_mass_right"]) == (5.0, 10.0)  # user `/**` over the scenario
+    assert (planner["gamma"], planner["w_max"]) == (0.25, 0.7)  # user `/**` and `/com_planner` over config/
+    assert planner["use_estimated_offset"] is False  # the user's file over the mode
+    assert params["com_estimator"]["contact_force_on_n"] == 130.0
+    assert params["whole_body_controller"]["gain_com"] == 15.0
+    assert bridge["terrain_step_enabled"] is False and params["scenario_driver"]["scenario"] == "test-1"
+
+
+@pytest.mark.parametrize("case", ["test-3 nominal record", "test-1 reactive params_file"])
+def test_launched_nodes_have_the_parameters_payload_walk_up_gives(launch_module: types.ModuleType, spinner: Any,
+                                                                 tmp_path: Path, case: str) -> None:
+    user_file = tmp_path / "mine.yaml"
+    user_file.write_text(yaml.safe_dump(USER_FILE))
+    if case == "test-3 nominal record":
+        arguments = {"scenario": "test-3", "mode": "nominal", "record": "true"}
+        expected = graph_starts("test-3", "nominal", bag_path="")
     else:
-        assert planner["gamma"] == 0.0
+        arguments = {"scenario": "test-1", "mode": "reactive", "params_file": str(user_file)}
+        expected = graph_starts("test-1", "reactive", [user_file])
+    nodes, others = _launch(launch_module, **arguments)
+    commands = {node["name"]: launch_ros_command(node, tmp_path) for node in nodes}
+    try:
+        with running(commands, tmp_path) as processes:
+            params = read_parameters(spinner, processes, tmp_path)
+    finally:
+        _shut_down(others)
+    assert set(params) == {n.name for n in expected}
+    assert {n.name: differences(n.name, n.parameters, params[n.name]) for n in expected} == {n.name: [] for n in expected}
+    if case == "test-3 nominal record":
+        _check_test_3_nominal(params)
+    else:
+        _check_test_1_reactive_with_user_file(params)
 
 
-def test_launch_refuses_an_unknown_mode(launch_module: types.ModuleType) -> None:
-    with pytest.raises(RuntimeError, match="mode must be"):
-        _node_parameters(launch_module, mode="sideways")
+def _ros2_launch_available() -> bool:
+    if importlib.util.find_spec("launch_ros") is None or shutil.which("ros2") is None:
+        return False
+    try:
+        from ament_index_python.packages import get_package_prefix
+
+        prefix = Path(get_package_prefix("centauro_payload_walk"))
+    except Exception:  # not installed in an ament prefix (the pip route)
+        return False
+    return (prefix / "lib" / "centauro_payload_walk" / "sim_bridge").exists()
+
+
+@pytest.mark.skipif(not _ros2_launch_available(),
+                    reason="needs the real ros2 launch and a colcon install of this package (README, ros2 launch)")
+def test_real_ros2_launch(tmp_path: Path) -> None:
+    """The real `ros2 launch`, then the real `ros2 param get` on three of the issue's parameters."""
+    bag = tmp_path / "bag"
+    launch = subprocess.Popen(
+        ["ros2", "launch", "centauro_payload_walk", "payload_walk.launch.py", "scenario:=test-3", "mode:=nominal",
+         "record:=true", f"bag_path:={bag}"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        got = {}
+        for node, name in (("sim_bridge", "payload_mass_left"), ("com_planner", "use_estimated_offset"),
+                           ("scenario_driver", "scenario")):
+            deadline = time.monotonic() + 120.0
+            while time.monotonic() < deadline and launch.poll() is None:
+                result = subprocess.run(["ros2", "param", "get", "--no-daemon", "--spin-time", "3", f"/{node}", name],
+                                        capture_output=True, text=True, timeout=60)
+                if result.returncode == 0:
+                    got[name] = result.stdout.strip()
+                    break
+                time.sleep(1.0)
+        assert got == {"payload_mass_left": "Double value is: 10.0", "use_estimated_offset": "Boolean value is: False",
+                       "scenario": "String value is: test-3"}
+    finally:
+        os.killpg(launch.pid, signal.SIGINT)
+        output = launch.communicate(timeout=60)[0]
+    assert launch.returncode == 0, output[-3000:]

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from centauro_payload_walk.cli.process_graph import NodeProcess, ProcessGraph
-from centauro_payload_walk.resources import config_file
+from centauro_payload_walk.cli.process_graph import ProcessGraph
+from centauro_payload_walk.graph_parameters import NodeStart, graph_starts, node_start
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
 def run_walk(scenario: str, bags_dir: Path, out_dir: Path, wall_timeout_s: float, quiet: bool) -> int:
     """Both modes through the node graph, recorded; then `payload_walk analyze` on the two bags."""
     from centauro_payload_walk.cli import analyze
-    from centauro_payload_walk.cli.up import graph_nodes, run_graph
+    from centauro_payload_walk.cli.up import run_graph
     from centauro_payload_walk.scenario import load_scenario
 
     stamp = time.strftime("%Y%m%d_%H%M%S")
@@ -47,7 +47,7 @@ def run_walk(scenario: str, bags_dir: Path, out_dir: Path, wall_timeout_s: float
         bag = bags_dir / f"{scenario}-{mode}-{stamp}"
         print(f"== {scenario} in {mode} mode, recording {bag} ...", flush=True)
         started = time.monotonic()
-        nodes = graph_nodes(scenario, mode, [], bag, out_dir / f"{scenario}-{mode}")
+        nodes = graph_starts(scenario, mode, bag_path=str(bag), results_dir=str(out_dir / f"{scenario}-{mode}"))
         code = run_graph(nodes, wall_timeout_s, quiet, load_scenario(scenario).duration_s)
         print(f"   done in {time.monotonic() - started:.0f} s wall (exit {code})", flush=True)
         if code != 0:
@@ -69,9 +69,8 @@ def run_stand(payload_kg: float, duration_s: float, wall_timeout_s: float) -> in
     from centauro_payload_walk.ros.ground_truth_monitor import GroundTruthMonitor
 
     nodes = [
-        NodeProcess("sim_bridge", "sim_bridge", (config_file("shared"), config_file("sim_bridge")),
-                    {"payload_mass_left": payload_kg, "payload_mass_right": payload_kg}, use_sim_time=False),
-        NodeProcess("stand_commander", "stand_commander", use_sim_time=True),
+        node_start("sim_bridge", {"payload_mass_left": payload_kg, "payload_mass_right": payload_kg}),
+        NodeStart("stand_commander", "stand_commander", {"use_sim_time": True}),
     ]
     rclpy.init()
     monitor = GroundTruthMonitor()

@@ -9,42 +9,20 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
-import yaml
-
+from centauro_payload_walk.graph_parameters import NodeStart
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 
 
-@dataclass(frozen=True)
-class NodeProcess:
-    """One executable of this package with its ROS arguments."""
-
-    executable: str
-    name: str
-    params_files: tuple[Path, ...] = ()
-    parameters: dict[str, object] = field(default_factory=dict)
-    use_sim_time: bool = True
-
-    def command(self, overrides_dir: Path) -> list[str]:
-        """The command line; `parameters` go into a params file of their own, passed last.
-
-        Not `-p`: with two or more --params-file arguments, rcl lets the files win over `-p` (seen with Jazzy's
-        rcl 9.2), while among files the last one wins.
-        """
-        args = [_executable_path(self.executable), "--ros-args", "-r", f"__node:={self.name}"]
-        for path in self.params_files:
-            args += ["--params-file", str(path)]
-        overrides = dict(self.parameters)
-        if self.use_sim_time:
-            overrides["use_sim_time"] = True
-        if overrides:
-            path = overrides_dir / f"{self.name}.overrides.yaml"
-            path.write_text(yaml.safe_dump({self.name: {"ros__parameters": overrides}}), encoding="utf-8")
-            args += ["--params-file", str(path)]
-        return args
+def node_command(node: NodeStart, params_dir: Path) -> list[str]:
+    """The command line: the node name and its one resolved parameter file (graph_parameters says why one)."""
+    args = [_executable_path(node.executable), "--ros-args", "-r", f"__node:={node.name}"]
+    if node.parameters:
+        args += ["--params-file", str(node.write_parameter_file(params_dir))]
+    return args
 
 
 def _executable_path(name: str) -> str:
@@ -56,14 +34,14 @@ def _executable_path(name: str) -> str:
 class ProcessGraph:
     """Context manager: `with ProcessGraph(nodes) as graph: ...`; stops everything on exit."""
 
-    def __init__(self, nodes: list[NodeProcess], out: TextIO | None = None, quiet: bool = False) -> None:
+    def __init__(self, nodes: Sequence[NodeStart], out: TextIO | None = None, quiet: bool = False) -> None:
         self.nodes = nodes
         self._out = out or sys.stdout
         self._quiet = quiet
         self._processes: dict[str, subprocess.Popen[str]] = {}
         self._threads: list[threading.Thread] = []
         self._lock = threading.Lock()
-        self._overrides = tempfile.TemporaryDirectory(prefix="payload_walk_params_")
+        self._params_dir = tempfile.TemporaryDirectory(prefix="payload_walk_params_")
         self.stopping = False
 
     def __enter__(self) -> ProcessGraph:
@@ -80,7 +58,7 @@ class ProcessGraph:
         for node in self.nodes:
             try:
                 process = subprocess.Popen(
-                    node.command(Path(self._overrides.name)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                    node_command(node, Path(self._params_dir.name)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                     text=True, env=env,
                     start_new_session=True,  # Ctrl-C reaches the children only through us, so stopping is ordered
                 )
@@ -120,5 +98,5 @@ class ProcessGraph:
                 process.wait()
         for thread in self._threads:
             thread.join(timeout=1.0)
-        self._overrides.cleanup()
+        self._params_dir.cleanup()
         return died_early

@@ -2,8 +2,9 @@
 
     payload_walk up --scenario test-1 --mode reactive --record bags/test-1-reactive
 
-Same nodes and parameter files as the launch file; logs are prefixed with the node name; Ctrl-C / SIGTERM stop every
-node; the exit code is non-zero if a node died. Ends when the scenario driver finishes its scenario.
+The same nodes and parameters as the launch file: both take them from graph_parameters.graph_starts. Logs are
+prefixed with the node name; Ctrl-C / SIGTERM stop every node; the exit code is non-zero if a node died. Ends when
+the scenario driver finishes its scenario.
 """
 
 from __future__ import annotations
@@ -12,22 +13,22 @@ import argparse
 import signal
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
 
-from centauro_payload_walk.cli.process_graph import NodeProcess, ProcessGraph
+from centauro_payload_walk.cli.process_graph import ProcessGraph
 from centauro_payload_walk.errors import ConfigError
-from centauro_payload_walk.resources import config_file
+from centauro_payload_walk.graph_parameters import MODES, NodeStart, graph_starts
 from centauro_payload_walk.scenario import available_scenarios, load_scenario
-
-CONTROL_NODES = ("sim_bridge", "com_estimator", "com_planner", "whole_body_controller")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", default="test-1", help=f"one of {available_scenarios()} or a YAML path")
-    parser.add_argument("--mode", choices=("reactive", "nominal"), default="reactive")
+    parser.add_argument("--mode", choices=MODES, default="reactive")
     parser.add_argument("--params-file", type=Path, action="append", default=[],
-                        help="extra ROS 2 parameter file applied last to every node (repeatable)")
+                        help="ROS 2 parameter file applied after config/ and the scenario, to every node it names "
+                             "(repeatable, a later file wins); precedence: centauro_payload_walk/graph_parameters.py")
     parser.add_argument("--record", type=Path, default=None, help="record an MCAP bag into this new directory")
     parser.add_argument("--results-dir", type=Path, default=None,
                         help="write the judged metrics.json here (default with --record: <bag>-judged/ beside the bag)")
@@ -35,42 +36,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="do not print the nodes' logs")
 
 
-def graph_nodes(scenario_name: str, mode: str, extra_params: list[Path], record: Path | None,
-                results_dir: Path | None) -> list[NodeProcess]:
-    """The node processes of one run (validated scenario; raises ConfigError)."""
-    start = load_scenario(scenario_name).node_parameters(reactive=mode == "reactive")
-    overrides: dict[str, dict[str, object]] = {
-        "sim_bridge": start["sim_bridge"],
-        "com_estimator": {},
-        "com_planner": start["com_planner"],
-        "whole_body_controller": {},
-        "scenario_driver": {"scenario": scenario_name,
-                            "results_dir": str(results_dir) if results_dir is not None else ""},
-    }
-    nodes = [
-        NodeProcess(name, name, (config_file("shared"), config_file(name), *extra_params), values,
-                    use_sim_time=name != "sim_bridge")
-        for name, values in overrides.items()
-    ]
-    if record is not None:
-        nodes.append(NodeProcess("bag_recorder", "bag_recorder", (config_file("bag_recorder"),),
-                                 {"bag_path": str(record)}, use_sim_time=True))
-    return nodes
-
-
 def run(args: argparse.Namespace) -> int:
-    results_dir = args.results_dir
-    if results_dir is None and args.record is not None:
-        results_dir = args.record.parent / f"{args.record.name}-judged"
     try:
-        nodes = graph_nodes(args.scenario, args.mode, args.params_file, args.record, results_dir)
+        nodes = graph_starts(args.scenario, args.mode, args.params_file,
+                             bag_path=None if args.record is None else str(args.record),
+                             results_dir=None if args.results_dir is None else str(args.results_dir))
     except ConfigError as err:
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2
     return run_graph(nodes, args.wall_timeout, args.quiet, load_scenario(args.scenario).duration_s)
 
 
-def run_graph(nodes: list[NodeProcess], wall_timeout_s: float, quiet: bool = False,
+def run_graph(nodes: Sequence[NodeStart], wall_timeout_s: float, quiet: bool = False,
               total_sim_s: float | None = None) -> int:
     """Run until the scenario driver exits; 0 if it finished and no other node died.
 

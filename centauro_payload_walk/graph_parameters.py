@@ -1,0 +1,111 @@
+"""What each node of the payload-walking graph starts with, the same for both launchers (ROS-free).
+
+`payload_walk up` (cli/up.py) and `ros2 launch centauro_payload_walk payload_walk.launch.py` both call
+`graph_starts`, and both hand each node exactly one parameter file, written by `NodeStart.write_parameter_file`,
+keyed by the node's fully qualified name and holding every resolved value. No precedence is left to rcl, whose
+first-appearance rule (see parameter_files) would otherwise let config/<node>.yaml beat anything given later under
+`/**`. The layers, a later one overriding an earlier one key by key:
+
+  1. config/shared.yaml     `/**`: the terrain every node that needs it shares
+  2. config/<node>.yaml     the node's defaults (the paper's Tables I-III)
+  3. the run                the scenario's start parameters (`Scenario.node_parameters`: payload, terrain, planner
+                            overrides), the mode (com_planner `use_estimated_offset`), `use_sim_time` (true for
+                            every node but sim_bridge, which makes the clock), scenario_driver's `scenario`, `mode`
+                            and `results_dir`, bag_recorder's `bag_path`
+  4. the user's files       `--params-file` (repeatable) / `params_file:=`, in the order given. A file applies to a
+                            node as rcl would apply that file alone: its entries matching the node (`/**`, `/*`,
+                            `name`, `/name`) in the order their keys first appear in it. So a `/**` file and a
+                            `ros2 param dump` file (`/name:` keys) both override layers 1-3.
+
+A value whose type differs from the node's default in config/ (an int for a double, say) is refused here with the
+layer that set it, before any node starts: rclpy would refuse it at start-up anyway.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from centauro_payload_walk.errors import ConfigError
+from centauro_payload_walk.parameter_files import (
+    ParameterLayer,
+    ParameterValue,
+    parameter_file_text,
+    read_parameter_file,
+    resolve,
+    values_layer,
+)
+from centauro_payload_walk.resources import parameter_defaults
+from centauro_payload_walk.scenario import load_scenario
+
+MODES = ("reactive", "nominal")
+GRAPH_NODES = ("sim_bridge", "com_estimator", "com_planner", "whole_body_controller", "scenario_driver")
+RECORDER = "bag_recorder"
+
+
+@dataclass(frozen=True)
+class NodeStart:
+    """One node process: its executable (console script / ament executable), node name and resolved parameters."""
+
+    executable: str
+    name: str
+    parameters: Mapping[str, ParameterValue]
+
+    @property
+    def fqn(self) -> str:
+        return "/" + self.name
+
+    def write_parameter_file(self, directory: Path) -> Path:
+        """`<directory>/<name>.yaml`, the one --params-file of this node."""
+        path = Path(directory) / f"{self.name}.yaml"
+        path.write_text(parameter_file_text(self.fqn, self.parameters), encoding="utf-8")
+        return path
+
+
+def node_start(name: str, run: Mapping[str, object], user_layers: Sequence[ParameterLayer] = ()) -> NodeStart:
+    """The node `name` with its layers resolved (`run` = layer 3); ConfigError on a value of the wrong type."""
+    fqn = "/" + name
+    defaults = parameter_defaults(name)  # layers 1 and 2
+    run_layer = values_layer(f"{name}'s start parameters", fqn, run)
+    _check_types(fqn, defaults, (run_layer, *user_layers))
+    return NodeStart(name, name, {**defaults, **resolve(fqn, (run_layer, *user_layers))})
+
+
+def _check_types(fqn: str, defaults: Mapping[str, ParameterValue], layers: Sequence[ParameterLayer]) -> None:
+    for layer in layers:
+        for key, value in layer.for_node(fqn).items():
+            if key in defaults and _kind(value) != _kind(defaults[key]):
+                raise ConfigError(f"{layer.source}: {fqn[1:]}.{key}",
+                                  f"is {_kind(value)} ({value!r}) but the parameter is {_kind(defaults[key])} "
+                                  f"(default {defaults[key]!r}); write it as the default is written")
+
+
+def _kind(value: ParameterValue) -> str:
+    if isinstance(value, list):
+        return f"a list of {type(value[0]).__name__}"
+    return {bool: "a bool", int: "an int", float: "a double", str: "a string"}[type(value)]
+
+
+def default_results_dir(bag_path: str) -> str:
+    """Where a recorded run's judged metrics.json goes unless told: `<bag>-judged/` beside the bag."""
+    bag = Path(bag_path)
+    return str(bag.parent / f"{bag.name}-judged")
+
+
+def graph_starts(scenario: str, mode: str, user_files: Sequence[Path | str] = (), bag_path: str | None = None,
+                 results_dir: str | None = None) -> tuple[NodeStart, ...]:
+    """Every node of one run. `bag_path`: None = no recorder, "" = the recorder's own name (bags/run_<time>);
+    `results_dir`: None = `default_results_dir(bag_path)` for a named bag, else none. Raises ConfigError."""
+    if mode not in MODES:
+        raise ConfigError("mode", f"must be one of {list(MODES)}, got '{mode}'")
+    start = load_scenario(scenario).node_parameters(reactive=mode == "reactive")
+    user_layers = tuple(read_parameter_file(path) for path in user_files)
+    if results_dir is None:
+        results_dir = default_results_dir(bag_path) if bag_path else ""
+    run: dict[str, dict[str, object]] = {name: {**start.get(name, {}), "use_sim_time": name != "sim_bridge"}
+                                         for name in GRAPH_NODES}
+    run["scenario_driver"].update(scenario=scenario, mode=mode, results_dir=results_dir)
+    if bag_path is not None:
+        run[RECORDER] = {"bag_path": bag_path, "use_sim_time": True}
+    return tuple(node_start(name, values, user_layers) for name, values in run.items())
