@@ -40,7 +40,6 @@ import sys
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Union
 
 import yaml
 from yaml.composer import Composer
@@ -52,7 +51,7 @@ from yaml.scanner import Scanner
 
 from centauro_payload_walk.errors import ConfigError
 
-ParameterValue = Union[bool, int, float, str, list[bool], list[int], list[float], list[str]]  # noqa: UP007
+ParameterValue = bool | int | float | str | list[bool] | list[int] | list[float] | list[str]
 
 PARAMS_KEY = "ros__parameters"
 _STR_TAG = "tag:yaml.org,2002:str"
@@ -262,11 +261,11 @@ def _node_key(namespace: list[str], where: str) -> str:
 
 def values_layer(source: str, node_key: str, values: Mapping[str, object]) -> ParameterLayer:
     """A layer from Python values (ConfigError if one has no ROS parameter type)."""
-    checked = {name: check_value(value, f"{source}: {node_key}.{name}") for name, value in values.items()}
+    checked = {name: _check_value(value, f"{source}: {node_key}.{name}") for name, value in values.items()}
     return ParameterLayer(source, ((node_key, checked),))
 
 
-def check_value(value: object, where: str) -> ParameterValue:
+def _check_value(value: object, where: str) -> ParameterValue:
     """`value` if it has a ROS 2 parameter type (bool, int, float, str, or a non-empty list of one of them)."""
     if isinstance(value, (bool, int, float, str)):
         return value

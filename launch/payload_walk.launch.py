@@ -4,7 +4,8 @@
 
 A thin shell over graph_parameters.graph_starts, which `payload_walk up` uses too: the same nodes, and each node gets
 the same single parameter file (config/shared.yaml, config/<node>.yaml, the scenario's start parameters, the mode
-and use_sim_time, then `params_file` last, resolved with the precedence documented in graph_parameters).
+and use_sim_time, then `params_file` last, resolved with the precedence documented in graph_parameters). The
+launch ends when the scenario driver does, like `payload_walk up`.
 Not `parameters=[files..., {dict}]`: launch_ros writes a dict under `/**`, which loses to the node-name entries of
 config/*.yaml whatever the order (parameter_files explains rcl's rule).
 """
@@ -14,7 +15,13 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, RegisterEventHandler, SetEnvironmentVariable
+from launch.actions import (
+    DeclareLaunchArgument,
+    OpaqueFunction,
+    RegisterEventHandler,
+    SetEnvironmentVariable,
+    Shutdown,
+)
 from launch.event_handlers import OnShutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
@@ -23,6 +30,7 @@ from centauro_payload_walk.graph_parameters import graph_starts
 from launch import LaunchDescription
 
 PACKAGE = "centauro_payload_walk"
+STOP_TIMEOUT_S = "10"  # SIGINT -> SIGTERM after this, as payload_walk up (ProcessGraph.stop); the driver takes ~4.5 s
 ARGUMENTS = (  # name, default, description
     ("scenario", "test-1", "scenario name (scenarios/*.yaml) or path"),
     ("mode", "reactive", "reactive | nominal"),
@@ -49,7 +57,9 @@ def _nodes(context, *args, **kwargs):
     return [
         RegisterEventHandler(OnShutdown(on_shutdown=lambda event, context: shutil.rmtree(directory, True))),
         *(Node(package=PACKAGE, executable=start.executable, name=start.name, output="screen",
-               parameters=[str(start.write_parameter_file(directory))]) for start in starts),
+               parameters=[str(start.write_parameter_file(directory))], sigterm_timeout=STOP_TIMEOUT_S,
+               on_exit=Shutdown(reason="the scenario is done") if start.name == "scenario_driver" else None)
+          for start in starts),
     ]
 
 

@@ -33,7 +33,8 @@ ROS_BUILTIN = {"start_type_description_service"}  # every rclpy node has it; no 
 
 def launch_ros_command(node: Mapping[str, Any], tmp_dir: Path) -> list[str]:
     """The command launch_ros runs for `Node(**node)` (only the keyword arguments our launch files use)."""
-    unsupported = set(node) - {"package", "executable", "name", "parameters", "output", "condition"}
+    unsupported = set(node) - {"package", "executable", "name", "parameters", "output", "condition", "on_exit",
+                                "sigterm_timeout"}
     assert not unsupported, f"extend launch_ros_command for {unsupported}"
     command = [str(BIN / node["executable"]), "--ros-args", "-r", f"__node:={node['name']}"]
     for index, item in enumerate(node.get("parameters", [])):

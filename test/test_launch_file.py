@@ -21,13 +21,13 @@ from typing import Any
 
 import pytest
 import yaml
+from launched_graph import differences, launch_ros_command, read_parameters, running
 
 from centauro_payload_walk.cli import payload_walk, up
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import NodeStart, graph_starts
 from centauro_payload_walk.resources import share_dir
 from centauro_payload_walk.scenario import available_scenarios
-from launched_graph import differences, launch_ros_command, read_parameters, running
 
 LAUNCH_FILE = Path(__file__).resolve().parent.parent / "launch" / "payload_walk.launch.py"
 USER_FILE = {  # a `/**` file as users write them, plus `ros2 param dump`-style (/name) and bare-name entries
@@ -73,7 +73,7 @@ def _launch_stand_ins() -> dict[str, types.ModuleType]:
     for name, attributes in {
         "launch": {"LaunchDescription": _Action},
         "launch.actions": {"DeclareLaunchArgument": _Action, "OpaqueFunction": _Action,
-                           "SetEnvironmentVariable": _Action, "RegisterEventHandler": _Action},
+                           "SetEnvironmentVariable": _Action, "RegisterEventHandler": _Action, "Shutdown": _Action},
         "launch.conditions": {"IfCondition": _IfCondition},
         "launch.event_handlers": {"OnShutdown": _OnShutdown},
         "launch.substitutions": {"LaunchConfiguration": _LaunchConfiguration},
@@ -214,7 +214,8 @@ def test_launched_nodes_have_the_parameters_payload_walk_up_gives(launch_module:
     finally:
         _shut_down(others)
     assert set(params) == {n.name for n in expected}
-    assert {n.name: differences(n.name, n.parameters, params[n.name]) for n in expected} == {n.name: [] for n in expected}
+    found = {n.name: differences(n.name, n.parameters, params[n.name]) for n in expected}
+    assert found == {n.name: [] for n in expected}
     if case == "test-3 nominal record":
         _check_test_3_nominal(params)
     else:
@@ -243,17 +244,20 @@ def test_real_ros2_launch(tmp_path: Path) -> None:
          "record:=true", f"bag_path:={bag}"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
-        got = {}
+        got: dict[str, str] = {}
+        deadline = time.monotonic() + 300.0  # a loaded machine: the nodes take a while to come up
         for node, name in (("sim_bridge", "payload_mass_left"), ("com_planner", "use_estimated_offset"),
                            ("scenario_driver", "scenario")):
-            deadline = time.monotonic() + 120.0
-            while time.monotonic() < deadline and launch.poll() is None:
-                result = subprocess.run(["ros2", "param", "get", "--no-daemon", "--spin-time", "3", f"/{node}", name],
-                                        capture_output=True, text=True, timeout=60)
+            while name not in got and time.monotonic() < deadline and launch.poll() is None:
+                try:
+                    result = subprocess.run(["ros2", "param", "get", "--no-daemon", "--spin-time", "3", f"/{node}",
+                                             name], capture_output=True, text=True, timeout=90)
+                except subprocess.TimeoutExpired:
+                    continue
                 if result.returncode == 0:
                     got[name] = result.stdout.strip()
-                    break
-                time.sleep(1.0)
+                else:
+                    time.sleep(1.0)
         assert got == {"payload_mass_left": "Double value is: 10.0", "use_estimated_offset": "Boolean value is: False",
                        "scenario": "String value is: test-3"}
     finally:

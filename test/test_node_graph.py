@@ -37,6 +37,7 @@ def test_node_graph_and_headless_runner_give_the_same_outcome(tmp_path: Path) ->
                            "--results-dir", str(tmp_path / "results"))
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     graph = json.loads((tmp_path / "results" / "metrics.json").read_text())
+    assert graph["scenario_applied"] is True, graph["scenario_mismatches"]
     headless = HeadlessRunner(RunConfig(scenario=load_scenario(str(scenario_file)), reactive=True)).run().metrics
     distances = (graph["distance_walked"]["forward_m"], headless["distance_walked"]["forward_m"])
     assert graph["falls"]["fell"] == headless["falls"]["fell"], (graph["falls"], headless["falls"])

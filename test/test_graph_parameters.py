@@ -1,0 +1,77 @@
+"""graph_parameters: the layers config/shared.yaml -> config/<node>.yaml -> the run -> the user's files (ROS-free)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from centauro_payload_walk.errors import ConfigError
+from centauro_payload_walk.graph_parameters import GRAPH_NODES, graph_starts
+from centauro_payload_walk.resources import parameter_defaults
+
+
+def _by_name(*args: object, **kwargs: object) -> dict[str, dict[str, object]]:
+    return {start.name: dict(start.parameters) for start in graph_starts(*args, **kwargs)}  # type: ignore[arg-type]
+
+
+def _user_file(path: Path, document: dict[str, object]) -> Path:
+    path.write_text(yaml.safe_dump(document), encoding="utf-8")
+    return path
+
+
+def test_the_run_overrides_config_and_the_config_is_complete() -> None:
+    nodes = _by_name("test-3", "nominal")
+    assert set(nodes) == set(GRAPH_NODES)  # no recorder without a bag path
+    bridge, planner, driver = nodes["sim_bridge"], nodes["com_planner"], nodes["scenario_driver"]
+    assert (bridge["payload_mass_left"], bridge["payload_mass_right"], bridge["use_sim_time"]) == (10.0, 10.0, False)
+    assert (planner["use_estimated_offset"], planner["terrain_step_enabled"], planner["terrain_step_x_m"]) == (
+        False, True, 0.9)
+    assert (driver["scenario"], driver["mode"], driver["results_dir"], driver["use_sim_time"]) == (
+        "test-3", "nominal", "", True)
+    for name, values in nodes.items():
+        assert parameter_defaults(name).keys() <= values.keys()  # every default reaches the node's one file
+    assert _by_name("test-4", "reactive")["com_planner"]["gamma"] == 0.0  # scenario planner overrides
+
+
+def test_user_files_come_last_whatever_their_keys(tmp_path: Path) -> None:
+    wildcard = _user_file(tmp_path / "wildcard.yaml", {"/**": {"ros__parameters": {
+        "payload_mass_left": 3.0, "gamma": 0.5, "use_sim_time": True}}})
+    dumped = _user_file(tmp_path / "dumped.yaml", {  # `ros2 param dump` style, and a bare node name
+        "/com_planner": {"ros__parameters": {"gamma": 0.75, "use_estimated_offset": False}},
+        "sim_bridge": {"ros__parameters": {"payload_mass_right": 4.0}}})
+    nodes = _by_name("test-1", "reactive", [wildcard, dumped])
+    assert (nodes["sim_bridge"]["payload_mass_left"], nodes["sim_bridge"]["payload_mass_right"]) == (3.0, 4.0)
+    assert nodes["sim_bridge"]["use_sim_time"] is True  # the user's word, even over the run's
+    assert (nodes["com_planner"]["gamma"], nodes["com_planner"]["use_estimated_offset"]) == (0.75, False)
+    assert _by_name("test-1", "reactive", [dumped, wildcard])["com_planner"]["gamma"] == 0.5  # the later file wins
+
+
+def test_inside_one_user_file_the_entry_created_last_wins_as_with_rcl(tmp_path: Path) -> None:
+    path = tmp_path / "ordered.yaml"
+    path.write_text("com_planner:\n  ros__parameters: {gamma: 0.25}\n/**:\n  ros__parameters: {gamma: 0.5}\n")
+    assert _by_name("test-1", "reactive", [path])["com_planner"]["gamma"] == 0.5
+
+
+def test_bag_path_and_results_dir() -> None:
+    assert "bag_recorder" not in _by_name("test-1", "reactive")
+    named = _by_name("test-1", "reactive", bag_path="bags/run-a")
+    assert named["bag_recorder"]["bag_path"] == "bags/run-a" and named["bag_recorder"]["use_sim_time"] is True
+    assert named["scenario_driver"]["results_dir"] == str(Path("bags/run-a-judged"))
+    unnamed = _by_name("test-1", "reactive", bag_path="")
+    assert (unnamed["bag_recorder"]["bag_path"], unnamed["scenario_driver"]["results_dir"]) == ("", "")
+    explicit = _by_name("test-1", "reactive", bag_path="b", results_dir="out")
+    assert explicit["scenario_driver"]["results_dir"] == "out"
+
+
+def test_bad_input_is_refused_before_any_node_starts(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="mode: must be one of"):
+        graph_starts("test-1", "sideways")
+    with pytest.raises(ConfigError, match="no scenario 'test-9'"):
+        graph_starts("test-9", "reactive")
+    with pytest.raises(ConfigError, match="cannot read the parameter file"):
+        graph_starts("test-1", "reactive", [tmp_path / "missing.yaml"])
+    integer = _user_file(tmp_path / "int.yaml", {"/**": {"ros__parameters": {"gamma": 0}}})
+    with pytest.raises(ConfigError, match=r"int.yaml: com_planner.gamma: is an int \(0\) but the parameter is a dou"):
+        graph_starts("test-1", "reactive", [integer])
