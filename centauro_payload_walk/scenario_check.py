@@ -60,12 +60,17 @@ class ScenarioCheck:
         return self._add("payload", f"t={t_s:.2f} s: the simulated payload is ({left_kg:g}, {right_kg:g}) kg, but "
                                     f"{self._says()} ({allowed[0][0]:g}, {allowed[0][1]:g}) kg")
 
-    def result(self) -> dict[str, object]:
-        """`scenario_applied` (true only if everything was seen and matched) and the list of what differed."""
+    def problems(self) -> list[str]:
+        """What differed, and what was never seen (then the run is not known to be the scenario's either)."""
         problems = list(self._mismatches.values())
         problems += [f"/{node}'s parameters were never read" for node in CHECKED_NODES if node not in self._read]
         if not self._payload_seen:
             problems.append("no ground-truth payload was received from the simulator")
+        return problems
+
+    def result(self) -> dict[str, object]:
+        """For metrics.json: `scenario_applied` (true only if all was seen and matched), `scenario_mismatches`."""
+        problems = self.problems()
         return {"scenario_applied": not problems, "scenario_mismatches": problems}
 
     def _payloads_at(self, t_s: float) -> list[tuple[float, float]]:

@@ -70,13 +70,13 @@ class SpinningExecutor:
         return [result.result] if atomic else list(result.results)
 
     def shutdown(self) -> None:
+        nodes = [node for executor in self._executors for node in executor.get_nodes()]  # shutdown() forgets them
         for executor in self._executors:
             executor.shutdown(timeout_sec=2.0)
         for thread in self._threads:
             thread.join(timeout=2.0)
-        for executor in self._executors:
-            for node in list(executor.get_nodes()):
-                node.destroy_node()
+        for node in nodes:  # a node left alive keeps its services on the graph, answering nothing, for later tests
+            node.destroy_node()
 
 
 @pytest.fixture

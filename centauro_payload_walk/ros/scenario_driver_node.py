@@ -81,7 +81,6 @@ class ScenarioDriver(Node):
         self.check = ScenarioCheck(self.scenario, str(self._params.config["mode"]))
         self._param_clients = {node: AsyncParameterClient(self, node) for node in CHECKED_NODES}
         self._bridge_params = self._param_clients["sim_bridge"]
-        self._pending_reads: set[str] = set()
         self._next_check_s = 0.0
         self.create_subscription(Clock, topic_name("clock"), self._on_clock, 10)
         self._subscribe_ground_truth()
@@ -123,15 +122,13 @@ class ScenarioDriver(Node):
 
     def _read_checked_parameters(self, t_s: float) -> None:
         for node, client in self._param_clients.items():
-            if node in self._pending_reads or not client.services_are_ready():
-                continue  # not up yet: tried again at the next check
-            self._pending_reads.add(node)
+            if not client.services_are_ready():
+                continue  # not up yet: tried again at the next check (as is a request that is never answered)
             names = self.check.parameter_names(node)
             future = client.get_parameters(names)
             future.add_done_callback(lambda f, node=node, names=names: self._on_parameters(node, names, t_s, f))
 
     def _on_parameters(self, node: str, names: list[str], t_s: float, future: Any) -> None:
-        self._pending_reads.discard(node)
         result = future.result()
         if result is None or len(result.values) != len(names):
             return
@@ -146,16 +143,15 @@ class ScenarioDriver(Node):
         self.done = True
         self.analysis = analyse_run(self._log.run_data(self.scenario.name), JudgingCriteria(),
                                     load_robot_model().total_mass_kg)
-        verdict = self.check.result()
-        self.analysis.metrics.update(verdict)
+        self.analysis.metrics.update(self.check.result())
         print("\n".join(summary_table([self.analysis.metrics])), flush=True)
-        if verdict["scenario_applied"]:
+        problems = self.check.problems()
+        if problems:
+            print("scenario applied: NO, this run is not the scenario's:\n" + "\n".join(f"  - {p}" for p in problems),
+                  flush=True)
+        else:
             print(f"scenario applied: yes (payload, terrain and {self.check.mode} mode as scenario "
                   f"{self.scenario.name} says)", flush=True)
-        else:
-            print("scenario applied: NO, this run is not the scenario's:", flush=True)
-            for mismatch in verdict["scenario_mismatches"]:  # type: ignore[attr-defined]
-                print(f"  - {mismatch}", flush=True)
         results_dir = str(self._params.config["results_dir"])
         if results_dir:
             path = Path(results_dir)
