@@ -36,7 +36,7 @@ def launch_ros_command(node: Mapping[str, Any], tmp_dir: Path) -> list[str]:
     unsupported = set(node) - {"package", "executable", "name", "parameters", "output", "condition", "on_exit",
                                 "sigterm_timeout"}
     assert not unsupported, f"extend launch_ros_command for {unsupported}"
-    command = [str(BIN / node["executable"]), "--ros-args", "-r", f"__node:={node['name']}"]
+    command = [_executable(node["package"], node["executable"]), "--ros-args", "-r", f"__node:={node['name']}"]
     for index, item in enumerate(node.get("parameters", [])):
         if isinstance(item, Mapping):
             path = tmp_dir / f"launch_params_{node['name']}_{index}.yaml"
@@ -45,6 +45,18 @@ def launch_ros_command(node: Mapping[str, Any], tmp_dir: Path) -> list[str]:
             item = path
         command += ["--params-file", str(item)]
     return command
+
+
+def _executable(package: str, name: str) -> str:
+    """ExecutableInPackage's `<prefix>/lib/<package>/<name>`, the prefix being the first on AMENT_PREFIX_PATH that
+    registers the package (as ament_index_python looks it up), else this venv's console script (the pip route)."""
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        if (Path(prefix) / "share" / "ament_index" / "resource_index" / "packages" / package).is_file():
+            candidate = Path(prefix) / "lib" / package / name
+            if candidate.exists():
+                return str(candidate)
+            break
+    return str(BIN / name)
 
 
 def _evaluated(parameters: Mapping[str, Any]) -> dict[str, Any]:
