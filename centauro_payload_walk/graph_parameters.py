@@ -9,9 +9,10 @@ first-appearance rule (see parameter_files) would otherwise let config/<node>.ya
   1. config/shared.yaml     `/**`: the terrain every node that needs it shares
   2. config/<node>.yaml     the node's defaults (the paper's Tables I-III)
   3. the run                the scenario's start parameters (`Scenario.node_parameters`: payload, terrain, planner
-                            overrides), the mode (com_planner `use_estimated_offset`), `use_sim_time` (true for
-                            every node but sim_bridge, which makes the clock), scenario_driver's `scenario`, `mode`
-                            and `results_dir`, bag_recorder's `bag_path`
+                            overrides), the mode (com_planner `use_estimated_offset`), lockstep or real time
+                            (`run_mode.timing_parameters`), `use_sim_time` (true for every node but sim_bridge,
+                            which makes the clock), scenario_driver's `scenario`, `mode` and `results_dir`,
+                            bag_recorder's `bag_path`
   4. the user's files       `--params-file` (repeatable) / `params_file:=`, in the order given. A file applies to a
                             node as rcl would apply that file alone: its entries matching the node (`/**`, `/*`,
                             `name`, `/name`) in the order their keys first appear in it. So a `/**` file and a
@@ -37,6 +38,7 @@ from centauro_payload_walk.parameter_files import (
     values_layer,
 )
 from centauro_payload_walk.resources import parameter_defaults
+from centauro_payload_walk.run_mode import timing_parameters
 from centauro_payload_walk.scenario import load_scenario
 
 MODES = ("reactive", "nominal")
@@ -94,17 +96,20 @@ def default_results_dir(bag_path: str) -> str:
 
 
 def graph_starts(scenario: str, mode: str, user_files: Sequence[Path | str] = (), bag_path: str | None = None,
-                 results_dir: str | None = None) -> tuple[NodeStart, ...]:
+                 results_dir: str | None = None, realtime: bool = False) -> tuple[NodeStart, ...]:
     """Every node of one run. `bag_path`: None = no recorder, "" = the recorder's own name (bags/run_<time>);
-    `results_dir`: None = `default_results_dir(bag_path)` for a named bag, else none. Raises ConfigError."""
+    `results_dir`: None = `default_results_dir(bag_path)` for a named bag, else none; `realtime`: the simulator
+    on the wall clock and no node waiting for inputs, instead of lockstep. Raises ConfigError."""
     if mode not in MODES:
         raise ConfigError("mode", f"must be one of {list(MODES)}, got '{mode}'")
     start = load_scenario(scenario).node_parameters(reactive=mode == "reactive")
     user_layers = tuple(read_parameter_file(path) for path in user_files)
     if results_dir is None:
         results_dir = default_results_dir(bag_path) if bag_path else ""
-    run: dict[str, dict[str, object]] = {name: {**start.get(name, {}), "use_sim_time": name != "sim_bridge"}
-                                         for name in GRAPH_NODES}
+    timing = timing_parameters(realtime)
+    run: dict[str, dict[str, object]] = {
+        name: {**start.get(name, {}), **timing.get(name, {}), "use_sim_time": name != "sim_bridge"}
+        for name in GRAPH_NODES}
     run["scenario_driver"].update(scenario=scenario, mode=mode, results_dir=results_dir)
     if bag_path is not None:
         run[RECORDER] = {"bag_path": bag_path, "use_sim_time": True}

@@ -36,6 +36,7 @@ ARGUMENTS = (  # name, default, description
     ("mode", "reactive", "reactive | nominal"),
     ("params_file", "", "ROS 2 parameter file applied after config/ and the scenario (see graph_parameters.py)"),
     ("record", "false", "true: record an MCAP bag"),
+    ("realtime", "false", "true: the simulator steps on the wall clock, no node waits for inputs (default: lockstep)"),
     ("bag_path", "", "with record: the bag directory ('' = bags/run_<time> under the working directory)"),
     ("results_dir", "", "where the scenario driver writes metrics.json ('' = <bag_path>-judged with a bag_path, "
                         "else none)"),
@@ -52,7 +53,7 @@ def _nodes(context, *args, **kwargs):
     value = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
     starts = graph_starts(value["scenario"], value["mode"], [value["params_file"]] if value["params_file"] else [],
                           bag_path=value["bag_path"] if _flag("record", value["record"]) else None,
-                          results_dir=value["results_dir"] or None)
+                          results_dir=value["results_dir"] or None, realtime=_flag("realtime", value["realtime"]))
     directory = Path(tempfile.mkdtemp(prefix="payload_walk_params_"))
     return [
         RegisterEventHandler(OnShutdown(on_shutdown=lambda event, context: shutil.rmtree(directory, True))),

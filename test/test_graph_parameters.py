@@ -10,6 +10,7 @@ import yaml
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import GRAPH_NODES, graph_starts
 from centauro_payload_walk.resources import parameter_defaults
+from centauro_payload_walk.run_mode import timing_parameters
 
 
 def _by_name(*args: object, **kwargs: object) -> dict[str, dict[str, object]]:
@@ -52,6 +53,13 @@ def test_inside_one_user_file_the_entry_created_last_wins_as_with_rcl(tmp_path: 
     path = tmp_path / "ordered.yaml"
     path.write_text("com_planner:\n  ros__parameters: {gamma: 0.25}\n/**:\n  ros__parameters: {gamma: 0.5}\n")
     assert _by_name("test-1", "reactive", [path])["com_planner"]["gamma"] == 0.5
+
+
+def test_realtime_is_part_of_the_run() -> None:
+    lockstep, realtime = _by_name("test-1", "reactive"), _by_name("test-1", "reactive", realtime=True)
+    assert (lockstep["sim_bridge"]["lockstep"], realtime["sim_bridge"]["lockstep"]) == (True, False)
+    for name, values in timing_parameters(True).items():
+        assert {k: realtime[name][k] for k in values} == values, name
 
 
 def test_bag_path_and_results_dir() -> None:

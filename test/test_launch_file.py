@@ -9,6 +9,7 @@ test_real_ros2_launch runs the real `ros2 launch` where it is installed.
 from __future__ import annotations
 
 import importlib.util
+import itertools
 import os
 import shutil
 import signal
@@ -143,23 +144,23 @@ def test_launch_gives_every_node_what_payload_walk_up_gives(launch_module: types
     user_file = tmp_path / "mine.yaml"
     user_file.write_text(yaml.safe_dump(USER_FILE))
     bag = str(tmp_path / "bag")
-    for mode in ("reactive", "nominal"):
-        for params_file in ("", str(user_file)):
-            for record in (False, True):
-                launch_args = {"scenario": scenario, "mode": mode, "params_file": params_file}
-                up_args = ["--scenario", scenario, "--mode", mode]
-                if params_file:
-                    up_args += ["--params-file", params_file]
-                if record:
-                    launch_args.update(record="true", bag_path=bag)
-                    up_args += ["--record", bag]
-                nodes, others = _launch(launch_module, **launch_args)
-                launched = {node["name"]: _file_parameters(node) for node in nodes}
-                assert all(len(node["parameters"]) == 1 for node in nodes)  # one resolved file, no rcl precedence
-                assert launched == {n.name: dict(n.parameters) for n in _up_nodes(monkeypatch, *up_args)}
-                assert ("bag_recorder" in launched) is record
-                _shut_down(others)
-                assert not Path(nodes[0]["parameters"][0]).exists()  # the temporary files go with the launch
+    for mode, params_file, record, realtime in itertools.product(("reactive", "nominal"), ("", str(user_file)),
+                                                                 (False, True), (False, True)):
+        launch_args = {"scenario": scenario, "mode": mode, "params_file": params_file, "realtime": str(realtime)}
+        up_args = ["--scenario", scenario, "--mode", mode] + ["--realtime"] * realtime
+        if params_file:
+            up_args += ["--params-file", params_file]
+        if record:
+            launch_args.update(record="true", bag_path=bag)
+            up_args += ["--record", bag]
+        nodes, others = _launch(launch_module, **launch_args)
+        launched = {node["name"]: _file_parameters(node) for node in nodes}
+        assert all(len(node["parameters"]) == 1 for node in nodes)  # one resolved file, no rcl precedence
+        assert launched == {n.name: dict(n.parameters) for n in _up_nodes(monkeypatch, *up_args)}
+        assert ("bag_recorder" in launched) is record
+        assert launched["sim_bridge"]["lockstep"] is not realtime
+        _shut_down(others)
+        assert not Path(nodes[0]["parameters"][0]).exists()  # the temporary files go with the launch
 
 
 def test_launch_refuses_bad_arguments(launch_module: types.ModuleType) -> None:
@@ -167,6 +168,8 @@ def test_launch_refuses_bad_arguments(launch_module: types.ModuleType) -> None:
         _launch(launch_module, mode="sideways")
     with pytest.raises(ValueError, match="record must be true or false"):
         _launch(launch_module, record="yes please")
+    with pytest.raises(ValueError, match="realtime must be true or false"):
+        _launch(launch_module, realtime="maybe")
     with pytest.raises(ConfigError, match="no scenario 'test-9'"):
         _launch(launch_module, scenario="test-9")
 
@@ -193,9 +196,11 @@ def _check_test_1_reactive_with_user_file(params: dict[str, dict[str, Any]]) -> 
     assert params["com_estimator"]["contact_force_on_n"] == 130.0
     assert params["whole_body_controller"]["gain_com"] == 15.0
     assert bridge["terrain_step_enabled"] is False and params["scenario_driver"]["scenario"] == "test-1"
+    assert bridge["lockstep"] is False  # realtime:=true (run_mode.timing_parameters)
+    assert planner["input_wait_s"] == 0.0 and params["whole_body_controller"]["input_wait_s"] == 0.0
 
 
-@pytest.mark.parametrize("case", ["test-3 nominal record", "test-1 reactive params_file"])
+@pytest.mark.parametrize("case", ["test-3 nominal record", "test-1 reactive params_file realtime"])
 def test_launched_nodes_have_the_parameters_payload_walk_up_gives(launch_module: types.ModuleType, spinner: Any,
                                                                  tmp_path: Path, case: str) -> None:
     user_file = tmp_path / "mine.yaml"
@@ -204,8 +209,8 @@ def test_launched_nodes_have_the_parameters_payload_walk_up_gives(launch_module:
         arguments = {"scenario": "test-3", "mode": "nominal", "record": "true"}
         expected = graph_starts("test-3", "nominal", bag_path="")
     else:
-        arguments = {"scenario": "test-1", "mode": "reactive", "params_file": str(user_file)}
-        expected = graph_starts("test-1", "reactive", [user_file])
+        arguments = {"scenario": "test-1", "mode": "reactive", "params_file": str(user_file), "realtime": "true"}
+        expected = graph_starts("test-1", "reactive", [user_file], realtime=True)
     nodes, others = _launch(launch_module, **arguments)
     commands = {node["name"]: launch_ros_command(node, tmp_path) for node in nodes}
     try:

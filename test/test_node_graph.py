@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -46,6 +47,19 @@ def test_node_graph_and_headless_runner_give_the_same_outcome(tmp_path: Path) ->
     assert graph["payload_identification"]["available"], graph["payload_identification"]  # recorded, judged
 
 
+@pytest.mark.scenario
+def test_node_graph_walks_in_real_time(tmp_path: Path) -> None:
+    """--realtime: the simulator on the wall clock, no node waits; the short test-1 still walks without a fall."""
+    scenario_file = tmp_path / "short-test-1.yaml"
+    scenario_file.write_text(yaml.safe_dump(SHORT_TEST_1))
+    result = _payload_walk("up", "--scenario", str(scenario_file), "--realtime", "--quiet",
+                           "--results-dir", str(tmp_path / "results"))
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    graph = json.loads((tmp_path / "results" / "metrics.json").read_text())
+    assert not graph["falls"]["fell"], graph["falls"]
+    assert graph["distance_walked"]["forward_m"] > 0.1
+
+
 def test_up_exits_non_zero_when_a_node_dies(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({"com_planner": {"ros__parameters": {"w_min": 0.5}}}))  # 4 w_min > 1: infeasible
@@ -61,7 +75,8 @@ def test_up_rejects_an_unknown_scenario() -> None:
 
 
 def test_param_command_mirrors_ros2_param(spinner) -> None:  # type: ignore[no-untyped-def]
-    bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("command_timeout", value=0.05)]))
+    # nobody answers: held at tick 0 for the whole test (it only talks to the parameter services)
+    bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("startup_timeout", value=600.0)]))
     listed = _payload_walk("param", "list", "/sim_bridge", timeout=60)
     assert listed.returncode == 0 and "  payload_mass_left\n" in listed.stdout
     got = _payload_walk("param", "get", "/sim_bridge", "payload_mass_left", timeout=60)
@@ -81,3 +96,32 @@ def test_param_command_mirrors_ros2_param(spinner) -> None:  # type: ignore[no-u
     assert (missing.returncode, missing.stderr) == (1, "Parameter not set\n")
     absent = _payload_walk("param", "get", "/no_such_node", "x", "--timeout", "1", timeout=60)
     assert (absent.returncode, absent.stderr) == (1, "Node not found\n")
+
+
+def test_nodes_exit_cleanly_on_a_signal_while_running(spinner) -> None:  # type: ignore[no-untyped-def]
+    """The simulator (SIGTERM) and the controller (SIGINT, Ctrl-C) in lockstep, signalled mid-run: both exit 0
+    without a traceback."""
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from centauro_payload_walk.contract import topic_name
+    from centauro_payload_walk.resources import config_file
+
+    watcher = spinner.add(Node("signal_watcher"))
+    commands: list[JointState] = []
+    watcher.create_subscription(JointState, topic_name("joint_command"), commands.append, 10)
+    bridge_args = ["--params-file", str(config_file("shared")), "--params-file", str(config_file("sim_bridge")),
+                   "-p", "lockstep_outputs:=[joint_command]"]
+    controller_args = ["--params-file", str(config_file("whole_body_controller")), "-p", "use_sim_time:=true"]
+    processes = [subprocess.Popen([str(BIN / name), "--ros-args", *args], stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, text=True)
+                 for name, args in (("sim_bridge", bridge_args), ("whole_body_controller", controller_args))]
+    try:
+        spinner.wait_for(lambda: len(commands) > 50, 120.0, "the controller commanding the simulator")
+    finally:
+        for process, sig in zip(processes, (signal.SIGTERM, signal.SIGINT)):
+            process.send_signal(sig)
+        outputs = [process.communicate(timeout=30)[0] for process in processes]
+    for process, output in zip(processes, outputs):
+        assert process.returncode == 0, output[-3000:]
+        assert "Traceback" not in output and "Exception" not in output, output[-3000:]

@@ -69,7 +69,8 @@ def run_stand(payload_kg: float, duration_s: float, wall_timeout_s: float) -> in
     from centauro_payload_walk.ros.ground_truth_monitor import GroundTruthMonitor
 
     nodes = [
-        node_start("sim_bridge", {"payload_mass_left": payload_kg, "payload_mass_right": payload_kg}),
+        node_start("sim_bridge", {"payload_mass_left": payload_kg, "payload_mass_right": payload_kg,
+                                  "lockstep_outputs": ["joint_command"]}),  # only a stand commander answers
         NodeStart("stand_commander", "stand_commander", {"use_sim_time": True}),
     ]
     rclpy.init()

@@ -34,13 +34,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the judged metrics.json here (default with --record: <bag>-judged/ beside the bag)")
     parser.add_argument("--wall-timeout", type=float, default=1800.0, help="stop after this much wall time [s]")
     parser.add_argument("--quiet", action="store_true", help="do not print the nodes' logs")
+    parser.add_argument("--realtime", action="store_true",
+                        help="the simulator steps on the wall clock and no node waits for an input (default: lockstep)")
 
 
 def run(args: argparse.Namespace) -> int:
     try:
         nodes = graph_starts(args.scenario, args.mode, args.params_file,
                              bag_path=None if args.record is None else str(args.record),
-                             results_dir=None if args.results_dir is None else str(args.results_dir))
+                             results_dir=None if args.results_dir is None else str(args.results_dir),
+                             realtime=args.realtime)
     except ConfigError as err:
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2
