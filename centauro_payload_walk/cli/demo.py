@@ -25,7 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("results"), help="analysis output (default: %(default)s)")
     parser.add_argument("--payload-kg", type=float, default=10.0, help="stand: payload per hand [kg]")
     parser.add_argument("--duration", type=float, default=10.0, help="stand: sim time to hold [s]")
-    parser.add_argument("--wall-timeout", type=float, default=400.0, help="give up a run after this wall time [s]")
+    parser.add_argument("--wall-timeout", type=float, default=1800.0,
+                        help="give up a run after this wall time [s]; a loaded 2-core machine runs the graph "
+                             "at ~0.2x real time (default: %(default)s)")
     parser.add_argument("--verbose", action="store_true", help="print the nodes' logs")
 
 
