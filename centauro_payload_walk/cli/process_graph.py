@@ -9,49 +9,25 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
-import yaml
-
+from centauro_payload_walk.graph_parameters import NodeStart
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
-from centauro_payload_walk.runtime_parameters import DUMP_PARAMETER, dump_path, write_dump
+from centauro_payload_walk.runtime_parameters import RESPAWNABLE, node_parameter_files
 
-# Restarted by --respawn when they die: the nodes whose state the robot can do without for a while. The simulator is
-# the world (its death ends the run), the scenario driver's exit ends the run, and a restarted recorder could not
-# write into its bag again.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-RESPAWNABLE = ("com_estimator", "com_planner", "whole_body_controller")
 
 
-@dataclass(frozen=True)
-class NodeProcess:
-    """One executable of this package with its ROS arguments."""
-
-    executable: str
-    name: str
-    params_files: tuple[Path, ...] = ()
-    parameters: dict[str, object] = field(default_factory=dict)
-    use_sim_time: bool = True
-
-    def command(self, overrides_dir: Path) -> list[str]:
-        """The command line; `parameters` go into a params file of their own, then the node's runtime dump
-        (runtime_parameters.py, created if missing), last.
-
-        Not `-p`: with two or more --params-file arguments, rcl lets the files win over `-p` (seen with Jazzy's
-        rcl 9.2), while among files the last one wins.
-        """
-        args = [_executable_path(self.executable), "--ros-args", "-r", f"__node:={self.name}"]
-        for path in self.params_files:
+def node_command(node: NodeStart, params_dir: Path) -> list[str]:
+    """The command line: the node name and its parameter files (runtime_parameters.node_parameter_files: the one
+    resolved file of graph_parameters, then a respawnable node's runtime dump)."""
+    args = [_executable_path(node.executable), "--ros-args", "-r", f"__node:={node.name}"]
+    if node.parameters:
+        for path in node_parameter_files(node, params_dir):
             args += ["--params-file", str(path)]
-        dump = dump_path(overrides_dir, self.name)
-        overrides = {**self.parameters, "use_sim_time": self.use_sim_time, DUMP_PARAMETER: str(dump)}
-        path = overrides_dir / f"{self.name}.overrides.yaml"
-        path.write_text(yaml.safe_dump({self.name: {"ros__parameters": overrides}}), encoding="utf-8")
-        if not dump.exists():
-            write_dump(dump, "/" + self.name, {"use_sim_time": self.use_sim_time})
-        return [*args, "--params-file", str(path), "--params-file", str(dump)]
+    return args
 
 
 def _executable_path(name: str) -> str:
@@ -63,7 +39,7 @@ def _executable_path(name: str) -> str:
 class ProcessGraph:
     """Context manager: `with ProcessGraph(nodes) as graph: ...`; stops everything on exit."""
 
-    def __init__(self, nodes: list[NodeProcess], out: TextIO | None = None, quiet: bool = False,
+    def __init__(self, nodes: Sequence[NodeStart], out: TextIO | None = None, quiet: bool = False,
                  respawn: bool = False) -> None:
         self.nodes = nodes
         self._out = out or sys.stdout
@@ -71,7 +47,7 @@ class ProcessGraph:
         self._processes: dict[str, subprocess.Popen[str]] = {}
         self._threads: list[threading.Thread] = []
         self._lock = threading.Lock()
-        self._overrides = tempfile.TemporaryDirectory(prefix="payload_walk_params_")
+        self._params_dir = tempfile.TemporaryDirectory(prefix="payload_walk_params_")
         self.stopping = False
         self.exit_codes: dict[str, int] = {}  # every node's (last run's) exit code, once stopped
         self.respawn = respawn
@@ -97,13 +73,13 @@ class ProcessGraph:
                 self.stop()
                 raise
 
-    def _launch(self, node: NodeProcess) -> None:
+    def _launch(self, node: NodeStart) -> None:
         # The child inherits this thread's signal mask: it starts with the stop signals blocked, and its entry point
         # (ros/node_entry.py) unblocks them once it handles them, so a stop during its interpreter start-up waits.
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
         try:
             process = subprocess.Popen(
-                node.command(Path(self._overrides.name)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                node_command(node, Path(self._params_dir.name)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                 text=True, env=self._env,
                 start_new_session=True,  # Ctrl-C reaches the children only through us, so stopping is ordered
             )
@@ -168,5 +144,5 @@ class ProcessGraph:
         for thread in self._threads:
             thread.join(timeout=1.0)
         self.exit_codes = {name: int(p.returncode) for name, p in self._processes.items()}
-        self._overrides.cleanup()
+        self._params_dir.cleanup()
         return died_early
