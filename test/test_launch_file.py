@@ -223,7 +223,10 @@ def test_launched_nodes_have_the_parameters_payload_walk_up_gives(launch_module:
     finally:
         _shut_down(others)
     assert set(params) == {n.name for n in expected}
-    found = {n.name: differences(n.name, n.parameters, params[n.name]) for n in expected}
+    # every node declares the runtime dump's path (node_main); the launcher sets it for the respawnable ones
+    dumps = {node["name"]: str(node["parameters"][1]) for node in nodes if node["name"] in RESPAWNABLE}
+    found = {n.name: differences(n.name, {**n.parameters, DUMP_PARAMETER: dumps.get(n.name, "")}, params[n.name])
+             for n in expected}
     assert found == {n.name: [] for n in expected}
     if case == "test-3 nominal record":
         _check_test_3_nominal(params)
