@@ -17,6 +17,9 @@ com_planner:
     # 0.125 m ahead of its nominal point; at 0.42 m (0.07 m/s) it landed at the leg's reach with a payload (measured).
     max_step_length_m: 0.30
     heading_gain: 0.3             # [1/s] keeps the real robot on the commanded heading (IMU yaw); 0 = off
+    # A front foot planned beyond this bend lands short with a straight knee (every front touchdown of test-1 did,
+    # 5-7 cm short, before footholds were pulled in; measured). 0.5 rad: ~0.125 m ahead of the nominal foothold.
+    min_knee_bend_rad: 0.5
     step_height_m: 0.09           # swing apex above the higher of lift-off and touchdown [m]
     com_height_m: 0.735           # nominal standing CoM height [m]
     # Mid-stance contact points in the pelvis frame = robot_model.STANDING_FOOT_XY_M

@@ -100,6 +100,16 @@ class HeadlessRunner:
                       (("com_estimator", ESTIMATOR_PERIOD_S), ("com_planner", REFERENCE_PERIOD_S),
                        ("whole_body_controller", self.sim.config.control_period_s))}
 
+    @property
+    def reference(self) -> PlannerReference | None:
+        """The planner reference the next tick's controller step uses (that of the last planner step before it)."""
+        return self._plan
+
+    @property
+    def estimate(self) -> ComEstimate | None:
+        """The estimator's latest output."""
+        return self._estimate
+
     def tick(self) -> GroundTruth:
         """One control period of the whole loop; returns the ground truth after it."""
         sim, t = self.sim, self.sim.time_s

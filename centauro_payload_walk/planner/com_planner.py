@@ -12,13 +12,15 @@ import math
 import time
 
 import numpy as np
+import pinocchio as pin
 
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.geometry2d import convex_hull_ccw, yaw_rad
 from centauro_payload_walk.planner.com_trajectory import ComTrajectory
 from centauro_payload_walk.planner.config import REPLAN_PERIOD_S, PlannerConfig
-from centauro_payload_walk.planner.footsteps import GaitFrame, touchdown_point
+from centauro_payload_walk.planner.footsteps import GaitFrame, on_terrain
 from centauro_payload_walk.planner.gait import GaitState
+from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, shift_solution
 from centauro_payload_walk.planner.nominal_kinematics import NominalKinematics
 from centauro_payload_walk.planner.prediction import jerk_prediction
@@ -38,6 +40,7 @@ MAX_COM_TO_STANCE_CENTRE_M = 0.5
 DIVERGENCE_CHECK_S = 0.5
 MAX_SEEN_TERRAIN_SHIFT_M = 1.0  # a lag beyond this is an estimate that lost the robot (fallen, diverged), not a lag
 HEIGHT_TRANSITION_S = 1.0  # a new com_height_m (or the start-up height) is reached along a quintic this long
+REACH_BISECTIONS = 6  # a foothold out of reach is pulled in to within 1/64 of the distance it had to move
 
 
 class ComPlanner:
@@ -54,6 +57,9 @@ class ComPlanner:
         self._terrain = terrain
         self._estimated_pelvis_pose: np.ndarray | None = None  # (3,) x [m], y [m], yaw [rad] in world
         self._kinematics = NominalKinematics(robot)
+        self._reach = LegReach(robot)
+        self._touchdowns_pulled_in = 0
+        self._last_pull_in_m = 0.0
         self._solver = DenseQpSolver()
         self._qp = self._make_qp(config)
         self._stats: SolveStats | None = None
@@ -100,6 +106,16 @@ class ComPlanner:
             return None
         lag_world = self._planned_pelvis_xy(self._time_s) - self._estimated_pelvis_pose[:2]
         return np.asarray(self._frame_rotation().T @ lag_world)
+
+    @property
+    def touchdowns_pulled_in(self) -> int:
+        """Swings whose touchdown point was moved in because the leg would not reach it with min_knee_bend_rad."""
+        return self._touchdowns_pulled_in
+
+    @property
+    def last_pull_in_m(self) -> float:
+        """How far the last pulled-in touchdown point moved [m]."""
+        return self._last_pull_in_m
 
     @property
     def walking(self) -> bool:
@@ -250,7 +266,10 @@ class ComPlanner:
                 leg = self._gait.next_leg
                 self._gait = self._gait.lifted(liftoff, cfg.t_swing_s)
                 touchdown_s = liftoff + cfg.t_swing_s
-                target = self._touchdown_target(leg, touchdown_s, velocity, time_s)
+                target, pulled_in_m = self._touchdown_target(leg, touchdown_s, velocity, time_s)
+                if pulled_in_m > 0.0:
+                    self._touchdowns_pulled_in += 1
+                    self._last_pull_in_m = pulled_in_m
                 self._swings[leg] = plan_swing(
                     leg, liftoff, touchdown_s, self._footholds[leg], target, cfg.step_height_m,
                     self._terrain_seen(time_s), WHEEL_RADIUS_M,
@@ -265,11 +284,56 @@ class ComPlanner:
 
     def _touchdown_target(
         self, leg: str, touchdown_s: float, velocity: tuple[float, float, float], now_s: float
-    ) -> np.ndarray:
-        mid_stance_s = touchdown_s + 0.5 * self._config.stance_duration_s
-        frame = self._frame.advanced(*velocity, mid_stance_s - now_s)
-        at_touchdown = self._frame.advanced(*velocity, touchdown_s - now_s)
-        return touchdown_point(frame, leg, self._config, self._terrain_seen(now_s), WHEEL_RADIUS_M, at_touchdown)
+    ) -> tuple[np.ndarray, float]:
+        """Where `leg` lands at `touchdown_s` and how far [m] that point was pulled in to be within reach.
+
+        Wanted: the leg's nominal offset around the frame at mid-stance (planner.footsteps). If the leg would reach it
+        only with its knee bent less than min_knee_bend_rad, with the pelvis where the plan puts it at touchdown, the
+        point moves along the line to the nominal offset around that pelvis (bisection), as far out as still reached.
+        """
+        cfg = self._config
+        frame_mid = self._frame.advanced(*velocity, touchdown_s + 0.5 * cfg.stance_duration_s - now_s)
+        frame_td = self._frame.advanced(*velocity, touchdown_s - now_s)
+        terrain = self._terrain_seen(now_s)
+        wanted_xy = frame_mid.point(cfg.nominal_foot_xy_m(leg))
+        pelvis_xy, yaw = self._planned_pelvis_at(touchdown_s, frame_td, velocity, now_s)
+
+        def placed(xy: np.ndarray) -> tuple[np.ndarray, bool]:
+            point = on_terrain(xy, leg, cfg, terrain, WHEEL_RADIUS_M, frame_td)
+            ground = (sum(float(self._footholds[other][2]) for other in LEG_KEYS if other != leg) + point[2]) / 4.0
+            height = ground + cfg.com_height_m + float(self._pelvis_from_com_body_m[2])
+            pelvis = pin.SE3(pin.utils.rpyToMatrix(0.0, 0.0, yaw), np.array([*pelvis_xy, height]))
+            return point, self._reach.knee_bend_rad(leg, pelvis, point) >= cfg.min_knee_bend_rad
+
+        point, reached = placed(wanted_xy)
+        if reached:
+            return point, 0.0
+        c, s = math.cos(yaw), math.sin(yaw)
+        nominal_x, nominal_y = cfg.nominal_foot_xy_m(leg)
+        nominal_xy = pelvis_xy + np.array([c * nominal_x - s * nominal_y, s * nominal_x + c * nominal_y])
+        best, _ = placed(nominal_xy)  # the fallback if even the nominal point is not reached
+        inside, outside = 0.0, 1.0
+        for _ in range(REACH_BISECTIONS):
+            middle = 0.5 * (inside + outside)
+            candidate, reached = placed(nominal_xy + middle * (wanted_xy - nominal_xy))
+            if reached:
+                inside, best = middle, candidate
+            else:
+                outside = middle
+        return best, float(np.linalg.norm(wanted_xy - best[:2]))
+
+    def _planned_pelvis_at(
+        self, time_s: float, frame_then: GaitFrame, velocity: tuple[float, float, float], now_s: float
+    ) -> tuple[np.ndarray, float]:
+        """Planned pelvis x, y (2,) and yaw at `time_s`: the CoM plan plus d; beyond the plan it moves with the frame."""
+        plan = self._trajectory
+        com_xy = plan.state(min(time_s, plan.end_s))[0]
+        if time_s > plan.end_s:
+            frame_end = self._frame.advanced(*velocity, plan.end_s - now_s)
+            com_xy = com_xy + np.array([frame_then.x_m - frame_end.x_m, frame_then.y_m - frame_end.y_m])
+        c, s = math.cos(frame_then.yaw_rad), math.sin(frame_then.yaw_rad)
+        d = self._pelvis_from_com_body_m
+        return com_xy + np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]]), frame_then.yaw_rad
 
     def _terrain_seen(self, time_s: float) -> Terrain:
         """The terrain in the plan's frame: shifted by how far the planned pelvis is ahead of the estimated one."""
@@ -402,7 +466,7 @@ class ComPlanner:
                 trajectory = current
             else:
                 assert velocity is not None
-                target = self._touchdown_target(phase.leg, phase.touchdown_s, velocity, time_s)
+                target, _ = self._touchdown_target(phase.leg, phase.touchdown_s, velocity, time_s)
                 start = latest[phase.leg]
                 # only x, y of predicted swings enter the MPC; the terrain-aware apex is sized at lift-off
                 trajectory = SwingTrajectory(

@@ -47,6 +47,8 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
                           "are scaled down (all three components alike) to this"),
     "heading_gain": ("heading_gain", 0.0, 2.0, "heading hold while walking [1/s]: yaw-rate correction per rad of "
                      "(commanded heading - estimated yaw), at most 0.05 rad/s; 0 = off"),
+    "min_knee_bend_rad": ("min_knee_bend_rad", 0.0, 1.2, "smallest knee bend of a planned touchdown [rad]: a foothold "
+                          "the leg reaches only straighter (pelvis where the plan puts it then) is pulled in"),
     "step_height_m": ("step_height_m", 0.02, 0.3, "swing apex above the higher of lift-off and touchdown [m]"),
     "com_height_m": ("com_height_m", 0.4, 1.0, "CoM height h above the stance feet, omega = sqrt(g / h) [m]"),
     "nominal_foot_front_x_m": ("foot_front_x_m", 0.2, 0.8, "front feet x in the pelvis frame at mid-stance [m]"),
@@ -71,6 +73,7 @@ class PlannerConfig:
     t_contact_s: float
     max_step_length_m: float
     heading_gain: float
+    min_knee_bend_rad: float
     step_height_m: float
     com_height_m: float
     foot_front_x_m: float

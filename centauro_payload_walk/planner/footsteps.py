@@ -10,7 +10,7 @@ commanded speed, the foot then passes under its nominal position at mid-stance, 
 about its nominal offset (the legs are stretched as little and as evenly as the speed allows, which is also what
 the gamma term asks of the CoM). Height: the terrain under the touchdown point; on a step the point is moved out of
 a band around the edge so the wheel neither lands on the edge nor rubs the riser, to the side that does not stretch
-the leg further (see touchdown_point).
+the leg further (see on_terrain). The planner then pulls a point the leg would not reach in (planner.leg_reach).
 """
 
 from __future__ import annotations
@@ -65,18 +65,30 @@ def touchdown_point(
     wheel_radius_m: float,
     frame_at_touchdown: GaitFrame | None = None,
 ) -> np.ndarray:
-    """Contact point (3,) for `leg` given the frame predicted at the middle of its coming stance.
+    """Contact point (3,) for `leg` given the frame predicted at the middle of its coming stance (see on_terrain)."""
+    xy = frame_at_mid_stance.point(config.nominal_foot_xy_m(leg))
+    return on_terrain(xy, leg, config, terrain, wheel_radius_m, frame_at_touchdown or frame_at_mid_stance)
 
-    A point in the band around a step edge goes to the side nearer the leg's nominal point around
-    `frame_at_touchdown` (default: the mid-stance frame): walking, a foot touches down half a stroke ahead of that
-    point, already at the far end of its reach (test-3: 0.82 m ahead of the pelvis for a front leg whose IK stops at
-    0.66 m), so dodging the edge further out lands the real wheel on the edge.
+
+def on_terrain(
+    xy_m: np.ndarray,
+    leg: str,
+    config: PlannerConfig,
+    terrain: Terrain,
+    wheel_radius_m: float,
+    frame_at_touchdown: GaitFrame,
+) -> np.ndarray:
+    """The contact point (3,) at `xy_m` (2,), out of the band around a step edge, at the terrain's height.
+
+    A point in the band goes to the side nearer the leg's nominal point around `frame_at_touchdown`: walking, a foot
+    touches down ahead of that point, at the far end of its reach, so dodging the edge further out would land the real
+    wheel on the edge.
     """
-    x, y = frame_at_mid_stance.point(config.nominal_foot_xy_m(leg))
+    x, y = float(xy_m[0]), float(xy_m[1])
     if terrain.step_enabled:
         below = terrain.step_x_m - wheel_radius_m - EDGE_RISER_CLEARANCE_M
         above = terrain.step_x_m + EDGE_SETBACK_M
         if below < x < above:
-            body_x = float((frame_at_touchdown or frame_at_mid_stance).point(config.nominal_foot_xy_m(leg))[0])
+            body_x = float(frame_at_touchdown.point(config.nominal_foot_xy_m(leg))[0])
             x = below if abs(body_x - below) < abs(above - body_x) else above
-    return np.array([x, y, terrain.height_at(float(x), float(y))])
+    return np.array([x, y, terrain.height_at(x, y)])
