@@ -1,53 +1,80 @@
-"""The paper's scenarios in simulation: test-1..4 (and the no-payload baseline) x reactive / nominal, headless.
+"""The scenarios in simulation: every scenarios/*.yaml (or a selection) x reactive / nominal, headless.
 
-    .venv/bin/python bench/bench_scenarios.py [--scenarios test-1 test-4] [--modes reactive nominal]
+    .venv/bin/python bench/bench_scenarios.py [--scenarios test-1 test-4] [--modes reactive nominal] [--jobs 2]
 
-Same cores and judging as the node graph (sim_bridge.headless_runner); prints one Markdown table.
+Same cores and judging as the node graph (sim_bridge.headless_runner); prints one Markdown table (rows in order,
+each when its run is done; --jobs runs that many scenarios at once, in separate processes).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from centauro_payload_walk.scenario import load_scenario
+from centauro_payload_walk.scenario import available_scenarios, load_scenario
 from sim_bridge.headless_runner import HeadlessRunner, RunConfig
+
+COLUMNS = (
+    "scenario", "mode", "fell", "displacement commanded / achieved [m]", "heading change commanded / achieved [deg]",
+    "ZMP outside [%]", "... with 4 / 3 / <3 loaded feet [%]", "ZMP dist. mean / max [cm]",
+    "<3 loaded feet [%]", "fewer loaded than planned [%]", "offset error after 3 s, median / max [cm]",
+    "model vs true pelvis max [cm]", "feet on the step, max", "touchdowns pulled in", "sim / wall [s]",
+)
 
 
 def _cm(value: float | None) -> str:
     return "n/a" if value is None else f"{100 * value:.1f}"
 
 
+def _pct(value: float | None) -> str:
+    return "n/a" if value is None else f"{100 * value:.1f}"
+
+
+def row(name: str, mode: str) -> str:
+    runner = HeadlessRunner(RunConfig(scenario=load_scenario(name), reactive=mode == "reactive"))
+    result = runner.run()
+    m = result.metrics
+    zmp, falls, tracking, feet, gap = m["zmp_violation"], m["falls"], m["tracking"], m["loaded_feet"], m["model_gap"]
+    trace = result.analysis.traces.get("com_offset_error_m")
+    settled = trace.values[trace.t_s >= 3.0] if trace is not None else np.zeros(0)
+    error = f"{_cm(float(np.median(settled)))} / {_cm(float(settled.max()))}" if len(settled) else "n/a"
+    fell = f"yes ({falls['time_s']:.1f} s: {falls['reason']})" if falls.get("fell") else "no"
+    raised = m["raised_ground"]
+    first = raised.get("all_four_raised_first_s")
+    feet_up = "-"
+    if runner.config.scenario.terrain.step_enabled:
+        feet_up = str(raised["max_feet_raised"]) + (f" (all four at {first:.1f} s)" if first is not None else "")
+    groups = zmp["by_loaded_feet"]
+    by_feet = " / ".join(_pct(groups[k]["violation_share"]) if groups[k]["samples"] else "-"
+                         for k in ("4", "3", "fewer than 3"))
+    cells = [
+        name, mode, fell,
+        f"{tracking['commanded_distance_m']:.2f} / {tracking['achieved_distance_m']:.2f}",
+        f"{tracking['commanded_heading_change_deg']:.0f} / {tracking['achieved_heading_change_deg']:.0f}",
+        _pct(zmp["share"]), by_feet, f"{_cm(zmp['distance_mean_m'])} / {_cm(zmp['distance_max_m'])}",
+        _pct(feet.get("fewer_than_three_share")), _pct(feet.get("fewer_than_planned_share")), error,
+        _cm(gap.get("max_m")), feet_up, str(runner.planner.touchdowns_pulled_in),
+        f"{result.sim_time_s:.0f} / {result.wall_time_s:.0f}",
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--scenarios", nargs="+", default=["test-1", "test-2", "test-3", "test-4", "no-payload"])
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenarios", nargs="+", default=available_scenarios())
     parser.add_argument("--modes", nargs="+", default=["reactive", "nominal"])
+    parser.add_argument("--jobs", type=int, default=1)
     args = parser.parse_args()
-    print(f"\nscenarios, headless runner, {os.cpu_count()} cores")
-    print("| scenario | mode | fell | forward [m] | ZMP outside [%] | ZMP dist. mean / max [cm] | CoP outside [%] "
-          "| offset error after 3 s, median / max [cm] | feet on the step, max | pelvis x min [m] "
-          "| sim / wall [s] |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for name in args.scenarios:
-        for mode in args.modes:
-            result = HeadlessRunner(RunConfig(scenario=load_scenario(name), reactive=mode == "reactive")).run()
-            m = result.metrics
-            zmp, cop, falls = m["zmp_violation"], m["cop_violation"], m["falls"]
-            trace = result.analysis.traces.get("com_offset_error_m")
-            settled = trace.values[trace.t_s >= 3.0] if trace is not None else np.zeros(0)
-            error = f"{_cm(float(np.median(settled)))} / {_cm(float(settled.max()))}" if len(settled) else "n/a"
-            fell = f"yes ({falls['time_s']:.1f} s: {falls['reason']})" if falls.get("fell") else "no"
-            raised = m["raised_ground"]
-            first = raised.get("all_four_raised_first_s")
-            feet_up = str(raised["max_feet_raised"]) if raised["available"] else "n/a"
-            feet_up += f" (all four at {first:.1f} s)" if first is not None else ""
-            pelvis_x = result.analysis.run.series["gt_odom"].values[:, 0].min()
-            print(f"| {name} | {mode} | {fell} | {m['distance_walked']['forward_m']:.2f} | "
-                  f"{100 * zmp['share']:.1f} | {_cm(zmp['distance_mean_m'])} / {_cm(zmp['distance_max_m'])} | "
-                  f"{100 * cop['share']:.2f} | {error} | {feet_up} | {pelvis_x:.2f} | "
-                  f"{result.sim_time_s:.0f} / {result.wall_time_s:.0f} |", flush=True)
+    print(f"\nscenarios, headless runner, {os.cpu_count()} cores, {args.jobs} at once")
+    print("| " + " | ".join(COLUMNS) + " |")
+    print("|---|---|---|" + "---:|" * (len(COLUMNS) - 3))
+    runs = [(name, mode) for name in args.scenarios for mode in args.modes]
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        for line in pool.map(row, *zip(*runs)):
+            print(line, flush=True)
 
 
 if __name__ == "__main__":

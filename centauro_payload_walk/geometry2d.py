@@ -13,11 +13,6 @@ def yaw_rad(quaternion_xyzw: np.ndarray) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def planar_pose(position_m: np.ndarray, quaternion_xyzw: np.ndarray) -> np.ndarray:
-    """(3,) x, y [m], yaw [rad] of a 3-D pose."""
-    return np.array([float(position_m[0]), float(position_m[1]), yaw_rad(quaternion_xyzw)])
-
-
 def convex_hull_ccw(points: np.ndarray) -> np.ndarray:
     """Counter-clockwise convex hull (monotone chain) in the xy plane of (n, k >= 2) points; other columns (e.g. z)
     ride along. Collinear and xy-duplicate points are dropped. Returns (h, k)."""
@@ -71,3 +66,17 @@ def signed_distance_to_polygon(point_xy: np.ndarray, polygon_ccw: np.ndarray) ->
             inside = False
     nearest = min(edge_distances)
     return -nearest if inside else nearest
+
+
+def planar_registration(source_xy: np.ndarray, target_xy: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """The rigid planar motion that best maps the points source_xy (n, 2) onto target_xy (n, 2), n >= 2, in the
+    least-squares sense: p -> R(yaw) (p - source_centroid) + target_centroid. Returns (yaw [rad], source_centroid (2,),
+    target_centroid (2,))."""
+    source = np.asarray(source_xy, dtype=float).reshape(-1, 2)
+    target = np.asarray(target_xy, dtype=float).reshape(-1, 2)
+    if len(source) != len(target) or len(source) < 2:
+        raise ValueError(f"need two or more point pairs, got {len(source)} and {len(target)} points")
+    source_centroid, target_centroid = source.mean(axis=0), target.mean(axis=0)
+    a, b = source - source_centroid, target - target_centroid
+    yaw = math.atan2(float(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])), float(np.sum(a * b)))
+    return yaw, source_centroid, target_centroid

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 from centauro_payload_walk.errors import ConfigError
@@ -27,10 +27,6 @@ class Terrain:
         if self.step_enabled and x_m >= self.step_x_m:
             return self.step_height_m
         return 0.0
-
-    def shifted(self, dx_m: float) -> Terrain:
-        """The same terrain moved by `dx_m` along x (the step spans all y)."""
-        return replace(self, step_x_m=self.step_x_m + dx_m)
 
     @classmethod
     def from_parameters(cls, values: dict[str, Any]) -> Terrain:

@@ -8,6 +8,11 @@ com_planner:
     gamma: 1.0                    # pelvis -> all-feet centre (Table III)
     w_min: 0.10                   # vertex weight bounds (Table III)
     w_max: 0.80
+    # Not in the paper: on three feet, the swinging leg's diagonal partner carries at least this weight, i.e. the ZMP
+    # stays 0.15 x 0.49 m = 7.4 cm inside the diagonal the robot would tip over (w_min alone: 4.9 cm; measured: the
+    # real robot tipped onto that diagonal in 43 % of the front swings' time, test-1 reactive). 0.2 and 0.25 tipped
+    # more in the four-feet phases (the CoM's zigzag grows), 0.3 fell.
+    w_min_tipping: 0.15
     use_estimated_offset: true    # true = reactive mode, false = nominal mode (c_e = 0)
     horizon_steps: 20             # N (Table III)
     sample_time_s: 0.1            # T [s] (Table III)
@@ -16,7 +21,6 @@ com_planner:
     # Per swing = per crawl cycle (4 strides, 6 s): 0.30 m caps the speed at 0.05 m/s. A front foot then lands
     # 0.125 m ahead of its nominal point; at 0.42 m (0.07 m/s) it landed at the leg's reach with a payload (measured).
     max_step_length_m: 0.30
-    heading_gain: 0.3             # [1/s] keeps the real robot on the commanded heading (IMU yaw); 0 = off
     # A front foot planned beyond this bend lands short with a straight knee (every front touchdown of test-1 did,
     # 5-7 cm short, before footholds were pulled in; measured). 0.5 rad: ~0.125 m ahead of the nominal foothold.
     min_knee_bend_rad: 0.5

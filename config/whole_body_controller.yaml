@@ -19,5 +19,12 @@ whole_body_controller:
     velocity_limit_scale: 0.5      # fraction of the URDF joint velocity limits the QP may use
     reference_timeout_s: 0.1       # hold the posture when the planner reference is older than this (sim time) [s]
     arm_velocity_cap_radps: 0.5    # fastest joint rate while the arms move to a new ~/arm_reference pose [rad/s]
+    # [1/s] rate at which the model (base and held stance feet, rigidly in x, y, yaw) is moved onto where the base
+    # state (IMU + leg odometry of the measured joints) has the stance feet; 0 = open-loop IK
+    alignment_gain: 10.0
+    # [-] the model's pelvis turns against this share of the measured (gyro) roll and pitch rate beyond what it
+    # commanded: damps the body rocking on the compliant legs (test-1 reactive, 30 s: time on fewer than three feet
+    # 11.2 % without, 6.1 % with 0.5); 0 = off
+    rocking_damping: 0.5
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

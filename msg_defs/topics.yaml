@@ -40,6 +40,14 @@ topics:
       name: any subset of robot_model.JOINT_NAMES
       position: joint position reference [rad] (same length as name)
       velocity: joint velocity feed-forward [rad/s] (same length as name, or empty = zero)
+  wbc_model_odom:
+    name: /whole_body_controller/model_odom
+    type: nav_msgs/msg/Odometry
+    frame: world
+    child_frame: pelvis
+    publisher: whole_body_controller
+    rate_hz: 100
+    fields: {header.stamp: "the control tick (every second one, on the planner's 10 ms steps)", pose: "world_T_pelvis of the controller's model (what the IK assumes the robot is), after this tick's alignment with the measured stance feet", twist: "zero"}
   arm_reference:
     name: /whole_body_controller/arm_reference
     type: sensor_msgs/msg/JointState

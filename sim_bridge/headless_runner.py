@@ -22,10 +22,9 @@ from centauro_payload_walk.analysis.run_log import RunLog
 from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.controller.config import ControllerConfig
 from centauro_payload_walk.controller.whole_body_controller import WholeBodyController
-from centauro_payload_walk.estimator.com_estimator import ComEstimator
+from centauro_payload_walk.estimator.com_estimator import ComEstimator, contact_thresholds
 from centauro_payload_walk.estimator.config import ESTIMATOR_PERIOD_S, EstimatorConfig
 from centauro_payload_walk.estimator.estimate import ComEstimate
-from centauro_payload_walk.geometry2d import planar_pose
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.com_planner import ComPlanner
 from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S, PlannerConfig
@@ -84,12 +83,14 @@ class HeadlessRunner:
         self.config = config
         self.robot = load_robot_model()
         self.sim = Simulation(SimConfig.from_parameters(config.parameters("sim_bridge")), self.robot)
-        self.estimator = ComEstimator(EstimatorConfig.from_parameters(config.parameters("com_estimator")), self.robot)
+        estimator_config = EstimatorConfig.from_parameters(config.parameters("com_estimator"))
+        self.estimator = ComEstimator(estimator_config, self.robot)
         self.planner = ComPlanner(
             PlannerConfig.from_parameters(config.parameters("com_planner")), self.robot, config.scenario.terrain
         )
         self.controller = WholeBodyController(
-            ControllerConfig.from_parameters(config.parameters("whole_body_controller")), self.robot
+            ControllerConfig.from_parameters(config.parameters("whole_body_controller")), self.robot,
+            contact_thresholds(estimator_config),
         )
         self._estimate: ComEstimate | None = None
         self._plan: PlannerReference | None = None
@@ -124,7 +125,8 @@ class HeadlessRunner:
 
         joints, imu = sim.joint_state(), sim.imu()
         previous_estimate, previous_plan = self._estimate, self._plan
-        if t >= self._next_100hz_s - 1e-9:
+        step_100hz = t >= self._next_100hz_s - 1e-9
+        if step_100hz:
             self._next_100hz_s += ESTIMATOR_PERIOD_S
             self._estimate = self._timed("com_estimator", lambda: self.estimator.step(joints, imu))
             command = scenario.velocity_at(t)
@@ -132,13 +134,18 @@ class HeadlessRunner:
             offset = pelvis = None
             if previous_estimate is not None:
                 offset = previous_estimate.com_offset_m[:2]
-                pelvis = planar_pose(previous_estimate.pelvis_position_m, previous_estimate.pelvis_orientation_xyzw)
+                pelvis = np.concatenate([previous_estimate.pelvis_position_m,
+                                         previous_estimate.pelvis_orientation_xyzw])
             self._plan = self._timed(
                 "com_planner", lambda: self.planner.step(t, velocity, offset, joints.position_rad, pelvis)
             )
             _log_estimate(self._log, self._estimate)
+            self._log.add("cmd_vel", t, (command.vx_mps, command.vy_mps, command.yaw_rate_radps))
+            self._log.add("planner_contacts", t, [float(self._plan.in_contact[leg]) for leg in FOOT_KEYS])
         reference = None if previous_plan is None else previous_plan.controller_reference()
-        command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference))
+        command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference, joints, imu))
+        if step_100hz:  # as the node publishes it
+            self._log.add("wbc_model_odom", t, self.controller.model_configuration[:7])
         sim.step(command)
         truth = sim.ground_truth()
         _log_truth(self._log, truth)

@@ -36,6 +36,9 @@ class SyntheticRun:
     forward_m: float = 0.0
     fall_time_s: float | None = None
     loop_max_ms: float = 0.0
+    on_two_feet: int = 0  # samples with a two-vertex support polygon (the plan has four feet then)
+    zmp_outside_on_two_feet: int = 0
+    contact_changes: int = 0  # planned lift-offs and touchdowns
 
 
 def _time(stamp_s: float):  # type: ignore[no-untyped-def]
@@ -82,6 +85,11 @@ def _msg(key: str, stamp_s: float, value) -> object:  # type: ignore[no-untyped-
     if kind == "std_msgs/msg/Float64MultiArray":
         layout = T["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
         return T[kind](layout=layout, data=np.asarray(value, dtype=np.float64))
+    if kind == "std_msgs/msg/UInt8MultiArray":
+        layout = T["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
+        return T[kind](layout=layout, data=np.asarray(value, dtype=np.uint8))
+    if kind == "geometry_msgs/msg/Twist":
+        return T[kind](linear=_vec("Vector3", (value[0], value[1], 0.0)), angular=_vec("Vector3", (0.0, 0.0, value[2])))
     if kind == "rosgraph_msgs/msg/Clock":
         return T[kind](clock=_time(stamp_s))
     raise AssertionError(kind)
@@ -105,7 +113,9 @@ def write_synthetic_bag(
     fall_at_sample: int | None = None,
     wall_clock_offset_s: float | None = None,
 ) -> SyntheticRun:
-    """A walk at 0.1 m/s; the true CoP is outside the support rectangle in every 4th sample, the ZMP in every 10th.
+    """A walk at 0.1 m/s as commanded; the true CoP is outside the support rectangle in every 4th sample, the ZMP in
+    every 10th; samples 300-309 stand on two feet (the plan has four; the CoP and ZMP are on their line unless
+    outside); the plan swings lf over samples 600-699.
 
     wall_clock_offset_s: log times on a wall clock running at twice the sim rate from this offset (recorder without
     use_sim_time); otherwise log time = stamp.
@@ -116,7 +126,7 @@ def write_synthetic_bag(
     weight_n = (nominal + sum(PAYLOAD_KG)) * GRAVITY_MPS2
     specs = {key: topic(key) for key in (
         "clock", "gt_cop", "gt_zmp", "gt_support_polygon", "gt_odom", "gt_com", "gt_com_offset", "est_com",
-        "est_com_offset", "gt_non_foot_contacts", "gt_payload_mass", "diagnostics",
+        "est_com_offset", "gt_non_foot_contacts", "gt_payload_mass", "diagnostics", "cmd_vel", "planner_contacts",
         *(f"gt_contact_force_{f}" for f in FOOT_KEYS), *(f"est_contact_force_{f}" for f in FOOT_KEYS),
     ) if key not in skip}
     with BagWriter(path, chunk_size_bytes=16 * 1024) as writer:
@@ -141,20 +151,25 @@ def write_synthetic_bag(
             front_z, hind_z = 0.15 * (k >= 500), 0.15 * (k >= 800)
             square = [(x - HALF_LENGTH_M, -HALF_WIDTH_M, hind_z), (x + HALF_LENGTH_M, -HALF_WIDTH_M, front_z),
                       (x + HALF_LENGTH_M, HALF_WIDTH_M, front_z), (x - HALF_LENGTH_M, HALF_WIDTH_M, hind_z)]
-            put("gt_support_polygon", stamp, _msg("gt_support_polygon", stamp, square))
+            two_feet = 300 <= k < 310
+            put("gt_support_polygon", stamp, _msg("gt_support_polygon", stamp, square[:2] if two_feet else square))
+            put("cmd_vel", stamp, _msg("cmd_vel", stamp, (0.1, 0.0, 0.0)))
+            put("planner_contacts", stamp, _msg("planner_contacts", stamp, (0 if 600 <= k < 700 else 1, 1, 1, 1)))
+            known.on_two_feet += two_feet
             if k % 4 == 0:
                 outside = 0.01 * (1 + (k // 4) % 5)
                 known.cop_outside_m.append(outside)
-                cop_y = HALF_WIDTH_M + outside
+                cop_y = -HALF_WIDTH_M - outside if two_feet else HALF_WIDTH_M + outside
             else:
-                cop_y = 0.5 * HALF_WIDTH_M * np.sin(k)  # anywhere inside
+                cop_y = -HALF_WIDTH_M if two_feet else 0.5 * HALF_WIDTH_M * np.sin(k)  # anywhere inside
             put("gt_cop", stamp, _msg("gt_cop", stamp, (x + 0.05, cop_y, 0.0)))
             if k % 10 == 5:
                 outside = 0.002 * (1 + (k // 10) % 3)
                 known.zmp_outside_m.append(outside)
+                known.zmp_outside_on_two_feet += two_feet
                 zmp_y = -HALF_WIDTH_M - outside
             else:
-                zmp_y = 0.9 * HALF_WIDTH_M * np.cos(k)
+                zmp_y = -HALF_WIDTH_M if two_feet else 0.9 * HALF_WIDTH_M * np.cos(k)  # on the two feet's line
             put("gt_zmp", stamp, _msg("gt_zmp", stamp, (x - 0.05, zmp_y, 0.0)))
             put("gt_com_offset", stamp, _msg("gt_com_offset", stamp, true_offset))
             put("gt_com", stamp, _msg("gt_com", stamp, (x + 0.1, -0.01, 0.7)))
@@ -178,6 +193,7 @@ def write_synthetic_bag(
                     "deadline_misses": float(k // 100), "rejected_inputs": 0.0,
                 }))
         known.forward_m = 0.1 * (stamps[-1] - start_s)
+        known.contact_changes = 2
     return known
 
 
@@ -215,6 +231,21 @@ def test_known_answers_from_a_synthetic_bag(tmp_path: Path) -> None:
     assert force["weight_mean_n"] == pytest.approx(weight)
     assert force["true_relative_error_mean"] == pytest.approx(0.0, abs=1e-9)
     assert force["estimated_relative_error_mean"] == pytest.approx(0.01, abs=1e-9)
+
+    zmp = run["zmp_violation"]["by_loaded_feet"]
+    assert zmp["fewer than 3"]["samples"] == known.on_two_feet
+    assert zmp["fewer than 3"]["violation_share"] == pytest.approx(known.zmp_outside_on_two_feet / known.on_two_feet)
+    assert zmp["4"]["samples"] == len(known.stamps_s) - known.on_two_feet and zmp["3"]["samples"] == 0
+    feet = run["loaded_feet"]
+    excluded = 3 * known.contact_changes  # the sample of each change and its neighbours, 10 ms away
+    assert feet["judged_samples"] == len(known.stamps_s) - excluded
+    assert feet["fewer_than_three_share"] == pytest.approx(known.on_two_feet / feet["judged_samples"])
+    assert feet["fewer_than_planned_share"] == pytest.approx(known.on_two_feet / feet["judged_samples"])
+    assert feet["share_by_count"]["2"] == pytest.approx(known.on_two_feet / len(known.stamps_s))
+    tracking = run["tracking"]
+    assert tracking["commanded_distance_m"] == pytest.approx(known.forward_m, abs=1e-6)
+    assert tracking["position_error_m"] == pytest.approx(0.0, abs=1e-6)
+    assert tracking["heading_error_deg"] == pytest.approx(0.0, abs=1e-9) and tracking["within_tolerance"]
 
     walked = run["distance_walked"]
     assert walked["forward_m"] == pytest.approx(known.forward_m)

@@ -109,3 +109,24 @@ def test_criteria_are_validated() -> None:
         m.JudgingCriteria(max_match_gap_s=-1.0)
     with pytest.raises(ConfigError, match="raised_foot_m"):
         m.JudgingCriteria(raised_foot_m=0.0)
+
+
+def test_commanded_twist_is_integrated_in_the_body_frame() -> None:
+    stamps = np.array([1.0, 2.0, 3.0])
+    twist = np.array([[0.1, 0.0, 0.0], [0.0, 0.0, np.pi / 2], [0.1, 0.0, 0.0]])  # forward, quarter turn, forward
+    xy, yaw = m.integrate_body_twist(stamps, twist, np.array([0.5, 2.0, 3.0, 4.0]), start_yaw_rad=0.0)
+    np.testing.assert_allclose(xy, [[0.0, 0.0], [0.1, 0.0], [0.1, 0.0], [0.1, 0.1]], atol=1e-12)
+    np.testing.assert_allclose(yaw, [0.0, 0.0, np.pi / 2, np.pi / 2], atol=1e-12)
+    circle_xy, _ = m.integrate_body_twist(np.array([0.0]), np.array([[0.1, 0.0, 0.1]]), np.array([np.pi / 0.1]), 0.0)
+    np.testing.assert_allclose(circle_xy, [[0.0, 2.0]], atol=1e-9)  # half a circle of radius 1 m to the left
+
+
+def test_samples_near_planned_contact_changes() -> None:
+    stamps = np.arange(10) * 0.01
+    flags = np.ones((10, 4))
+    flags[4:7, 0] = 0.0  # lf lifts at 0.04 s, lands at 0.07 s
+    changes = m.contact_changes(stamps, flags)
+    np.testing.assert_allclose(changes, [0.04, 0.07])
+    near = m.near_changes(changes, stamps, window_s=0.02)
+    np.testing.assert_array_equal(np.flatnonzero(near), [3, 4, 5, 6, 7, 8])
+    assert not m.near_changes(np.zeros(0), stamps, 0.02).any()

@@ -12,7 +12,9 @@ from controller_scenarios import standing_reference
 from centauro_payload_walk.controller.config import ControllerConfig, default_config, default_parameters
 from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JOINTS, WholeBodyController
 from centauro_payload_walk.errors import ConfigError, InputError
+from centauro_payload_walk.estimator.base_state import BaseStateEstimator, ContactThresholds
 from centauro_payload_walk.robot_model import LEG_KEYS, foot_positions, load_robot_model
+from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
 
 DT = 0.005
 
@@ -20,6 +22,15 @@ DT = 0.005
 @pytest.fixture
 def controller() -> WholeBodyController:
     return WholeBodyController(default_config(), load_robot_model())
+
+
+def standing_measurement(stamp_s: float) -> tuple[JointStateSample, ImuSample]:
+    """Joints and IMU of the robot standing still at the standing pose."""
+    robot = load_robot_model()
+    zeros = np.zeros(robot.n_joints)
+    joints = JointStateSample(stamp_s, robot.joint_names, robot.q_standing[7:].copy(), zeros, zeros)
+    imu = ImuSample(stamp_s, np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3), np.array([0.0, 0.0, 9.81]))
+    return joints, imu
 
 
 def model_feet(controller: WholeBodyController) -> dict[str, np.ndarray]:
@@ -158,3 +169,43 @@ def test_reference_and_step_inputs_are_validated(controller: WholeBodyController
         controller.step(float("nan"), good)
     with pytest.raises(InputError):
         controller.reset(np.zeros(5))
+
+
+def test_the_model_is_moved_onto_the_measured_stance_feet(controller: WholeBodyController,
+                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    # the base state says the stance feet are where the model has them, moved by 3 cm, -2 cm and 0.05 rad
+    robot = load_robot_model()
+    held = np.array([model_feet(controller)[leg] for leg in LEG_KEYS])
+    centre = held[:, :2].mean(axis=0)
+    yaw, shift = 0.05, np.array([0.03, -0.02])
+    c, s = np.cos(yaw), np.sin(yaw)
+    real = held.copy()
+    real[:, :2] = (held[:, :2] - centre) @ np.array([[c, -s], [s, c]]).T + centre + shift
+    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02), robot).step(*standing_measurement(0.0))
+    monkeypatch.setattr(controller._base_state, "step", lambda joints, imu: replace(state, anchor_m=real))
+    gain = controller.config.alignment_gain
+    ticks = 100
+    for k in range(ticks):
+        controller.step(k * DT, standing_reference(k * DT), *standing_measurement(k * DT))
+    moved = 1.0 - (1.0 - gain * DT) ** ticks  # each tick moves the model that share of what is left
+    feet = model_feet(controller)
+    for i, leg in enumerate(LEG_KEYS):
+        expected = held[i, :2] + moved * (real[i, :2] - held[i, :2])
+        np.testing.assert_allclose(feet[leg][:2], expected, atol=2e-3)  # the IK held its feet on the moved points
+        assert feet[leg][2] == pytest.approx(held[i, 2], abs=1e-3)
+    # the references are the world's: CoM and heading stay where the planner wants them, over the moved feet
+    base_yaw = pin.log3(pin.XYZQUATToSE3(controller.model_configuration[:7]).rotation)[2]
+    assert base_yaw == pytest.approx(0.0, abs=2e-3)
+    np.testing.assert_allclose(model_com(controller), standing_reference(0.0).com_position_m, atol=2e-3)
+    assert controller.stats.alignment_offset_m == pytest.approx((1.0 - moved) * np.linalg.norm(shift), abs=2e-3)
+    assert controller.stats.alignment_yaw_rad == pytest.approx((1.0 - moved) * yaw, abs=2e-3)
+
+
+def test_without_measurements_or_alignment_gain_the_model_runs_open_loop(controller: WholeBodyController) -> None:
+    for k in range(20):
+        controller.step(k * DT, standing_reference(k * DT))
+    assert controller.stats.alignment_offset_m == 0.0
+    open_loop = WholeBodyController(replace(default_config(), alignment_gain=0.0), load_robot_model())
+    joints, imu = standing_measurement(0.0)
+    open_loop.step(0.0, standing_reference(0.0), joints, replace(imu, stamp_s=-1.0))  # stale IMU: refused, counted
+    assert open_loop.stats.base_state_rejections == 1 and "stale" in open_loop.last_base_state_error

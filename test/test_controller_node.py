@@ -215,9 +215,9 @@ def test_a_reference_that_overtakes_its_tick_is_not_used(spinner) -> None:  # ty
     used: list[float | None] = []
     step = node.core.step
 
-    def spy(time_s, reference):  # type: ignore[no-untyped-def]
+    def spy(time_s, reference, joints=None, imu=None):  # type: ignore[no-untyped-def]
         used.append(None if reference is None else reference.stamp_s)
-        return step(time_s, reference)
+        return step(time_s, reference, joints, imu)
 
     node.core.step = spy  # type: ignore[method-assign]
     for t in (0.0, 0.01, 0.02):  # the planner's step of 20 ms arrives before the tick of 20 ms

@@ -1,4 +1,4 @@
-"""Planar geometry (geometry2d): hull, signed distance, yaw of an orientation."""
+"""Planar geometry (geometry2d): hull, signed distance, yaw of an orientation, rigid registration."""
 
 from __future__ import annotations
 
@@ -8,7 +8,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from centauro_payload_walk.geometry2d import convex_hull_ccw, planar_pose, signed_distance_to_polygon, yaw_rad
+from centauro_payload_walk.geometry2d import (
+    convex_hull_ccw,
+    planar_registration,
+    signed_distance_to_polygon,
+    yaw_rad,
+)
 
 
 def test_hull_is_ccw_drops_inner_points_and_keeps_extra_columns() -> None:
@@ -31,4 +36,16 @@ def test_yaw_of_a_tilted_orientation_is_its_heading(yaw: float) -> None:
     q = pin.Quaternion(rotation)
     xyzw = np.array([q.x, q.y, q.z, q.w])
     assert yaw_rad(xyzw) == pytest.approx(yaw, abs=1e-9)
-    np.testing.assert_allclose(planar_pose(np.array([1.0, -2.0, 0.7]), xyzw), [1.0, -2.0, yaw], atol=1e-9)
+
+
+def test_planar_registration_recovers_a_rigid_motion() -> None:
+    source = np.array([[0.47, 0.355], [0.47, -0.355], [-0.217, 0.355], [-0.217, -0.355]])
+    yaw, shift = 0.07, np.array([0.3, -0.1])
+    c, s = np.cos(yaw), np.sin(yaw)
+    target = source @ np.array([[c, -s], [s, c]]).T + shift
+    found, source_centroid, target_centroid = planar_registration(source, target)
+    assert found == pytest.approx(yaw, abs=1e-12)
+    np.testing.assert_allclose(target_centroid - source_centroid, target.mean(axis=0) - source.mean(axis=0))
+    assert planar_registration(source[:2], source[:2])[0] == pytest.approx(0.0)
+    with pytest.raises(ValueError):
+        planar_registration(source[:1], target[:1])

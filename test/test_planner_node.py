@@ -262,7 +262,8 @@ def test_the_estimated_pelvis_of_the_estimate_step_reaches_the_core(graph, spinn
     spinner.wait_for(lambda: ("pelvis", 0.0) in used, 2.0, "the first step")
     probe.publish_joints(0.01)
     spinner.wait_for(lambda: len(probe.references) == 2, 5.0, "reference at 0.01")
-    assert used[("pelvis", 0.0)] is None and used[("pelvis", 0.01)] == pytest.approx((0.30, -0.02, 0.0))
+    assert used[("pelvis", 0.0)] is None
+    assert used[("pelvis", 0.01)] == pytest.approx((0.30, -0.02, 0.0, 0.0, 0.0, 0.0, 1.0))  # position, quaternion
     values = planner._diagnostic_values()  # standing at the start pose (x 0): 0.30 m ahead of the plan, 0.02 right
     assert values["pelvis_lag_forward_m"] == pytest.approx(-0.30, abs=0.01)
     assert values["pelvis_lag_left_m"] == pytest.approx(0.02, abs=0.01)

@@ -16,6 +16,7 @@ from centauro_payload_walk.geometry2d import convex_hull_ccw, signed_distance_to
 from centauro_payload_walk.planner.com_planner import ComPlanner
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
 from centauro_payload_walk.planner.gait import CRAWL_ORDER
+from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.planner.reference import PlannerReference
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.qp_solver import QpResult
@@ -114,7 +115,8 @@ def test_walking_resumes_with_the_next_leg_of_the_sequence() -> None:
 
 
 def test_touchdowns_centre_each_stance_on_the_nominal_offset() -> None:
-    cfg, speed = _config(max_step_length_m=0.5), 0.06  # 0.36 m steps: above the default cap
+    # 0.36 m steps: above the default cap; the front feet beyond reach then (not pulled in here: min_knee_bend_rad 0)
+    cfg, speed = _config(max_step_length_m=0.5, min_knee_bend_rad=0.0), 0.06
     references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 16.0, _forward(speed, from_s=1.0))
     by_time = {round(r.stamp_s / DT): r for r in references}
     for leg, _, touchdown in _swings(references):
@@ -129,7 +131,7 @@ def test_touchdowns_centre_each_stance_on_the_nominal_offset() -> None:
 
 @pytest.mark.parametrize("max_step_m", [0.30, 0.18])
 def test_a_fast_command_is_scaled_to_the_step_length_cap(max_step_m: float) -> None:
-    cfg = _config(max_step_length_m=max_step_m)
+    cfg = _config(max_step_length_m=max_step_m, min_knee_bend_rad=0.0)
     references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 16.0, _forward(0.08, from_s=1.0))
     by_time = {round(r.stamp_s / DT): r for r in references}
     speed = max_step_m / (4.0 * cfg.stride_s)  # what the planner walks: one step per crawl cycle
@@ -168,7 +170,7 @@ def test_a_foothold_near_the_edge_dodges_it_towards_where_the_leg_is_at_touchdow
     # moving it off the edge must not push it even farther out
     step_x, speed = 0.9, 0.06
     terrain = Terrain(step_enabled=True, step_x_m=step_x, step_height_m=0.15)
-    cfg = _config(max_step_length_m=0.5)
+    cfg = _config(max_step_length_m=0.5, min_knee_bend_rad=0.0)
     references = _walk(ComPlanner(cfg, ROBOT, terrain), 0.0, 26.0, _forward(speed))
     by_time = {round(r.stamp_s / DT): r for r in references}
     below, above = step_x - WHEEL_RADIUS_M - 0.04, step_x + 0.06
@@ -185,48 +187,48 @@ def test_a_foothold_near_the_edge_dodges_it_towards_where_the_leg_is_at_touchdow
     assert dodged >= 2
 
 
-@pytest.mark.parametrize(("lag_m", "seen_shift_m"), [(0.0, 0.0), (0.25, 0.25), (25.0, 1.0)])
-def test_the_step_is_placed_where_the_estimated_pelvis_says_the_robot_is(lag_m: float, seen_shift_m: float) -> None:
-    # the real robot lags the plan by lag_m (leg odometry says so): the step is lag_m nearer in the plan's frame;
-    # an estimate 25 m behind has lost the robot: the shift stops at 1 m (unbounded, the shifted terrain is invalid)
-    step_x = 1.2
-    terrain = Terrain(step_enabled=True, step_x_m=step_x, step_height_m=0.15)
-    planner = ComPlanner(default_config(), ROBOT, terrain)
-    command = _forward(0.08, until_s=28.0)
-    references = []
-    for i in range(round(32.0 / DT)):
+@pytest.mark.parametrize(("shift_xy_m", "taken"), [((0.03, -0.02), True), ((0.4, 0.0), False)])
+def test_a_landed_foot_is_held_where_the_estimate_has_it(shift_xy_m: tuple[float, float], taken: bool) -> None:
+    # after lf's first touchdown the estimate puts the pelvis so that lf is shift_xy_m off its planned foothold; a
+    # shift beyond MAX_FOOTHOLD_CORRECTION_M is an estimate that lost the robot
+    planner = ComPlanner(default_config(), ROBOT, Terrain())
+    standing = foot_positions(ROBOT, ROBOT.model.createData(), ROBOT.q_standing)
+    lf_from_pelvis = standing["lf"] - ROBOT.q_standing[:3]  # the joints stay standing: the planner gets None
+    command, planned, references = _forward(0.05), None, []
+    for i in range(round(3.5 / DT)):  # lf lands at 2.5 s, the next foot at 4 s
         t = i * DT
-        planned_pelvis_xy = references[-1].pelvis_position_m[:2] if references else None
-        estimated = None if planned_pelvis_xy is None else np.array([*(planned_pelvis_xy - [lag_m, 0.0]), 0.0])
-        references.append(planner.step(t, command(t), None, None, estimated))
-    by_time = {round(r.stamp_s / DT): r for r in references}
+        estimate = None
+        if planned is not None:
+            pelvis = planned + np.array([*shift_xy_m, 0.0]) - lf_from_pelvis
+            estimate = np.array([*pelvis, 0.0, 0.0, 0.0, 1.0])
+        reference = planner.step(t, command(t), None, None, estimate)
+        references.append(reference)
+        if planned is None and len(_swings(references)) == 1:
+            planned = reference.foot_position_m["lf"].copy()  # the first touchdown, lf's
+    assert planned is not None and _swings(references)[0][0] == "lf"
+    held = references[-1].foot_position_m["lf"]
+    expected = planned[:2] + np.array(shift_xy_m) if taken else planned[:2]
+    np.testing.assert_allclose(held[:2], expected, atol=1e-9)
+    assert held[2] == planned[2]
     lag = planner.pelvis_lag_m
-    assert lag is not None
-    np.testing.assert_allclose(lag, [lag_m, 0.0], atol=1e-6)  # reported in full, also beyond the terrain cap
-    seen_edge_x = step_x + seen_shift_m
-    for leg, _, touchdown in _swings(references):
-        foothold = by_time[round(touchdown / DT)].foot_position_m[leg]
-        assert foothold[2] == (0.15 if foothold[0] >= seen_edge_x - 0.01 else 0.0), (leg, touchdown)
-        assert not seen_edge_x - WHEEL_RADIUS_M - 0.04 + 0.01 < foothold[0] < seen_edge_x + 0.06 - 0.01
+    assert lag is not None and np.all(np.isfinite(lag))
     with pytest.raises(InputError):
-        planner.step(32.0, None, None, None, np.zeros(2))  # (x, y, yaw) needed
+        planner.step(3.5, None, None, None, np.zeros(3))  # a pose is position + quaternion
 
 
-@pytest.mark.parametrize(("gain", "real_yaw_rad"), [(0.3, 0.1), (0.3, -0.5), (0.0, 0.1), (0.3, 0.0)])
-def test_walking_turns_the_plan_against_the_estimated_heading_error(gain: float, real_yaw_rad: float) -> None:
-    # the real robot faces real_yaw_rad while the command is straight ahead: the plan turns the other way
-    planner = ComPlanner(_config(heading_gain=gain), ROBOT, Terrain())
-    command = _forward(0.05, from_s=1.0)
-    yaws = []
-    for i in range(round(8.0 / DT)):
-        t = i * DT
-        reference = planner.step(t, command(t), None, None, np.array([0.0, 0.0, real_yaw_rad]))
-        x, y, z, w = reference.pelvis_orientation_xyzw
-        yaws.append(math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
-    walked_s = 7.0 - DT
-    expected_rate = -max(-0.05, min(0.05, gain * real_yaw_rad))  # capped at MAX_HEADING_RATE_RADPS
-    assert yaws[round(1.0 / DT)] == pytest.approx(0.0, abs=1e-9)
-    assert yaws[-1] == pytest.approx(expected_rate * walked_s, abs=2e-3)
+def test_footholds_are_pulled_in_to_what_the_legs_reach_at_touchdown() -> None:
+    # at 0.06 m/s a front foot's nominal touchdown is 0.15 m ahead of its nominal point: the knee would be straight
+    cfg = _config(max_step_length_m=0.5)
+    planner = ComPlanner(cfg, ROBOT, Terrain())
+    references = _walk(planner, 0.0, 14.0, _forward(0.06))
+    by_time = {round(r.stamp_s / DT): r for r in references}
+    assert planner.touchdowns_pulled_in >= 2 and planner.last_pull_in_m > 0.0
+    reach = LegReach(ROBOT)
+    for leg, _, touchdown in _swings(references):
+        reference = by_time[round(touchdown / DT)]
+        pelvis = pin.SE3(pin.utils.rpyToMatrix(0.0, 0.0, 0.0), reference.pelvis_position_m)
+        bend = reach.knee_bend_rad(leg, pelvis, reference.foot_position_m[leg])
+        assert bend >= cfg.min_knee_bend_rad - 0.05, (leg, touchdown, bend)  # bisection resolution
 
 
 def test_every_planned_zmp_satisfies_the_vertex_constraint_over_a_gait_cycle() -> None:
@@ -315,7 +317,7 @@ def test_reactive_mode_moves_the_nominal_com_back_by_the_offset_share(gamma: flo
 
 
 def test_references_are_continuous_and_finite_while_walking() -> None:
-    planner = ComPlanner(_config(max_step_length_m=0.5), ROBOT, Terrain())
+    planner = ComPlanner(_config(max_step_length_m=0.5, min_knee_bend_rad=0.0), ROBOT, Terrain())
     references = _walk(planner, 0.0, 14.0, _forward(0.08), np.array([0.1, 0]))
     for before, after in itertools.pairwise(references):
         # one 10 ms step: no jumps at replanning (the MPC starts from the reference state; only the jerk changes)

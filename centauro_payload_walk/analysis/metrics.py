@@ -13,6 +13,7 @@ import numpy as np
 
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.geometry2d import signed_distance_to_polygon
+from centauro_payload_walk.planner.footsteps import GaitFrame
 from centauro_payload_walk.robot_model import GRAVITY_MPS2
 
 
@@ -29,12 +30,18 @@ class JudgingCriteria:
     path_sample_period_s: float = 6.0
     max_match_gap_s: float = 0.006  # samples of two topics pair up if their stamps differ by at most this
     raised_foot_m: float = 0.05  # a support-polygon vertex this far above the start ground stands on raised ground
+    # Samples this close (in all, centred) to a planned touchdown or lift-off are not judged for loaded feet: the real
+    # foot lands or unloads within a few ms of the planned instant.
+    contact_change_window_s: float = 0.02
+    tracking_tolerance: float = 0.10  # achieved distance / heading change within this share of the commanded
+    min_heading_tolerance_deg: float = 3.0  # ... but at least this (a straight walk commands no turn)
 
     def __post_init__(self) -> None:
         for name in ("min_pelvis_height_m", "max_tilt_deg", "path_sample_period_s", "raised_foot_m"):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(name, f"must be > 0, got {getattr(self, name)}")
-        for name in ("polygon_tolerance_m", "small_error_m", "max_match_gap_s", "max_non_foot_contacts"):
+        for name in ("polygon_tolerance_m", "small_error_m", "max_match_gap_s", "max_non_foot_contacts",
+                     "contact_change_window_s", "tracking_tolerance", "min_heading_tolerance_deg"):
             if getattr(self, name) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
 
@@ -208,3 +215,44 @@ def sample_and_hold(stamp_s: np.ndarray, values: np.ndarray, query_s: np.ndarray
 def robot_weight_n(payload_total_kg: np.ndarray, nominal_mass_kg: float) -> np.ndarray:
     """Weight of robot + payload [N] for payload totals (n,) [kg]."""
     return (nominal_mass_kg + np.asarray(payload_total_kg, dtype=float)) * GRAVITY_MPS2
+
+
+def integrate_body_twist(
+    stamp_s: np.ndarray, twist: np.ndarray, query_s: np.ndarray, start_yaw_rad: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where a body commanded `twist` (n, 3) [vx, vy, yaw rate] (held from each stamp to the next) would be at
+    `query_s` (m,), from the origin facing `start_yaw_rad`: displacement (m, 2) and yaw (m,). Before the first
+    stamp the body stands."""
+    stamps = np.asarray(stamp_s, dtype=float)
+    queries = np.asarray(query_s, dtype=float)
+    knots = [GaitFrame(0.0, 0.0, start_yaw_rad)]
+    for k in range(len(stamps) - 1):
+        knots.append(knots[-1].advanced(*(float(v) for v in twist[k]), float(stamps[k + 1] - stamps[k])))
+    displacement = np.zeros((len(queries), 2))
+    yaw = np.full(len(queries), start_yaw_rad)
+    for i, t in enumerate(queries):
+        k = int(np.searchsorted(stamps, t, side="right")) - 1
+        if k < 0:
+            continue
+        frame = knots[k].advanced(*(float(v) for v in twist[k]), float(t - stamps[k]))
+        displacement[i], yaw[i] = (frame.x_m, frame.y_m), frame.yaw_rad
+    return displacement, yaw
+
+
+def near_changes(change_s: np.ndarray, query_s: np.ndarray, window_s: float) -> np.ndarray:
+    """(m,) bool: query stamps within window_s / 2 of one of the (sorted) change instants."""
+    changes = np.asarray(change_s, dtype=float)
+    queries = np.asarray(query_s, dtype=float)
+    if not len(changes):
+        return np.zeros(len(queries), dtype=bool)
+    right = np.clip(np.searchsorted(changes, queries), 0, len(changes) - 1)
+    left = np.clip(right - 1, 0, len(changes) - 1)
+    nearest = np.minimum(np.abs(changes[right] - queries), np.abs(changes[left] - queries))
+    return nearest <= 0.5 * window_s + 1e-9
+
+
+def contact_changes(stamp_s: np.ndarray, flags: np.ndarray) -> np.ndarray:
+    """Instants (k,) at which any of the planned contact flags (n, 4) changed: the stamp of the first sample after."""
+    flags = np.asarray(flags) > 0.5
+    changed = np.any(flags[1:] != flags[:-1], axis=1)
+    return np.asarray(stamp_s, dtype=float)[1:][changed]

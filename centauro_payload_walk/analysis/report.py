@@ -86,10 +86,33 @@ def _raised(metrics: dict[str, Any]) -> str:
     return str(raised["max_feet_raised"]) + ("" if first is None else f" (all four from {first:.1f} s)")
 
 
+def _tracking(metrics: dict[str, Any], what: str) -> str:
+    keys = {"distance": ("commanded_distance_m", "achieved_distance_m", "position_error_share", 1.0, "m"),
+            "heading": ("commanded_heading_change_deg", "achieved_heading_change_deg", None, 1.0, "deg")}[what]
+    commanded, achieved = _get(metrics, "tracking", keys[0]), _get(metrics, "tracking", keys[1])
+    if commanded is None or achieved is None:
+        return _NA
+    text = f"{commanded:.2f} / {achieved:.2f}" if what == "distance" else f"{commanded:.1f} / {achieved:.1f}"
+    share = _get(metrics, "tracking", keys[2]) if keys[2] else None
+    return text + (f" (off by {100 * share:.0f} %)" if share is not None else "")
+
+
+def _by_loaded_feet(metrics: dict[str, Any]) -> str:
+    groups = _get(metrics, "zmp_violation", "by_loaded_feet")
+    if not groups:
+        return _NA
+    return " / ".join(_number(groups[label]["violation_share"], 100.0, 1) for label in ("4", "3", "fewer than 3"))
+
+
 _ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
     ("duration [s]", lambda r: _number(r.get("duration_s"), 1.0, 1)),
     ("true ZMP outside the support polygon [% of samples]",
      lambda r: _number(_get(r, "zmp_violation", "share"), 100.0)),
+    ("... of the samples with 4 / 3 / fewer than 3 loaded feet [%]", _by_loaded_feet),
+    ("fewer than 3 loaded feet, outside planned contact changes [% of samples]",
+     lambda r: _number(_get(r, "loaded_feet", "fewer_than_three_share"), 100.0)),
+    ("fewer loaded feet than planned, outside planned contact changes [% of samples]",
+     lambda r: _number(_get(r, "loaded_feet", "fewer_than_planned_share"), 100.0)),
     ("ZMP distance outside when violated, mean / max [cm]",
      lambda r: _pair(r, "zmp_violation", ("distance_mean_m", "distance_max_m"), 100.0)),
     ("true CoP outside the support polygon [% of samples]",
@@ -110,6 +133,10 @@ _ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
      lambda r: _number(_get(r, "vertical_force", "estimated_relative_error_mean"), 100.0, 1)),
     ("distance walked, forward / path length [m]",
      lambda r: _pair(r, "distance_walked", ("forward_m", "path_length_m"), 1.0)),
+    ("displacement commanded / achieved [m]", lambda r: _tracking(r, "distance")),
+    ("heading change commanded / achieved [deg]", lambda r: _tracking(r, "heading")),
+    ("controller model vs true pelvis, max / final [cm]",
+     lambda r: _pair(r, "model_gap", ("max_m", "final_m"), 100.0, 1)),
     ("loaded feet on raised ground (step), max", _raised),
     ("fell", _fall),
 )

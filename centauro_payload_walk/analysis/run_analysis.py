@@ -6,6 +6,7 @@ Times in the metrics are relative to the run's first stamp.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -14,6 +15,7 @@ import numpy as np
 from centauro_payload_walk.analysis import metrics as m
 from centauro_payload_walk.analysis.run_data import POLYGON_KEY, RunData
 from centauro_payload_walk.contract import FOOT_KEYS
+from centauro_payload_walk.geometry2d import yaw_rad
 
 LOOP_KEYS = ("loop_time_p50_ms", "loop_time_p99_ms", "loop_time_max_ms", "deadline_misses", "rejected_inputs")
 
@@ -51,6 +53,9 @@ def analyse_run(run: RunData, criteria: m.JudgingCriteria, nominal_mass_kg: floa
         "com_error": analysis.pair_error("est_com", "gt_com", "com_error_m"),
         "vertical_force": analysis.vertical_force(),
         "distance_walked": analysis.distance_walked(),
+        "tracking": analysis.tracking(),
+        "model_gap": analysis.model_gap(),
+        "loaded_feet": analysis.loaded_feet(),
         "falls": analysis.falls(),
         "raised_ground": analysis.raised_ground(),
         "loop_times": analysis.loop_times(),
@@ -96,6 +101,13 @@ class _Analysis:
         stats = m.violation_stats(distances, self.criteria.polygon_tolerance_m)
         self.violations[name] = stats
         self._trace(f"{name}_outside_m", points.stamp_s[i], distances)
+        loaded = np.array([len(polygons.vertices[k]) for k in j])  # a vertex per loaded foot
+        by_feet = {}
+        for label, group in (("4", loaded == 4), ("3", loaded == 3), ("fewer than 3", loaded < 3)):
+            part = m.violation_stats(distances[group], self.criteria.polygon_tolerance_m)
+            by_feet[label] = {"samples": part.samples, "share_of_samples": part.samples / max(stats.samples, 1),
+                              "violation_share": part.share, "share_of_all_violations":
+                              part.violations / stats.violations if stats.violations else 0.0}
         return {
             "available": True,
             "samples": stats.samples,
@@ -104,6 +116,7 @@ class _Analysis:
             "distance_mean_m": stats.mean_distance_m,
             "distance_max_m": stats.max_distance_m,
             "samples_without_polygon": int(len(points) - len(i)),
+            "by_loaded_feet": by_feet,  # loaded feet = vertices of the true support polygon
         }
 
     def com_offset(self) -> dict[str, Any]:
@@ -193,6 +206,84 @@ class _Analysis:
             "net_displacement_m": m.net_displacement_m(xy),
             "path_length_m": m.path_length_m(odom.stamp_s, xy, self.criteria.path_sample_period_s),
         }
+
+    def tracking(self) -> dict[str, Any]:
+        """Commanded vs achieved displacement and heading change over the run: the commanded twist (body frame)
+        integrated from the true start pose, against the true pelvis."""
+        reason = self.run.unavailable("gt_odom", "cmd_vel")
+        if reason:
+            return _unavailable(reason)
+        odom, command = self.run.series["gt_odom"], self.run.series["cmd_vel"]
+        start_yaw = yaw_rad(odom.values[0, 3:7])
+        end_s = float(odom.stamp_s[-1])
+        commanded_xy, commanded_yaw = m.integrate_body_twist(command.stamp_s, command.values, np.array([end_s]),
+                                                             start_yaw)
+        achieved_xy = odom.values[-1, :2] - odom.values[0, :2]
+        yaws = np.unwrap([yaw_rad(q) for q in odom.values[:, 3:7]])
+        commanded_turn = float(commanded_yaw[0] - start_yaw)
+        achieved_turn = float(yaws[-1] - yaws[0])
+        commanded_distance = float(np.linalg.norm(commanded_xy[0]))
+        position_error = float(np.linalg.norm(achieved_xy - commanded_xy[0]))
+        heading_error = abs(achieved_turn - commanded_turn)
+        tolerance = self.criteria.tracking_tolerance
+        heading_tolerance = max(tolerance * abs(commanded_turn), math.radians(self.criteria.min_heading_tolerance_deg))
+        return {
+            "available": True,
+            "commanded_displacement_xy_m": _xy(commanded_xy[0]),
+            "achieved_displacement_xy_m": _xy(achieved_xy),
+            "commanded_distance_m": commanded_distance,
+            "achieved_distance_m": float(np.linalg.norm(achieved_xy)),
+            "position_error_m": position_error,  # |achieved - commanded displacement|
+            "position_error_share": position_error / commanded_distance if commanded_distance > 0.0 else None,
+            "commanded_heading_change_deg": math.degrees(commanded_turn),
+            "achieved_heading_change_deg": math.degrees(achieved_turn),
+            "heading_error_deg": math.degrees(heading_error),
+            "within_tolerance": bool(position_error <= tolerance * commanded_distance + 1e-9
+                                     and heading_error <= heading_tolerance),
+            "tolerance": tolerance,
+        }
+
+    def model_gap(self) -> dict[str, Any]:
+        """How far the controller's model pelvis is from the true one (x, y): the IK's idea of where the robot is."""
+        reason = self.run.unavailable("wbc_model_odom", "gt_odom")
+        if reason:
+            return _unavailable(reason)
+        model, truth = self.run.series["wbc_model_odom"], self.run.series["gt_odom"]
+        i, j = m.match_nearest(model.stamp_s, truth.stamp_s, self.criteria.max_match_gap_s)
+        if not len(i):
+            return _unavailable("no wbc_model_odom sample has a gt_odom sample within max_match_gap_s")
+        gap = np.linalg.norm(model.values[i, :2] - truth.values[j, :2], axis=1)
+        self._trace("model_gap_m", model.stamp_s[i], gap)
+        worst = int(np.argmax(gap))
+        return {"available": True, "samples": int(len(gap)), "max_m": float(gap[worst]),
+                "max_at_s": float(model.stamp_s[i][worst] - self.t0), "mean_m": float(gap.mean()),
+                "final_m": float(gap[-1])}
+
+    def loaded_feet(self) -> dict[str, Any]:
+        """How many feet carry load (vertices of the true support polygon) against how many the plan has in stance,
+        leaving out samples within contact_change_window_s of a planned touchdown or lift-off."""
+        polygons = self.run.support_polygon
+        if polygons is None or not len(polygons):
+            return _unavailable(self.run.unavailable(POLYGON_KEY) or "no support polygons")
+        loaded = np.array([len(vertices) for vertices in polygons.vertices])
+        counts = {str(k): float(np.mean(loaded == k)) for k in range(5)}
+        result: dict[str, Any] = {"available": True, "samples": int(len(loaded)), "share_by_count": counts}
+        plan = self.run.series.get("planner_contacts")
+        if plan is None:
+            result["planned_unavailable"] = self.run.unavailable("planner_contacts")
+            return result
+        window = self.criteria.contact_change_window_s
+        judged = ~m.near_changes(m.contact_changes(plan.stamp_s, plan.values), polygons.stamp_s, window)
+        judged &= polygons.stamp_s >= plan.stamp_s[0]
+        planned = m.sample_and_hold(plan.stamp_s, (plan.values > 0.5).sum(axis=1), polygons.stamp_s)
+        judged_count = int(judged.sum())
+        result.update({
+            "judged_samples": judged_count,
+            "contact_change_window_s": window,
+            "fewer_than_three_share": float(np.mean(loaded[judged] < 3)) if judged_count else None,
+            "fewer_than_planned_share": float(np.mean(loaded[judged] < planned[judged])) if judged_count else None,
+        })
+        return result
 
     def _start_ground_z(self) -> float:
         """The ground under the start pose: the first support polygon's contact height (flat ground: 0)."""

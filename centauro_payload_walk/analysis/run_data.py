@@ -29,11 +29,15 @@ SERIES_KEYS = (
     "est_com_offset",
     *(f"gt_contact_force_{foot}" for foot in FOOT_KEYS),
     *(f"est_contact_force_{foot}" for foot in FOOT_KEYS),
+    "wbc_model_odom",  # the controller model's pelvis pose
+    "cmd_vel",  # [vx, vy, yaw rate] as commanded
+    "planner_contacts",  # planned stance flag per foot, FOOT_KEYS order
 )
 POLYGON_KEY = "gt_support_polygon"
 DIAGNOSTICS_KEY = "diagnostics"
 CLOCK_KEY = "clock"
-_HEADERLESS_TYPES = ("std_msgs/msg/UInt32", "std_msgs/msg/Float64MultiArray")
+_HEADERLESS_TYPES = ("std_msgs/msg/UInt32", "std_msgs/msg/Float64MultiArray", "std_msgs/msg/UInt8MultiArray",
+                     "geometry_msgs/msg/Twist")
 
 
 @dataclass(frozen=True)
@@ -162,6 +166,8 @@ _EXTRACTORS: dict[str, Callable[[Any], list[float]]] = {
     "nav_msgs/msg/Odometry": lambda m: [*_xyz(m.pose.pose.position), *_quat(m.pose.pose.orientation)],
     "std_msgs/msg/UInt32": lambda m: [float(m.data)],
     "std_msgs/msg/Float64MultiArray": lambda m: [float(v) for v in m.data],
+    "std_msgs/msg/UInt8MultiArray": lambda m: [float(v) for v in m.data],
+    "geometry_msgs/msg/Twist": lambda m: [m.linear.x, m.linear.y, m.angular.z],
 }
 
 

@@ -33,8 +33,10 @@ RANGES: dict[str, tuple[float, float]] = {
     "velocity_limit_scale": (0.01, 1.0),
     "reference_timeout_s": (0.005, 10.0),
     "arm_velocity_cap_radps": (0.01, 3.0),
+    "alignment_gain": (0.0, 100.0),
+    "rocking_damping": (0.0, 5.0),
 }
-GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body")
+GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body", "alignment_gain")
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,8 @@ class ControllerConfig:
     velocity_limit_scale: float  # fraction of the URDF joint velocity limits the QP may use
     reference_timeout_s: float  # a reference older than this (sim time) is stale: hold the posture
     arm_velocity_cap_radps: float  # fastest joint rate of the smoothed arm target
+    alignment_gain: float  # [1/s] rate at which the model is moved onto the measured stance feet; 0 = open loop
+    rocking_damping: float  # share of the measured roll / pitch rate beyond the commanded one the pelvis turns against
 
     def __post_init__(self) -> None:
         for item in fields(self):

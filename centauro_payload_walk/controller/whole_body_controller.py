@@ -5,30 +5,38 @@ the upper-body posture (0.1), subject to J_1 dq_2 = J_1 dq_1*. Both levels: join
 bounds over one control period, joint velocity limits, damping lambda |dq|^2. The wheels are not QP variables:
 they keep the angle they had at reset (walking, not driving).
 
-Floating base: the controller integrates its own solution (open-loop IK on the nominal model, as OpenSoT does
-on the real CENTAURO). The model starts at robot_model's standing base pose with the measured (or standing)
-joint angles when the controller is created or reset; every tick q_model <- integrate(q_model, dq * dt). Why
-not the measured base: the joints are position-controlled by stiff PD, so the robot follows the model, and the
-stance feet do not slip, so the model's world frame stays the one the simulator, planner and estimator share
-(all start at q_standing). Feeding back an estimated base would close a second loop through the estimator's
-noise and drift (IMU tilt, leg odometry) into every joint reference, and the payload, which the nominal model
-does not know, would show up as a base error that the IK would "correct" by moving the real CoM. Measured
-signals only initialise the posture. Ground truth is never used.
+Floating base: the model integrates its own solution every tick (q_model <- integrate(q_model, dq * dt); the
+joints are position-controlled by stiff PD, so the real robot takes the model's shape), and it is kept on the robot:
+the controller runs its own base state (estimator.base_state: IMU orientation + leg odometry of the measured joints,
+the estimator's code, at 200 Hz from this tick's /joint_states and /imu/data), and every tick moves the model a step
+of alignment_gain * dt along the rigid planar motion (x, y, yaw) that maps its held stance points onto the feet the
+base state has in stance. Model base, stance points, foot tilts and hold targets move together, so the IK sees no
+new error from it; only the planner's references (world) move relative to the model, and the real robot is brought
+onto the plan. What is not fed back, and why (each measured, test-1):
+- the estimated base itself (model base = estimate every tick, or blended): the legs sag under the load (q_cmd -
+  q_meas), a stance foot's task then pulls the commanded joints onto the sagged ones and the robot loses the
+  torque that carried it (drifted 12 cm in 20 s, then fell); with roll and pitch from the IMU too, the stiff-leg
+  rocking mode (~3 Hz) went unstable before the first step;
+- the estimated base in the plane: its x moves with the body's pitch rocking, which the alignment then excites
+  (fell at 5 s); the stance feet do not rock, so they are what the model is aligned with;
+- a CoM correction from the measured CoM (shape error through the legs' compliance): the robot's tilt over the
+  diagonal grew with it (time on fewer than three feet up from 20 % to 27-32 %).
+Without measurements (or alignment_gain = 0) the model runs open loop, as before. Ground truth is never used.
 
 A leg task is the foot's contact point plus its tilt (the direction of the foot frame's z axis, latched with
 the hold targets): the simulator's feet are spheres (locked wheels), so a foot that tilts rolls away from its point
 even though the contact frame of the nominal model stays put. Position (3) + tilt (2) uses all five leg joints.
-Stance feet hold the point where they touched down (the planner's foot position at the first stance tick);
-swing feet follow the planner. Without a reference, or with one older than `reference_timeout_s`, the
-controller holds: CoM, pelvis orientation and feet keep the model's values of the moment the hold began
-(the arms still go to their commanded target).
+Stance feet hold the point where they touched down (the planner's foot position at the first stance tick, then
+moved with the alignment); swing feet follow the planner. The knees are kept KNEE_MIN_BEND_RAD from straight.
+Without a reference, or with one older than `reference_timeout_s`, the controller holds: CoM, pelvis orientation
+and feet keep the model's values of the moment the hold began (the arms still go to their commanded target).
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
@@ -47,6 +55,10 @@ from centauro_payload_walk.controller.tasks import (
     RelativePoseTask,
 )
 from centauro_payload_walk.errors import ConfigError, InputError
+from centauro_payload_walk.estimator.base_state import BaseState, BaseStateEstimator, ContactThresholds
+from centauro_payload_walk.estimator.com_estimator import contact_thresholds as estimator_thresholds
+from centauro_payload_walk.estimator.config import default_config as estimator_default_config
+from centauro_payload_walk.geometry2d import planar_registration
 from centauro_payload_walk.qp_solver import QpResult
 from centauro_payload_walk.robot_model import (
     ARM_JOINTS,
@@ -58,11 +70,13 @@ from centauro_payload_walk.robot_model import (
     UPPER_BODY_JOINTS,
     WHEEL_JOINTS,
     RobotModel,
+    leg_joints,
 )
-from centauro_payload_walk.sensor_samples import ImuSample, JointCommand
+from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
 
 ARM_TARGET_JOINTS = ("torso_yaw", *ARM_JOINTS)  # what ~/arm_reference may set (the hands' kinematic chains)
 _ACTIVE_TOLERANCE = 1e-7  # rad/s: a variable this close to a bound counts as an active limit
+KNEE_MIN_BEND_RAD = 0.1  # the IK keeps every knee at least this far from straight
 
 
 @dataclass(frozen=True)
@@ -80,6 +94,9 @@ class ControllerStats:
     active_velocity_limits: int  # joints at their velocity limit
     com_error_m: float  # |c_ref - c| of the model before the step
     hierarchy_residual: float  # max |J_1 dq_2 - J_1 dq_1*|
+    alignment_offset_m: float  # |where the stance feet are - where the model has them| (x, y) before the step
+    alignment_yaw_rad: float  # ... and the yaw between the two
+    base_state_rejections: int  # ticks whose joints / IMU the base state refused (the model then stays as it is)
 
 
 @dataclass(frozen=True)
@@ -99,9 +116,17 @@ class HierarchySolution:
 class WholeBodyController:
     """Call `step` once per control period with the latest planner reference; it returns the joint command."""
 
-    def __init__(self, config: ControllerConfig, robot: RobotModel) -> None:
+    def __init__(
+        self, config: ControllerConfig, robot: RobotModel, contact_thresholds: ContactThresholds | None = None
+    ) -> None:
+        """`contact_thresholds`: the base state's stance detection; None = the estimator's defaults."""
         self._robot = robot
         self._config = self._checked_config(config)
+        thresholds = contact_thresholds or estimator_thresholds(estimator_default_config())
+        self._base_state = BaseStateEstimator(thresholds, robot)
+        self._measured: BaseState | None = None
+        self._base_state_rejections = 0
+        self._last_base_state_error = ""
         self._kin = Kinematics(robot)
         self._reference_kin = Kinematics(robot)  # FK of the arm target, for the hand references
         wheels = {robot.joint_index(name) for name in WHEEL_JOINTS}
@@ -111,6 +136,12 @@ class WholeBodyController:
         limited = robot.has_position_limits[self._joint_indices]
         self._q_lower = np.where(limited, robot.joint_lower_rad[self._joint_indices], -np.inf)
         self._q_upper = np.where(limited, robot.joint_upper_rad[self._joint_indices], np.inf)
+        for leg in LEG_KEYS:  # a knee stays bent to its side: through straight it would buckle the other way
+            column = int(np.flatnonzero(self._joint_indices == robot.joint_index(leg_joints(leg)[2]))[0])
+            if robot.q_standing[7 + self._joint_indices[column]] < 0.0:
+                self._q_upper[column] = min(self._q_upper[column], -KNEE_MIN_BEND_RAD)
+            else:
+                self._q_lower[column] = max(self._q_lower[column], KNEE_MIN_BEND_RAD)
         self._v_max = robot.joint_velocity_limit[self._joint_indices]
 
         base = robot.frame_id(BASE_FRAME)
@@ -148,6 +179,15 @@ class WholeBodyController:
     @property
     def last_solution(self) -> HierarchySolution | None:
         return self._last_solution
+
+    @property
+    def measured_base_state(self) -> BaseState | None:
+        """The base state of the last step's measurements (None without them)."""
+        return self._measured
+
+    @property
+    def last_base_state_error(self) -> str:
+        return self._last_base_state_error
 
     @property
     def model_configuration(self) -> np.ndarray:
@@ -196,25 +236,42 @@ class WholeBodyController:
         self._enter_hold()
         self._level1.reset()
         self._level2.reset()
-        self._stats = ControllerStats(0.0, 0.0, False, "not run", "not run", 0, 0, 0, 0, 0.0, 0.0)
+        self._base_state.reset()
+        self._measured = None
+        self._alignment = (0.0, 0.0)
+        self._stats = ControllerStats(0.0, 0.0, False, "not run", "not run", 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0,
+                                      self._base_state_rejections)
         self._last_solution: HierarchySolution | None = None
 
     def set_arm_target(self, names: Sequence[str], positions_rad: Sequence[float] | np.ndarray) -> None:
         """Goal pose of (a subset of) torso_yaw + arm joints; raises InputError (nothing changes) if invalid."""
         self._arm_target.set_goal(names, positions_rad)
 
-    def step(self, time_s: float, reference: ControllerReference | None) -> JointCommand:
-        """One control period: the command (all 39 joints) for the tick at `time_s` [s, sim time]."""
+    def step(
+        self,
+        time_s: float,
+        reference: ControllerReference | None,
+        joints: JointStateSample | None = None,
+        imu: ImuSample | None = None,
+    ) -> JointCommand:
+        """One control period: the command (all 39 joints) for the tick at `time_s` [s, sim time].
+
+        `joints` and `imu` are this tick's measurements; with them the model is aligned with where the robot's
+        stance feet are (see the module docstring). Without them, or if the base state refuses them (counted in
+        the stats), the model runs on as it is.
+        """
         start = time.perf_counter()
         if not np.isfinite(time_s):
             raise InputError("time_s is NaN or inf")
         cfg = self._config
+        self._measured = self._measure(joints, imu)
         tracking = reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
         if reference is not None and tracking:
             self._set_reference_targets(reference)
         elif self._tracking:
             self._enter_hold()
         self._tracking = tracking
+        self._alignment = self._align(self._measured) if self._measured is not None else (0.0, 0.0)
         self._arm_target.advance(cfg.control_period_s, cfg.arm_velocity_cap_radps)
         self._set_upper_body_targets()
 
@@ -236,6 +293,9 @@ class WholeBodyController:
             active_velocity_limits=solution.active_velocity_limits,
             com_error_m=solution.com_error_m,
             hierarchy_residual=float(np.max(np.abs(solution.j1 @ (solution.dq2 - solution.dq1)))),
+            alignment_offset_m=self._alignment[0],
+            alignment_yaw_rad=self._alignment[1],
+            base_state_rejections=self._base_state_rejections,
         )
         return JointCommand(
             stamp_s=float(time_s),
@@ -250,6 +310,9 @@ class WholeBodyController:
         kin = self._kin
         com = self._com_task.term(kin, cfg.weight_com, cfg.gain_com)
         pelvis = self._pelvis_task.term(kin, cfg.weight_pelvis_orientation, cfg.gain_pelvis_orientation)
+        rocking = self._rocking_radps()
+        if rocking is not None:
+            pelvis = replace(pelvis, velocity=pelvis.velocity - cfg.rocking_damping * rocking)
         leg_tasks = [*self._foot_tasks.values(), *self._tilt_tasks.values()]
         level2_terms = [task.term(kin, cfg.weight_legs, cfg.gain_legs) for task in leg_tasks]
         level2_terms += [task.term(kin, cfg.weight_arms, cfg.gain_arms) for task in self._hand_tasks.values()]
@@ -282,6 +345,15 @@ class WholeBodyController:
             active_velocity_limits=int(np.sum(at_low & ~from_position_low) + np.sum(at_high & ~from_position_high)),
         )
 
+    def _rocking_radps(self) -> np.ndarray | None:
+        """(3,) world: the measured pelvis roll and pitch rate (gyro) beyond what the last tick commanded; yaw 0."""
+        measured, last = self._measured, self._last_solution
+        if measured is None or last is None or self._config.rocking_damping == 0.0:
+            return None
+        rocking = measured.world_R_pelvis @ measured.angular_velocity_radps - last.j1[3:] @ last.dq2
+        rocking[2] = 0.0
+        return rocking
+
     def _checked_config(self, config: ControllerConfig) -> ControllerConfig:
         if not isinstance(config, ControllerConfig):
             raise ConfigError("config", f"expected a ControllerConfig, got {type(config).__name__}")
@@ -305,13 +377,66 @@ class WholeBodyController:
         """Targets = the model now: CoM, pelvis orientation, every foot (point and tilt) latched where it is."""
         self._tracking = False
         kin = self._kin
-        self._com_task.set_target(kin.com_m, np.zeros(3))
-        self._pelvis_task.set_target(kin.placement(self._robot.frame_id(BASE_FRAME)).rotation, np.zeros(3))
+        self._hold_com_m = kin.com_m.copy()
+        self._hold_rotation = kin.placement(self._robot.frame_id(BASE_FRAME)).rotation.copy()
+        self._com_task.set_target(self._hold_com_m, np.zeros(3))
+        self._pelvis_task.set_target(self._hold_rotation, np.zeros(3))
+        self._tilt_m = {}
         for leg, task in self._foot_tasks.items():
             point = task.position_m(kin)
             self._stance_point_m[leg] = point
             task.set_target(point, np.zeros(3))
-            self._tilt_tasks[leg].set_target(self._tilt_tasks[leg].direction(kin), np.zeros(3))
+            self._tilt_m[leg] = self._tilt_tasks[leg].direction(kin)
+            self._tilt_tasks[leg].set_target(self._tilt_m[leg], np.zeros(3))
+
+    def _measure(self, joints: JointStateSample | None, imu: ImuSample | None) -> BaseState | None:
+        if joints is None or imu is None:
+            return None
+        try:
+            return self._base_state.step(joints, imu)
+        except InputError as err:
+            self._base_state_rejections += 1
+            self._last_base_state_error = str(err)
+            return None
+
+    def _align(self, measured: BaseState) -> tuple[float, float]:
+        """Move the model, rigidly in the plane, a step of alignment_gain * dt towards where the stance feet are.
+
+        The planar motion that maps the model's held stance points onto the feet the base state has in stance
+        (least squares) is applied in part to the model's base and to everything it holds (stance points, foot
+        tilts, hold targets): the IK sees no new error from it, only the planner's references (world) move relative
+        to the model, so the real robot is brought onto the plan. Returns the full motion's (offset [m], yaw [rad]).
+        """
+        legs = [i for i, leg in enumerate(LEG_KEYS) if measured.in_stance[i] and self._stance_point_m[leg] is not None]
+        if len(legs) < 2:
+            return 0.0, 0.0
+        model_xy = np.array([self._stance_point_m[LEG_KEYS[i]][:2] for i in legs])  # type: ignore[index]
+        yaw, model_centre, real_centre = planar_registration(model_xy, measured.anchor_m[legs, :2])
+        offset, fraction = real_centre - model_centre, self._config.alignment_gain * self._config.control_period_s
+        if fraction > 0.0:
+            rotation_z = pin.utils.rpyToMatrix(0.0, 0.0, fraction * yaw)
+            rotation_xy = rotation_z[:2, :2]
+
+            def moved(point: np.ndarray) -> np.ndarray:
+                result = np.array(point, dtype=float)
+                result[:2] = rotation_xy @ (result[:2] - model_centre) + model_centre + fraction * offset
+                return result
+
+            base = pin.XYZQUATToSE3(self._q[:7])
+            self._q[:7] = pin.SE3ToXYZQUAT(pin.SE3(rotation_z @ base.rotation, moved(base.translation)))
+            for leg, task in self._foot_tasks.items():
+                point = self._stance_point_m[leg]
+                if point is not None:
+                    self._stance_point_m[leg] = moved(point)
+                    task.set_target(self._stance_point_m[leg], np.zeros(3))
+                self._tilt_m[leg] = rotation_z @ self._tilt_m[leg]
+                self._tilt_tasks[leg].set_target(self._tilt_m[leg], np.zeros(3))
+            if not self._tracking:
+                self._hold_com_m, self._hold_rotation = moved(self._hold_com_m), rotation_z @ self._hold_rotation
+                self._com_task.set_target(self._hold_com_m, np.zeros(3))
+                self._pelvis_task.set_target(self._hold_rotation, np.zeros(3))
+            self._kin.update(self._q)
+        return float(np.linalg.norm(offset)), float(yaw)
 
     def _set_reference_targets(self, reference: ControllerReference) -> None:
         self._com_task.set_target(reference.com_position_m, reference.com_velocity_mps)

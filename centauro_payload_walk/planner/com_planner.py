@@ -32,13 +32,16 @@ from centauro_payload_walk.qp_solver import DenseQpSolver, QpData, QpGuess, QpRe
 from centauro_payload_walk.robot_model import LEG_KEYS, WHEEL_RADIUS_M, RobotModel
 from centauro_payload_walk.terrain import Terrain
 
-MAX_HEADING_RATE_RADPS = 0.05  # heading correction at most this [rad/s]: ~3 deg per crawl stride
 FOOT_RADIUS_M = 0.6  # upper bound of a foot's distance from the pelvis, for the step length of a turn
 # A plan whose CoM goes farther than this from the stance centre within its first DIVERGENCE_CHECK_S is diverging
 # (~0.15 m when walking). Later steps are not checked: without a terminal constraint every plan's tail runs off.
 MAX_COM_TO_STANCE_CENTRE_M = 0.5
 DIVERGENCE_CHECK_S = 0.5
-MAX_SEEN_TERRAIN_SHIFT_M = 1.0  # a lag beyond this is an estimate that lost the robot (fallen, diverged), not a lag
+# A stance foot's foothold becomes where the estimate has it this long after its planned touchdown (it has landed and
+# is loaded by then); a measured foothold farther than MAX_FOOTHOLD_CORRECTION_M from the plan is an estimate that
+# lost the robot, and is not used.
+LANDED_AFTER_S = 0.05
+MAX_FOOTHOLD_CORRECTION_M = 0.3
 HEIGHT_TRANSITION_S = 1.0  # a new com_height_m (or the start-up height) is reached along a quintic this long
 REACH_BISECTIONS = 6  # a foothold out of reach is pulled in to within 1/64 of the distance it had to move
 
@@ -55,7 +58,7 @@ class ComPlanner:
         self._pending_config: PlannerConfig | None = None
         self._robot = robot
         self._terrain = terrain
-        self._estimated_pelvis_pose: np.ndarray | None = None  # (3,) x [m], y [m], yaw [rad] in world
+        self._estimated_pelvis: pin.SE3 | None = None  # world_T_pelvis from the estimator
         self._kinematics = NominalKinematics(robot)
         self._reach = LegReach(robot)
         self._touchdowns_pulled_in = 0
@@ -102,9 +105,9 @@ class ComPlanner:
     def pelvis_lag_m(self) -> np.ndarray | None:
         """(2,) planned minus estimated pelvis position, in the gait frame's axes (forward, left) [m]: how far the real
         robot is behind its plan; None without a pose estimate."""
-        if self._estimated_pelvis_pose is None:
+        if self._estimated_pelvis is None:
             return None
-        lag_world = self._planned_pelvis_xy(self._time_s) - self._estimated_pelvis_pose[:2]
+        lag_world = self._planned_pelvis_xy(self._time_s) - self._estimated_pelvis.translation[:2]
         return np.asarray(self._frame_rotation().T @ lag_world)
 
     @property
@@ -136,14 +139,10 @@ class ComPlanner:
     ) -> PlannerReference:
         """Advance to `time_s` (sim time) with the latest inputs (None = no new value) and return the reference.
 
-        `pelvis_pose_estimate` (3,) is the estimated pelvis pose in the world: x, y [m] (leg odometry), yaw [rad]
-        (IMU). The plan lives in the frame of the controller's integrated model, which drifts from the world as the
-        real robot lags behind it (5-15 cm per crawl cycle with a payload, measured) and turns away from it (up to
-        12 deg at the step of test-3); the terrain map and the commanded heading are in the world. So footholds are
-        placed on the terrain shifted by (planned - estimated) pelvis x, where the step is relative to the real
-        robot, as an onboard perception would see it; and while walking the frame turns at the commanded yaw rate
-        plus heading_gain times (commanded heading - estimated yaw), so the real robot keeps the commanded heading.
-        None: neither correction.
+        `pelvis_pose_estimate` (7,) is the estimator's world_T_pelvis: x, y, z [m] (leg odometry), quaternion x, y, z,
+        w (IMU). With it, a foot that has landed is held where the estimate (pose + measured joints) has it, not where
+        it was planned to land, so the MPC balances the CoM over the real stance feet; the controller keeps its model
+        on the same feet. None: the planned footholds stay.
         """
         if not math.isfinite(time_s):
             raise InputError(f"time_s must be finite, got {time_s}")
@@ -173,10 +172,11 @@ class ComPlanner:
             self._command = command
         if pelvis_pose is not None:
             pose = np.asarray(pelvis_pose, dtype=float)
-            if pose.shape != (3,):
-                raise InputError(f"pelvis_pose_estimate must have shape (3,) (x, y, yaw), got {pose.shape}")
-            if np.all(np.isfinite(pose)):  # a NaN estimate is ignored: the last good one stays
-                self._estimated_pelvis_pose = pose.copy()
+            if pose.shape != (7,):
+                raise InputError(f"pelvis_pose_estimate must have shape (7,) (position, quaternion), got {pose.shape}")
+            norm = float(np.linalg.norm(pose[3:]))
+            if np.all(np.isfinite(pose)) and abs(norm - 1.0) < 1e-3:  # a bad estimate is ignored: the last good stays
+                self._estimated_pelvis = pin.XYZQUATToSE3(np.concatenate([pose[:3], pose[3:] / norm]))
         if com_offset_xy is not None:
             offset = np.asarray(com_offset_xy, dtype=float)
             if offset.shape != (2,):
@@ -204,7 +204,7 @@ class ComPlanner:
         base = self._robot.q_standing
         yaw = yaw_rad(base[3:7])
         self._frame = GaitFrame(float(base[0]), float(base[1]), yaw)
-        self._commanded_heading_rad = yaw  # integral of the commanded yaw rate: where the real robot should face
+        self._landing: dict[str, float] = {}  # leg -> planned touchdown [s], until its foothold is the measured one
         self._trajectory = ComTrajectory.at_rest(time_s, com[:2])
         ground = float(np.mean([feet[leg][2] for leg in LEG_KEYS]))
         self._height = ScalarTransition(float(com[2]) - ground, self._config.com_height_m, time_s, HEIGHT_TRANSITION_S)
@@ -228,24 +228,16 @@ class ComPlanner:
         return command.vx_mps * scale, command.vy_mps * scale, command.yaw_rate_radps * scale
 
     def _walk_velocity(self, time_s: float) -> tuple[float, float, float] | None:
-        """The frame's velocity while walking: the scaled command plus the heading correction."""
-        return self._heading_corrected(self._scaled_command(time_s))
-
-    def _heading_corrected(self, velocity: tuple[float, float, float] | None) -> tuple[float, float, float] | None:
-        if velocity is None or self._estimated_pelvis_pose is None:
-            return velocity
-        error = math.remainder(self._commanded_heading_rad - float(self._estimated_pelvis_pose[2]), math.tau)
-        correction = min(max(self._config.heading_gain * error, -MAX_HEADING_RATE_RADPS), MAX_HEADING_RATE_RADPS)
-        return velocity[0], velocity[1], velocity[2] + correction
+        """The frame's velocity while walking: the scaled command."""
+        return self._scaled_command(time_s)
 
     def _advance(self, time_s: float) -> None:
         """Move the gait frame with the command, then apply touchdowns and lift-offs due by `time_s`."""
-        command = self._scaled_command(time_s)
-        velocity = self._heading_corrected(command)
-        if self._gait.walking and command is not None and velocity is not None and time_s > self._time_s:
+        velocity = self._walk_velocity(time_s)
+        if self._gait.walking and velocity is not None and time_s > self._time_s:
             self._frame = self._frame.advanced(*velocity, time_s - self._time_s)
-            self._commanded_heading_rad += command[2] * (time_s - self._time_s)
         self._time_s = time_s
+        self._take_landed_footholds(time_s)
         cfg = self._config
         while True:
             swing = self._gait.swing
@@ -253,6 +245,7 @@ class ComPlanner:
                 trajectory = self._swings[swing.leg]
                 assert trajectory is not None
                 self._footholds[swing.leg] = trajectory.end_m
+                self._landing[swing.leg] = swing.touchdown_s
                 self._swings[swing.leg] = None
                 self._gait = self._gait.touched_down()
                 continue
@@ -270,9 +263,10 @@ class ComPlanner:
                 if pulled_in_m > 0.0:
                     self._touchdowns_pulled_in += 1
                     self._last_pull_in_m = pulled_in_m
+                self._landing.pop(leg, None)
                 self._swings[leg] = plan_swing(
-                    leg, liftoff, touchdown_s, self._footholds[leg], target, cfg.step_height_m,
-                    self._terrain_seen(time_s), WHEEL_RADIUS_M,
+                    leg, liftoff, touchdown_s, self._footholds[leg], target, cfg.step_height_m, self._terrain,
+                    WHEEL_RADIUS_M,
                 )
                 continue
             break
@@ -294,7 +288,7 @@ class ComPlanner:
         cfg = self._config
         frame_mid = self._frame.advanced(*velocity, touchdown_s + 0.5 * cfg.stance_duration_s - now_s)
         frame_td = self._frame.advanced(*velocity, touchdown_s - now_s)
-        terrain = self._terrain_seen(now_s)
+        terrain = self._terrain
         wanted_xy = frame_mid.point(cfg.nominal_foot_xy_m(leg))
         pelvis_xy, yaw = self._planned_pelvis_at(touchdown_s, frame_td, velocity, now_s)
 
@@ -305,6 +299,8 @@ class ComPlanner:
             pelvis = pin.SE3(pin.utils.rpyToMatrix(0.0, 0.0, yaw), np.array([*pelvis_xy, height]))
             return point, self._reach.knee_bend_rad(leg, pelvis, point) >= cfg.min_knee_bend_rad
 
+        if cfg.min_knee_bend_rad <= 0.0:
+            return on_terrain(wanted_xy, leg, cfg, terrain, WHEEL_RADIUS_M, frame_td), 0.0
         point, reached = placed(wanted_xy)
         if reached:
             return point, 0.0
@@ -325,7 +321,7 @@ class ComPlanner:
     def _planned_pelvis_at(
         self, time_s: float, frame_then: GaitFrame, velocity: tuple[float, float, float], now_s: float
     ) -> tuple[np.ndarray, float]:
-        """Planned pelvis x, y (2,) and yaw at `time_s`: the CoM plan plus d; beyond the plan it moves with the frame."""
+        """Planned pelvis x, y (2,) and yaw at `time_s`: CoM plan plus d; beyond the plan it moves with the frame."""
         plan = self._trajectory
         com_xy = plan.state(min(time_s, plan.end_s))[0]
         if time_s > plan.end_s:
@@ -335,12 +331,19 @@ class ComPlanner:
         d = self._pelvis_from_com_body_m
         return com_xy + np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]]), frame_then.yaw_rad
 
-    def _terrain_seen(self, time_s: float) -> Terrain:
-        """The terrain in the plan's frame: shifted by how far the planned pelvis is ahead of the estimated one."""
-        if self._estimated_pelvis_pose is None or not self._terrain.step_enabled:
-            return self._terrain
-        lag_m = float(self._planned_pelvis_xy(time_s)[0] - self._estimated_pelvis_pose[0])
-        return self._terrain.shifted(min(max(lag_m, -MAX_SEEN_TERRAIN_SHIFT_M), MAX_SEEN_TERRAIN_SHIFT_M))
+    def _take_landed_footholds(self, time_s: float) -> None:
+        """Feet that landed LANDED_AFTER_S ago or more: their foothold (x, y) is where the estimate has them."""
+        if self._estimated_pelvis is None:
+            return
+        landed = [leg for leg, touchdown_s in self._landing.items() if time_s >= touchdown_s + LANDED_AFTER_S - 1e-9]
+        if not landed:
+            return
+        measured = self._kinematics.foot_positions(self._estimated_pelvis, self._joint_positions)
+        for leg in landed:
+            del self._landing[leg]
+            correction = measured[leg][:2] - self._footholds[leg][:2]
+            if float(np.linalg.norm(correction)) <= MAX_FOOTHOLD_CORRECTION_M:
+                self._footholds[leg] = np.array([*measured[leg][:2], self._footholds[leg][2]])
 
     def _planned_pelvis_xy(self, time_s: float) -> np.ndarray:
         com_xy = self._trajectory.state(time_s)[0]
@@ -351,7 +354,7 @@ class ComPlanner:
     @staticmethod
     def _make_qp(cfg: PlannerConfig) -> MpcQp:
         prediction = jerk_prediction(cfg.horizon_steps, cfg.sample_time_s, cfg.omega_radps)
-        return MpcQp(prediction, cfg.alpha, cfg.beta, cfg.gamma, cfg.w_min, cfg.w_max)
+        return MpcQp(prediction, cfg.alpha, cfg.beta, cfg.gamma, cfg.w_min, cfg.w_max, cfg.tipping_weight_bound)
 
     def _apply_pending_config(self, time_s: float) -> None:
         new, old = self._pending_config, self._config

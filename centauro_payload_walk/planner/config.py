@@ -35,6 +35,9 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
     "gamma": ("gamma", 0.0, 1.0e3, "pelvis-to-all-feet-centre weight gamma of eq. (4) [1/m^2]"),
     "w_min": ("w_min", 0.0, 1.0, "lower bound of the vertex weights, eq. (5); need 4 w_min <= 1"),
     "w_max": ("w_max", 0.0, 1.0, "upper bound of the vertex weights, eq. (5); need 3 w_max >= 1"),
+    "w_min_tipping": ("w_min_tipping", 0.0, 1.0, "lower bound of the weight of the swinging leg's diagonal partner "
+                      "(the foot a tip over the diagonal would lift): the ZMP's margin inside that diagonal as a share "
+                      "of the foot's distance from it (w_min if lower); max(w_min, w_min_tipping) + 2 w_min <= 1"),
     "use_estimated_offset": ("use_estimated_offset", None, None, "true = reactive mode (c_e from the estimator), "
                              "false = nominal mode (c_e = 0)"),
     "horizon_steps": ("horizon_steps", 5, 100, "MPC horizon N [steps]; t_s + t_c + 0.25 s <= N T <= 8 s"),
@@ -45,10 +48,8 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
                     "diagonal in it)"),
     "max_step_length_m": ("max_step_length_m", 0.05, 0.6, "farthest a foot moves per swing [m]; faster commands "
                           "are scaled down (all three components alike) to this"),
-    "heading_gain": ("heading_gain", 0.0, 2.0, "heading hold while walking [1/s]: yaw-rate correction per rad of "
-                     "(commanded heading - estimated yaw), at most 0.05 rad/s; 0 = off"),
     "min_knee_bend_rad": ("min_knee_bend_rad", 0.0, 1.2, "smallest knee bend of a planned touchdown [rad]: a foothold "
-                          "the leg reaches only straighter (pelvis where the plan puts it then) is pulled in"),
+                          "the leg reaches only straighter (pelvis where the plan puts it then) is pulled in; 0 = off"),
     "step_height_m": ("step_height_m", 0.02, 0.3, "swing apex above the higher of lift-off and touchdown [m]"),
     "com_height_m": ("com_height_m", 0.4, 1.0, "CoM height h above the stance feet, omega = sqrt(g / h) [m]"),
     "nominal_foot_front_x_m": ("foot_front_x_m", 0.2, 0.8, "front feet x in the pelvis frame at mid-stance [m]"),
@@ -66,13 +67,13 @@ class PlannerConfig:
     gamma: float
     w_min: float
     w_max: float
+    w_min_tipping: float
     use_estimated_offset: bool
     horizon_steps: int
     sample_time_s: float
     t_swing_s: float
     t_contact_s: float
     max_step_length_m: float
-    heading_gain: float
     min_knee_bend_rad: float
     step_height_m: float
     com_height_m: float
@@ -97,6 +98,11 @@ class PlannerConfig:
             raise ConfigError("w_min", f"4 w_min must be <= 1 (four stance feet), got w_min = {self.w_min}")
         if 3.0 * self.w_max < 1.0:
             raise ConfigError("w_max", f"3 w_max must be >= 1 (three stance feet), got w_max = {self.w_max}")
+        if self.w_min_tipping > self.w_max:
+            raise ConfigError("w_min_tipping", f"must be <= w_max ({self.w_max}), got {self.w_min_tipping}")
+        if self.tipping_weight_bound + 2.0 * self.w_min > 1.0:
+            raise ConfigError("w_min_tipping", f"max(w_min, w_min_tipping) + 2 w_min must be <= 1 (three stance "
+                              f"feet), got w_min_tipping = {self.w_min_tipping}, w_min = {self.w_min}")
         horizon_s = self.horizon_steps * self.sample_time_s
         shortest = self.stride_s + HORIZON_MARGIN_S
         if not shortest - 1e-9 <= horizon_s <= MAX_HORIZON_S + 1e-9:
@@ -107,6 +113,11 @@ class PlannerConfig:
             )
         if self.foot_front_x_m - self.foot_hind_x_m < 0.3:
             raise ConfigError("nominal_foot_front_x_m", "front and hind feet must be at least 0.3 m apart")
+
+    @property
+    def tipping_weight_bound(self) -> float:
+        """Lower bound of the swinging leg's diagonal partner's weight: w_min_tipping, never below w_min."""
+        return max(self.w_min, self.w_min_tipping)
 
     @property
     def omega_radps(self) -> float:

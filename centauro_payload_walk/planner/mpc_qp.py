@@ -7,8 +7,15 @@ robot_model.LEG_KEYS order. Per step k = 1..N and axis:
     ZMP    z_k = c_k + c_e - c''_k / w^2  (c_e = 0 in nominal mode)                              eq. (1), (7)
     equal  sum_i s_ki w_ki p_ki = z_k,  sum_i s_ki w_ki = 1                                      eq. (5)
     bounds w_min <= w_ki <= w_max for all 4N weights (a swing foot's s_ki = 0 removes it)        eq. (5), (6)
+           on three feet, the swing leg's diagonal partner w_ki >= w_min_tipping (not in the paper, see below)
 z_ref_k = centre of the stance feet, c_p_ref_k = centre of all four feet, d = CoM-to-pelvis vector (constant).
 The cost does not depend on the weights, so H is singular in them: jerks and ZMPs are unique, weights need not be.
+
+On three feet the robot tips over the diagonal of the two feet beside the swinging leg, lifting the swing leg's
+diagonal partner; that foot's weight is the ZMP's distance inside that diagonal as a share of the foot's own distance
+from it (0.49 m for CENTAURO's stance). With the paper's w_min = 0.1 the plan keeps the ZMP 4.9 cm inside, and while
+a front leg swings with the payload ahead it sits there (the gamma term pulls the pelvis, and with it the payload's
+CoM, towards the swinging corner); the real robot then tipped onto the diagonal (measured, test-1 reactive).
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ from centauro_payload_walk.planner.prediction import JerkPrediction
 from centauro_payload_walk.qp_solver import QpData
 
 N_LEGS = 4
+DIAGONAL_PARTNER = np.array([3, 2, 1, 0])  # LEG_KEYS lf, rf, lh, rh -> rh, lh, rf, lf
 
 
 @dataclass(frozen=True)
@@ -76,9 +84,17 @@ class MpcQp:
     """Builds the QP for one (prediction, gains, bounds); H, C, l, u are built once, g, A, b per problem."""
 
     def __init__(
-        self, prediction: JerkPrediction, alpha: float, beta: float, gamma: float, w_min: float, w_max: float
+        self,
+        prediction: JerkPrediction,
+        alpha: float,
+        beta: float,
+        gamma: float,
+        w_min: float,
+        w_max: float,
+        w_min_tipping: float | None = None,
     ) -> None:
         self.prediction = prediction
+        self.w_min_tipping = w_min if w_min_tipping is None else w_min_tipping
         self.alpha, self.beta, self.gamma = alpha, beta, gamma
         n = prediction.horizon_steps
         self.n_steps = n
@@ -125,7 +141,11 @@ class MpcQp:
         a[3 * rows[:, None] + 2, columns] = stance
         b = np.empty(self.n_eq)
         b[0::3], b[1::3], b[2::3] = zmp_free[:, 0], zmp_free[:, 1], 1.0
-        return QpData(H=self.H, g=g, A=a, b=b, C=self.C, lower=self.lower, upper=self.upper)
+        lower = self.lower.copy().reshape(n, N_LEGS)
+        three = problem.stance.sum(axis=1) == 3
+        swinging = np.argmin(problem.stance, axis=1)
+        lower[three, DIAGONAL_PARTNER[swinging[three]]] = self.w_min_tipping
+        return QpData(H=self.H, g=g, A=a, b=b, C=self.C, lower=lower.reshape(-1), upper=self.upper)
 
     def solution(self, problem: MpcProblem, x: np.ndarray) -> MpcSolution:
         n, pred = self.n_steps, self.prediction

@@ -31,6 +31,10 @@ class NominalKinematics:
         com = np.array(pin.centerOfMass(self._robot.model, self._data, q))
         return feet, com
 
+    def foot_positions(self, world_T_pelvis: pin.SE3, joint_positions: np.ndarray) -> dict[str, np.ndarray]:
+        """Contact points {leg: (3,)} in the world with the pelvis at `world_T_pelvis`."""
+        return foot_positions(self._robot, self._data, self._configuration(world_T_pelvis, joint_positions))
+
     def pelvis_from_com_in_pelvis_frame(self, joint_positions: np.ndarray) -> np.ndarray:
         """d (3,): pelvis origin minus CoM, in the pelvis frame (the pelvis origin is the centre of the 4 hips)."""
         q = self._configuration(pin.SE3.Identity(), joint_positions)

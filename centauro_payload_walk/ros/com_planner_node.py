@@ -94,7 +94,7 @@ class ComPlannerNode(Node):
         self._com_offsets: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp [s], (2,))
         self._com_offset_xy: np.ndarray | None = None  # the one the last step used
         self._estimated_com_xy: np.ndarray | None = None
-        self._pelvis_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp, (x, y, yaw))
+        self._pelvis_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp, pose (7,))
         self._last_stamp_s = -math.inf
         self._last_period: int | None = None
         self._last_step_s: float | None = None  # None: no step since start or the last reset
@@ -129,7 +129,7 @@ class ComPlannerNode(Node):
 
     def _on_base_odom(self, msg: Odometry) -> None:
         try:
-            pose = from_msg.planar_pose(msg.pose.pose)
+            pose = from_msg.pose(msg.pose.pose)
         except InputError as err:
             self._reject("base_odom", str(err))
             return
@@ -231,7 +231,7 @@ class ComPlannerNode(Node):
                 "solve_failures_total": stats.failures_total,
             })
         lag = self.core.pelvis_lag_m
-        if lag is not None:  # the real robot behind its plan (the controller's open-loop model runs ahead)
+        if lag is not None:  # the real robot behind its plan
             values["pelvis_lag_forward_m"], values["pelvis_lag_left_m"] = float(lag[0]), float(lag[1])
         reference = self.last_reference
         if reference is not None and self._estimated_com_xy is not None:

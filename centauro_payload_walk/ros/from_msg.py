@@ -12,7 +12,6 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import UInt8MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from centauro_payload_walk import geometry2d
 from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.controller.reference import REFERENCE_ENTRIES, ControllerReference
 from centauro_payload_walk.errors import InputError
@@ -71,13 +70,13 @@ def vector3(msg: object) -> np.ndarray:
     return values
 
 
-def planar_pose(msg: Pose) -> np.ndarray:
-    """geometry_msgs Pose -> (3,) x, y [m], yaw [rad]; rejects NaN/inf and a quaternion far from unit norm."""
+def pose(msg: Pose) -> np.ndarray:
+    """geometry_msgs Pose -> (7,) x, y, z [m], quaternion x, y, z, w; rejects NaN/inf and a non-unit quaternion."""
     q = msg.orientation
     quaternion = np.array([q.x, q.y, q.z, q.w], dtype=float)
     if not np.all(np.isfinite(quaternion)) or abs(float(np.linalg.norm(quaternion)) - 1.0) > 1e-3:
         raise InputError("orientation is not a finite unit quaternion")
-    return geometry2d.planar_pose(vector3(msg.position), quaternion)
+    return np.concatenate([vector3(msg.position), quaternion])
 
 
 def finite_float(value: float, what: str) -> float:

@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, UInt32
+from std_msgs.msg import Float64MultiArray, UInt8MultiArray, UInt32
 
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
 from centauro_payload_walk.analysis.report import summary_table
@@ -86,6 +86,7 @@ class ScenarioDriver(Node):
             twist = Twist()
             twist.linear.x, twist.linear.y, twist.angular.z = step.vx_mps, step.vy_mps, step.yaw_rate_radps
             self._cmd_pub.publish(twist)
+            self._log.add("cmd_vel", t, (step.vx_mps, step.vy_mps, step.yaw_rate_radps))
             pose = scenario.arm_pose_at(t)
             if pose is not None:  # re-sent at the command rate, so a controller started late still gets it
                 self._arm_pub.publish(JointState(header=to_msg.header(t), name=list(ARM_JOINTS),
@@ -130,7 +131,10 @@ class ScenarioDriver(Node):
             for prefix in ("gt", "est"):
                 key = f"{prefix}_contact_force_{leg}"
                 self.create_subscription(WrenchStamped, topic_name(key), self._wrench_sampler(key), 50)
-        self.create_subscription(Odometry, topic_name("gt_odom"), self._on_odom, 50)
+        self.create_subscription(Odometry, topic_name("gt_odom"), self._odom_sampler("gt_odom"), 50)
+        self.create_subscription(Odometry, topic_name("wbc_model_odom"), self._odom_sampler("wbc_model_odom"), 50)
+        self.create_subscription(UInt8MultiArray, topic_name("planner_contacts"),
+                                 lambda m: log.add("planner_contacts", self.sim_time_s, list(m.data)), 50)
         self.create_subscription(PolygonStamped, topic_name("gt_support_polygon"), self._on_polygon, 50)
         self.create_subscription(UInt32, topic_name("gt_non_foot_contacts"),
                                  lambda m: log.add("gt_non_foot_contacts", self.sim_time_s, [m.data]), 50)
@@ -150,9 +154,11 @@ class ScenarioDriver(Node):
             self._log.add(key, from_msg.stamp_s(msg.header.stamp), (f.x, f.y, f.z))
         return sample
 
-    def _on_odom(self, msg: Odometry) -> None:
-        p, o = msg.pose.pose.position, msg.pose.pose.orientation
-        self._log.add("gt_odom", from_msg.stamp_s(msg.header.stamp), (p.x, p.y, p.z, o.x, o.y, o.z, o.w))
+    def _odom_sampler(self, key: str):  # type: ignore[no-untyped-def]
+        def sample(msg: Odometry) -> None:
+            p, o = msg.pose.pose.position, msg.pose.pose.orientation
+            self._log.add(key, from_msg.stamp_s(msg.header.stamp), (p.x, p.y, p.z, o.x, o.y, o.z, o.w))
+        return sample
 
     def _on_polygon(self, msg: PolygonStamped) -> None:
         self._log.add_polygon(from_msg.stamp_s(msg.header.stamp), [(p.x, p.y, p.z) for p in msg.polygon.points])

@@ -4,8 +4,9 @@ Driven by /joint_states in lockstep: every joint state (sim time t) gets one ~/j
 The first joint state, and any that goes back in time (simulator reset), resets the controller to the measured
 joints. A tick uses the planner reference of the last 10 ms step before it (as the headless runner does) and waits
 for it up to `input_wait_s` of wall time (ros/input_wait.py). Until a planner reference arrives, or when it is older
-than `reference_timeout_s`, the controller holds the posture. /imu/data is only compared with the model for
-diagnostics (the controller integrates its own base). Malformed input is counted and dropped.
+than `reference_timeout_s`, the controller holds the posture. The joint state and the latest /imu/data feed the
+core's own base state (IMU orientation + leg odometry), which keeps the model on the measured stance feet; it does
+not need the estimator. Malformed input is counted and dropped.
 """
 
 from __future__ import annotations
@@ -19,19 +20,20 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import UInt8MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from centauro_payload_walk.contract import topic_name
+from centauro_payload_walk.contract import topic, topic_name
 from centauro_payload_walk.controller.config import NODE_NAME, RANGES, ControllerConfig
 from centauro_payload_walk.controller.reference import ControllerReference
 from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JOINTS, WholeBodyController
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S
-from centauro_payload_walk.robot_model import load_robot_model
+from centauro_payload_walk.robot_model import BASE_FRAME, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
 from centauro_payload_walk.ros.input_wait import INPUT_WAIT_PARAM, InputWait
@@ -55,6 +57,8 @@ _DESCRIPTIONS = {
     "velocity_limit_scale": "fraction of the URDF joint velocity limits the QP may use",
     "reference_timeout_s": "hold the posture when the planner reference is older than this (sim time) [s]",
     "arm_velocity_cap_radps": "fastest joint rate toward a new ~/arm_reference pose [rad/s]",
+    "alignment_gain": "rate at which the model is moved onto the measured stance feet (x, y, yaw) [1/s]; 0 = open loop",
+    "rocking_damping": "share of the measured roll / pitch rate beyond the commanded one the pelvis turns against",
 }
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
@@ -92,6 +96,9 @@ class WholeBodyControllerNode(Node):
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states")
 
         self._publisher = self.create_publisher(JointState, topic_name("joint_command"), 10)
+        self._model_odom_pub = self.create_publisher(Odometry, topic_name("wbc_model_odom"), 10)
+        self._model_odom_period: int | None = None
+        self._odom_frame = topic("wbc_model_odom").frame
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
         self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
         self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"), self._on_reference, 10)
@@ -189,7 +196,7 @@ class WholeBodyControllerNode(Node):
 
     def _command(self, msg: JointState, joints: JointStateSample, started: float) -> None:
         try:
-            command = self.core.step(joints.stamp_s, self._reference_for(joints.stamp_s))
+            command = self.core.step(joints.stamp_s, self._reference_for(joints.stamp_s), joints, self._imu)
         except InputError as err:
             self._reject("controller_step", str(err))
             return
@@ -197,6 +204,12 @@ class WholeBodyControllerNode(Node):
         out.header.stamp = msg.header.stamp  # exactly the tick's stamp: lockstep matches it
         self._publisher.publish(out)
         self.commands_sent += 1
+        period = math.floor(joints.stamp_s / REFERENCE_PERIOD_S + 1e-6)
+        if period != self._model_odom_period:  # on the planner's 10 ms steps, as the headless runner logs it
+            self._model_odom_period = period
+            q = self.core.model_configuration
+            self._model_odom_pub.publish(to_msg.odometry(joints.stamp_s, self._odom_frame, BASE_FRAME, q[:3], q[3:7],
+                                                         np.zeros(3), np.zeros(3)))
         self._stats.record(time.perf_counter() - started)
         self._update_status()
 
@@ -232,6 +245,9 @@ class WholeBodyControllerNode(Node):
             "active_velocity_limits": stats.active_velocity_limits,
             "com_error_m": stats.com_error_m,
             "hierarchy_residual": stats.hierarchy_residual,
+            "alignment_offset_m": stats.alignment_offset_m,
+            "alignment_yaw_rad": stats.alignment_yaw_rad,
+            "base_state_rejections": stats.base_state_rejections,
             "qp_fallbacks": self.qp_fallbacks,
             "commands_sent": self.commands_sent,
             "late_references": self._wait.late_steps,

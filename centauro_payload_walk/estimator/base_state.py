@@ -1,0 +1,193 @@
+"""The floating base from what the robot measures: IMU orientation + stance-leg odometry (ROS-free).
+
+One implementation for the CoM estimator (100 Hz) and the whole-body controller (200 Hz, its own instance fed from
+its own /joint_states and /imu/data: it has the estimate of the very tick it commands, and keeps it when the
+estimator process dies). Per step:
+1. world_R_pelvis from the IMU orientation; forward kinematics of the nominal model at the measured joints.
+2. Base velocity from the feet that were in stance (their contact points do not move).
+3. Contact forces, eq. (9), for all four feet -> stance hysteresis -> forces over the stance feet only.
+4. Leg odometry: base position from the feet kept in stance; a foot that touches down is anchored where it landed.
+
+Bad input raises InputError before anything changes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from centauro_payload_walk.errors import InputError, ModelError
+from centauro_payload_walk.estimator.contact_forces import ContactForceSolver, update_stance
+from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
+from centauro_payload_walk.robot_model import (
+    BASE_FRAME,
+    CONTACT_FRAMES,
+    IMU_FRAME,
+    LEG_KEYS,
+    RobotModel,
+    foot_positions,
+)
+from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
+from centauro_payload_walk.validation import finite_array
+
+
+@dataclass(frozen=True)
+class ContactThresholds:
+    """Stance hysteresis and eq. (9)'s base-row weight (the estimator's parameters of the same names)."""
+
+    contact_force_on_n: float
+    contact_force_off_n: float
+    contact_base_row_weight: float
+    max_imu_age_s: float
+
+
+@dataclass(frozen=True)
+class BaseState:
+    """One step, world frame unless noted; arrays in LEG_KEYS order."""
+
+    stamp_s: float
+    pelvis_position_m: np.ndarray = field(repr=False)  # (3,) leg odometry
+    world_R_pelvis: np.ndarray = field(repr=False)  # (3, 3) from the IMU
+    pelvis_velocity_mps: np.ndarray = field(repr=False)  # (3,) from the stance feet
+    angular_velocity_radps: np.ndarray = field(repr=False)  # (3,) gyro, pelvis frame
+    foot_position_m: np.ndarray = field(repr=False)  # (4, 3) contact points from the base and the joints
+    anchor_m: np.ndarray = field(repr=False)  # (4, 3) where each stance foot was anchored (else foot_position_m)
+    in_stance: np.ndarray = field(repr=False)  # (4,) bool
+    contact_force_n: np.ndarray = field(repr=False)  # (4, 3) ground force on each foot, 0 in swing
+    com_from_pelvis_m: np.ndarray = field(repr=False)  # (3,) nominal CoM minus pelvis origin, world axes
+    imu_from_pelvis_m: np.ndarray = field(repr=False)  # (3,) IMU minus pelvis origin, world axes
+
+    @property
+    def pelvis_orientation_xyzw(self) -> np.ndarray:
+        return np.asarray(pin.Quaternion(self.world_R_pelvis).normalized().coeffs())
+
+    @property
+    def world_T_pelvis(self) -> pin.SE3:
+        return pin.SE3(self.world_R_pelvis, self.pelvis_position_m)
+
+
+@dataclass(frozen=True)
+class _Memory:
+    stamp_s: float
+    odometry: LegOdometryState
+    in_stance: np.ndarray  # (4,)
+    pelvis_velocity_mps: np.ndarray  # (3,)
+
+
+class BaseStateEstimator:
+    """Estimates world_T_pelvis, the stance feet and their forces from joint states and the pelvis IMU."""
+
+    def __init__(self, thresholds: ContactThresholds, robot: RobotModel) -> None:
+        self._robot = robot
+        self._model = robot.model
+        self._data = robot.model.createData()
+        self._contact_ids = [robot.frame_id(CONTACT_FRAMES[leg]) for leg in LEG_KEYS]
+        self._imu_id = robot.frame_id(IMU_FRAME)
+        self._pelvis_R_imu = _imu_mounting(robot)  # (3, 3)
+        standing = foot_positions(robot, self._data, robot.q_standing)
+        self._standing = LegOdometryState(
+            base_position_m=np.array(robot.q_standing[:3]), anchors_m=np.array([standing[leg] for leg in LEG_KEYS])
+        )
+        self._names: tuple[str, ...] = ()
+        self._order = np.arange(robot.n_joints)  # sample index of each robot joint, for `_names`
+        self._memory: _Memory | None = None
+        self.set_thresholds(thresholds)
+
+    @property
+    def pelvis_R_imu(self) -> np.ndarray:
+        """(3, 3) the IMU's mounting on the pelvis."""
+        return self._pelvis_R_imu
+
+    @property
+    def thresholds(self) -> ContactThresholds:
+        return self._thresholds
+
+    def set_thresholds(self, thresholds: ContactThresholds) -> None:
+        self._forces = ContactForceSolver(thresholds.contact_base_row_weight)
+        self._thresholds = thresholds
+
+    def reset(self) -> None:
+        """Back to the standing pose: all feet in stance where robot_model's standing pose has them."""
+        self._memory = None
+
+    def step(self, joints: JointStateSample, imu: ImuSample) -> BaseState:
+        previous = self._memory
+        if previous is not None and joints.stamp_s <= previous.stamp_s:
+            raise InputError(f"joint state at {joints.stamp_s:.4f} s is not newer than the last step")
+        age_s = joints.stamp_s - imu.stamp_s
+        if abs(age_s) > self._thresholds.max_imu_age_s:
+            raise InputError(f"IMU sample is {age_s * 1e3:.1f} ms off the joint state (stale)")
+        order = self._joint_order(joints.names)
+        position, velocity, torque = (joints.position_rad[order], joints.velocity_radps[order],
+                                      joints.effort_nm[order])
+
+        x, y, z, w = (float(v) for v in imu.orientation_xyzw)
+        world_R_pelvis = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix() @ self._pelvis_R_imu.T
+        omega_pelvis = self._pelvis_R_imu @ imu.angular_velocity_radps  # (3,) pelvis frame
+        quat_xyzw = pin.Quaternion(world_R_pelvis).normalized().coeffs()
+
+        model, data = self._model, self._data
+        q = np.concatenate([np.zeros(3), quat_xyzw, position])  # base at the origin: offsets, not positions
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        com_from_pelvis = np.array(pin.centerOfMass(model, data, pin.POSITION, False))
+        offsets = np.array([data.oMf[i].translation for i in self._contact_ids])  # (4, 3) world axes
+        jacobians = np.array(
+            [pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)[:3] for i in self._contact_ids]
+        )  # (4, 3, nv)
+
+        was_stance = previous.in_stance if previous is not None else np.ones(4, dtype=bool)
+        omega_world = world_R_pelvis @ omega_pelvis
+        if was_stance.any():  # the stance contact points stand still
+            foot_from_joints = jacobians[was_stance][:, :, 6:] @ velocity  # (m, 3)
+            base_velocity = np.mean(-np.cross(omega_world, offsets[was_stance]) - foot_from_joints, axis=0)
+        else:
+            base_velocity = previous.pelvis_velocity_mps if previous is not None else np.zeros(3)
+        v = np.concatenate([world_R_pelvis.T @ base_velocity, omega_pelvis, velocity])
+        h = pin.nonLinearEffects(model, data, q, v)
+
+        forces = self._forces.solve(jacobians, h, torque, np.ones(4, dtype=bool))
+        t = self._thresholds
+        in_stance = update_stance(was_stance, forces[:, 2], t.contact_force_on_n, t.contact_force_off_n)
+        if not in_stance.all():
+            forces = self._forces.solve(jacobians, h, torque, in_stance)
+
+        odometry = update_leg_odometry(previous.odometry if previous is not None else self._standing, offsets,
+                                       was_stance & in_stance)
+        state = BaseState(
+            stamp_s=joints.stamp_s,
+            pelvis_position_m=finite_array("base position", odometry.base_position_m, (3,)),
+            world_R_pelvis=np.asarray(world_R_pelvis),
+            pelvis_velocity_mps=finite_array("base velocity", base_velocity, (3,)),
+            angular_velocity_radps=np.asarray(omega_pelvis),
+            foot_position_m=finite_array("foot positions", odometry.base_position_m + offsets, (4, 3)),
+            anchor_m=finite_array("foot anchors", odometry.anchors_m, (4, 3)),
+            in_stance=in_stance,
+            contact_force_n=forces,
+            com_from_pelvis_m=com_from_pelvis,
+            imu_from_pelvis_m=data.oMf[self._imu_id].translation.copy(),
+        )
+        self._memory = _Memory(joints.stamp_s, odometry, in_stance, base_velocity)
+        return state
+
+    def _joint_order(self, names: tuple[str, ...]) -> np.ndarray:
+        """Index into the sample of each robot joint (cached for the last name list seen)."""
+        if names != self._names:
+            lookup = {name: i for i, name in enumerate(names)}
+            missing = [n for n in self._robot.joint_names if n not in lookup]
+            if missing:
+                raise InputError(f"joint state lacks {len(missing)} joints, e.g. {missing[:3]}")
+            self._order = np.array([lookup[n] for n in self._robot.joint_names])
+            self._names = names
+        return self._order
+
+
+def _imu_mounting(robot: RobotModel) -> np.ndarray:
+    """pelvis_R_imu (3, 3): the IMU frame must be rigidly attached to the pelvis (free-flyer) body."""
+    imu = robot.model.frames[robot.frame_id(IMU_FRAME)]
+    pelvis = robot.model.frames[robot.frame_id(BASE_FRAME)]
+    if imu.parentJoint != pelvis.parentJoint:
+        raise ModelError(f"{IMU_FRAME} is not on the {BASE_FRAME} body")
+    return np.asarray(pelvis.placement.rotation.T @ imu.placement.rotation)
