@@ -9,11 +9,13 @@ each when its run is done; --jobs runs that many scenarios at once, in separate 
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from centauro_payload_walk.analysis.progress import StderrProgress
 from centauro_payload_walk.scenario import available_scenarios, load_scenario
 from sim_bridge.headless_runner import HeadlessRunner, RunConfig
 
@@ -26,16 +28,16 @@ COLUMNS = (
 
 
 def _cm(value: float | None) -> str:
-    return "n/a" if value is None else f"{100 * value:.1f}"
-
-
-def _pct(value: float | None) -> str:
+    """A length in cm or a share in %, from m or a fraction."""
     return "n/a" if value is None else f"{100 * value:.1f}"
 
 
 def row(name: str, mode: str) -> str:
-    runner = HeadlessRunner(RunConfig(scenario=load_scenario(name), reactive=mode == "reactive"))
-    result = runner.run()
+    scenario = load_scenario(name)
+    runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=mode == "reactive"))
+    progress = StderrProgress(f"{name} {mode}", unit="s of sim", scale=1.0)
+    result = runner.run(functools.partial(progress.update, total=scenario.duration_s))
+    progress.finish()
     m = result.metrics
     zmp, falls, tracking, feet, gap = m["zmp_violation"], m["falls"], m["tracking"], m["loaded_feet"], m["model_gap"]
     trace = result.analysis.traces.get("com_offset_error_m")
@@ -48,14 +50,14 @@ def row(name: str, mode: str) -> str:
     if runner.config.scenario.terrain.step_enabled:
         feet_up = str(raised["max_feet_raised"]) + (f" (all four at {first:.1f} s)" if first is not None else "")
     groups = zmp["by_loaded_feet"]
-    by_feet = " / ".join(_pct(groups[k]["violation_share"]) if groups[k]["samples"] else "-"
+    by_feet = " / ".join(_cm(groups[k]["violation_share"]) if groups[k]["samples"] else "-"
                          for k in ("4", "3", "fewer than 3"))
     cells = [
         name, mode, fell,
         f"{tracking['commanded_distance_m']:.2f} / {tracking['achieved_distance_m']:.2f}",
         f"{tracking['commanded_heading_change_deg']:.0f} / {tracking['achieved_heading_change_deg']:.0f}",
-        _pct(zmp["share"]), by_feet, f"{_cm(zmp['distance_mean_m'])} / {_cm(zmp['distance_max_m'])}",
-        _pct(feet.get("fewer_than_three_share")), _pct(feet.get("fewer_than_planned_share")), error,
+        _cm(zmp["share"]), by_feet, f"{_cm(zmp['distance_mean_m'])} / {_cm(zmp['distance_max_m'])}",
+        _cm(feet.get("fewer_than_three_share")), _cm(feet.get("fewer_than_planned_share")), error,
         _cm(gap.get("max_m")), feet_up, str(runner.planner.touchdowns_pulled_in),
         f"{result.sim_time_s:.0f} / {result.wall_time_s:.0f}",
     ]

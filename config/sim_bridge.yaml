@@ -3,12 +3,17 @@ sim_bridge:
   ros__parameters:
     payload_mass_left: 0.0      # [kg] payload in the left hand (0 = none); changeable while running
     payload_mass_right: 0.0     # [kg] payload in the right hand
-    lockstep: true              # true: each 5 ms tick waits for the command stamped for it
-    command_timeout: 0.5        # [s, wall clock] lockstep: hold the last command after this and count a miss
+    lockstep: true              # true: tick k+1 waits for the outputs due at tick k (sim_bridge/lockstep.py)
+    # ... the command every tick, the estimate and the planner reference at 10 ms boundaries (read at start)
+    lockstep_outputs: [joint_command, est_com_offset, planner_reference]
+    command_timeout: 0.5        # [s, wall clock] lockstep: an output this late is absent until it publishes again
+    startup_timeout: 30.0       # [s, wall clock] lockstep: tick 0 waits this long for every awaited output
     control_period: 0.005       # [s] one control tick (200 Hz)
     physics_timestep: 0.001     # [s] MuJoCo timestep (1 kHz)
     torque_noise_std: 0.0       # [N m] Gaussian noise on the measured joint torques
     seed: 0                     # noise seed
+    tf_rate_hz: 50.0            # [Hz, sim time] /tf for RViz / Foxglove (0 = off); read at start-up
+    ground_truth_markers_rate_hz: 10.0  # [Hz, sim time] /sim/ground_truth/markers (0 = off); read at start-up
     # Joint impedance (position actuators), per group; applied at the next ~/reset.
     # Legs 4500 (was 3000): less sag under 137 kg + payload. Wheels 3000 (was 300; the torque limit, 35 N m, still
     # caps them): a held wheel at 300 turned under the traction of a loaded foot, and on the step's edge the

@@ -35,9 +35,16 @@ class JudgingCriteria:
     contact_change_window_s: float = 0.02
     tracking_tolerance: float = 0.10  # achieved distance / heading change within this share of the commanded
     min_heading_tolerance_deg: float = 3.0  # ... but at least this (a straight walk commands no turn)
+    # Payload identification: an estimate within these of the truth is "settled"; confident = confidence >= 0.5
+    payload_mass_tolerance_kg: float = 2.0  # 10 % of the paper's 2 x 10 kg
+    payload_hand_tolerance_kg: float = 3.0
+    payload_location_tolerance_m: float = 0.10
+    payload_confident: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("min_pelvis_height_m", "max_tilt_deg", "path_sample_period_s", "raised_foot_m"):
+        for name in ("min_pelvis_height_m", "max_tilt_deg", "path_sample_period_s", "raised_foot_m",
+                     "payload_mass_tolerance_kg", "payload_hand_tolerance_kg", "payload_location_tolerance_m",
+                     "payload_confident"):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(name, f"must be > 0, got {getattr(self, name)}")
         for name in ("polygon_tolerance_m", "small_error_m", "max_match_gap_s", "max_non_foot_contacts",
@@ -226,15 +233,18 @@ def integrate_body_twist(
     stamps = np.asarray(stamp_s, dtype=float)
     queries = np.asarray(query_s, dtype=float)
     knots = [GaitFrame(0.0, 0.0, start_yaw_rad)]
+    twist = np.asarray(twist, dtype=float).reshape(-1, 3)
     for k in range(len(stamps) - 1):
-        knots.append(knots[-1].advanced(*(float(v) for v in twist[k]), float(stamps[k + 1] - stamps[k])))
+        vx, vy, wz = twist[k]
+        knots.append(knots[-1].advanced(float(vx), float(vy), float(wz), float(stamps[k + 1] - stamps[k])))
     displacement = np.zeros((len(queries), 2))
     yaw = np.full(len(queries), start_yaw_rad)
     for i, t in enumerate(queries):
         k = int(np.searchsorted(stamps, t, side="right")) - 1
         if k < 0:
             continue
-        frame = knots[k].advanced(*(float(v) for v in twist[k]), float(t - stamps[k]))
+        vx, vy, wz = twist[k]
+        frame = knots[k].advanced(float(vx), float(vy), float(wz), float(t - stamps[k]))
         displacement[i], yaw[i] = (frame.x_m, frame.y_m), frame.yaw_rad
     return displacement, yaw
 
@@ -256,3 +266,37 @@ def contact_changes(stamp_s: np.ndarray, flags: np.ndarray) -> np.ndarray:
     flags = np.asarray(flags) > 0.5
     changed = np.any(flags[1:] != flags[:-1], axis=1)
     return np.asarray(stamp_s, dtype=float)[1:][changed]
+
+
+@dataclass(frozen=True)
+class Settling:
+    """When an error (n,) sampled at t (n,) entered its tolerance for good, and how large it was from then on."""
+
+    time_s: float | None  # from the segment start; None = never settled
+    error_mean: float | None  # over the samples after settling
+    error_max: float | None
+
+
+def settling(t_s: np.ndarray, errors: np.ndarray, tolerance: float) -> Settling:
+    """Settling of errors (n,) at times t_s (n,) relative to the segment start: the first sample after which every
+    error stays within `tolerance` to the segment's end."""
+    errors = np.asarray(errors, dtype=float)
+    if errors.size == 0:
+        return Settling(None, None, None)
+    outside = np.flatnonzero(errors > tolerance)
+    first = 0 if outside.size == 0 else int(outside[-1]) + 1
+    if first >= errors.size:
+        return Settling(None, None, None)
+    after = errors[first:]
+    return Settling(float(t_s[first]), float(after.mean()), float(after.max()))
+
+
+def change_segments(stamp_s: np.ndarray, values: np.ndarray, end_s: float) -> list[tuple[float, float, np.ndarray]]:
+    """(start, end, value) spans over which values (n, k) stay the same; the first starts at stamp_s[0]."""
+    values = np.asarray(values, dtype=float).reshape(len(stamp_s), -1)
+    if not len(stamp_s):
+        return []
+    changed = np.flatnonzero(np.any(np.abs(np.diff(values, axis=0)) > 1e-9, axis=1)) + 1
+    starts = [0, *changed.tolist()]
+    stops = [float(stamp_s[i]) for i in changed] + [float(end_s)]
+    return [(float(stamp_s[i]), stop, values[i].copy()) for i, stop in zip(starts, stops)]

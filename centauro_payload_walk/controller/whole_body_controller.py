@@ -427,8 +427,9 @@ class WholeBodyController:
             for leg, task in self._foot_tasks.items():
                 point = self._stance_point_m[leg]
                 if point is not None:
-                    self._stance_point_m[leg] = moved(point)
-                    task.set_target(self._stance_point_m[leg], np.zeros(3))
+                    point = moved(point)
+                    self._stance_point_m[leg] = point
+                    task.set_target(point, np.zeros(3))
                 self._tilt_m[leg] = rotation_z @ self._tilt_m[leg]
                 self._tilt_tasks[leg].set_target(self._tilt_m[leg], np.zeros(3))
             if not self._tracking:

@@ -13,6 +13,7 @@ Bad input raises InputError before anything changes.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +25,7 @@ from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, updat
 from centauro_payload_walk.robot_model import (
     BASE_FRAME,
     CONTACT_FRAMES,
+    HAND_FRAMES,
     IMU_FRAME,
     LEG_KEYS,
     RobotModel,
@@ -58,6 +60,7 @@ class BaseState:
     contact_force_n: np.ndarray = field(repr=False)  # (4, 3) ground force on each foot, 0 in swing
     com_from_pelvis_m: np.ndarray = field(repr=False)  # (3,) nominal CoM minus pelvis origin, world axes
     imu_from_pelvis_m: np.ndarray = field(repr=False)  # (3,) IMU minus pelvis origin, world axes
+    hand_from_pelvis_m: Mapping[str, np.ndarray] = field(repr=False)  # HAND_FRAMES side -> (3,), world axes
 
     @property
     def pelvis_orientation_xyzw(self) -> np.ndarray:
@@ -85,6 +88,7 @@ class BaseStateEstimator:
         self._data = robot.model.createData()
         self._contact_ids = [robot.frame_id(CONTACT_FRAMES[leg]) for leg in LEG_KEYS]
         self._imu_id = robot.frame_id(IMU_FRAME)
+        self._hand_ids = {side: robot.frame_id(frame) for side, frame in HAND_FRAMES.items()}
         self._pelvis_R_imu = _imu_mounting(robot)  # (3, 3)
         standing = foot_positions(robot, self._data, robot.q_standing)
         self._standing = LegOdometryState(
@@ -123,8 +127,7 @@ class BaseStateEstimator:
         position, velocity, torque = (joints.position_rad[order], joints.velocity_radps[order],
                                       joints.effort_nm[order])
 
-        x, y, z, w = (float(v) for v in imu.orientation_xyzw)
-        world_R_pelvis = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix() @ self._pelvis_R_imu.T
+        world_R_pelvis = rotation_from_xyzw(imu.orientation_xyzw) @ self._pelvis_R_imu.T
         omega_pelvis = self._pelvis_R_imu @ imu.angular_velocity_radps  # (3,) pelvis frame
         quat_xyzw = pin.Quaternion(world_R_pelvis).normalized().coeffs()
 
@@ -168,6 +171,7 @@ class BaseStateEstimator:
             contact_force_n=forces,
             com_from_pelvis_m=com_from_pelvis,
             imu_from_pelvis_m=data.oMf[self._imu_id].translation.copy(),
+            hand_from_pelvis_m={side: data.oMf[i].translation.copy() for side, i in self._hand_ids.items()},
         )
         self._memory = _Memory(joints.stamp_s, odometry, in_stance, base_velocity)
         return state
@@ -182,6 +186,12 @@ class BaseStateEstimator:
             self._order = np.array([lookup[n] for n in self._robot.joint_names])
             self._names = names
         return self._order
+
+
+def rotation_from_xyzw(quat_xyzw: np.ndarray) -> np.ndarray:
+    """world_R_body (3, 3) of a quaternion (x, y, z, w), normalised."""
+    x, y, z, w = (float(v) for v in quat_xyzw)
+    return np.asarray(pin.Quaternion(w, x, y, z).normalized().toRotationMatrix())
 
 
 def _imu_mounting(robot: RobotModel) -> np.ndarray:

@@ -115,6 +115,7 @@ class ComEstimator:
             base_linear_velocity_mps=base.pelvis_velocity_mps,
             base_angular_velocity_radps=base.angular_velocity_radps,
             covariance_trace=float(np.trace(posterior.p)),
+            hand_position_m=base.hand_from_pelvis_m,
         )  # validates finiteness
         self._base_state = base
         self._state = _State(

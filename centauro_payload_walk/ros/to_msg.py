@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import array
+import struct
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import (
+    InertiaStamped,
     Point,
     Point32,
     PointStamped,
@@ -16,6 +19,7 @@ from geometry_msgs.msg import (
     PoseStamped,
     Quaternion,
     Transform,
+    TransformStamped,
     Twist,
     Vector3,
     Vector3Stamped,
@@ -24,7 +28,8 @@ from geometry_msgs.msg import (
 from nav_msgs.msg import Odometry, Path
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import ColorRGBA, Header, MultiArrayDimension, UInt8MultiArray
+from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension, UInt8MultiArray, UInt32
+from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -34,7 +39,14 @@ from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointS
 
 if TYPE_CHECKING:  # annotations only: keeps pinocchio out of nodes that do not estimate
     from centauro_payload_walk.estimator.estimate import ComEstimate
+    from centauro_payload_walk.estimator.payload_identification import PayloadEstimate
     from centauro_payload_walk.planner.reference import PlannerReference
+    from centauro_payload_walk.robot_transforms import FrameTransforms
+
+VERTEX_WEIGHT_BAR_M = 0.3  # /com_planner/markers: bar height of a vertex weight of 1
+
+
+MsgT = TypeVar("MsgT")
 
 
 def time_msg(stamp_s: float) -> Time:
@@ -42,39 +54,71 @@ def time_msg(stamp_s: float) -> Time:
     return Time(sec=total_ns // 1_000_000_000, nanosec=total_ns % 1_000_000_000)
 
 
-def clock(stamp_s: float) -> Clock:
-    return Clock(clock=time_msg(stamp_s))
+def set_time(msg: Time, stamp_s: float) -> None:
+    """Fill a preallocated stamp: re-filling a message costs a few field sets, building one costs ~20x more."""
+    total_ns = int(round(stamp_s * 1e9))
+    msg.sec, msg.nanosec = total_ns // 1_000_000_000, total_ns % 1_000_000_000
+
+
+def set_xyz(msg: object, values: np.ndarray) -> None:
+    """Fill a preallocated Point / Vector3 (x, y, z) from (3,)."""
+    msg.x, msg.y, msg.z = float(values[0]), float(values[1]), float(values[2])  # type: ignore[attr-defined]
+
+
+def float64_sequence(values: np.ndarray) -> array.array:
+    """A float64[] field value: the generated setter takes array('d') without a per-element check, and it
+    serialises as one block (half the time of a list, measured)."""
+    out = array.array("d")
+    out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return out
+
+
+def clock(stamp_s: float, out: Clock | None = None) -> Clock:
+    msg = out if out is not None else Clock()
+    set_time(msg.clock, stamp_s)
+    return msg
 
 
 def header(stamp_s: float, frame_id: str = "") -> Header:
     return Header(stamp=time_msg(stamp_s), frame_id=frame_id)
 
 
-def joint_state(sample: JointStateSample) -> JointState:
-    return JointState(
-        header=header(sample.stamp_s),
-        name=list(sample.names),
-        position=sample.position_rad.tolist(),
-        velocity=sample.velocity_radps.tolist(),
-        effort=sample.effort_nm.tolist(),
-    )
+def _stamped(msg: MsgT, stamp_s: float, frame_id: str) -> MsgT:
+    """`msg` (new, or one to fill again) with its header set."""
+    set_time(msg.header.stamp, stamp_s)  # type: ignore[attr-defined]
+    if msg.header.frame_id != frame_id:  # type: ignore[attr-defined]
+        msg.header.frame_id = frame_id  # type: ignore[attr-defined]
+    return msg
 
 
-def joint_command(command: JointCommand) -> JointState:
-    return JointState(
-        header=header(command.stamp_s),
-        name=list(command.names),
-        position=command.position_rad.tolist(),
-        velocity=command.velocity_radps.tolist(),
-    )
+def joint_state(sample: JointStateSample, out: JointState | None = None) -> JointState:
+    """`out`: a message to fill again."""
+    return _joints(out, sample.stamp_s, sample.names, sample.position_rad, sample.velocity_radps, sample.effort_nm)
 
 
-def imu(sample: ImuSample, frame_id: str) -> Imu:
-    msg = Imu(header=header(sample.stamp_s, frame_id))
+def joint_command(command: JointCommand, out: JointState | None = None) -> JointState:
+    """`out`: a message to fill again."""
+    return _joints(out, command.stamp_s, command.names, command.position_rad, command.velocity_radps)
+
+
+def _joints(out: JointState | None, stamp_s: float, names: tuple[str, ...], position: np.ndarray,
+            velocity: np.ndarray, effort: np.ndarray | None = None) -> JointState:
+    msg = _stamped(out if out is not None else JointState(), stamp_s, "")
+    if tuple(msg.name) != names:  # a refilled message keeps its names
+        msg.name = list(names)
+    msg.position = float64_sequence(position)
+    msg.velocity = float64_sequence(velocity)
+    if effort is not None:
+        msg.effort = float64_sequence(effort)
+    return msg
+
+
+def imu(sample: ImuSample, frame_id: str, out: Imu | None = None) -> Imu:
+    msg = _stamped(out if out is not None else Imu(), sample.stamp_s, frame_id)
     x, y, z, w = sample.orientation_xyzw.tolist()
     msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = x, y, z, w
-    msg.angular_velocity = vector3(sample.angular_velocity_radps)
-    msg.linear_acceleration = vector3(sample.linear_acceleration_mps2)
+    set_xyz(msg.angular_velocity, sample.angular_velocity_radps)
+    set_xyz(msg.linear_acceleration, sample.linear_acceleration_mps2)
     return msg
 
 
@@ -88,22 +132,32 @@ def point(values: np.ndarray) -> Point:
     return Point(x=x, y=y, z=z)
 
 
-def point_stamped(stamp_s: float, frame_id: str, values: np.ndarray) -> PointStamped:
-    return PointStamped(header=header(stamp_s, frame_id), point=point(values))
-
-
-def vector3_stamped(stamp_s: float, frame_id: str, values: np.ndarray) -> Vector3Stamped:
-    return Vector3Stamped(header=header(stamp_s, frame_id), vector=vector3(values))
-
-
-def wrench_stamped(stamp_s: float, frame_id: str, force_n: np.ndarray) -> WrenchStamped:
-    msg = WrenchStamped(header=header(stamp_s, frame_id))
-    msg.wrench.force = vector3(force_n)
+def point_stamped(stamp_s: float, frame_id: str, values: np.ndarray, out: PointStamped | None = None) -> PointStamped:
+    msg = _stamped(out if out is not None else PointStamped(), stamp_s, frame_id)
+    set_xyz(msg.point, values)
     return msg
 
 
-def polygon_stamped(stamp_s: float, frame_id: str, vertices: Sequence[np.ndarray]) -> PolygonStamped:
-    msg = PolygonStamped(header=header(stamp_s, frame_id))
+def vector3_stamped(
+    stamp_s: float, frame_id: str, values: np.ndarray, out: Vector3Stamped | None = None
+) -> Vector3Stamped:
+    msg = _stamped(out if out is not None else Vector3Stamped(), stamp_s, frame_id)
+    set_xyz(msg.vector, values)
+    return msg
+
+
+def wrench_stamped(
+    stamp_s: float, frame_id: str, force_n: np.ndarray, out: WrenchStamped | None = None
+) -> WrenchStamped:
+    msg = _stamped(out if out is not None else WrenchStamped(), stamp_s, frame_id)
+    set_xyz(msg.wrench.force, force_n)
+    return msg
+
+
+def polygon_stamped(
+    stamp_s: float, frame_id: str, vertices: Sequence[np.ndarray], out: PolygonStamped | None = None
+) -> PolygonStamped:
+    msg = _stamped(out if out is not None else PolygonStamped(), stamp_s, frame_id)
     msg.polygon.points = [
         Point32(x=float(v[0]), y=float(v[1]), z=float(v[2]) if len(v) > 2 else 0.0) for v in vertices
     ]
@@ -118,32 +172,75 @@ def odometry(
     orientation_xyzw: np.ndarray,
     linear_velocity_mps: np.ndarray,
     angular_velocity_radps: np.ndarray,
+    out: Odometry | None = None,
 ) -> Odometry:
-    msg = Odometry(header=header(stamp_s, frame_id), child_frame_id=child_frame_id)
-    msg.pose.pose.position = point(position_m)
+    msg = _stamped(out if out is not None else Odometry(), stamp_s, frame_id)
+    if msg.child_frame_id != child_frame_id:
+        msg.child_frame_id = child_frame_id
+    set_xyz(msg.pose.pose.position, position_m)
     o = msg.pose.pose.orientation
     o.x, o.y, o.z, o.w = (float(v) for v in orientation_xyzw)
-    msg.twist.twist.linear = vector3(linear_velocity_mps)
-    msg.twist.twist.angular = vector3(angular_velocity_radps)
+    set_xyz(msg.twist.twist.linear, linear_velocity_mps)
+    set_xyz(msg.twist.twist.angular, angular_velocity_radps)
     return msg
 
 
-def com_estimate(estimate: ComEstimate, frame_id: str, child_frame_id: str) -> dict[str, object]:
-    """The com_estimator's outputs, keyed by contract topic key (est_com, ..., est_base_odom)."""
+def float64_multi_array(values: Sequence[float], out: Float64MultiArray | None = None) -> Float64MultiArray:
+    msg = out if out is not None else Float64MultiArray()
+    msg.data = float64_sequence(np.asarray(values, dtype=float))
+    return msg
+
+
+def uint32(value: int, out: UInt32 | None = None) -> UInt32:
+    msg = out if out is not None else UInt32()
+    msg.data = int(value)
+    return msg
+
+
+def com_estimate(
+    estimate: ComEstimate, frame_id: str, child_frame_id: str, out: dict[str, object] | None = None
+) -> dict[str, object]:
+    """The com_estimator's outputs, keyed by contract topic key (est_com, ..., est_base_odom); `out`: the
+    messages of an earlier call, filled again."""
     t = estimate.stamp_s
+    old = out or {}
     messages: dict[str, object] = {
-        "est_com": point_stamped(t, frame_id, estimate.com_m),
-        "est_com_offset": vector3_stamped(t, frame_id, estimate.com_offset_m),
-        "est_com_velocity": vector3_stamped(t, frame_id, estimate.com_velocity_mps),
-        "est_cop": point_stamped(t, frame_id, estimate.cop_m),
+        "est_com": point_stamped(t, frame_id, estimate.com_m, old.get("est_com")),  # type: ignore[arg-type]
+        "est_com_offset": vector3_stamped(t, frame_id, estimate.com_offset_m, old.get("est_com_offset")),  # type: ignore[arg-type]
+        "est_com_velocity": vector3_stamped(t, frame_id, estimate.com_velocity_mps, old.get("est_com_velocity")),  # type: ignore[arg-type]
+        "est_cop": point_stamped(t, frame_id, estimate.cop_m, old.get("est_cop")),  # type: ignore[arg-type]
         "est_base_odom": odometry(
             t, frame_id, child_frame_id, estimate.pelvis_position_m, estimate.pelvis_orientation_xyzw,
             estimate.base_linear_velocity_mps, estimate.base_angular_velocity_radps,
+            old.get("est_base_odom"),  # type: ignore[arg-type]
         ),
     }
     for leg, force in estimate.contact_force_n.items():
-        messages[f"est_contact_force_{leg}"] = wrench_stamped(t, frame_id, force)
+        key = f"est_contact_force_{leg}"
+        messages[key] = wrench_stamped(t, frame_id, force, old.get(key))  # type: ignore[arg-type]
     return messages
+
+
+def labelled_array(labels: Sequence[str], values: Sequence[float]) -> Float64MultiArray:
+    """A Float64MultiArray whose one layout dimension names its entries ("left,right")."""
+    msg = Float64MultiArray(data=[float(v) for v in values])
+    msg.layout.dim = [MultiArrayDimension(label=",".join(labels), size=len(labels), stride=len(labels))]
+    return msg
+
+
+def payload_estimate(estimate: PayloadEstimate, frame_id: str) -> dict[str, object]:
+    """The identified payload (topics.yaml est_payload_*), keyed by contract topic key."""
+    t = estimate.stamp_s
+    mass = InertiaStamped(header=header(t, frame_id))
+    mass.inertia.m = float(estimate.mass_kg)
+    mass.inertia.com = vector3(estimate.location_m)
+    return {
+        "est_payload_mass": mass,
+        "est_payload_location": point_stamped(t, frame_id, estimate.location_m),
+        "est_payload_hands": labelled_array(tuple(estimate.hand_mass_kg), tuple(estimate.hand_mass_kg.values())),
+        "est_payload_confidence": labelled_array(("mass", "location"),
+                                                 (estimate.mass_confidence, estimate.location_confidence)),
+    }
 
 
 def controller_reference(reference: ControllerReference, pelvis_position_m: np.ndarray) -> MultiDOFJointTrajectory:
@@ -190,29 +287,134 @@ def path(stamp_s: float, frame_id: str, times_s: np.ndarray, positions_m: np.nda
     return msg
 
 
+def _marker(
+    header_now: Header, ns: str, marker_id: int, kind: int, rgba: tuple[float, float, float, float], size: float
+) -> Marker:
+    m = Marker(header=header_now, ns=ns, id=marker_id, type=kind, action=Marker.ADD)
+    m.pose.orientation.w = 1.0
+    m.scale = Vector3(x=size, y=size, z=size)
+    m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+    return m
+
+
+def _closed_line(marker: Marker, vertices: Sequence[np.ndarray]) -> Marker:
+    marker.points = [point(v) for v in [*vertices, *vertices[:1]]]
+    return marker
+
+
 def planner_markers(reference: PlannerReference, frame_id: str) -> MarkerArray:
-    """/com_planner/markers: support polygon, planned ZMP and CoM, current CoM, footholds (RViz / Foxglove)."""
+    """/com_planner/markers: support polygon, planned ZMP and CoM, current CoM, footholds, vertex weights."""
     header_now = header(reference.stamp_s, frame_id)
     ground_z = float(np.mean(reference.support_polygon_m[:, 2])) if len(reference.support_polygon_m) else 0.0
-
-    def marker(marker_id: int, kind: int, rgba: tuple[float, float, float, float], size: float) -> Marker:
-        m = Marker(header=header_now, ns="com_planner", id=marker_id, type=kind, action=Marker.ADD)
-        m.pose.orientation.w = 1.0
-        m.scale = Vector3(x=size, y=size, z=size)
-        m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
-        return m
-
-    polygon = marker(0, Marker.LINE_STRIP, (0.1, 0.8, 0.1, 1.0), 0.01)
-    vertices = list(reference.support_polygon_m)
-    polygon.points = [point(v) for v in vertices + vertices[:1]]
-    com = marker(3, Marker.SPHERE, (0.1, 0.3, 1.0, 1.0), 0.05)
+    ns = "com_planner"
+    polygon = _closed_line(_marker(header_now, ns, 0, Marker.LINE_STRIP, (0.1, 0.8, 0.1, 1.0), 0.01),
+                           list(reference.support_polygon_m))
+    com = _marker(header_now, ns, 3, Marker.SPHERE, (0.1, 0.3, 1.0, 1.0), 0.05)
     com.pose.position = point(reference.com_position_m)
-    zmp = marker(1, Marker.LINE_STRIP, (1.0, 0.2, 0.1, 1.0), 0.008)
-    com_plan = marker(2, Marker.LINE_STRIP, (0.1, 0.3, 1.0, 0.8), 0.008)
-    footholds = marker(4, Marker.SPHERE_LIST, (1.0, 0.7, 0.0, 0.9), 0.04)
+    zmp = _marker(header_now, ns, 1, Marker.LINE_STRIP, (1.0, 0.2, 0.1, 1.0), 0.008)
+    com_plan = _marker(header_now, ns, 2, Marker.LINE_STRIP, (0.1, 0.3, 1.0, 0.8), 0.008)
+    footholds = _marker(header_now, ns, 4, Marker.SPHERE_LIST, (1.0, 0.7, 0.0, 0.9), 0.04)
+    markers = [polygon, zmp, com_plan, com, footholds]
     plan = reference.plan
     if plan is not None:
         zmp.points = [point(np.array([x, y, ground_z])) for x, y in plan.zmp_xy_m]
         com_plan.points = [point(np.array([x, y, plan.com_height_m])) for x, y in plan.com_xy_m]
         footholds.points = [point(f.position_m) for f in plan.footholds]
-    return MarkerArray(markers=[polygon, zmp, com_plan, com, footholds])
+        # eq. (5)'s weights of the first horizon step: a bar on each foot, 0.3 m tall for weight 1
+        for index, (leg, weight) in enumerate(zip(FOOT_KEYS, plan.vertex_weights[0])):
+            bar = _marker(header_now, "vertex_weights", index, Marker.CYLINDER, (0.6, 0.1, 0.8, 0.8), 0.04)
+            height = max(float(weight), 0.0) * VERTEX_WEIGHT_BAR_M
+            bar.scale.z = max(height, 1e-3)
+            bar.pose.position = point(reference.foot_position_m[leg] + np.array([0.0, 0.0, 0.5 * height]))
+            label = _marker(header_now, "vertex_weight_labels", index, Marker.TEXT_VIEW_FACING,
+                            (1.0, 1.0, 1.0, 1.0), 0.05)
+            label.text = f"{leg} {weight:.2f}"
+            label.pose.position = point(reference.foot_position_m[leg] + np.array([0.0, 0.0, height + 0.05]))
+            markers += [bar, label]
+    return MarkerArray(markers=markers)
+
+
+def ground_truth_markers(
+    stamp_s: float, frame_id: str, support_polygon_m: np.ndarray, com_m: np.ndarray, zmp_m: np.ndarray | None
+) -> MarkerArray:
+    """/sim/ground_truth/markers (evaluation only): true support polygon, ZMP, CoM and its ground projection."""
+    header_now = header(stamp_s, frame_id)
+    ns = "ground_truth"
+    ground_z = float(np.mean(support_polygon_m[:, 2])) if len(support_polygon_m) else 0.0
+    polygon = _closed_line(_marker(header_now, ns, 0, Marker.LINE_STRIP, (0.0, 0.9, 0.9, 1.0), 0.012),
+                           list(support_polygon_m))
+    com = _marker(header_now, ns, 1, Marker.SPHERE, (1.0, 1.0, 0.0, 1.0), 0.06)
+    com.pose.position = point(com_m)
+    projection = _marker(header_now, ns, 2, Marker.CYLINDER, (1.0, 1.0, 0.0, 1.0), 0.06)
+    projection.scale.z = 0.005
+    projection.pose.position = point(np.array([com_m[0], com_m[1], ground_z]))
+    drop = _marker(header_now, ns, 3, Marker.LINE_LIST, (1.0, 1.0, 0.0, 0.6), 0.005)
+    drop.points = [point(com_m), point(np.array([com_m[0], com_m[1], ground_z]))]
+    zmp = _marker(header_now, ns, 4, Marker.SPHERE, (1.0, 0.0, 1.0, 1.0), 0.05)
+    if zmp_m is None:  # no foot touches: no ZMP
+        zmp.action = Marker.DELETE
+    else:
+        zmp.pose.position = point(zmp_m)
+    return MarkerArray(markers=[polygon, com, projection, drop, zmp])
+
+
+def tf_message(stamp_s: float, transforms: Sequence[FrameTransforms]) -> TFMessage:
+    """/tf or /tf_static: one TransformStamped per parent -> child transform."""
+    stamp = time_msg(stamp_s)
+    items = []
+    for group in transforms:
+        for parent, child, (tx, ty, tz), (qx, qy, qz, qw) in zip(
+            group.parent_frames, group.child_frames, group.translation_m.tolist(), group.rotation_xyzw.tolist()
+        ):
+            items.append(TransformStamped(
+                header=Header(stamp=stamp, frame_id=parent),
+                child_frame_id=child,
+                transform=Transform(translation=Vector3(x=tx, y=ty, z=tz), rotation=Quaternion(x=qx, y=qy, z=qz, w=qw)),
+            ))
+    return TFMessage(transforms=items)
+
+
+class TfMessageEncoder:
+    """/tf as CDR bytes for Publisher.publish, for a fixed list of parent -> child frames.
+
+    Building 40 TransformStamped objects and having rclpy convert them costs ~6 ms a message on this machine
+    (bench/bench_tf.py); the frames never change, so the CDR image (XCDR1 little endian, as rmw_fastrtps
+    serializes) is laid out once and each message only writes the stamps and the 7 doubles per transform.
+    """
+
+    def __init__(self, parent_frames: Sequence[str], child_frames: Sequence[str]) -> None:
+        image = bytearray(b"\x00\x01\x00\x00")  # encapsulation: CDR little endian; body offsets count from 4
+
+        def align(size: int) -> None:
+            image.extend(b"\x00" * (-(len(image) - 4) % size))
+
+        def string(text: str) -> None:
+            data = text.encode() + b"\x00"
+            align(4)
+            image.extend(struct.pack("<I", len(data)) + data)
+
+        image.extend(struct.pack("<I", len(child_frames)))
+        stamps, values = [], []
+        for parent, child in zip(parent_frames, child_frames, strict=True):
+            align(4)
+            stamps.append(len(image))
+            image.extend(b"\x00" * 8)  # int32 sec, uint32 nanosec
+            string(parent)
+            string(child)
+            align(8)
+            values.append(len(image))
+            image.extend(b"\x00" * 56)  # translation xyz, rotation xyzw: float64
+        self._image = image
+        self._stamp_words = np.array(stamps, dtype=np.intp) // 4  # stamps are 4-aligned like the image start
+        self._value_words = (np.array(values, dtype=np.intp) - 4)[:, None] // 8 + np.arange(7)  # (n, 7)
+
+    def encode(self, stamp_s: float, translation_m: np.ndarray, rotation_xyzw: np.ndarray) -> bytes:
+        """CDR of the TFMessage with every transform stamped `stamp_s`; translation (n, 3), rotation (n, 4)."""
+        buffer = bytearray(self._image)
+        words = np.frombuffer(buffer, dtype="<u4", count=len(buffer) // 4)
+        doubles = np.frombuffer(buffer, dtype="<f8", offset=4, count=(len(buffer) - 4) // 8)
+        total_ns = int(round(stamp_s * 1e9))
+        words[self._stamp_words] = total_ns // 1_000_000_000
+        words[self._stamp_words + 1] = total_ns % 1_000_000_000
+        doubles[self._value_words] = np.concatenate([translation_m, rotation_xyzw], axis=1)
+        return bytes(buffer)

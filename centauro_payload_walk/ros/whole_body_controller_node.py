@@ -1,12 +1,13 @@
 """`whole_body_controller` node: the 2-level HQP of paper Sec. III-C behind its topics (see msg_defs/topics.yaml).
 
-Driven by /joint_states in lockstep: every joint state (sim time t) gets one ~/joint_command stamped exactly t.
-The first joint state, and any that goes back in time (simulator reset), resets the controller to the measured
-joints. A tick uses the planner reference of the last 10 ms step before it (as the headless runner does) and waits
-for it up to `input_wait_s` of wall time (ros/input_wait.py). Until a planner reference arrives, or when it is older
-than `reference_timeout_s`, the controller holds the posture. The joint state and the latest /imu/data feed the
-core's own base state (IMU orientation + leg odometry), which keeps the model on the measured stance feet; it does
-not need the estimator. Malformed input is counted and dropped.
+Driven by /joint_states in lockstep: every joint state (sim time t) gets one ~/joint_command stamped exactly t. The
+first joint state, and any that goes back in time (simulator reset), resets the controller to the measured joints. A
+tick uses the planner reference of the last 10 ms step before it (as the headless runner does); in lockstep the
+simulator published the tick only after that reference, and a tick whose reference DDS has not delivered yet is held
+until it arrives, at most `input_wait_s` of wall time (ros/input_wait.py; 0 in real time). Until a planner reference
+arrives, or when it is older than `reference_timeout_s`, the controller holds the posture. The joint state and the
+latest /imu/data feed the core's own base state (IMU orientation + leg odometry), which keeps the model on the
+measured stance feet; it does not need the estimator. Malformed input is counted and dropped.
 """
 
 from __future__ import annotations
@@ -96,10 +97,13 @@ class WholeBodyControllerNode(Node):
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states")
 
         self._publisher = self.create_publisher(JointState, topic_name("joint_command"), 10)
+        self._command_msg = JointState()
         self._model_odom_pub = self.create_publisher(Odometry, topic_name("wbc_model_odom"), 10)
         self._model_odom_period: int | None = None
         self._odom_frame = topic("wbc_model_odom").frame
-        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
+        # depth 1: a controller running late (real time) skips to the newest tick instead of working off a backlog
+        # of stale ones; in lockstep the simulator never has more than one tick out
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 1)
         self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
         self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"), self._on_reference, 10)
         self.create_subscription(UInt8MultiArray, topic_name("planner_contacts"), self._on_contacts, 10)
@@ -200,7 +204,7 @@ class WholeBodyControllerNode(Node):
         except InputError as err:
             self._reject("controller_step", str(err))
             return
-        out = to_msg.joint_command(command)
+        out = to_msg.joint_command(command, self._command_msg)  # one message, filled again every tick
         out.header.stamp = msg.header.stamp  # exactly the tick's stamp: lockstep matches it
         self._publisher.publish(out)
         self.commands_sent += 1
@@ -251,6 +255,8 @@ class WholeBodyControllerNode(Node):
             "qp_fallbacks": self.qp_fallbacks,
             "commands_sent": self.commands_sent,
             "late_references": self._wait.late_steps,
+            "held_for_reference": self._wait.held_steps,
+            "reference_absent": self._wait.absent,
             "last_rejection": self._last_reason,
         }
         if self._reference is not None and math.isfinite(self._last_stamp_s):
