@@ -23,7 +23,8 @@ COLUMNS = (
     "scenario", "mode", "fell", "displacement commanded / achieved [m]", "heading change commanded / achieved [deg]",
     "ZMP outside [%]", "... with 4 / 3 / <3 loaded feet [%]", "ZMP dist. mean / max [cm]",
     "<3 loaded feet [%]", "fewer loaded than planned [%]", "offset error after 3 s, median / max [cm]",
-    "model vs true pelvis max [cm]", "feet on the step, max", "touchdowns pulled in", "sim / wall [s]",
+    "model vs true pelvis max [cm]", "feet on the step, max", "touchdowns pulled in",
+    "straight-knee touchdowns / all (min knee bend [rad])", "sim / wall [s]",
 )
 
 
@@ -49,6 +50,7 @@ def row(name: str, mode: str) -> str:
     feet_up = "-"
     if runner.config.scenario.terrain.step_enabled:
         feet_up = str(raised["max_feet_raised"]) + (f" (all four at {first:.1f} s)" if first is not None else "")
+    knees = runner.controller.stats
     groups = zmp["by_loaded_feet"]
     by_feet = " / ".join(_cm(groups[k]["violation_share"]) if groups[k]["samples"] else "-"
                          for k in ("4", "3", "fewer than 3"))
@@ -59,6 +61,7 @@ def row(name: str, mode: str) -> str:
         _cm(zmp["share"]), by_feet, f"{_cm(zmp['distance_mean_m'])} / {_cm(zmp['distance_max_m'])}",
         _cm(feet.get("fewer_than_three_share")), _cm(feet.get("fewer_than_planned_share")), error,
         _cm(gap.get("max_m")), feet_up, str(runner.planner.touchdowns_pulled_in),
+        f"{knees.straight_touchdowns} / {knees.touchdowns} ({knees.min_touchdown_knee_bend_rad:.2f})",
         f"{result.sim_time_s:.0f} / {result.wall_time_s:.0f}",
     ]
     return "| " + " | ".join(cells) + " |"

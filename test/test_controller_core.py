@@ -209,3 +209,22 @@ def test_without_measurements_or_alignment_gain_the_model_runs_open_loop(control
     joints, imu = standing_measurement(0.0)
     open_loop.step(0.0, standing_reference(0.0), joints, replace(imu, stamp_s=-1.0))  # stale IMU: refused, counted
     assert open_loop.stats.base_state_rejections == 1 and "stale" in open_loop.last_base_state_error
+
+
+def test_touchdowns_are_counted_with_the_measured_knee_bend(controller: WholeBodyController) -> None:
+    robot = load_robot_model()
+    base = standing_reference(0.0)
+    knee = robot.joint_names.index("knee_pitch_1")  # lf
+    swinging = {leg: leg != "lf" for leg in LEG_KEYS}
+    for k, (contact, knee_rad) in enumerate([(swinging, None), (base.in_contact, 0.02),  # lands straight
+                                             (base.in_contact, 0.02), (swinging, None), (base.in_contact, None)]):
+        joints, imu = standing_measurement(k * DT)
+        if knee_rad is not None:
+            position = joints.position_rad.copy()
+            position[knee] = knee_rad
+            joints = replace(joints, position_rad=position)
+        controller.step(k * DT, replace(base, stamp_s=k * DT, in_contact=contact), joints, imu)
+    stats = controller.stats
+    assert stats.touchdowns == 2  # a foot staying down is not a new touchdown
+    assert stats.straight_touchdowns == 1
+    assert stats.min_touchdown_knee_bend_rad == pytest.approx(0.02)

@@ -77,6 +77,8 @@ from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointS
 ARM_TARGET_JOINTS = ("torso_yaw", *ARM_JOINTS)  # what ~/arm_reference may set (the hands' kinematic chains)
 _ACTIVE_TOLERANCE = 1e-7  # rad/s: a variable this close to a bound counts as an active limit
 KNEE_MIN_BEND_RAD = 0.1  # the IK keeps every knee at least this far from straight
+# A foot that touches down with its measured knee bent less than this lands straight: it can neither push nor absorb
+STRAIGHT_KNEE_RAD = 0.1
 
 
 @dataclass(frozen=True)
@@ -97,6 +99,9 @@ class ControllerStats:
     alignment_offset_m: float  # |where the stance feet are - where the model has them| (x, y) before the step
     alignment_yaw_rad: float  # ... and the yaw between the two
     base_state_rejections: int  # ticks whose joints / IMU the base state refused (the model then stays as it is)
+    touchdowns: int  # planned touchdowns seen with measured joints, since construction
+    straight_touchdowns: int  # ... of which the measured knee was bent less than STRAIGHT_KNEE_RAD
+    min_touchdown_knee_bend_rad: float  # smallest measured knee bend at a touchdown (inf before the first)
 
 
 @dataclass(frozen=True)
@@ -127,6 +132,10 @@ class WholeBodyController:
         self._measured: BaseState | None = None
         self._base_state_rejections = 0
         self._last_base_state_error = ""
+        self._touchdowns = 0
+        self._straight_touchdowns = 0
+        self._min_touchdown_knee_bend_rad = float("inf")
+        self._knee_names = {leg: leg_joints(leg)[2] for leg in LEG_KEYS}
         self._kin = Kinematics(robot)
         self._reference_kin = Kinematics(robot)  # FK of the arm target, for the hand references
         wheels = {robot.joint_index(name) for name in WHEEL_JOINTS}
@@ -240,7 +249,8 @@ class WholeBodyController:
         self._measured = None
         self._alignment = (0.0, 0.0)
         self._stats = ControllerStats(0.0, 0.0, False, "not run", "not run", 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0,
-                                      self._base_state_rejections)
+                                      self._base_state_rejections, self._touchdowns, self._straight_touchdowns,
+                                      self._min_touchdown_knee_bend_rad)
         self._last_solution: HierarchySolution | None = None
 
     def set_arm_target(self, names: Sequence[str], positions_rad: Sequence[float] | np.ndarray) -> None:
@@ -267,7 +277,9 @@ class WholeBodyController:
         self._measured = self._measure(joints, imu)
         tracking = reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
         if reference is not None and tracking:
-            self._set_reference_targets(reference)
+            touched_down = self._set_reference_targets(reference)
+            if joints is not None and self._measured is not None:
+                self._count_touchdowns(touched_down, joints)
         elif self._tracking:
             self._enter_hold()
         self._tracking = tracking
@@ -296,6 +308,9 @@ class WholeBodyController:
             alignment_offset_m=self._alignment[0],
             alignment_yaw_rad=self._alignment[1],
             base_state_rejections=self._base_state_rejections,
+            touchdowns=self._touchdowns,
+            straight_touchdowns=self._straight_touchdowns,
+            min_touchdown_knee_bend_rad=self._min_touchdown_knee_bend_rad,
         )
         return JointCommand(
             stamp_s=float(time_s),
@@ -439,7 +454,17 @@ class WholeBodyController:
             self._kin.update(self._q)
         return float(np.linalg.norm(offset)), float(yaw)
 
-    def _set_reference_targets(self, reference: ControllerReference) -> None:
+    def _count_touchdowns(self, legs: list[str], joints: JointStateSample) -> None:
+        """The measured knee bend of each leg touching down this tick (the planned instant)."""
+        for leg in legs:
+            bend = abs(float(joints.position_rad[joints.names.index(self._knee_names[leg])]))
+            self._touchdowns += 1
+            self._straight_touchdowns += int(bend < STRAIGHT_KNEE_RAD)
+            self._min_touchdown_knee_bend_rad = min(self._min_touchdown_knee_bend_rad, bend)
+
+    def _set_reference_targets(self, reference: ControllerReference) -> list[str]:
+        """Targets from the planner; returns the legs that touch down at this tick."""
+        touched_down = []
         self._com_task.set_target(reference.com_position_m, reference.com_velocity_mps)
         x, y, z, w = reference.pelvis_orientation_xyzw
         rotation = pin.Quaternion(w, x, y, z).toRotationMatrix()
@@ -450,10 +475,12 @@ class WholeBodyController:
                 if point is None:  # touchdown: hold the planner's foothold from now on
                     point = reference.foot_position_m[leg].copy()
                     self._stance_point_m[leg] = point
+                    touched_down.append(leg)
                 task.set_target(point, np.zeros(3))
             else:
                 self._stance_point_m[leg] = None
                 task.set_target(reference.foot_position_m[leg], reference.foot_velocity_mps[leg])
+        return touched_down
 
     def _set_upper_body_targets(self) -> None:
         arm = self._arm_target

@@ -218,6 +218,8 @@ class ComPlannerNode(Node):
             "mode": "reactive" if config.use_estimated_offset else "nominal",
             "walking": self.core.walking,
             "late_estimates": self._wait.late_steps,
+            "touchdowns_pulled_in": self.core.touchdowns_pulled_in,  # footholds moved to within the leg's reach
+            "last_pull_in_m": self.core.last_pull_in_m,
             "held_for_estimate": self._wait.held_steps,
             "estimate_absent": self._wait.absent,
             "last_rejection": self._last_reason,

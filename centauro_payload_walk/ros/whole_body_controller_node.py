@@ -252,6 +252,8 @@ class WholeBodyControllerNode(Node):
             "alignment_offset_m": stats.alignment_offset_m,
             "alignment_yaw_rad": stats.alignment_yaw_rad,
             "base_state_rejections": stats.base_state_rejections,
+            "touchdowns": stats.touchdowns,
+            "straight_knee_touchdowns": stats.straight_touchdowns,
             "qp_fallbacks": self.qp_fallbacks,
             "commands_sent": self.commands_sent,
             "late_references": self._wait.late_steps,
