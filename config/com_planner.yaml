@@ -21,9 +21,11 @@ com_planner:
     # Per swing = per crawl cycle (4 strides, 6 s): 0.30 m caps the speed at 0.05 m/s. A front foot then lands
     # 0.125 m ahead of its nominal point; at 0.42 m (0.07 m/s) it landed at the leg's reach with a payload (measured).
     max_step_length_m: 0.30
-    # A front foot planned beyond this bend lands short with a straight knee (every front touchdown of test-1 did,
-    # 5-7 cm short, before footholds were pulled in; measured). 0.5 rad: ~0.125 m ahead of the nominal foothold.
-    min_knee_bend_rad: 0.5
+    # Touchdowns the leg would reach only with its knee bent less than this are pulled in; 0 = off (default).
+    # Off because pulled-in steps cascade (measured, test-1 30 s, 2026-12-16): at 0.5 rad every touchdown was pulled
+    # in, reactive walked 0.66 m of 1.30 m and nominal fell at 28.4 s; off: 1.27 m (reactive) and 1.33 m (nominal),
+    # no fall, the controller keeps every knee >= 0.1 rad (0 of 17 touchdowns below it).
+    min_knee_bend_rad: 0.0
     step_height_m: 0.09           # swing apex above the higher of lift-off and touchdown [m]
     com_height_m: 0.735           # nominal standing CoM height [m]
     # Mid-stance contact points in the pelvis frame = robot_model.STANDING_FOOT_XY_M

@@ -218,7 +218,7 @@ def test_a_landed_foot_is_held_where_the_estimate_has_it(shift_xy_m: tuple[float
 
 def test_footholds_are_pulled_in_to_what_the_legs_reach_at_touchdown() -> None:
     # at 0.06 m/s a front foot's nominal touchdown is 0.15 m ahead of its nominal point: the knee would be straight
-    cfg = _config(max_step_length_m=0.5)
+    cfg = _config(max_step_length_m=0.5, min_knee_bend_rad=0.5)
     planner = ComPlanner(cfg, ROBOT, Terrain())
     references = _walk(planner, 0.0, 14.0, _forward(0.06))
     by_time = {round(r.stamp_s / DT): r for r in references}
