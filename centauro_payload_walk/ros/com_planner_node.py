@@ -95,7 +95,7 @@ class ComPlannerNode(Node):
         self._com_offsets: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp [s], (2,))
         self._com_offset_xy: np.ndarray | None = None  # the one the last step used
         self._estimated_com_xy: np.ndarray | None = None
-        self._pelvis_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp, (x, y, yaw))
+        self._pelvis_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp, pose (7,))
         self._last_stamp_s = -math.inf
         self._last_period: int | None = None
         self._last_step_s: float | None = None  # None: no step since start or the last reset
@@ -130,7 +130,7 @@ class ComPlannerNode(Node):
 
     def _on_base_odom(self, msg: Odometry) -> None:
         try:
-            pose = from_msg.planar_pose(msg.pose.pose)
+            pose = from_msg.pose(msg.pose.pose)
         except InputError as err:
             self._reject("base_odom", str(err))
             return
@@ -218,6 +218,8 @@ class ComPlannerNode(Node):
             "mode": "reactive" if config.use_estimated_offset else "nominal",
             "walking": self.core.walking,
             "late_estimates": self._wait.late_steps,
+            "touchdowns_pulled_in": self.core.touchdowns_pulled_in,  # footholds moved to within the leg's reach
+            "last_pull_in_m": self.core.last_pull_in_m,
             "held_for_estimate": self._wait.held_steps,
             "estimate_absent": self._wait.absent,
             "last_rejection": self._last_reason,
@@ -234,7 +236,7 @@ class ComPlannerNode(Node):
                 "solve_failures_total": stats.failures_total,
             })
         lag = self.core.pelvis_lag_m
-        if lag is not None:  # the real robot behind its plan (the controller's open-loop model runs ahead)
+        if lag is not None:  # the real robot behind its plan
             values["pelvis_lag_forward_m"], values["pelvis_lag_left_m"] = float(lag[0]), float(lag[1])
         reference = self.last_reference
         if reference is not None and self._estimated_com_xy is not None:
