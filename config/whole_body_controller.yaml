@@ -23,5 +23,12 @@ whole_body_controller:
     # from a planner that (re)started from the measured stance in its own frame: the model's floating base is
     # shifted onto it (the joints do not move) instead of dragging the stance feet [m]
     realign_threshold_m: 0.05
+    # [1/s] rate at which the model (base and held stance feet, rigidly in x, y, yaw) is moved onto where the base
+    # state (IMU + leg odometry of the measured joints) has the stance feet; 0 = open-loop IK
+    alignment_gain: 10.0
+    # [-] the model's pelvis turns against this share of the measured (gyro) roll and pitch rate beyond what it
+    # commanded: damps the body rocking on the compliant legs (test-1 reactive, 30 s: time on fewer than three feet
+    # 11.2 % without, 6.1 % with 0.5); 0 = off
+    rocking_damping: 0.5
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

@@ -22,7 +22,7 @@ from centauro_payload_walk.analysis.run_log import RunLog
 from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.controller.config import ControllerConfig
 from centauro_payload_walk.controller.whole_body_controller import WholeBodyController
-from centauro_payload_walk.estimator.com_estimator import ComEstimator
+from centauro_payload_walk.estimator.com_estimator import ComEstimator, contact_thresholds
 from centauro_payload_walk.estimator.config import ESTIMATOR_PERIOD_S, EstimatorConfig
 from centauro_payload_walk.estimator.estimate import ComEstimate
 from centauro_payload_walk.estimator.payload_identification import (
@@ -30,7 +30,6 @@ from centauro_payload_walk.estimator.payload_identification import (
     PayloadIdConfig,
     PayloadIdentifier,
 )
-from centauro_payload_walk.geometry2d import planar_pose
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.com_planner import ComPlanner
 from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S, PlannerConfig
@@ -89,14 +88,16 @@ class HeadlessRunner:
         self.config = config
         self.robot = load_robot_model()
         self.sim = Simulation(SimConfig.from_parameters(config.parameters("sim_bridge")), self.robot)
-        self.estimator = ComEstimator(EstimatorConfig.from_parameters(config.parameters("com_estimator")), self.robot)
+        estimator_config = EstimatorConfig.from_parameters(config.parameters("com_estimator"))
+        self.estimator = ComEstimator(estimator_config, self.robot)
         self.payload_id = PayloadIdentifier(PayloadIdConfig.from_parameters(config.parameters("com_estimator")),
                                             self.robot.total_mass_kg)  # logged for judging, consumed by nothing
         self.planner = ComPlanner(
             PlannerConfig.from_parameters(config.parameters("com_planner")), self.robot, config.scenario.terrain
         )
         self.controller = WholeBodyController(
-            ControllerConfig.from_parameters(config.parameters("whole_body_controller")), self.robot
+            ControllerConfig.from_parameters(config.parameters("whole_body_controller")), self.robot,
+            contact_thresholds(estimator_config),
         )
         self._estimate: ComEstimate | None = None
         self._plan: PlannerReference | None = None
@@ -106,6 +107,16 @@ class HeadlessRunner:
         self.stats = {name: LoopStats(period) for name, period in
                       (("com_estimator", ESTIMATOR_PERIOD_S), ("com_planner", REFERENCE_PERIOD_S),
                        ("whole_body_controller", self.sim.config.control_period_s))}
+
+    @property
+    def reference(self) -> PlannerReference | None:
+        """The planner reference the next tick's controller step uses (that of the last planner step before it)."""
+        return self._plan
+
+    @property
+    def estimate(self) -> ComEstimate | None:
+        """The estimator's latest output."""
+        return self._estimate
 
     def tick(self) -> GroundTruth:
         """One control period of the whole loop; returns the ground truth after it."""
@@ -121,7 +132,8 @@ class HeadlessRunner:
 
         joints, imu = sim.joint_state(), sim.imu()
         previous_estimate, previous_plan = self._estimate, self._plan
-        if t >= self._next_100hz_s - 1e-9:
+        step_100hz = t >= self._next_100hz_s - 1e-9
+        if step_100hz:
             self._next_100hz_s += ESTIMATOR_PERIOD_S
             self._estimate = self._timed("com_estimator", lambda: self.estimator.step(joints, imu))
             command = scenario.velocity_at(t)
@@ -129,13 +141,18 @@ class HeadlessRunner:
             offset = pelvis = None
             if previous_estimate is not None:
                 offset = previous_estimate.com_offset_m[:2]
-                pelvis = planar_pose(previous_estimate.pelvis_position_m, previous_estimate.pelvis_orientation_xyzw)
+                pelvis = np.concatenate([previous_estimate.pelvis_position_m,
+                                         previous_estimate.pelvis_orientation_xyzw])
             self._plan = self._timed(
                 "com_planner", lambda: self.planner.step(t, velocity, offset, joints.position_rad, pelvis)
             )
             _log_estimate(self._log, self._estimate, self.payload_id.step(self._estimate))
+            self._log.add("cmd_vel", t, (command.vx_mps, command.vy_mps, command.yaw_rate_radps))
+            self._log.add("planner_contacts", t, [float(self._plan.in_contact[leg]) for leg in FOOT_KEYS])
         reference = None if previous_plan is None else previous_plan.controller_reference()
-        command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference))
+        command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference, joints, imu))
+        if step_100hz:  # as the node publishes it
+            self._log.add("wbc_model_odom", t, self.controller.model_configuration[:7])
         sim.step(command)
         truth = sim.ground_truth()
         _log_truth(self._log, truth)

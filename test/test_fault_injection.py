@@ -27,21 +27,21 @@ def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path
               Fault(18.0, "whole_body_controller", "kill")]
     prober = spinner.add(Node(f"respawn_prober_{os.getpid()}"))
     client = AsyncParameterClient(prober, "com_planner")
-    heading_gain: list[object] = []
+    step_height: list[object] = []
 
     def retune() -> None:  # a runtime change the restarted planner must have
-        assert spinner.set_parameters(client, heading_gain=0.25)[0].successful
+        assert spinner.set_parameters(client, step_height_m=0.08)[0].successful
 
     def read_back() -> None:
         assert client.wait_for_services(timeout_sec=60.0)
-        future = client.get_parameters(["heading_gain"])
+        future = client.get_parameters(["step_height_m"])
         spinner.wait_for(future.done, 30.0, "the restarted planner's parameters")
-        heading_gain.append(parameter_value_to_python(future.result().values[0]))
+        step_height.append(parameter_value_to_python(future.result().values[0]))
 
     run = run_with_faults(spinner, tmp_path, faults, duration_s=28.0, respawn=True,
                           actions=((8.0, retune), (faults[1].at_s + 6.0, read_back)))
     print("\n".join(run.table_rows(respawn=True)))
-    assert heading_gain == [0.25], heading_gain
+    assert step_height == [0.08], step_height
     assert run.returncode == 0, run.output[-4000:]
     _assert_walked(run, "respawn")
     for fault in faults:
