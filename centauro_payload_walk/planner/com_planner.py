@@ -235,7 +235,7 @@ class ComPlanner:
         """Started from a measured stance with a foot in the air: that foot lands first, straight down, and the
         crawl goes on with the leg after it. The ground under each foot is the terrain, levelled on the lowest foot
         (the pelvis height of the standing pose is not the measured one)."""
-        terrain = self._terrain_seen(time_s)
+        terrain = self._terrain
         floor = {leg: wheel_floor_height(terrain, float(p[0]), float(p[1]), WHEEL_RADIUS_M)
                  for leg, p in self._footholds.items()}
         level = min(float(self._footholds[leg][2]) - floor[leg] for leg in LEG_KEYS)
