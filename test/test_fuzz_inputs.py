@@ -159,7 +159,7 @@ def test_planner_inputs(standing: Standing, data: st.DataObject) -> None:
             q = [*data.draw(float_array([0.0, 0.0, 0.0, 1.0])), 0.0, 0.0, 0.0, 1.0][:4]
             o = odom.pose.pose.orientation
             o.x, o.y, o.z, o.w = (float(v) for v in q)
-            pose = _step(node, kind, from_msg.planar_pose, odom.pose.pose)
+            pose = _step(node, kind, from_msg.pose, odom.pose.pose)
             pelvis = pelvis if pose is None else pose
         elif kind == "joint_command":
             raw = data.draw(st.one_of(st.binary(max_size=40),
