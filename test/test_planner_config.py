@@ -14,7 +14,9 @@ def test_defaults_are_table_iii() -> None:
     assert (cfg.w_min, cfg.w_max, cfg.t_swing_s, cfg.t_contact_s) == (0.10, 0.80, 1.0, 0.5)
     assert cfg.use_estimated_offset
     assert cfg.stance_duration_s == pytest.approx(5.0)
-    assert set(default_parameters()) == set(PARAMETER_RANGES) | {"input_wait_s"}  # input_wait_s: node only
+    # node only: the lockstep wait and the liveness of its inputs (degraded modes)
+    assert set(default_parameters()) == set(PARAMETER_RANGES) | {"input_wait_s", "estimate_missed_periods",
+                                                                "controller_missed_periods"}
 
 
 @pytest.mark.parametrize(
