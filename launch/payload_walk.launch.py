@@ -8,6 +8,9 @@ and use_sim_time, then `params_file` last, resolved with the precedence document
 launch ends when the scenario driver does, like `payload_walk up`.
 Not `parameters=[files..., {dict}]`: launch_ros writes a dict under `/**`, which loses to the node-name entries of
 config/*.yaml whatever the order (parameter_files explains rcl's rule).
+`respawn:=true` restarts the estimator, planner or controller when it dies, as `payload_walk up --respawn`: such a
+node's runtime parameter dump is its second parameter file (runtime_parameters.node_parameter_files), so a
+restarted node has every change made to its predecessor.
 """
 
 import os
@@ -27,6 +30,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from centauro_payload_walk.graph_parameters import graph_starts
+from centauro_payload_walk.runtime_parameters import RESPAWNABLE, node_parameter_files
 from launch import LaunchDescription
 
 PACKAGE = "centauro_payload_walk"
@@ -40,7 +44,10 @@ ARGUMENTS = (  # name, default, description
     ("bag_path", "", "with record: the bag directory ('' = bags/run_<time> under the working directory)"),
     ("results_dir", "", "where the scenario driver writes metrics.json ('' = <bag_path>-judged with a bag_path, "
                         "else none)"),
+    ("respawn", "false", "true: restart the estimator, planner or controller when it dies, with its parameters and "
+                         "every change made to them at runtime"),
 )
+RESPAWN_DELAY_S = 1.0
 
 
 def _flag(name, text):
@@ -54,11 +61,14 @@ def _nodes(context, *args, **kwargs):
     starts = graph_starts(value["scenario"], value["mode"], [value["params_file"]] if value["params_file"] else [],
                           bag_path=value["bag_path"] if _flag("record", value["record"]) else None,
                           results_dir=value["results_dir"] or None, realtime=_flag("realtime", value["realtime"]))
+    respawn = _flag("respawn", value["respawn"])
     directory = Path(tempfile.mkdtemp(prefix="payload_walk_params_"))
     return [
         RegisterEventHandler(OnShutdown(on_shutdown=lambda event, context: shutil.rmtree(directory, True))),
         *(Node(package=PACKAGE, executable=start.executable, name=start.name, output="screen",
-               parameters=[str(start.write_parameter_file(directory))], sigterm_timeout=STOP_TIMEOUT_S,
+               parameters=[str(path) for path in node_parameter_files(start, directory)],
+               sigterm_timeout=STOP_TIMEOUT_S,
+               respawn=respawn and start.name in RESPAWNABLE, respawn_delay=RESPAWN_DELAY_S,
                on_exit=Shutdown(reason="the scenario is done") if start.name == "scenario_driver" else None)
           for start in starts),
     ]

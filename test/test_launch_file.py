@@ -28,6 +28,7 @@ from centauro_payload_walk.cli import payload_walk, up
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import NodeStart, graph_starts
 from centauro_payload_walk.resources import share_dir
+from centauro_payload_walk.runtime_parameters import DUMP_PARAMETER, RESPAWNABLE
 from centauro_payload_walk.scenario import available_scenarios
 
 LAUNCH_FILE = Path(__file__).resolve().parent.parent / "launch" / "payload_walk.launch.py"
@@ -155,7 +156,10 @@ def test_launch_gives_every_node_what_payload_walk_up_gives(launch_module: types
             up_args += ["--record", bag]
         nodes, others = _launch(launch_module, **launch_args)
         launched = {node["name"]: _file_parameters(node) for node in nodes}
-        assert all(len(node["parameters"]) == 1 for node in nodes)  # one resolved file, no rcl precedence
+        for node in nodes:  # one resolved file, no rcl precedence; a respawnable node's runtime dump after it
+            assert len(node["parameters"]) == (2 if node["name"] in RESPAWNABLE else 1)
+            if node["name"] in RESPAWNABLE:
+                assert launched[node["name"]].pop(DUMP_PARAMETER) == node["parameters"][1]
         assert launched == {n.name: dict(n.parameters) for n in _up_nodes(monkeypatch, *up_args)}
         assert ("bag_recorder" in launched) is record
         assert launched["sim_bridge"]["lockstep"] is not realtime
@@ -219,7 +223,10 @@ def test_launched_nodes_have_the_parameters_payload_walk_up_gives(launch_module:
     finally:
         _shut_down(others)
     assert set(params) == {n.name for n in expected}
-    found = {n.name: differences(n.name, n.parameters, params[n.name]) for n in expected}
+    # every node declares the runtime dump's path (node_main); the launcher sets it for the respawnable ones
+    dumps = {node["name"]: str(node["parameters"][1]) for node in nodes if node["name"] in RESPAWNABLE}
+    found = {n.name: differences(n.name, {**n.parameters, DUMP_PARAMETER: dumps.get(n.name, "")}, params[n.name])
+             for n in expected}
     assert found == {n.name: [] for n in expected}
     if case == "test-3 nominal record":
         _check_test_3_nominal(params)
@@ -269,3 +276,19 @@ def test_real_ros2_launch(tmp_path: Path) -> None:
         os.killpg(launch.pid, signal.SIGINT)
         output = launch.communicate(timeout=60)[0]
     assert launch.returncode == 0, output[-3000:]
+
+
+def test_launch_respawn_argument_restarts_the_control_nodes_with_their_runtime_dump(
+    launch_module: types.ModuleType,
+) -> None:
+    nodes, _ = _launch(launch_module)
+    assert not any(node["respawn"] for node in nodes)
+    nodes, _ = _launch(launch_module, respawn="true")
+    assert {node["name"] for node in nodes if node["respawn"]} == set(RESPAWNABLE)
+    for node in nodes:
+        if node["name"] in RESPAWNABLE:  # the resolved file, then the dump the node writes its changes into
+            resolved, dump = node["parameters"]
+            assert _file_parameters({**node, "parameters": [resolved]})[DUMP_PARAMETER] == dump
+            assert Path(dump).exists()
+    with pytest.raises(ValueError, match="respawn must be true or false"):
+        _launch(launch_module, respawn="maybe")

@@ -15,13 +15,18 @@ from typing import TextIO
 
 from centauro_payload_walk.graph_parameters import NodeStart
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
+from centauro_payload_walk.runtime_parameters import RESPAWNABLE, node_parameter_files
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def node_command(node: NodeStart, params_dir: Path) -> list[str]:
-    """The command line: the node name and its one resolved parameter file (graph_parameters says why one)."""
+    """The command line: the node name and its parameter files (runtime_parameters.node_parameter_files: the one
+    resolved file of graph_parameters, then a respawnable node's runtime dump)."""
     args = [_executable_path(node.executable), "--ros-args", "-r", f"__node:={node.name}"]
     if node.parameters:
-        args += ["--params-file", str(node.write_parameter_file(params_dir))]
+        for path in node_parameter_files(node, params_dir):
+            args += ["--params-file", str(path)]
     return args
 
 
@@ -34,7 +39,8 @@ def _executable_path(name: str) -> str:
 class ProcessGraph:
     """Context manager: `with ProcessGraph(nodes) as graph: ...`; stops everything on exit."""
 
-    def __init__(self, nodes: Sequence[NodeStart], out: TextIO | None = None, quiet: bool = False) -> None:
+    def __init__(self, nodes: Sequence[NodeStart], out: TextIO | None = None, quiet: bool = False,
+                 respawn: bool = False) -> None:
         self.nodes = nodes
         self._out = out or sys.stdout
         self._quiet = quiet
@@ -43,6 +49,11 @@ class ProcessGraph:
         self._lock = threading.Lock()
         self._params_dir = tempfile.TemporaryDirectory(prefix="payload_walk_params_")
         self.stopping = False
+        self.exit_codes: dict[str, int] = {}  # every node's (last run's) exit code, once stopped
+        self.respawn = respawn
+        self.restarts: dict[str, list[int]] = {}  # node -> exit codes of the runs that died and were restarted
+        self._env: dict[str, str] = {}
+        self._width = 0
 
     def __enter__(self) -> ProcessGraph:
         self.start()
@@ -52,23 +63,53 @@ class ProcessGraph:
         self.stop()
 
     def start(self) -> None:
-        env = dict(apply_local_dds_defaults(dict(os.environ)))
-        env["PYTHONUNBUFFERED"] = "1"
-        width = max(len(n.name) for n in self.nodes)
+        self._env = dict(apply_local_dds_defaults(dict(os.environ)))
+        self._env["PYTHONUNBUFFERED"] = "1"
+        self._width = max(len(n.name) for n in self.nodes)
         for node in self.nodes:
             try:
-                process = subprocess.Popen(
-                    node_command(node, Path(self._params_dir.name)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                    text=True, env=env,
-                    start_new_session=True,  # Ctrl-C reaches the children only through us, so stopping is ordered
-                )
+                self._launch(node)
             except OSError:
                 self.stop()
                 raise
-            self._processes[node.name] = process
-            thread = threading.Thread(target=self._pump, args=(node.name.ljust(width), process), daemon=True)
-            thread.start()
-            self._threads.append(thread)
+
+    def _launch(self, node: NodeStart) -> None:
+        # The child inherits this thread's signal mask: it starts with the stop signals blocked, and its entry point
+        # (ros/node_entry.py) unblocks them once it handles them, so a stop during its interpreter start-up waits.
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        try:
+            process = subprocess.Popen(
+                node_command(node, Path(self._params_dir.name)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                text=True, env=self._env,
+                start_new_session=True,  # Ctrl-C reaches the children only through us, so stopping is ordered
+            )
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        self._processes[node.name] = process
+        thread = threading.Thread(target=self._pump, args=(node.name.ljust(self._width), process), daemon=True)
+        thread.start()
+        self._threads.append(thread)
+
+    def respawn_dead(self) -> dict[str, int]:
+        """With `respawn`: start again every RESPAWNABLE node that died (same command: its resolved parameters,
+        then its runtime dump). Returns the nodes restarted now with the exit code of their dead run."""
+        if not self.respawn or self.stopping:
+            return {}
+        restarted = {}
+        for node in self.nodes:
+            code = self._processes[node.name].poll()
+            if node.name in RESPAWNABLE and code is not None:
+                self.restarts.setdefault(node.name, []).append(code)
+                self._note(f"payload_walk up: {node.name} died ({code}): restarting it "
+                           f"(restart {len(self.restarts[node.name])}) with its parameters and runtime changes")
+                self._launch(node)
+                restarted[node.name] = code
+        return restarted
+
+    def _note(self, text: str) -> None:
+        with self._lock:
+            self._out.write(text + "\n")
+            self._out.flush()
 
     def _pump(self, prefix: str, process: subprocess.Popen[str]) -> None:
         assert process.stdout is not None
@@ -102,5 +143,6 @@ class ProcessGraph:
                 process.wait()
         for thread in self._threads:
             thread.join(timeout=1.0)
+        self.exit_codes = {name: int(p.returncode) for name, p in self._processes.items()}
         self._params_dir.cleanup()
         return died_early

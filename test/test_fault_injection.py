@@ -1,0 +1,83 @@
+"""Fault injection in the node graph (`payload_walk up`, test-1 reactive with 2 x 10 kg): SIGKILL of the estimator,
+planner and controller with and without --respawn, and each paused by SIGSTOP for 2 s. With respawn the robot does
+not fall and walks on; without, it comes to rest and does not fall. Real signals to real processes."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from fault_injection import Fault, moved_m, real_time_factor, run_with_faults
+from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+
+NODES = ("com_estimator", "com_planner", "whole_body_controller")
+
+
+def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
+    assert run.metrics, run.output[-4000:]
+    assert not run.metrics["falls"]["fell"], (what, run.metrics["falls"], run.output[-3000:])
+
+
+@pytest.mark.scenario
+def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    faults = [Fault(4.0, "com_estimator", "kill"), Fault(11.0, "com_planner", "kill"),
+              Fault(18.0, "whole_body_controller", "kill")]
+    prober = spinner.add(Node(f"respawn_prober_{os.getpid()}"))
+    client = AsyncParameterClient(prober, "com_planner")
+    step_height: list[object] = []
+
+    def retune() -> None:  # a runtime change the restarted planner must have
+        assert spinner.set_parameters(client, step_height_m=0.08)[0].successful
+
+    def read_back() -> None:
+        assert client.wait_for_services(timeout_sec=60.0)
+        future = client.get_parameters(["step_height_m"])
+        spinner.wait_for(future.done, 30.0, "the restarted planner's parameters")
+        step_height.append(parameter_value_to_python(future.result().values[0]))
+
+    run = run_with_faults(spinner, tmp_path, faults, duration_s=28.0, respawn=True,
+                          actions=((8.0, retune), (faults[1].at_s + 6.0, read_back)))
+    print("\n".join(run.table_rows(respawn=True)))
+    assert step_height == [0.08], step_height
+    assert run.returncode == 0, run.output[-4000:]
+    _assert_walked(run, "respawn")
+    for fault in faults:
+        assert fault.degraded_s is not None and fault.recovered_s is not None, (fault, run.output[-4000:])
+        assert f"{fault.node} died (-9): restarting" in run.output
+    assert moved_m(run.watch, faults[-1].recovered_s + 0.5, 28.0) > 0.05  # walks on after the last restart
+    degraded = run.metrics["degraded_modes"]["nodes"]
+    assert degraded["/com_planner"]["no_estimate"]["entries"] >= 1
+    assert degraded["/whole_body_controller"]["no_reference"]["time_s"] > 0.0
+
+
+@pytest.mark.scenario
+@pytest.mark.parametrize("node", NODES)
+def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_path: Path, node: str) -> None:  # type: ignore[no-untyped-def]
+    fault = Fault(5.0, node, "kill")
+    run = run_with_faults(spinner, tmp_path, [fault], duration_s=13.0, respawn=False)
+    print("\n".join(run.table_rows(respawn=False)))
+    assert run.returncode == 1, run.output[-4000:]  # a node died: reported, but the others went on
+    assert f"{node} was killed (-9); the others go on" in run.output
+    _assert_walked(run, node)
+    assert fault.degraded_s is not None and fault.recovered_s is None, fault
+    assert abs(moved_m(run.watch, 10.0, 13.0)) < 0.02  # at rest
+    # lockstep goes on without the dead node: no stall below the pace it had (0.05x before issue 17)
+    before = real_time_factor(run.watch, 2.0, fault.at_s)
+    after = real_time_factor(run.watch, fault.at_s + 1.0, 13.0)
+    assert before is not None and after is not None and after >= 0.5 * before, (before, after)
+
+
+@pytest.mark.scenario
+def test_nodes_paused_for_two_seconds_rejoin(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    faults = [Fault(4.0, "com_estimator", "stop"), Fault(9.0, "com_planner", "stop"),
+              Fault(14.0, "whole_body_controller", "stop")]
+    run = run_with_faults(spinner, tmp_path, faults, duration_s=22.0, respawn=False)
+    print("\n".join(run.table_rows(respawn=False)))
+    assert run.returncode == 0, run.output[-4000:]
+    _assert_walked(run, "SIGSTOP")
+    for fault in faults:
+        assert fault.degraded_s is not None and fault.recovered_s is not None, (fault, run.output[-4000:])
+    assert moved_m(run.watch, faults[-1].recovered_s + 0.5, 22.0) > 0.03
