@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
+from centauro_payload_walk.analysis.bag_reader import read_bag
 from centauro_payload_walk.analysis.run_data import load_run
 from centauro_payload_walk.cli.payload_walk import main as payload_walk
 from centauro_payload_walk.contract import FOOT_KEYS, topic
@@ -192,7 +193,7 @@ def write_synthetic_bag(
                     "loop_time_p50_ms": 1.0, "loop_time_p99_ms": 1.8, "loop_time_max_ms": loop_max,
                     "deadline_misses": float(k // 100), "rejected_inputs": 0.0,
                 }))
-        known.forward_m = 0.1 * (stamps[-1] - start_s)
+        known.forward_m = 0.1 * (stamps[-1] - start_s) if samples else 0.0
         known.contact_changes = 2
     return known
 
@@ -345,6 +346,10 @@ def test_bad_files_give_one_error_line(tmp_path: Path, capsys: pytest.CaptureFix
     sqlite_bag.mkdir()
     sqlite3.connect(sqlite_bag / "db3_bag_0.db3").execute("CREATE TABLE topics (id INTEGER)").connection.commit()
     _assert_clean_error(capsys, _analyze(str(sqlite_bag), "--out", out), "sqlite3")
+
+    write_synthetic_bag(tmp_path / "no_messages", samples=0)  # finalised by a recorder stopped before any message
+    assert sum(read_bag(tmp_path / "no_messages", topics=()).message_counts.values()) == 0
+    _assert_clean_error(capsys, _analyze(str(tmp_path / "no_messages"), "--out", out), "holds no message")
 
     write_synthetic_bag(tmp_path / "good", samples=200)
     mcap = next((tmp_path / "good").glob("*.mcap"))

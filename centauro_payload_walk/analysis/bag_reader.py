@@ -61,16 +61,17 @@ def read_bag(
     topics: Collection[str],
     progress: ProgressCallback | None = None,
 ) -> BagContents:
-    """Decoded messages of `topics` (others are only counted), in file order."""
+    """Decoded messages of `topics` (others are only counted), in file order. BagError if the files are unreadable
+    or hold no readable message because of a problem; a finalised bag without messages is returned empty."""
     path = Path(path)
     files = mcap_files(path)
     reader = _Reader(set(topics), progress, sum(f.stat().st_size for f in files))
     for file in files:
         reader.read_file(file)
     reader.finish_warnings()
-    if not sum(reader.counts.values()):
-        problems = "; ".join(reader.warnings)
-        raise BagError(path, "holds no readable message" + (f" ({problems})" if problems else ""))
+    if not sum(reader.counts.values()) and reader.warnings:
+        # A finalised bag without messages (recorder stopped before anything arrived) is valid and empty.
+        raise BagError(path, "holds no readable message (" + "; ".join(reader.warnings) + ")")
     return BagContents(
         path=path,
         files=tuple(files),

@@ -16,6 +16,7 @@ import numpy as np
 
 from centauro_payload_walk.analysis.bag_reader import ProgressCallback, read_bag
 from centauro_payload_walk.contract import FOOT_KEYS, topic
+from centauro_payload_walk.errors import BagError
 
 SERIES_KEYS = (
     "gt_com",
@@ -108,6 +109,8 @@ def load_run(path: Path | str, label: str, progress: ProgressCallback | None = N
     keys = (*SERIES_KEYS, POLYGON_KEY, DIAGNOSTICS_KEY, CLOCK_KEY)
     specs = {key: topic(key) for key in keys}
     contents = read_bag(path, [spec.name for spec in specs.values()], progress)
+    if not sum(contents.message_counts.values()):
+        raise BagError(Path(path), "holds no message (the recording stopped before any message arrived)")
     missing: dict[str, str] = {}
     warnings = list(contents.warnings)
     messages: dict[str, tuple[tuple[int, Any], ...]] = {}
