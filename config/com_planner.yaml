@@ -21,6 +21,13 @@ com_planner:
     # Per swing = per crawl cycle (4 strides, 6 s): 0.30 m caps the speed at 0.05 m/s. A front foot then lands
     # 0.125 m ahead of its nominal point; at 0.42 m (0.07 m/s) it landed at the leg's reach with a payload (measured).
     max_step_length_m: 0.30
+    # Not in the paper: sideways the legs reach less far. Walking left, a right foot lands 0.125 m inside its nominal
+    # point per 0.30 m step (|y| 0.23 m from the pelvis axis), where the hind leg is at the edge of its workspace
+    # (its plane passes 0.115 m from the hip-yaw axis: |y| < 0.21 m is out of reach, the hip yaw swings by 1.5 rad
+    # near it), and a left front foot lands 0.48 m out, past the front leg's reach with the pelvis 6-10 cm behind
+    # (reactive). Measured (sideways, 2026-12-16): at 0.30 m both modes fell at 9.3-9.8 s (hind foot unloaded with
+    # its hip yaw at the edge, front knees straight); 0.15 m (0.025 m/s): see README.
+    max_lateral_step_m: 0.15
     # Touchdowns the leg would reach only with its knee bent less than this are pulled in; 0 = off (default).
     # Off because pulled-in steps cascade (measured, test-1 30 s, 2026-12-16): at 0.5 rad every touchdown was pulled
     # in, reactive walked 0.66 m of 1.30 m and nominal fell at 28.4 s; off: 1.27 m (reactive) and 1.33 m (nominal),

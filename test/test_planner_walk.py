@@ -143,6 +143,21 @@ def test_a_fast_command_is_scaled_to_the_step_length_cap(max_step_m: float) -> N
         assert foothold[0] == pytest.approx(frame_x + cfg.nominal_foot_xy_m(leg)[0], abs=1e-9)
 
 
+@pytest.mark.parametrize(("vy_mps", "walked_vy_mps"), [(0.05, 0.025), (0.02, 0.02)])
+def test_a_fast_sideways_command_is_scaled_to_the_lateral_step_cap(vy_mps: float, walked_vy_mps: float) -> None:
+    cfg = _config(max_lateral_step_m=0.15, min_knee_bend_rad=0.0)  # 0.15 m per 6 s cycle: 0.025 m/s
+    command = lambda t: VelocityCommand(t, 0.0, vy_mps, 0.0) if t >= 1.0 else None  # noqa: E731
+    references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 16.0, command)
+    by_time = {round(r.stamp_s / DT): r for r in references}
+    swings = _swings(references)
+    assert len(swings) >= 8
+    for leg, _, touchdown in swings:
+        frame_y = walked_vy_mps * (touchdown + 0.5 * cfg.stance_duration_s - 1.0)
+        foothold = by_time[round(touchdown / DT)].foot_position_m[leg]
+        assert foothold[0] == pytest.approx(cfg.nominal_foot_xy_m(leg)[0], abs=1e-9)
+        assert foothold[1] == pytest.approx(frame_y + cfg.nominal_foot_xy_m(leg)[1], abs=1e-9)
+
+
 def test_step_footholds_heights_and_wheel_clearance() -> None:
     terrain = Terrain(step_enabled=True, step_x_m=1.2, step_height_m=0.15)
     cfg = _config(max_step_length_m=0.5)

@@ -251,13 +251,18 @@ class ComPlanner:
 
     def _scaled_command(self, time_s: float) -> tuple[float, float, float] | None:
         """(vx, vy, yaw rate) if the command says walk at `time_s`, else None; scaled down (all three alike) so
-        that a foot moves at most max_step_length_m per swing, i.e. per crawl cycle of 4 strides."""
+        that a foot moves at most max_step_length_m per swing, i.e. per crawl cycle of 4 strides, and at most
+        max_lateral_step_m of that sideways (the legs reach less far sideways than fore and aft, see the yaml)."""
         command = self._command
         if command is None or self._resting or not command.is_active(time_s):
             return None
-        cycle_s = 4.0 * self._config.stride_s
+        cfg = self._config
+        cycle_s = 4.0 * cfg.stride_s
         step_m = (math.hypot(command.vx_mps, command.vy_mps) + abs(command.yaw_rate_radps) * FOOT_RADIUS_M) * cycle_s
-        scale = min(1.0, self._config.max_step_length_m / step_m)
+        lateral_step_m = abs(command.vy_mps) * cycle_s
+        scale = min(1.0, cfg.max_step_length_m / step_m)
+        if lateral_step_m > 0.0:
+            scale = min(scale, cfg.max_lateral_step_m / lateral_step_m)
         return command.vx_mps * scale, command.vy_mps * scale, command.yaw_rate_radps * scale
 
     def _walk_velocity(self, time_s: float) -> tuple[float, float, float] | None:

@@ -48,6 +48,8 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
                     "diagonal in it)"),
     "max_step_length_m": ("max_step_length_m", 0.05, 0.6, "farthest a foot moves per swing [m]; faster commands "
                           "are scaled down (all three components alike) to this"),
+    "max_lateral_step_m": ("max_lateral_step_m", 0.05, 0.6, "farthest a foot moves sideways (pelvis y) per swing "
+                           "[m]; a faster sideways command is scaled down (all three components alike) to this"),
     "min_knee_bend_rad": ("min_knee_bend_rad", 0.0, 1.2, "smallest knee bend of a planned touchdown [rad]: a foothold "
                           "the leg reaches only straighter (pelvis where the plan puts it then) is pulled in; 0 = off"),
     "step_height_m": ("step_height_m", 0.02, 0.3, "swing apex above the higher of lift-off and touchdown [m]"),
@@ -74,6 +76,7 @@ class PlannerConfig:
     t_swing_s: float
     t_contact_s: float
     max_step_length_m: float
+    max_lateral_step_m: float
     min_knee_bend_rad: float
     step_height_m: float
     com_height_m: float
