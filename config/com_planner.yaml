@@ -26,7 +26,8 @@ com_planner:
     # (its plane passes 0.115 m from the hip-yaw axis: |y| < 0.21 m is out of reach, the hip yaw swings by 1.5 rad
     # near it), and a left front foot lands 0.48 m out, past the front leg's reach with the pelvis 6-10 cm behind
     # (reactive). Measured (sideways, 2026-12-16): at 0.30 m both modes fell at 9.3-9.8 s (hind foot unloaded with
-    # its hip yaw at the edge, front knees straight); 0.15 m (0.025 m/s): see README.
+    # its hip yaw at the edge, front knees straight); at 0.15 m (0.025 m/s, 76 s) nominal walked 1.71 of 1.70 m,
+    # reactive fell at 33.8 s (README, "Sideways walking").
     max_lateral_step_m: 0.15
     # Touchdowns the leg would reach only with its knee bent less than this are pulled in; 0 = off (default).
     # Off because pulled-in steps cascade (measured, test-1 30 s, 2026-12-16): at 0.5 rad every touchdown was pulled
