@@ -27,8 +27,8 @@ com_planner:
     # near it), and a left front foot lands 0.48 m out, past the front leg's reach with the pelvis 6-10 cm behind
     # (reactive). Measured (sideways, 2026-12-16): at 0.30 m both modes fell at 9.3-9.8 s (hind foot unloaded with
     # its hip yaw at the edge, front knees straight); at 0.15 m (0.025 m/s, 76 s) nominal walked 1.71 of 1.70 m,
-    # reactive fell at 33.8 s (README, "Sideways walking").
-    max_lateral_step_m: 0.15
+    # reactive fell at 33.8 s; at 0.10 m (0.017 m/s) reactive walked the 76 s (README, "Sideways walking").
+    max_lateral_step_m: 0.10
     # Touchdowns the leg would reach only with its knee bent less than this are pulled in; 0 = off (default).
     # Off because pulled-in steps cascade (measured, test-1 30 s, 2026-12-16): at 0.5 rad every touchdown was pulled
     # in, reactive walked 0.66 m of 1.30 m and nominal fell at 28.4 s; off: 1.27 m (reactive) and 1.33 m (nominal),
