@@ -71,10 +71,11 @@ class SpinningExecutor:
 
     def shutdown(self) -> None:
         nodes = [node for executor in self._executors for node in executor.get_nodes()]  # shutdown() forgets them
+        # generous timeouts: on a loaded machine a spin thread destroyed under way raised InvalidHandle (2 s)
         for executor in self._executors:
-            executor.shutdown(timeout_sec=2.0)
+            executor.shutdown(timeout_sec=30.0)
         for thread in self._threads:
-            thread.join(timeout=2.0)
+            thread.join(timeout=30.0)
         for node in nodes:  # a node left alive keeps its services on the graph, answering nothing, for later tests
             node.destroy_node()
 

@@ -94,12 +94,13 @@ def test_live_round_trip_with_selection_and_sim_time(spinner, tmp_path: Path) ->
 
 
 def _start_recorder(
-    bag: Path, topics: str, flush_period_s: float = 0.2, write_period_s: float = 0.05
+    bag: Path, topics: str, flush_period_s: float = 0.2, write_period_s: float = 0.05, queue_depth: int = 100
 ) -> subprocess.Popen[bytes]:
     return subprocess.Popen(
         [sys.executable, "-m", "centauro_payload_walk.ros.recorder_node", "--ros-args",
          "-p", f"bag_path:={bag}", "-p", f"topics:={topics}", "-p", "discovery_period_s:=0.1",
-         "-p", f"flush_period_s:={flush_period_s}", "-p", f"write_period_s:={write_period_s}"],
+         "-p", f"flush_period_s:={flush_period_s}", "-p", f"write_period_s:={write_period_s}",
+         "-p", f"queue_depth:={queue_depth}"],
         cwd=REPO, env=os.environ.copy(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
     )
 
@@ -119,7 +120,9 @@ def _stop(process: subprocess.Popen[bytes], sig: int) -> str:
 def test_signal_finalises_the_bag_with_nothing_lost(spinner, tmp_path: Path, sig: int) -> None:  # type: ignore[no-untyped-def]
     bag = tmp_path / "signalled"
     source = spinner.add(Node("signal_source"))
-    publisher = source.create_publisher(PointStamped, "/rec_sig/points", 100)
+    # depth 200 on both sides: every message is kept until the recorder takes it, even when a loaded machine delays
+    # the recorder (at depth 100 it did not get all 200 within 20 s in a CI run at load 20-30)
+    publisher = source.create_publisher(PointStamped, "/rec_sig/points", 200)
     received = {"count": 0}  # the recorder's own count (written + queued) from its /diagnostics
 
     def on_diagnostics(msg: DiagnosticArray) -> None:
@@ -130,12 +133,12 @@ def test_signal_finalises_the_bag_with_nothing_lost(spinner, tmp_path: Path, sig
 
     source.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
     # written every 10 s, flushed every 600 s: at the signal the messages are queued or in the open chunk
-    process = _start_recorder(bag, "/rec_sig/points", flush_period_s=600.0, write_period_s=10.0)
+    process = _start_recorder(bag, "/rec_sig/points", flush_period_s=600.0, write_period_s=10.0, queue_depth=200)
     try:
         spinner.wait_for(lambda: publisher.get_subscription_count() > 0, 20.0, "recorder subscription")
         _publish_all(publisher, [_point(i) for i in range(200)])
         # what the recorder never took from DDS it cannot write: signal once it has all 200
-        spinner.wait_for(lambda: received["count"] == 200, 20.0, "200 messages received by the recorder")
+        spinner.wait_for(lambda: received["count"] == 200, 60.0, "200 messages received by the recorder")
     finally:
         output = _stop(process, sig)
     assert process.returncode == 0, output
