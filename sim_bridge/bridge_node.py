@@ -16,7 +16,6 @@ publishing cost); the sensors go out first, then the evaluation-only ground trut
 from __future__ import annotations
 
 import functools
-import struct
 import time
 from typing import Any
 
@@ -77,7 +76,6 @@ PARAMS = [
               f"{group} joints; applied at the next ~/reset", 0.01, 20000.0)
     for group in JOINT_GROUPS for kind in ("kp", "kd")
 ]
-_CDR_STAMP = {0: struct.Struct(">iI"), 1: struct.Struct("<iI")}  # encapsulation byte 1: 0 big, 1 little endian
 
 
 def _bridge_config(values: dict[str, Any]) -> tuple[SimConfig, bool, float, float, tuple[str, ...]]:
@@ -87,14 +85,6 @@ def _bridge_config(values: dict[str, Any]) -> tuple[SimConfig, bool, float, floa
         raise ConfigError("lockstep_outputs", f"unknown outputs {unknown}; known: {sorted(LOCKSTEP_OUTPUTS)}")
     return (SimConfig.from_parameters(values), bool(values["lockstep"]), float(values["command_timeout"]),
             float(values["startup_timeout"]), outputs)
-
-
-def header_stamp_s(data: bytes) -> float:
-    """header.stamp of a serialised message that starts with a std_msgs/Header (CDR, either byte order) [s]."""
-    if len(data) < 12 or data[1] not in _CDR_STAMP:
-        raise InputError(f"not a CDR message with a header ({len(data)} bytes)")
-    sec, nanosec = _CDR_STAMP[data[1]].unpack_from(data, 4)
-    return sec + 1e-9 * nanosec
 
 
 class SimBridgeNode(Node):
@@ -208,7 +198,7 @@ class SimBridgeNode(Node):
 
     def _on_output(self, key: str, data: bytes) -> None:
         try:
-            stamp_s = header_stamp_s(data)
+            stamp_s = from_msg.header_stamp_s(data)
         except InputError as err:
             self.diagnostics.reject(key, str(err))
             return

@@ -212,7 +212,7 @@ def test_lockstep_waits_for_an_awaited_output_and_goes_on_without_a_silent_one(s
 def test_header_stamp_is_read_from_the_raw_bytes() -> None:
     from rclpy.serialization import serialize_message
 
-    from sim_bridge.bridge_node import header_stamp_s
+    from centauro_payload_walk.ros.from_msg import header_stamp_s
 
     msg = Vector3Stamped()
     msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = 12, 345_000_000, "world"

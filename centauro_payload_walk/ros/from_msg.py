@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -20,9 +21,20 @@ from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.recording.topic_info import OfferedQos
 from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
 
+_CDR_STAMP = {0: struct.Struct(">iI"), 1: struct.Struct("<iI")}  # encapsulation byte 1: 0 big, 1 little endian
+
 
 def stamp_s(stamp: Time) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def header_stamp_s(data: bytes) -> float:
+    """The stamp of a serialised message whose first field is a std_msgs/Header or a builtin_interfaces/Time
+    (rosgraph_msgs/Clock), read from the CDR bytes (either byte order) without deserialising [s]."""
+    if len(data) < 12 or data[1] not in _CDR_STAMP:
+        raise InputError(f"not a CDR message with a header ({len(data)} bytes)")
+    sec, nanosec = _CDR_STAMP[data[1]].unpack_from(data, 4)
+    return sec + 1e-9 * nanosec
 
 
 def joint_state(msg: JointState, known_names: frozenset[str] | None = None) -> JointStateSample:

@@ -7,17 +7,22 @@ is the bag analyzer's (analysis.run_analysis) on samples collected live.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import InertiaStamped, PointStamped, PolygonStamped, Twist, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt32
@@ -25,13 +30,14 @@ from std_msgs.msg import Float64MultiArray, UInt32
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
 from centauro_payload_walk.analysis.report import summary_table
 from centauro_payload_walk.analysis.run_analysis import RunAnalysis, analyse_run
-from centauro_payload_walk.analysis.run_data import numeric_values
+from centauro_payload_walk.analysis.run_data import POLYGON_KEY, numeric_values
 from centauro_payload_walk.analysis.run_log import RunLog
-from centauro_payload_walk.contract import FOOT_KEYS, topic_name
-from centauro_payload_walk.errors import ConfigError
+from centauro_payload_walk.contract import FOOT_KEYS, topic, topic_name
+from centauro_payload_walk.errors import ConfigError, InputError
 from centauro_payload_walk.loop_stats import LoopStats
-from centauro_payload_walk.robot_model import ARM_JOINTS, load_robot_model
+from centauro_payload_walk.robot_model import ARM_JOINTS, BASE_FRAME, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
+from centauro_payload_walk.ros.cdr_layout import CdrLayout
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
@@ -56,6 +62,8 @@ class ScenarioDriver(Node):
         self._params = ConfigParameters(self, PARAMS, _driver_config)
         self.scenario: Scenario = load_scenario(str(self._params.config["scenario"]))
         self._log = RunLog()
+        self._raw: dict[str, list[tuple[float, bytes]]] = {}  # judged topic -> (sim time at arrival, CDR)
+        self._nominal_mass_kg = load_robot_model().total_mass_kg  # at start: the run's end only judges
         self._stats = LoopStats(1.0 / float(self._params.config["cmd_vel_rate"]))
         self.diagnostics = NodeDiagnostics(self, self._stats, lambda: {"scenario": self.scenario.name,
                                                                        "sim_time_s": self.sim_time_s})
@@ -68,13 +76,17 @@ class ScenarioDriver(Node):
         self._cmd_pub = self.create_publisher(Twist, topic_name("cmd_vel"), 10)
         self._arm_pub = self.create_publisher(JointState, topic_name("arm_reference"), 10)
         self._bridge_params = AsyncParameterClient(self, "sim_bridge")
-        self.create_subscription(Clock, topic_name("clock"), self._on_clock, 10)
+        self.create_subscription(Clock, topic_name("clock"), self._on_clock, 10, raw=True)
         self._subscribe_ground_truth()
         self.get_logger().info(f"scenario {self.scenario.name}: {self.scenario.description}")
 
     # --- playing -----------------------------------------------------------------------------------------------
-    def _on_clock(self, msg: Clock) -> None:
-        t = from_msg.stamp_s(msg.clock)
+    def _on_clock(self, data: bytes) -> None:
+        try:
+            t = from_msg.header_stamp_s(data)
+        except InputError as err:
+            self.diagnostics.reject("clock", str(err))
+            return
         self.sim_time_s = t
         if self.done:
             return
@@ -105,8 +117,10 @@ class ScenarioDriver(Node):
 
     def finish(self) -> None:
         self.done = True
-        self.analysis = analyse_run(self._log.run_data(self.scenario.name), JudgingCriteria(),
-                                    load_robot_model().total_mass_kg)
+        log, malformed = judged_log(self._raw, self._log)
+        if malformed:
+            self.get_logger().warning(f"{malformed} judged samples were malformed and dropped")
+        self.analysis = analyse_run(log.run_data(self.scenario.name), JudgingCriteria(), self._nominal_mass_kg)
         print("\n".join(summary_table([self.analysis.metrics])), flush=True)
         results_dir = str(self._params.config["results_dir"])
         if results_dir:
@@ -120,55 +134,112 @@ class ScenarioDriver(Node):
 
     # --- judging -----------------------------------------------------------------------------------------------
     def _subscribe_ground_truth(self) -> None:
-        log = self._log
-        points = {"gt_com": PointStamped, "gt_cop": PointStamped, "gt_zmp": PointStamped, "est_com": PointStamped,
-                  "gt_payload_location": PointStamped}
-        vectors = {"gt_com_offset": Vector3Stamped, "est_com_offset": Vector3Stamped}
-        for key, msg_type in {**points, **vectors}.items():
-            field = "point" if msg_type is PointStamped else "vector"
-            self.create_subscription(msg_type, topic_name(key), self._sampler(key, field), 50)
-        for leg in FOOT_KEYS:
-            for prefix in ("gt", "est"):
-                key = f"{prefix}_contact_force_{leg}"
-                self.create_subscription(WrenchStamped, topic_name(key), self._wrench_sampler(key), 50)
-        self.create_subscription(Odometry, topic_name("gt_odom"), self._on_odom, 50)
-        self.create_subscription(PolygonStamped, topic_name("gt_support_polygon"), self._on_polygon, 50)
-        self.create_subscription(UInt32, topic_name("gt_non_foot_contacts"),
-                                 lambda m: log.add("gt_non_foot_contacts", self.sim_time_s, [m.data]), 50)
-        self.create_subscription(Float64MultiArray, topic_name("gt_payload_mass"),
-                                 lambda m: log.add("gt_payload_mass", self.sim_time_s, m.data), 50)
-        for key in ("est_payload_hands", "est_payload_confidence"):
-            self.create_subscription(Float64MultiArray, topic_name(key),
-                                     lambda m, key=key: log.add(key, self.sim_time_s, m.data), 50)
-        self.create_subscription(InertiaStamped, topic_name("est_payload_mass"), self._on_payload_mass, 50)
+        """Each judged topic as raw CDR, kept with the sim time it arrived at and decoded once the run is over
+        (judged_log): the judging is the same, without a Python message per sample during the run."""
+        for key, judged in JUDGED_TOPICS.items():
+            samples = self._raw.setdefault(key, [])
+            self.create_subscription(judged.msg_type, topic_name(key),
+                                     lambda data, samples=samples: samples.append((self.sim_time_s, data)), 50,
+                                     raw=True)
         self.create_subscription(DiagnosticArray, topic_name("diagnostics"), self._on_diagnostics, 20)
-
-    def _sampler(self, key: str, field: str):  # type: ignore[no-untyped-def]
-        def sample(msg: Any) -> None:
-            value = getattr(msg, field)
-            self._log.add(key, from_msg.stamp_s(msg.header.stamp), (value.x, value.y, value.z))
-        return sample
-
-    def _wrench_sampler(self, key: str):  # type: ignore[no-untyped-def]
-        def sample(msg: WrenchStamped) -> None:
-            f = msg.wrench.force
-            self._log.add(key, from_msg.stamp_s(msg.header.stamp), (f.x, f.y, f.z))
-        return sample
-
-    def _on_odom(self, msg: Odometry) -> None:
-        p, o = msg.pose.pose.position, msg.pose.pose.orientation
-        self._log.add("gt_odom", from_msg.stamp_s(msg.header.stamp), (p.x, p.y, p.z, o.x, o.y, o.z, o.w))
-
-    def _on_payload_mass(self, msg: InertiaStamped) -> None:
-        c = msg.inertia.com
-        self._log.add("est_payload_mass", from_msg.stamp_s(msg.header.stamp), (msg.inertia.m, c.x, c.y, c.z))
-
-    def _on_polygon(self, msg: PolygonStamped) -> None:
-        self._log.add_polygon(from_msg.stamp_s(msg.header.stamp), [(p.x, p.y, p.z) for p in msg.polygon.points])
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
             self._log.add_diagnostics(status.name, self.sim_time_s, numeric_values(status))
+
+
+@dataclass(frozen=True)
+class JudgedTopic:
+    """How the analysis reads one topic: `values(msg)` -> (header stamp or None, values); `layout`: the fixed
+    CDR layout the publisher normally uses (fast path; any other message takes deserialize_message)."""
+
+    msg_type: type
+    values: Callable[[Any], tuple[float | None, Sequence[float]]]
+    layout: Callable[[], CdrLayout] | None = None
+    layout_values: slice = field(default_factory=lambda: slice(None))
+
+
+def _stamped(name: str) -> Callable[[Any], tuple[float | None, Sequence[float]]]:
+    def values(msg: Any) -> tuple[float | None, Sequence[float]]:
+        v = getattr(msg, name)
+        return from_msg.stamp_s(msg.header.stamp), (v.x, v.y, v.z)
+    return values
+
+
+def _wrench(msg: WrenchStamped) -> tuple[float | None, Sequence[float]]:
+    f = msg.wrench.force
+    return from_msg.stamp_s(msg.header.stamp), (f.x, f.y, f.z)
+
+
+def _odom(msg: Odometry) -> tuple[float | None, Sequence[float]]:
+    p, o = msg.pose.pose.position, msg.pose.pose.orientation
+    return from_msg.stamp_s(msg.header.stamp), (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
+
+
+def _payload_mass(msg: InertiaStamped) -> tuple[float | None, Sequence[float]]:
+    c = msg.inertia.com
+    return from_msg.stamp_s(msg.header.stamp), (msg.inertia.m, c.x, c.y, c.z)
+
+
+def _polygon(msg: PolygonStamped) -> tuple[float | None, Sequence[float]]:
+    return from_msg.stamp_s(msg.header.stamp), [c for p in msg.polygon.points for c in (p.x, p.y, p.z)]
+
+
+def _point_layout(key: str, convert: Callable[..., Any]) -> Callable[[], CdrLayout]:
+    return lambda: CdrLayout(lambda t, x: convert(t, topic(key).frame, x), 3)
+
+
+def _judged_topics() -> dict[str, JudgedTopic]:
+    topics: dict[str, JudgedTopic] = {}
+    for key in ("gt_com", "gt_cop", "gt_zmp", "est_com", "gt_payload_location"):
+        topics[key] = JudgedTopic(PointStamped, _stamped("point"), _point_layout(key, to_msg.point_stamped))
+    for key in ("gt_com_offset", "est_com_offset"):
+        topics[key] = JudgedTopic(Vector3Stamped, _stamped("vector"), _point_layout(key, to_msg.vector3_stamped))
+    for leg in FOOT_KEYS:
+        for prefix in ("gt", "est"):
+            key = f"{prefix}_contact_force_{leg}"
+            topics[key] = JudgedTopic(WrenchStamped, _wrench, _point_layout(key, to_msg.wrench_stamped))
+    topics["gt_odom"] = JudgedTopic(Odometry, _odom, lambda: CdrLayout(
+        lambda t, x: to_msg.odometry(t, topic("gt_odom").frame, BASE_FRAME, x[:3], x[3:7], x[7:10], x[10:]), 13),
+        slice(0, 7))
+    topics[POLYGON_KEY] = JudgedTopic(PolygonStamped, _polygon)
+    topics["gt_non_foot_contacts"] = JudgedTopic(UInt32, lambda m: (None, [m.data]))
+    for key in ("gt_payload_mass", "est_payload_hands", "est_payload_confidence"):
+        topics[key] = JudgedTopic(Float64MultiArray, lambda m: (None, m.data))
+    topics["gt_payload_mass"] = dataclasses.replace(
+        topics["gt_payload_mass"], layout=lambda: CdrLayout(lambda t, x: to_msg.float64_multi_array(x), 2))
+    topics["est_payload_mass"] = JudgedTopic(InertiaStamped, _payload_mass)
+    return topics
+
+
+JUDGED_TOPICS = _judged_topics()
+
+
+def judged_log(raw: Mapping[str, Sequence[tuple[float, bytes]]], log: RunLog | None = None) -> tuple[RunLog, int]:
+    """The RunLog of raw samples (contract key -> (sim time at arrival [s], CDR)) and how many were malformed.
+
+    A sample's stamp is its header stamp, or the arrival time for a topic without a header."""
+    log = log if log is not None else RunLog()
+    malformed = 0
+    for key, samples in raw.items():
+        judged = JUDGED_TOPICS[key]
+        layout = judged.layout() if judged.layout is not None and samples else None
+        for arrived_s, data in samples:
+            decoded = layout.decode(data) if layout is not None else None
+            if decoded is not None:
+                stamp_s, values = decoded[0], decoded[1][judged.layout_values]
+            else:
+                try:
+                    stamp_s, values = judged.values(deserialize_message(data, judged.msg_type))
+                except Exception:  # whatever the deserialiser raises for bytes it cannot read
+                    malformed += 1
+                    continue
+            stamp_s = arrived_s if stamp_s is None else stamp_s
+            if key == POLYGON_KEY:
+                log.add_polygon(stamp_s, np.asarray(values, dtype=float).reshape(-1, 3))
+            else:
+                log.add(key, stamp_s, values)
+    return log, malformed
 
 
 def main() -> int:

@@ -35,6 +35,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.controller.reference import REFERENCE_ENTRIES, ControllerReference
+from centauro_payload_walk.ros.cdr_layout import sec_nanosec
 from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
 
 if TYPE_CHECKING:  # annotations only: keeps pinocchio out of nodes that do not estimate
@@ -50,14 +51,13 @@ MsgT = TypeVar("MsgT")
 
 
 def time_msg(stamp_s: float) -> Time:
-    total_ns = int(round(stamp_s * 1e9))
-    return Time(sec=total_ns // 1_000_000_000, nanosec=total_ns % 1_000_000_000)
+    sec, nanosec = sec_nanosec(stamp_s)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def set_time(msg: Time, stamp_s: float) -> None:
     """Fill a preallocated stamp: re-filling a message costs a few field sets, building one costs ~20x more."""
-    total_ns = int(round(stamp_s * 1e9))
-    msg.sec, msg.nanosec = total_ns // 1_000_000_000, total_ns % 1_000_000_000
+    msg.sec, msg.nanosec = sec_nanosec(stamp_s)
 
 
 def set_xyz(msg: object, values: np.ndarray) -> None:

@@ -1,0 +1,99 @@
+"""The raw (CDR bytes) paths equal the ordinary ones: fixed-layout encoding and decoding, the driver's lazy judging."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PointStamped
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+
+from centauro_payload_walk.analysis.run_log import RunLog
+from centauro_payload_walk.ros import from_msg, to_msg
+from centauro_payload_walk.ros.cdr_layout import CdrLayout
+from centauro_payload_walk.sensor_samples import JointStateSample
+
+NAMES = ("j_wheel_1", "hip_yaw_1", "knee_pitch_1", "torso_yaw")
+rng = np.random.default_rng(7)
+
+
+def _joint_state(stamp_s: float, x: np.ndarray) -> JointState:
+    n = len(NAMES)
+    return to_msg.joint_state(JointStateSample(stamp_s, NAMES, x[:n], x[n:2 * n], x[2 * n:]))
+
+
+def _odometry(stamp_s: float, x: np.ndarray) -> Odometry:
+    return to_msg.odometry(stamp_s, "world", "pelvis", x[:3], x[3:7], x[7:10], x[10:])
+
+
+@pytest.mark.parametrize(("build", "n", "msg_type"), [
+    (_joint_state, 3 * len(NAMES), JointState),
+    (_odometry, 13, Odometry),
+    (lambda t, x: to_msg.point_stamped(t, "world", x), 3, PointStamped),
+])
+def test_layout_encodes_and_decodes_what_the_serialiser_does(build, n, msg_type) -> None:  # type: ignore[no-untyped-def]
+    layout = CdrLayout(build, n)
+    for stamp_s in (0.0, 0.005, 12.345, 1234.56789):
+        values = rng.normal(size=n)
+        reference = serialize_message(build(stamp_s, values))
+        encoded = layout.encode(stamp_s, values)
+        assert len(encoded) == len(reference)
+        assert deserialize_message(encoded, msg_type) == build(stamp_s, values)
+        for data in (encoded, reference):  # the serialiser's own bytes (arbitrary padding) decode too
+            decoded = layout.decode(data)
+            assert decoded is not None
+            assert decoded[0] == pytest.approx(stamp_s, abs=1e-9)
+            np.testing.assert_array_equal(decoded[1], values)
+
+
+def test_layout_refuses_other_messages_and_converters_that_compute() -> None:
+    layout = CdrLayout(lambda t, x: to_msg.point_stamped(t, "world", x), 3)
+    other_frame = serialize_message(to_msg.point_stamped(1.0, "pelvi", np.ones(3)))  # same length, other bytes
+    assert len(other_frame) == layout.size and layout.decode(other_frame) is None
+    assert layout.decode(serialize_message(to_msg.point_stamped(1.0, "odom", np.ones(3)))) is None
+    assert layout.decode(b"\x00\x01\x00\x00") is None
+    with pytest.raises(ValueError, match="value slot"):
+        CdrLayout(lambda t, x: to_msg.point_stamped(t, "world", 2.0 * x), 3)
+
+
+def test_driver_judges_raw_samples_as_it_judged_messages() -> None:
+    """judged_log over raw CDR = the RunLog the typed subscriptions built: fast path, generic path, malformed."""
+    from centauro_payload_walk.ros.scenario_driver_node import JUDGED_TOPICS, judged_log
+
+    raw: dict[str, list[tuple[float, bytes]]] = {}
+    expected = RunLog()
+    for tick in range(5):
+        t = 0.005 * tick
+        com = rng.normal(size=3)
+        odom = np.concatenate([rng.normal(size=3), [0.0, 0.0, 0.6, 0.8], rng.normal(size=6)])
+        polygon = [rng.normal(size=3) for _ in range(3 + tick % 2)]
+        messages = {
+            "gt_com": to_msg.point_stamped(t, "world", com),
+            "est_com": to_msg.point_stamped(t, "odom", com),  # not the contract's frame: the generic path
+            "gt_odom": _odometry(t, odom),
+            "gt_support_polygon": to_msg.polygon_stamped(t, "world", polygon),
+            "gt_non_foot_contacts": to_msg.uint32(tick),
+            "gt_payload_mass": to_msg.float64_multi_array([10.0, 2.5 * tick]),
+        }
+        for key, msg in messages.items():
+            raw.setdefault(key, []).append((t + 0.001, serialize_message(msg)))
+        stamp_s = from_msg.stamp_s(messages["gt_com"].header.stamp)  # what the typed subscriptions logged
+        expected.add("gt_com", stamp_s, com)
+        expected.add("est_com", stamp_s, com)
+        expected.add("gt_odom", stamp_s, odom[:7])
+        expected.add_polygon(stamp_s, np.array(polygon, dtype=np.float32).astype(float))
+        expected.add("gt_non_foot_contacts", t + 0.001, [tick])  # no header: the arrival time
+        expected.add("gt_payload_mass", t + 0.001, [10.0, 2.5 * tick])
+    raw["gt_com"].append((1.0, b"\x00\x01\x00\x00\x01"))
+    assert set(raw) <= set(JUDGED_TOPICS)
+    log, malformed = judged_log(raw)
+    assert malformed == 1
+    got, want = log.run_data("raw"), expected.run_data("typed")
+    assert set(got.series) == set(want.series) == set(raw) - {"gt_support_polygon"}
+    for key, series in want.series.items():
+        np.testing.assert_array_equal(got.series[key].stamp_s, series.stamp_s)
+        np.testing.assert_array_equal(got.series[key].values, series.values)
+    assert got.support_polygon is not None and want.support_polygon is not None
+    for a, b in zip(got.support_polygon.vertices, want.support_polygon.vertices, strict=True):
+        np.testing.assert_array_equal(a, b)
