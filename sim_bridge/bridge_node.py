@@ -120,7 +120,8 @@ class SimBridgeNode(Node):
         rates = self._params.values()
         self._visuals = VisualsPublisher(self, self._robot, float(rates["tf_rate_hz"]),
                                          float(rates["ground_truth_markers_rate_hz"]))
-        self.create_subscription(JointState, topic_name(COMMAND), self._on_command, qos)
+        self._commands = from_msg.RawJointStates(self._known_joints)
+        self.create_subscription(JointState, topic_name(COMMAND), self._on_command, qos, raw=True)
         for key, (msg_type, _) in LOCKSTEP_OUTPUTS.items():
             if key != COMMAND and key in awaited:
                 self.create_subscription(msg_type, topic_name(key), functools.partial(self._on_output, key), qos,
@@ -179,9 +180,9 @@ class SimBridgeNode(Node):
         return response
 
     # --- stepping ----------------------------------------------------------------------------------------------
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command(self, data: bytes) -> None:
         try:
-            command = from_msg.joint_command(msg, self._known_joints)
+            command = self._commands.command(data)
         except InputError as err:
             self.diagnostics.reject("joint command", str(err))
             return

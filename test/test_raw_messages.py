@@ -38,7 +38,7 @@ def test_layout_encodes_and_decodes_what_the_serialiser_does(build, n, msg_type)
         values = rng.normal(size=n)
         reference = serialize_message(build(stamp_s, values))
         encoded = layout.encode(stamp_s, values)
-        assert len(encoded) == len(reference)
+        assert len(encoded) <= len(reference)  # the serialiser may leave bytes of its size estimate at the end
         assert deserialize_message(encoded, msg_type) == build(stamp_s, values)
         for data in (encoded, reference):  # the serialiser's own bytes (arbitrary padding) decode too
             decoded = layout.decode(data)

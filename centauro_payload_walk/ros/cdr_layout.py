@@ -52,6 +52,7 @@ class CdrLayout:
             value_offsets.append(found[0])
         slots = [range(o, o + 8) for o in [*stamp_offsets, *value_offsets]]
         padding = _padding(build(_SENTINEL_STAMP_S, _sentinels(n_values)), len(image))  # arbitrary bytes there
+        image = image[:len(padding)]
         taken = padding.copy()
         for slot in slots:
             if taken[slot.start:slot.stop].any():
@@ -74,10 +75,13 @@ class CdrLayout:
         return bytes(buffer)
 
     def decode(self, data: bytes) -> tuple[float | None, np.ndarray] | None:
-        """(header stamp [s] or None without one, values (n,)) of a message with this layout, else None."""
-        if len(data) != self.size:
+        """(header stamp [s] or None without one, values (n,)) of a message with this layout, else None.
+
+        Every string length and sequence count is among the bytes compared, so a message whose first `size`
+        bytes match has exactly this layout; what follows them is not part of the message."""
+        if len(data) < self.size:
             return None
-        view = np.frombuffer(data, dtype=np.uint8)
+        view = np.frombuffer(data, dtype=np.uint8, count=self.size)
         if not np.array_equal(view[self._fixed_index], self._fixed_bytes):
             return None
         stamp_s = None
@@ -132,9 +136,9 @@ def _padding(msg: object, size: int) -> np.ndarray:
             field(kind, getattr(value, name))
 
     message(msg)
-    if position != size:
+    if position > size:
         raise ValueError(f"the XCDR1 walk ends at byte {position}, the image has {size}")
-    return padding
+    return padding[:position]  # rclpy's serialiser may leave a few bytes of its buffer estimate after the end
 
 
 def _occurrences(image: bytes, pattern: bytes) -> list[int]:

@@ -105,7 +105,8 @@ class ComEstimatorNode(Node):
         types += [InertiaStamped, PointStamped, Float64MultiArray, Float64MultiArray]
         self._outputs = {key: self.create_publisher(t, topic_name(key), 10) for key, t in zip(keys, types)}
         self._messages: dict[str, object] | None = None
-        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
+        self._joint_states = from_msg.RawJointStates(self._known_joints)
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10, raw=True)
         self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
         self.create_service(Trigger, service_name("estimator_reset"), self._on_reset)
 
@@ -136,9 +137,9 @@ class ComEstimatorNode(Node):
         if self._pending is not None and imu.stamp_s >= self._pending.stamp_s - _SAME_STAMP_S:
             self._step_pending()
 
-    def _on_joint_states(self, msg: JointState) -> None:
+    def _on_joint_states(self, data: bytes) -> None:
         try:
-            joints = from_msg.joint_state(msg, self._known_joints)
+            joints = self._joint_states.sample(data)
         except InputError as err:
             self._reject("joint_states", str(err))
             return

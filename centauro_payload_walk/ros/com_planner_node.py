@@ -89,7 +89,8 @@ class ComPlannerNode(Node):
         self.create_subscription(Vector3Stamped, topic_name("est_com_offset"), self._on_com_offset, 10)
         self.create_subscription(PointStamped, topic_name("est_com"), self._on_est_com, 10)
         self.create_subscription(Odometry, topic_name("est_base_odom"), self._on_base_odom, 10)
-        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
+        self._joint_states = from_msg.RawJointStates(frozenset(self._joint_names))
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10, raw=True)
 
         self._command: VelocityCommand | None = None
         self._com_offsets: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp [s], (2,))
@@ -136,13 +137,14 @@ class ComPlannerNode(Node):
             return
         self._pelvis_poses.append((from_msg.stamp_s(msg.header.stamp), pose))
 
-    def _on_joint_states(self, msg: JointState) -> None:
+    def _on_joint_states(self, data: bytes) -> None:
         try:
-            positions = from_msg.joint_positions(msg, self._joint_names)
+            joints = self._joint_states.sample(data)
+            positions = from_msg.joint_positions(joints, self._joint_names)
         except InputError as err:
             self._reject("joint_states", str(err))
             return
-        stamp = from_msg.stamp_s(msg.header.stamp)
+        stamp = joints.stamp_s
         if stamp < self._last_stamp_s:
             self.get_logger().info(f"time went back to {stamp:.3f} s: planner restarts from the measured joints")
             self._wait.cancel()

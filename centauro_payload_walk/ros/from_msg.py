@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 import struct
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, Twist
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import UInt8MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -19,6 +21,7 @@ from centauro_payload_walk.controller.reference import REFERENCE_ENTRIES, Contro
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.recording.topic_info import OfferedQos
+from centauro_payload_walk.ros.cdr_layout import CdrLayout, sec_nanosec
 from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
 
 _CDR_STAMP = {0: struct.Struct(">iI"), 1: struct.Struct("<iI")}  # encapsulation byte 1: 0 big, 1 little endian
@@ -160,9 +163,80 @@ def controller_reference(
     )
 
 
-def joint_positions(msg: JointState, joint_names: tuple[str, ...]) -> np.ndarray:
-    """Positions (n,) in `joint_names` order; every one of those joints must be in the message."""
-    sample = joint_state(msg, frozenset(joint_names))
+class RawJointStates:
+    """Serialised JointState messages (raw subscriptions) -> core samples, the names decoded once per layout.
+
+    A message with the layout of the last one accepted (same names, frame and sequence lengths: CdrLayout) is read
+    straight from its bytes, ~20x cheaper than rclpy's deserialising plus joint_state (bench: README "Timing of
+    the node graph"); any other message is deserialised and checked as usual and its layout learnt.
+    """
+
+    def __init__(self, known_names: frozenset[str] | None = None) -> None:
+        self._known_names = known_names
+        self._layout: CdrLayout | None = None
+        self._names: tuple[str, ...] = ()
+        self._splits = (0, 0)  # the values are position | velocity | effort
+
+    def sample(self, data: bytes) -> JointStateSample:
+        stamp, names, position, velocity, effort = self._decode(data, require_positions=False)
+        n = len(names)
+        return JointStateSample(stamp_s=stamp, names=names, position_rad=position,
+                                velocity_radps=velocity if len(velocity) else np.zeros(n),
+                                effort_nm=effort if len(effort) else np.zeros(n))
+
+    def command(self, data: bytes) -> JointCommand:
+        """As joint_command: positions required, velocities optional (empty = zero), efforts ignored."""
+        stamp, names, position, velocity, _ = self._decode(data, require_positions=True)
+        return JointCommand(stamp_s=stamp, names=names, position_rad=position,
+                            velocity_radps=velocity if len(velocity) else np.zeros(len(names)))
+
+    def _decode(self, data: bytes, require_positions: bool) -> tuple[float, tuple[str, ...], np.ndarray, np.ndarray,
+                                                                      np.ndarray]:
+        decoded = self._layout.decode(data) if self._layout is not None else None
+        if decoded is None:
+            msg = deserialize(data, JointState)
+            sample = joint_command(msg, self._known_names or frozenset(msg.name)) if require_positions else \
+                joint_state(msg, self._known_names)
+            self._learn(msg)
+            return (sample.stamp_s, sample.names, sample.position_rad, np.asarray(msg.velocity, dtype=float),
+                    np.asarray(msg.effort, dtype=float))
+        stamp, values = decoded
+        p, v = self._splits
+        return float(stamp or 0.0), self._names, values[:p], values[p:v], values[v:]
+
+    def _learn(self, msg: JointState) -> None:
+        names, frame_id = list(msg.name), msg.header.frame_id
+        p, v, e = len(msg.position), len(msg.velocity), len(msg.effort)
+
+        def build(stamp_s: float, values: np.ndarray) -> JointState:
+            out = JointState(name=names, position=values[:p].tolist(), velocity=values[p:p + v].tolist(),
+                             effort=values[p + v:].tolist())
+            out.header.frame_id = frame_id
+            out.header.stamp.sec, out.header.stamp.nanosec = sec_nanosec(stamp_s)
+            return out
+
+        try:
+            self._layout = CdrLayout(build, p + v + e)
+        except ValueError:  # a layout CdrLayout cannot learn (e.g. repeated values): every message deserialised
+            self._layout = None
+        self._names, self._splits = tuple(names), (p, p + v)
+
+
+def deserialize(data: bytes, msg_type: type) -> Any:
+    """rclpy's deserialiser; bytes it cannot read raise InputError."""
+    try:
+        return deserialize_message(data, msg_type)
+    except Exception as err:  # the C extension raises several kinds for bytes it cannot read
+        raise InputError(f"cannot deserialise {len(data)} bytes as {msg_type.__name__}: {err}") from err
+
+
+def joint_positions(sample: JointStateSample, joint_names: tuple[str, ...]) -> np.ndarray:
+    """Positions (n,) in `joint_names` order; every one of those joints must be in the sample."""
+    if sample.names == joint_names:
+        return sample.position_rad
+    unknown = sorted(set(sample.names) - set(joint_names))
+    if unknown:
+        raise InputError(f"unknown joint names {unknown[:5]}")
     if len(sample.names) != len(joint_names):
         missing = sorted(set(joint_names) - set(sample.names))
         raise InputError(f"joint state lacks {len(missing)} joints, e.g. {missing[:3]}")

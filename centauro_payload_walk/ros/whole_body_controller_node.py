@@ -97,7 +97,8 @@ class WholeBodyControllerNode(Node):
         self._command_msg = JointState()
         # depth 1: a controller running late (real time) skips to the newest tick instead of working off a backlog
         # of stale ones; in lockstep the simulator never has more than one tick out
-        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 1)
+        self._joint_states = from_msg.RawJointStates(self._known_joints)
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 1, raw=True)
         self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
         self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"), self._on_reference, 10)
         self.create_subscription(UInt8MultiArray, topic_name("planner_contacts"), self._on_contacts, 10)
@@ -151,11 +152,11 @@ class WholeBodyControllerNode(Node):
         except InputError as err:
             self._reject("imu", str(err))
 
-    def _on_joint_states(self, msg: JointState) -> None:
+    def _on_joint_states(self, data: bytes) -> None:
         started = time.perf_counter()
         self._wait.release()  # a newer tick: the bridge gave up waiting for the held one
         try:
-            joints = from_msg.joint_state(msg, self._known_joints)
+            joints = self._joint_states.sample(data)
         except InputError as err:
             self._reject("joint_states", str(err))
             return
@@ -180,9 +181,9 @@ class WholeBodyControllerNode(Node):
         self._last_stamp_s = joints.stamp_s
         needed_s = _needed_reference_s(joints.stamp_s, self.core.config.control_period_s)
         if self._reference is not None and self._reference.stamp_s < needed_s:
-            self._wait.hold(needed_s, partial(self._command, msg, joints, started))
+            self._wait.hold(needed_s, partial(self._command, joints, started))
             return
-        self._command(msg, joints, started)
+        self._command(joints, started)
 
     def _reference_for(self, tick_s: float) -> ControllerReference | None:
         """The newest reference of a planner step this tick may use: one that overtook it is not (lockstep)."""
@@ -192,14 +193,14 @@ class WholeBodyControllerNode(Node):
             return max(usable, key=lambda r: r.stamp_s)
         return min(self._references, key=lambda r: r.stamp_s) if self._references else None
 
-    def _command(self, msg: JointState, joints: JointStateSample, started: float) -> None:
+    def _command(self, joints: JointStateSample, started: float) -> None:
         try:
             command = self.core.step(joints.stamp_s, self._reference_for(joints.stamp_s))
         except InputError as err:
             self._reject("controller_step", str(err))
             return
         out = to_msg.joint_command(command, self._command_msg)  # one message, filled again every tick
-        out.header.stamp = msg.header.stamp  # exactly the tick's stamp: lockstep matches it
+        to_msg.set_time(out.header.stamp, joints.stamp_s)  # exactly the tick's stamp (ns): lockstep matches it
         self._publisher.publish(out)
         self.commands_sent += 1
         self._stats.record(time.perf_counter() - started)
