@@ -8,9 +8,10 @@ the wall clock with the last command held. Which outputs are awaited: `lockstep_
 Real-time: steps on a wall-clock timer at the control period with whatever command arrived last; a tick whose
 command did not come before the next step counts as missed.
 
-Publishing: every topic has one preallocated message that each tick fills again (measured: a third of the
-publishing cost); the sensors go out first, then the evaluation-only ground truth. A new topic is one entry in
-`_topics` and one line in `_publish_sensors` or `_publish_ground_truth`.
+Publishing: a topic of fixed layout (all but the support polygon and the contact count) is written as CDR bytes into
+its layout (ros/cdr_layout.py: no Python message and no conversion per tick, ~5x cheaper); the other two refill one
+preallocated message each. The sensors go out first, then the evaluation-only ground truth. A new topic is one entry
+in `_raw_topics` (or `_topics`) and one line in `_publish_sensors` or `_publish_ground_truth`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import functools
 import time
 from typing import Any
 
+import numpy as np
 from geometry_msgs.msg import PointStamped, PolygonStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -36,6 +38,7 @@ from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
+from centauro_payload_walk.ros.cdr_layout import CdrLayout
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
@@ -106,17 +109,27 @@ class SimBridgeNode(Node):
         self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values)
 
         qos = 10
-        self._topics: dict[str, tuple[Any, Any]] = {}  # contract key -> (publisher, preallocated message)
-        for key, msg_type in [
-            ("clock", ClockMsg), ("joint_states", JointState), ("imu", Imu),
-            ("gt_com", PointStamped), ("gt_com_offset", Vector3Stamped), ("gt_payload_mass", Float64MultiArray),
-            ("gt_payload_location", PointStamped), ("gt_cop", PointStamped), ("gt_zmp", PointStamped),
-            ("gt_support_polygon", PolygonStamped),
-            ("gt_odom", Odometry), ("gt_non_foot_contacts", UInt32),
-            *[(f"gt_contact_force_{leg}", WrenchStamped) for leg in FOOT_KEYS],
+        imu_frame = topic("imu").frame
+        # contract key -> (publisher, fixed CDR layout the values are written into: no Python message per tick)
+        self._raw_topics: dict[str, tuple[Any, CdrLayout]] = {}
+        for key, msg_type, layout in [
+            ("clock", ClockMsg, to_msg.clock_layout()),
+            ("joint_states", JointState, to_msg.joint_state_layout(self.sim.joint_state().names)),
+            ("imu", Imu, to_msg.imu_layout(imu_frame)),
+            ("gt_com", PointStamped, to_msg.xyz_layout(to_msg.point_stamped, "world")),
+            ("gt_com_offset", Vector3Stamped, to_msg.xyz_layout(to_msg.vector3_stamped, "world")),
+            ("gt_payload_mass", Float64MultiArray, to_msg.float64_array_layout(2)),
+            ("gt_payload_location", PointStamped, to_msg.xyz_layout(to_msg.point_stamped, "pelvis")),
+            ("gt_cop", PointStamped, to_msg.xyz_layout(to_msg.point_stamped, "world")),
+            ("gt_zmp", PointStamped, to_msg.xyz_layout(to_msg.point_stamped, "world")),
+            ("gt_odom", Odometry, to_msg.odometry_layout("world", "pelvis")),
+            *[(f"gt_contact_force_{leg}", WrenchStamped, to_msg.xyz_layout(to_msg.wrench_stamped, "world"))
+              for leg in FOOT_KEYS],
         ]:
+            self._raw_topics[key] = (self.create_publisher(msg_type, topic_name(key), qos), layout)
+        self._topics: dict[str, tuple[Any, Any]] = {}  # the variable layouts: (publisher, preallocated message)
+        for key, msg_type in [("gt_support_polygon", PolygonStamped), ("gt_non_foot_contacts", UInt32)]:
             self._topics[key] = (self.create_publisher(msg_type, topic_name(key), qos), msg_type())
-        self._imu_frame = topic("imu").frame
         rates = self._params.values()
         self._visuals = VisualsPublisher(self, self._robot, float(rates["tf_rate_hz"]),
                                          float(rates["ground_truth_markers_rate_hz"]))
@@ -243,27 +256,30 @@ class SimBridgeNode(Node):
         publisher, msg = self._topics[key]
         publisher.publish(fill(*args, out=msg))
 
+    def _publish_raw(self, key: str, stamp_s: float, *values: Any) -> None:
+        publisher, layout = self._raw_topics[key]
+        publisher.publish(layout.encode(stamp_s, np.concatenate(values) if len(values) > 1 else values[0]))
+
     def _publish_sensors(self, t: float, joints: JointStateSample) -> None:
-        self._publish("clock", to_msg.clock, t)
-        self._publish("joint_states", to_msg.joint_state, joints)
-        self._publish("imu", to_msg.imu, self.sim.imu(), self._imu_frame)
+        self._publish_raw("clock", t, ())
+        self._publish_raw("joint_states", t, joints.position_rad, joints.velocity_radps, joints.effort_nm)
+        self._publish_raw("imu", t, *to_msg.imu_values(self.sim.imu()))
 
     def _publish_ground_truth(self, truth: GroundTruth) -> None:
         t = truth.stamp_s
-        self._publish("gt_com", to_msg.point_stamped, t, "world", truth.com_m)
-        self._publish("gt_com_offset", to_msg.vector3_stamped, t, "world", truth.com_offset_m)
-        self._publish("gt_payload_mass", to_msg.float64_multi_array, truth.payload_mass_kg)
-        self._publish("gt_payload_location", to_msg.point_stamped, t, "pelvis", truth.payload_location_m)
+        self._publish_raw("gt_com", t, truth.com_m)
+        self._publish_raw("gt_com_offset", t, truth.com_offset_m)
+        self._publish_raw("gt_payload_mass", t, truth.payload_mass_kg)
+        self._publish_raw("gt_payload_location", t, truth.payload_location_m)
         if truth.cop_m is not None and truth.zmp_m is not None:
-            self._publish("gt_cop", to_msg.point_stamped, t, "world", truth.cop_m)
-            self._publish("gt_zmp", to_msg.point_stamped, t, "world", truth.zmp_m)
+            self._publish_raw("gt_cop", t, truth.cop_m)
+            self._publish_raw("gt_zmp", t, truth.zmp_m)
         self._publish("gt_support_polygon", to_msg.polygon_stamped, t, "world", list(truth.support_polygon_m))
-        self._publish("gt_odom", to_msg.odometry, t, "world", "pelvis", truth.pelvis_position_m,
-                      truth.pelvis_orientation_xyzw, truth.pelvis_linear_velocity_mps,
-                      truth.pelvis_angular_velocity_radps)
+        self._publish_raw("gt_odom", t, truth.pelvis_position_m, truth.pelvis_orientation_xyzw,
+                          truth.pelvis_linear_velocity_mps, truth.pelvis_angular_velocity_radps)
         self._publish("gt_non_foot_contacts", to_msg.uint32, truth.non_foot_contacts)
         for leg in FOOT_KEYS:
-            self._publish(f"gt_contact_force_{leg}", to_msg.wrench_stamped, t, "world", truth.contact_force_n[leg])
+            self._publish_raw(f"gt_contact_force_{leg}", t, truth.contact_force_n[leg])
 
     def _diagnostic_values(self) -> dict[str, object]:
         wall = time.monotonic() - self._wall_started

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import array
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
@@ -35,7 +35,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.controller.reference import REFERENCE_ENTRIES, ControllerReference
-from centauro_payload_walk.ros.cdr_layout import sec_nanosec
+from centauro_payload_walk.ros.cdr_layout import CdrLayout, sec_nanosec
 from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
 
 if TYPE_CHECKING:  # annotations only: keeps pinocchio out of nodes that do not estimate
@@ -114,12 +114,58 @@ def _joints(out: JointState | None, stamp_s: float, names: tuple[str, ...], posi
 
 
 def imu(sample: ImuSample, frame_id: str, out: Imu | None = None) -> Imu:
-    msg = _stamped(out if out is not None else Imu(), sample.stamp_s, frame_id)
-    x, y, z, w = sample.orientation_xyzw.tolist()
+    return _imu(out, sample.stamp_s, frame_id, np.concatenate(imu_values(sample)))
+
+
+def imu_values(sample: ImuSample) -> tuple[np.ndarray, ...]:
+    """The numbers of an Imu message in imu_layout's order: orientation xyzw, gyro, specific force."""
+    return sample.orientation_xyzw, sample.angular_velocity_radps, sample.linear_acceleration_mps2
+
+
+def _imu(out: Imu | None, stamp_s: float, frame_id: str, values: np.ndarray) -> Imu:
+    msg = _stamped(out if out is not None else Imu(), stamp_s, frame_id)
+    x, y, z, w = values[:4].tolist()
     msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = x, y, z, w
-    set_xyz(msg.angular_velocity, sample.angular_velocity_radps)
-    set_xyz(msg.linear_acceleration, sample.linear_acceleration_mps2)
+    set_xyz(msg.angular_velocity, values[4:7])
+    set_xyz(msg.linear_acceleration, values[7:10])
     return msg
+
+
+# --- fixed layouts (CdrLayout) of the topics published every tick, for Publisher.publish(bytes) -------------------
+def clock_layout() -> CdrLayout:
+    return CdrLayout(lambda t, x: clock(t), 0)
+
+
+def joint_state_layout(names: tuple[str, ...]) -> CdrLayout:
+    """JointState of `names` with positions, velocities and efforts: values concatenated in that order."""
+    n = len(names)
+    return CdrLayout(lambda t, x: _joints(None, t, names, x[:n], x[n:2 * n], x[2 * n:]), 3 * n)
+
+
+def joint_command_layout(names: tuple[str, ...]) -> CdrLayout:
+    """JointState of `names` with positions and velocities, concatenated."""
+    n = len(names)
+    return CdrLayout(lambda t, x: _joints(None, t, names, x[:n], x[n:]), 2 * n)
+
+
+def imu_layout(frame_id: str) -> CdrLayout:
+    """Imu with the numbers of imu_values."""
+    return CdrLayout(lambda t, x: _imu(None, t, frame_id, x), 10)
+
+
+def xyz_layout(convert: Callable[..., object], frame_id: str) -> CdrLayout:
+    """A stamped message of 3 numbers: point_stamped, vector3_stamped or wrench_stamped (force)."""
+    return CdrLayout(lambda t, x: convert(t, frame_id, x), 3)
+
+
+def odometry_layout(frame_id: str, child_frame_id: str) -> CdrLayout:
+    """Odometry: position, orientation xyzw, linear velocity, angular velocity, concatenated."""
+    return CdrLayout(lambda t, x: odometry(t, frame_id, child_frame_id, x[:3], x[3:7], x[7:10], x[10:]), 13)
+
+
+def float64_array_layout(size: int) -> CdrLayout:
+    """Float64MultiArray of `size` numbers without a layout description (no stamp)."""
+    return CdrLayout(lambda t, x: float64_multi_array(x), size)
 
 
 def vector3(values: np.ndarray) -> Vector3:
