@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from rclpy.serialization import deserialize_message
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.scenario import load_scenario
@@ -38,6 +40,8 @@ def test_planner_reference_reaches_the_controller_the_same_way_by_message_and_in
         np.testing.assert_allclose(by_message.foot_position_m[leg], direct.foot_position_m[leg], atol=1e-12)
         np.testing.assert_allclose(by_message.foot_velocity_mps[leg], direct.foot_velocity_mps[leg], atol=1e-12)
     assert by_message.in_contact == direct.in_contact
+    raw = to_msg.planner_reference_layout("world").encode(plan.stamp_s, to_msg.planner_reference_values(plan))
+    assert deserialize_message(raw, MultiDOFJointTrajectory) == to_msg.planner_reference(plan)  # the planner's path
 
 
 @pytest.fixture(scope="module")

@@ -28,8 +28,8 @@ from centauro_payload_walk.contract import FOOT_KEYS, service_name, topic, topic
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.estimator import ComEstimate, ComEstimator, EstimatorConfig
 from centauro_payload_walk.estimator.config import CUSTOM_PRESET, PRESETS, RANGES
+from centauro_payload_walk.estimator.payload_identification import HAND_SIDES, PayloadIdConfig, PayloadIdentifier
 from centauro_payload_walk.estimator.payload_identification import RANGES as PAYLOAD_RANGES
-from centauro_payload_walk.estimator.payload_identification import PayloadIdConfig, PayloadIdentifier
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.robot_model import BASE_FRAME, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
@@ -104,7 +104,8 @@ class ComEstimatorNode(Node):
         keys += ["est_payload_mass", "est_payload_location", "est_payload_hands", "est_payload_confidence"]
         types += [InertiaStamped, PointStamped, Float64MultiArray, Float64MultiArray]
         self._outputs = {key: self.create_publisher(t, topic_name(key), 10) for key, t in zip(keys, types)}
-        self._messages: dict[str, object] | None = None
+        self._layouts = {**to_msg.com_estimate_layouts(self._frame, BASE_FRAME),  # written as CDR bytes
+                         **to_msg.payload_estimate_layouts(BASE_FRAME, HAND_SIDES)}
         self._joint_states = from_msg.RawJointStates(self._known_joints)
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10, raw=True)
         self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
@@ -174,13 +175,12 @@ class ComEstimatorNode(Node):
             self._reject("estimator_step", str(err))
             return
         self._stats.record(time.perf_counter() - started)
-        self._messages = to_msg.com_estimate(estimate, self._frame, BASE_FRAME, self._messages)  # filled again
-        messages = dict(self._messages)
+        values = to_msg.com_estimate_values(estimate)
         payload = self.payload_id.step(estimate)
         if payload is not None:
-            messages.update(to_msg.payload_estimate(payload, BASE_FRAME))
-        for key, message in messages.items():
-            self._outputs[key].publish(message)
+            values.update(to_msg.payload_estimate_values(payload))
+        for key, numbers in values.items():
+            self._outputs[key].publish(self._layouts[key].encode(estimate.stamp_s, numbers))
         if self.last_estimate is None:
             self.diagnostics.set_status(DiagnosticStatus.OK, "estimating")
         self.last_estimate = estimate

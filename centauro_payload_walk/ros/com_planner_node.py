@@ -80,6 +80,7 @@ class ComPlannerNode(Node):
 
         self._frame = topic("planner_reference").frame
         self._reference_pub = self.create_publisher(MultiDOFJointTrajectory, topic_name("planner_reference"), 10)
+        self._reference_layout = to_msg.planner_reference_layout(self._frame)  # written as CDR bytes
         self._contacts_pub = self.create_publisher(UInt8MultiArray, topic_name("planner_contacts"), 10)
         self._plan_pub = self.create_publisher(Path, topic_name("planner_plan"), 10)
         self._zmp_pub = self.create_publisher(Path, topic_name("planner_zmp_plan"), 10)
@@ -193,7 +194,7 @@ class ComPlannerNode(Node):
     # --- output ------------------------------------------------------------------------------------------------
     def _publish(self, reference: PlannerReference) -> None:
         stamp = reference.stamp_s
-        self._reference_pub.publish(to_msg.planner_reference(reference))
+        self._reference_pub.publish(self._reference_layout.encode(stamp, to_msg.planner_reference_values(reference)))
         self._contacts_pub.publish(to_msg.contact_flags(reference.in_contact))
         self._polygon_pub.publish(to_msg.polygon_stamped(stamp, self._frame, list(reference.support_polygon_m)))
         stats = self.core.last_solve_stats

@@ -36,7 +36,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.controller.reference import REFERENCE_ENTRIES, ControllerReference
 from centauro_payload_walk.ros.cdr_layout import CdrLayout, sec_nanosec
-from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
+from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
 
 if TYPE_CHECKING:  # annotations only: keeps pinocchio out of nodes that do not estimate
     from centauro_payload_walk.estimator.estimate import ComEstimate
@@ -94,11 +94,6 @@ def _stamped(msg: MsgT, stamp_s: float, frame_id: str) -> MsgT:
 def joint_state(sample: JointStateSample, out: JointState | None = None) -> JointState:
     """`out`: a message to fill again."""
     return _joints(out, sample.stamp_s, sample.names, sample.position_rad, sample.velocity_radps, sample.effort_nm)
-
-
-def joint_command(command: JointCommand, out: JointState | None = None) -> JointState:
-    """`out`: a message to fill again."""
-    return _joints(out, command.stamp_s, command.names, command.position_rad, command.velocity_radps)
 
 
 def _joints(out: JointState | None, stamp_s: float, names: tuple[str, ...], position: np.ndarray,
@@ -243,28 +238,32 @@ def uint32(value: int, out: UInt32 | None = None) -> UInt32:
     return msg
 
 
-def com_estimate(
-    estimate: ComEstimate, frame_id: str, child_frame_id: str, out: dict[str, object] | None = None
-) -> dict[str, object]:
-    """The com_estimator's outputs, keyed by contract topic key (est_com, ..., est_base_odom); `out`: the
-    messages of an earlier call, filled again."""
-    t = estimate.stamp_s
-    old = out or {}
-    messages: dict[str, object] = {
-        "est_com": point_stamped(t, frame_id, estimate.com_m, old.get("est_com")),  # type: ignore[arg-type]
-        "est_com_offset": vector3_stamped(t, frame_id, estimate.com_offset_m, old.get("est_com_offset")),  # type: ignore[arg-type]
-        "est_com_velocity": vector3_stamped(t, frame_id, estimate.com_velocity_mps, old.get("est_com_velocity")),  # type: ignore[arg-type]
-        "est_cop": point_stamped(t, frame_id, estimate.cop_m, old.get("est_cop")),  # type: ignore[arg-type]
-        "est_base_odom": odometry(
-            t, frame_id, child_frame_id, estimate.pelvis_position_m, estimate.pelvis_orientation_xyzw,
-            estimate.base_linear_velocity_mps, estimate.base_angular_velocity_radps,
-            old.get("est_base_odom"),  # type: ignore[arg-type]
-        ),
+def com_estimate_layouts(frame_id: str, child_frame_id: str) -> dict[str, CdrLayout]:
+    """The com_estimator's outputs (est_com, ..., est_base_odom, est_contact_force_*), keyed by contract topic key,
+    as fixed layouts of com_estimate_values."""
+    layouts = {
+        "est_com": xyz_layout(point_stamped, frame_id),
+        "est_com_offset": xyz_layout(vector3_stamped, frame_id),
+        "est_com_velocity": xyz_layout(vector3_stamped, frame_id),
+        "est_cop": xyz_layout(point_stamped, frame_id),
+        "est_base_odom": odometry_layout(frame_id, child_frame_id),
     }
-    for leg, force in estimate.contact_force_n.items():
-        key = f"est_contact_force_{leg}"
-        messages[key] = wrench_stamped(t, frame_id, force, old.get(key))  # type: ignore[arg-type]
-    return messages
+    layouts.update({f"est_contact_force_{leg}": xyz_layout(wrench_stamped, frame_id) for leg in FOOT_KEYS})
+    return layouts
+
+
+def com_estimate_values(estimate: ComEstimate) -> dict[str, np.ndarray]:
+    """The numbers of each com_estimate_layouts message."""
+    values = {
+        "est_com": estimate.com_m,
+        "est_com_offset": estimate.com_offset_m,
+        "est_com_velocity": estimate.com_velocity_mps,
+        "est_cop": estimate.cop_m,
+        "est_base_odom": np.concatenate([estimate.pelvis_position_m, estimate.pelvis_orientation_xyzw,
+                                         estimate.base_linear_velocity_mps, estimate.base_angular_velocity_radps]),
+    }
+    values.update({f"est_contact_force_{leg}": force for leg, force in estimate.contact_force_n.items()})
+    return values
 
 
 def labelled_array(labels: Sequence[str], values: Sequence[float]) -> Float64MultiArray:
@@ -274,18 +273,32 @@ def labelled_array(labels: Sequence[str], values: Sequence[float]) -> Float64Mul
     return msg
 
 
-def payload_estimate(estimate: PayloadEstimate, frame_id: str) -> dict[str, object]:
-    """The identified payload (topics.yaml est_payload_*), keyed by contract topic key."""
-    t = estimate.stamp_s
-    mass = InertiaStamped(header=header(t, frame_id))
-    mass.inertia.m = float(estimate.mass_kg)
-    mass.inertia.com = vector3(estimate.location_m)
+def _inertia_stamped(stamp_s: float, frame_id: str, mass_kg: float, com_m: np.ndarray) -> InertiaStamped:
+    msg = InertiaStamped(header=header(stamp_s, frame_id))
+    msg.inertia.m = float(mass_kg)
+    msg.inertia.com = vector3(com_m)
+    return msg
+
+
+def payload_estimate_layouts(frame_id: str, hand_sides: Sequence[str]) -> dict[str, CdrLayout]:
+    """The identified payload (topics.yaml est_payload_*), keyed by contract topic key, as fixed layouts of
+    payload_estimate_values; `hand_sides`: the order of PayloadEstimate.hand_mass_kg."""
+    labels = tuple(hand_sides)
     return {
-        "est_payload_mass": mass,
-        "est_payload_location": point_stamped(t, frame_id, estimate.location_m),
-        "est_payload_hands": labelled_array(tuple(estimate.hand_mass_kg), tuple(estimate.hand_mass_kg.values())),
-        "est_payload_confidence": labelled_array(("mass", "location"),
-                                                 (estimate.mass_confidence, estimate.location_confidence)),
+        "est_payload_mass": CdrLayout(lambda t, x: _inertia_stamped(t, frame_id, x[0], x[1:]), 4),
+        "est_payload_location": xyz_layout(point_stamped, frame_id),
+        "est_payload_hands": CdrLayout(lambda t, x: labelled_array(labels, x), len(labels)),
+        "est_payload_confidence": CdrLayout(lambda t, x: labelled_array(("mass", "location"), x), 2),
+    }
+
+
+def payload_estimate_values(estimate: PayloadEstimate) -> dict[str, np.ndarray]:
+    """The numbers of each payload_estimate_layouts message."""
+    return {
+        "est_payload_mass": np.concatenate([[estimate.mass_kg], estimate.location_m]),
+        "est_payload_location": estimate.location_m,
+        "est_payload_hands": np.array(list(estimate.hand_mass_kg.values()), dtype=float),
+        "est_payload_confidence": np.array([estimate.mass_confidence, estimate.location_confidence]),
     }
 
 
@@ -321,6 +334,43 @@ def planner_reference(reference: PlannerReference) -> MultiDOFJointTrajectory:
         Twist(linear=vector3(reference.foot_acceleration_mps2[leg])) for leg in FOOT_KEYS
     ]
     return msg
+
+
+_IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
+_REFERENCE_POINTS = len(REFERENCE_ENTRIES)  # com, pelvis, 4 feet: 7 numbers per transform, 6 per twist
+
+
+def planner_reference_layout(frame_id: str) -> CdrLayout:
+    """/com_planner/reference with planner_reference_values: the same message as planner_reference."""
+    n = _REFERENCE_POINTS
+
+    def build(stamp_s: float, x: np.ndarray) -> MultiDOFJointTrajectory:
+        poses, rest = x[:7 * n].reshape(n, 7), x[7 * n:].reshape(2, n, 6)
+        transforms = [Transform(translation=vector3(p[:3]), rotation=Quaternion(x=p[3], y=p[4], z=p[5], w=p[6]))
+                      for p in poses]
+        velocities, accelerations = ([Twist(linear=vector3(t[:3]), angular=vector3(t[3:])) for t in twists]
+                                     for twists in rest)
+        point = MultiDOFJointTrajectoryPoint(transforms=transforms, velocities=velocities,
+                                             accelerations=accelerations)
+        return MultiDOFJointTrajectory(header=header(stamp_s, frame_id), joint_names=list(REFERENCE_ENTRIES),
+                                       points=[point])
+
+    return CdrLayout(build, 19 * n)
+
+
+def planner_reference_values(reference: PlannerReference) -> np.ndarray:
+    """The numbers of planner_reference_layout: 6 poses (xyz, xyzw), 6 velocity twists, 6 acceleration twists."""
+    zero = np.zeros(3)
+    feet = [(reference.foot_position_m[leg], reference.foot_velocity_mps[leg], reference.foot_acceleration_mps2[leg])
+            for leg in FOOT_KEYS]
+    poses = [reference.com_position_m, _IDENTITY_XYZW, reference.pelvis_position_m, reference.pelvis_orientation_xyzw]
+    velocities = [reference.com_velocity_mps, zero, zero, reference.pelvis_angular_velocity_radps]
+    accelerations = [reference.com_acceleration_mps2, zero, zero, zero]
+    for position, velocity, acceleration in feet:
+        poses += [position, _IDENTITY_XYZW]
+        velocities += [velocity, zero]
+        accelerations += [acceleration, zero]
+    return np.concatenate(poses + velocities + accelerations)
 
 
 def path(stamp_s: float, frame_id: str, times_s: np.ndarray, positions_m: np.ndarray) -> Path:

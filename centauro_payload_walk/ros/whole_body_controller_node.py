@@ -35,6 +35,7 @@ from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
+from centauro_payload_walk.ros.cdr_layout import CdrLayout
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
 from centauro_payload_walk.ros.input_wait import INPUT_WAIT_PARAM, InputWait
 from centauro_payload_walk.ros.node_main import run_node
@@ -94,7 +95,7 @@ class WholeBodyControllerNode(Node):
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states")
 
         self._publisher = self.create_publisher(JointState, topic_name("joint_command"), 10)
-        self._command_msg = JointState()
+        self._command_layouts: dict[tuple[str, ...], CdrLayout] = {}  # by joint names: written as CDR bytes
         # depth 1: a controller running late (real time) skips to the newest tick instead of working off a backlog
         # of stale ones; in lockstep the simulator never has more than one tick out
         self._joint_states = from_msg.RawJointStates(self._known_joints)
@@ -199,9 +200,12 @@ class WholeBodyControllerNode(Node):
         except InputError as err:
             self._reject("controller_step", str(err))
             return
-        out = to_msg.joint_command(command, self._command_msg)  # one message, filled again every tick
-        to_msg.set_time(out.header.stamp, joints.stamp_s)  # exactly the tick's stamp (ns): lockstep matches it
-        self._publisher.publish(out)
+        layout = self._command_layouts.get(command.names)
+        if layout is None:
+            layout = self._command_layouts.setdefault(command.names, to_msg.joint_command_layout(command.names))
+        # stamped exactly with the tick's stamp (to the ns): lockstep matches it
+        self._publisher.publish(layout.encode(joints.stamp_s, np.concatenate([command.position_rad,
+                                                                               command.velocity_radps])))
         self.commands_sent += 1
         self._stats.record(time.perf_counter() - started)
         self._update_status()
