@@ -1,23 +1,30 @@
-"""Where each node's CPU goes: py-spy samples of every node process during one node-graph run, in categories.
+"""Where each node's CPU goes: a profile of every node process during one node-graph run, in categories.
 
-    .venv/bin/python bench/profile_graph.py [--py-spy /path/to/py-spy] [--seconds 30] [--record] [--realtime]
+    .venv/bin/python bench/profile_graph.py [--profiler cprofile|py-spy] [--seconds 30] [--record] [--realtime]
 
-Runs test-1 (reactive, shortened to `--seconds` of sim time) through `payload_walk up`'s node list, attaches
-`py-spy record --format raw` to each node process after start-up, and sorts every sample by the first frame from the
-leaf up that falls in a category (publish = serialisation + DDS write inside rclpy's publish; take = DDS read +
-deserialisation inside the executor's take; conversion = ros/to_msg.py, ros/from_msg.py and the generated message
-classes; core = the estimator/planner/controller packages with pinocchio/proxsuite below them; physics =
-sim_bridge/simulation.py with MuJoCo below it; executor = the rest of rclpy). py-spy sees Python threads only:
-py-spy samples wall time (a thread waiting for a core counts too), so each category's CPU is the main thread's
-CPU time (from /proc) times the category's share of the samples that were not idle in rcl_wait; "other threads" is
-the CPU of every other thread of the process (Fast DDS's receive and event threads), also from /proc.
-py-spy is a developer tool (pip install py-spy; it needs root or ptrace rights), never a project dependency.
+Runs test-1 (reactive, shortened to `--seconds` of sim time) through `payload_walk up`'s node list and sorts each
+node's main-thread CPU into categories: publish = serialisation + DDS write inside rclpy's publish; executor =
+rclpy's EventsExecutor in C++ (DDS take, deserialisation into Python messages, dispatch; raw subscriptions skip the
+deserialisation); conversion = ros/to_msg.py, ros/from_msg.py, ros/cdr_layout.py and the generated message classes;
+core = the estimator/planner/controller packages with pinocchio/proxsuite below them; physics =
+sim_bridge/simulation.py with MuJoCo below it; "other threads" = the CPU of every other thread of the process (Fast
+DDS's receive and event threads), from /proc.
+
+--profiler cprofile (default): every node runs cProfile on its main thread's CPU time (time.thread_time, so
+waiting costs nothing) while it spins (ros/node_main.py, PAYLOAD_WALK_CPROFILE) and writes it at exit; a function's
+own time goes to its file's category, a C function's (publish, spin_once, numpy) to its callers' in proportion.
+cProfile's per-call overhead inflates the Python side somewhat: read shares, not absolute times.
+--profiler py-spy: py-spy samples (wall time, GIL held) by the first frame from the leaf up that falls in a
+category; a sample in the EventsExecutor's spin_once with no Python frame below it is executor work in C++ (it
+releases the GIL while it waits). py-spy is a developer tool (pip install py-spy; needs ptrace rights), never a
+project dependency.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import pstats
 import shutil
 import subprocess
 import sys
@@ -31,17 +38,21 @@ from graph_run import short_scenario, thread_cpu_seconds
 
 from centauro_payload_walk.cli.process_graph import ProcessGraph
 from centauro_payload_walk.cli.up import graph_nodes
+from centauro_payload_walk.ros.node_main import PROFILE_ENV
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 
 RATE_HZ = 100
 IDLE = "idle (in rcl_wait)"
+EXECUTOR_CPP = "executor (EventsExecutor C++: take, deserialise, dispatch)"
+PUBLISH = "publish (serialize + DDS write)"
+OTHER = "other (imports, start-up, threads)"
 # (category, predicate on "file:function"), checked from the leaf frame up; the first frame that matches decides.
 CATEGORIES: list[tuple[str, tuple[str, ...]]] = [
-    ("publish (serialize + DDS write)", ("rclpy/publisher.py",)),
+    (PUBLISH, ("rclpy/publisher.py", "method 'publish")),
     ("take (DDS read + deserialize)", ("executors.py:_take_subscription", "executors.py:take_message",
                                        "rclpy/subscription.py")),
-    ("message conversion", ("ros/to_msg.py", "ros/from_msg.py", "_msgs/msg/_", "builtin_interfaces/msg/",
-                            "rosgraph_msgs/msg/")),
+    ("message conversion", ("ros/to_msg.py", "ros/from_msg.py", "ros/cdr_layout.py", "_msgs/msg/_",
+                            "builtin_interfaces/msg/", "rosgraph_msgs/msg/", "rclpy/serialization.py")),
     ("bag writing", ("recording/",)),
     ("judging (analysis)", ("analysis/",)),
     ("physics (MuJoCo + ground truth)", ("sim_bridge/simulation.py", "sim_bridge/mujoco_model.py")),
@@ -50,6 +61,7 @@ CATEGORIES: list[tuple[str, tuple[str, ...]]] = [
                       "centauro_payload_walk/geometry2d.py", "centauro_payload_walk/sensor_samples.py",
                       "centauro_payload_walk/validation.py")),
     ("diagnostics + loop stats", ("ros/diagnostics.py", "loop_stats.py")),
+    (EXECUTOR_CPP, ("ros/node_main.py:run_node", "spin_once")),
     ("node glue (callbacks)", ("centauro_payload_walk/ros/", "sim_bridge/bridge_node.py", "ros/input_wait.py")),
     ("executor (rclpy)", ("rclpy/",)),
 ]
@@ -77,7 +89,7 @@ def categorise(stack: str) -> str:
         for category, patterns in CATEGORIES:
             if any(p in key for p in patterns):
                 return category
-    return "other (imports, start-up, threads)"
+    return OTHER
 
 
 def read_raw(path: Path, leaves: Counter[tuple[str, str]] | None = None) -> Counter[str]:
@@ -94,8 +106,47 @@ def read_raw(path: Path, leaves: Counter[tuple[str, str]] | None = None) -> Coun
     return counts
 
 
+def read_cprofile(path: Path) -> Counter[str]:
+    """Own CPU time per category [s]; a function in no category (C functions, numpy, the standard library) passes
+    its own time to its callers in proportion to the time it spent for each (cProfile's callers)."""
+    counts: Counter[str] = Counter()
+    if not path.exists():
+        return counts
+    stats = pstats.Stats(str(path)).stats  # type: ignore[attr-defined]
+    shares: dict[tuple[str, int, str], dict[str, float]] = {}
+
+    def own(func: tuple[str, int, str]) -> str | None:
+        key = f"{func[0]}:{func[2]}"
+        return next((category for category, patterns in CATEGORIES if any(p in key for p in patterns)), None)
+
+    def share(func: tuple[str, int, str], depth: int) -> dict[str, float]:
+        if func in shares:
+            return shares[func]
+        category = own(func)
+        callers = stats[func][4] if func in stats else {}
+        total = sum(v[2] for v in callers.values())
+        if category is None and (depth > 40 or total <= 0.0):
+            category = OTHER
+        if category is not None:
+            shares[func] = {category: 1.0}
+            return shares[func]
+        shares[func] = {OTHER: 1.0}  # while it is being worked out: a recursion ends here
+        mix: Counter[str] = Counter()
+        for caller, v in callers.items():
+            for name, fraction in share(caller, depth + 1).items():
+                mix[name] += fraction * v[2] / total
+        shares[func] = dict(mix)
+        return shares[func]
+
+    for func, (_, _, own_s, _, _) in stats.items():
+        for name, fraction in share(func, 0).items():
+            counts[name] += own_s * fraction
+    return counts
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--profiler", default="cprofile", choices=("cprofile", "py-spy"))
     parser.add_argument("--py-spy", default=shutil.which("py-spy") or "py-spy")
     parser.add_argument("--seconds", type=float, default=30.0, help="sim time of the shortened test-1")
     parser.add_argument("--mode", default="reactive", choices=("reactive", "nominal"))
@@ -112,13 +163,19 @@ def main() -> None:
         nodes = graph_nodes(str(scenario), args.mode, [], bag, Path(tmp) / "judged", **extra)
         profiles: dict[str, Path] = {}
         spies: list[subprocess.Popen[bytes]] = []
+        cprofile = args.profiler == "cprofile"
+        if cprofile:  # the whole spin (start-up excluded); CPU from /proc from settle-s on, as with py-spy
+            (Path(tmp) / "prof").mkdir()
+            os.environ[PROFILE_ENV] = str(Path(tmp) / "prof")
         with ProcessGraph(nodes, quiet=True) as graph:
             time.sleep(args.settle_s)
             pids = graph.pids()
             cpu_before = {name: thread_cpu_seconds(pid) or (0.0, 0.0) for name, pid in pids.items()}
             started = time.monotonic()
             for name, pid in pids.items():
-                profiles[name] = Path(tmp) / f"{name}.txt"
+                profiles[name] = Path(tmp) / ("prof" if cprofile else "") / f"{name}.{'prof' if cprofile else 'txt'}"
+                if cprofile:
+                    continue
                 spies.append(subprocess.Popen(
                     [args.py_spy, "record", "--pid", str(pid), "--rate", str(RATE_HZ), "--format", "raw", "--gil",
                      "--output", str(profiles[name])],
@@ -135,10 +192,12 @@ def main() -> None:
                 spy.wait(timeout=60)
         print(f"\nprofile: test-1 {args.mode}, {args.seconds:g} s sim, "
               f"{'real-time' if args.realtime else 'lockstep'}{', recording' if args.record else ''}, "
-              f"{os.cpu_count()} cores, sampled {sampled_s:.0f} s wall at {RATE_HZ} Hz with py-spy")
+              f"{os.cpu_count()} cores, {sampled_s:.0f} s wall, "
+              f"{'cProfile (main-thread CPU)' if cprofile else f'py-spy at {RATE_HZ} Hz'}")
+        summary: dict[str, tuple[float, dict[str, float]]] = {}
         for name, path in profiles.items():
             leaves: Counter[tuple[str, str]] = Counter()
-            counts = read_raw(path, leaves)
+            counts = read_cprofile(path) if cprofile else read_raw(path, leaves)
             if os.environ.get("PROFILE_LEAVES"):
                 for (category, leaf), n in leaves.most_common(12):
                     print(f"    {n / RATE_HZ:6.1f} s  {category}: {leaf}")
@@ -147,14 +206,22 @@ def main() -> None:
             main_s = cpu_now[name][0] - cpu_before[name][0]
             others_s = cpu_now[name][1] - cpu_before[name][1]
             cpu_s = main_s + others_s
-            print(f"\n{name}: {cpu_s:.1f} s CPU in {sampled_s:.0f} s wall ({cpu_s / sampled_s:.2f} of a core); "
-                  f"main thread idle in {100 * idle / max(idle + busy, 1):.0f} % of the samples")
+            idle_note = "" if cprofile else f"; main thread idle in {100 * idle / max(idle + busy, 1):.0f} % of samples"
+            print(f"\n{name}: {cpu_s:.1f} s CPU in {sampled_s:.0f} s wall ({cpu_s / sampled_s:.2f} of a core)"
+                  + idle_note)
             print("| category | CPU [s] | share of the process [%] |")
             print("|---|---:|---:|")
             rows = [(c, main_s * n / busy) for c, n in counts.most_common()]
             rows.append(("other threads (Fast DDS)", others_s))
             for category, seconds in sorted(rows, key=lambda row: -row[1]):
                 print(f"| {category} | {seconds:.1f} | {100 * seconds / max(cpu_s, 1e-9):.0f} |")
+            summary[name] = (cpu_s, {category: 100 * seconds / max(cpu_s, 1e-9) for category, seconds in rows})
+        columns = sorted({c for _, shares in summary.values() for c in shares},
+                         key=lambda c: -sum(shares.get(c, 0.0) * cpu for cpu, shares in summary.values()))
+        print("\nshare of each node's CPU [%]\n| node | CPU [s] | " + " | ".join(columns) + " |")
+        print("|---|---:|" + "---:|" * len(columns))
+        for name, (cpu_s, shares) in summary.items():
+            print(f"| {name} | {cpu_s:.1f} | " + " | ".join(f"{shares.get(c, 0.0):.0f}" for c in columns) + " |")
 
 
 if __name__ == "__main__":

@@ -23,6 +23,9 @@ from centauro_payload_walk.ros_env import apply_local_dds_defaults
 _SPIN_TIMEOUT_S = 0.1
 # "events" (default) or "single" (rclpy's SingleThreadedExecutor): the switch bench/bench_graph.py measures it with
 EXECUTOR_ENV = "PAYLOAD_WALK_EXECUTOR"
+# A directory: the process profiles its main thread's CPU time while spinning (cProfile on time.thread_time) and
+# writes <node name>.prof there when it ends (bench/profile_graph.py)
+PROFILE_ENV = "PAYLOAD_WALK_CPROFILE"
 
 
 def make_executor(context: object | None = None) -> object:
@@ -33,6 +36,17 @@ def make_executor(context: object | None = None) -> object:
     if os.environ.get(EXECUTOR_ENV, "events") == "single":
         return SingleThreadedExecutor(context=context)  # type: ignore[arg-type]
     return EventsExecutor(context=context)  # type: ignore[arg-type]
+
+
+def _start_profiler() -> object | None:
+    if not os.environ.get(PROFILE_ENV):
+        return None
+    import cProfile
+    import time
+
+    profiler = cProfile.Profile(time.thread_time)
+    profiler.enable()
+    return profiler
 
 
 def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None) -> int:
@@ -58,8 +72,14 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None)
         node = make_node()
         executor.add_node(node)  # type: ignore[attr-defined]
         spinning = True
-        while rclpy.ok() and not stop_requested:
-            executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
+        profiler = _start_profiler()
+        try:
+            while rclpy.ok() and not stop_requested:
+                executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
+        finally:
+            if profiler is not None:
+                profiler.disable()
+                profiler.dump_stats(os.path.join(os.environ[PROFILE_ENV], f"{node.get_name()}.prof"))  # type: ignore[attr-defined]
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
