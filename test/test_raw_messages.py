@@ -10,9 +10,10 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 from centauro_payload_walk.analysis.run_log import RunLog
+from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.cdr_layout import CdrLayout
-from centauro_payload_walk.sensor_samples import JointStateSample
+from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
 
 NAMES = ("j_wheel_1", "hip_yaw_1", "knee_pitch_1", "torso_yaw")
 rng = np.random.default_rng(7)
@@ -97,3 +98,36 @@ def test_driver_judges_raw_samples_as_it_judged_messages() -> None:
     assert got.support_polygon is not None and want.support_polygon is not None
     for a, b in zip(got.support_polygon.vertices, want.support_polygon.vertices, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_raw_joint_states_and_imu_equal_the_typed_converters() -> None:
+    """Fast path (the layout of the last message), generic path (a new layout) and malformed input."""
+    decoder, commands, imus = from_msg.RawJointStates(frozenset(NAMES)), from_msg.RawJointStates(frozenset(NAMES)), \
+        from_msg.RawImu()
+    n = len(NAMES)
+    for tick in range(4):
+        msg = _joint_state(0.005 * tick, rng.normal(size=3 * n))
+        if tick == 2:  # another layout: velocities and efforts left out (zero), another frame
+            msg.velocity, msg.effort, msg.header.frame_id = [], [], "base"
+        sample, typed = decoder.sample(serialize_message(msg)), from_msg.joint_state(msg, frozenset(NAMES))
+        assert sample.stamp_s == typed.stamp_s and sample.names == typed.names
+        for field in ("position_rad", "velocity_radps", "effort_nm"):
+            np.testing.assert_array_equal(getattr(sample, field), getattr(typed, field))
+        command, typed_command = commands.command(serialize_message(msg)), from_msg.joint_command(msg, frozenset(NAMES))
+        np.testing.assert_array_equal(command.position_rad, typed_command.position_rad)
+        np.testing.assert_array_equal(command.velocity_radps, typed_command.velocity_radps)
+        imu = ImuSample(0.005 * tick, np.array([0.0, 0.0, 0.6, 0.8]), rng.normal(size=3), rng.normal(size=3))
+        imu_msg = to_msg.imu(imu, "imu_link")
+        raw_imu, typed_imu = imus.sample(serialize_message(imu_msg)), from_msg.imu(imu_msg)
+        assert raw_imu.stamp_s == typed_imu.stamp_s
+        np.testing.assert_array_equal(raw_imu.angular_velocity_radps, typed_imu.angular_velocity_radps)
+    bad = _joint_state(1.0, rng.normal(size=3 * n))
+    bad.position[1] = np.nan  # same layout as the last message: rejected on the fast path too
+    with pytest.raises(InputError):
+        decoder.sample(serialize_message(bad))
+    unknown = JointState(name=["nope"], position=[0.0])
+    for data in (serialize_message(unknown), b"\x00\x01\x00\x00\x05"):
+        with pytest.raises(InputError):
+            decoder.sample(data)
+    with pytest.raises(InputError):
+        imus.sample(b"\x00\x01")

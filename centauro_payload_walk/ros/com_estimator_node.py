@@ -108,7 +108,8 @@ class ComEstimatorNode(Node):
                          **to_msg.payload_estimate_layouts(BASE_FRAME, HAND_SIDES)}
         self._joint_states = from_msg.RawJointStates(self._known_joints)
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10, raw=True)
-        self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
+        self._imu_samples = from_msg.RawImu()
+        self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10, raw=True)
         self.create_service(Trigger, service_name("estimator_reset"), self._on_reset)
 
     # --- parameters --------------------------------------------------------------------------------------------
@@ -128,9 +129,9 @@ class ComEstimatorNode(Node):
         return SetParametersResult(successful=True)
 
     # --- input -------------------------------------------------------------------------------------------------
-    def _on_imu(self, msg: Imu) -> None:
+    def _on_imu(self, data: bytes) -> None:
         try:
-            imu = from_msg.imu(msg)
+            imu = self._imu_samples.sample(data)
         except InputError as err:
             self._reject("imu", str(err))
             return

@@ -21,6 +21,7 @@ from centauro_payload_walk.controller.reference import REFERENCE_ENTRIES, Contro
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.recording.topic_info import OfferedQos
+from centauro_payload_walk.ros import to_msg
 from centauro_payload_walk.ros.cdr_layout import CdrLayout, sec_nanosec
 from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
 
@@ -220,6 +221,25 @@ class RawJointStates:
         except ValueError:  # a layout CdrLayout cannot learn (e.g. repeated values): every message deserialised
             self._layout = None
         self._names, self._splits = tuple(names), (p, p + v)
+
+
+class RawImu:
+    """Serialised Imu messages -> ImuSample: the layout of the last accepted message (its frame) is read straight
+    from the bytes; any other message is deserialised and checked as usual and its layout learnt."""
+
+    def __init__(self) -> None:
+        self._layout: CdrLayout | None = None
+
+    def sample(self, data: bytes) -> ImuSample:
+        decoded = self._layout.decode(data) if self._layout is not None else None
+        if decoded is None:
+            msg = deserialize(data, Imu)
+            sample = imu(msg)
+            self._layout = to_msg.imu_layout(msg.header.frame_id)
+            return sample
+        stamp, values = decoded
+        return ImuSample(stamp_s=float(stamp or 0.0), orientation_xyzw=values[:4], angular_velocity_radps=values[4:7],
+                         linear_acceleration_mps2=values[7:])
 
 
 def deserialize(data: bytes, msg_type: type) -> Any:

@@ -100,7 +100,8 @@ class WholeBodyControllerNode(Node):
         # of stale ones; in lockstep the simulator never has more than one tick out
         self._joint_states = from_msg.RawJointStates(self._known_joints)
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 1, raw=True)
-        self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
+        self._imu_samples = from_msg.RawImu()
+        self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10, raw=True)
         self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"), self._on_reference, 10)
         self.create_subscription(UInt8MultiArray, topic_name("planner_contacts"), self._on_contacts, 10)
         self.create_subscription(JointState, topic_name("arm_reference"), self._on_arm_reference, 10)
@@ -147,9 +148,9 @@ class WholeBodyControllerNode(Node):
         if self._last_stamp_s == -math.inf:  # the first joint state resets the core: keep the goal for after it
             self._pending_arm_goal = (target.names, target.position_rad)
 
-    def _on_imu(self, msg: Imu) -> None:
+    def _on_imu(self, data: bytes) -> None:
         try:
-            self._imu = from_msg.imu(msg)
+            self._imu = self._imu_samples.sample(data)
         except InputError as err:
             self._reject("imu", str(err))
 
