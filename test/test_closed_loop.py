@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from centauro_payload_walk.ros import from_msg, to_msg
@@ -42,6 +42,16 @@ def test_planner_reference_reaches_the_controller_the_same_way_by_message_and_in
     assert by_message.in_contact == direct.in_contact
     raw = to_msg.planner_reference_layout("world").encode(plan.stamp_s, to_msg.planner_reference_values(plan))
     assert deserialize_message(raw, MultiDOFJointTrajectory) == to_msg.planner_reference(plan)  # the planner's path
+    decoder = from_msg.RawControllerReference()
+    for data in (serialize_message(to_msg.planner_reference(plan)), raw):  # generic path, then the layout's
+        by_bytes = decoder.reference(data, plan.in_contact)
+        assert by_bytes.stamp_s == pytest.approx(by_message.stamp_s, abs=1e-9)
+        for name in ("com_position_m", "com_velocity_mps", "pelvis_orientation_xyzw", "pelvis_angular_velocity_radps"):
+            np.testing.assert_array_equal(getattr(by_bytes, name), getattr(by_message, name))
+        for leg in plan.in_contact:
+            np.testing.assert_array_equal(by_bytes.foot_position_m[leg], by_message.foot_position_m[leg])
+            np.testing.assert_array_equal(by_bytes.foot_velocity_mps[leg], by_message.foot_velocity_mps[leg])
+        assert by_bytes.in_contact == by_message.in_contact
 
 
 @pytest.fixture(scope="module")

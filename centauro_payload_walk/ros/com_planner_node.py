@@ -9,7 +9,9 @@ lockstep the simulator published the step's joint state only after that estimate
 delivered yet is held until it arrives, at most `input_wait_s` of wall time (ros/input_wait.py; 0 in real time),
 except for the first step after start or a reset. It is held in nominal mode too: the core's inputs stay the same
 whatever the mode (the mode can be switched at any time). /com_estimator/com is used only for the
-tracking-error diagnostic. Malformed input is counted and dropped; a stamp earlier than the last one (simulator
+tracking-error diagnostic. Outputs: the reference and the contact flags as CDR bytes (ros/cdr_layout.py); the
+support polygon, the plans and the markers, for viewers and recorders only, are built only while a subscriber
+exists (the markers and both paths cost ~5 ms a plan). Malformed input is counted and dropped; a stamp earlier than the last one (simulator
 reset) drops a held step and restarts the planner from the measured joints.
 """
 
@@ -26,12 +28,13 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PolygonStamped, Twist, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
-from centauro_payload_walk.contract import topic, topic_name
+from centauro_payload_walk.contract import FOOT_KEYS, topic, topic_name
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.com_planner import ComPlanner
@@ -81,6 +84,7 @@ class ComPlannerNode(Node):
         self._frame = topic("planner_reference").frame
         self._reference_pub = self.create_publisher(MultiDOFJointTrajectory, topic_name("planner_reference"), 10)
         self._reference_layout = to_msg.planner_reference_layout(self._frame)  # written as CDR bytes
+        self._contact_bytes: dict[tuple[bool, ...], bytes] = {}
         self._contacts_pub = self.create_publisher(UInt8MultiArray, topic_name("planner_contacts"), 10)
         self._plan_pub = self.create_publisher(Path, topic_name("planner_plan"), 10)
         self._zmp_pub = self.create_publisher(Path, topic_name("planner_zmp_plan"), 10)
@@ -195,8 +199,13 @@ class ComPlannerNode(Node):
     def _publish(self, reference: PlannerReference) -> None:
         stamp = reference.stamp_s
         self._reference_pub.publish(self._reference_layout.encode(stamp, to_msg.planner_reference_values(reference)))
-        self._contacts_pub.publish(to_msg.contact_flags(reference.in_contact))
-        self._polygon_pub.publish(to_msg.polygon_stamped(stamp, self._frame, list(reference.support_polygon_m)))
+        flags = tuple(reference.in_contact[leg] for leg in FOOT_KEYS)
+        if flags not in self._contact_bytes:  # 16 possible messages: each serialised once
+            self._contact_bytes[flags] = serialize_message(to_msg.contact_flags(reference.in_contact))
+        self._contacts_pub.publish(self._contact_bytes[flags])
+        # the rest is for viewers and recorders only: not built while nobody subscribes (~5 ms a plan, measured)
+        if self._polygon_pub.get_subscription_count():
+            self._polygon_pub.publish(to_msg.polygon_stamped(stamp, self._frame, list(reference.support_polygon_m)))
         stats = self.core.last_solve_stats
         plan = reference.plan
         if stats is not None and stats.stamp_s == stamp:  # a solve (or a skipped one) happened at this step
@@ -204,9 +213,12 @@ class ComPlannerNode(Node):
                 com = np.column_stack([plan.com_xy_m, np.full(len(plan.times_s), plan.com_height_m)])
                 ground_z = float(np.mean(reference.support_polygon_m[:, 2]))
                 zmp = np.column_stack([plan.zmp_xy_m, np.full(len(plan.times_s), ground_z)])
-                self._plan_pub.publish(to_msg.path(stamp, self._frame, plan.times_s, com))
-                self._zmp_pub.publish(to_msg.path(stamp, self._frame, plan.times_s, zmp))
-            self._markers_pub.publish(to_msg.planner_markers(reference, self._frame))
+                if self._plan_pub.get_subscription_count():
+                    self._plan_pub.publish(to_msg.path(stamp, self._frame, plan.times_s, com))
+                if self._zmp_pub.get_subscription_count():
+                    self._zmp_pub.publish(to_msg.path(stamp, self._frame, plan.times_s, zmp))
+            if self._markers_pub.get_subscription_count():
+                self._markers_pub.publish(to_msg.planner_markers(reference, self._frame))
             if stats.solved:
                 self.diagnostics.set_status(DiagnosticStatus.OK, "walking" if self.core.walking else "standing")
             else:

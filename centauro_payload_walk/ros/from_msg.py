@@ -242,6 +242,39 @@ class RawImu:
                          linear_acceleration_mps2=values[7:])
 
 
+class RawControllerReference:
+    """Serialised /com_planner/reference -> ControllerReference: the planner's layout
+    (to_msg.planner_reference_layout) is read straight from the bytes; any other message is deserialised and
+    checked (controller_reference)."""
+
+    def __init__(self) -> None:
+        self._layout: CdrLayout | None = None
+
+    def reference(self, data: bytes, in_contact: dict[str, bool] | None = None) -> ControllerReference:
+        decoded = self._layout.decode(data) if self._layout is not None else None
+        if decoded is None:
+            msg = deserialize(data, MultiDOFJointTrajectory)
+            reference = controller_reference(msg, in_contact)
+            self._layout = to_msg.planner_reference_layout(msg.header.frame_id)
+            return reference
+        stamp, values = decoded
+        if not np.all(np.isfinite(values)):
+            raise InputError("reference contains NaN or inf")
+        n = len(REFERENCE_ENTRIES)  # poses (xyz, xyzw) then velocity twists (linear, angular), in entry order
+        poses, twists = values[:7 * n].reshape(n, 7), values[7 * n:13 * n].reshape(n, 6)
+        entry = {name: i for i, name in enumerate(REFERENCE_ENTRIES)}
+        return ControllerReference(
+            stamp_s=float(stamp or 0.0),
+            com_position_m=poses[entry["com"], :3],
+            com_velocity_mps=twists[entry["com"], :3],
+            pelvis_orientation_xyzw=poses[entry["pelvis"], 3:],
+            pelvis_angular_velocity_radps=twists[entry["pelvis"], 3:],
+            foot_position_m={leg: poses[entry[f"foot_{leg}"], :3] for leg in FOOT_KEYS},
+            foot_velocity_mps={leg: twists[entry[f"foot_{leg}"], :3] for leg in FOOT_KEYS},
+            in_contact=dict(in_contact) if in_contact is not None else dict.fromkeys(FOOT_KEYS, True),
+        )
+
+
 def deserialize(data: bytes, msg_type: type) -> Any:
     """rclpy's deserialiser; bytes it cannot read raise InputError."""
     try:

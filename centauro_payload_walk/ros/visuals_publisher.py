@@ -3,7 +3,7 @@
 /robot_description and /tf_static once (transient local: late joiners and recorders get them); /tf every 1 / tf_rate_hz
 of sim time: world -> pelvis from the ground truth, each link from the measured joint angles (robot_transforms, the
 nominal model; robot_state_publisher's job in a ROS install); the ground-truth markers every 1 / markers_rate_hz
-(a MarkerArray costs ~5x a /tf message as precomputed CDR: bench/bench_tf.py).
+(a MarkerArray costs ~5x a /tf message as precomputed CDR: bench/bench_tf.py); both only while a subscriber exists.
 """
 
 from __future__ import annotations
@@ -64,14 +64,15 @@ class VisualsPublisher:
         `truth`: the simulator's ground truth (sim_bridge.simulation.GroundTruth: pelvis pose, support polygon, CoM,
         ZMP).
         """
-        if self._tf_due.due(stamp_s):
+        # both only while someone subscribes (a viewer, a recorder): /tf costs the link transforms of the nominal model
+        if self._tf_due.due(stamp_s) and self._tf.get_subscription_count():
             joints = self._transforms.moving(joint_positions_rad)
             self._tf.publish(self._encoder.encode(
                 stamp_s,
                 np.vstack([truth.pelvis_position_m, joints.translation_m]),
                 np.vstack([truth.pelvis_orientation_xyzw, joints.rotation_xyzw]),
             ))
-        if self._markers_due.due(stamp_s):
+        if self._markers_due.due(stamp_s) and self._markers.get_subscription_count():
             self._markers.publish(to_msg.ground_truth_markers(
                 stamp_s, WORLD_FRAME, truth.support_polygon_m, truth.com_m, truth.zmp_m
             ))

@@ -102,7 +102,9 @@ class WholeBodyControllerNode(Node):
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 1, raw=True)
         self._imu_samples = from_msg.RawImu()
         self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10, raw=True)
-        self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"), self._on_reference, 10)
+        self._raw_references = from_msg.RawControllerReference()
+        self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"), self._on_reference, 10,
+                                 raw=True)
         self.create_subscription(UInt8MultiArray, topic_name("planner_contacts"), self._on_contacts, 10)
         self.create_subscription(JointState, topic_name("arm_reference"), self._on_arm_reference, 10)
 
@@ -119,9 +121,9 @@ class WholeBodyControllerNode(Node):
         self._wait.wait_s = config[1]
 
     # --- input -------------------------------------------------------------------------------------------------
-    def _on_reference(self, msg: MultiDOFJointTrajectory) -> None:
+    def _on_reference(self, data: bytes) -> None:
         try:
-            self._reference = from_msg.controller_reference(msg, self._contacts)
+            self._reference = self._raw_references.reference(data, self._contacts)
         except InputError as err:
             self._reject("reference", str(err))
             return
