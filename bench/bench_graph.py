@@ -21,14 +21,14 @@ import os
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from graph_run import process_cpu_seconds, short_scenario
 
-from centauro_payload_walk.cli.process_graph import NodeProcess, ProcessGraph
-from centauro_payload_walk.cli.up import graph_nodes
+from centauro_payload_walk.cli.process_graph import ProcessGraph
+from centauro_payload_walk.graph_parameters import graph_starts
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 from centauro_payload_walk.scenario import load_scenario
 from sim_bridge.headless_runner import HeadlessRunner, RunConfig
@@ -110,10 +110,10 @@ def run_graph_once(scenario: Path, mode: str, realtime: bool, record: bool, vari
                    workdir: Path) -> GraphRun:
     results = workdir / "judged"
     bag = workdir / "bag" if record else None
-    nodes = graph_nodes(str(scenario), mode, [], bag, results, realtime=realtime)
+    nodes = graph_starts(str(scenario), mode, bag_path=None if bag is None else str(bag), results_dir=str(results),
+                         realtime=realtime)
     if variant.bin_dir is not None:
-        nodes = [NodeProcess(str(variant.bin_dir / n.executable), n.name, n.params_files, n.parameters,
-                             n.use_sim_time) for n in nodes]
+        nodes = tuple(replace(n, executable=str(variant.bin_dir / n.executable)) for n in nodes)
     saved = {k: os.environ.get(k) for k in variant.env}
     os.environ.update(variant.env)
     cpu: dict[str, float] = {}

@@ -37,7 +37,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from graph_run import short_scenario, thread_cpu_seconds
 
 from centauro_payload_walk.cli.process_graph import ProcessGraph
-from centauro_payload_walk.cli.up import graph_nodes
+from centauro_payload_walk.graph_parameters import graph_starts
 from centauro_payload_walk.ros.node_main import PROFILE_ENV
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 
@@ -159,8 +159,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         scenario = short_scenario(Path(tmp), args.seconds)
         bag = Path(tmp) / "bag" if args.record else None
-        extra = {"realtime": True} if args.realtime else {}
-        nodes = graph_nodes(str(scenario), args.mode, [], bag, Path(tmp) / "judged", **extra)
+        nodes = graph_starts(str(scenario), args.mode, bag_path=None if bag is None else str(bag),
+                             results_dir=str(Path(tmp) / "judged"), realtime=args.realtime)
         profiles: dict[str, Path] = {}
         spies: list[subprocess.Popen[bytes]] = []
         cprofile = args.profiler == "cprofile"

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from centauro_payload_walk.cli.process_graph import NodeProcess, ProcessGraph
-from centauro_payload_walk.resources import config_file
+from centauro_payload_walk.cli.process_graph import ProcessGraph
+from centauro_payload_walk.graph_parameters import NodeStart, graph_starts, node_start
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -25,7 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("results"), help="analysis output (default: %(default)s)")
     parser.add_argument("--payload-kg", type=float, default=10.0, help="stand: payload per hand [kg]")
     parser.add_argument("--duration", type=float, default=10.0, help="stand: sim time to hold [s]")
-    parser.add_argument("--wall-timeout", type=float, default=400.0, help="give up a run after this wall time [s]")
+    parser.add_argument("--wall-timeout", type=float, default=1800.0,
+                        help="give up a run after this wall time [s]; a loaded 2-core machine runs the graph "
+                             "at ~0.2x real time (default: %(default)s)")
     parser.add_argument("--verbose", action="store_true", help="print the nodes' logs")
 
 
@@ -38,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
 def run_walk(scenario: str, bags_dir: Path, out_dir: Path, wall_timeout_s: float, quiet: bool) -> int:
     """Both modes through the node graph, recorded; then `payload_walk analyze` on the two bags."""
     from centauro_payload_walk.cli import analyze
-    from centauro_payload_walk.cli.up import graph_nodes, run_graph
+    from centauro_payload_walk.cli.up import run_graph
     from centauro_payload_walk.scenario import load_scenario
 
     stamp = time.strftime("%Y%m%d_%H%M%S")
@@ -47,7 +49,7 @@ def run_walk(scenario: str, bags_dir: Path, out_dir: Path, wall_timeout_s: float
         bag = bags_dir / f"{scenario}-{mode}-{stamp}"
         print(f"== {scenario} in {mode} mode, recording {bag} ...", flush=True)
         started = time.monotonic()
-        nodes = graph_nodes(scenario, mode, [], bag, out_dir / f"{scenario}-{mode}")
+        nodes = graph_starts(scenario, mode, bag_path=str(bag), results_dir=str(out_dir / f"{scenario}-{mode}"))
         code = run_graph(nodes, wall_timeout_s, quiet, load_scenario(scenario).duration_s)
         print(f"   done in {time.monotonic() - started:.0f} s wall (exit {code})", flush=True)
         if code != 0:
@@ -69,10 +71,9 @@ def run_stand(payload_kg: float, duration_s: float, wall_timeout_s: float) -> in
     from centauro_payload_walk.ros.ground_truth_monitor import GroundTruthMonitor
 
     nodes = [
-        NodeProcess("sim_bridge", "sim_bridge", (config_file("shared"), config_file("sim_bridge")),
-                    {"payload_mass_left": payload_kg, "payload_mass_right": payload_kg,
-                     "lockstep_outputs": ["joint_command"]}, use_sim_time=False),  # only a stand commander answers
-        NodeProcess("stand_commander", "stand_commander", use_sim_time=True),
+        node_start("sim_bridge", {"payload_mass_left": payload_kg, "payload_mass_right": payload_kg,
+                                  "lockstep_outputs": ["joint_command"]}),  # only a stand commander answers
+        NodeStart("stand_commander", "stand_commander", {"use_sim_time": True}),
     ]
     rclpy.init()
     monitor = GroundTruthMonitor()
