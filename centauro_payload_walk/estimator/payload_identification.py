@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from centauro_payload_walk.errors import ConfigError, InputError
-from centauro_payload_walk.estimator.com_estimator import rotation_from_xyzw
+from centauro_payload_walk.estimator.base_state import rotation_from_xyzw
 from centauro_payload_walk.estimator.estimate import ComEstimate
 from centauro_payload_walk.geometry2d import yaw_rad
 from centauro_payload_walk.robot_model import GRAVITY_MPS2, HAND_FRAMES

@@ -28,7 +28,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, UInt32
+from std_msgs.msg import Float64MultiArray, UInt8MultiArray, UInt32
 
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
 from centauro_payload_walk.analysis.report import summary_table
@@ -113,6 +113,7 @@ class ScenarioDriver(Node):
             twist = Twist()
             twist.linear.x, twist.linear.y, twist.angular.z = step.vx_mps, step.vy_mps, step.yaw_rate_radps
             self._cmd_pub.publish(twist)
+            self._log.add("cmd_vel", t, (step.vx_mps, step.vy_mps, step.yaw_rate_radps))
             pose = scenario.arm_pose_at(t)
             if pose is not None:  # re-sent at the command rate, so a controller started late still gets it
                 self._arm_pub.publish(JointState(header=to_msg.header(t), name=list(ARM_JOINTS),
@@ -255,9 +256,10 @@ def _judged_topics() -> dict[str, JudgedTopic]:
         for prefix in ("gt", "est"):
             key = f"{prefix}_contact_force_{leg}"
             topics[key] = JudgedTopic(WrenchStamped, _wrench, _point_layout(key, to_msg.wrench_stamped))
-    topics["gt_odom"] = JudgedTopic(Odometry, _odom, lambda: CdrLayout(
-        lambda t, x: to_msg.odometry(t, topic("gt_odom").frame, BASE_FRAME, x[:3], x[3:7], x[7:10], x[10:]), 13),
-        slice(0, 7))
+    for key in ("gt_odom", "wbc_model_odom"):
+        topics[key] = JudgedTopic(Odometry, _odom, lambda key=key: to_msg.odometry_layout(topic(key).frame, BASE_FRAME),
+                                  slice(0, 7))
+    topics["planner_contacts"] = JudgedTopic(UInt8MultiArray, lambda m: (None, list(m.data)))
     topics[POLYGON_KEY] = JudgedTopic(PolygonStamped, _polygon)
     topics["gt_non_foot_contacts"] = JudgedTopic(UInt32, lambda m: (None, [m.data]))
     for key in ("gt_payload_mass", "est_payload_hands", "est_payload_confidence"):
