@@ -4,7 +4,8 @@ Every message starts from a real one of a standing robot carrying 2 x 10 kg (Hea
 then broken in the ways a stray publisher or a bad bag breaks it: arrays of the wrong size or empty, NaN, inf,
 huge and denormal values, unknown, duplicate, missing and shuffled joint names, stamps that repeat, go back or jump
 far ahead, truncated or garbage raw bytes. Shared by the pure fuzz (test_fuzz_inputs.py) and its DDS slice
-(test_fuzz_nodes.py).
+(test_fuzz_nodes.py), which both convert them as the nodes do: serialised, through the raw-path converters
+(RawInputs).
 """
 
 from __future__ import annotations
@@ -16,7 +17,12 @@ from typing import Any
 
 import numpy as np
 from hypothesis import strategies as st
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Imu, JointState
+
+from centauro_payload_walk.controller.reference import ControllerReference
+from centauro_payload_walk.ros import from_msg
+from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
 
 EXTREME_FLOATS = st.one_of(
     st.sampled_from([math.nan, math.inf, -math.inf, 1e308, -1e308, 1e12, -1e12, 5e-324, 0.0, -0.0]),
@@ -25,6 +31,33 @@ EXTREME_FLOATS = st.one_of(
 NAME_TEXT = st.text(alphabet=st.characters(min_codepoint=32, max_codepoint=126), max_size=12)
 INT32 = st.integers(-(2**31), 2**31 - 1)
 UINT32 = st.integers(0, 2**32 - 1)
+
+
+class RawInputs:
+    """The raw subscriptions' converters of one node (ros/from_msg.py Raw*), each kept for the node's life as the
+    node keeps it, fed a message as the node gets it: its CDR bytes."""
+
+    def __init__(self, known_names: frozenset[str]) -> None:
+        self.joint_states = from_msg.RawJointStates(known_names)
+        self.commands = from_msg.RawJointStates(known_names)
+        self.imus = from_msg.RawImu()
+        self.references = from_msg.RawControllerReference()
+
+    def joint_state(self, msg: JointState) -> JointStateSample:
+        return self.joint_states.sample(serialize_message(msg))
+
+    def joint_command(self, msg: JointState) -> JointCommand:
+        return self.commands.command(serialize_message(msg))
+
+    def imu(self, msg: Imu) -> ImuSample:
+        return self.imus.sample(serialize_message(msg))
+
+    def reference(self, msg: Any, in_contact: dict[str, bool] | None = None) -> ControllerReference:
+        return self.references.reference(serialize_message(msg), in_contact)
+
+    @property
+    def fast_reads(self) -> int:
+        return sum(d.fast_reads for d in (self.joint_states, self.commands, self.imus, self.references))
 
 
 class Tally:

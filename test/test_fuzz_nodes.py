@@ -1,6 +1,7 @@
 """The DDS slice of the fuzz: real nodes (in this process, spun by their own executors) get random, malformed and
 extreme messages on their input topics from another node over real DDS, and random parameter sets through their
-real parameter services. Properties: the node never dies; every message the converters reject is counted by the
+real parameter services. Properties: the node never dies; every message its converters reject (the raw-path ones it
+subscribes with, fed the same messages in the same order: test/fuzz_messages.RawInputs) is counted by the
 node (its `rejected_*` counters); nothing it publishes is NaN or inf; a refused parameter set says why and
 changes nothing (atomic: none of it), an accepted one takes exactly the values sent. Counts printed at the end."""
 
@@ -15,6 +16,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from fuzz_messages import (
     EXTREME_FLOATS,
+    RawInputs,
     float_array,
     imu_msgs,
     joint_names,
@@ -82,7 +84,7 @@ class Base:
         from centauro_payload_walk.terrain import Terrain
 
         planner = ComPlanner(PlannerConfig.from_parameters(parameter_defaults("com_planner")), robot, Terrain())
-        positions = from_msg.joint_positions(self.joint_state, robot.joint_names)
+        positions = from_msg.joint_positions(from_msg.joint_state(self.joint_state), robot.joint_names)
         self.reference = to_msg.planner_reference(planner.step(self.stamp_s, None, None, positions, None))
 
 
@@ -92,11 +94,18 @@ def base() -> Base:
 
 
 # Per node: its input topics -> (message type, strategy of a message, the converter call that must accept it).
+# Called once per node test: the raw converters start as the node's do, without a layout.
 def _inputs(base: Base) -> dict[str, dict[str, tuple[type, Any, Callable[[Any], object]]]]:
     known = frozenset(base.joint_names)
+    raw = {node: RawInputs(known) for node in ("com_estimator", "com_planner", "whole_body_controller", "sim_bridge")}
     t = base.stamp_s
-    joints = (JointState, joint_state_msgs(base.joint_state, t), lambda m: from_msg.joint_state(m, known))
-    imu = (Imu, imu_msgs(base.imu, t), from_msg.imu)
+
+    def joints(node: str) -> tuple[type, Any, Callable[[Any], object]]:
+        return JointState, joint_state_msgs(base.joint_state, t), raw[node].joint_state
+
+    def imu(node: str) -> tuple[type, Any, Callable[[Any], object]]:
+        return Imu, imu_msgs(base.imu, t), raw[node].imu
+
     twist = st.tuples(float_array([0.05, 0.0, 0.0]), float_array([0.0, 0.0, 0.0])).map(_twist)
     offset = float_array([-0.08, 0.0, 0.0]).map(_vector3_stamped)
     command = st.builds(_joint_command, joint_names(list(base.joint_state.name)),
@@ -104,24 +113,24 @@ def _inputs(base: Base) -> dict[str, dict[str, tuple[type, Any, Callable[[Any], 
     arm = st.builds(lambda names, values: JointState(name=names, position=values),
                     joint_names(["j_arm1_1", "j_arm1_2", "j_arm2_1"]), float_array([0.3, 0.2, 0.3]))
     return {
-        "com_estimator": {"joint_states": joints, "imu": imu},
+        "com_estimator": {"joint_states": joints("com_estimator"), "imu": imu("com_estimator")},
         "com_planner": {
             "cmd_vel": (Twist, twist, lambda m: from_msg.velocity_command(m, 0.0)),
             "est_com_offset": (Vector3Stamped, offset, lambda m: from_msg.vector3(m.vector)),
             "joint_states": (JointState, joint_state_msgs(base.joint_state, t),
-                             lambda m: from_msg.joint_positions(m, base.joint_names)),
+                             lambda m: from_msg.joint_positions(raw["com_planner"].joint_state(m), base.joint_names)),
         },
         "whole_body_controller": {
             "planner_reference": (MultiDOFJointTrajectory, reference_msgs(base.reference, t),
-                                  from_msg.controller_reference),
+                                  raw["whole_body_controller"].reference),
             "planner_contacts": (UInt8MultiArray, st.lists(st.integers(0, 255), max_size=6).map(
                 lambda v: UInt8MultiArray(data=v)), from_msg.contact_flags),
             "arm_reference": (JointState, arm, lambda m: from_msg.joint_state(
                 m, frozenset(("torso_yaw", *(f"j_arm{s}_{i}" for s in (1, 2) for i in range(1, 7)))))),
-            "imu": imu,
-            "joint_states": joints,
+            "imu": imu("whole_body_controller"),
+            "joint_states": joints("whole_body_controller"),
         },
-        "sim_bridge": {"joint_command": (JointState, command, lambda m: from_msg.joint_command(m, known))},
+        "sim_bridge": {"joint_command": (JointState, command, raw["sim_bridge"].joint_command)},
     }
 
 

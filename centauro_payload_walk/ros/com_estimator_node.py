@@ -29,8 +29,8 @@ from centauro_payload_walk.degraded_modes import DegradedMode, Level, SilenceDet
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.estimator import ComEstimate, ComEstimator, EstimatorConfig
 from centauro_payload_walk.estimator.config import CUSTOM_PRESET, PRESETS, RANGES
+from centauro_payload_walk.estimator.payload_identification import HAND_SIDES, PayloadIdConfig, PayloadIdentifier
 from centauro_payload_walk.estimator.payload_identification import RANGES as PAYLOAD_RANGES
-from centauro_payload_walk.estimator.payload_identification import PayloadIdConfig, PayloadIdentifier
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.robot_model import BASE_FRAME, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
@@ -121,9 +121,12 @@ class ComEstimatorNode(Node):
         keys += ["est_payload_mass", "est_payload_location", "est_payload_hands", "est_payload_confidence"]
         types += [InertiaStamped, PointStamped, Float64MultiArray, Float64MultiArray]
         self._outputs = {key: self.create_publisher(t, topic_name(key), 10) for key, t in zip(keys, types)}
-        self._messages: dict[str, object] | None = None
-        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10)
-        self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
+        self._layouts = {**to_msg.com_estimate_layouts(self._frame, BASE_FRAME),  # written as CDR bytes
+                         **to_msg.payload_estimate_layouts(BASE_FRAME, HAND_SIDES)}
+        self._joint_states = from_msg.RawJointStates(self._known_joints)
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10, raw=True)
+        self._imu_samples = from_msg.RawImu()
+        self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10, raw=True)
         self.create_service(Trigger, service_name("estimator_reset"), self._on_reset)
 
     # --- parameters --------------------------------------------------------------------------------------------
@@ -147,9 +150,9 @@ class ComEstimatorNode(Node):
         return SetParametersResult(successful=True)
 
     # --- input -------------------------------------------------------------------------------------------------
-    def _on_imu(self, msg: Imu) -> None:
+    def _on_imu(self, data: bytes) -> None:
         try:
-            imu = from_msg.imu(msg)
+            imu = self._imu_samples.sample(data)
         except InputError as err:
             self._reject("imu", str(err))
             return
@@ -158,9 +161,9 @@ class ComEstimatorNode(Node):
         if self._pending is not None and imu.stamp_s >= self._pending.stamp_s - _SAME_STAMP_S:
             self._step_pending()
 
-    def _on_joint_states(self, msg: JointState) -> None:
+    def _on_joint_states(self, data: bytes) -> None:
         try:
-            joints = from_msg.joint_state(msg, self._known_joints)
+            joints = self._joint_states.sample(data)
         except InputError as err:
             self._reject("joint_states", str(err))
             return
@@ -198,13 +201,12 @@ class ComEstimatorNode(Node):
             self._reject("estimator_step", str(err))
             return
         self._stats.record(time.perf_counter() - started)
-        self._messages = to_msg.com_estimate(estimate, self._frame, BASE_FRAME, self._messages)  # filled again
-        messages = dict(self._messages)
+        values = to_msg.com_estimate_values(estimate)
         payload = self.payload_id.step(estimate)
         if payload is not None:
-            messages.update(to_msg.payload_estimate(payload, BASE_FRAME))
-        for key, message in messages.items():
-            self._outputs[key].publish(message)
+            values.update(to_msg.payload_estimate_values(payload))
+        for key, numbers in values.items():
+            self._outputs[key].publish(self._layouts[key].encode(estimate.stamp_s, numbers))
         if self.last_estimate is None:
             self.diagnostics.set_status(DiagnosticStatus.OK, "estimating")
         self.last_estimate = estimate

@@ -25,6 +25,9 @@ from centauro_payload_walk.ros_env import apply_local_dds_defaults
 _SPIN_TIMEOUT_S = 0.1
 # "events" (default) or "single" (rclpy's SingleThreadedExecutor): the switch bench/bench_graph.py measures it with
 EXECUTOR_ENV = "PAYLOAD_WALK_EXECUTOR"
+# A directory: the process profiles its main thread's CPU time while spinning (cProfile on time.thread_time) and
+# writes <node name>.prof there when it ends (bench/profile_graph.py)
+PROFILE_ENV = "PAYLOAD_WALK_CPROFILE"
 
 
 def make_executor(context: object | None = None) -> object:
@@ -60,6 +63,17 @@ def keep_runtime_parameters(node: object) -> None:
     node.add_post_set_parameters_callback(record)  # type: ignore[attr-defined]
 
 
+def _start_profiler() -> object | None:
+    if not os.environ.get(PROFILE_ENV):
+        return None
+    import cProfile
+    import time
+
+    profiler = cProfile.Profile(time.thread_time)
+    profiler.enable()
+    return profiler
+
+
 def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
              interrupt_building: bool = True) -> int:
     """rclpy.init / spin until SIGINT, SIGTERM or shutdown / destroy / try_shutdown.
@@ -92,8 +106,14 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
         keep_runtime_parameters(node)
         executor.add_node(node)  # type: ignore[attr-defined]
         building = False
-        while rclpy.ok() and not stop_requested:
-            executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
+        profiler = _start_profiler()
+        try:
+            while rclpy.ok() and not stop_requested:
+                executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
+        finally:
+            if profiler is not None:
+                profiler.disable()
+                profiler.dump_stats(os.path.join(os.environ[PROFILE_ENV], f"{node.get_name()}.prof"))  # type: ignore[attr-defined]
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
