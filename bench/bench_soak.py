@@ -106,9 +106,7 @@ def run_soak(scenario: str, realtime: bool, workdir: Path, sample_s: float) -> S
             print(f"  sim {samples.sim_time_s:6.1f} s / {duration_s:.0f} s, wall {time.monotonic() - started:6.0f} s",
                   end="\r", flush=True, file=sys.stderr)
     finally:
-        if up.poll() is None:
-            up.send_signal(signal.SIGINT)
-            up.wait(timeout=120)
+        stop_graph(up)
         log.close()
         listener.close()
     wall_s = time.monotonic() - started
@@ -117,6 +115,13 @@ def run_soak(scenario: str, realtime: bool, workdir: Path, sample_s: float) -> S
     (workdir / "samples.json").write_text(json.dumps({"p99_ms": samples.p99_ms, "rss_kb": samples.rss_kb}))
     return SoakResult("realtime" if realtime else "lockstep", up.returncode, samples.sim_time_s, wall_s, fell,
                       _rss_growth(samples), _p99(samples, samples.sim_time_s), check_bag(bag))
+
+
+def stop_graph(up: subprocess.Popen) -> None:  # type: ignore[type-arg]
+    """SIGINT to a `payload_walk up` still running (it stops every node), then wait for it."""
+    if up.poll() is None:
+        up.send_signal(signal.SIGINT)
+        up.wait(timeout=120)
 
 
 def _rss_growth(samples: Samples) -> dict[str, tuple[int, int, float]]:

@@ -59,8 +59,9 @@ def test_layout_refuses_other_messages_and_converters_that_compute() -> None:
 
 
 def test_driver_judges_raw_samples_as_it_judged_messages() -> None:
-    """judged_log over raw CDR = the RunLog the typed subscriptions built: fast path, generic path, malformed."""
-    from centauro_payload_walk.ros.scenario_driver_node import JUDGED_TOPICS, judged_log
+    """JudgedSamples over raw CDR = the RunLog the typed subscriptions built: fast path, generic path, malformed,
+    decoded in chunks smaller than the run."""
+    from centauro_payload_walk.ros.scenario_driver_node import JUDGED_TOPICS, JudgedSamples
 
     raw: dict[str, list[tuple[float, bytes]]] = {}
     expected = RunLog()
@@ -88,8 +89,12 @@ def test_driver_judges_raw_samples_as_it_judged_messages() -> None:
         expected.add("gt_payload_mass", t + 0.001, [10.0, 2.5 * tick])
     raw["gt_com"].append((1.0, b"\x00\x01\x00\x00\x01"))
     assert set(raw) <= set(JUDGED_TOPICS)
-    log, malformed = judged_log(raw)
-    assert malformed == 1
+    judged = JudgedSamples(chunk=2)
+    for key, samples in raw.items():
+        for arrived_s, data in samples:
+            judged.add(key, arrived_s, data)
+    log = judged.flush()
+    assert judged.malformed == 1
     got, want = log.run_data("raw"), expected.run_data("typed")
     assert set(got.series) == set(want.series) == set(raw) - {"gt_support_polygon"}
     for key, series in want.series.items():

@@ -13,7 +13,7 @@ import array
 import dataclasses
 import json
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -73,7 +73,7 @@ class ScenarioDriver(Node):
         self._params = ConfigParameters(self, PARAMS, _driver_config)
         self.scenario: Scenario = load_scenario(str(self._params.config["scenario"]))
         self._log = RunLog()
-        self._raw: dict[str, list[tuple[float, bytes]]] = {}  # judged topic -> (sim time at arrival, CDR)
+        self._judged = JudgedSamples(self._log)
         self._nominal_mass_kg = load_robot_model().total_mass_kg  # at start: the run's end only judges
         self._payload_layout = to_msg.float64_array_layout(2)
         self._stats = LoopStats(1.0 / float(self._params.config["cmd_vel_rate"]))
@@ -155,9 +155,9 @@ class ScenarioDriver(Node):
 
     def finish(self) -> None:
         self.done = True
-        log, malformed = judged_log(self._raw, self._log)
-        if malformed:
-            self.get_logger().warning(f"{malformed} judged samples were malformed and dropped")
+        log = self._judged.flush()
+        if self._judged.malformed:
+            self.get_logger().warning(f"{self._judged.malformed} judged samples were malformed and dropped")
         self.analysis = analyse_run(log.run_data(self.scenario.name), JudgingCriteria(), self._nominal_mass_kg)
         self.analysis.metrics.update(self.check.result())
         print("\n".join(summary_table([self.analysis.metrics])), flush=True)
@@ -180,18 +180,17 @@ class ScenarioDriver(Node):
 
     # --- judging -----------------------------------------------------------------------------------------------
     def _subscribe_ground_truth(self) -> None:
-        """Each judged topic as raw CDR, kept with the sim time it arrived at and decoded once the run is over
-        (judged_log): the judging is the same, without a Python message per sample during the run. The payload
-        is also read at once: the scenario check compares it with the scenario as the run goes."""
+        """Each judged topic as raw CDR, kept with the sim time it arrived at and decoded in chunks
+        (JudgedSamples): the judging is the same, without a Python message per sample. The payload is also read
+        at once: the scenario check compares it with the scenario as the run goes."""
         for key, judged in JUDGED_TOPICS.items():
-            samples = self._raw.setdefault(key, [])
             callback = self._on_payload if key == "gt_payload_mass" else \
-                (lambda data, samples=samples: samples.append((self.sim_time_s, data)))
+                (lambda data, key=key: self._judged.add(key, self.sim_time_s, data))
             self.create_subscription(judged.msg_type, topic_name(key), callback, 50, raw=True)
         self.create_subscription(DiagnosticArray, topic_name("diagnostics"), self._on_diagnostics, 20)
 
     def _on_payload(self, data: bytes) -> None:
-        self._raw["gt_payload_mass"].append((self.sim_time_s, data))
+        self._judged.add("gt_payload_mass", self.sim_time_s, data)
         decoded = self._payload_layout.decode(data)
         try:
             masses = decoded[1] if decoded is not None else from_msg.deserialize(data, Float64MultiArray).data
@@ -273,16 +272,37 @@ def _judged_topics() -> dict[str, JudgedTopic]:
 JUDGED_TOPICS = _judged_topics()
 
 
-def judged_log(raw: Mapping[str, Sequence[tuple[float, bytes]]], log: RunLog | None = None) -> tuple[RunLog, int]:
-    """The RunLog of raw samples (contract key -> (sim time at arrival [s], CDR)) and how many were malformed.
+class JudgedSamples:
+    """Raw samples of the judged topics (contract key, sim time at arrival [s], CDR) into a RunLog, decoded
+    `chunk` samples of a topic at a time: the driver keeps the bytes of at most `chunk` messages per topic and the
+    run as RunLog's arrays, and decodes no message in the callback. A sample's stamp is its header stamp, or the
+    arrival time for a topic without a header; bytes the deserialiser cannot read are counted in `malformed`."""
 
-    A sample's stamp is its header stamp, or the arrival time for a topic without a header."""
-    log = log if log is not None else RunLog()
-    malformed = 0
-    for key, samples in raw.items():
-        judged = JUDGED_TOPICS[key]
-        layout = judged.layout() if judged.layout is not None and samples else None
-        for arrived_s, data in samples:
+    def __init__(self, log: RunLog | None = None, chunk: int = 1000) -> None:
+        self.log = log if log is not None else RunLog()
+        self.malformed = 0
+        self._chunk = chunk
+        self._pending: dict[str, list[tuple[float, bytes]]] = {key: [] for key in JUDGED_TOPICS}
+        self._layouts: dict[str, CdrLayout | None] = {}
+
+    def add(self, key: str, arrived_s: float, data: bytes) -> None:
+        pending = self._pending[key]
+        pending.append((arrived_s, data))
+        if len(pending) >= self._chunk:
+            self._decode(key)
+
+    def flush(self) -> RunLog:
+        """Decodes what is pending; the log then holds every sample added."""
+        for key in self._pending:
+            self._decode(key)
+        return self.log
+
+    def _decode(self, key: str) -> None:
+        judged, pending = JUDGED_TOPICS[key], self._pending[key]
+        if key not in self._layouts:
+            self._layouts[key] = judged.layout() if judged.layout is not None else None
+        layout = self._layouts[key]
+        for arrived_s, data in pending:
             decoded = layout.decode(data) if layout is not None else None
             if decoded is not None:
                 stamp_s, values = decoded[0], decoded[1][judged.layout_values]
@@ -290,14 +310,14 @@ def judged_log(raw: Mapping[str, Sequence[tuple[float, bytes]]], log: RunLog | N
                 try:
                     stamp_s, values = judged.values(deserialize_message(data, judged.msg_type))
                 except Exception:  # whatever the deserialiser raises for bytes it cannot read
-                    malformed += 1
+                    self.malformed += 1
                     continue
             stamp_s = arrived_s if stamp_s is None else stamp_s
             if key == POLYGON_KEY:
-                log.add_polygon(stamp_s, np.asarray(values, dtype=float).reshape(-1, 3))
+                self.log.add_polygon(stamp_s, np.asarray(values, dtype=float).reshape(-1, 3))
             else:
-                log.add(key, stamp_s, values)
-    return log, malformed
+                self.log.add(key, stamp_s, values)
+        pending.clear()
 
 
 def _plain(value: Any) -> Any:
