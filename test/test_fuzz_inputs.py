@@ -1,6 +1,7 @@
 """Fuzz of every node's inputs at the converter and core level (no DDS): thousands of random, malformed and extreme
-messages per node through exactly the calls its subscription callbacks make (ros/from_msg.py, then the core), with
-the same outputs converted back to messages (ros/to_msg.py). Property: each input is either rejected with
+messages per node through exactly the calls its subscription callbacks make (serialised, through the raw-path
+converters of ros/from_msg.py it subscribes with, then the core), with
+the numbers of the same outputs as the node writes them (ros/to_msg.py). Property: each input is either rejected with
 InputError (counted) or accepted, and then every float the node would publish is finite; anything else (another
 exception, a crash of pinocchio, proxsuite or MuJoCo, a NaN) fails. The counts are printed at the end (README,
 "Faults")."""
@@ -19,6 +20,7 @@ import pytest
 from fuzz_messages import (
     INT32,
     UINT32,
+    RawInputs,
     Tally,
     float_array,
     imu_msgs,
@@ -36,7 +38,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import UInt8MultiArray
 
-from centauro_payload_walk.contract import topic
+from centauro_payload_walk.contract import FOOT_KEYS, topic
 from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JOINTS
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.ros import from_msg, to_msg
@@ -60,6 +62,7 @@ class Standing:
     imu: Imu
     reference: Any  # MultiDOFJointTrajectory of the planner
     stamp_s: float
+    raw: dict[str, RawInputs]  # per node: its raw-path converters, kept over all cases as a node keeps them
 
     def __repr__(self) -> str:
         return f"Standing(at {self.stamp_s} s)"
@@ -73,8 +76,10 @@ def standing() -> Iterator[Standing]:
     sim = runner.sim
     joints = sim.joint_state()
     plan = runner.planner.step(sim.time_s, None, None, joints.position_rad, None)
+    known = frozenset(runner.robot.joint_names)
+    raw = {node: RawInputs(known) for node in ("com_estimator", "com_planner", "whole_body_controller", "sim_bridge")}
     yield Standing(runner, to_msg.joint_state(joints), to_msg.imu(sim.imu(), topic("imu").frame),
-                   to_msg.planner_reference(plan), sim.time_s)
+                   to_msg.planner_reference(plan), sim.time_s, raw)
     print("\n" + TALLY.table())
     for (node, reason), count in sorted(TALLY.reasons.items()):
         print(f"  {node:22s} {count:6d}  {reason}")
@@ -106,23 +111,22 @@ def test_estimator_inputs(standing: Standing, data: st.DataObject) -> None:
     """/joint_states and /imu/data in any order and shape -> com_estimator's step and all its outputs."""
     runner, node = standing.runner, "com_estimator"
     runner.estimator.reset()
-    known = frozenset(runner.robot.joint_names)
+    raw = standing.raw[node]
     t, imu = standing.stamp_s, None
     for _ in range(data.draw(st.integers(1, 6))):
         if data.draw(st.booleans()):
-            imu = _step(node, "imu", from_msg.imu, data.draw(imu_msgs(standing.imu, t))) or imu
+            imu = _step(node, "imu", raw.imu, data.draw(imu_msgs(standing.imu, t))) or imu
             continue
         msg = data.draw(joint_state_msgs(standing.joint_state, t))
-        joints = _step(node, "joint_states", from_msg.joint_state, msg, known)
+        joints = _step(node, "joint_states", raw.joint_state, msg)
         if joints is None or imu is None:
             continue
         t = max(t, joints.stamp_s)
         estimate = _step(node, "estimator_step", runner.estimator.step, joints, imu)
         if estimate is not None:
             payload = runner.payload_id.step(estimate)
-            outputs = to_msg.com_estimate(estimate, "world", "pelvis")
-            _accept(node, *outputs.values(), *([] if payload is None else
-                                               to_msg.payload_estimate(payload, "pelvis").values()))
+            _accept(node, *to_msg.com_estimate_values(estimate).values(),
+                    *([] if payload is None else to_msg.payload_estimate_values(payload).values()))
 
 
 @given(data=st.data())
@@ -133,6 +137,7 @@ def test_planner_inputs(standing: Standing, data: st.DataObject) -> None:
     runner, node = standing.runner, "com_planner"
     runner.planner.reset()
     names = runner.robot.joint_names
+    decoders = standing.raw[node]
     t = standing.stamp_s
     command = offset = pelvis = None
     for _ in range(data.draw(st.integers(1, 6))):
@@ -167,7 +172,7 @@ def test_planner_inputs(standing: Standing, data: st.DataObject) -> None:
             _step(node, kind, from_msg.header_stamp_s, raw)
         else:
             msg = data.draw(joint_state_msgs(standing.joint_state, t))
-            positions = _step(node, kind, from_msg.joint_positions, msg, names)
+            positions = _step(node, kind, lambda m: from_msg.joint_positions(decoders.joint_state(m), names), msg)
             if positions is None:
                 continue
             stamp = from_msg.stamp_s(msg.header.stamp)
@@ -175,7 +180,7 @@ def test_planner_inputs(standing: Standing, data: st.DataObject) -> None:
             reference = _step(node, "planner_step",
                               runner.planner.step, stamp, command, offset, positions, pelvis)
             if reference is not None:
-                _accept(node, to_msg.planner_reference(reference),
+                _accept(node, to_msg.planner_reference_values(reference),
                         to_msg.planner_markers(reference, "world"))
 
 
@@ -195,7 +200,7 @@ def test_controller_inputs(standing: Standing, data: st.DataObject) -> None:
     """The planner's reference and contacts, arm goals, /imu/data, /joint_states -> whole_body_controller's step
     and its joint command."""
     runner, node = standing.runner, "whole_body_controller"
-    known = frozenset(runner.robot.joint_names)
+    raw = standing.raw[node]
     arm = frozenset(ARM_TARGET_JOINTS)
     order = {name: i for i, name in enumerate(runner.robot.joint_names)}
     positions = np.empty(len(order))
@@ -207,7 +212,7 @@ def test_controller_inputs(standing: Standing, data: st.DataObject) -> None:
                                           "joint_states", "joint_states"]))
         if kind == "reference":
             msg = data.draw(reference_msgs(standing.reference, t))
-            reference = _step(node, kind, from_msg.controller_reference, msg, contacts) or reference
+            reference = _step(node, kind, raw.reference, msg, contacts) or reference
         elif kind == "contacts":
             flags = UInt8MultiArray(data=data.draw(st.lists(st.integers(0, 255), max_size=6)))
             contacts = _step(node, kind, from_msg.contact_flags, flags) or contacts
@@ -216,16 +221,16 @@ def test_controller_inputs(standing: Standing, data: st.DataObject) -> None:
             goal.position = data.draw(float_array([0.3] * len(ARM_TARGET_JOINTS)))
             _step(node, kind, _set_arm_goal, runner.controller, goal, arm)
         elif kind == "imu":
-            _step(node, kind, from_msg.imu, data.draw(imu_msgs(standing.imu, t)))
+            _step(node, kind, raw.imu, data.draw(imu_msgs(standing.imu, t)))
         else:
             msg = data.draw(joint_state_msgs(standing.joint_state, t))
-            joints = _step(node, kind, from_msg.joint_state, msg, known)
+            joints = _step(node, kind, raw.joint_state, msg)
             if joints is None:
                 continue
             t = max(t, joints.stamp_s)
             command = _step(node, "controller_step", runner.controller.step, joints.stamp_s, reference)
             if command is not None:
-                _accept(node, to_msg.joint_command(command))
+                _accept(node, command.position_rad, command.velocity_radps)
 
 
 @given(data=st.data())
@@ -234,14 +239,14 @@ def test_bridge_inputs(standing: Standing, data: st.DataObject) -> None:
     """/joint_command of any shape -> the simulator's next tick and every sensor it publishes."""
     runner, node = standing.runner, "sim_bridge"
     sim = runner.sim
-    known = frozenset(runner.robot.joint_names)
+    raw = standing.raw[node]
     base = standing.joint_state
     for _ in range(data.draw(st.integers(1, 3))):
         msg = JointState(name=data.draw(joint_names(list(base.name))))
         set_stamp(msg.header, data.draw(stamp_after(sim.time_s)))
         msg.position = data.draw(float_array(list(base.position)))
         msg.velocity = data.draw(float_array([0.0] * len(base.position)))
-        command = _step(node, "joint_command", from_msg.joint_command, msg, known)
+        command = _step(node, "joint_command", raw.joint_command, msg)
         if command is not None:
             _step(node, "joint_command", sim.apply, command)
         before_s = sim.time_s
@@ -254,3 +259,67 @@ def test_bridge_inputs(standing: Standing, data: st.DataObject) -> None:
                 truth.pelvis_position_m, truth.com_m)
         if sim.time_s > standing.stamp_s + 2.0 or not math.isfinite(truth.pelvis_position_m[2]):
             sim.reset()  # a robot thrown over by wild commands: stand it up again for the next cases
+
+
+def _outcome(convert: Any, *args: Any) -> Any:
+    try:
+        return convert(*args)
+    except InputError as err:
+        return err
+
+
+def _same(raw: Any, typed: Any) -> bool:
+    """Both rejected, or both accepted with equal values (NaN equal to NaN: the cores decide about those)."""
+    if isinstance(typed, InputError) or isinstance(raw, InputError):
+        return isinstance(typed, InputError) and isinstance(raw, InputError)
+    for name in typed.__dataclass_fields__:
+        a, b = getattr(raw, name), getattr(typed, name)
+        if isinstance(b, dict):
+            same = a.keys() == b.keys() and all(np.array_equal(a[k], b[k], equal_nan=True) for k in b)
+        elif isinstance(b, np.ndarray):
+            same = a.shape == b.shape and np.array_equal(a, b, equal_nan=True)
+        else:
+            same = a == b
+        if not same:
+            return False
+    return True
+
+
+def test_raw_paths_agree_with_the_typed_converters(standing: Standing) -> None:
+    """The raw paths the nodes subscribe with (bytes read straight with the last accepted layout, any other message
+    deserialised) accept and reject exactly the messages the typed converters do, with the same values; most
+    accepted messages had the layout learnt before, so their bytes were read directly."""
+    known = frozenset(standing.runner.robot.joint_names)
+    raw = RawInputs(known)  # kept over all cases, as a node keeps its converters
+    tally = Tally()
+
+    @given(data=st.data())
+    @FUZZ
+    def agree(data: st.DataObject) -> None:
+        t = standing.stamp_s
+        for _ in range(data.draw(st.integers(1, 6))):
+            kind = data.draw(st.sampled_from(["joint_states", "joint_command", "imu", "reference", "reference"]))
+            if kind == "joint_states":
+                msg = data.draw(joint_state_msgs(standing.joint_state, t))
+                pair = _outcome(raw.joint_state, msg), _outcome(from_msg.joint_state, msg, known)
+            elif kind == "joint_command":
+                msg = data.draw(joint_state_msgs(standing.joint_state, t))
+                pair = _outcome(raw.joint_command, msg), _outcome(from_msg.joint_command, msg, known)
+            elif kind == "imu":
+                msg = data.draw(imu_msgs(standing.imu, t))
+                pair = _outcome(raw.imu, msg), _outcome(from_msg.imu, msg)
+            else:
+                contacts = data.draw(st.sampled_from([None, dict.fromkeys(FOOT_KEYS, True),
+                                                      {leg: leg != "lf" for leg in FOOT_KEYS}]))
+                msg = data.draw(reference_msgs(standing.reference, t))
+                pair = _outcome(raw.reference, msg, contacts), _outcome(from_msg.controller_reference, msg, contacts)
+            assert _same(*pair), (kind, msg, pair)
+            if isinstance(pair[1], InputError):
+                tally.reject("raw = typed", kind, str(pair[1]))
+            else:
+                tally.accept("raw = typed")
+
+    agree()
+    accepted, rejected = tally.accepted["raw = typed"], tally.rejected["raw = typed"]
+    print(f"\nraw = typed: {accepted} accepted, {rejected} rejected by both; {raw.fast_reads} read from the bytes")
+    assert rejected > 0 and raw.fast_reads > 0.2 * accepted > 0

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 import struct
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, Twist
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import UInt8MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -18,18 +20,20 @@ from centauro_payload_walk.controller.reference import REFERENCE_ENTRIES, Contro
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.recording.topic_info import OfferedQos
+from centauro_payload_walk.ros import to_msg
+from centauro_payload_walk.ros.cdr_layout import CdrLayout, sec_nanosec
 from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
+
+_CDR_STAMP = {0: struct.Struct(">iI"), 1: struct.Struct("<iI")}  # encapsulation byte 1: 0 big, 1 little endian
 
 
 def stamp_s(stamp: Time) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
-_CDR_STAMP = {0: struct.Struct(">iI"), 1: struct.Struct("<iI")}  # encapsulation byte 1: 0 big, 1 little endian
-
-
 def header_stamp_s(data: bytes) -> float:
-    """header.stamp of a serialised message that starts with a std_msgs/Header (CDR, either byte order) [s]."""
+    """The stamp of a serialised message whose first field is a std_msgs/Header or a builtin_interfaces/Time
+    (rosgraph_msgs/Clock), read from the CDR bytes (either byte order) without deserialising [s]."""
     if len(data) < 12 or data[1] not in _CDR_STAMP:
         raise InputError(f"not a CDR message with a header ({len(data)} bytes)")
     sec, nanosec = _CDR_STAMP[data[1]].unpack_from(data, 4)
@@ -159,9 +163,141 @@ def controller_reference(
     )
 
 
-def joint_positions(msg: JointState, joint_names: tuple[str, ...]) -> np.ndarray:
-    """Positions (n,) in `joint_names` order; every one of those joints must be in the message."""
-    sample = joint_state(msg, frozenset(joint_names))
+class RawJointStates:
+    """Serialised JointState messages (raw subscriptions) -> core samples, the names decoded once per layout.
+
+    A message with the layout of the last one accepted (same names, frame and sequence lengths: CdrLayout) is read
+    straight from its bytes, ~20x cheaper than rclpy's deserialising plus joint_state (bench: README "Timing of
+    the node graph"); any other message is deserialised and checked as usual and its layout learnt.
+    """
+
+    def __init__(self, known_names: frozenset[str] | None = None) -> None:
+        self._known_names = known_names
+        self._layout: CdrLayout | None = None
+        self.fast_reads = 0  # messages read straight from their bytes
+        self._names: tuple[str, ...] = ()
+        self._splits = (0, 0)  # the values are position | velocity | effort
+
+    def sample(self, data: bytes) -> JointStateSample:
+        stamp, names, position, velocity, effort = self._decode(data, require_positions=False)
+        n = len(names)
+        return JointStateSample(stamp_s=stamp, names=names, position_rad=position,
+                                velocity_radps=velocity if len(velocity) else np.zeros(n),
+                                effort_nm=effort if len(effort) else np.zeros(n))
+
+    def command(self, data: bytes) -> JointCommand:
+        """As joint_command: positions required, velocities optional (empty = zero), efforts ignored."""
+        stamp, names, position, velocity, _ = self._decode(data, require_positions=True)
+        return JointCommand(stamp_s=stamp, names=names, position_rad=position,
+                            velocity_radps=velocity if len(velocity) else np.zeros(len(names)))
+
+    def _decode(self, data: bytes, require_positions: bool) -> tuple[float, tuple[str, ...], np.ndarray, np.ndarray,
+                                                                      np.ndarray]:
+        decoded = self._layout.decode(data) if self._layout is not None else None
+        if decoded is None:
+            msg = deserialize(data, JointState)
+            sample = joint_command(msg, self._known_names or frozenset(msg.name)) if require_positions else \
+                joint_state(msg, self._known_names)
+            self._learn(msg)
+            return (sample.stamp_s, sample.names, sample.position_rad, np.asarray(msg.velocity, dtype=float),
+                    np.asarray(msg.effort, dtype=float))
+        self.fast_reads += 1
+        stamp, values = decoded
+        p, v = self._splits
+        return float(stamp or 0.0), self._names, values[:p], values[p:v], values[v:]
+
+    def _learn(self, msg: JointState) -> None:
+        names, frame_id = list(msg.name), msg.header.frame_id
+        p, v, e = len(msg.position), len(msg.velocity), len(msg.effort)
+
+        def build(stamp_s: float, values: np.ndarray) -> JointState:
+            out = JointState(name=names, position=values[:p].tolist(), velocity=values[p:p + v].tolist(),
+                             effort=values[p + v:].tolist())
+            out.header.frame_id = frame_id
+            out.header.stamp.sec, out.header.stamp.nanosec = sec_nanosec(stamp_s)
+            return out
+
+        try:
+            self._layout = CdrLayout(build, p + v + e)
+        except ValueError:  # a layout CdrLayout cannot learn (e.g. repeated values): every message deserialised
+            self._layout = None
+        self._names, self._splits = tuple(names), (p, p + v)
+
+
+class RawImu:
+    """Serialised Imu messages -> ImuSample: the layout of the last accepted message (its frame) is read straight
+    from the bytes; any other message is deserialised and checked as usual and its layout learnt."""
+
+    def __init__(self) -> None:
+        self._layout: CdrLayout | None = None
+        self._frame: str | None = None
+        self.fast_reads = 0  # messages read straight from their bytes
+
+    def sample(self, data: bytes) -> ImuSample:
+        decoded = self._layout.decode(data) if self._layout is not None else None
+        if decoded is None:
+            msg = deserialize(data, Imu)
+            sample = imu(msg)
+            if msg.header.frame_id != self._frame:  # else another layout of that frame (covariances): keep ours
+                self._layout, self._frame = to_msg.imu_layout(msg.header.frame_id), msg.header.frame_id
+            return sample
+        self.fast_reads += 1
+        stamp, values = decoded
+        return ImuSample(stamp_s=float(stamp or 0.0), orientation_xyzw=values[:4], angular_velocity_radps=values[4:7],
+                         linear_acceleration_mps2=values[7:])
+
+
+class RawControllerReference:
+    """Serialised /com_planner/reference -> ControllerReference: the planner's layout
+    (to_msg.planner_reference_layout) is read straight from the bytes; any other message is deserialised and
+    checked (controller_reference). Both paths accept and reject the same messages: the values the controller
+    uses are checked by ControllerReference itself, the others (e.g. the accelerations) by neither."""
+
+    def __init__(self) -> None:
+        self._layout: CdrLayout | None = None
+        self._frame: str | None = None
+        self.fast_reads = 0  # messages read straight from their bytes
+
+    def reference(self, data: bytes, in_contact: dict[str, bool] | None = None) -> ControllerReference:
+        decoded = self._layout.decode(data) if self._layout is not None else None
+        if decoded is None:
+            msg = deserialize(data, MultiDOFJointTrajectory)
+            reference = controller_reference(msg, in_contact)
+            if msg.header.frame_id != self._frame:
+                self._layout, self._frame = to_msg.planner_reference_layout(msg.header.frame_id), msg.header.frame_id
+            return reference
+        self.fast_reads += 1
+        stamp, values = decoded
+        n = len(REFERENCE_ENTRIES)  # poses (xyz, xyzw) then velocity twists (linear, angular), in entry order
+        poses, twists = values[:7 * n].reshape(n, 7), values[7 * n:13 * n].reshape(n, 6)
+        entry = {name: i for i, name in enumerate(REFERENCE_ENTRIES)}
+        return ControllerReference(
+            stamp_s=float(stamp or 0.0),
+            com_position_m=poses[entry["com"], :3],
+            com_velocity_mps=twists[entry["com"], :3],
+            pelvis_orientation_xyzw=poses[entry["pelvis"], 3:],
+            pelvis_angular_velocity_radps=twists[entry["pelvis"], 3:],
+            foot_position_m={leg: poses[entry[f"foot_{leg}"], :3] for leg in FOOT_KEYS},
+            foot_velocity_mps={leg: twists[entry[f"foot_{leg}"], :3] for leg in FOOT_KEYS},
+            in_contact=dict(in_contact) if in_contact is not None else dict.fromkeys(FOOT_KEYS, True),
+        )
+
+
+def deserialize(data: bytes, msg_type: type) -> Any:
+    """rclpy's deserialiser; bytes it cannot read raise InputError."""
+    try:
+        return deserialize_message(data, msg_type)
+    except Exception as err:  # the C extension raises several kinds for bytes it cannot read
+        raise InputError(f"cannot deserialise {len(data)} bytes as {msg_type.__name__}: {err}") from err
+
+
+def joint_positions(sample: JointStateSample, joint_names: tuple[str, ...]) -> np.ndarray:
+    """Positions (n,) in `joint_names` order; every one of those joints must be in the sample."""
+    if sample.names == joint_names:
+        return sample.position_rad
+    unknown = sorted(set(sample.names) - set(joint_names))
+    if unknown:
+        raise InputError(f"unknown joint names {unknown[:5]}")
     if len(sample.names) != len(joint_names):
         missing = sorted(set(joint_names) - set(sample.names))
         raise InputError(f"joint state lacks {len(missing)} joints, e.g. {missing[:3]}")

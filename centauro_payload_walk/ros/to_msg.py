@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import array
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
@@ -35,7 +35,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.controller.reference import REFERENCE_ENTRIES, ControllerReference
-from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
+from centauro_payload_walk.ros.cdr_layout import CdrLayout, sec_nanosec
+from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
 
 if TYPE_CHECKING:  # annotations only: keeps pinocchio out of nodes that do not estimate
     from centauro_payload_walk.estimator.estimate import ComEstimate
@@ -50,14 +51,13 @@ MsgT = TypeVar("MsgT")
 
 
 def time_msg(stamp_s: float) -> Time:
-    total_ns = int(round(stamp_s * 1e9))
-    return Time(sec=total_ns // 1_000_000_000, nanosec=total_ns % 1_000_000_000)
+    sec, nanosec = sec_nanosec(stamp_s)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def set_time(msg: Time, stamp_s: float) -> None:
     """Fill a preallocated stamp: re-filling a message costs a few field sets, building one costs ~20x more."""
-    total_ns = int(round(stamp_s * 1e9))
-    msg.sec, msg.nanosec = total_ns // 1_000_000_000, total_ns % 1_000_000_000
+    msg.sec, msg.nanosec = sec_nanosec(stamp_s)
 
 
 def set_xyz(msg: object, values: np.ndarray) -> None:
@@ -96,11 +96,6 @@ def joint_state(sample: JointStateSample, out: JointState | None = None) -> Join
     return _joints(out, sample.stamp_s, sample.names, sample.position_rad, sample.velocity_radps, sample.effort_nm)
 
 
-def joint_command(command: JointCommand, out: JointState | None = None) -> JointState:
-    """`out`: a message to fill again."""
-    return _joints(out, command.stamp_s, command.names, command.position_rad, command.velocity_radps)
-
-
 def _joints(out: JointState | None, stamp_s: float, names: tuple[str, ...], position: np.ndarray,
             velocity: np.ndarray, effort: np.ndarray | None = None) -> JointState:
     msg = _stamped(out if out is not None else JointState(), stamp_s, "")
@@ -114,12 +109,58 @@ def _joints(out: JointState | None, stamp_s: float, names: tuple[str, ...], posi
 
 
 def imu(sample: ImuSample, frame_id: str, out: Imu | None = None) -> Imu:
-    msg = _stamped(out if out is not None else Imu(), sample.stamp_s, frame_id)
-    x, y, z, w = sample.orientation_xyzw.tolist()
+    return _imu(out, sample.stamp_s, frame_id, np.concatenate(imu_values(sample)))
+
+
+def imu_values(sample: ImuSample) -> tuple[np.ndarray, ...]:
+    """The numbers of an Imu message in imu_layout's order: orientation xyzw, gyro, specific force."""
+    return sample.orientation_xyzw, sample.angular_velocity_radps, sample.linear_acceleration_mps2
+
+
+def _imu(out: Imu | None, stamp_s: float, frame_id: str, values: np.ndarray) -> Imu:
+    msg = _stamped(out if out is not None else Imu(), stamp_s, frame_id)
+    x, y, z, w = values[:4].tolist()
     msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = x, y, z, w
-    set_xyz(msg.angular_velocity, sample.angular_velocity_radps)
-    set_xyz(msg.linear_acceleration, sample.linear_acceleration_mps2)
+    set_xyz(msg.angular_velocity, values[4:7])
+    set_xyz(msg.linear_acceleration, values[7:10])
     return msg
+
+
+# --- fixed layouts (CdrLayout) of the topics published every tick, for Publisher.publish(bytes) -------------------
+def clock_layout() -> CdrLayout:
+    return CdrLayout(lambda t, x: clock(t), 0)
+
+
+def joint_state_layout(names: tuple[str, ...]) -> CdrLayout:
+    """JointState of `names` with positions, velocities and efforts: values concatenated in that order."""
+    n = len(names)
+    return CdrLayout(lambda t, x: _joints(None, t, names, x[:n], x[n:2 * n], x[2 * n:]), 3 * n)
+
+
+def joint_command_layout(names: tuple[str, ...]) -> CdrLayout:
+    """JointState of `names` with positions and velocities, concatenated."""
+    n = len(names)
+    return CdrLayout(lambda t, x: _joints(None, t, names, x[:n], x[n:]), 2 * n)
+
+
+def imu_layout(frame_id: str) -> CdrLayout:
+    """Imu with the numbers of imu_values."""
+    return CdrLayout(lambda t, x: _imu(None, t, frame_id, x), 10)
+
+
+def xyz_layout(convert: Callable[..., object], frame_id: str) -> CdrLayout:
+    """A stamped message of 3 numbers: point_stamped, vector3_stamped or wrench_stamped (force)."""
+    return CdrLayout(lambda t, x: convert(t, frame_id, x), 3)
+
+
+def odometry_layout(frame_id: str, child_frame_id: str) -> CdrLayout:
+    """Odometry: position, orientation xyzw, linear velocity, angular velocity, concatenated."""
+    return CdrLayout(lambda t, x: odometry(t, frame_id, child_frame_id, x[:3], x[3:7], x[7:10], x[10:]), 13)
+
+
+def float64_array_layout(size: int) -> CdrLayout:
+    """Float64MultiArray of `size` numbers without a layout description (no stamp)."""
+    return CdrLayout(lambda t, x: float64_multi_array(x), size)
 
 
 def vector3(values: np.ndarray) -> Vector3:
@@ -197,28 +238,32 @@ def uint32(value: int, out: UInt32 | None = None) -> UInt32:
     return msg
 
 
-def com_estimate(
-    estimate: ComEstimate, frame_id: str, child_frame_id: str, out: dict[str, object] | None = None
-) -> dict[str, object]:
-    """The com_estimator's outputs, keyed by contract topic key (est_com, ..., est_base_odom); `out`: the
-    messages of an earlier call, filled again."""
-    t = estimate.stamp_s
-    old = out or {}
-    messages: dict[str, object] = {
-        "est_com": point_stamped(t, frame_id, estimate.com_m, old.get("est_com")),  # type: ignore[arg-type]
-        "est_com_offset": vector3_stamped(t, frame_id, estimate.com_offset_m, old.get("est_com_offset")),  # type: ignore[arg-type]
-        "est_com_velocity": vector3_stamped(t, frame_id, estimate.com_velocity_mps, old.get("est_com_velocity")),  # type: ignore[arg-type]
-        "est_cop": point_stamped(t, frame_id, estimate.cop_m, old.get("est_cop")),  # type: ignore[arg-type]
-        "est_base_odom": odometry(
-            t, frame_id, child_frame_id, estimate.pelvis_position_m, estimate.pelvis_orientation_xyzw,
-            estimate.base_linear_velocity_mps, estimate.base_angular_velocity_radps,
-            old.get("est_base_odom"),  # type: ignore[arg-type]
-        ),
+def com_estimate_layouts(frame_id: str, child_frame_id: str) -> dict[str, CdrLayout]:
+    """The com_estimator's outputs (est_com, ..., est_base_odom, est_contact_force_*), keyed by contract topic key,
+    as fixed layouts of com_estimate_values."""
+    layouts = {
+        "est_com": xyz_layout(point_stamped, frame_id),
+        "est_com_offset": xyz_layout(vector3_stamped, frame_id),
+        "est_com_velocity": xyz_layout(vector3_stamped, frame_id),
+        "est_cop": xyz_layout(point_stamped, frame_id),
+        "est_base_odom": odometry_layout(frame_id, child_frame_id),
     }
-    for leg, force in estimate.contact_force_n.items():
-        key = f"est_contact_force_{leg}"
-        messages[key] = wrench_stamped(t, frame_id, force, old.get(key))  # type: ignore[arg-type]
-    return messages
+    layouts.update({f"est_contact_force_{leg}": xyz_layout(wrench_stamped, frame_id) for leg in FOOT_KEYS})
+    return layouts
+
+
+def com_estimate_values(estimate: ComEstimate) -> dict[str, np.ndarray]:
+    """The numbers of each com_estimate_layouts message."""
+    values = {
+        "est_com": estimate.com_m,
+        "est_com_offset": estimate.com_offset_m,
+        "est_com_velocity": estimate.com_velocity_mps,
+        "est_cop": estimate.cop_m,
+        "est_base_odom": np.concatenate([estimate.pelvis_position_m, estimate.pelvis_orientation_xyzw,
+                                         estimate.base_linear_velocity_mps, estimate.base_angular_velocity_radps]),
+    }
+    values.update({f"est_contact_force_{leg}": force for leg, force in estimate.contact_force_n.items()})
+    return values
 
 
 def labelled_array(labels: Sequence[str], values: Sequence[float]) -> Float64MultiArray:
@@ -228,18 +273,32 @@ def labelled_array(labels: Sequence[str], values: Sequence[float]) -> Float64Mul
     return msg
 
 
-def payload_estimate(estimate: PayloadEstimate, frame_id: str) -> dict[str, object]:
-    """The identified payload (topics.yaml est_payload_*), keyed by contract topic key."""
-    t = estimate.stamp_s
-    mass = InertiaStamped(header=header(t, frame_id))
-    mass.inertia.m = float(estimate.mass_kg)
-    mass.inertia.com = vector3(estimate.location_m)
+def _inertia_stamped(stamp_s: float, frame_id: str, mass_kg: float, com_m: np.ndarray) -> InertiaStamped:
+    msg = InertiaStamped(header=header(stamp_s, frame_id))
+    msg.inertia.m = float(mass_kg)
+    msg.inertia.com = vector3(com_m)
+    return msg
+
+
+def payload_estimate_layouts(frame_id: str, hand_sides: Sequence[str]) -> dict[str, CdrLayout]:
+    """The identified payload (topics.yaml est_payload_*), keyed by contract topic key, as fixed layouts of
+    payload_estimate_values; `hand_sides`: the order of PayloadEstimate.hand_mass_kg."""
+    labels = tuple(hand_sides)
     return {
-        "est_payload_mass": mass,
-        "est_payload_location": point_stamped(t, frame_id, estimate.location_m),
-        "est_payload_hands": labelled_array(tuple(estimate.hand_mass_kg), tuple(estimate.hand_mass_kg.values())),
-        "est_payload_confidence": labelled_array(("mass", "location"),
-                                                 (estimate.mass_confidence, estimate.location_confidence)),
+        "est_payload_mass": CdrLayout(lambda t, x: _inertia_stamped(t, frame_id, x[0], x[1:]), 4),
+        "est_payload_location": xyz_layout(point_stamped, frame_id),
+        "est_payload_hands": CdrLayout(lambda t, x: labelled_array(labels, x), len(labels)),
+        "est_payload_confidence": CdrLayout(lambda t, x: labelled_array(("mass", "location"), x), 2),
+    }
+
+
+def payload_estimate_values(estimate: PayloadEstimate) -> dict[str, np.ndarray]:
+    """The numbers of each payload_estimate_layouts message."""
+    return {
+        "est_payload_mass": np.concatenate([[estimate.mass_kg], estimate.location_m]),
+        "est_payload_location": estimate.location_m,
+        "est_payload_hands": np.array(list(estimate.hand_mass_kg.values()), dtype=float),
+        "est_payload_confidence": np.array([estimate.mass_confidence, estimate.location_confidence]),
     }
 
 
@@ -275,6 +334,43 @@ def planner_reference(reference: PlannerReference) -> MultiDOFJointTrajectory:
         Twist(linear=vector3(reference.foot_acceleration_mps2[leg])) for leg in FOOT_KEYS
     ]
     return msg
+
+
+_IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
+_REFERENCE_POINTS = len(REFERENCE_ENTRIES)  # com, pelvis, 4 feet: 7 numbers per transform, 6 per twist
+
+
+def planner_reference_layout(frame_id: str) -> CdrLayout:
+    """/com_planner/reference with planner_reference_values: the same message as planner_reference."""
+    n = _REFERENCE_POINTS
+
+    def build(stamp_s: float, x: np.ndarray) -> MultiDOFJointTrajectory:
+        poses, rest = x[:7 * n].reshape(n, 7), x[7 * n:].reshape(2, n, 6)
+        transforms = [Transform(translation=vector3(p[:3]), rotation=Quaternion(x=p[3], y=p[4], z=p[5], w=p[6]))
+                      for p in poses]
+        velocities, accelerations = ([Twist(linear=vector3(t[:3]), angular=vector3(t[3:])) for t in twists]
+                                     for twists in rest)
+        point = MultiDOFJointTrajectoryPoint(transforms=transforms, velocities=velocities,
+                                             accelerations=accelerations)
+        return MultiDOFJointTrajectory(header=header(stamp_s, frame_id), joint_names=list(REFERENCE_ENTRIES),
+                                       points=[point])
+
+    return CdrLayout(build, 19 * n)
+
+
+def planner_reference_values(reference: PlannerReference) -> np.ndarray:
+    """The numbers of planner_reference_layout: 6 poses (xyz, xyzw), 6 velocity twists, 6 acceleration twists."""
+    zero = np.zeros(3)
+    feet = [(reference.foot_position_m[leg], reference.foot_velocity_mps[leg], reference.foot_acceleration_mps2[leg])
+            for leg in FOOT_KEYS]
+    poses = [reference.com_position_m, _IDENTITY_XYZW, reference.pelvis_position_m, reference.pelvis_orientation_xyzw]
+    velocities = [reference.com_velocity_mps, zero, zero, reference.pelvis_angular_velocity_radps]
+    accelerations = [reference.com_acceleration_mps2, zero, zero, zero]
+    for position, velocity, acceleration in feet:
+        poses += [position, _IDENTITY_XYZW]
+        velocities += [velocity, zero]
+        accelerations += [acceleration, zero]
+    return np.concatenate(poses + velocities + accelerations)
 
 
 def path(stamp_s: float, frame_id: str, times_s: np.ndarray, positions_m: np.ndarray) -> Path:

@@ -37,6 +37,7 @@ from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S
 from centauro_payload_walk.robot_model import BASE_FRAME, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
+from centauro_payload_walk.ros.cdr_layout import CdrLayout
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
 from centauro_payload_walk.ros.input_wait import INPUT_WAIT_PARAM, SENSOR_TIMEOUT_PARAM, InputWait
 from centauro_payload_walk.ros.node_main import run_node
@@ -111,15 +112,19 @@ class WholeBodyControllerNode(Node):
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states")
 
         self._publisher = self.create_publisher(JointState, topic_name("joint_command"), 10)
-        self._command_msg = JointState()
+        self._command_layouts: dict[tuple[str, ...], CdrLayout] = {}  # by joint names: written as CDR bytes
         self._model_odom_pub = self.create_publisher(Odometry, topic_name("wbc_model_odom"), 10)
         self._model_odom_period: int | None = None
         self._odom_frame = topic("wbc_model_odom").frame
         # depth 1: a controller running late (real time) skips to the newest tick instead of working off a backlog
         # of stale ones; in lockstep the simulator never has more than one tick out
-        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 1)
-        self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10)
-        self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"), self._on_reference, 10)
+        self._joint_states = from_msg.RawJointStates(self._known_joints)
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 1, raw=True)
+        self._imu_samples = from_msg.RawImu()
+        self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10, raw=True)
+        self._raw_references = from_msg.RawControllerReference()
+        self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"), self._on_reference, 10,
+                                 raw=True)
         self.create_subscription(UInt8MultiArray, topic_name("planner_contacts"), self._on_contacts, 10)
         self.create_subscription(JointState, topic_name("arm_reference"), self._on_arm_reference, 10)
 
@@ -137,9 +142,9 @@ class WholeBodyControllerNode(Node):
         self.diagnostics.watch_wall("no_joint_states", config[2])
 
     # --- input -------------------------------------------------------------------------------------------------
-    def _on_reference(self, msg: MultiDOFJointTrajectory) -> None:
+    def _on_reference(self, data: bytes) -> None:
         try:
-            self._reference = from_msg.controller_reference(msg, self._contacts)
+            self._reference = self._raw_references.reference(data, self._contacts)
         except InputError as err:
             self._reject("reference", str(err))
             return
@@ -166,17 +171,17 @@ class WholeBodyControllerNode(Node):
         if self._last_stamp_s == -math.inf:  # the first joint state resets the core: keep the goal for after it
             self._pending_arm_goal = (target.names, target.position_rad)
 
-    def _on_imu(self, msg: Imu) -> None:
+    def _on_imu(self, data: bytes) -> None:
         try:
-            self._imu = from_msg.imu(msg)
+            self._imu = self._imu_samples.sample(data)
         except InputError as err:
             self._reject("imu", str(err))
 
-    def _on_joint_states(self, msg: JointState) -> None:
+    def _on_joint_states(self, data: bytes) -> None:
         started = time.perf_counter()
         self._wait.release()  # a newer tick: the bridge gave up waiting for the held one
         try:
-            joints = from_msg.joint_state(msg, self._known_joints)
+            joints = self._joint_states.sample(data)
         except InputError as err:
             self._reject("joint_states", str(err))
             return
@@ -204,9 +209,9 @@ class WholeBodyControllerNode(Node):
         self._last_stamp_s = joints.stamp_s
         needed_s = _needed_reference_s(joints.stamp_s, self.core.config.control_period_s)
         if self._reference is not None and self._reference.stamp_s < needed_s:
-            self._wait.hold(needed_s, partial(self._command, msg, joints, started))
+            self._wait.hold(needed_s, partial(self._command, joints, started))
             return
-        self._command(msg, joints, started)
+        self._command(joints, started)
 
     def _reference_for(self, tick_s: float) -> ControllerReference | None:
         """The newest reference of a planner step this tick may use: one that overtook it is not (lockstep)."""
@@ -216,7 +221,7 @@ class WholeBodyControllerNode(Node):
             return max(usable, key=lambda r: r.stamp_s)
         return min(self._references, key=lambda r: r.stamp_s) if self._references else None
 
-    def _command(self, msg: JointState, joints: JointStateSample, started: float) -> None:
+    def _command(self, joints: JointStateSample, started: float) -> None:
         try:
             command = self.core.step(joints.stamp_s, self._reference_for(joints.stamp_s), joints, self._imu)
         except InputError as err:
@@ -225,9 +230,12 @@ class WholeBodyControllerNode(Node):
         self._had_reference = self._had_reference or self._reference is not None
         self.diagnostics.set_mode("no_reference", self._had_reference and not self.core.stats.tracking,
                                   joints.stamp_s)
-        out = to_msg.joint_command(command, self._command_msg)  # one message, filled again every tick
-        out.header.stamp = msg.header.stamp  # exactly the tick's stamp: lockstep matches it
-        self._publisher.publish(out)
+        layout = self._command_layouts.get(command.names)
+        if layout is None:
+            layout = self._command_layouts.setdefault(command.names, to_msg.joint_command_layout(command.names))
+        # stamped exactly with the tick's stamp (to the ns): lockstep matches it
+        self._publisher.publish(layout.encode(joints.stamp_s, np.concatenate([command.position_rad,
+                                                                               command.velocity_radps])))
         self.commands_sent += 1
         period = math.floor(joints.stamp_s / REFERENCE_PERIOD_S + 1e-6)
         if period != self._model_odom_period:  # on the planner's 10 ms steps, as the headless runner logs it
