@@ -19,10 +19,6 @@ whole_body_controller:
     velocity_limit_scale: 0.5      # fraction of the URDF joint velocity limits the QP may use
     reference_timeout_s: 0.1       # hold the posture when the planner reference is older than this (sim time) [s]
     arm_velocity_cap_radps: 0.5    # fastest joint rate while the arms move to a new ~/arm_reference pose [rad/s]
-    # A reference whose stance footholds are on average this far from where the model holds its stance feet comes
-    # from a planner that (re)started from the measured stance in its own frame: the model's floating base is
-    # shifted onto it (the joints do not move) instead of dragging the stance feet [m]
-    realign_threshold_m: 0.05
     # [1/s] rate at which the model (base and held stance feet, rigidly in x, y, yaw) is moved onto where the base
     # state (IMU + leg odometry of the measured joints) has the stance feet; 0 = open-loop IK
     alignment_gain: 10.0

@@ -171,24 +171,33 @@ def test_reference_and_step_inputs_are_validated(controller: WholeBodyController
         controller.reset(np.zeros(5))
 
 
-def test_a_reference_in_a_shifted_frame_moves_the_model_base_not_the_feet(controller: WholeBodyController) -> None:
-    """A restarted planner plans from the measured stance in its own frame (here 0.4 m behind and 3 cm to the
-    side): the controller shifts its model onto it; the joints (the command) stay, no foot is dragged."""
+def test_a_restarted_controller_joins_the_planners_frame_once(controller: WholeBodyController) -> None:
+    """A controller restarted in a running graph starts its base state and model at the standing pose; the planner
+    plans where the robot is (here 0.4 m ahead and 3 cm to the side). The first tracked reference with measurements
+    moves the odometry and the model there together: the joints (the command) stay, no foot is dragged, and the
+    alignment to the measured feet does not pull the model back."""
     joints_before = controller.model_configuration[7:].copy()
-    for k in range(20):
-        controller.step(k * DT, standing_reference(k * DT))
-    assert controller.realignments == 0
-    shift = np.array([-0.4, 0.03, 0.0])
-    for k in range(20, 120):
+    shift = np.array([0.4, 0.03, 0.0])
+    for k in range(120):
         reference = standing_reference(k * DT)
         reference = replace(reference, com_position_m=reference.com_position_m + shift,
                             foot_position_m={leg: p + shift for leg, p in reference.foot_position_m.items()})
-        command = controller.step(k * DT, reference)
-    assert controller.realignments == 1
+        command = controller.step(k * DT, reference, *standing_measurement(k * DT))
+    assert controller.frame_joins == 1
+    assert controller.last_frame_shift_m == pytest.approx(float(np.linalg.norm(shift)), abs=1e-3)
+    assert controller.stats.alignment_offset_m < 1e-3
+    np.testing.assert_allclose(controller.measured_base_state.pelvis_position_m[:2],
+                               load_robot_model().q_standing[:2] + shift[:2], atol=2e-3)
     np.testing.assert_allclose(command.position_rad, joints_before, atol=2e-3)
     start = foot_positions(load_robot_model(), load_robot_model().model.createData(), load_robot_model().q_standing)
     for leg, point in model_feet(controller).items():
         np.testing.assert_allclose(point, start[leg] + shift, atol=2e-3)
+
+
+def test_without_measurements_the_frame_is_not_joined(controller: WholeBodyController) -> None:
+    for k in range(5):
+        controller.step(k * DT, standing_reference(k * DT))
+    assert controller.frame_joins == 0
 
 
 def test_the_model_is_moved_onto_the_measured_stance_feet(controller: WholeBodyController,
@@ -202,7 +211,9 @@ def test_the_model_is_moved_onto_the_measured_stance_feet(controller: WholeBodyC
     real = held.copy()
     real[:, :2] = (held[:, :2] - centre) @ np.array([[c, -s], [s, c]]).T + centre + shift
     state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02), robot).step(*standing_measurement(0.0))
-    monkeypatch.setattr(controller._base_state, "step", lambda joints, imu: replace(state, anchor_m=real))
+    # the first tick joins the planner's frame (the standing reference: no shift), then the feet are seen moved
+    monkeypatch.setattr(controller._base_state, "step",
+                        lambda joints, imu: state if joints.stamp_s == 0.0 else replace(state, anchor_m=real))
     gain = controller.config.alignment_gain
     ticks = 100
     for k in range(ticks):

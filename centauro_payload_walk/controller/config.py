@@ -33,7 +33,6 @@ RANGES: dict[str, tuple[float, float]] = {
     "velocity_limit_scale": (0.01, 1.0),
     "reference_timeout_s": (0.005, 10.0),
     "arm_velocity_cap_radps": (0.01, 3.0),
-    "realign_threshold_m": (0.005, 10.0),
     "alignment_gain": (0.0, 100.0),
     "rocking_damping": (0.0, 5.0),
 }
@@ -63,7 +62,6 @@ class ControllerConfig:
     velocity_limit_scale: float  # fraction of the URDF joint velocity limits the QP may use
     reference_timeout_s: float  # a reference older than this (sim time) is stale: hold the posture
     arm_velocity_cap_radps: float  # fastest joint rate of the smoothed arm target
-    realign_threshold_m: float  # stance footholds of a reference this far from the held ones: re-anchor the model
     alignment_gain: float  # [1/s] rate at which the model is moved onto the measured stance feet; 0 = open loop
     rocking_damping: float  # share of the measured roll / pitch rate beyond the commanded one the pelvis turns against
 

@@ -172,7 +172,8 @@ class WholeBodyController:
 
         self._tracking = False
         self._stance_point_m: dict[str, np.ndarray | None] = {}  # latched stance target; None while swinging
-        self._realignments = 0
+        self._frame_joins = 0
+        self._last_frame_shift_m = 0.0
         n = len(self._columns)
         self._level1 = level_solver(n, 0)
         self._level2 = level_solver(n, self._com_task.size + self._pelvis_task.size)
@@ -248,6 +249,7 @@ class WholeBodyController:
         self._level2.reset()
         self._base_state.reset()
         self._measured = None
+        self._joined = False  # the base state and model are in the planner's frame (see `_join_frame`)
         self._alignment = (0.0, 0.0)
         self._stats = ControllerStats(0.0, 0.0, False, "not run", "not run", 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0,
                                       self._base_state_rejections, self._touchdowns, self._straight_touchdowns,
@@ -278,6 +280,8 @@ class WholeBodyController:
         self._measured = self._measure(joints, imu)
         tracking = reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
         if reference is not None and tracking:
+            if not self._joined and self._measured is not None:
+                self._measured = self._join_frame(reference, self._measured) or self._measured
             touched_down = self._set_reference_targets(reference)
             if joints is not None and self._measured is not None:
                 self._count_touchdowns(touched_down, joints)
@@ -406,28 +410,43 @@ class WholeBodyController:
             self._tilt_tasks[leg].set_target(self._tilt_m[leg], np.zeros(3))
 
     @property
-    def realignments(self) -> int:
-        """How often the model was shifted onto a reference's frame (see `_realign`)."""
-        return self._realignments
+    def frame_joins(self) -> int:
+        """How often the model and the base state joined the planner's frame (see `_join_frame`)."""
+        return self._frame_joins
 
-    def _realign(self, reference: ControllerReference) -> None:
-        """A planner that (re)started from the measured stance plans in a frame of its own: its stance footholds
-        are where the feet are, shifted by how far the old frame had drifted. Dragging the held stance feet there
-        would push the robot over; the floating base of the model (and what it holds) is shifted instead, by the
-        mean difference of the stance feet both hold. The joints, hence the command, do not move."""
-        held = {leg: point for leg, point in self._stance_point_m.items()
-                if point is not None and reference.in_contact[leg]}
-        if len(held) < 2:
-            return
-        shift = np.mean([reference.foot_position_m[leg] - point for leg, point in held.items()], axis=0)
-        if float(np.linalg.norm(shift)) <= self._config.realign_threshold_m:
-            return
-        self._q[:3] += shift
+    @property
+    def last_frame_shift_m(self) -> float:
+        """|shift| [m] of the last join: how far this controller's own frame was from the planner's."""
+        return self._last_frame_shift_m
+
+    def _join_frame(self, reference: ControllerReference, measured: BaseState) -> BaseState | None:
+        """After a (re)start, move the base state and the model onto the frame the planner plans in.
+
+        The base state starts from the standing pose, the planner (and the estimator it follows) from where the
+        robot was when they started: a controller restarted in a running graph is that far from their frame. The
+        shift that maps the feet both have in stance (the measured anchors onto the reference's footholds, mean in
+        the plane; the IMU's yaw is common to all) is applied once to the odometry, the model base and everything
+        the model holds; the joints, hence the command, do not move. Returns the measurement in the joined frame,
+        or None while fewer than two feet are in stance in both."""
+        legs = [i for i, leg in enumerate(LEG_KEYS) if measured.in_stance[i] and reference.in_contact[leg]]
+        if len(legs) < 2:
+            return None
+        shift = np.mean([reference.foot_position_m[LEG_KEYS[i]][:2] - measured.anchor_m[i, :2] for i in legs], axis=0)
+        shift3 = np.array([*shift, 0.0])
+        self._base_state.shift_xy(shift)
+        self._q[:2] += shift
         self._kin.update(self._q)
-        for leg, point in held.items():
-            self._stance_point_m[leg] = point + shift
-        self._realignments += 1
-
+        for leg, point in self._stance_point_m.items():
+            if point is not None:
+                self._stance_point_m[leg] = point + shift3
+                self._foot_tasks[leg].set_target(self._stance_point_m[leg], np.zeros(3))
+        self._hold_com_m = self._hold_com_m + shift3
+        self._com_task.set_target(self._hold_com_m, np.zeros(3))
+        self._frame_joins += 1
+        self._last_frame_shift_m = float(np.linalg.norm(shift))
+        self._joined = True
+        return replace(measured, pelvis_position_m=measured.pelvis_position_m + shift3,
+                       foot_position_m=measured.foot_position_m + shift3, anchor_m=measured.anchor_m + shift3)
 
     def _measure(self, joints: JointStateSample | None, imu: ImuSample | None) -> BaseState | None:
         if joints is None or imu is None:
@@ -489,7 +508,6 @@ class WholeBodyController:
 
     def _set_reference_targets(self, reference: ControllerReference) -> list[str]:
         """Targets from the planner; returns the legs that touch down at this tick."""
-        self._realign(reference)
         touched_down = []
         self._com_task.set_target(reference.com_position_m, reference.com_velocity_mps)
         x, y, z, w = reference.pelvis_orientation_xyzw

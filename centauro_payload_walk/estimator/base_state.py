@@ -116,6 +116,18 @@ class BaseStateEstimator:
         """Back to the standing pose: all feet in stance where robot_model's standing pose has them."""
         self._memory = None
 
+    def shift_xy(self, offset_m: np.ndarray) -> None:
+        """Move the world frame of the odometry in the plane: base and anchors by `offset_m` (2,) from now on.
+
+        Joins a frame the rest of a running graph already works in (a restarted controller); before the first step
+        it does nothing (the next step starts from the standing pose)."""
+        memory = self._memory
+        if memory is None:
+            return
+        shift = np.array([*finite_array("odometry shift", offset_m, (2,)), 0.0])
+        odometry = LegOdometryState(memory.odometry.base_position_m + shift, memory.odometry.anchors_m + shift)
+        self._memory = _Memory(memory.stamp_s, odometry, memory.in_stance, memory.pelvis_velocity_mps)
+
     def step(self, joints: JointStateSample, imu: ImuSample) -> BaseState:
         previous = self._memory
         if previous is not None and joints.stamp_s <= previous.stamp_s:

@@ -140,8 +140,10 @@ class ComPlanner:
         self._resting = bool(resting)
 
     def reset(self) -> None:
-        """Start over from the next step's joints (also happens when time goes backwards, e.g. a sim reset)."""
+        """Start over from the next step's joints and pelvis estimate (also when time goes backwards, e.g. a sim
+        reset): an estimate from before the reset is not used for the new start."""
         self._initialised = False
+        self._estimated_pelvis = None
 
     def step(
         self,
@@ -211,11 +213,14 @@ class ComPlanner:
             self._input_faults.add(name)
 
     def _initialise(self, time_s: float) -> None:
-        feet, com = self._kinematics.initial_stance(self._joint_positions)
+        # from the estimated pelvis if there is one (a restart in a running graph: the estimator's world frame, the
+        # one the controller's model is aligned in), else the standing pose everyone starts from
+        pelvis = self._estimated_pelvis
+        feet, com = self._kinematics.initial_stance(self._joint_positions, pelvis)
         self._footholds: dict[str, np.ndarray] = feet
         self._swings: dict[str, SwingTrajectory | None] = dict.fromkeys(LEG_KEYS)
         self._gait = GaitState(contact_start_s=time_s)
-        base = self._robot.q_standing
+        base = self._robot.q_standing if pelvis is None else pin.SE3ToXYZQUAT(pelvis)
         yaw = yaw_rad(base[3:7])
         self._frame = GaitFrame(float(base[0]), float(base[1]), yaw)
         self._landing: dict[str, float] = {}  # leg -> planned touchdown [s], until its foothold is the measured one

@@ -20,13 +20,17 @@ class NominalKinematics:
     def standing_joints(self) -> np.ndarray:  # (39,)
         return np.array(self._robot.q_standing[7:])
 
-    def initial_stance(self, joint_positions: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray]:
-        """Contact points {leg: (3,)} and CoM (3,) at the measured joints with the pelvis at the standing pose.
+    def initial_stance(
+        self, joint_positions: np.ndarray, world_T_pelvis: pin.SE3 | None = None
+    ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """Contact points {leg: (3,)} and CoM (3,) at the measured joints with the pelvis at `world_T_pelvis`.
 
-        The controller's model, the estimator's leg odometry and the simulator start from this same pose, so the
-        planner's world frame is theirs.
+        None: the standing pose, where the controller's model, the estimator's leg odometry and the simulator start,
+        so the planner's world frame is theirs. A planner that (re)starts in a running graph passes the estimated
+        pelvis instead: it then plans in the frame the others already work in.
         """
-        q = self._configuration(self._world_T_pelvis_standing, joint_positions)
+        pose = self._world_T_pelvis_standing if world_T_pelvis is None else world_T_pelvis
+        q = self._configuration(pose, joint_positions)
         feet = foot_positions(self._robot, self._data, q)
         com = np.array(pin.centerOfMass(self._robot.model, self._data, q))
         return feet, com

@@ -72,6 +72,8 @@ MODES = (
 _STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary starts the new period
 _SAME_STAMP_S = 1e-6
 _OFFSETS_KEPT = 4  # the previous step's estimate, and the current step's if it overtook its joint state
+# A first joint state later than this (sim time) is a planner joining a running graph (restarted), not the start
+_JOINING_AFTER_S = 2.0 * REFERENCE_PERIOD_S
 
 
 def _node_config(values: dict[str, Any]) -> tuple[PlannerConfig, float, dict[str, float]]:
@@ -192,9 +194,18 @@ class ComPlannerNode(Node):
         period = math.floor(stamp / REFERENCE_PERIOD_S + _STAMP_EPS)
         if self._last_period is not None and period <= self._last_period:
             return
+        if (self._last_step_s is None and stamp > _JOINING_AFTER_S
+                and _newest_before(self._pelvis_poses, stamp) is None):
+            return  # joining a running graph: the first step waits for the estimated pelvis (the graph's frame)
         self._last_period = period
         self._check_inputs(stamp)
         self._wait.release()  # a new period: the step held in the last one goes on without its estimate
+        if self._last_step_s is not None and stamp - self._last_step_s > self._away_s():
+            # this planner was away (paused, starved of CPU) while the controller held the robot: the plan went on
+            # without it, so start over from where the robot stands
+            self.get_logger().info(f"no step for {stamp - self._last_step_s:.2f} s: re-planning from the measured stance")
+            self.core.reset()
+            self.replans_from_measured_stance += 1
         previous_s, self._last_step_s = self._last_step_s, stamp
         step = partial(self._step, stamp, self._command, positions)
         estimate = _newest_before(self._com_offsets, stamp)  # a newer one belongs to a later step
@@ -202,6 +213,10 @@ class ComPlannerNode(Node):
             self._wait.hold(previous_s - _SAME_STAMP_S, step, before_s=stamp - _SAME_STAMP_S)
         else:
             step()
+
+    def _away_s(self) -> float:
+        """A gap between two steps longer than this (sim time) is one in which the controller held the robot."""
+        return self._controller_watch.timeout_s
 
     def _check_inputs(self, stamp: float) -> None:
         """Degraded modes on sim time; the core's gait comes to rest while one that needs it is active."""

@@ -59,8 +59,6 @@ _DESCRIPTIONS = {
     "velocity_limit_scale": "fraction of the URDF joint velocity limits the QP may use",
     "reference_timeout_s": "hold the posture when the planner reference is older than this (sim time) [s]",
     "arm_velocity_cap_radps": "fastest joint rate toward a new ~/arm_reference pose [rad/s]",
-    "realign_threshold_m": "stance footholds this far (mean) from the held ones: shift the model's base onto the "
-                           "reference's frame (a restarted planner) [m]",
     "alignment_gain": "rate at which the model is moved onto the measured stance feet (x, y, yaw) [1/s]; 0 = open loop",
     "rocking_damping": "share of the measured roll / pitch rate beyond the commanded one the pelvis turns against",
 }
@@ -75,6 +73,8 @@ MODES = (
     DegradedMode("no_joint_states", "joint_states", Level.ERROR,
                  "no command: the simulator (the robot) is silent", "wall"),
 )
+# A tick later than this (sim time) without an IMU sample yet is a controller joining a running graph (restarted)
+_JOINING_AFTER_S = 2.0 * REFERENCE_PERIOD_S
 _REFERENCES_KEPT = 4  # the planner runs at most a step or two ahead of a tick in lockstep
 
 
@@ -217,8 +217,11 @@ class WholeBodyControllerNode(Node):
         return min(self._references, key=lambda r: r.stamp_s) if self._references else None
 
     def _command(self, msg: JointState, joints: JointStateSample, started: float) -> None:
+        reference = self._reference_for(joints.stamp_s)
+        if self._imu is None and joints.stamp_s > _JOINING_AFTER_S:
+            reference = None  # joining a running graph: hold until the base state can join the planner's frame
         try:
-            command = self.core.step(joints.stamp_s, self._reference_for(joints.stamp_s), joints, self._imu)
+            command = self.core.step(joints.stamp_s, reference, joints, self._imu)
         except InputError as err:
             self._reject("controller_step", str(err))
             return
@@ -280,7 +283,8 @@ class WholeBodyControllerNode(Node):
             "late_references": self._wait.late_steps,
             "held_for_reference": self._wait.held_steps,
             "reference_absent": self._wait.absent,
-            "realignments": self.core.realignments,
+            "frame_joins": self.core.frame_joins,
+            "last_frame_shift_m": self.core.last_frame_shift_m,
             "duplicate_ticks": self.duplicate_ticks,
             "last_rejection": self._last_reason,
         }
