@@ -14,6 +14,7 @@ import pytest
 
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.estimator import ComEstimate, ComEstimator, default_config
+from centauro_payload_walk.estimator.base_state import frame_shift_xy
 from centauro_payload_walk.estimator.contact_forces import center_of_pressure, update_stance
 from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
 from centauro_payload_walk.robot_model import (
@@ -326,3 +327,26 @@ def test_a_restart_under_a_payload_starts_from_the_force_balance(robot: RobotMod
     paper = run_static(ComEstimator(replace(noisy_accelerometer, initial_offset_from_forces=False), robot), joints,
                        imu, 1, t0=30.0)
     assert abs(paper.com_offset_m[0]) < 0.5 * true_offset[0]
+
+
+def test_a_restarted_estimator_joins_the_planners_frame(robot: RobotModel) -> None:
+    """Started at the standing pose while the planner plans 0.6 m ahead: the shift from the stance footholds moves
+    the odometry (pelvis, feet), the filter starts over there (CoM with it, c_e from the force balance again)."""
+    truth = with_hand_payloads(robot.model, 10.0)
+    joints, imu, _ = static_measurement(robot, truth, robot.q_standing)
+    estimator = ComEstimator(default_config(), robot)
+    before = run_static(estimator, joints, imu, 3, t0=30.0)
+    base = estimator.base_state
+    assert base is not None
+    planned = {leg: base.anchor_m[i] + np.array([0.6, -0.02, 0.0]) for i, leg in enumerate(LEG_KEYS)}
+    shift = frame_shift_xy(base, planned, dict.fromkeys(LEG_KEYS, True))
+    assert shift is not None
+    np.testing.assert_allclose(shift, [0.6, -0.02], atol=1e-12)
+    assert frame_shift_xy(base, planned, {leg: leg == "lf" for leg in LEG_KEYS}) is None  # one shared foot: no frame
+    estimator.shift_xy(shift)
+    after = run_static(estimator, joints, imu, 3, t0=30.03)
+    np.testing.assert_allclose(after.pelvis_position_m[:2] - before.pelvis_position_m[:2], shift, atol=1e-6)
+    np.testing.assert_allclose(after.com_m[:2] - before.com_m[:2], shift, atol=1e-3)
+    np.testing.assert_allclose(after.com_offset_m, before.com_offset_m, atol=1e-3)
+    with pytest.raises(InputError):
+        estimator.shift_xy(np.array([np.nan, 0.0]))

@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 from centauro_payload_walk.errors import InputError
-from centauro_payload_walk.geometry2d import convex_hull_ccw, signed_distance_to_polygon
+from centauro_payload_walk.geometry2d import convex_hull_ccw, signed_distance_to_polygon, yaw_rad
 from centauro_payload_walk.planner.com_planner import ComPlanner
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
 from centauro_payload_walk.planner.gait import CRAWL_ORDER
@@ -554,3 +554,25 @@ def test_a_planner_started_mid_swing_lands_the_airborne_foot_first() -> None:
 
 def _walk_with_joints(planner: ComPlanner, start_s: float, end_s: float, joints: np.ndarray) -> list[PlannerReference]:
     return [planner.step(i * DT, None, None, joints) for i in range(round(start_s / DT), round(end_s / DT))]
+
+
+def test_a_restarted_planner_starts_where_the_estimate_has_the_robot() -> None:
+    """Reset mid-walk (a restart in a running graph) with the estimator's pelvis 0.7 m ahead and turned 0.1 rad:
+    the stance, the CoM and the gait frame start there (the estimator's world frame, the controller's too), not
+    at the standing pose; a reset without an estimate starts at the standing pose."""
+    standing = ComPlanner(default_config(), ROBOT, Terrain()).step(0.0, None, None, None)
+    pelvis = pin.SE3(pin.utils.rpyToMatrix(0.0, 0.0, 0.1), ROBOT.q_standing[:3] + np.array([0.7, 0.05, 0.0]))
+    world_T_standing = pin.XYZQUATToSE3(ROBOT.q_standing[:7])
+    moved = pelvis * world_T_standing.inverse()
+    planner = ComPlanner(default_config(), ROBOT, Terrain())
+    _walk(planner, 0.0, 3.0, _forward(0.05))
+    planner.reset()
+    reference = planner.step(3.0, None, None, None, pin.SE3ToXYZQUAT(pelvis))
+    for leg in LEG_KEYS:
+        np.testing.assert_allclose(reference.foot_position_m[leg], moved.act(standing.foot_position_m[leg]), atol=1e-9)
+    np.testing.assert_allclose(reference.com_position_m[:2], moved.act(standing.com_position_m)[:2], atol=1e-6)
+    assert yaw_rad(reference.pelvis_orientation_xyzw) == pytest.approx(0.1, abs=1e-6)
+    planner.reset()
+    again = planner.step(3.01, None, None, None)
+    for leg in LEG_KEYS:
+        np.testing.assert_allclose(again.foot_position_m[leg], standing.foot_position_m[leg], atol=1e-9)

@@ -55,7 +55,12 @@ from centauro_payload_walk.controller.tasks import (
     RelativePoseTask,
 )
 from centauro_payload_walk.errors import ConfigError, InputError
-from centauro_payload_walk.estimator.base_state import BaseState, BaseStateEstimator, ContactThresholds
+from centauro_payload_walk.estimator.base_state import (
+    BaseState,
+    BaseStateEstimator,
+    ContactThresholds,
+    frame_shift_xy,
+)
 from centauro_payload_walk.estimator.com_estimator import contact_thresholds as estimator_thresholds
 from centauro_payload_walk.estimator.config import default_config as estimator_default_config
 from centauro_payload_walk.geometry2d import planar_registration
@@ -428,18 +433,17 @@ class WholeBodyController:
         the plane; the IMU's yaw is common to all) is applied once to the odometry, the model base and everything
         the model holds; the joints, hence the command, do not move. Returns the measurement in the joined frame,
         or None while fewer than two feet are in stance in both."""
-        legs = [i for i, leg in enumerate(LEG_KEYS) if measured.in_stance[i] and reference.in_contact[leg]]
-        if len(legs) < 2:
+        shift = frame_shift_xy(measured, reference.foot_position_m, reference.in_contact)
+        if shift is None:
             return None
-        shift = np.mean([reference.foot_position_m[LEG_KEYS[i]][:2] - measured.anchor_m[i, :2] for i in legs], axis=0)
         shift3 = np.array([*shift, 0.0])
         self._base_state.shift_xy(shift)
         self._q[:2] += shift
         self._kin.update(self._q)
         for leg, point in self._stance_point_m.items():
             if point is not None:
-                self._stance_point_m[leg] = point + shift3
-                self._foot_tasks[leg].set_target(self._stance_point_m[leg], np.zeros(3))
+                moved = self._stance_point_m[leg] = point + shift3
+                self._foot_tasks[leg].set_target(moved, np.zeros(3))
         self._hold_com_m = self._hold_com_m + shift3
         self._com_task.set_target(self._hold_com_m, np.zeros(3))
         self._frame_joins += 1

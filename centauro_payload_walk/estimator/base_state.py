@@ -121,10 +121,10 @@ class BaseStateEstimator:
 
         Joins a frame the rest of a running graph already works in (a restarted controller); before the first step
         it does nothing (the next step starts from the standing pose)."""
+        shift = np.array([*finite_array("odometry shift", offset_m, (2,)), 0.0])
         memory = self._memory
         if memory is None:
             return
-        shift = np.array([*finite_array("odometry shift", offset_m, (2,)), 0.0])
         odometry = LegOdometryState(memory.odometry.base_position_m + shift, memory.odometry.anchors_m + shift)
         self._memory = _Memory(memory.stamp_s, odometry, memory.in_stance, memory.pelvis_velocity_mps)
 
@@ -198,6 +198,19 @@ class BaseStateEstimator:
             self._order = np.array([lookup[n] for n in self._robot.joint_names])
             self._names = names
         return self._order
+
+
+def frame_shift_xy(
+    measured: BaseState, foot_position_m: Mapping[str, np.ndarray], in_contact: Mapping[str, bool]
+) -> np.ndarray | None:
+    """(2,) how far a plan's world frame is from this base state's: the mean, over the feet in stance in both,
+    of planned foothold minus measured anchor in the plane (the IMU's yaw is common to both); None with fewer
+    than two such feet. A node that (re)starts in a running graph starts its odometry at the standing pose, the
+    planner plans where the robot is: `BaseStateEstimator.shift_xy` by this joins the planner's frame."""
+    legs = [i for i, leg in enumerate(LEG_KEYS) if measured.in_stance[i] and in_contact[leg]]
+    if len(legs) < 2:
+        return None
+    return np.mean([np.asarray(foot_position_m[LEG_KEYS[i]])[:2] - measured.anchor_m[i, :2] for i in legs], axis=0)
 
 
 def rotation_from_xyzw(quat_xyzw: np.ndarray) -> np.ndarray:

@@ -77,6 +77,12 @@ class ComEstimator:
         self._state = None
         self._base.reset()
 
+    def shift_xy(self, offset_m: np.ndarray) -> None:
+        """Move the world frame in the plane by `offset_m` (2,) (join a running graph's frame after a restart):
+        the odometry moves, the filter starts over at the next step from it (c_e again from the force balance)."""
+        self._base.shift_xy(offset_m)
+        self._state = None
+
     def step(self, joints: JointStateSample, imu: ImuSample) -> ComEstimate:
         """One estimator period. Raises InputError (state unchanged) for stale, out-of-order or incomplete input."""
         previous = self._state

@@ -5,6 +5,10 @@ the IMU sample closest to its stamp, normally the one of the same tick. Recent I
 holds when one topic's queue runs ahead of the other; a joint state whose IMU sample has not arrived yet waits for
 it until the next period starts. Malformed, stale (IMU more than max_imu_age_s off) or out-of-order input is counted
 and dropped. A stamp earlier than the last one (simulator reset) resets the estimator.
+
+An estimator that starts (restarted, or ~/reset) in a running graph starts its leg odometry at the standing pose,
+not where the robot is: it publishes nothing until it has joined the frame the planner plans in (the stance
+footholds of one /com_planner/reference, `base_state.frame_shift_xy`); then its filter starts over in that frame.
 """
 
 from __future__ import annotations
@@ -21,17 +25,20 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, UInt8MultiArray
 from std_srvs.srv import Trigger
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from centauro_payload_walk.contract import FOOT_KEYS, service_name, topic, topic_name
 from centauro_payload_walk.degraded_modes import DegradedMode, Level, SilenceDetector
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.estimator import ComEstimate, ComEstimator, EstimatorConfig
+from centauro_payload_walk.estimator.base_state import frame_shift_xy
 from centauro_payload_walk.estimator.config import CUSTOM_PRESET, PRESETS, RANGES
 from centauro_payload_walk.estimator.payload_identification import RANGES as PAYLOAD_RANGES
 from centauro_payload_walk.estimator.payload_identification import PayloadIdConfig, PayloadIdentifier
 from centauro_payload_walk.loop_stats import LoopStats
+from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S
 from centauro_payload_walk.robot_model import BASE_FRAME, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
@@ -86,6 +93,8 @@ _EXPLICIT_NOISE = ("q_diag", "r_diag")
 _STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary belongs to the new period
 _SAME_STAMP_S = 1e-6
 _IMU_BUFFER = 32  # recent IMU samples kept for pairing (160 ms at 200 Hz)
+# A first joint state later than this (sim time) is an estimator joining a running graph, not the start
+_JOINING_AFTER_S = 2.0 * REFERENCE_PERIOD_S
 
 
 class ComEstimatorNode(Node):
@@ -107,6 +116,10 @@ class ComEstimatorNode(Node):
         self._last_period: int | None = None
         self._last_stamp_s = -math.inf
         self.last_estimate: ComEstimate | None = None
+        self.frame_joins = 0
+        self.last_frame_shift_m = 0.0
+        self._plan_contacts: dict[str, bool] | None = None
+        self._plan_subscriptions: list[Any] = []  # while joining the planner's frame (see the module docstring)
         self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values, modes=MODES)
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states and /imu/data")
         self._liveness_params = ConfigParameters(self, LIVENESS_PARAMS, dict, self._on_liveness)
@@ -165,6 +178,8 @@ class ComEstimatorNode(Node):
             self._reject("joint_states", str(err))
             return
         self.diagnostics.heard_wall("no_joint_states")
+        if self._last_stamp_s == -math.inf and joints.stamp_s > _JOINING_AFTER_S and not self._plan_subscriptions:
+            self._start_joining()
         if joints.stamp_s < self._last_stamp_s:
             self.get_logger().info(f"time went back to {joints.stamp_s:.3f} s: estimator reset")
             self._imu_watch.reset()
@@ -198,6 +213,8 @@ class ComEstimatorNode(Node):
             self._reject("estimator_step", str(err))
             return
         self._stats.record(time.perf_counter() - started)
+        if self._plan_subscriptions:
+            return  # not in the graph's frame yet: nothing to publish
         self._messages = to_msg.com_estimate(estimate, self._frame, BASE_FRAME, self._messages)  # filled again
         messages = dict(self._messages)
         payload = self.payload_id.step(estimate)
@@ -208,6 +225,43 @@ class ComEstimatorNode(Node):
         if self.last_estimate is None:
             self.diagnostics.set_status(DiagnosticStatus.OK, "estimating")
         self.last_estimate = estimate
+
+    # --- joining a running graph's frame ----------------------------------------------------------------------
+    def _start_joining(self) -> None:
+        self.get_logger().info("started in a running graph: joining the planner's frame before publishing")
+        self.diagnostics.set_status(DiagnosticStatus.WARN, "joining the planner's frame")
+        self._plan_contacts = None
+        self._plan_subscriptions = [
+            self.create_subscription(UInt8MultiArray, topic_name("planner_contacts"), self._on_plan_contacts, 10),
+            self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"),
+                                     self._on_plan_reference, 10),
+        ]
+
+    def _on_plan_contacts(self, msg: UInt8MultiArray) -> None:
+        try:
+            self._plan_contacts = from_msg.contact_flags(msg)
+        except InputError as err:
+            self._reject("planner_contacts", str(err))
+
+    def _on_plan_reference(self, msg: MultiDOFJointTrajectory) -> None:
+        base = self.core.base_state
+        if not self._plan_subscriptions or self._plan_contacts is None or base is None:
+            return
+        try:
+            reference = from_msg.controller_reference(msg, self._plan_contacts)
+        except InputError as err:
+            self._reject("planner_reference", str(err))
+            return
+        shift = frame_shift_xy(base, reference.foot_position_m, reference.in_contact)
+        if shift is None:
+            return
+        self.core.shift_xy(shift)
+        self.frame_joins += 1
+        self.last_frame_shift_m = float(math.hypot(*shift))
+        for subscription in self._plan_subscriptions:
+            self.destroy_subscription(subscription)
+        self._plan_subscriptions = []
+        self.get_logger().info(f"joined the planner's frame: odometry shifted by ({shift[0]:.3f}, {shift[1]:.3f}) m")
 
     def _reject(self, what: str, reason: str) -> None:
         self._rejected[what] += 1
@@ -237,6 +291,9 @@ class ComEstimatorNode(Node):
             "q_diag": list(config.process_noise_diag),
             "r_diag": list(config.measurement_noise_diag),
             "last_rejection": self._last_reason,
+            "frame_joins": self.frame_joins,
+            "last_frame_shift_m": self.last_frame_shift_m,
+            "joining_planner_frame": bool(self._plan_subscriptions),
         }
         values.update({f"rejected_{what}": count for what, count in self._rejected.items()})
         estimate = self.last_estimate

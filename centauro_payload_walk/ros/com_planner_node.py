@@ -198,14 +198,19 @@ class ComPlannerNode(Node):
                 and _newest_before(self._pelvis_poses, stamp) is None):
             return  # joining a running graph: the first step waits for the estimated pelvis (the graph's frame)
         self._last_period = period
-        self._check_inputs(stamp)
-        self._wait.release()  # a new period: the step held in the last one goes on without its estimate
         if self._last_step_s is not None and stamp - self._last_step_s > self._away_s():
             # this planner was away (paused, starved of CPU) while the controller held the robot: the plan went on
-            # without it, so start over from where the robot stands
-            self.get_logger().info(f"no step for {stamp - self._last_step_s:.2f} s: re-planning from the measured stance")
+            # without it, so start over from where the robot stands; what it did not hear meanwhile is no silence of
+            # its inputs (their messages are still queued): they are counted silent from now on
+            away_s = stamp - self._last_step_s
+            self.get_logger().info(f"no step for {away_s:.2f} s: re-planning from the measured stance")
             self.core.reset()
             self.replans_from_measured_stance += 1
+            for watch in (self._estimate_watch, self._controller_watch):
+                if watch.last_heard_s is not None:
+                    watch.heard(stamp)
+        self._check_inputs(stamp)
+        self._wait.release()  # a new period: the step held in the last one goes on without its estimate
         previous_s, self._last_step_s = self._last_step_s, stamp
         step = partial(self._step, stamp, self._command, positions)
         estimate = _newest_before(self._com_offsets, stamp)  # a newer one belongs to a later step
