@@ -113,7 +113,7 @@ class BaseStateEstimator:
         self._thresholds = thresholds
 
     def reset(self) -> None:
-        """Back to the standing pose: all feet in stance where robot_model's standing pose has them."""
+        """Back to the standing pose: all feet in stance, under the standing pelvis as the next joints put them."""
         self._memory = None
 
     def shift_xy(self, offset_m: np.ndarray) -> None:
@@ -169,7 +169,7 @@ class BaseStateEstimator:
         if not in_stance.all():
             forces = self._forces.solve(jacobians, h, torque, in_stance)
 
-        odometry = update_leg_odometry(previous.odometry if previous is not None else self._standing, offsets,
+        odometry = update_leg_odometry(previous.odometry if previous is not None else self._start(offsets), offsets,
                                        was_stance & in_stance)
         state = BaseState(
             stamp_s=joints.stamp_s,
@@ -187,6 +187,16 @@ class BaseStateEstimator:
         )
         self._memory = _Memory(joints.stamp_s, odometry, in_stance, base_velocity)
         return state
+
+    def _start(self, offsets: np.ndarray) -> LegOdometryState:
+        """The first step's odometry: every foot anchored where the measured joints put it, under the standing
+        pose's pelvis (x, y) and on the standing feet's ground (mean z). At the start of a run the joints are the
+        standing ones; a node restarted mid-walk has its feet wherever the gait left them, and anchoring them at
+        the standing footprint would make the base jump at each of their lift-offs."""
+        standing = self._standing
+        base = standing.base_position_m.copy()
+        base[2] = float(np.mean(standing.anchors_m[:, 2]) - np.mean(offsets[:, 2]))
+        return LegOdometryState(base_position_m=base, anchors_m=base + offsets)
 
     def _joint_order(self, names: tuple[str, ...]) -> np.ndarray:
         """Index into the sample of each robot joint (cached for the last name list seen)."""
