@@ -20,8 +20,12 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from centauro_payload_walk.contract import topic_name
+from centauro_payload_walk.planner.com_planner import ComPlanner
+from centauro_payload_walk.planner.config import default_config
 from centauro_payload_walk.robot_model import load_robot_model
+from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.com_planner_node import ComPlannerNode
+from centauro_payload_walk.terrain import Terrain
 
 ROBOT = load_robot_model()
 
@@ -322,3 +326,40 @@ def test_input_wait_parameter_is_validated(graph, spinner) -> None:  # type: ign
     assert _values(client, spinner, "input_wait_s", "alpha") == [0.2, 1e-6]
     assert planner._wait.wait_s == 0.2 and planner.core.config.alpha == 1e-6
     assert spinner.set_parameters(client, input_wait_s=5.0)[0].successful and planner._wait.wait_s == 5.0
+
+
+def test_a_planner_joining_a_running_graph_starts_where_the_estimate_has_the_robot(graph, spinner) -> None:  # type: ignore[no-untyped-def]
+    """Restarted at 12 s: no step before an estimated pelvis exists, then the stance starts there (the graph's
+    frame), not at the standing pose; a gap longer than the controller's silence re-plans from the stance again."""
+    planner, probe, client = graph
+    assert spinner.set_parameters(client, input_wait_s=0.0)[0].successful
+    probe.publish_joints(12.0)
+    assert _reference_count_stays(probe, 0, 0.3)  # waits for the estimated pelvis
+    probe.publish_pelvis(12.0, 0.8, 0.1)
+    spinner.wait_for(lambda: len(planner._pelvis_poses) == 1, 2.0, "the odometry")
+    probe.publish_joints(12.01)
+    spinner.wait_for(lambda: len(probe.references) == 1, 2.0, "the first reference")
+    first = from_msg.controller_reference(probe.references[-1])
+    start = from_msg.controller_reference(to_msg.planner_reference(
+        ComPlanner(default_config(), ROBOT, Terrain()).step(0.0, None, None, None)))
+    for leg in first.foot_position_m:
+        shift = first.foot_position_m[leg][:2] - start.foot_position_m[leg][:2]
+        np.testing.assert_allclose(shift, [0.8 - ROBOT.q_standing[0], 0.1 - ROBOT.q_standing[1]], atol=1e-6)
+    probe.publish_joints(12.02)
+    spinner.wait_for(lambda: len(probe.references) == 2, 2.0, "the next reference")
+    assert planner.replans_from_measured_stance == 0
+    command = probe.create_publisher(JointState, topic_name("joint_command"), 10)
+    heard = JointState(name=list(ROBOT.joint_names), position=ROBOT.q_standing[7:].tolist())
+    heard.header.stamp.sec, heard.header.stamp.nanosec = 12, 20_000_000
+    command.publish(heard)  # the controller's command of 12.02 s: the last one the planner hears before its gap
+    spinner.wait_for(lambda: planner._controller_watch.last_heard_s is not None, 2.0, "the command")
+    probe.publish_pelvis(12.5, 0.9, 0.1)
+    spinner.wait_for(lambda: len(planner._pelvis_poses) == 2, 2.0, "the odometry")
+    probe.publish_joints(12.6)  # away for 0.58 s (> controller_missed_periods x 10 ms): the robot was held
+    spinner.wait_for(lambda: len(probe.references) == 3, 2.0, "the reference after the gap")
+    assert planner.replans_from_measured_stance == 1
+    again = from_msg.controller_reference(probe.references[-1])
+    np.testing.assert_allclose(again.foot_position_m["lf"][0] - start.foot_position_m["lf"][0],
+                               0.9 - ROBOT.q_standing[0], atol=1e-6)
+    # the planner was away, not the controller: its silence counts from the planner's return
+    assert not planner.diagnostics.modes.is_active("no_controller")
