@@ -22,9 +22,6 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="known failure since issue 14's closed base loop: the robot falls ~17.7 s in, after the "
-                   "planner's restart (the controller's re-anchoring on a restarted planner's frame fights the "
-                   "alignment to the measured feet); README, Faults", strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = [Fault(4.0, "com_estimator", "kill"), Fault(11.0, "com_planner", "kill"),
               Fault(18.0, "whole_body_controller", "kill")]
@@ -74,9 +71,6 @@ def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_pat
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="known failure since issue 14's closed base loop: the robot falls 0.15 s after the planner's "
-                   "2 s pause ends (11.2 s); with re-anchoring off (realign_threshold_m 10) 2 s after the "
-                   "controller's pause ends (16.1 s); README, Faults", strict=False)
 def test_nodes_paused_for_two_seconds_rejoin(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = [Fault(4.0, "com_estimator", "stop"), Fault(9.0, "com_planner", "stop"),
               Fault(14.0, "whole_body_controller", "stop")]
