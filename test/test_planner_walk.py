@@ -576,3 +576,22 @@ def test_a_restarted_planner_starts_where_the_estimate_has_the_robot() -> None:
     again = planner.step(3.01, None, None, None)
     for leg in LEG_KEYS:
         np.testing.assert_allclose(again.foot_position_m[leg], standing.foot_position_m[leg], atol=1e-9)
+
+
+def test_a_planner_restarted_mid_walk_steps_first_the_foot_left_farthest_behind(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Mid-walk the feet are not at the standing footprint: the crawl goes on with the foot that stepped longest
+    ago (farthest behind its nominal place), not with the first leg of the order."""
+    planner = ComPlanner(default_config(), ROBOT, Terrain())
+    pose = np.array([*ROBOT.q_standing[:3], 0.0, 0.0, 0.0, 1.0])
+    planner.step(0.0, None, None, None, pose)
+    assert planner._trailing_leg() == "lf"  # the standing footprint: a tie, lf first as at the start
+    planner._footholds["rf"][0] -= 0.06
+    planner._footholds["lh"][0] -= 0.03
+    assert planner._trailing_leg() == "rf"
+    monkeypatch.setattr(ComPlanner, "_trailing_leg", lambda self: "rh")
+    planner.reset()
+    references = [planner.step(0.01, None, None, None, pose)]
+    references += _walk(planner, 0.02, 4.0, _forward(0.05, from_s=0.02))
+    assert _swings(references)[0][0] == "rh"

@@ -19,7 +19,7 @@ from centauro_payload_walk.geometry2d import convex_hull_ccw, yaw_rad
 from centauro_payload_walk.planner.com_trajectory import ComTrajectory
 from centauro_payload_walk.planner.config import REPLAN_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.footsteps import GaitFrame, on_terrain
-from centauro_payload_walk.planner.gait import GaitState
+from centauro_payload_walk.planner.gait import CRAWL_ORDER, GaitState
 from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, shift_solution
 from centauro_payload_walk.planner.nominal_kinematics import NominalKinematics
@@ -234,7 +234,20 @@ class ComPlanner:
         self._first_solve_s = time_s
         self._next_solve_s = time_s
         self._initialised = True
+        if pelvis is not None:  # mid-walk: the crawl goes on with the foot it left farthest behind
+            self._gait = GaitState(contact_start_s=time_s, next_leg_index=CRAWL_ORDER.index(self._trailing_leg()))
         self._land_airborne_foot(time_s)
+
+    def _trailing_leg(self) -> str:
+        """The stance foot farthest behind its nominal place around the gait frame (along the frame's heading): in
+        a crawl the one that stepped longest ago, so the next to step. Ties (the standing stance) keep lf first."""
+        frame, cfg = self._frame, self._config
+        heading = np.array([math.cos(frame.yaw_rad), math.sin(frame.yaw_rad)])
+
+        def ahead_m(leg: str) -> float:
+            return float(heading @ (self._footholds[leg][:2] - frame.point(cfg.nominal_foot_xy_m(leg))))
+
+        return min(CRAWL_ORDER, key=lambda leg: round(ahead_m(leg), 3))
 
     def _land_airborne_foot(self, time_s: float) -> None:
         """Started from a measured stance with a foot in the air: that foot lands first, straight down, and the
