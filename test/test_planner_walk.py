@@ -572,6 +572,11 @@ def test_a_restarted_planner_starts_where_the_estimate_has_the_robot() -> None:
         np.testing.assert_allclose(reference.foot_position_m[leg], moved.act(standing.foot_position_m[leg]), atol=1e-9)
     np.testing.assert_allclose(reference.com_position_m[:2], moved.act(standing.com_position_m)[:2], atol=1e-6)
     assert yaw_rad(reference.pelvis_orientation_xyzw) == pytest.approx(0.1, abs=1e-6)
+    frame = planner._frame  # on the stance, not on the pelvis: walking, the two are apart
+    assert frame.yaw_rad == pytest.approx(0.1, abs=1e-9)
+    residual = np.mean([reference.foot_position_m[leg][:2] - frame.point(default_config().nominal_foot_xy_m(leg))
+                        for leg in LEG_KEYS], axis=0)
+    np.testing.assert_allclose(residual, 0.0, atol=1e-9)
     planner.reset()
     again = planner.step(3.01, None, None, None)
     for leg in LEG_KEYS:

@@ -220,9 +220,11 @@ class ComPlanner:
         self._footholds: dict[str, np.ndarray] = feet
         self._swings: dict[str, SwingTrajectory | None] = dict.fromkeys(LEG_KEYS)
         self._gait = GaitState(contact_start_s=time_s)
-        base = self._robot.q_standing if pelvis is None else pin.SE3ToXYZQUAT(pelvis)
-        yaw = yaw_rad(base[3:7])
-        self._frame = GaitFrame(float(base[0]), float(base[1]), yaw)
+        if pelvis is None:
+            base = self._robot.q_standing
+            self._frame = GaitFrame(float(base[0]), float(base[1]), yaw_rad(base[3:7]))
+        else:  # where the feet are: walking, the frame runs ahead of the pelvis (measured 16 cm, test-1 at 9.3 s)
+            self._frame = self._frame_of_stance(feet, yaw_rad(pin.SE3ToXYZQUAT(pelvis)[3:7]))
         self._landing: dict[str, float] = {}  # leg -> planned touchdown [s], until its foothold is the measured one
         self._trajectory = ComTrajectory.at_rest(time_s, com[:2])
         ground = float(np.mean([feet[leg][2] for leg in LEG_KEYS]))
@@ -237,6 +239,13 @@ class ComPlanner:
         if pelvis is not None:  # mid-walk: the crawl goes on with the foot it left farthest behind
             self._gait = GaitState(contact_start_s=time_s, next_leg_index=CRAWL_ORDER.index(self._trailing_leg()))
         self._land_airborne_foot(time_s)
+
+    def _frame_of_stance(self, feet: dict[str, np.ndarray], yaw: float) -> GaitFrame:
+        """The gait frame (heading `yaw`) that puts the nominal foot offsets best (least squares) on `feet`."""
+        turned = GaitFrame(0.0, 0.0, yaw)
+        origin = np.mean([feet[leg][:2] - turned.point(self._config.nominal_foot_xy_m(leg)) for leg in LEG_KEYS],
+                         axis=0)
+        return GaitFrame(float(origin[0]), float(origin[1]), yaw)
 
     def _trailing_leg(self) -> str:
         """The stance foot farthest behind its nominal place around the gait frame (along the frame's heading): in

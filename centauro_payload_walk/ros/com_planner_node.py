@@ -100,6 +100,7 @@ class ComPlannerNode(Node):
         self._controller_watch = SilenceDetector(REFERENCE_PERIOD_S, liveness["controller_missed_periods"])
         self.diagnostics.watch_wall("no_joint_states", liveness[SENSOR_TIMEOUT_PARAM.name])
         self.replans_from_measured_stance = 0
+        self.steps_missed_away = 0  # gaps in this planner's own steps longer than the controller's silence
 
         self._frame = topic("planner_reference").frame
         self._reference_pub = self.create_publisher(MultiDOFJointTrajectory, topic_name("planner_reference"), 10)
@@ -199,13 +200,11 @@ class ComPlannerNode(Node):
             return  # joining a running graph: the first step waits for the estimated pelvis (the graph's frame)
         self._last_period = period
         if self._last_step_s is not None and stamp - self._last_step_s > self._away_s():
-            # this planner was away (paused, starved of CPU) while the controller held the robot: the plan went on
-            # without it, so start over from where the robot stands; what it did not hear meanwhile is no silence of
-            # its inputs (their messages are still queued): they are counted silent from now on
-            away_s = stamp - self._last_step_s
-            self.get_logger().info(f"no step for {away_s:.2f} s: re-planning from the measured stance")
-            self.core.reset()
-            self.replans_from_measured_stance += 1
+            # this planner was away (paused, starved of CPU): what it did not hear meanwhile is no silence of its
+            # inputs (their messages are still queued), so they count as silent from now on. It goes on with its
+            # plan: re-planning from the measured stance mid-walk made the robot fall at some gait phases (README)
+            self.get_logger().info(f"no step for {stamp - self._last_step_s:.2f} s: inputs counted from now")
+            self.steps_missed_away += 1
             for watch in (self._estimate_watch, self._controller_watch):
                 if watch.last_heard_s is not None:
                     watch.heard(stamp)
@@ -220,7 +219,7 @@ class ComPlannerNode(Node):
             step()
 
     def _away_s(self) -> float:
-        """A gap between two steps longer than this (sim time) is one in which the controller held the robot."""
+        """A gap between two steps longer than this (sim time): this planner was away."""
         return self._controller_watch.timeout_s
 
     def _check_inputs(self, stamp: float) -> None:
@@ -293,6 +292,7 @@ class ComPlannerNode(Node):
             "estimate_absent": self._wait.absent,
             "resting": self.core.resting,
             "replans_from_measured_stance": self.replans_from_measured_stance,
+            "away_gaps": self.steps_missed_away,
             "last_rejection": self._last_reason,
         }
         values.update({f"rejected_{what}": count for what, count in self._rejected.items()})
