@@ -73,7 +73,7 @@ MODES = (
     DegradedMode("no_joint_states", "joint_states", Level.ERROR,
                  "no command: the simulator (the robot) is silent", "wall"),
 )
-# A tick later than this (sim time) without an IMU sample yet is a controller joining a running graph (restarted)
+# A first joint state later than this (sim time) is a controller joining a running graph (restarted)
 _JOINING_AFTER_S = 2.0 * REFERENCE_PERIOD_S
 _REFERENCES_KEPT = 4  # the planner runs at most a step or two ahead of a tick in lockstep
 
@@ -129,6 +129,7 @@ class WholeBodyControllerNode(Node):
         self._imu: ImuSample | None = None
         self._pending_arm_goal: tuple[tuple[str, ...], np.ndarray] | None = None
         self._last_stamp_s = -math.inf
+        self._started_in_running_graph = False  # first joint state after _JOINING_AFTER_S: a restart
 
     # --- parameters --------------------------------------------------------------------------------------------
     def _on_config(self, config: tuple[ControllerConfig, float, float]) -> None:
@@ -198,6 +199,7 @@ class WholeBodyControllerNode(Node):
             positions = np.empty(self._robot.n_joints)
             positions[[self._joint_index[n] for n in joints.names]] = joints.position_rad
             self.core.reset(positions)
+            self._started_in_running_graph = joints.stamp_s > _JOINING_AFTER_S
             if self._pending_arm_goal is not None:
                 self.core.set_arm_target(*self._pending_arm_goal)  # validated when it arrived
                 self._pending_arm_goal = None
@@ -218,8 +220,8 @@ class WholeBodyControllerNode(Node):
 
     def _command(self, msg: JointState, joints: JointStateSample, started: float) -> None:
         reference = self._reference_for(joints.stamp_s)
-        if self._imu is None and joints.stamp_s > _JOINING_AFTER_S:
-            reference = None  # joining a running graph: hold until the base state can join the planner's frame
+        if self._imu is None and self._started_in_running_graph:
+            reference = None  # hold until the base state can join the planner's frame (core: `_join_frame`)
         try:
             command = self.core.step(joints.stamp_s, reference, joints, self._imu)
         except InputError as err:
