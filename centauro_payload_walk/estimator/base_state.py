@@ -113,8 +113,20 @@ class BaseStateEstimator:
         self._thresholds = thresholds
 
     def reset(self) -> None:
-        """Back to the standing pose: all feet in stance where robot_model's standing pose has them."""
+        """Back to the standing pose: all feet in stance, under the standing pelvis as the next joints put them."""
         self._memory = None
+
+    def shift_xy(self, offset_m: np.ndarray) -> None:
+        """Move the world frame of the odometry in the plane: base and anchors by `offset_m` (2,) from now on.
+
+        Joins a frame the rest of a running graph already works in (a restarted controller); before the first step
+        it does nothing (the next step starts from the standing pose)."""
+        shift = np.array([*finite_array("odometry shift", offset_m, (2,)), 0.0])
+        memory = self._memory
+        if memory is None:
+            return
+        odometry = LegOdometryState(memory.odometry.base_position_m + shift, memory.odometry.anchors_m + shift)
+        self._memory = _Memory(memory.stamp_s, odometry, memory.in_stance, memory.pelvis_velocity_mps)
 
     def step(self, joints: JointStateSample, imu: ImuSample) -> BaseState:
         previous = self._memory
@@ -157,7 +169,7 @@ class BaseStateEstimator:
         if not in_stance.all():
             forces = self._forces.solve(jacobians, h, torque, in_stance)
 
-        odometry = update_leg_odometry(previous.odometry if previous is not None else self._standing, offsets,
+        odometry = update_leg_odometry(previous.odometry if previous is not None else self._start(offsets), offsets,
                                        was_stance & in_stance)
         state = BaseState(
             stamp_s=joints.stamp_s,
@@ -176,6 +188,16 @@ class BaseStateEstimator:
         self._memory = _Memory(joints.stamp_s, odometry, in_stance, base_velocity)
         return state
 
+    def _start(self, offsets: np.ndarray) -> LegOdometryState:
+        """The first step's odometry: every foot anchored where the measured joints put it, under the standing
+        pose's pelvis (x, y) and on the standing feet's ground (mean z). At the start of a run the joints are the
+        standing ones; a node restarted mid-walk has its feet wherever the gait left them, and anchoring them at
+        the standing footprint would make the base jump at each of their lift-offs."""
+        standing = self._standing
+        base = standing.base_position_m.copy()
+        base[2] = float(np.mean(standing.anchors_m[:, 2]) - np.mean(offsets[:, 2]))
+        return LegOdometryState(base_position_m=base, anchors_m=base + offsets)
+
     def _joint_order(self, names: tuple[str, ...]) -> np.ndarray:
         """Index into the sample of each robot joint (cached for the last name list seen)."""
         if names != self._names:
@@ -186,6 +208,19 @@ class BaseStateEstimator:
             self._order = np.array([lookup[n] for n in self._robot.joint_names])
             self._names = names
         return self._order
+
+
+def frame_shift_xy(
+    measured: BaseState, foot_position_m: Mapping[str, np.ndarray], in_contact: Mapping[str, bool]
+) -> np.ndarray | None:
+    """(2,) how far a plan's world frame is from this base state's: the mean, over the feet in stance in both,
+    of planned foothold minus measured anchor in the plane (the IMU's yaw is common to both); None with fewer
+    than two such feet. A node that (re)starts in a running graph starts its odometry at the standing pose, the
+    planner plans where the robot is: `BaseStateEstimator.shift_xy` by this joins the planner's frame."""
+    legs = [i for i, leg in enumerate(LEG_KEYS) if measured.in_stance[i] and in_contact[leg]]
+    if len(legs) < 2:
+        return None
+    return np.mean([np.asarray(foot_position_m[LEG_KEYS[i]])[:2] - measured.anchor_m[i, :2] for i in legs], axis=0)
 
 
 def rotation_from_xyzw(quat_xyzw: np.ndarray) -> np.ndarray:

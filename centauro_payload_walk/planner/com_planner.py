@@ -19,7 +19,7 @@ from centauro_payload_walk.geometry2d import convex_hull_ccw, yaw_rad
 from centauro_payload_walk.planner.com_trajectory import ComTrajectory
 from centauro_payload_walk.planner.config import REPLAN_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.footsteps import GaitFrame, on_terrain
-from centauro_payload_walk.planner.gait import GaitState
+from centauro_payload_walk.planner.gait import CRAWL_ORDER, GaitState
 from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, shift_solution
 from centauro_payload_walk.planner.nominal_kinematics import NominalKinematics
@@ -140,8 +140,10 @@ class ComPlanner:
         self._resting = bool(resting)
 
     def reset(self) -> None:
-        """Start over from the next step's joints (also happens when time goes backwards, e.g. a sim reset)."""
+        """Start over from the next step's joints and pelvis estimate (also when time goes backwards, e.g. a sim
+        reset): an estimate from before the reset is not used for the new start."""
         self._initialised = False
+        self._estimated_pelvis = None
 
     def step(
         self,
@@ -211,13 +213,18 @@ class ComPlanner:
             self._input_faults.add(name)
 
     def _initialise(self, time_s: float) -> None:
-        feet, com = self._kinematics.initial_stance(self._joint_positions)
+        # from the estimated pelvis if there is one (a restart in a running graph: the estimator's world frame, the
+        # one the controller's model is aligned in), else the standing pose everyone starts from
+        pelvis = self._estimated_pelvis
+        feet, com = self._kinematics.initial_stance(self._joint_positions, pelvis)
         self._footholds: dict[str, np.ndarray] = feet
         self._swings: dict[str, SwingTrajectory | None] = dict.fromkeys(LEG_KEYS)
         self._gait = GaitState(contact_start_s=time_s)
-        base = self._robot.q_standing
-        yaw = yaw_rad(base[3:7])
-        self._frame = GaitFrame(float(base[0]), float(base[1]), yaw)
+        if pelvis is None:
+            base = self._robot.q_standing
+            self._frame = GaitFrame(float(base[0]), float(base[1]), yaw_rad(base[3:7]))
+        else:  # where the feet are: walking, the frame runs ahead of the pelvis (measured 16 cm, test-1 at 9.3 s)
+            self._frame = self._frame_of_stance(feet, yaw_rad(pin.SE3ToXYZQUAT(pelvis)[3:7]))
         self._landing: dict[str, float] = {}  # leg -> planned touchdown [s], until its foothold is the measured one
         self._trajectory = ComTrajectory.at_rest(time_s, com[:2])
         ground = float(np.mean([feet[leg][2] for leg in LEG_KEYS]))
@@ -229,7 +236,27 @@ class ComPlanner:
         self._first_solve_s = time_s
         self._next_solve_s = time_s
         self._initialised = True
+        if pelvis is not None:  # mid-walk: the crawl goes on with the foot it left farthest behind
+            self._gait = GaitState(contact_start_s=time_s, next_leg_index=CRAWL_ORDER.index(self._trailing_leg()))
         self._land_airborne_foot(time_s)
+
+    def _frame_of_stance(self, feet: dict[str, np.ndarray], yaw: float) -> GaitFrame:
+        """The gait frame (heading `yaw`) that puts the nominal foot offsets best (least squares) on `feet`."""
+        turned = GaitFrame(0.0, 0.0, yaw)
+        origin = np.mean([feet[leg][:2] - turned.point(self._config.nominal_foot_xy_m(leg)) for leg in LEG_KEYS],
+                         axis=0)
+        return GaitFrame(float(origin[0]), float(origin[1]), yaw)
+
+    def _trailing_leg(self) -> str:
+        """The stance foot farthest behind its nominal place around the gait frame (along the frame's heading): in
+        a crawl the one that stepped longest ago, so the next to step. Ties (the standing stance) keep lf first."""
+        frame, cfg = self._frame, self._config
+        heading = np.array([math.cos(frame.yaw_rad), math.sin(frame.yaw_rad)])
+
+        def ahead_m(leg: str) -> float:
+            return float(heading @ (self._footholds[leg][:2] - frame.point(cfg.nominal_foot_xy_m(leg))))
+
+        return min(CRAWL_ORDER, key=lambda leg: round(ahead_m(leg), 3))
 
     def _land_airborne_foot(self, time_s: float) -> None:
         """Started from a measured stance with a foot in the air: that foot lands first, straight down, and the

@@ -75,6 +75,8 @@ MODES = (
 _STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary starts the new period
 _SAME_STAMP_S = 1e-6
 _OFFSETS_KEPT = 4  # the previous step's estimate, and the current step's if it overtook its joint state
+# A first joint state later than this (sim time) is a planner joining a running graph (restarted), not the start
+_JOINING_AFTER_S = 2.0 * REFERENCE_PERIOD_S
 
 
 def _node_config(values: dict[str, Any]) -> tuple[PlannerConfig, float, dict[str, float]]:
@@ -101,6 +103,7 @@ class ComPlannerNode(Node):
         self._controller_watch = SilenceDetector(REFERENCE_PERIOD_S, liveness["controller_missed_periods"])
         self.diagnostics.watch_wall("no_joint_states", liveness[SENSOR_TIMEOUT_PARAM.name])
         self.replans_from_measured_stance = 0
+        self.steps_missed_away = 0  # gaps in this planner's own steps longer than the controller's silence
 
         self._frame = topic("planner_reference").frame
         self._reference_pub = self.create_publisher(MultiDOFJointTrajectory, topic_name("planner_reference"), 10)
@@ -199,7 +202,19 @@ class ComPlannerNode(Node):
         period = math.floor(stamp / REFERENCE_PERIOD_S + _STAMP_EPS)
         if self._last_period is not None and period <= self._last_period:
             return
+        if (self._last_step_s is None and stamp > _JOINING_AFTER_S
+                and _newest_before(self._pelvis_poses, stamp) is None):
+            return  # joining a running graph: the first step waits for the estimated pelvis (the graph's frame)
         self._last_period = period
+        if self._last_step_s is not None and stamp - self._last_step_s > self._away_s():
+            # this planner was away (paused, starved of CPU): what it did not hear meanwhile is no silence of its
+            # inputs (their messages are still queued), so they count as silent from now on. It goes on with its
+            # plan: re-planning from the measured stance mid-walk made the robot fall at some gait phases (README)
+            self.get_logger().info(f"no step for {stamp - self._last_step_s:.2f} s: inputs counted from now")
+            self.steps_missed_away += 1
+            for watch in (self._estimate_watch, self._controller_watch):
+                if watch.last_heard_s is not None:
+                    watch.heard(stamp)
         self._check_inputs(stamp)
         self._wait.release()  # a new period: the step held in the last one goes on without its estimate
         previous_s, self._last_step_s = self._last_step_s, stamp
@@ -209,6 +224,10 @@ class ComPlannerNode(Node):
             self._wait.hold(previous_s - _SAME_STAMP_S, step, before_s=stamp - _SAME_STAMP_S)
         else:
             step()
+
+    def _away_s(self) -> float:
+        """A gap between two steps longer than this (sim time): this planner was away."""
+        return self._controller_watch.timeout_s
 
     def _check_inputs(self, stamp: float) -> None:
         """Degraded modes on sim time; the core's gait comes to rest while one that needs it is active."""
@@ -288,6 +307,7 @@ class ComPlannerNode(Node):
             "estimate_absent": self._wait.absent,
             "resting": self.core.resting,
             "replans_from_measured_stance": self.replans_from_measured_stance,
+            "away_gaps": self.steps_missed_away,
             "last_rejection": self._last_reason,
         }
         values.update({f"rejected_{what}": count for what, count in self._rejected.items()})
