@@ -22,6 +22,10 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
+@pytest.mark.xfail(reason="flaky on the merged issue-13/17 code (lead, 2026-12-16 16:00-16:20, load 2-6): fell in 2 "
+                   "of 4 runs at 25.0 / 25.2 s, 7 s after the controller's restart, the true pelvis 1.3-1.6 m ahead of "
+                   "where it was at the estimator's recovery (passing runs 0.5-0.7 m); the issue-17-rejoin branch "
+                   "alone passed 5 of 5; cause not found; README, Faults", strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = [Fault(4.0, "com_estimator", "kill"), Fault(11.0, "com_planner", "kill"),
               Fault(18.0, "whole_body_controller", "kill")]
