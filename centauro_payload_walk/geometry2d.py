@@ -68,6 +68,23 @@ def signed_distance_to_polygon(point_xy: np.ndarray, polygon_ccw: np.ndarray) ->
     return -nearest if inside else nearest
 
 
+def closest_point_in_polygon(point_xy: np.ndarray, polygon_ccw: np.ndarray) -> np.ndarray:
+    """The point (2,) of a convex CCW polygon (its inside and edges; >= 1 vertex) nearest to `point_xy`."""
+    p = np.asarray(point_xy, dtype=float)[:2]
+    poly = np.asarray(polygon_ccw, dtype=float).reshape(-1, 2)
+    if signed_distance_to_polygon(p, poly) <= 0.0:
+        return p.copy()
+    best = poly[0]
+    for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+        edge = b - a
+        length_sq = float(edge @ edge)
+        t = 0.0 if length_sq == 0.0 else float(np.clip((p - a) @ edge / length_sq, 0.0, 1.0))
+        candidate = a + t * edge
+        if np.linalg.norm(p - candidate) < np.linalg.norm(p - best):
+            best = candidate
+    return np.asarray(best, dtype=float)
+
+
 def planar_registration(source_xy: np.ndarray, target_xy: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     """The rigid planar motion that best maps the points source_xy (n, 2) onto target_xy (n, 2), n >= 2, in the
     least-squares sense: p -> R(yaw) (p - source_centroid) + target_centroid. Returns (yaw [rad], source_centroid (2,),

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fault_injection import walk_scenario
 from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from centauro_payload_walk.analysis.metrics import JudgingCriteria
 from centauro_payload_walk.ros import from_msg, to_msg
-from centauro_payload_walk.scenario import load_scenario
+from centauro_payload_walk.scenario import arm_pose_table, load_scenario, parse_scenario
 from sim_bridge.headless_runner import HeadlessRunner, RunConfig, RunResult
 
 pytestmark = pytest.mark.scenario
@@ -137,3 +139,25 @@ def test_test_3_reactive_gets_all_four_feet_onto_the_step_with_the_payload() -> 
     assert raised["all_four_raised_first_s"] is not None, raised
     pelvis_z = result.analysis.run.series["gt_odom"].values[:, 2]
     assert pelvis_z[-1] - pelvis_z[0] > 0.10  # the body is up there too, not only the feet
+
+
+def test_a_planner_reset_at_the_worst_gait_phase_settles_and_walks_on() -> None:
+    """The fault scenario (test-1 reactive, 2 x 10 kg, 0.05 m/s from 2 s), the planner re-initialised from the
+    estimate at 9.3 s, lf landing: the worst phase of a sweep over a crawl cycle (README, Faults). Before the settling
+    phase its reference reached 8.7 m/s and the robot fell at 10.97 s; walking, the reference peaks at 0.52 m/s."""
+    scenario = parse_scenario("fault", walk_scenario(15.0), arm_pose_table())
+    runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=True))
+    while runner.sim.time_s < 9.3 - 1e-9:
+        runner.tick()
+    x_at_reset = runner.sim.ground_truth().pelvis_position_m[0]
+    failures = runner.planner.last_solve_stats.failures_total  # type: ignore[union-attr]
+    runner.planner.reset()
+    criteria, speeds = JudgingCriteria(), []
+    while runner.sim.time_s < 15.0 - 1e-9:
+        truth = runner.tick()
+        assert truth.pelvis_position_m[2] > criteria.min_pelvis_height_m, runner.sim.time_s
+        assert truth.non_foot_contacts <= criteria.max_non_foot_contacts, runner.sim.time_s
+        speeds.append(np.linalg.norm(runner.reference.com_velocity_mps[:2]))  # type: ignore[union-attr]
+    assert max(speeds) < 0.8
+    assert runner.planner.last_solve_stats.failures_total == failures  # type: ignore[union-attr]
+    assert truth.pelvis_position_m[0] - x_at_reset > 0.1  # walking again: ~0.05 m/s

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from centauro_payload_walk.errors import InputError
-from centauro_payload_walk.geometry2d import convex_hull_ccw, yaw_rad
+from centauro_payload_walk.geometry2d import closest_point_in_polygon, convex_hull_ccw, yaw_rad
 from centauro_payload_walk.planner.com_trajectory import ComTrajectory
 from centauro_payload_walk.planner.config import REPLAN_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.footsteps import GaitFrame, on_terrain
@@ -44,9 +44,16 @@ LANDED_AFTER_S = 0.05
 MAX_FOOTHOLD_CORRECTION_M = 0.3
 HEIGHT_TRANSITION_S = 1.0  # a new com_height_m (or the start-up height) is reached along a quintic this long
 # At (re)initialisation a foot this far above the ground under it is in the air (the planner restarted while the
-# robot was mid-swing): it is landed first, straight down, in LANDING_SHARE of a swing time
+# robot was mid-swing): it is landed first, straight down at LANDING_SPEED_MPS, in at most LANDING_SHARE of a swing
+# time. Soon: late in a swing the CoM is already ahead of the three feet's diagonal, and until the foot is down the
+# MPC can keep the ZMP inside only by accelerating the CoM further out (landing in 0.5 s fell, measured)
 AIRBORNE_FOOT_M = 0.03
 LANDING_SHARE = 0.5
+LANDING_SPEED_MPS = 0.25
+# A planner (re)started mid-walk begins at rest where the robot's CoM is, which is seldom where the stance it starts
+# from needs it (up to 20 cm behind, measured): no foot lifts off for this long, so the MPC moves the CoM over the
+# support on four feet instead of lunging (an airborne foot lands first, within this time)
+RESTART_SETTLE_S = 1.5
 REACH_BISECTIONS = 6  # a foothold out of reach is pulled in to within 1/64 of the distance it had to move
 
 
@@ -226,7 +233,6 @@ class ComPlanner:
         else:  # where the feet are: walking, the frame runs ahead of the pelvis (measured 16 cm, test-1 at 9.3 s)
             self._frame = self._frame_of_stance(feet, yaw_rad(pin.SE3ToXYZQUAT(pelvis)[3:7]))
         self._landing: dict[str, float] = {}  # leg -> planned touchdown [s], until its foothold is the measured one
-        self._trajectory = ComTrajectory.at_rest(time_s, com[:2])
         ground = float(np.mean([feet[leg][2] for leg in LEG_KEYS]))
         self._height = ScalarTransition(float(com[2]) - ground, self._config.com_height_m, time_s, HEIGHT_TRANSITION_S)
         self._pelvis_from_com_body_m = self._kinematics.pelvis_from_com_in_pelvis_frame(self._joint_positions)
@@ -239,6 +245,27 @@ class ComPlanner:
         if pelvis is not None:  # mid-walk: the crawl goes on with the foot it left farthest behind
             self._gait = GaitState(contact_start_s=time_s, next_leg_index=CRAWL_ORDER.index(self._trailing_leg()))
         self._land_airborne_foot(time_s)
+        if pelvis is not None:
+            self._gait = self._gait.settling(time_s + RESTART_SETTLE_S)
+        self._trajectory = self._balanced_start(time_s, com[:2])
+
+    def _balanced_start(self, time_s: float, com_xy: np.ndarray) -> ComTrajectory:
+        """At rest at `com_xy`, accelerating so that its ZMP is the point nearest to the CoM (plus c_e) that the MPC
+        admits over the feet on the ground. The robot stands balanced, so its real ZMP is in its support; a restart
+        mid-walk (three feet, the CoM ahead of the triangle's diagonal) started with a zero acceleration put the
+        ZMP outside, and the MPC, bound to bring it in at once, threw the CoM forward (README, Faults)."""
+        cfg = self._config
+        stance = np.array([self._footholds[leg][:2] for leg in LEG_KEYS if self._swings[leg] is None])
+        centre = stance.mean(axis=0)
+        # every foot's weight >= the largest lower bound: a (conservative) share of each vertex is fixed
+        shrink = 1.0 - len(stance) * cfg.tipping_weight_bound
+        admissible = centre + shrink * (convex_hull_ccw(stance) - centre)
+        offset = self._com_offset_xy_m if cfg.use_estimated_offset else np.zeros(2)
+        zmp_at_rest = com_xy + offset
+        state = np.zeros((3, 2))
+        state[0] = com_xy
+        state[2] = cfg.omega_radps**2 * (zmp_at_rest - closest_point_in_polygon(zmp_at_rest, admissible))
+        return ComTrajectory(start_s=time_s, sample_time_s=1.0, initial_state=state, jerk_mps3=np.zeros((0, 2)))
 
     def _frame_of_stance(self, feet: dict[str, np.ndarray], yaw: float) -> GaitFrame:
         """The gait frame (heading `yaw`) that puts the nominal foot offsets best (least squares) on `feet`."""
@@ -272,7 +299,7 @@ class ComPlanner:
             return
         start = self._footholds[leg]
         target = np.array([start[0], start[1], floor[leg] + level])
-        touchdown_s = time_s + LANDING_SHARE * self._config.t_swing_s
+        touchdown_s = time_s + min(height[leg] / LANDING_SPEED_MPS, LANDING_SHARE * self._config.t_swing_s)
         self._swings[leg] = SwingTrajectory(leg, time_s, touchdown_s, start, target, float(start[2]))
         self._gait = self._gait.landing(leg, time_s, touchdown_s)
 

@@ -45,9 +45,3 @@ class ComTrajectory:
             held[0] = knots[n][0]
             return held
         return integrate_jerk(knots[k], self.jerk_mps3[k], elapsed - k * self.sample_time_s)
-
-    @classmethod
-    def at_rest(cls, start_s: float, com_xy_m: np.ndarray) -> ComTrajectory:
-        state = np.zeros((3, 2))
-        state[0] = com_xy_m
-        return cls(start_s=start_s, sample_time_s=1.0, initial_state=state, jerk_mps3=np.zeros((0, 2)))
