@@ -9,6 +9,7 @@ import pinocchio as pin
 import pytest
 
 from centauro_payload_walk.geometry2d import (
+    closest_point_in_polygon,
     convex_hull_ccw,
     planar_registration,
     signed_distance_to_polygon,
@@ -49,3 +50,12 @@ def test_planar_registration_recovers_a_rigid_motion() -> None:
     assert planar_registration(source[:2], source[:2])[0] == pytest.approx(0.0)
     with pytest.raises(ValueError):
         planar_registration(source[:1], target[:1])
+
+
+def test_closest_point_in_polygon_is_the_point_itself_inside_and_on_the_nearest_edge_outside() -> None:
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    np.testing.assert_allclose(closest_point_in_polygon(np.array([0.3, 0.6]), square), [0.3, 0.6])
+    np.testing.assert_allclose(closest_point_in_polygon(np.array([1.5, 0.4]), square), [1.0, 0.4])
+    np.testing.assert_allclose(closest_point_in_polygon(np.array([-1.0, 2.0]), square), [0.0, 1.0])
+    triangle = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    np.testing.assert_allclose(closest_point_in_polygon(np.array([1.0, 1.0]), triangle), [0.5, 0.5])

@@ -330,7 +330,8 @@ def test_input_wait_parameter_is_validated(graph, spinner) -> None:  # type: ign
 
 def test_a_planner_joining_a_running_graph_starts_where_the_estimate_has_the_robot(graph, spinner) -> None:  # type: ignore[no-untyped-def]
     """Restarted at 12 s: no step before an estimated pelvis exists, then the stance starts there (the graph's
-    frame), not at the standing pose; after a gap of its own it does not call the controller silent."""
+    frame), not at the standing pose; after a gap of its own it does not call the controller silent and starts
+    over from the estimate."""
     planner, probe, client = graph
     assert spinner.set_parameters(client, input_wait_s=0.0)[0].successful
     probe.publish_joints(12.0)
@@ -357,6 +358,11 @@ def test_a_planner_joining_a_running_graph_starts_where_the_estimate_has_the_rob
     spinner.wait_for(lambda: len(planner._pelvis_poses) == 2, 2.0, "the odometry")
     probe.publish_joints(12.6)  # away for 0.58 s (> controller_missed_periods x 10 ms): the robot was held
     spinner.wait_for(lambda: len(probe.references) == 3, 2.0, "the reference after the gap")
-    # the planner was away, not the controller: its silence counts from the planner's return, the plan goes on
-    assert planner.steps_missed_away == 1 and planner.replans_from_measured_stance == 0
+    # the planner was away, not the controller: its silence counts from the planner's return, and it re-plans from
+    # where the estimate has the robot now
+    assert planner.steps_missed_away == 1 and planner.replans_from_measured_stance == 1
+    after = from_msg.controller_reference(probe.references[-1])
+    for leg in after.foot_position_m:
+        shift = after.foot_position_m[leg][:2] - start.foot_position_m[leg][:2]
+        np.testing.assert_allclose(shift, [0.9 - ROBOT.q_standing[0], 0.1 - ROBOT.q_standing[1]], atol=1e-6)
     assert not planner.diagnostics.modes.is_active("no_controller")

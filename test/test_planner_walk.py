@@ -13,7 +13,7 @@ import pytest
 
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.geometry2d import convex_hull_ccw, signed_distance_to_polygon, yaw_rad
-from centauro_payload_walk.planner.com_planner import ComPlanner
+from centauro_payload_walk.planner.com_planner import RESTART_SETTLE_S, ComPlanner
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
 from centauro_payload_walk.planner.gait import CRAWL_ORDER
 from centauro_payload_walk.planner.leg_reach import LegReach
@@ -615,3 +615,5 @@ def test_a_planner_restarted_mid_walk_steps_first_the_foot_left_farthest_behind(
     references = [planner.step(0.01, None, None, None, pose)]
     references += _walk(planner, 0.02, 4.0, _forward(0.05, from_s=0.02))
     assert _swings(references)[0][0] == "rh"
+    # it settles on four feet first (the MPC brings the CoM over the support without a lunge)
+    assert _swings(references)[0][1] >= 0.01 + RESTART_SETTLE_S - 1e-9

@@ -208,10 +208,13 @@ class ComPlannerNode(Node):
         self._last_period = period
         if self._last_step_s is not None and stamp - self._last_step_s > self._away_s():
             # this planner was away (paused, starved of CPU): what it did not hear meanwhile is no silence of its
-            # inputs (their messages are still queued), so they count as silent from now on. It goes on with its
-            # plan: re-planning from the measured stance mid-walk made the robot fall at some gait phases (README)
-            self.get_logger().info(f"no step for {stamp - self._last_step_s:.2f} s: inputs counted from now")
+            # inputs (their messages are still queued), so they count as silent from now on. Its plan ran on while
+            # the controller held the robot: it starts over from the measured stance (README, Faults)
+            self.get_logger().info(f"no step for {stamp - self._last_step_s:.2f} s: inputs counted from now, "
+                                   "re-planning from the measured stance")
             self.steps_missed_away += 1
+            self.core.reset()
+            self.replans_from_measured_stance += 1
             for watch in (self._estimate_watch, self._controller_watch):
                 if watch.last_heard_s is not None:
                     watch.heard(stamp)
