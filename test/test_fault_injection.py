@@ -71,10 +71,9 @@ def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_pat
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="known failure when the 2 s pause is long in sim time (issue 17, measured 2026-12-16): "
-                   "passed with pauses of 0.29-0.33 s of sim time (load 10-28), fell 0.9 s after a planner pause of "
-                   "0.89 s and in the bench run with 1.1 s (the planner goes on with its plan; re-planning mid-walk "
-                   "falls at some gait phases instead); README, Faults", strict=False)
+@pytest.mark.xfail(reason="known failure (issue 17, measured 2026-12-16): the planner re-plans on its return again "
+                   "(a mid-walk reset no longer falls headless), 1 of 3 runs passed; one fell 3.8 s after the "
+                   "controller's pause and the re-plan on its return; README, Faults", strict=False)
 def test_nodes_paused_for_two_seconds_rejoin(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = [Fault(4.0, "com_estimator", "stop"), Fault(9.0, "com_planner", "stop"),
               Fault(14.0, "whole_body_controller", "stop")]
