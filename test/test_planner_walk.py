@@ -13,7 +13,7 @@ import pytest
 
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.geometry2d import convex_hull_ccw, signed_distance_to_polygon, yaw_rad
-from centauro_payload_walk.planner.com_planner import RESTART_SETTLE_S, ComPlanner
+from centauro_payload_walk.planner.com_planner import LANDING_SPEED_MPS, RESTART_SETTLE_S, ComPlanner
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
 from centauro_payload_walk.planner.gait import CRAWL_ORDER
 from centauro_payload_walk.planner.leg_reach import LegReach
@@ -558,10 +558,14 @@ def test_a_planner_started_mid_swing_lands_the_airborne_foot_first() -> None:
     after = _walk_with_joints(restarted, 0.0, 3.0, lifted_joints)
     assert not after[0].in_contact["lf"] and all(after[0].in_contact[leg] for leg in ("rf", "lh", "rh"))
     landed = next(r for r in after if r.in_contact["lf"])
-    assert landed.stamp_s == pytest.approx(0.5 * default_config().t_swing_s, abs=0.011)
+    stance_z = np.mean([after[0].foot_position_m[leg][2] for leg in ("rf", "lh", "rh")])
+    height = after[0].foot_position_m["lf"][2] - stance_z
+    assert height > 0.04
+    # at the landing speed (soon: late in a swing the CoM is already ahead of the three feet), within half a swing
+    landing_s = min(height / LANDING_SPEED_MPS, 0.5 * default_config().t_swing_s)
+    assert landed.stamp_s == pytest.approx(landing_s, abs=0.011)
     start_xy = after[0].foot_position_m["lf"][:2]
     np.testing.assert_allclose(landed.foot_position_m["lf"][:2], start_xy, atol=1e-6)  # straight down
-    stance_z = np.mean([after[0].foot_position_m[leg][2] for leg in ("rf", "lh", "rh")])
     assert landed.foot_position_m["lf"][2] == pytest.approx(stance_z, abs=0.01)
     swings = _swings(_walk(restarted, 3.0, 9.0, _forward(0.05, from_s=3.0)))
     assert swings[0][0] == "rh"  # the crawl goes on after lf
