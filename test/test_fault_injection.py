@@ -72,7 +72,7 @@ def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_pat
 
 @pytest.mark.scenario
 @pytest.mark.xfail(reason="known failure (issue 17, measured 2026-12-16): the planner re-plans on its return again "
-                   "(a mid-walk reset no longer falls headless), 1 of 3 runs passed; one fell 3.8 s after the "
+                   "(a mid-walk reset no longer falls headless), 2 of 4 runs passed; one fell 3.8 s after the "
                    "controller's pause and the re-plan on its return; README, Faults", strict=False)
 def test_nodes_paused_for_two_seconds_rejoin(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = [Fault(4.0, "com_estimator", "stop"), Fault(9.0, "com_planner", "stop"),
