@@ -22,6 +22,8 @@ from centauro_payload_walk.robot_model import GRAVITY_MPS2
 NODE_NAME = "com_planner"
 REPLAN_PERIOD_S = 0.1  # MPC at 10 Hz of sim time (paper Fig. 2)
 REFERENCE_PERIOD_S = 0.01  # references at 100 Hz
+# A node's first joint state later than this (sim time): it joins a running graph (restarted), not the start
+JOINING_AFTER_S = 2.0 * REFERENCE_PERIOD_S
 # Eqs. (1)-(6) have no terminal constraint: a horizon that does not reach well into the four-feet phase after the
 # swing it sees lets the unstable LIPM mode grow unnoticed and the plan diverges (found by simulation: one stride
 # + 0.25 s holds for the gaits in range; one stride alone, or T > 0.1 s, can diverge at full step length).

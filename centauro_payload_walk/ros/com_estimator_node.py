@@ -38,7 +38,7 @@ from centauro_payload_walk.estimator.config import CUSTOM_PRESET, PRESETS, RANGE
 from centauro_payload_walk.estimator.payload_identification import HAND_SIDES, PayloadIdConfig, PayloadIdentifier
 from centauro_payload_walk.estimator.payload_identification import RANGES as PAYLOAD_RANGES
 from centauro_payload_walk.loop_stats import LoopStats
-from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S
+from centauro_payload_walk.planner.config import JOINING_AFTER_S
 from centauro_payload_walk.robot_model import BASE_FRAME, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
@@ -93,8 +93,6 @@ _EXPLICIT_NOISE = ("q_diag", "r_diag")
 _STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary belongs to the new period
 _SAME_STAMP_S = 1e-6
 _IMU_BUFFER = 32  # recent IMU samples kept for pairing (160 ms at 200 Hz)
-# A first joint state later than this (sim time) is an estimator joining a running graph, not the start
-_JOINING_AFTER_S = 2.0 * REFERENCE_PERIOD_S
 
 
 class ComEstimatorNode(Node):
@@ -181,7 +179,7 @@ class ComEstimatorNode(Node):
             self._reject("joint_states", str(err))
             return
         self.diagnostics.heard_wall("no_joint_states")
-        if self._last_stamp_s == -math.inf and joints.stamp_s > _JOINING_AFTER_S and not self._plan_subscriptions:
+        if self._last_stamp_s == -math.inf and joints.stamp_s > JOINING_AFTER_S and not self._plan_subscriptions:
             self._start_joining()
         if joints.stamp_s < self._last_stamp_s:
             self.get_logger().info(f"time went back to {joints.stamp_s:.3f} s: estimator reset")

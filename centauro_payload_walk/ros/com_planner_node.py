@@ -39,7 +39,13 @@ from centauro_payload_walk.degraded_modes import DegradedMode, Level, SilenceDet
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.com_planner import ComPlanner
-from centauro_payload_walk.planner.config import NODE_NAME, PARAMETER_RANGES, REFERENCE_PERIOD_S, PlannerConfig
+from centauro_payload_walk.planner.config import (
+    JOINING_AFTER_S,
+    NODE_NAME,
+    PARAMETER_RANGES,
+    REFERENCE_PERIOD_S,
+    PlannerConfig,
+)
 from centauro_payload_walk.planner.reference import PlannerReference
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.robot_model import load_robot_model
@@ -75,8 +81,6 @@ MODES = (
 _STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary starts the new period
 _SAME_STAMP_S = 1e-6
 _OFFSETS_KEPT = 4  # the previous step's estimate, and the current step's if it overtook its joint state
-# A first joint state later than this (sim time) is a planner joining a running graph (restarted), not the start
-_JOINING_AFTER_S = 2.0 * REFERENCE_PERIOD_S
 
 
 def _node_config(values: dict[str, Any]) -> tuple[PlannerConfig, float, dict[str, float]]:
@@ -202,7 +206,7 @@ class ComPlannerNode(Node):
         period = math.floor(stamp / REFERENCE_PERIOD_S + _STAMP_EPS)
         if self._last_period is not None and period <= self._last_period:
             return
-        if (self._last_step_s is None and stamp > _JOINING_AFTER_S
+        if (self._last_step_s is None and stamp > JOINING_AFTER_S
                 and _newest_before(self._pelvis_poses, stamp) is None):
             return  # joining a running graph: the first step waits for the estimated pelvis (the graph's frame)
         self._last_period = period

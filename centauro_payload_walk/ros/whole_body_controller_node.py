@@ -34,7 +34,7 @@ from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JO
 from centauro_payload_walk.degraded_modes import DegradedMode, Level
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.loop_stats import LoopStats
-from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S
+from centauro_payload_walk.planner.config import JOINING_AFTER_S, REFERENCE_PERIOD_S
 from centauro_payload_walk.robot_model import BASE_FRAME, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.cdr_layout import CdrLayout
@@ -74,8 +74,6 @@ MODES = (
     DegradedMode("no_joint_states", "joint_states", Level.ERROR,
                  "no command: the simulator (the robot) is silent", "wall"),
 )
-# A first joint state later than this (sim time) is a controller joining a running graph (restarted)
-_JOINING_AFTER_S = 2.0 * REFERENCE_PERIOD_S
 _REFERENCES_KEPT = 4  # the planner runs at most a step or two ahead of a tick in lockstep
 
 
@@ -134,7 +132,7 @@ class WholeBodyControllerNode(Node):
         self._imu: ImuSample | None = None
         self._pending_arm_goal: tuple[tuple[str, ...], np.ndarray] | None = None
         self._last_stamp_s = -math.inf
-        self._started_in_running_graph = False  # first joint state after _JOINING_AFTER_S: a restart
+        self._started_in_running_graph = False  # first joint state after JOINING_AFTER_S: a restart
 
     # --- parameters --------------------------------------------------------------------------------------------
     def _on_config(self, config: tuple[ControllerConfig, float, float]) -> None:
@@ -204,7 +202,7 @@ class WholeBodyControllerNode(Node):
             positions = np.empty(self._robot.n_joints)
             positions[[self._joint_index[n] for n in joints.names]] = joints.position_rad
             self.core.reset(positions)
-            self._started_in_running_graph = joints.stamp_s > _JOINING_AFTER_S
+            self._started_in_running_graph = joints.stamp_s > JOINING_AFTER_S
             if self._pending_arm_goal is not None:
                 self.core.set_arm_target(*self._pending_arm_goal)  # validated when it arrived
                 self._pending_arm_goal = None
