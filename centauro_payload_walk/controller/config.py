@@ -35,6 +35,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "arm_velocity_cap_radps": (0.01, 3.0),
     "alignment_gain": (0.0, 100.0),
     "rocking_damping": (0.0, 5.0),
+    "sway_damping": (0.0, 5.0),
 }
 GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body", "alignment_gain")
 
@@ -64,6 +65,7 @@ class ControllerConfig:
     arm_velocity_cap_radps: float  # fastest joint rate of the smoothed arm target
     alignment_gain: float  # [1/s] rate at which the model is moved onto the measured stance feet; 0 = open loop
     rocking_damping: float  # share of the measured roll / pitch rate beyond the commanded one the pelvis turns against
+    sway_damping: float  # share of the measured horizontal CoM velocity beyond the commanded one the CoM moves against
 
     def __post_init__(self) -> None:
         for item in fields(self):

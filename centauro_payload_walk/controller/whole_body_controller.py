@@ -335,6 +335,9 @@ class WholeBodyController:
         kin = self._kin
         com = self._com_task.term(kin, cfg.weight_com, cfg.gain_com)
         pelvis = self._pelvis_task.term(kin, cfg.weight_pelvis_orientation, cfg.gain_pelvis_orientation)
+        sway = self._sway_mps()
+        if sway is not None:
+            com = replace(com, velocity=com.velocity - cfg.sway_damping * sway)
         rocking = self._rocking_radps()
         if rocking is not None:
             pelvis = replace(pelvis, velocity=pelvis.velocity - cfg.rocking_damping * rocking)
@@ -378,6 +381,15 @@ class WholeBodyController:
         rocking = measured.world_R_pelvis @ measured.angular_velocity_radps - last.j1[3:] @ last.dq2
         rocking[2] = 0.0
         return rocking
+
+    def _sway_mps(self) -> np.ndarray | None:
+        """(3,) world: the measured horizontal CoM velocity (base state) beyond what the last tick commanded; z 0."""
+        measured, last = self._measured, self._last_solution
+        if measured is None or last is None or self._config.sway_damping == 0.0:
+            return None
+        sway = measured.com_velocity_mps - last.j1[:3] @ last.dq2
+        sway[2] = 0.0
+        return sway
 
     def _checked_config(self, config: ControllerConfig) -> ControllerConfig:
         if not isinstance(config, ControllerConfig):

@@ -59,6 +59,7 @@ class BaseState:
     in_stance: np.ndarray = field(repr=False)  # (4,) bool
     contact_force_n: np.ndarray = field(repr=False)  # (4, 3) ground force on each foot, 0 in swing
     com_from_pelvis_m: np.ndarray = field(repr=False)  # (3,) nominal CoM minus pelvis origin, world axes
+    com_velocity_mps: np.ndarray = field(repr=False)  # (3,) nominal CoM velocity from the stance feet, world
     imu_from_pelvis_m: np.ndarray = field(repr=False)  # (3,) IMU minus pelvis origin, world axes
     hand_from_pelvis_m: Mapping[str, np.ndarray] = field(repr=False)  # HAND_FRAMES side -> (3,), world axes
 
@@ -169,6 +170,8 @@ class BaseStateEstimator:
         if not in_stance.all():
             forces = self._forces.solve(jacobians, h, torque, in_stance)
 
+        pin.centerOfMass(model, data, q, v, False)  # base at the origin, level with the IMU: vcom is in world axes
+        com_velocity = np.array(data.vcom[0])
         odometry = update_leg_odometry(previous.odometry if previous is not None else self._start(offsets), offsets,
                                        was_stance & in_stance)
         state = BaseState(
@@ -182,6 +185,7 @@ class BaseStateEstimator:
             in_stance=in_stance,
             contact_force_n=forces,
             com_from_pelvis_m=com_from_pelvis,
+            com_velocity_mps=finite_array("CoM velocity", com_velocity, (3,)),
             imu_from_pelvis_m=data.oMf[self._imu_id].translation.copy(),
             hand_from_pelvis_m={side: data.oMf[i].translation.copy() for side, i in self._hand_ids.items()},
         )

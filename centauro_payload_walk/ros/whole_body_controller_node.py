@@ -62,6 +62,7 @@ _DESCRIPTIONS = {
     "arm_velocity_cap_radps": "fastest joint rate toward a new ~/arm_reference pose [rad/s]",
     "alignment_gain": "rate at which the model is moved onto the measured stance feet (x, y, yaw) [1/s]; 0 = open loop",
     "rocking_damping": "share of the measured roll / pitch rate beyond the commanded one the pelvis turns against",
+    "sway_damping": "share of the measured horizontal CoM velocity beyond the commanded one the CoM moves against",
 }
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
