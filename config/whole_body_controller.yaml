@@ -28,6 +28,6 @@ whole_body_controller:
     rocking_damping: 0.5
     # [-] the model's CoM moves against this share of the measured horizontal CoM velocity (stance-leg odometry +
     # gyro, nominal model) beyond what it commanded: damps the sway of the body on the compliant legs; 0 = off
-    sway_damping: 0.0
+    sway_damping: 0.5
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

@@ -259,3 +259,21 @@ def test_touchdowns_are_counted_with_the_measured_knee_bend(controller: WholeBod
     assert stats.touchdowns == 2  # a foot staying down is not a new touchdown
     assert stats.straight_touchdowns == 1
     assert stats.min_touchdown_knee_bend_rad == pytest.approx(0.02)
+
+
+@pytest.mark.parametrize("sway_damping", [0.0, 0.5])
+def test_the_com_moves_against_the_measured_sway(sway_damping: float, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The base state measures the CoM moving at v (the model commands none): the model's CoM velocity is
+    -sway_damping v in x, y (the body's sway on the compliant legs is damped), nothing in z."""
+    robot = load_robot_model()
+    controller = WholeBodyController(replace(default_config(), sway_damping=sway_damping), robot)
+    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02), robot).step(*standing_measurement(0.0))
+    sway = np.array([0.04, -0.03, 0.02])
+    monkeypatch.setattr(controller._base_state, "step",
+                        lambda joints, imu: state if joints.stamp_s == 0.0 else replace(state, com_velocity_mps=sway))
+    for k in range(2):
+        controller.step(k * DT, standing_reference(k * DT), *standing_measurement(k * DT))
+    solution = controller.last_solution
+    assert solution is not None
+    commanded = solution.j1[:3] @ solution.dq2
+    np.testing.assert_allclose(commanded, [-sway_damping * sway[0], -sway_damping * sway[1], 0.0], atol=2e-3)

@@ -14,7 +14,7 @@ import pytest
 
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.estimator import ComEstimate, ComEstimator, default_config
-from centauro_payload_walk.estimator.base_state import frame_shift_xy
+from centauro_payload_walk.estimator.base_state import BaseStateEstimator, ContactThresholds, frame_shift_xy
 from centauro_payload_walk.estimator.contact_forces import center_of_pressure, update_stance
 from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
 from centauro_payload_walk.robot_model import (
@@ -350,3 +350,18 @@ def test_a_restarted_estimator_joins_the_planners_frame(robot: RobotModel) -> No
     np.testing.assert_allclose(after.com_offset_m, before.com_offset_m, atol=1e-3)
     with pytest.raises(InputError):
         estimator.shift_xy(np.array([np.nan, 0.0]))
+
+
+def test_base_state_com_velocity_is_the_nominal_models(robot: RobotModel) -> None:
+    """Stance legs still, an arm moving: the base stands still and the CoM moves with the arm (J_com dq, world)."""
+    joints, imu, _ = static_measurement(robot, robot.model, tilted(robot, (0.0, 0.0, 0.4)))
+    velocity = np.zeros(robot.n_joints)
+    arm = robot.joint_index("j_arm1_1")
+    velocity[arm] = 0.8
+    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02), robot).step(
+        replace(joints, velocity_radps=velocity), imu)
+    np.testing.assert_allclose(state.pelvis_velocity_mps, np.zeros(3), atol=1e-12)
+    data = robot.model.createData()
+    expected = pin.jacobianCenterOfMass(robot.model, data, tilted(robot, (0.0, 0.0, 0.4)))[:, 6 + arm] * 0.8
+    assert np.linalg.norm(expected[:2]) > 1e-3  # the arm moves the CoM sideways or forward, not only up
+    np.testing.assert_allclose(state.com_velocity_mps, expected, atol=1e-9)
