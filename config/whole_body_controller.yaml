@@ -27,7 +27,9 @@ whole_body_controller:
     # 11.2 % without, 6.1 % with 0.5); 0 = off
     rocking_damping: 0.5
     # [-] the model's CoM moves against this share of the measured horizontal CoM velocity (stance-leg odometry +
-    # gyro, nominal model) beyond what it commanded: damps the sway of the body on the compliant legs; 0 = off
+    # gyro, nominal model) beyond what it commanded: damps the ~2 Hz sway of the body on the compliant legs that
+    # every lift-off excites (test-1 reactive, 20 s, 2026-12-16: fewer than three loaded feet 4.1 % at 0, 2.2 % at
+    # 0.3, 1.2 % at 0.5, 1.6 % at 0.7 and at 0.85; at 1.0 it fell at 4.7 s); 0 = off
     sway_damping: 0.5
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

@@ -21,6 +21,13 @@ onto the plan. What is not fed back, and why (each measured, test-1):
   (fell at 5 s); the stance feet do not rock, so they are what the model is aligned with;
 - a CoM correction from the measured CoM (shape error through the legs' compliance): the robot's tilt over the
   diagonal grew with it (time on fewer than three feet up from 20 % to 27-32 %).
+What is fed back besides the stance feet: rates, as damping. The gyro's roll / pitch rate beyond what the last tick
+commanded turns the pelvis task against it (`rocking_damping`), and the measured CoM velocity (base state: stance-leg
+odometry + gyro through the nominal model) beyond what the last tick commanded moves the CoM task against it in x, y
+(`sway_damping`). The body on the stiff position-controlled legs sways ~2 Hz, excited by every lift-off: the true
+CoM ran +-1 cm around the model's, which put the true ZMP +-8 cm around the planned one, and at mid-swing the swing
+leg's diagonal partner unloaded although the plan kept the ZMP 8.5 cm inside the triangle (test-1 reactive, 25 s:
+3.8 % of the samples on fewer than three feet in three-feet phases; with sway_damping 0.5, 0.1 %). 1.0 fell at 4.7 s.
 Without measurements (or alignment_gain = 0) the model runs open loop, as before. Ground truth is never used.
 
 A leg task is the foot's contact point plus its tilt (the direction of the foot frame's z axis, latched with
