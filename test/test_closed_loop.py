@@ -15,12 +15,13 @@ from sim_bridge.headless_runner import HeadlessRunner, RunConfig, RunResult
 
 pytestmark = pytest.mark.scenario
 TEST_1 = load_scenario("test-1")
-# Measured 2026-12-16 (reactive, 30 s): 1.27 of 1.30 m, heading -0.3 deg, model gap 4.4 cm, 4.1 % of the judged
-# samples on fewer than three loaded feet (issue 14's goal is 1 %: not met, this guards the measured state)
+# Measured 2026-12-16 (reactive, 30 s): 1.27 of 1.30 m, heading -0.3 deg, model gap 4.4 cm; on fewer than three
+# loaded feet 4.1 % of the judged samples without the controller's sway damping, 1.2 % with it in 20 s (0.8 % in the
+# whole 76 s; issue 14's goal is 1 %)
 TRACKED_SHARE = 0.90
 HEADING_ERROR_DEG = 3.0
 MODEL_GAP_M = 0.05
-FEWER_THAN_THREE_SHARE = 0.06
+FEWER_THAN_THREE_SHARE = 0.02
 
 
 def test_headless_runner_is_deterministic() -> None:
@@ -96,8 +97,6 @@ def test_short_test_1_reactive_leaves_the_support_polygon_less_than_nominal(
     assert reactive["share"] < nominal["share"], (reactive["share"], nominal["share"])
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14 (open): with the closed base loop reactive's largest distance "
-                   "outside (27.9 cm) exceeds nominal's (23.6 cm) in the 30 s test-1, measured 2026-12-16")
 def test_short_test_1_reactive_leaves_the_support_polygon_less_far_than_nominal(
     short_test_1: dict[str, RunResult],
 ) -> None:
