@@ -21,7 +21,7 @@ from visualization_msgs.msg import MarkerArray
 
 from centauro_payload_walk.contract import topic_name
 from centauro_payload_walk.planner.com_planner import ComPlanner
-from centauro_payload_walk.planner.config import default_config
+from centauro_payload_walk.planner.config import JOIN_WAIT_FOR_ESTIMATE_S, default_config
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.com_planner_node import ComPlannerNode
@@ -366,3 +366,32 @@ def test_a_planner_joining_a_running_graph_starts_where_the_estimate_has_the_rob
         shift = after.foot_position_m[leg][:2] - start.foot_position_m[leg][:2]
         np.testing.assert_allclose(shift, [0.9 - ROBOT.q_standing[0], 0.1 - ROBOT.q_standing[1]], atol=1e-6)
     assert not planner.diagnostics.modes.is_active("no_controller")
+
+
+def test_a_planner_joining_with_a_joining_estimator_starts_from_the_controllers_model(graph, spinner) -> None:  # type: ignore[no-untyped-def]
+    """Restarted at 12 s while the estimator is restarting too (it publishes nothing until it has joined this
+    planner's frame): after JOIN_WAIT_FOR_ESTIMATE_S without an estimated pelvis it starts from the controller's
+    model pelvis (/whole_body_controller/model_odom, the graph's frame) and rests until an estimate comes."""
+    planner, probe, client = graph
+    assert spinner.set_parameters(client, input_wait_s=0.0)[0].successful
+    model = probe.create_publisher(Odometry, topic_name("wbc_model_odom"), 10)
+    pose = Odometry()
+    pose.header.stamp.sec = 12
+    pose.pose.pose.position.x, pose.pose.pose.position.y, pose.pose.pose.orientation.w = 0.7, -0.05, 1.0
+    model.publish(pose)
+    spinner.wait_for(lambda: len(planner._model_poses) == 1, 2.0, "the model odometry")
+    probe.publish_joints(12.01)
+    probe.publish_joints(12.5)
+    assert _reference_count_stays(probe, 0, 0.3)  # waits for the estimated pelvis first
+    probe.publish_joints(12.01 + JOIN_WAIT_FOR_ESTIMATE_S)
+    spinner.wait_for(lambda: len(probe.references) == 1, 2.0, "the first reference")
+    assert planner.joined_from_controller == 1
+    first = from_msg.controller_reference(probe.references[-1])
+    start = from_msg.controller_reference(to_msg.planner_reference(
+        ComPlanner(default_config(), ROBOT, Terrain()).step(0.0, None, None, None)))
+    for leg in first.foot_position_m:
+        shift = first.foot_position_m[leg][:2] - start.foot_position_m[leg][:2]
+        np.testing.assert_allclose(shift, [0.7 - ROBOT.q_standing[0], -0.05 - ROBOT.q_standing[1]], atol=1e-6)
+    probe.publish_joints(0.15 + 12.01 + JOIN_WAIT_FOR_ESTIMATE_S)  # no estimate for 15 periods: silent, at rest
+    spinner.wait_for(lambda: len(probe.references) == 2, 2.0, "the next reference")
+    assert planner.diagnostics.modes.is_active("no_estimate") and planner.core.resting

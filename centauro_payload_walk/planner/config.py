@@ -24,6 +24,10 @@ REPLAN_PERIOD_S = 0.1  # MPC at 10 Hz of sim time (paper Fig. 2)
 REFERENCE_PERIOD_S = 0.01  # references at 100 Hz
 # A node's first joint state later than this (sim time): it joins a running graph (restarted), not the start
 JOINING_AFTER_S = 2.0 * REFERENCE_PERIOD_S
+# A planner joining a running graph starts from the estimated pelvis; if none comes for this long (sim time), from
+# the controller's model pelvis instead: a restarted estimator that has not joined yet waits for this planner's
+# reference, and the two waited for each other for good (measured, README "Faults")
+JOIN_WAIT_FOR_ESTIMATE_S = 1.0
 # Eqs. (1)-(6) have no terminal constraint: a horizon that does not reach well into the four-feet phase after the
 # swing it sees lets the unstable LIPM mode grow unnoticed and the plan diverges (found by simulation: one stride
 # + 0.25 s holds for the gaits in range; one stride alone, or T > 0.1 s, can diverge at full step length).

@@ -40,6 +40,7 @@ from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.com_planner import ComPlanner
 from centauro_payload_walk.planner.config import (
+    JOIN_WAIT_FOR_ESTIMATE_S,
     JOINING_AFTER_S,
     NODE_NAME,
     PARAMETER_RANGES,
@@ -122,6 +123,8 @@ class ComPlannerNode(Node):
         self.create_subscription(Vector3Stamped, topic_name("est_com_offset"), self._on_com_offset, 10)
         self.create_subscription(PointStamped, topic_name("est_com"), self._on_est_com, 10)
         self.create_subscription(Odometry, topic_name("est_base_odom"), self._on_base_odom, 10)
+        # joining a running graph whose estimator is joining too: the controller's model is in the graph's frame
+        self.create_subscription(Odometry, topic_name("wbc_model_odom"), self._on_model_odom, 10)
         self._joint_states = from_msg.RawJointStates(frozenset(self._joint_names))
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10, raw=True)
         # liveness only: the stamp is read from the raw bytes, the 39-joint message is never deserialised
@@ -132,6 +135,9 @@ class ComPlannerNode(Node):
         self._com_offset_xy: np.ndarray | None = None  # the one the last step used
         self._estimated_com_xy: np.ndarray | None = None
         self._pelvis_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp, pose (7,))
+        self._model_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # the controller's
+        self._joining_since_s: float | None = None  # first joint state of a planner joining a running graph
+        self.joined_from_controller = 0  # joins on the controller's model pelvis (no estimate came)
         self._last_stamp_s = -math.inf
         self._last_period: int | None = None
         self._last_step_s: float | None = None  # None: no step since start or the last reset
@@ -182,6 +188,14 @@ class ComPlannerNode(Node):
             return
         self._pelvis_poses.append((from_msg.stamp_s(msg.header.stamp), pose))
 
+    def _on_model_odom(self, msg: Odometry) -> None:
+        try:
+            pose = from_msg.pose(msg.pose.pose)
+        except InputError as err:
+            self._reject("model_odom", str(err))
+            return
+        self._model_poses.append((from_msg.stamp_s(msg.header.stamp), pose))
+
     def _on_joint_states(self, data: bytes) -> None:
         try:
             joints = self._joint_states.sample(data)
@@ -200,15 +214,27 @@ class ComPlannerNode(Node):
             self._command = None
             self._com_offsets.clear()
             self._pelvis_poses.clear()
+            self._model_poses.clear()
+            self._joining_since_s = None
             self._estimate_watch.reset()
             self._controller_watch.reset()
         self._last_stamp_s = stamp
         period = math.floor(stamp / REFERENCE_PERIOD_S + _STAMP_EPS)
         if self._last_period is not None and period <= self._last_period:
             return
-        if (self._last_step_s is None and stamp > JOINING_AFTER_S
-                and _newest_before(self._pelvis_poses, stamp) is None):
-            return  # joining a running graph: the first step waits for the estimated pelvis (the graph's frame)
+        start_pelvis = None
+        if self._last_step_s is None and stamp > JOINING_AFTER_S and _newest_before(self._pelvis_poses, stamp) is None:
+            # joining a running graph: the first step waits for the estimated pelvis (the graph's frame), or for a
+            # while, then takes the controller's (a joining estimator waits for this planner's reference)
+            self._joining_since_s = stamp if self._joining_since_s is None else self._joining_since_s
+            model = _newest_before(self._model_poses, stamp)
+            if model is None or stamp - self._joining_since_s < JOIN_WAIT_FOR_ESTIMATE_S:
+                return
+            start_pelvis = model[1]
+            self.joined_from_controller += 1
+            self.get_logger().info(f"no estimated pelvis for {stamp - self._joining_since_s:.2f} s: starting from "
+                                   "the controller's model pelvis; resting until an estimate comes")
+            self._estimate_watch.heard(stamp)  # silent from now on: no_estimate, at rest until the estimator joins
         self._last_period = period
         if self._last_step_s is not None and stamp - self._last_step_s > self._away_s():
             # this planner was away (paused, starved of CPU): what it did not hear meanwhile is no silence of its
@@ -225,7 +251,7 @@ class ComPlannerNode(Node):
         self._check_inputs(stamp)
         self._wait.release()  # a new period: the step held in the last one goes on without its estimate
         previous_s, self._last_step_s = self._last_step_s, stamp
-        step = partial(self._step, stamp, self._command, positions)
+        step = partial(self._step, stamp, self._command, positions, start_pelvis)
         estimate = _newest_before(self._com_offsets, stamp)  # a newer one belongs to a later step
         if previous_s is not None and (estimate is None or estimate[0] < previous_s - _SAME_STAMP_S):
             self._wait.hold(previous_s - _SAME_STAMP_S, step, before_s=stamp - _SAME_STAMP_S)
@@ -248,14 +274,15 @@ class ComPlannerNode(Node):
             self.replans_from_measured_stance += 1
         self.core.come_to_rest(no_controller or (no_estimate and self.core.config.use_estimated_offset))
 
-    def _step(self, stamp: float, command: VelocityCommand | None, positions: np.ndarray) -> None:
+    def _step(self, stamp: float, command: VelocityCommand | None, positions: np.ndarray,
+              start_pelvis: np.ndarray | None = None) -> None:
         estimate = _newest_before(self._com_offsets, stamp)
         pelvis_before_s = stamp
         if estimate is not None:
             self._com_offset_xy = estimate[1]
             pelvis_before_s = min(stamp, estimate[0] + 2.0 * _SAME_STAMP_S)  # the odometry of the estimate's step
         pelvis = _newest_before(self._pelvis_poses, pelvis_before_s)
-        pelvis_pose = None if pelvis is None else pelvis[1]
+        pelvis_pose = start_pelvis if pelvis is None else pelvis[1]
         started = time.perf_counter()
         try:
             reference = self.core.step(stamp, command, self._com_offset_xy, positions, pelvis_pose)
@@ -315,6 +342,7 @@ class ComPlannerNode(Node):
             "resting": self.core.resting,
             "replans_from_measured_stance": self.replans_from_measured_stance,
             "away_gaps": self.steps_missed_away,
+            "joined_from_controller": self.joined_from_controller,
             "last_rejection": self._last_reason,
         }
         values.update({f"rejected_{what}": count for what, count in self._rejected.items()})
