@@ -343,6 +343,10 @@ def test_a_restarted_estimator_joins_the_planners_frame(robot: RobotModel) -> No
     assert shift is not None
     np.testing.assert_allclose(shift, [0.6, -0.02], atol=1e-12)
     assert frame_shift_xy(base, planned, {leg: leg == "lf" for leg in LEG_KEYS}) is None  # one shared foot: no frame
+    # a foot the plan has 0.27 m ahead of where it is (landed in the plan, held in the air): not counted
+    astray = {**planned, "rf": planned["rf"] + np.array([0.27, 0.01, 0.0])}
+    np.testing.assert_allclose(frame_shift_xy(base, astray, dict.fromkeys(LEG_KEYS, True)), [0.6, -0.02], atol=1e-12)
+    assert frame_shift_xy(base, astray, {leg: leg in ("lf", "rf") for leg in LEG_KEYS}) is None  # two that disagree
     estimator.shift_xy(shift)
     after = run_static(estimator, joints, imu, 3, t0=30.03)
     np.testing.assert_allclose(after.pelvis_position_m[:2] - before.pelvis_position_m[:2], shift, atol=1e-6)

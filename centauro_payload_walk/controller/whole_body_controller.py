@@ -284,9 +284,11 @@ class WholeBodyController:
         cfg = self._config
         self._measured = self._measure(joints, imu)
         tracking = reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
+        if reference is not None and tracking and not self._joined and self._measured is not None:
+            joined = self._join_frame(reference, self._measured)
+            tracking = joined is not None  # a reference of a frame not joined yet would drag the robot: hold
+            self._measured = joined or self._measured
         if reference is not None and tracking:
-            if not self._joined and self._measured is not None:
-                self._measured = self._join_frame(reference, self._measured) or self._measured
             touched_down = self._set_reference_targets(reference)
             if joints is not None and self._measured is not None:
                 self._count_touchdowns(touched_down, joints)
@@ -430,27 +432,27 @@ class WholeBodyController:
         The base state starts from the standing pose, the planner (and the estimator it follows) from where the
         robot was when they started: a controller restarted in a running graph is that far from their frame. The
         shift that maps the feet both have in stance (the measured anchors onto the reference's footholds, mean in
-        the plane; the IMU's yaw is common to all) is applied once to the odometry, the model base and everything
-        the model holds; the joints, hence the command, do not move. Returns the measurement in the joined frame,
-        or None while fewer than two feet are in stance in both."""
+        the plane; the IMU's yaw is common to all) is applied once to the odometry. The model is put where the
+        base state has the robot (the IMU's orientation, the odometry's position) and holds every target from
+        there: reset to the standing orientation, a model restarted mid-walk was 1-4 deg off the tilted robot
+        (measured) and nothing brought roll and pitch back. The joints, hence the command, do not move. Returns
+        the measurement in the joined frame, or None while fewer than two feet agree (`frame_shift_xy`): the
+        controller holds the posture until then."""
         shift = frame_shift_xy(measured, reference.foot_position_m, reference.in_contact)
         if shift is None:
             return None
         shift3 = np.array([*shift, 0.0])
         self._base_state.shift_xy(shift)
-        self._q[:2] += shift
+        joined = replace(measured, pelvis_position_m=measured.pelvis_position_m + shift3,
+                         foot_position_m=measured.foot_position_m + shift3, anchor_m=measured.anchor_m + shift3)
+        self._q[:3] = joined.pelvis_position_m
+        self._q[3:7] = pin.Quaternion(joined.world_R_pelvis).normalized().coeffs()
         self._kin.update(self._q)
-        for leg, point in self._stance_point_m.items():
-            if point is not None:
-                moved = self._stance_point_m[leg] = point + shift3
-                self._foot_tasks[leg].set_target(moved, np.zeros(3))
-        self._hold_com_m = self._hold_com_m + shift3
-        self._com_task.set_target(self._hold_com_m, np.zeros(3))
+        self._enter_hold()
         self._frame_joins += 1
         self._last_frame_shift_m = float(np.linalg.norm(shift))
         self._joined = True
-        return replace(measured, pelvis_position_m=measured.pelvis_position_m + shift3,
-                       foot_position_m=measured.foot_position_m + shift3, anchor_m=measured.anchor_m + shift3)
+        return joined
 
     def _measure(self, joints: JointStateSample | None, imu: ImuSample | None) -> BaseState | None:
         if joints is None or imu is None:

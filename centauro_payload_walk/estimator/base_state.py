@@ -34,6 +34,10 @@ from centauro_payload_walk.robot_model import (
 from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
 from centauro_payload_walk.validation import finite_array
 
+# Feet whose planned-minus-measured position differs from the others' median by more than this do not count in a
+# frame join (`frame_shift_xy`); stance footholds measured at different landings disagree by up to ~6 cm (drift)
+JOIN_AGREEMENT_M = 0.08
+
 
 @dataclass(frozen=True)
 class ContactThresholds:
@@ -213,14 +217,22 @@ class BaseStateEstimator:
 def frame_shift_xy(
     measured: BaseState, foot_position_m: Mapping[str, np.ndarray], in_contact: Mapping[str, bool]
 ) -> np.ndarray | None:
-    """(2,) how far a plan's world frame is from this base state's: the mean, over the feet in stance in both,
-    of planned foothold minus measured anchor in the plane (the IMU's yaw is common to both); None with fewer
-    than two such feet. A node that (re)starts in a running graph starts its odometry at the standing pose, the
-    planner plans where the robot is: `BaseStateEstimator.shift_xy` by this joins the planner's frame."""
+    """(2,) how far a plan's world frame is from this base state's: over the feet in stance in both, planned
+    foothold minus measured anchor in the plane (the IMU's yaw is common to both), the mean of those within
+    JOIN_AGREEMENT_M of their median; None with fewer than two such feet. A node that (re)starts in a running graph
+    starts its odometry at the standing pose, the planner plans where the robot is: `BaseStateEstimator.shift_xy`
+    by this joins the planner's frame. The median keeps out a foot that is not where the plan has it: a swing that
+    landed in the plan while the controller was dead and the robot held it in the air (its planned foothold 0.27 m
+    ahead put a restarted controller 7 cm off the planner's frame, measured: README "Faults")."""
     legs = [i for i, leg in enumerate(LEG_KEYS) if measured.in_stance[i] and in_contact[leg]]
     if len(legs) < 2:
         return None
-    return np.mean([np.asarray(foot_position_m[LEG_KEYS[i]])[:2] - measured.anchor_m[i, :2] for i in legs], axis=0)
+    residuals = np.array([np.asarray(foot_position_m[LEG_KEYS[i]])[:2] - measured.anchor_m[i, :2] for i in legs])
+    centre = np.median(residuals, axis=0)
+    agreeing = residuals[np.linalg.norm(residuals - centre, axis=1) <= JOIN_AGREEMENT_M]
+    if len(agreeing) < 2:
+        return None
+    return np.asarray(agreeing.mean(axis=0))
 
 
 def rotation_from_xyzw(quat_xyzw: np.ndarray) -> np.ndarray:
