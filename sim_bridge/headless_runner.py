@@ -38,6 +38,7 @@ from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.resources import parameter_defaults
 from centauro_payload_walk.robot_model import ARM_JOINTS, load_robot_model
 from centauro_payload_walk.scenario import Scenario
+from centauro_payload_walk.sensor_samples import JointCommand
 from sim_bridge.simulation import GroundTruth, SimConfig, Simulation
 
 
@@ -100,6 +101,7 @@ class HeadlessRunner:
             contact_thresholds(estimator_config),
         )
         self._estimate: ComEstimate | None = None
+        self._last_command: JointCommand | None = None
         self._plan: PlannerReference | None = None
         self._next_100hz_s = 0.0
         self._arm_pose: str | None = None
@@ -118,8 +120,15 @@ class HeadlessRunner:
         """The estimator's latest output."""
         return self._estimate
 
-    def tick(self) -> GroundTruth:
-        """One control period of the whole loop; returns the ground truth after it."""
+    @property
+    def last_command(self) -> JointCommand | None:
+        """The command the simulator applied in the last tick."""
+        return self._last_command
+
+    def tick(self, held_command: JointCommand | None = None) -> GroundTruth:
+        """One control period of the whole loop; returns the ground truth after it. With `held_command` the
+        controller is gone (dead or paused): it is not stepped and the simulator holds that command, as sim_bridge
+        holds the last one it got (its no_command mode)."""
         sim, t = self.sim, self.sim.time_s
         scenario = self.config.scenario
         pose = scenario.arm_pose_at(t)
@@ -149,10 +158,14 @@ class HeadlessRunner:
             _log_estimate(self._log, self._estimate, self.payload_id.step(self._estimate))
             self._log.add("cmd_vel", t, (command.vx_mps, command.vy_mps, command.yaw_rate_radps))
             self._log.add("planner_contacts", t, [float(self._plan.in_contact[leg]) for leg in FOOT_KEYS])
-        reference = None if previous_plan is None else previous_plan.controller_reference()
-        command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference, joints, imu))
-        if step_100hz:  # as the node publishes it
-            self._log.add("wbc_model_odom", t, self.controller.model_configuration[:7])
+        if held_command is None:
+            reference = None if previous_plan is None else previous_plan.controller_reference()
+            command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference, joints, imu))
+            if step_100hz:  # as the node publishes it
+                self._log.add("wbc_model_odom", t, self.controller.model_configuration[:7])
+        else:
+            command = held_command
+        self._last_command = command
         sim.step(command)
         truth = sim.ground_truth()
         _log_truth(self._log, truth)
