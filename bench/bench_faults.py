@@ -23,7 +23,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from conftest import SpinningExecutor
-from fault_injection import Fault, run_with_faults
+from fault_injection import PAUSE_RUN_S, RESPAWN_RUN_S, Fault, pause_faults, respawn_faults, run_with_faults
 
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 
@@ -36,13 +36,11 @@ def runs(only: set[str]) -> list[tuple[str, list[Fault], float, bool]]:
     """(label, faults, duration [s], respawn) of each graph run."""
     plan = []
     if "respawn" in only:
-        plan.append(("kill with respawn", [Fault(4.0, "com_estimator", "kill"), Fault(11.0, "com_planner", "kill"),
-                                           Fault(18.0, "whole_body_controller", "kill")], 28.0, True))
+        plan.append(("kill with respawn", respawn_faults(), RESPAWN_RUN_S, True))
     if "kill" in only:
         plan += [(f"kill {node}", [Fault(5.0, node, "kill")], 13.0, False) for node in NODES]
     if "stop" in only:
-        plan.append(("stop 2 s", [Fault(4.0, "com_estimator", "stop"), Fault(9.0, "com_planner", "stop"),
-                                  Fault(14.0, "whole_body_controller", "stop")], 22.0, False))
+        plan.append(("stop 2 s", pause_faults(), PAUSE_RUN_S, False))
     return plan
 
 

@@ -30,6 +30,25 @@ WATCHED_BY = {
 }
 
 
+# The two multi-fault runs of the tests and bench/bench_faults.py: (faults, duration [s]). The respawn run lasts long
+# enough for the controller's restart to end and the robot to walk after it on a loaded machine too (restarts took
+# 2-10 s of sim time there, measured 2026-12-16; the re-plan then settles 1.5 s before the first step).
+RESPAWN_RUN_S = 32.0
+PAUSE_RUN_S = 22.0
+
+
+def respawn_faults() -> list[Fault]:
+    """SIGKILL of the estimator, planner and controller, one after the other, with --respawn."""
+    return [Fault(4.0, "com_estimator", "kill"), Fault(11.0, "com_planner", "kill"),
+            Fault(18.0, "whole_body_controller", "kill")]
+
+
+def pause_faults() -> list[Fault]:
+    """SIGSTOP of the estimator, planner and controller for 2 s of wall clock each, one after the other."""
+    return [Fault(4.0, "com_estimator", "stop"), Fault(9.0, "com_planner", "stop"),
+            Fault(14.0, "whole_body_controller", "stop")]
+
+
 def walk_scenario(duration_s: float, walk_from_s: float = 2.0) -> dict[str, Any]:
     return {
         "description": "test-1 reactive (2 x 10 kg, pose-1), shortened for fault injection",

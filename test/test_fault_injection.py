@@ -8,7 +8,16 @@ import os
 from pathlib import Path
 
 import pytest
-from fault_injection import Fault, moved_m, real_time_factor, run_with_faults
+from fault_injection import (
+    PAUSE_RUN_S,
+    RESPAWN_RUN_S,
+    Fault,
+    moved_m,
+    pause_faults,
+    real_time_factor,
+    respawn_faults,
+    run_with_faults,
+)
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
@@ -22,13 +31,8 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky on the merged issue-13/17 code (lead, 2026-12-16 16:00-16:20, load 2-6): fell in 2 "
-                   "of 4 runs at 25.0 / 25.2 s, 7 s after the controller's restart, the true pelvis 1.3-1.6 m ahead of "
-                   "where it was at the estimator's recovery (passing runs 0.5-0.7 m); the issue-17-rejoin branch "
-                   "alone passed 5 of 5; cause not found; README, Faults", strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    faults = [Fault(4.0, "com_estimator", "kill"), Fault(11.0, "com_planner", "kill"),
-              Fault(18.0, "whole_body_controller", "kill")]
+    faults = respawn_faults()
     prober = spinner.add(Node(f"respawn_prober_{os.getpid()}"))
     client = AsyncParameterClient(prober, "com_planner")
     step_height: list[object] = []
@@ -42,7 +46,7 @@ def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path
         spinner.wait_for(future.done, 30.0, "the restarted planner's parameters")
         step_height.append(parameter_value_to_python(future.result().values[0]))
 
-    run = run_with_faults(spinner, tmp_path, faults, duration_s=28.0, respawn=True,
+    run = run_with_faults(spinner, tmp_path, faults, duration_s=RESPAWN_RUN_S, respawn=True,
                           actions=((8.0, retune), (faults[1].at_s + 6.0, read_back)))
     print("\n".join(run.table_rows(respawn=True)))
     assert step_height == [0.08], step_height
@@ -51,7 +55,7 @@ def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path
     for fault in faults:
         assert fault.degraded_s is not None and fault.recovered_s is not None, (fault, run.output[-4000:])
         assert f"{fault.node} died (-9): restarting" in run.output
-    assert moved_m(run.watch, faults[-1].recovered_s + 0.5, 28.0) > 0.05  # walks on after the last restart
+    assert moved_m(run.watch, faults[-1].recovered_s + 0.5, RESPAWN_RUN_S) > 0.05  # walks on after the last restart
     degraded = run.metrics["degraded_modes"]["nodes"]
     assert degraded["/com_planner"]["no_estimate"]["entries"] >= 1
     assert degraded["/whole_body_controller"]["no_reference"]["time_s"] > 0.0
@@ -75,16 +79,12 @@ def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_pat
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="known failure (issue 17, measured 2026-12-16): the planner re-plans on its return again "
-                   "(a mid-walk reset no longer falls headless), 2 of 4 runs passed; one fell 3.8 s after the "
-                   "controller's pause and the re-plan on its return; README, Faults", strict=False)
 def test_nodes_paused_for_two_seconds_rejoin(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    faults = [Fault(4.0, "com_estimator", "stop"), Fault(9.0, "com_planner", "stop"),
-              Fault(14.0, "whole_body_controller", "stop")]
-    run = run_with_faults(spinner, tmp_path, faults, duration_s=22.0, respawn=False)
+    faults = pause_faults()
+    run = run_with_faults(spinner, tmp_path, faults, duration_s=PAUSE_RUN_S, respawn=False)
     print("\n".join(run.table_rows(respawn=False)))
     assert run.returncode == 0, run.output[-4000:]
     _assert_walked(run, "SIGSTOP")
     for fault in faults:
         assert fault.degraded_s is not None and fault.recovered_s is not None, (fault, run.output[-4000:])
-    assert moved_m(run.watch, faults[-1].recovered_s + 0.5, 22.0) > 0.03
+    assert moved_m(run.watch, faults[-1].recovered_s + 0.5, PAUSE_RUN_S) > 0.03
