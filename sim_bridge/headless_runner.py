@@ -158,15 +158,15 @@ class HeadlessRunner:
             _log_estimate(self._log, self._estimate, self.payload_id.step(self._estimate))
             self._log.add("cmd_vel", t, (command.vx_mps, command.vy_mps, command.yaw_rate_radps))
             self._log.add("planner_contacts", t, [float(self._plan.in_contact[leg]) for leg in FOOT_KEYS])
-        if held_command is None:
+        joint_command = held_command
+        if joint_command is None:
             reference = None if previous_plan is None else previous_plan.controller_reference()
-            command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference, joints, imu))
+            joint_command = self._timed("whole_body_controller",
+                                        lambda: self.controller.step(t, reference, joints, imu))
             if step_100hz:  # as the node publishes it
                 self._log.add("wbc_model_odom", t, self.controller.model_configuration[:7])
-        else:
-            command = held_command
-        self._last_command = command
-        sim.step(command)
+        self._last_command = joint_command
+        sim.step(joint_command)
         truth = sim.ground_truth()
         _log_truth(self._log, truth)
         return truth
