@@ -17,9 +17,7 @@ return (after the join, restarted). One child at a time: two processes, one simu
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import os
 import sys
 from pathlib import Path
 
@@ -27,6 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from fault_injection import walk_scenario
+from forked_child import fallen, in_child
 
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
 from centauro_payload_walk.controller.config import ControllerConfig
@@ -66,10 +65,7 @@ def main() -> None:
 
 
 def _gap_in_child(runner: HeadlessRunner, gone_s: float, args: argparse.Namespace) -> dict[str, float | None]:
-    read, write = os.pipe()
-    pid = os.fork()
-    if pid == 0:
-        os.close(read)
+    def work() -> dict[str, float | None]:
         criteria, command = JudgingCriteria(), runner.last_command
         back_s, end_s = gone_s + args.gap_s, gone_s + args.gap_s + args.after_s
         while runner.sim.time_s < back_s - 1e-9:
@@ -92,23 +88,14 @@ def _gap_in_child(runner: HeadlessRunner, gone_s: float, args: argparse.Namespac
                 model = runner.controller.model_configuration
                 max_gap = max(max_gap, float(np.linalg.norm(model[:2] - truth.pelvis_position_m[:2])))
                 tilts.append(math.degrees(runner.controller.orientation_discrepancy_rad(runner.sim.imu())))
-            if (truth.pelvis_position_m[2] < criteria.min_pelvis_height_m
-                    or truth.non_foot_contacts > criteria.max_non_foot_contacts):
+            if fallen(truth, criteria):
                 fell_s = runner.sim.time_s
                 break
-        row = {"gone_s": gone_s, "fell_s": fell_s, "max_model_gap_m": max_gap,
-               "tilt_mean_deg": float(np.mean(tilts)) if tilts else math.nan,
-               "tilt_max_deg": max(tilts, default=math.nan),
-               "shift_m": runner.controller.last_frame_shift_m}
-        os.write(write, json.dumps(row).encode())
-        os._exit(0)
-    os.close(write)
-    data = b""
-    while chunk := os.read(read, 65536):
-        data += chunk
-    os.close(read)
-    os.waitpid(pid, 0)
-    return dict(json.loads(data))
+        return {"gone_s": gone_s, "fell_s": fell_s, "max_model_gap_m": max_gap,
+                "tilt_mean_deg": float(np.mean(tilts)) if tilts else math.nan,
+                "tilt_max_deg": max(tilts, default=math.nan), "shift_m": runner.controller.last_frame_shift_m}
+
+    return in_child(work)
 
 
 if __name__ == "__main__":

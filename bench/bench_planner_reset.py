@@ -12,8 +12,6 @@ it: printed first) and the solves that failed after it. One child at a time: two
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
 from pathlib import Path
 
@@ -21,6 +19,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from fault_injection import walk_scenario
+from forked_child import fallen, in_child
 
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
 from centauro_payload_walk.scenario import arm_pose_table, parse_scenario
@@ -63,31 +62,20 @@ def _failures(runner: HeadlessRunner) -> int:
 
 
 def _reset_in_child(runner: HeadlessRunner, reset_s: float, after_s: float) -> dict[str, float | int | None]:
-    read, write = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the child: reset, run on, report through the pipe
-        os.close(read)
+    def work() -> dict[str, float | int | None]:  # the child: reset, run on
         criteria, failures, end_s = JudgingCriteria(), _failures(runner), runner.sim.time_s + after_s
         runner.planner.reset()
         fell_s, max_speed = None, 0.0
         while runner.sim.time_s < end_s - 1e-9:
             truth = runner.tick()
             max_speed = max(max_speed, _reference_speed(runner))
-            if (truth.pelvis_position_m[2] < criteria.min_pelvis_height_m
-                    or truth.non_foot_contacts > criteria.max_non_foot_contacts):
+            if fallen(truth, criteria):
                 fell_s = runner.sim.time_s
                 break
-        row = {"reset_s": reset_s, "fell_s": fell_s, "max_speed_mps": max_speed,
-               "failed_solves": _failures(runner) - failures}
-        os.write(write, json.dumps(row).encode())
-        os._exit(0)
-    os.close(write)
-    data = b""
-    while chunk := os.read(read, 65536):
-        data += chunk
-    os.close(read)
-    os.waitpid(pid, 0)
-    return dict(json.loads(data))
+        return {"reset_s": reset_s, "fell_s": fell_s, "max_speed_mps": max_speed,
+                "failed_solves": _failures(runner) - failures}
+
+    return in_child(work)
 
 
 if __name__ == "__main__":

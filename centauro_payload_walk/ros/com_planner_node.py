@@ -119,12 +119,16 @@ class ComPlannerNode(Node):
         self._zmp_pub = self.create_publisher(Path, topic_name("planner_zmp_plan"), 10)
         self._polygon_pub = self.create_publisher(PolygonStamped, topic_name("planner_support_polygon"), 10)
         self._markers_pub = self.create_publisher(MarkerArray, topic_name("planner_markers"), 10)
+        self._pelvis_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp, pose (7,))
+        self._model_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # the controller's
         self.create_subscription(Twist, topic_name("cmd_vel"), self._on_cmd_vel, 10)
         self.create_subscription(Vector3Stamped, topic_name("est_com_offset"), self._on_com_offset, 10)
         self.create_subscription(PointStamped, topic_name("est_com"), self._on_est_com, 10)
-        self.create_subscription(Odometry, topic_name("est_base_odom"), self._on_base_odom, 10)
+        self.create_subscription(Odometry, topic_name("est_base_odom"),
+                                 partial(self._on_odom, "base_odom", self._pelvis_poses), 10)
         # joining a running graph whose estimator is joining too: the controller's model is in the graph's frame
-        self.create_subscription(Odometry, topic_name("wbc_model_odom"), self._on_model_odom, 10)
+        self.create_subscription(Odometry, topic_name("wbc_model_odom"),
+                                 partial(self._on_odom, "model_odom", self._model_poses), 10)
         self._joint_states = from_msg.RawJointStates(frozenset(self._joint_names))
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10, raw=True)
         # liveness only: the stamp is read from the raw bytes, the 39-joint message is never deserialised
@@ -134,8 +138,6 @@ class ComPlannerNode(Node):
         self._com_offsets: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp [s], (2,))
         self._com_offset_xy: np.ndarray | None = None  # the one the last step used
         self._estimated_com_xy: np.ndarray | None = None
-        self._pelvis_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp, pose (7,))
-        self._model_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # the controller's
         self._joining_since_s: float | None = None  # first joint state of a planner joining a running graph
         self.joined_from_controller = 0  # joins on the controller's model pelvis (no estimate came)
         self._last_stamp_s = -math.inf
@@ -180,21 +182,13 @@ class ComPlannerNode(Node):
         except InputError as err:
             self._reject("est_com", str(err))
 
-    def _on_base_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, what: str, poses: deque[tuple[float, np.ndarray]], msg: Odometry) -> None:
         try:
             pose = from_msg.pose(msg.pose.pose)
         except InputError as err:
-            self._reject("base_odom", str(err))
+            self._reject(what, str(err))
             return
-        self._pelvis_poses.append((from_msg.stamp_s(msg.header.stamp), pose))
-
-    def _on_model_odom(self, msg: Odometry) -> None:
-        try:
-            pose = from_msg.pose(msg.pose.pose)
-        except InputError as err:
-            self._reject("model_odom", str(err))
-            return
-        self._model_poses.append((from_msg.stamp_s(msg.header.stamp), pose))
+        poses.append((from_msg.stamp_s(msg.header.stamp), pose))
 
     def _on_joint_states(self, data: bytes) -> None:
         try:

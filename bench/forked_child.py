@@ -1,0 +1,35 @@
+"""A what-if from the middle of a headless run: the process forks, the child plays it and sends back one result
+row, the parent goes on from where it was (bench_planner_reset.py, bench_controller_gap.py)."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from typing import Any
+
+from centauro_payload_walk.analysis.metrics import JudgingCriteria
+from sim_bridge.simulation import GroundTruth
+
+
+def in_child(work: Callable[[], dict[str, Any]]) -> dict[str, Any]:
+    """`work()` in a forked child; its row (JSON-able) back through a pipe."""
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        os.close(read)
+        os.write(write, json.dumps(work()).encode())
+        os._exit(0)
+    os.close(write)
+    data = b""
+    while chunk := os.read(read, 65536):
+        data += chunk
+    os.close(read)
+    os.waitpid(pid, 0)
+    return dict(json.loads(data))
+
+
+def fallen(truth: GroundTruth, criteria: JudgingCriteria) -> bool:
+    """The judged fall criteria a headless child can check every tick (pelvis height, non-foot contacts)."""
+    return bool(truth.pelvis_position_m[2] < criteria.min_pelvis_height_m
+                or truth.non_foot_contacts > criteria.max_non_foot_contacts)
