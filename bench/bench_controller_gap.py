@@ -76,7 +76,7 @@ def _gap_in_child(runner: HeadlessRunner, gone_s: float, args: argparse.Namespac
             config = ControllerConfig.from_parameters(runner.config.parameters("whole_body_controller"))
             estimator = EstimatorConfig.from_parameters(runner.config.parameters("com_estimator"))
             runner.controller = WholeBodyController(config, runner.robot, contact_thresholds(estimator))
-            runner.controller.reset(runner.sim.joint_state().position_rad)
+            runner.controller.reset(runner.sim.joint_state().position_rad, in_running_graph=True)
         fell_s, max_gap, replanned, tilts = None, 0.0, False, []
         while runner.sim.time_s < end_s - 1e-9:
             truth = runner.tick()

@@ -230,8 +230,10 @@ class WholeBodyController:
     def set_config(self, config: ControllerConfig) -> None:
         self._config = self._checked_config(config)
 
-    def reset(self, joint_positions: np.ndarray | None = None) -> None:
-        """Model back to the standing base pose with `joint_positions` (39,), or the standing joints if None."""
+    def reset(self, joint_positions: np.ndarray | None = None, in_running_graph: bool = False) -> None:
+        """Model back to the standing base pose with `joint_positions` (39,), or the standing joints if None.
+        `in_running_graph`: (re)started mid-walk, the first frame join also puts the model where the base state has
+        the robot (see `_join_frame`); at the start of a run the robot stands as the model does."""
         q = self._robot.q_standing.copy()
         if joint_positions is not None:
             joints = np.asarray(joint_positions, dtype=float)
@@ -255,6 +257,7 @@ class WholeBodyController:
         self._base_state.reset()
         self._measured = None
         self._joined = False  # the base state and model are in the planner's frame (see `_join_frame`)
+        self._model_from_base_state = in_running_graph
         self._alignment = (0.0, 0.0)
         self._stats = ControllerStats(0.0, 0.0, False, "not run", "not run", 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0,
                                       self._base_state_rejections, self._touchdowns, self._straight_touchdowns,
@@ -432,10 +435,11 @@ class WholeBodyController:
         The base state starts from the standing pose, the planner (and the estimator it follows) from where the
         robot was when they started: a controller restarted in a running graph is that far from their frame. The
         shift that maps the feet both have in stance (the measured anchors onto the reference's footholds, mean in
-        the plane; the IMU's yaw is common to all) is applied once to the odometry. The model is put where the
-        base state has the robot (the IMU's orientation, the odometry's position) and holds every target from
-        there: reset to the standing orientation, a model restarted mid-walk was 1-4 deg off the tilted robot
-        (measured) and nothing brought roll and pitch back. The joints, hence the command, do not move. Returns
+        the plane; the IMU's yaw is common to all) is applied once to the odometry, and to the model and what it
+        holds; restarted in a running graph, the model is instead put where the base state has the robot (the
+        IMU's orientation, the odometry's position) and holds every target from there: reset to the standing
+        orientation, a model restarted mid-walk was 1-4 deg off the tilted robot (measured) and nothing brought
+        roll and pitch back. The joints, hence the command, do not move. Returns
         the measurement in the joined frame, or None while fewer than two feet agree (`frame_shift_xy`): the
         controller holds the posture until then."""
         shift = frame_shift_xy(measured, reference.foot_position_m, reference.in_contact)
@@ -445,10 +449,20 @@ class WholeBodyController:
         self._base_state.shift_xy(shift)
         joined = replace(measured, pelvis_position_m=measured.pelvis_position_m + shift3,
                          foot_position_m=measured.foot_position_m + shift3, anchor_m=measured.anchor_m + shift3)
-        self._q[:3] = joined.pelvis_position_m
-        self._q[3:7] = pin.Quaternion(joined.world_R_pelvis).normalized().coeffs()
-        self._kin.update(self._q)
-        self._enter_hold()
+        if self._model_from_base_state:
+            self._q[:3] = joined.pelvis_position_m
+            self._q[3:7] = pin.Quaternion(joined.world_R_pelvis).normalized().coeffs()
+            self._kin.update(self._q)
+            self._enter_hold()
+        else:
+            self._q[:2] += shift
+            self._kin.update(self._q)
+            for leg, point in self._stance_point_m.items():
+                if point is not None:
+                    moved = self._stance_point_m[leg] = point + shift3
+                    self._foot_tasks[leg].set_target(moved, np.zeros(3))
+            self._hold_com_m = self._hold_com_m + shift3
+            self._com_task.set_target(self._hold_com_m, np.zeros(3))
         self._frame_joins += 1
         self._last_frame_shift_m = float(np.linalg.norm(shift))
         self._joined = True

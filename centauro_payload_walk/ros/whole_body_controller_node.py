@@ -201,8 +201,8 @@ class WholeBodyControllerNode(Node):
                 return
             positions = np.empty(self._robot.n_joints)
             positions[[self._joint_index[n] for n in joints.names]] = joints.position_rad
-            self.core.reset(positions)
             self._started_in_running_graph = joints.stamp_s > JOINING_AFTER_S
+            self.core.reset(positions, in_running_graph=self._started_in_running_graph)
             if self._pending_arm_goal is not None:
                 self.core.set_arm_target(*self._pending_arm_goal)  # validated when it arrived
                 self._pending_arm_goal = None
