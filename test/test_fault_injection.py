@@ -27,7 +27,11 @@ NODES = ("com_estimator", "com_planner", "whole_body_controller")
 
 def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
     assert run.metrics, run.output[-4000:]
-    assert not run.metrics["falls"]["fell"], (what, run.metrics["falls"], run.output[-3000:])
+    falls = run.metrics["falls"]
+    if falls["fell"]:  # how the true pelvis went in the 4 s before the fall: (sim time, x)
+        before = [(round(t, 1), round(x, 3)) for t, x in run.watch.pelvis_x_history
+                  if falls["time_s"] - 4.0 <= t <= falls["time_s"] + 0.5]
+        raise AssertionError((what, falls, before, [f.__dict__ for f in run.faults], run.output[-2000:]))
 
 
 @pytest.mark.scenario
