@@ -13,7 +13,12 @@ import pytest
 
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.geometry2d import convex_hull_ccw, signed_distance_to_polygon, yaw_rad
-from centauro_payload_walk.planner.com_planner import LANDING_SPEED_MPS, RESTART_SETTLE_S, ComPlanner
+from centauro_payload_walk.planner.com_planner import (
+    LANDING_SPEED_MPS,
+    MAX_FAILED_REPLANS,
+    RESTART_SETTLE_S,
+    ComPlanner,
+)
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
 from centauro_payload_walk.planner.gait import CRAWL_ORDER
 from centauro_payload_walk.planner.leg_reach import LegReach
@@ -400,6 +405,33 @@ def test_failed_solve_keeps_the_previous_plan_and_counts(monkeypatch: pytest.Mon
             np.testing.assert_allclose(reference.com_position_m[:2], plan.com_xy_m[hits[0]], atol=1e-12)
     monkeypatch.undo()
     planner.step(3.6, VelocityCommand(3.6, 0.06, 0, 0), None, None)
+    assert planner.last_solve_stats.solved  # type: ignore[union-attr]
+
+
+def test_failed_solves_in_a_row_start_over_from_the_measured_stance(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With a pelvis estimate, MAX_FAILED_REPLANS failed solves in a row do not leave the reference on the tail of
+    the last plan (it runs off): the planner starts over where the estimate and the joints have the robot."""
+    planner = ComPlanner(default_config(), ROBOT, Terrain())
+    pelvis = np.array([0.3, 0.02, ROBOT.q_standing[2], 0.0, 0.0, 0.0, 1.0])  # where the estimate has the robot
+    for i in range(round(3.0 / DT)):
+        planner.step(i * DT, VelocityCommand(i * DT, 0.06, 0, 0), None, None, pelvis)
+
+    def failing(data, guess=None):  # type: ignore[no-untyped-def]
+        return QpResult(x=np.full(data.size[0], math.nan), y=np.zeros(data.size[1]), z=np.zeros(data.size[2]),
+                        solved=False, status="PROXQP_PRIMAL_INFEASIBLE", iterations=10, solve_time_s=0.0,
+                        warm_start_used=True, primal_residual=1.0)
+
+    monkeypatch.setattr(planner._solver, "solve", failing)
+    references = [planner.step(t, VelocityCommand(t, 0.06, 0, 0), None, None, pelvis)
+                  for t in np.arange(3.0, 3.25, DT)]
+    assert planner.restarts_after_failures >= 1  # and again while the solves keep failing
+    assert planner.last_solve_stats.failures_total >= MAX_FAILED_REPLANS  # type: ignore[union-attr]
+    restarted = next(r for r in references if np.allclose(r.com_velocity_mps, 0.0))  # at rest, where it stands
+    start = ComPlanner(default_config(), ROBOT, Terrain()).step(0.0, None, None, None, pelvis)
+    np.testing.assert_allclose(restarted.com_position_m[:2], start.com_position_m[:2], atol=1e-6)
+    monkeypatch.undo()
+    for t in np.arange(3.25, 3.5, DT):
+        planner.step(t, VelocityCommand(t, 0.06, 0, 0), None, None, pelvis)
     assert planner.last_solve_stats.solved  # type: ignore[union-attr]
 
 

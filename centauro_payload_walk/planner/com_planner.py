@@ -54,6 +54,11 @@ LANDING_SPEED_MPS = 0.25
 # from needs it (up to 20 cm behind, measured): no foot lifts off for this long, so the MPC moves the CoM over the
 # support on four feet instead of lunging (an airborne foot lands first, within this time)
 RESTART_SETTLE_S = 1.5
+# The MPC failing this many replans in a row (0.2 s) has lost the robot: the remainder of its last plan has no
+# terminal constraint and runs off (a reference at 0.4 m/s reached 80 m/s within 1.6 s of "diverging" solves and
+# the robot followed it to the ground, graph pause run, measured 2026-12-16). With a pelvis estimate the planner
+# starts over from the measured stance instead, as a restarted planner does (`_initialise`)
+MAX_FAILED_REPLANS = 2
 REACH_BISECTIONS = 6  # a foothold out of reach is pulled in to within 1/64 of the distance it had to move
 
 
@@ -78,6 +83,8 @@ class ComPlanner:
         self._qp = self._make_qp(config)
         self._stats: SolveStats | None = None
         self._failures = 0
+        self._failed_in_a_row = 0
+        self._restarts_after_failures = 0
         self._resting = False  # come_to_rest(): no new steps, whatever the command
         self._last_problem: tuple[MpcProblem, QpData, QpGuess | None] | None = None
         self._last_solution: MpcSolution | None = None
@@ -121,6 +128,11 @@ class ComPlanner:
             return None
         lag_world = self._planned_pelvis_xy(self._time_s) - self._estimated_pelvis.translation[:2]
         return np.asarray(self._frame_rotation().T @ lag_world)
+
+    @property
+    def restarts_after_failures(self) -> int:
+        """How often MAX_FAILED_REPLANS failed solves in a row made the planner start over from the measured stance."""
+        return self._restarts_after_failures
 
     @property
     def touchdowns_pulled_in(self) -> int:
@@ -509,6 +521,7 @@ class ComPlanner:
         if distance.max() > MAX_COM_TO_STANCE_CENTRE_M:
             self._record_failure(time_s, "diverging", elapsed, result)  # feasible, but the CoM runs away
             return
+        self._failed_in_a_row = 0
         self._last_solution = solution
         self._trajectory = ComTrajectory(time_s, sample_time, initial_state, solution.jerk_mps3)
         self._last_good = (time_s, result, cfg)
@@ -534,6 +547,12 @@ class ComPlanner:
 
     def _record_failure(self, time_s: float, status: str, elapsed_s: float, result: QpResult | None = None) -> None:
         self._failures += 1
+        if status != "nan_input":  # a NaN input blocks the solve, the plan is not at fault
+            self._failed_in_a_row += 1
+            if self._failed_in_a_row >= MAX_FAILED_REPLANS and self._estimated_pelvis is not None:
+                self._failed_in_a_row = 0
+                self._restarts_after_failures += 1
+                self._initialised = False  # the next step starts over from its joints and the estimated pelvis
         self._stats = SolveStats(
             stamp_s=time_s,
             solved=False,

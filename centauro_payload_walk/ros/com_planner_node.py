@@ -336,6 +336,7 @@ class ComPlannerNode(Node):
             "resting": self.core.resting,
             "replans_from_measured_stance": self.replans_from_measured_stance,
             "away_gaps": self.steps_missed_away,
+            "restarts_after_failed_solves": self.core.restarts_after_failures,
             "joined_from_controller": self.joined_from_controller,
             "last_rejection": self._last_reason,
         }
