@@ -470,7 +470,7 @@ def test_initialises_from_the_measured_joints_and_restarts_when_time_goes_back()
     planner = ComPlanner(default_config(), ROBOT, Terrain())
     first = planner.step(0.0, None, None, joints)
     for leg in LEG_KEYS:
-        np.testing.assert_allclose(first.foot_position_m[leg], expected_feet[leg], atol=1e-12)
+        np.testing.assert_allclose(first.foot_position_m[leg], expected_feet[leg], atol=1e-9)  # z: on the ground
     np.testing.assert_allclose(first.com_position_m, expected_com, atol=1e-9)
     assert np.linalg.norm(expected_feet["lf"][:2] - STANDING_FOOT_XY_M["lf"]) > 0.01
     _walk(planner, 0.01, 3.0, _forward(0.06))

@@ -47,7 +47,10 @@ HEIGHT_TRANSITION_S = 1.0  # a new com_height_m (or the start-up height) is reac
 # robot was mid-swing): it is landed first, straight down at LANDING_SPEED_MPS, in at most LANDING_SHARE of a swing
 # time. Soon: late in a swing the CoM is already ahead of the three feet's diagonal, and until the foot is down the
 # MPC can keep the ZMP inside only by accelerating the CoM further out (landing in 0.5 s fell, measured)
-AIRBORNE_FOOT_M = 0.03
+# A foot less high than that counts as on the ground and is held on it (its foothold at the ground's height): at 3 cm
+# a foot that was lifting off when the controller stopped stayed up, the controller held it there as a stance foot
+# and the robot rocked on three (measured: 0 N on it for 1 s of the "four feet" settling, then the plan diverged)
+AIRBORNE_FOOT_M = 0.01
 LANDING_SHARE = 0.5
 LANDING_SPEED_MPS = 0.25
 # A planner (re)started mid-walk begins at rest where the robot's CoM is, which is seldom where the stance it starts
@@ -299,14 +302,18 @@ class ComPlanner:
 
     def _land_airborne_foot(self, time_s: float) -> None:
         """Started from a measured stance with a foot in the air: that foot lands first, straight down, and the
-        crawl goes on with the leg after it. The ground under each foot is the terrain, levelled on the lowest foot
-        (the pelvis height of the standing pose is not the measured one)."""
+        crawl goes on with the leg after it; the others are held on the ground (their footholds at its height). The
+        ground under each foot is the terrain, levelled on the lowest foot (the pelvis height of the standing pose
+        is not the measured one)."""
         terrain = self._terrain
         floor = {leg: wheel_floor_height(terrain, float(p[0]), float(p[1]), WHEEL_RADIUS_M)
                  for leg, p in self._footholds.items()}
         level = min(float(self._footholds[leg][2]) - floor[leg] for leg in LEG_KEYS)
         height = {leg: float(self._footholds[leg][2]) - floor[leg] - level for leg in LEG_KEYS}
         leg = max(LEG_KEYS, key=lambda name: height[name])
+        for other in LEG_KEYS:
+            if other != leg or height[leg] <= AIRBORNE_FOOT_M:
+                self._footholds[other] = np.array([*self._footholds[other][:2], floor[other] + level])
         if height[leg] <= AIRBORNE_FOOT_M:
             return
         start = self._footholds[leg]
