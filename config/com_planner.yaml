@@ -44,4 +44,8 @@ com_planner:
     input_wait_s: 0.2
     # Degraded modes (node only), a few missed periods of sim time, not a wait per step:
     estimate_missed_periods: 10.0     # 10 ms periods without an estimate -> no_estimate (reactive: rest on four feet)
-    controller_missed_periods: 20.0   # 10 ms periods without a command -> no_controller (rest; re-plan when back)
+    # 10 ms periods without a command -> no_controller (rest; re-plan when back). 20 (0.2 s) fired on a controller
+    # merely starved of CPU (lockstep steps on the wall clock without it after the bridge's command_timeout): on a
+    # loaded machine (load 12-17, 2026-12-16) 5 such flaps of 0.02-0.15 s past it in one 22 s run, each ending in a
+    # re-plan from the measured stance, and the robot never walked again (README, Faults)
+    controller_missed_periods: 50.0
