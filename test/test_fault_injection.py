@@ -35,11 +35,10 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-flaky, 2026-12-16, load 10-15): passed 5 of 6 runs on "
-                   "cd63ba8 and 1 of 2 on the final code; the falls come 2-5 s after the re-plan on the controller's "
-                   "return, the true pelvis swaying 0.1-0.2 m and then running forward at ~0.5 m/s (the run-away plan "
-                   "after a re-plan, cause not found), once 0.65 s after the controller's kill (the held robot tipped "
-                   "over); README, Faults", strict=False)
+@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-flaky, 2026-12-16 18:54-19:15 UTC, load 7-12): passed 5 "
+                   "of 7 runs on the final code; the falls come 2-5 s after the re-plan on the controller's return, "
+                   "the true pelvis swaying 0.1-0.2 m and then running forward at ~0.5 m/s (a run-away plan after a "
+                   "re-plan, in the graph only: cause not found); README, Faults", strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = respawn_faults()
     prober = spinner.add(Node(f"respawn_prober_{os.getpid()}"))
@@ -88,11 +87,9 @@ def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_pat
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-flaky, 2026-12-16 18:40-18:50 UTC, load 11-15): "
-                   "passed 3 of 6 runs; two fell (14.2 / 15.9 s) when the CoM reference ran forward at ~0.5 m/s "
-                   "after the re-plan on the planner's or the controller's return, one stood from 4 s on (the "
-                   "walk-on check failed); the cause of the run-away plan after a re-plan is not found; README, "
-                   "Faults", strict=False)
+@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-flaky, 2026-12-16 18:54-19:16 UTC, load 7-12): passed 5 "
+                   "of 6 runs on the final code (3 of 6 before controller_missed_periods went from 20 to 50); the fall "
+                   "came after a re-plan on a node's return, as in the respawn test; README, Faults", strict=False)
 def test_nodes_paused_for_two_seconds_rejoin(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = pause_faults()
     run = run_with_faults(spinner, tmp_path, faults, duration_s=PAUSE_RUN_S, respawn=False)
