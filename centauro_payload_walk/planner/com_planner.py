@@ -47,13 +47,21 @@ HEIGHT_TRANSITION_S = 1.0  # a new com_height_m (or the start-up height) is reac
 # robot was mid-swing): it is landed first, straight down at LANDING_SPEED_MPS, in at most LANDING_SHARE of a swing
 # time. Soon: late in a swing the CoM is already ahead of the three feet's diagonal, and until the foot is down the
 # MPC can keep the ZMP inside only by accelerating the CoM further out (landing in 0.5 s fell, measured)
-AIRBORNE_FOOT_M = 0.03
+# A foot less high than that counts as on the ground and is held on it (its foothold at the ground's height): at 3 cm
+# a foot that was lifting off when the controller stopped stayed up, the controller held it there as a stance foot
+# and the robot rocked on three (measured: 0 N on it for 1 s of the "four feet" settling, then the plan diverged)
+AIRBORNE_FOOT_M = 0.01
 LANDING_SHARE = 0.5
 LANDING_SPEED_MPS = 0.25
 # A planner (re)started mid-walk begins at rest where the robot's CoM is, which is seldom where the stance it starts
 # from needs it (up to 20 cm behind, measured): no foot lifts off for this long, so the MPC moves the CoM over the
 # support on four feet instead of lunging (an airborne foot lands first, within this time)
 RESTART_SETTLE_S = 1.5
+# The MPC failing this many replans in a row (0.2 s) has lost the robot: the remainder of its last plan has no
+# terminal constraint and runs off (a reference at 0.4 m/s reached 80 m/s within 1.6 s of "diverging" solves and
+# the robot followed it to the ground, graph pause run, measured 2026-12-16). With a pelvis estimate the planner
+# starts over from the measured stance instead, as a restarted planner does (`_initialise`)
+MAX_FAILED_REPLANS = 2
 REACH_BISECTIONS = 6  # a foothold out of reach is pulled in to within 1/64 of the distance it had to move
 
 
@@ -78,6 +86,8 @@ class ComPlanner:
         self._qp = self._make_qp(config)
         self._stats: SolveStats | None = None
         self._failures = 0
+        self._failed_in_a_row = 0
+        self._restarts_after_failures = 0
         self._resting = False  # come_to_rest(): no new steps, whatever the command
         self._last_problem: tuple[MpcProblem, QpData, QpGuess | None] | None = None
         self._last_solution: MpcSolution | None = None
@@ -121,6 +131,11 @@ class ComPlanner:
             return None
         lag_world = self._planned_pelvis_xy(self._time_s) - self._estimated_pelvis.translation[:2]
         return np.asarray(self._frame_rotation().T @ lag_world)
+
+    @property
+    def restarts_after_failures(self) -> int:
+        """How often MAX_FAILED_REPLANS failed solves in a row made the planner start over from the measured stance."""
+        return self._restarts_after_failures
 
     @property
     def touchdowns_pulled_in(self) -> int:
@@ -287,14 +302,18 @@ class ComPlanner:
 
     def _land_airborne_foot(self, time_s: float) -> None:
         """Started from a measured stance with a foot in the air: that foot lands first, straight down, and the
-        crawl goes on with the leg after it. The ground under each foot is the terrain, levelled on the lowest foot
-        (the pelvis height of the standing pose is not the measured one)."""
+        crawl goes on with the leg after it; the others are held on the ground (their footholds at its height). The
+        ground under each foot is the terrain, levelled on the lowest foot (the pelvis height of the standing pose
+        is not the measured one)."""
         terrain = self._terrain
         floor = {leg: wheel_floor_height(terrain, float(p[0]), float(p[1]), WHEEL_RADIUS_M)
                  for leg, p in self._footholds.items()}
         level = min(float(self._footholds[leg][2]) - floor[leg] for leg in LEG_KEYS)
         height = {leg: float(self._footholds[leg][2]) - floor[leg] - level for leg in LEG_KEYS}
         leg = max(LEG_KEYS, key=lambda name: height[name])
+        for other in LEG_KEYS:
+            if other != leg or height[leg] <= AIRBORNE_FOOT_M:
+                self._footholds[other] = np.array([*self._footholds[other][:2], floor[other] + level])
         if height[leg] <= AIRBORNE_FOOT_M:
             return
         start = self._footholds[leg]
@@ -509,6 +528,7 @@ class ComPlanner:
         if distance.max() > MAX_COM_TO_STANCE_CENTRE_M:
             self._record_failure(time_s, "diverging", elapsed, result)  # feasible, but the CoM runs away
             return
+        self._failed_in_a_row = 0
         self._last_solution = solution
         self._trajectory = ComTrajectory(time_s, sample_time, initial_state, solution.jerk_mps3)
         self._last_good = (time_s, result, cfg)
@@ -534,6 +554,12 @@ class ComPlanner:
 
     def _record_failure(self, time_s: float, status: str, elapsed_s: float, result: QpResult | None = None) -> None:
         self._failures += 1
+        if status != "nan_input":  # a NaN input blocks the solve, the plan is not at fault
+            self._failed_in_a_row += 1
+            if self._failed_in_a_row >= MAX_FAILED_REPLANS and self._estimated_pelvis is not None:
+                self._failed_in_a_row = 0
+                self._restarts_after_failures += 1
+                self._initialised = False  # the next step starts over from its joints and the estimated pelvis
         self._stats = SolveStats(
             stamp_s=time_s,
             solved=False,
