@@ -95,5 +95,5 @@ def planar_registration(source_xy: np.ndarray, target_xy: np.ndarray) -> tuple[f
         raise ValueError(f"need two or more point pairs, got {len(source)} and {len(target)} points")
     source_centroid, target_centroid = source.mean(axis=0), target.mean(axis=0)
     a, b = source - source_centroid, target - target_centroid
-    yaw = math.atan2(float(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])), float(np.sum(a * b)))
+    yaw = math.atan2(float((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()), float((a * b).sum()))
     return yaw, source_centroid, target_centroid

@@ -12,7 +12,7 @@ def finite_array(name: str, values: object, shape: tuple[int, ...] | None = None
     array = np.array(values, dtype=float)
     if shape is not None and array.shape != shape:
         raise InputError(f"{name} must have shape {shape}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise InputError(f"{name} contains NaN or inf")
     array.setflags(write=False)
     return array

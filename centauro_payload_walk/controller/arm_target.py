@@ -39,7 +39,7 @@ class ArmTarget:
         unknown = [n for n in names if n not in self.joint_names]
         if unknown:
             raise InputError(f"not arm joints: {unknown}; expected a subset of {self.joint_names}")
-        if not np.all(np.isfinite(values)):
+        if not np.isfinite(values).all():
             raise InputError("arm target contains NaN or inf")
         indices = [self.joint_names.index(n) for n in names]
         outside = [n for n, i, v in zip(names, indices, values) if not self._lower[i] <= v <= self._upper[i]]
@@ -50,7 +50,7 @@ class ArmTarget:
     def advance(self, dt_s: float, cap_radps: float) -> None:
         """Move `position_rad` one period toward the goal; `velocity_radps` is the rate used."""
         remaining = self.goal_rad - self.position_rad
-        largest = float(np.max(np.abs(remaining)))
+        largest = float(np.abs(remaining).max())
         if largest < 1e-12:
             self.position_rad = self.goal_rad.copy()
             self.velocity_radps = np.zeros_like(remaining)

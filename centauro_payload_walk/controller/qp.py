@@ -43,13 +43,16 @@ def build_problem(
 ) -> QpData:
     """The level's QP over the velocity entries `columns` (indices into nv) of the task Jacobians."""
     n = len(columns)
-    # one stacked least-squares system sqrt(w) [J; ...] dq ~ sqrt(w) [x_dot; ...]: a single product for H and g
-    rows, targets = [np.zeros((0, len(columns)))], [np.zeros(0)]
+    # one stacked least-squares system sqrt(w) [J; ...] dq ~ sqrt(w) [x_dot; ...]: a single product for H and g;
+    # the columns are taken once from the stack, not per task (the same numbers, in the same C layout)
+    rows, targets = [], []
     for term in terms:
         if term.weight > 0.0:
-            rows.append(np.sqrt(term.weight) * term.jacobian[:, columns])
-            targets.append(np.sqrt(term.weight) * term.velocity)
-    stacked, target = np.vstack(rows), np.concatenate(targets)
+            scale = np.sqrt(term.weight)
+            rows.append(scale * term.jacobian)
+            targets.append(scale * term.velocity)
+    stacked = np.vstack(rows).take(columns, axis=1) if rows else np.zeros((0, n))
+    target = np.concatenate(targets) if targets else np.zeros(0)
     hessian = stacked.T @ stacked
     hessian[np.diag_indices(n)] += damping
     gradient = -(stacked.T @ target)

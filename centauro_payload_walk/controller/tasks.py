@@ -203,6 +203,6 @@ class PostureTask(Task):
 
 def _checked(name: str, values: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     array = np.array(values, dtype=float)
-    if array.shape != shape or not np.all(np.isfinite(array)):
+    if array.shape != shape or not np.isfinite(array).all():
         raise InputError(f"task {name}: target must be a finite array of shape {shape}, got {array.shape}")
     return array

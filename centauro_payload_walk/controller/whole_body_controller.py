@@ -142,7 +142,7 @@ class WholeBodyController:
         self._min_touchdown_knee_bend_rad = float("inf")
         self._knee_names = {leg: leg_joints(leg)[2] for leg in LEG_KEYS}
         self._kin = Kinematics(robot)
-        self._reference_kin = Kinematics(robot)  # FK of the arm target, for the hand references
+        self._reference_kin = Kinematics(robot, with_com=False)  # FK of the arm target, for the hand references
         wheels = {robot.joint_index(name) for name in WHEEL_JOINTS}
         joints = [i for i in range(robot.n_joints) if i not in wheels]
         self._joint_indices = np.array(joints)  # actuated joints that are QP variables
@@ -235,7 +235,7 @@ class WholeBodyController:
         q = self._robot.q_standing.copy()
         if joint_positions is not None:
             joints = np.asarray(joint_positions, dtype=float)
-            if joints.shape != (self._robot.n_joints,) or not np.all(np.isfinite(joints)):
+            if joints.shape != (self._robot.n_joints,) or not np.isfinite(joints).all():
                 raise InputError(f"joint_positions must be a finite ({self._robot.n_joints},) vector")
             q[7:] = joints
             active = 7 + self._joint_indices
@@ -301,7 +301,7 @@ class WholeBodyController:
         self._last_solution = solution
         self._q = pin.integrate(self._robot.model, self._q, solution.dq2 * cfg.control_period_s)
         active = 7 + self._joint_indices
-        self._q[active] = np.clip(self._q[active], self._q_lower, self._q_upper)  # round-off only
+        self._q[active] = self._q[active].clip(self._q_lower, self._q_upper)  # round-off only
         self._kin.update(self._q)
         self._stats = ControllerStats(
             stamp_s=float(time_s),
@@ -314,7 +314,7 @@ class WholeBodyController:
             active_position_limits=solution.active_position_limits,
             active_velocity_limits=solution.active_velocity_limits,
             com_error_m=solution.com_error_m,
-            hierarchy_residual=float(np.max(np.abs(solution.j1 @ (solution.dq2 - solution.dq1)))),
+            hierarchy_residual=float(np.abs(solution.j1 @ (solution.dq2 - solution.dq1)).max()),
             alignment_offset_m=self._alignment[0],
             alignment_yaw_rad=self._alignment[1],
             base_state_rejections=self._base_state_rejections,
@@ -345,17 +345,18 @@ class WholeBodyController:
 
         lower, upper, from_position_low, from_position_high = self._velocity_bounds()
         first = self._level1.solve(build_problem([com, pelvis], self._columns, cfg.damping, lower, upper))
-        dq1 = np.clip(first.x if first.solved else np.zeros_like(lower), lower, upper)
+        dq1 = (first.x if first.solved else np.zeros_like(lower)).clip(lower, upper)
         j1 = np.vstack([com.jacobian, pelvis.jacobian])  # (6, nv)
         j1_qp = j1[:, self._columns]
         second = self._level2.solve(
             build_problem(level2_terms, self._columns, cfg.damping, lower, upper, j1_qp, j1_qp @ dq1)
         )
-        dq2 = np.clip(second.x, lower, upper) if second.solved else dq1
+        dq2 = second.x.clip(lower, upper) if second.solved else dq1
 
         joint_dq = dq2[6:]
         at_low = joint_dq <= lower[6:] + _ACTIVE_TOLERANCE
         at_high = joint_dq >= upper[6:] - _ACTIVE_TOLERANCE
+        count = np.count_nonzero
         dq1_full, dq2_full = np.zeros(self._robot.nv), np.zeros(self._robot.nv)  # wheels stay at zero
         dq1_full[self._columns] = dq1
         dq2_full[self._columns] = dq2
@@ -366,8 +367,8 @@ class WholeBodyController:
             dq2=dq2_full,
             j1=j1,
             com_error_m=float(np.linalg.norm(com.error)),
-            active_position_limits=int(np.sum(at_low & from_position_low) + np.sum(at_high & from_position_high)),
-            active_velocity_limits=int(np.sum(at_low & ~from_position_low) + np.sum(at_high & ~from_position_high)),
+            active_position_limits=count(at_low & from_position_low) + count(at_high & from_position_high),
+            active_velocity_limits=count(at_low & ~from_position_low) + count(at_high & ~from_position_high),
         )
 
     def _rocking_radps(self) -> np.ndarray | None:
@@ -392,8 +393,8 @@ class WholeBodyController:
         from_lower = (self._q_lower - q) / cfg.control_period_s
         from_upper = (self._q_upper - q) / cfg.control_period_s
         # clipping to +-v_max keeps lower <= upper even if a joint starts outside its range: it is pulled back in
-        joint_lower = np.clip(from_lower, -v_max, v_max)
-        joint_upper = np.clip(from_upper, -v_max, v_max)
+        joint_lower = from_lower.clip(-v_max, v_max)
+        joint_upper = from_upper.clip(-v_max, v_max)
         lower = np.concatenate([np.full(6, -np.inf), joint_lower])
         upper = np.concatenate([np.full(6, np.inf), joint_upper])
         return lower, upper, from_lower > -v_max, from_upper < v_max

@@ -157,7 +157,8 @@ class BaseStateEstimator:
         omega_world = world_R_pelvis @ omega_pelvis
         if was_stance.any():  # the stance contact points stand still
             foot_from_joints = jacobians[was_stance][:, :, 6:] @ velocity  # (m, 3)
-            base_velocity = np.mean(-np.cross(omega_world, offsets[was_stance]) - foot_from_joints, axis=0)
+            spin = _cross(omega_world, offsets[was_stance])  # (m, 3) omega x offset
+            base_velocity = (-spin - foot_from_joints).sum(axis=0) / len(spin)  # = np.mean(axis=0), bit for bit
         else:
             base_velocity = previous.pelvis_velocity_mps if previous is not None else np.zeros(3)
         v = np.concatenate([world_R_pelvis.T @ base_velocity, omega_pelvis, velocity])
@@ -221,6 +222,14 @@ def frame_shift_xy(
     if len(legs) < 2:
         return None
     return np.mean([np.asarray(foot_position_m[LEG_KEYS[i]])[:2] - measured.anchor_m[i, :2] for i in legs], axis=0)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(m, 3) a x b_i of a (3,) and b (m, 3): np.cross's own products and differences in its order, bit for bit,
+    without its axis handling (a tenth of its time at this size)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=1)
 
 
 def rotation_from_xyzw(quat_xyzw: np.ndarray) -> np.ndarray:

@@ -32,7 +32,7 @@ class ContactForceSolver:
         tau_nm: (nv - 6,) measured joint torques; in_contact: (k,) bool.
         """
         forces = np.zeros((jacobians.shape[0], 3))
-        if not np.any(in_contact):
+        if not in_contact.any():
             return forces
         jc_t = jacobians[in_contact].reshape(-1, jacobians.shape[2]).T  # (nv, 3 m)
         rhs = h.copy()
@@ -40,7 +40,7 @@ class ContactForceSolver:
         jc_t[:6] *= self.base_row_weight
         rhs[:6] *= self.base_row_weight
         solution, *_ = np.linalg.lstsq(jc_t, rhs, rcond=None)
-        if not np.all(np.isfinite(solution)):
+        if not np.isfinite(solution).all():
             raise InputError("contact-force least squares produced a non-finite result")
         forces[in_contact] = solution.reshape(-1, 3)
         return forces

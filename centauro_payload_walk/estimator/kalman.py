@@ -102,6 +102,6 @@ class OffsetKalmanFilter:
         p = i_kc @ state.p @ i_kc.T + gain @ self.r @ gain.T  # Joseph form: stays symmetric positive definite
         p = 0.5 * (p + p.T)
         x = state.x + gain @ nu
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))):
+        if not (np.isfinite(x).all() and np.isfinite(p).all()):
             raise InputError("Kalman update produced a non-finite state")
         return FilterState(x=x, p=p)
