@@ -5,8 +5,11 @@ tick k it steps once the command stamped t_k and, at 10 ms boundaries, the estim
 stamped t_k (their header stamps read from the raw CDR bytes, never deserialised) are in; an output that misses
 `command_timeout` of wall clock is marked absent until it publishes again; without a command the bridge steps on
 the wall clock with the last command held. Which outputs are awaited: `lockstep_outputs`.
-Real-time: steps on a wall-clock timer at the control period with whatever command arrived last; a tick whose
-command did not come before the next step counts as missed.
+Real-time: steps on a wall-clock timer at the control period; the command of tick k drives the step at tick
+k + `command_latency_ticks` (sim_bridge/command_latency.py: 0, the default, = the step right after its sensors, as
+lockstep; 1 = the robot's one-tick latency). A step whose due command has not arrived runs with the last one held
+and counts as missed.
+`command_round_trip` on /diagnostics: wall time from publishing a tick's joint states to its command's arrival.
 
 Publishing: a topic of fixed layout (all but the support polygon and the contact count) is written as CDR bytes into
 its layout (ros/cdr_layout.py: no Python message and no conversion per tick, ~5x cheaper); the other two refill one
@@ -45,6 +48,7 @@ from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 from centauro_payload_walk.ros.visuals_publisher import VisualsPublisher
 from centauro_payload_walk.sensor_samples import JointCommand, JointStateSample
+from sim_bridge.command_latency import MAX_LATENCY_TICKS, CommandLatency
 from sim_bridge.lockstep import COMMAND, LockstepBarrier
 from sim_bridge.mujoco_model import JOINT_GROUPS
 from sim_bridge.simulation import MAX_PAYLOAD_KG, GroundTruth, SimConfig, Simulation
@@ -65,6 +69,9 @@ PARAMS = [
     ParamSpec("command_timeout", "lockstep: wall-clock wait for a tick's outputs before they count as absent [s]",
               0.001, 10.0),
     ParamSpec("startup_timeout", "lockstep: wall-clock wait at tick 0 for the first outputs [s]", 0.0, 600.0),
+    ParamSpec("command_latency_ticks", "real time: ticks from a command's stamp to the step it drives (1 = the "
+              "robot's one-tick latency, 0 = the step right after its sensors); lockstep: unused", 0,
+              MAX_LATENCY_TICKS),
     ParamSpec("control_period", "control tick [s]; applied at the next ~/reset", 0.001, 0.05),
     ParamSpec("physics_timestep", "MuJoCo timestep [s]; applied at the next ~/reset", 0.0001, 0.005),
     ParamSpec("torque_noise_std", "Gaussian noise on measured joint torques [N m]", 0.0, 50.0),
@@ -88,13 +95,16 @@ MODES = (
 )
 
 
-def _bridge_config(values: dict[str, Any]) -> tuple[SimConfig, bool, float, float, tuple[str, ...]]:
+BridgeConfig = tuple[SimConfig, bool, float, float, tuple[str, ...], int]
+
+
+def _bridge_config(values: dict[str, Any]) -> BridgeConfig:
     outputs = tuple(values["lockstep_outputs"])
     unknown = sorted(set(outputs) - set(LOCKSTEP_OUTPUTS))
     if unknown:
         raise ConfigError("lockstep_outputs", f"unknown outputs {unknown}; known: {sorted(LOCKSTEP_OUTPUTS)}")
     return (SimConfig.from_parameters(values), bool(values["lockstep"]), float(values["command_timeout"]),
-            float(values["startup_timeout"]), outputs)
+            float(values["startup_timeout"]), outputs, int(values["command_latency_ticks"]))
 
 
 class SimBridgeNode(Node):
@@ -103,9 +113,13 @@ class SimBridgeNode(Node):
         self._robot = load_robot_model()
         self._known_joints = frozenset(self._robot.joint_names)
         self._params = ConfigParameters(self, PARAMS, _bridge_config, self._on_config)
-        sim_config, self._lockstep, self._timeout_s, self._startup_timeout_s, awaited = self._params.config
+        sim_config, self._lockstep, self._timeout_s, self._startup_timeout_s, awaited, latency = self._params.config
         self.sim = Simulation(sim_config, self._robot)
         self._stats = LoopStats(sim_config.control_period_s)
+        self._latency = CommandLatency(latency, sim_config.control_period_s)
+        # wall time from a tick's joint states going out to its command coming in (the loop's round trip)
+        self._round_trip = LoopStats(sim_config.control_period_s)
+        self._published_wall_s: dict[float, float] = {}  # tick stamp -> monotonic time its sensors went out
         self.missed_ticks = 0  # ticks stepped without their command
         self.late_commands = 0
         self._awaited = awaited
@@ -164,8 +178,10 @@ class SimBridgeNode(Node):
             return min(0.005, self._timeout_s / 4)
         return self.sim.config.control_period_s
 
-    def _on_config(self, config: tuple[SimConfig, bool, float, float, tuple[str, ...]]) -> None:
-        sim_config, lockstep, timeout_s, startup_timeout_s, _ = config
+    def _on_config(self, config: BridgeConfig) -> None:
+        sim_config, lockstep, timeout_s, startup_timeout_s, _, latency = config
+        if latency != self._latency.latency_ticks:
+            self._latency = CommandLatency(latency, self.sim.config.control_period_s)
         self.sim.set_payload(sim_config.payload_mass_left_kg, sim_config.payload_mass_right_kg)
         self.sim.config = SimConfig(
             model=self.sim.config.model,  # structural: takes effect at ~/reset
@@ -193,6 +209,8 @@ class SimBridgeNode(Node):
         self._wall_started, self._sim_started = time.monotonic(), 0.0
         self._barrier = self._new_barrier()
         self._command_stamp_s = None
+        self._latency = CommandLatency(self._latency.latency_ticks, sim_config.control_period_s)
+        self._published_wall_s.clear()
         self._publish_state()
         self._barrier.start_tick(0, self._last_publish_s)
         response.success = True
@@ -206,8 +224,16 @@ class SimBridgeNode(Node):
         except InputError as err:
             self.diagnostics.reject("joint command", str(err))
             return
+        published = self._published_wall_s.pop(round(command.stamp_s, 6), None)
+        if published is not None:
+            self._round_trip.record(time.monotonic() - published)
         if not self._lockstep:
-            self._apply(command)
+            try:
+                self.sim.check_command(command)
+            except InputError as err:
+                self.diagnostics.reject("joint command", str(err))
+                return
+            self._latency.offer(command)  # applied by the step it is due at
             return
         if abs(command.stamp_s - self.sim.time_s) > 0.25 * self.sim.config.control_period_s:
             self.late_commands += 1  # for an earlier tick (after a timeout) or from a stray publisher
@@ -251,7 +277,13 @@ class SimBridgeNode(Node):
     def _advance(self) -> None:
         started = time.perf_counter()
         tick_s = self.sim.time_s
-        if self._command_stamp_s is not None and self._command_stamp_s < tick_s - 1e-6:
+        due_s = tick_s
+        if not self._lockstep:
+            due_s = self._latency.due_stamp_s(tick_s)
+            command = self._latency.due(tick_s)
+            if command is not None:
+                self._apply(command)
+        if self._command_stamp_s is not None and self._command_stamp_s < due_s - 1e-6:
             self.missed_ticks += 1  # stepping on an older command (lockstep: absent controller; real time: late)
         self.sim.step()
         self._publish_state()
@@ -274,6 +306,8 @@ class SimBridgeNode(Node):
         self._publish_ground_truth(truth)
         self._visuals.publish(t, joints.position_rad, truth)
         self._last_publish_s = time.monotonic()
+        if len(self._published_wall_s) > 16:  # ticks never answered (a dead controller, lockstep timeouts)
+            self._published_wall_s.clear()
 
     def _publish(self, key: str, fill: Any, *args: Any) -> None:
         publisher, msg = self._topics[key]
@@ -285,6 +319,7 @@ class SimBridgeNode(Node):
 
     def _publish_sensors(self, t: float, joints: JointStateSample) -> None:
         self._publish_raw("clock", t, ())
+        self._published_wall_s[round(t, 6)] = time.monotonic()
         self._publish_raw("joint_states", t, joints.position_rad, joints.velocity_radps, joints.effort_nm)
         self._publish_raw("imu", t, *to_msg.imu_values(self.sim.imu()))
 
@@ -312,6 +347,9 @@ class SimBridgeNode(Node):
             "lockstep": self._lockstep,
             "missed_ticks": self.missed_ticks,
             "late_commands": self.late_commands,
+            "command_latency_ticks": self._latency.latency_ticks,
+            **{f"command_round_trip_{k.removeprefix('loop_time_')}": v for k, v in self._round_trip.summary().items()
+               if k.startswith("loop_time_")},
             "payload_mass_kg": f"{self.sim.payload_mass_kg[0]:g},{self.sim.payload_mass_kg[1]:g}",
         }
         if self._lockstep:

@@ -38,6 +38,7 @@ from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.resources import parameter_defaults
 from centauro_payload_walk.robot_model import ARM_JOINTS, load_robot_model
 from centauro_payload_walk.scenario import Scenario
+from sim_bridge.command_latency import CommandLatency
 from sim_bridge.simulation import GroundTruth, SimConfig, Simulation
 
 
@@ -51,6 +52,9 @@ class RunConfig:
     seed: int = 0
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)  # node name -> {parameter: value}
     stop_on_fall: bool = True
+    # the command of tick k drives the step at tick k + this (sim_bridge/command_latency.py; 0 = the node graph's
+    # lockstep, 1 = the robot's one-tick latency)
+    command_latency_ticks: int = 0
 
     def parameters(self, node: str) -> dict[str, Any]:
         values = parameter_defaults(node)
@@ -99,6 +103,7 @@ class HeadlessRunner:
             ControllerConfig.from_parameters(config.parameters("whole_body_controller")), self.robot,
             contact_thresholds(estimator_config),
         )
+        self._latency = CommandLatency(config.command_latency_ticks, self.sim.config.control_period_s)
         self._estimate: ComEstimate | None = None
         self._plan: PlannerReference | None = None
         self._next_100hz_s = 0.0
@@ -153,7 +158,8 @@ class HeadlessRunner:
         command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference, joints, imu))
         if step_100hz:  # as the node publishes it
             self._log.add("wbc_model_odom", t, self.controller.model_configuration[:7])
-        sim.step(command)
+        self._latency.offer(command)
+        sim.step(self._latency.due(t))  # None (nothing due yet): the last command holds
         truth = sim.ground_truth()
         _log_truth(self._log, truth)
         return truth

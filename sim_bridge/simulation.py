@@ -174,9 +174,16 @@ class Simulation:
         self.tick += 1
 
     def apply(self, command: JointCommand) -> None:
-        """Hold `command` from now on; raises InputError (nothing changes) for an unknown joint or a reference
-        outside the joint's range by more than COMMAND_LIMIT_MARGIN_RAD, or faster than COMMAND_VELOCITY_FACTOR
-        times its velocity limit."""
+        """Hold `command` from now on; raises InputError (nothing changes) if `check_command` refuses it."""
+        idx = self.check_command(command)
+        self._q_ref[idx] = command.position_rad
+        self._dq_ref[idx] = command.velocity_radps
+        self._apply_command()
+
+    def check_command(self, command: JointCommand) -> np.ndarray:
+        """The model indices of the command's joints; InputError for an unknown joint or a reference outside the
+        joint's range by more than COMMAND_LIMIT_MARGIN_RAD, or faster than COMMAND_VELOCITY_FACTOR times its
+        velocity limit."""
         try:
             idx = np.array([self._index[n] for n in command.names])
         except KeyError as err:
@@ -187,9 +194,7 @@ class Simulation:
             names = [command.names[i] for i in np.flatnonzero(outside | too_fast)]
             raise InputError(f"command outside the joint range (+-{COMMAND_LIMIT_MARGIN_RAD} rad) or above "
                              f"{COMMAND_VELOCITY_FACTOR:g} x its velocity limit for {names[:5]}")
-        self._q_ref[idx] = command.position_rad
-        self._dq_ref[idx] = command.velocity_radps
-        self._apply_command()
+        return idx
 
     def _apply_command(self) -> None:
         # Position actuator force = kp (ctrl - q) - kd dq; ctrl = q_ref + kd/kp dq_ref adds the velocity feed-forward.

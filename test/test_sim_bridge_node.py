@@ -22,6 +22,7 @@ from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.robot_model import GRAVITY_MPS2, HAND_FRAMES, load_robot_model
 from centauro_payload_walk.ros.stand_commander_node import StandCommander
 from sim_bridge.bridge_node import SimBridgeNode
+from sim_bridge.command_latency import MAX_LATENCY_TICKS
 from sim_bridge.lockstep import COMMAND
 
 
@@ -154,6 +155,11 @@ def test_bad_commands_and_parameters_are_rejected(bridge_graph, spinner) -> None
     descriptor = bridge.describe_parameter("payload_mass_left")
     assert descriptor.type == ParameterType.PARAMETER_DOUBLE
     assert descriptor.floating_point_range[0].to_value == 30.0
+    results = spinner.set_parameters(client, command_latency_ticks=MAX_LATENCY_TICKS + 1)
+    assert not results[0].successful and bridge.get_parameter("command_latency_ticks").value == 0
+    assert bridge.describe_parameter("command_latency_ticks").integer_range[0].to_value == MAX_LATENCY_TICKS
+    round_trip = bridge._diagnostic_values()  # the stand commander answered every tick: the loop's round trip
+    assert 0.0 < round_trip["command_round_trip_p50_ms"] <= round_trip["command_round_trip_p99_ms"]
 
 
 def _at(series: list, t: float):  # type: ignore[no-untyped-def]
