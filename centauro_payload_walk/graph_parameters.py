@@ -25,7 +25,7 @@ layer that set it, before any node starts: rclpy would refuse it at start-up any
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from centauro_payload_walk.errors import ConfigError
@@ -38,7 +38,7 @@ from centauro_payload_walk.parameter_files import (
     values_layer,
 )
 from centauro_payload_walk.resources import parameter_defaults
-from centauro_payload_walk.run_mode import timing_parameters
+from centauro_payload_walk.run_mode import EVALUATION_NODES, MAX_NICENESS, evaluation_niceness, timing_parameters
 from centauro_payload_walk.scenario import load_scenario
 
 MODES = ("reactive", "nominal")
@@ -53,6 +53,7 @@ class NodeStart:
     executable: str
     name: str
     parameters: Mapping[str, ParameterValue]
+    niceness: int = 0  # nice increment the process starts with (0 = the launcher's priority)
 
     @property
     def fqn(self) -> str:
@@ -96,12 +97,17 @@ def default_results_dir(bag_path: str) -> str:
 
 
 def graph_starts(scenario: str, mode: str, user_files: Sequence[Path | str] = (), bag_path: str | None = None,
-                 results_dir: str | None = None, realtime: bool = False) -> tuple[NodeStart, ...]:
+                 results_dir: str | None = None, realtime: bool = False,
+                 evaluation_nice: int | None = None) -> tuple[NodeStart, ...]:
     """Every node of one run. `bag_path`: None = no recorder, "" = the recorder's own name (bags/run_<time>);
     `results_dir`: None = `default_results_dir(bag_path)` for a named bag, else none; `realtime`: the simulator
-    on the wall clock and no node waiting for inputs, instead of lockstep. Raises ConfigError."""
+    on the wall clock and no node waiting for inputs, instead of lockstep; `evaluation_nice`: nice increment of
+    the scenario driver and the recorder, 0..19 (None = run_mode.evaluation_niceness). Raises ConfigError."""
     if mode not in MODES:
         raise ConfigError("mode", f"must be one of {list(MODES)}, got '{mode}'")
+    niceness = evaluation_niceness(realtime) if evaluation_nice is None else evaluation_nice
+    if isinstance(niceness, bool) or not isinstance(niceness, int) or not 0 <= niceness <= MAX_NICENESS:
+        raise ConfigError("evaluation_nice", f"must be an integer in [0, {MAX_NICENESS}], got {niceness!r}")
     start = load_scenario(scenario).node_parameters(reactive=mode == "reactive")
     user_layers = tuple(read_parameter_file(path) for path in user_files)
     if results_dir is None:
@@ -113,4 +119,5 @@ def graph_starts(scenario: str, mode: str, user_files: Sequence[Path | str] = ()
     run["scenario_driver"].update(scenario=scenario, mode=mode, results_dir=results_dir)
     if bag_path is not None:
         run[RECORDER] = {"bag_path": bag_path, "use_sim_time": True}
-    return tuple(node_start(name, values, user_layers) for name, values in run.items())
+    return tuple(replace(node_start(name, values, user_layers), niceness=niceness if name in EVALUATION_NODES else 0)
+                 for name, values in run.items())

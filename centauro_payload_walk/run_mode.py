@@ -4,6 +4,13 @@ Lockstep (the config/ defaults): the simulator steps a tick once every output du
 deterministic at whatever speed the CPU allows. Real time: the simulator steps on the wall clock and no node holds
 a step for an input, as on the robot. `payload_walk up --realtime` and the launch file's `realtime:=true` both apply
 these overrides, after config/*.yaml.
+
+CPU priority: in real time the loop-critical processes (simulator, controller, estimator, planner) must answer
+within a tick, the evaluation-only ones (scenario driver, bag recorder) only keep up on average (deep queues), as
+on a robot whose logging runs below its control loop. So real time starts the evaluation nodes with a higher nice
+value (a lower priority; no privilege is needed to lower one's own priority, and none to raise is asked for).
+Lockstep keeps every node at the launcher's priority: the graph uses all the CPU there is, and a niced judge would
+fall behind it and drop samples.
 """
 
 from __future__ import annotations
@@ -18,3 +25,12 @@ def timing_parameters(realtime: bool) -> dict[str, dict[str, object]]:
         "com_planner": {"input_wait_s": 0.0},
         "whole_body_controller": {"input_wait_s": 0.0},
     }
+
+
+EVALUATION_NODES = ("scenario_driver", "bag_recorder")  # judge and record; nothing in the loop waits for them
+MAX_NICENESS = 19
+
+
+def evaluation_niceness(realtime: bool) -> int:
+    """The default nice increment of the evaluation nodes (`payload_walk up --evaluation-nice`)."""
+    return 10 if realtime else 0

@@ -41,6 +41,8 @@ ARGUMENTS = (  # name, default, description
     ("params_file", "", "ROS 2 parameter file applied after config/ and the scenario (see graph_parameters.py)"),
     ("record", "false", "true: record an MCAP bag"),
     ("realtime", "false", "true: the simulator steps on the wall clock, no node waits for inputs (default: lockstep)"),
+    ("evaluation_nice", "", "nice increment (0-19) of the scenario driver and the recorder ('' = 10 in real time, "
+                            "else 0; centauro_payload_walk/run_mode.py)"),
     ("bag_path", "", "with record: the bag directory ('' = bags/run_<time> under the working directory)"),
     ("results_dir", "", "where the scenario driver writes metrics.json ('' = <bag_path>-judged with a bag_path, "
                         "else none)"),
@@ -56,18 +58,28 @@ def _flag(name, text):
     return text.lower() in ("true", "1")
 
 
+def _integer(name, text):
+    if not text:
+        return None
+    try:
+        return int(text)
+    except ValueError:
+        raise ValueError(f"{name} must be an integer, got '{text}'") from None
+
+
 def _nodes(context, *args, **kwargs):
     value = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
     starts = graph_starts(value["scenario"], value["mode"], [value["params_file"]] if value["params_file"] else [],
                           bag_path=value["bag_path"] if _flag("record", value["record"]) else None,
-                          results_dir=value["results_dir"] or None, realtime=_flag("realtime", value["realtime"]))
+                          results_dir=value["results_dir"] or None, realtime=_flag("realtime", value["realtime"]),
+                          evaluation_nice=_integer("evaluation_nice", value["evaluation_nice"]))
     respawn = _flag("respawn", value["respawn"])
     directory = Path(tempfile.mkdtemp(prefix="payload_walk_params_"))
     return [
         RegisterEventHandler(OnShutdown(on_shutdown=lambda event, context: shutil.rmtree(directory, True))),
         *(Node(package=PACKAGE, executable=start.executable, name=start.name, output="screen",
                parameters=[str(path) for path in node_parameter_files(start, directory)],
-               sigterm_timeout=STOP_TIMEOUT_S,
+               sigterm_timeout=STOP_TIMEOUT_S, **({"prefix": f"nice -n {start.niceness}"} if start.niceness else {}),
                respawn=respawn and start.name in RESPAWNABLE, respawn_delay=RESPAWN_DELAY_S,
                on_exit=Shutdown(reason="the scenario is done") if start.name == "scenario_driver" else None)
           for start in starts),

@@ -13,6 +13,7 @@ utilities/evaluate_parameters.py), how `Node(...)` becomes a command line:
 from __future__ import annotations
 
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -34,9 +35,10 @@ ROS_BUILTIN = {"start_type_description_service"}  # every rclpy node has it; no 
 def launch_ros_command(node: Mapping[str, Any], tmp_dir: Path) -> list[str]:
     """The command launch_ros runs for `Node(**node)` (only the keyword arguments our launch files use)."""
     unsupported = set(node) - {"package", "executable", "name", "parameters", "output", "condition", "on_exit",
-                                "sigterm_timeout", "respawn", "respawn_delay"}  # the last two: not on the command
+                                "sigterm_timeout", "respawn", "respawn_delay", "prefix"}  # respawn*: not on it
     assert not unsupported, f"extend launch_ros_command for {unsupported}"
     command = [_executable(node["package"], node["executable"]), "--ros-args", "-r", f"__node:={node['name']}"]
+    command = shlex.split(node.get("prefix", "")) + command  # launch's Executable: the prefix, shlex-split, first
     for index, item in enumerate(node.get("parameters", [])):
         if isinstance(item, Mapping):
             path = tmp_dir / f"launch_params_{node['name']}_{index}.yaml"

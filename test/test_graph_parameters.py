@@ -7,10 +7,11 @@ from pathlib import Path
 import pytest
 import yaml
 
+from centauro_payload_walk.cli.process_graph import node_command
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import GRAPH_NODES, graph_starts
 from centauro_payload_walk.resources import parameter_defaults
-from centauro_payload_walk.run_mode import timing_parameters
+from centauro_payload_walk.run_mode import EVALUATION_NODES, MAX_NICENESS, evaluation_niceness, timing_parameters
 
 
 def _by_name(*args: object, **kwargs: object) -> dict[str, dict[str, object]]:
@@ -83,3 +84,25 @@ def test_bad_input_is_refused_before_any_node_starts(tmp_path: Path) -> None:
     integer = _user_file(tmp_path / "int.yaml", {"/**": {"ros__parameters": {"gamma": 0}}})
     with pytest.raises(ConfigError, match=r"int.yaml: com_planner.gamma: is an int \(0\) but the parameter is a dou"):
         graph_starts("test-1", "reactive", [integer])
+
+
+def test_real_time_lowers_only_the_evaluation_nodes_priority() -> None:
+    lockstep = graph_starts("test-1", "reactive", bag_path="b")
+    realtime = graph_starts("test-1", "reactive", bag_path="b", realtime=True)
+    assert all(start.niceness == 0 for start in lockstep)  # the graph uses all the CPU: a niced judge falls behind
+    assert {s.name: s.niceness for s in realtime} == {
+        **{name: 0 for name in GRAPH_NODES}, **{name: evaluation_niceness(True) for name in EVALUATION_NODES}}
+    assert evaluation_niceness(True) > 0
+    chosen = graph_starts("test-1", "reactive", realtime=True, evaluation_nice=3)
+    assert {s.name: s.niceness for s in chosen}["scenario_driver"] == 3
+    for bad in (-1, MAX_NICENESS + 1, 2.5, True):
+        with pytest.raises(ConfigError, match="evaluation_nice: must be an integer in"):
+            graph_starts("test-1", "reactive", evaluation_nice=bad)  # type: ignore[arg-type]
+
+
+def test_a_niced_node_starts_under_nice(tmp_path: Path) -> None:
+    driver = {s.name: s for s in graph_starts("test-1", "reactive", realtime=True)}["scenario_driver"]
+    command = node_command(driver, tmp_path)
+    assert command[:3] == ["nice", "-n", str(driver.niceness)] and command[3].endswith("scenario_driver")
+    bridge = {s.name: s for s in graph_starts("test-1", "reactive", realtime=True)}["sim_bridge"]
+    assert node_command(bridge, tmp_path)[0].endswith("sim_bridge")

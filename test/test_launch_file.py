@@ -160,7 +160,10 @@ def test_launch_gives_every_node_what_payload_walk_up_gives(launch_module: types
             assert len(node["parameters"]) == (2 if node["name"] in RESPAWNABLE else 1)
             if node["name"] in RESPAWNABLE:
                 assert launched[node["name"]].pop(DUMP_PARAMETER) == node["parameters"][1]
-        assert launched == {n.name: dict(n.parameters) for n in _up_nodes(monkeypatch, *up_args)}
+        up_nodes = _up_nodes(monkeypatch, *up_args)
+        assert launched == {n.name: dict(n.parameters) for n in up_nodes}
+        assert {node["name"]: node.get("prefix") for node in nodes} == {  # the same CPU priorities
+            n.name: f"nice -n {n.niceness}" if n.niceness else None for n in up_nodes}
         assert ("bag_recorder" in launched) is record
         assert launched["sim_bridge"]["lockstep"] is not realtime
         _shut_down(others)
@@ -176,6 +179,20 @@ def test_launch_refuses_bad_arguments(launch_module: types.ModuleType) -> None:
         _launch(launch_module, realtime="maybe")
     with pytest.raises(ConfigError, match="no scenario 'test-9'"):
         _launch(launch_module, scenario="test-9")
+    with pytest.raises(ValueError, match="evaluation_nice must be an integer"):
+        _launch(launch_module, evaluation_nice="low")
+    with pytest.raises(ConfigError, match="evaluation_nice: must be an integer in"):
+        _launch(launch_module, evaluation_nice="20")
+
+
+def test_evaluation_nice_reaches_both_launchers(launch_module: types.ModuleType,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    nodes, _ = _launch(launch_module, realtime="true", evaluation_nice="0")
+    assert all("prefix" not in node for node in nodes)
+    nodes, _ = _launch(launch_module, evaluation_nice="7")
+    assert {node["name"]: node.get("prefix") for node in nodes}["scenario_driver"] == "nice -n 7"
+    up_nodes = {n.name: n.niceness for n in _up_nodes(monkeypatch, "--evaluation-nice", "7")}
+    assert (up_nodes["scenario_driver"], up_nodes["sim_bridge"]) == (7, 0)
 
 
 def _check_test_3_nominal(params: dict[str, dict[str, Any]]) -> None:

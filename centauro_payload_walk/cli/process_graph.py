@@ -23,7 +23,9 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 def node_command(node: NodeStart, params_dir: Path) -> list[str]:
     """The command line: the node name and its parameter files (runtime_parameters.node_parameter_files: the one
     resolved file of graph_parameters, then a respawnable node's runtime dump)."""
-    args = [_executable_path(node.executable), "--ros-args", "-r", f"__node:={node.name}"]
+    # nice(1) lowers the priority before the interpreter starts, so every thread the node makes inherits it
+    prefix = ["nice", "-n", str(node.niceness)] if node.niceness else []
+    args = [*prefix, _executable_path(node.executable), "--ros-args", "-r", f"__node:={node.name}"]
     if node.parameters:
         for path in node_parameter_files(node, params_dir):
             args += ["--params-file", str(path)]

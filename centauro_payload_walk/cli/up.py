@@ -39,6 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="do not print the nodes' logs")
     parser.add_argument("--realtime", action="store_true",
                         help="the simulator steps on the wall clock and no node waits for an input (default: lockstep)")
+    parser.add_argument("--evaluation-nice", type=int, default=None, metavar="N",
+                        help="nice increment (0-19: lower CPU priority) of the scenario driver and the recorder "
+                             "(default: 10 with --realtime, else 0; see centauro_payload_walk/run_mode.py)")
     parser.add_argument("--respawn", action="store_true",
                         help="restart the estimator, planner or controller when it dies, with its parameters and "
                              "every change made to them at runtime (default: a dead node ends the run)")
@@ -49,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         nodes = graph_starts(args.scenario, args.mode, args.params_file,
                              bag_path=None if args.record is None else str(args.record),
                              results_dir=None if args.results_dir is None else str(args.results_dir),
-                             realtime=args.realtime)
+                             realtime=args.realtime, evaluation_nice=args.evaluation_nice)
     except ConfigError as err:
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2
