@@ -2,12 +2,14 @@
 
     .venv/bin/python bench/bench_graph.py [--scenario test-1] [--mode reactive] [--seconds 76]
         [--configs lockstep lockstep+record realtime realtime+record] [--variant NAME:VAR=VALUE,...]
-        [--bin NAME:/other/venv/bin] [--repeat 1]
+        [--bin NAME:/other/venv/bin] [--launch NAME:evaluation_nice=N,params_file=PATH] [--repeat 1]
 
 First the headless runner (sim_bridge/headless_runner.py) runs the scenario for `--seconds` in this process; then
 `payload_walk up`'s node list runs it once per configuration (lockstep or real-time, with or without the bag
 recorder) and per variant (environment variables, e.g. PAYLOAD_WALK_EXECUTOR=single, or the executables of another
-venv, e.g. a checkout of main: the before/after of a change in the same run). Per run: the graph's real-time
+venv, e.g. a checkout of main: the before/after of a change in the same run, each with its own launcher; or this
+tree's launcher options: the scenario driver's and recorder's nice increment, a parameter file). Per run: the
+graph's real-time
 factor (sim time over wall time, both counted from 1 s of sim time on, i.e. without the start-up), its ratio to
 the headless runner's, each node's CPU time per simulated second over the same span (/proc, all threads), the
 controller's missed ticks and each node's loop p99 against its period (/diagnostics), the judged true-ZMP share.
@@ -18,17 +20,18 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from graph_run import process_cpu_seconds, short_scenario
+from graph_run import process_cpu_seconds, process_run_queue_seconds, short_scenario
 
 from centauro_payload_walk.cli.process_graph import ProcessGraph
-from centauro_payload_walk.graph_parameters import graph_starts
+from centauro_payload_walk.graph_parameters import NodeStart, graph_starts
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 from centauro_payload_walk.scenario import load_scenario
 from sim_bridge.headless_runner import HeadlessRunner, RunConfig
@@ -41,6 +44,8 @@ class Variant:
     name: str
     env: dict[str, str] = field(default_factory=dict)
     bin_dir: Path | None = None  # executables of another venv (None = this one)
+    evaluation_nice: int | None = None  # this tree's launcher: nice increment of driver and recorder (None: default)
+    params_file: str | None = None  # this tree's launcher: a user parameter file
 
 
 @dataclass(frozen=True)
@@ -50,6 +55,7 @@ class GraphRun:
     sim_s: float
     rtf: float
     cpu_s: dict[str, float]
+    wait_s: dict[str, float]  # node -> time its threads were runnable but waited for a core (/proc schedstat)
     metrics: dict
     status: dict[str, dict[str, float]]  # node -> the last numeric /diagnostics values
 
@@ -102,35 +108,68 @@ def _variant(text: str, with_bin: bool) -> Variant:
     name, _, rest = text.partition(":")
     if with_bin:
         return Variant(name, bin_dir=Path(rest))
+    if rest.startswith(("evaluation_nice=", "params_file=")):
+        options = dict(item.split("=", 1) for item in rest.split(",") if item)
+        nice = options.get("evaluation_nice")
+        return Variant(name, evaluation_nice=None if nice is None else int(nice),
+                       params_file=options.get("params_file"))
     env = dict(item.split("=", 1) for item in rest.split(",") if item)
     return Variant(name, env=env)
+
+
+_STARTS_SCRIPT = """
+import dataclasses, json, sys
+from centauro_payload_walk.graph_parameters import NodeStart, graph_starts
+scenario, mode, bag_path, results_dir, realtime = json.loads(sys.argv[1])
+starts = graph_starts(scenario, mode, bag_path=bag_path, results_dir=results_dir, realtime=realtime)
+print(json.dumps([dataclasses.asdict(start) for start in starts]))
+"""
+
+
+def _starts_of(bin_dir: Path, arguments: list[object]) -> tuple[NodeStart, ...]:
+    """graph_starts as the venv in `bin_dir` computes it, with that venv's executables."""
+    output = subprocess.run([str(bin_dir / "python"), "-P", "-c", _STARTS_SCRIPT, json.dumps(arguments)], check=True,
+                            capture_output=True, text=True).stdout
+    starts = []
+    for values in json.loads(output):
+        start = NodeStart(**{k: v for k, v in values.items() if k in _NODE_START_FIELDS})
+        starts.append(replace(start, executable=str(bin_dir / start.executable)))
+    return tuple(starts)
+
+
+_NODE_START_FIELDS = {f.name for f in fields(NodeStart)}
 
 
 def run_graph_once(scenario: Path, mode: str, realtime: bool, record: bool, variant: Variant,
                    workdir: Path) -> GraphRun:
     results = workdir / "judged"
     bag = workdir / "bag" if record else None
-    nodes = graph_starts(str(scenario), mode, bag_path=None if bag is None else str(bag), results_dir=str(results),
-                         realtime=realtime)
-    if variant.bin_dir is not None:
-        nodes = tuple(replace(n, executable=str(variant.bin_dir / n.executable)) for n in nodes)
+    bag_path = None if bag is None else str(bag)
+    if variant.bin_dir is None:
+        nodes = graph_starts(str(scenario), mode, [variant.params_file] if variant.params_file else [],
+                             bag_path=bag_path, results_dir=str(results), realtime=realtime,
+                             evaluation_nice=variant.evaluation_nice)
+    else:  # that venv's own launcher: its parameters, defaults and priorities, not this tree's
+        nodes = _starts_of(variant.bin_dir, [str(scenario), mode, bag_path, str(results), realtime])
     saved = {k: os.environ.get(k) for k in variant.env}
     os.environ.update(variant.env)
     cpu: dict[str, float] = {}
+    wait: dict[str, float] = {}
     listener = DiagnosticsListener()
     try:
         with ProcessGraph(nodes, quiet=True) as graph:
             pids = graph.pids()
             started = time.monotonic()
-            base: tuple[float, float, dict[str, float]] | None = None  # (sim, wall, cpu) once walking started
+            base: tuple[float, float, dict[str, float], dict[str, float]] | None = None  # once walking started
             sim_now = wall_now = 0.0
             while "scenario_driver" not in graph.dead() and time.monotonic() - started < 1800:
                 for name, pid in pids.items():
                     cpu[name] = process_cpu_seconds(pid) or cpu.get(name, 0.0)
+                    wait[name] = process_run_queue_seconds(pid) or wait.get(name, 0.0)
                 sim_now = listener.last.get("/sim_bridge", {}).get("sim_time_s", 0.0)
                 wall_now = time.monotonic()
                 if base is None and sim_now >= _SKIP_SIM_S:
-                    base = (sim_now, wall_now, dict(cpu))
+                    base = (sim_now, wall_now, dict(cpu), dict(wait))
                 time.sleep(0.25)
             code = graph.dead().get("scenario_driver", 1)
     finally:
@@ -144,10 +183,11 @@ def run_graph_once(scenario: Path, mode: str, realtime: bool, record: bool, vari
     status = {name.split("/")[-1]: values for name, values in listener.last.items()}
     label = f"{'real-time' if realtime else 'lockstep'}{' + recording' if record else ''}, {variant.name}"
     if base is None or sim_now <= base[0]:
-        return GraphRun(label, code, 0.0, 0.0, {}, metrics, status)
+        return GraphRun(label, code, 0.0, 0.0, {}, {}, metrics, status)
     sim_s = sim_now - base[0]
     return GraphRun(label, code, sim_s, sim_s / (wall_now - base[1]),
-                    {name: cpu[name] - base[2].get(name, 0.0) for name in cpu}, metrics, status)
+                    {name: cpu[name] - base[2].get(name, 0.0) for name in cpu},
+                    {name: wait[name] - base[3].get(name, 0.0) for name in wait}, metrics, status)
 
 
 def main() -> None:
@@ -159,11 +199,13 @@ def main() -> None:
                                                          "realtime+record"])
     parser.add_argument("--variant", action="append", default=[], help="NAME:VAR=VALUE,... (environment)")
     parser.add_argument("--bin", action="append", default=[], help="NAME:/path/to/other/venv/bin")
+    parser.add_argument("--launch", action="append", default=[],
+                        help="NAME:evaluation_nice=N,params_file=PATH (this tree's launcher options)")
     parser.add_argument("--repeat", type=int, default=1)
     args = parser.parse_args()
     apply_local_dds_defaults()
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-    variants = [_variant(v, False) for v in args.variant] + [_variant(b, True) for b in args.bin]
+    variants = ([_variant(v, False) for v in args.variant + args.launch] + [_variant(b, True) for b in args.bin])
     variants = variants or [Variant("this branch")]
     seconds = args.seconds or load_scenario(args.scenario).duration_s
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
@@ -189,6 +231,7 @@ def main() -> None:
           f"started {started}; headless runner {', '.join(f'{h:.2f}' for h in headless)}x real time")
     _print_summary(runs, headless_rtf)
     _print_cpu(runs)
+    _print_run_queue(runs)
     _print_loops(runs)
 
 
@@ -197,15 +240,17 @@ def _zmp_share(metrics: dict) -> float:
 
 
 def _print_summary(runs: list[GraphRun], headless_rtf: float) -> None:
+    nan = float("nan")
     print("| run | exit | real-time factor | / headless | CPU [core-s per sim s] | controller missed ticks "
-          "| ZMP outside [%] | forward [m] | fell |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---|")
+          "| command round trip p50 / p99 [ms] | ZMP outside [%] | forward [m] | fell |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for run in runs:
         bridge = run.status.get("sim_bridge", {})
         total = sum(run.cpu_s.values()) / max(run.sim_s, 1e-9)
         walked = run.metrics.get("distance_walked", {}).get("forward_m", float("nan"))
         print(f"| {run.label} | {run.exit_code} | {run.rtf:.2f} | {run.rtf / headless_rtf:.2f} | {total:.2f} | "
-              f"{bridge.get('missed_ticks', float('nan')):.0f} | {100 * _zmp_share(run.metrics):.1f} | "
+              f"{bridge.get('missed_ticks', float('nan')):.0f} | {bridge.get('command_round_trip_p50_ms', nan):.1f} "
+              f"/ {bridge.get('command_round_trip_p99_ms', nan):.1f} | {100 * _zmp_share(run.metrics):.1f} | "
               f"{walked:.2f} | {run.metrics.get('falls', {}).get('fell', '?')} |")
 
 
@@ -216,6 +261,16 @@ def _print_cpu(runs: list[GraphRun]) -> None:
     print("|---|" + "---:|" * len(names))
     for run in runs:
         cells = [f"{run.cpu_s[n] / max(run.sim_s, 1e-9):.2f}" if n in run.cpu_s else "-" for n in names]
+        print(f"| {run.label} | " + " | ".join(cells) + " |")
+
+
+def _print_run_queue(runs: list[GraphRun]) -> None:
+    names = sorted({n for run in runs for n in run.wait_s})
+    print("\nrun-queue wait per node [s per simulated second]: runnable, waiting for a core (/proc schedstat)")
+    print("| run | " + " | ".join(names) + " |")
+    print("|---|" + "---:|" * len(names))
+    for run in runs:
+        cells = [f"{run.wait_s[n] / max(run.sim_s, 1e-9):.3f}" if n in run.wait_s else "-" for n in names]
         print(f"| {run.label} | " + " | ".join(cells) + " |")
 
 

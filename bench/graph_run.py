@@ -32,6 +32,21 @@ def thread_cpu_seconds(pid: int) -> tuple[float, float] | None:
     return None if main is None or total is None else (main, max(total - main, 0.0))
 
 
+def process_run_queue_seconds(pid: int) -> float | None:
+    """Time the threads of a live process spent runnable but not running (waiting for a core) [s]; None once gone
+    (the second field of /proc/<pid>/task/<tid>/schedstat, ns)."""
+    total_ns = 0
+    try:
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            try:
+                total_ns += int((task / "schedstat").read_text().split()[1])
+            except (OSError, IndexError, ValueError):
+                continue  # a thread that ended meanwhile
+    except OSError:
+        return None
+    return total_ns * 1e-9
+
+
 def _cpu_seconds(stat: Path) -> float | None:
     try:
         fields = stat.read_text().rsplit(")", 1)[1].split()
