@@ -1,10 +1,13 @@
 """Cycle time of the whole-body controller (kinematics + both QPs + integration) and the QP sizes.
 
 Three open-loop scenarios on the nominal model: standing CoM sway, a swinging foot while the arms change pose,
-and targets far beyond the joint limits (many active bounds). Prints p50 / p99 / max in microseconds; the budget
-is the control period, 5 ms.
+and targets far beyond the joint limits (many active bounds); and the closed loop as the node runs it: the inputs
+of `--closed-loop-seconds` of headless test-1 reactive (joint states, IMU, planner reference, arm goals) recorded,
+then replayed into a fresh controller, which then also runs its base state every tick. Prints p50 / p99 / max in
+microseconds; the budget is the control period, 5 ms. `--against main:/work/main/.venv/bin`: before / after in one
+run (bench/ab_runs.py).
 
-    /work/venv/bin/python bench/bench_controller.py [--steps 4000]
+    .venv/bin/python bench/bench_controller.py [--steps 4000] [--closed-loop-seconds 5] [--against NAME:BIN]
 """
 
 from __future__ import annotations
@@ -18,12 +21,15 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from ab_runs import add_arguments, alternate, print_json
 
-from centauro_payload_walk.controller.config import default_config
+from centauro_payload_walk.controller.config import ControllerConfig, default_config
 from centauro_payload_walk.controller.kinematics import Kinematics
 from centauro_payload_walk.controller.reference import ControllerReference
 from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JOINTS, WholeBodyController
 from centauro_payload_walk.robot_model import load_robot_model
+from centauro_payload_walk.scenario import load_scenario
+from sim_bridge.headless_runner import HeadlessRunner, RunConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "test"))
 from controller_scenarios import ARM_POSE_2, standing_reference
@@ -81,10 +87,45 @@ def run(name: str, steps: int, reference_at: Callable[[float], ControllerReferen
     ]
 
 
+def closed_loop(seconds: float) -> list[tuple]:
+    """The step of the node: the inputs of a headless test-1 run, replayed into a fresh controller."""
+    runner = HeadlessRunner(RunConfig(scenario=load_scenario("test-1"), reactive=True, duration_s=seconds))
+    recorded: list[tuple] = []  # (time, reference, joints, imu, arm goal set before the step or None)
+    goal: list[tuple] = []
+    step, set_goal = runner.controller.step, runner.controller.set_arm_target
+
+    def recording_step(t, reference, joints, imu):  # type: ignore[no-untyped-def]
+        recorded.append((t, reference, joints, imu, goal.pop() if goal else None))
+        return step(t, reference, joints, imu)
+
+    def recording_goal(names, positions):  # type: ignore[no-untyped-def]
+        goal.append((tuple(names), np.array(positions, dtype=float)))
+        set_goal(names, positions)
+
+    runner.controller.step, runner.controller.set_arm_target = recording_step, recording_goal  # type: ignore[method-assign]
+    runner.run()
+    config = ControllerConfig.from_parameters(runner.config.parameters("whole_body_controller"))
+    controller = WholeBodyController(config, runner.robot, runner.controller._base_state.thresholds)
+    durations = np.empty(len(recorded))
+    for k, (t, reference, joints, imu, arm_goal) in enumerate(recorded):
+        if arm_goal is not None:
+            controller.set_arm_target(*arm_goal)
+        started = time.perf_counter()
+        controller.step(t, reference, joints, imu)
+        durations[k] = time.perf_counter() - started
+    return [(f"test-1 closed loop {seconds:g} s: whole step", 1e6 * durations, None, None)]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=4000, help="control ticks per scenario")
+    parser.add_argument("--closed-loop-seconds", type=float, default=5.0, help="sim time of the closed-loop row")
+    add_arguments(parser)
     args = parser.parse_args()
+    if args.against:
+        alternate(__file__, ["--steps", str(args.steps), "--closed-loop-seconds", str(args.closed_loop_seconds)],
+                  args.against, args.rounds)
+        return
 
     robot = load_robot_model()
     controller = WholeBodyController(default_config(), robot)
@@ -93,12 +134,17 @@ def main() -> None:
     for k in range(args.steps):
         started = time.perf_counter()
         kin.update(robot.q_standing)
+        kin.com_jacobian  # noqa: B018 (the pass runs at the first query)
         durations[k] = time.perf_counter() - started
 
     rows = [("kinematics: FK + joint Jacobians + CoM Jacobian", 1e6 * durations, None, None)]
     rows += run("standing CoM sway", args.steps, sway, arms=False)
     rows += run("swinging foot + arm poses", args.steps, swing, arms=True)
     rows += run("targets beyond the limits", args.steps, beyond_limits, arms=False)
+    rows += closed_loop(args.closed_loop_seconds)
+    if args.json:
+        print_json([(label, *np.percentile(d, [50, 99]).tolist()) for label, d, _, _ in rows])
+        return
 
     sizes = controller.qp_sizes
     print("QP sizes (both levels: dense proxsuite, box bounds on every variable):")

@@ -1,9 +1,10 @@
 """Step time of the CoM estimator: Kalman filter, contact forces (eq. 9) and the whole 100 Hz step.
 
 Inputs are recorded from the MuJoCo simulation standing with 2 x 10 kg in the hands. Prints a table (p50 / p99 /
-max in microseconds); the estimator's budget is its period, 10 ms.
+max in microseconds); the estimator's budget is its period, 10 ms. `--against main:/work/main/.venv/bin`: before /
+after in one run (bench/ab_runs.py).
 
-    /work/venv/bin/python bench/bench_estimator.py [--steps 5000]
+    .venv/bin/python bench/bench_estimator.py [--steps 5000] [--against NAME:BIN]
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
+from ab_runs import add_arguments, alternate, print_json
 
 from centauro_payload_walk.estimator import ComEstimator, default_config
 from centauro_payload_walk.estimator.contact_forces import ContactForceSolver
@@ -34,7 +36,11 @@ def timed(label: str, calls: int, call: Callable[[int], object]) -> tuple[str, n
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=5000, help="timed calls per row")
+    add_arguments(parser)
     args = parser.parse_args()
+    if args.against:
+        alternate(__file__, ["--steps", str(args.steps)], args.against, args.rounds)
+        return
 
     sim = Simulation(SimConfig(payload_mass_left_kg=10.0, payload_mass_right_kg=10.0))
     samples = []
@@ -95,6 +101,9 @@ def main() -> None:
         timed("pinocchio Jacobians + h(q, v)", args.steps, kinematics_and_dynamics),
         timed("ComEstimator.step (whole 100 Hz step)", args.steps, estimator_step),
     ]
+    if args.json:
+        print_json([(label, *np.percentile(d, [50, 99]).tolist()) for label, d in rows])
+        return
     print(f"CoM estimator step times, {args.steps} calls each, budget {1e3 * config.period_s:.0f} ms")
     print(f"{'what':52s} {'p50 [us]':>9s} {'p99 [us]':>9s} {'max [us]':>9s}")
     for label, durations_us in rows:
