@@ -230,8 +230,9 @@ def main() -> None:
     print(f"\nnode graph vs headless runner, {args.scenario} {args.mode}, {seconds:g} s sim, {os.cpu_count()} cores, "
           f"started {started}; headless runner {', '.join(f'{h:.2f}' for h in headless)}x real time")
     _print_summary(runs, headless_rtf)
-    _print_cpu(runs)
-    _print_run_queue(runs)
+    _print_per_sim_second(runs, "CPU per node [core-seconds per simulated second]", "cpu_s", 2)
+    _print_per_sim_second(runs, "run-queue wait per node [s per simulated second]: runnable, waiting for a core "
+                          "(/proc schedstat)", "wait_s", 3)
     _print_loops(runs)
 
 
@@ -254,23 +255,15 @@ def _print_summary(runs: list[GraphRun], headless_rtf: float) -> None:
               f"{walked:.2f} | {run.metrics.get('falls', {}).get('fell', '?')} |")
 
 
-def _print_cpu(runs: list[GraphRun]) -> None:
-    names = sorted({n for run in runs for n in run.cpu_s})
-    print("\nCPU per node [core-seconds per simulated second]")
+def _print_per_sim_second(runs: list[GraphRun], title: str, seconds: str, digits: int) -> None:
+    """A per-node table of `GraphRun.<seconds>` (node -> s) per simulated second."""
+    per_run = [getattr(run, seconds) for run in runs]
+    names = sorted({n for values in per_run for n in values})
+    print(f"\n{title}")
     print("| run | " + " | ".join(names) + " |")
     print("|---|" + "---:|" * len(names))
-    for run in runs:
-        cells = [f"{run.cpu_s[n] / max(run.sim_s, 1e-9):.2f}" if n in run.cpu_s else "-" for n in names]
-        print(f"| {run.label} | " + " | ".join(cells) + " |")
-
-
-def _print_run_queue(runs: list[GraphRun]) -> None:
-    names = sorted({n for run in runs for n in run.wait_s})
-    print("\nrun-queue wait per node [s per simulated second]: runnable, waiting for a core (/proc schedstat)")
-    print("| run | " + " | ".join(names) + " |")
-    print("|---|" + "---:|" * len(names))
-    for run in runs:
-        cells = [f"{run.wait_s[n] / max(run.sim_s, 1e-9):.3f}" if n in run.wait_s else "-" for n in names]
+    for run, values in zip(runs, per_run):
+        cells = [f"{values[n] / max(run.sim_s, 1e-9):.{digits}f}" if n in values else "-" for n in names]
         print(f"| {run.label} | " + " | ".join(cells) + " |")
 
 
