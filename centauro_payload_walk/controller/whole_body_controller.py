@@ -367,8 +367,8 @@ class WholeBodyController:
             dq2=dq2_full,
             j1=j1,
             com_error_m=float(np.linalg.norm(com.error)),
-            active_position_limits=count(at_low & from_position_low) + count(at_high & from_position_high),
-            active_velocity_limits=count(at_low & ~from_position_low) + count(at_high & ~from_position_high),
+            active_position_limits=int(count(at_low & from_position_low) + count(at_high & from_position_high)),
+            active_velocity_limits=int(count(at_low & ~from_position_low) + count(at_high & ~from_position_high)),
         )
 
     def _rocking_radps(self) -> np.ndarray | None:
