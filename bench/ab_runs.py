@@ -4,7 +4,9 @@
 `--rounds` times in each interpreter, alternating (this, other, this, other, ...), each run a fresh process that
 prints its rows as JSON; the table then has each interpreter's p50 / p99 (the median over the rounds), so a
 machine whose load drifts during the run weighs on both sides alike. The other venv's package is imported (its
-editable install: e.g. main's checkout), the bench script and its inputs are this tree's.
+editable install: e.g. main's checkout), the bench script and its inputs are this tree's. Besides wall-clock
+percentiles each row has the mean CPU time of the timing thread per call (time.thread_time): what the step costs
+whatever else the machine runs, where the wall clock also counts the time the thread waited for a core.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-Row = tuple[str, float, float]  # label, p50 [us], p99 [us]
+Row = tuple[str, float, float, float | None]  # label, p50 [us], p99 [us], mean thread CPU time [us] (None: not timed)
 
 
 def add_arguments(parser) -> None:  # type: ignore[no-untyped-def]
@@ -41,13 +43,15 @@ def alternate(script: str, argv: list[str], against: list[str], rounds: int) -> 
             results[name].append([tuple(row) for row in json.loads(output.strip().splitlines()[-1])])
     labels = [row[0] for row in results[interpreters[0][0]][0]]
     names = [name for name, _ in interpreters]
-    print(f"{rounds} alternating runs per interpreter; median over the runs of each run's p50 / p99 [us]")
-    print("| what | " + " | ".join(f"{n} p50 / p99" for n in names) + " |")
+    print(f"{rounds} alternating runs per interpreter; median over the runs of each run's p50 / p99 wall clock and "
+          "mean thread CPU [us]")
+    print("| what | " + " | ".join(f"{n} p50 / p99 / CPU" for n in names) + " |")
     print("|---|" + "---:|" * len(names))
     for i, label in enumerate(labels):
         cells = []
         for name in names:
             p50 = float(np.median([run[i][1] for run in results[name]]))
             p99 = float(np.median([run[i][2] for run in results[name]]))
-            cells.append(f"{p50:.1f} / {p99:.1f}")
+            cpu = [run[i][3] for run in results[name] if run[i][3] is not None]
+            cells.append(f"{p50:.1f} / {p99:.1f} / " + (f"{float(np.median(cpu)):.1f}" if cpu else "-"))
         print(f"| {label} | " + " | ".join(cells) + " |")

@@ -64,7 +64,7 @@ def run(name: str, steps: int, reference_at: Callable[[float], ControllerReferen
     controller = WholeBodyController(default_config(), robot)
     dt = controller.config.control_period_s
     references = [reference_at(k * dt) for k in range(steps)]  # built outside the timed loop
-    cycle, level1, level2, iterations, active = (np.empty(steps) for _ in range(5))
+    cycle, cpu, level1, level2, iterations, active = (np.empty(steps) for _ in range(6))
     poses = [
         [ARM_POSE_2[n] for n in ARM_TARGET_JOINTS],
         [robot.q_standing[7 + robot.joint_index(n)] for n in ARM_TARGET_JOINTS],
@@ -72,18 +72,18 @@ def run(name: str, steps: int, reference_at: Callable[[float], ControllerReferen
     for k in range(steps):
         if arms and k % 800 == 0:  # alternate between pose-2 and the standing arms every 4 s
             controller.set_arm_target(ARM_TARGET_JOINTS, poses[(k // 800) % 2])
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.thread_time()
         controller.step(k * dt, references[k])
-        cycle[k] = time.perf_counter() - started
+        cycle[k], cpu[k] = time.perf_counter() - started, time.thread_time() - cpu_started
         solution = controller.last_solution
         assert solution is not None
         level1[k], level2[k] = solution.level1.solve_time_s, solution.level2.solve_time_s
         iterations[k] = solution.level2.iterations
         active[k] = controller.stats.active_position_limits + controller.stats.active_velocity_limits
     return [
-        (f"{name}: whole step", 1e6 * cycle, iterations, active),
-        (f"{name}: level-1 QP (build excluded)", 1e6 * level1, None, None),
-        (f"{name}: level-2 QP (build excluded)", 1e6 * level2, None, None),
+        (f"{name}: whole step", 1e6 * cycle, iterations, active, 1e6 * cpu),
+        (f"{name}: level-1 QP (build excluded)", 1e6 * level1, None, None, None),
+        (f"{name}: level-2 QP (build excluded)", 1e6 * level2, None, None, None),
     ]
 
 
@@ -106,14 +106,14 @@ def closed_loop(seconds: float) -> list[tuple]:
     runner.run()
     config = ControllerConfig.from_parameters(runner.config.parameters("whole_body_controller"))
     controller = WholeBodyController(config, runner.robot, runner.controller._base_state.thresholds)
-    durations = np.empty(len(recorded))
+    durations, cpu = np.empty(len(recorded)), np.empty(len(recorded))
     for k, (t, reference, joints, imu, arm_goal) in enumerate(recorded):
         if arm_goal is not None:
             controller.set_arm_target(*arm_goal)
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.thread_time()
         controller.step(t, reference, joints, imu)
-        durations[k] = time.perf_counter() - started
-    return [(f"test-1 closed loop {seconds:g} s: whole step", 1e6 * durations, None, None)]
+        durations[k], cpu[k] = time.perf_counter() - started, time.thread_time() - cpu_started
+    return [(f"test-1 closed loop {seconds:g} s: whole step", 1e6 * durations, None, None, 1e6 * cpu)]
 
 
 def main() -> None:
@@ -137,13 +137,14 @@ def main() -> None:
         kin.com_jacobian  # noqa: B018 (the pass runs at the first query)
         durations[k] = time.perf_counter() - started
 
-    rows = [("kinematics: FK + joint Jacobians + CoM Jacobian", 1e6 * durations, None, None)]
+    rows = [("kinematics: FK + joint Jacobians + CoM Jacobian", 1e6 * durations, None, None, None)]
     rows += run("standing CoM sway", args.steps, sway, arms=False)
     rows += run("swinging foot + arm poses", args.steps, swing, arms=True)
     rows += run("targets beyond the limits", args.steps, beyond_limits, arms=False)
     rows += closed_loop(args.closed_loop_seconds)
     if args.json:
-        print_json([(label, *np.percentile(d, [50, 99]).tolist()) for label, d, _, _ in rows])
+        print_json([(label, *np.percentile(d, [50, 99]).tolist(), None if c is None else float(c.mean()))
+                    for label, d, _, _, c in rows])
         return
 
     sizes = controller.qp_sizes
@@ -161,7 +162,7 @@ def main() -> None:
     )
     header = f"{'what':52s} {'p50 [us]':>9s} {'p99 [us]':>9s} {'max [us]':>9s} {'L2 iter p50/max':>16s} {'active':>7s}"
     print(header)
-    for label, durations_us, iterations, active in rows:
+    for label, durations_us, iterations, active, _ in rows:
         p50, p99 = np.percentile(durations_us, [50, 99])
         extra = ""
         if iterations is not None:

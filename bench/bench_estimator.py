@@ -24,13 +24,13 @@ from centauro_payload_walk.robot_model import CONTACT_FRAMES, GRAVITY_MPS2, LEG_
 from sim_bridge.simulation import SimConfig, Simulation
 
 
-def timed(label: str, calls: int, call: Callable[[int], object]) -> tuple[str, np.ndarray]:
-    durations = np.empty(calls)
+def timed(label: str, calls: int, call: Callable[[int], object]) -> tuple[str, np.ndarray, np.ndarray]:
+    durations, cpu = np.empty(calls), np.empty(calls)
     for k in range(calls):
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.thread_time()
         call(k)
-        durations[k] = time.perf_counter() - started
-    return label, 1e6 * durations
+        durations[k], cpu[k] = time.perf_counter() - started, time.thread_time() - cpu_started
+    return label, 1e6 * durations, 1e6 * cpu
 
 
 def main() -> None:
@@ -102,11 +102,11 @@ def main() -> None:
         timed("ComEstimator.step (whole 100 Hz step)", args.steps, estimator_step),
     ]
     if args.json:
-        print_json([(label, *np.percentile(d, [50, 99]).tolist()) for label, d in rows])
+        print_json([(label, *np.percentile(d, [50, 99]).tolist(), float(c.mean())) for label, d, c in rows])
         return
     print(f"CoM estimator step times, {args.steps} calls each, budget {1e3 * config.period_s:.0f} ms")
     print(f"{'what':52s} {'p50 [us]':>9s} {'p99 [us]':>9s} {'max [us]':>9s}")
-    for label, durations_us in rows:
+    for label, durations_us, _ in rows:
         p50, p99 = np.percentile(durations_us, [50, 99])
         print(f"{label:52s} {p50:9.1f} {p99:9.1f} {durations_us.max():9.1f}")
 
