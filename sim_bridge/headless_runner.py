@@ -39,6 +39,7 @@ from centauro_payload_walk.resources import parameter_defaults
 from centauro_payload_walk.robot_model import ARM_JOINTS, load_robot_model
 from centauro_payload_walk.scenario import Scenario
 from centauro_payload_walk.sensor_samples import JointCommand
+from sim_bridge.command_latency import CommandLatency
 from sim_bridge.simulation import GroundTruth, SimConfig, Simulation
 
 
@@ -52,6 +53,9 @@ class RunConfig:
     seed: int = 0
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)  # node name -> {parameter: value}
     stop_on_fall: bool = True
+    # the command of tick k drives the step at tick k + this (sim_bridge/command_latency.py; 0 = the node graph's
+    # lockstep, 1 = the robot's one-tick latency)
+    command_latency_ticks: int = 0
 
     def parameters(self, node: str) -> dict[str, Any]:
         values = parameter_defaults(node)
@@ -100,6 +104,7 @@ class HeadlessRunner:
             ControllerConfig.from_parameters(config.parameters("whole_body_controller")), self.robot,
             contact_thresholds(estimator_config),
         )
+        self._latency = CommandLatency(config.command_latency_ticks, self.sim.config.control_period_s)
         self._estimate: ComEstimate | None = None
         self._last_command: JointCommand | None = None
         self._plan: PlannerReference | None = None
@@ -158,15 +163,18 @@ class HeadlessRunner:
             _log_estimate(self._log, self._estimate, self.payload_id.step(self._estimate))
             self._log.add("cmd_vel", t, (command.vx_mps, command.vy_mps, command.yaw_rate_radps))
             self._log.add("planner_contacts", t, [float(self._plan.in_contact[leg]) for leg in FOOT_KEYS])
-        joint_command = held_command
-        if joint_command is None:
+        if held_command is None:
             reference = None if previous_plan is None else previous_plan.controller_reference()
-            joint_command = self._timed("whole_body_controller",
-                                        lambda: self.controller.step(t, reference, joints, imu))
+            command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference, joints, imu))
             if step_100hz:  # as the node publishes it
                 self._log.add("wbc_model_odom", t, self.controller.model_configuration[:7])
-        self._last_command = joint_command
-        sim.step(joint_command)
+            self._latency.offer(command)
+            applied = self._latency.due(t)  # None (nothing due yet): the last command holds
+        else:
+            applied = held_command
+        if applied is not None:
+            self._last_command = applied
+        sim.step(applied)
         truth = sim.ground_truth()
         _log_truth(self._log, truth)
         return truth
