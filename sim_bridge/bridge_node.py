@@ -275,6 +275,7 @@ class SimBridgeNode(Node):
             self._publish_state()  # tick 0 again, for nodes that subscribed after it went out
 
     def _advance(self) -> None:
+        began_wall_s = time.monotonic()
         started = time.perf_counter()
         tick_s = self.sim.time_s
         due_s = tick_s
@@ -287,7 +288,7 @@ class SimBridgeNode(Node):
             self.missed_ticks += 1  # stepping on an older command (lockstep: absent controller; real time: late)
         self.sim.step()
         self._publish_state()
-        self._barrier.start_tick(self.sim.tick, self._last_publish_s)
+        self._barrier.start_tick(self.sim.tick, self._last_publish_s, began_wall_s)
         self._stats.record(time.perf_counter() - started)
         self.diagnostics.set_mode("no_command", self._command_silent(), self.sim.time_s)
 

@@ -45,6 +45,7 @@ class LockstepBarrier:
     tick: int = 0
     _due: set[str] = field(default_factory=set)
     _started_wall_s: float = 0.0
+    _paced_from_wall_s: float = 0.0
 
     @classmethod
     def for_outputs(cls, periods_ticks: dict[str, int], control_period_s: float, timeout_s: float,
@@ -60,10 +61,14 @@ class LockstepBarrier:
     def waiting_for(self) -> frozenset[str]:
         return frozenset(self._due)
 
-    def start_tick(self, tick: int, now_wall_s: float) -> None:
-        """Tick `tick` was published at `now_wall_s`: its due outputs of present participants are awaited."""
+    def start_tick(self, tick: int, now_wall_s: float, step_began_wall_s: float | None = None) -> None:
+        """Tick `tick` was published at `now_wall_s` by a step begun at `step_began_wall_s` (default: then): its due
+        outputs of present participants are awaited. The wall-clock pace counts from the step's beginning: counted
+        from its publishing, a step's own 1-3 ms pushed each commandless step to the next 5 ms poll (0.44x real time
+        with the controller dead, measured in test_fault_injection)."""
         self.tick = tick
         self._started_wall_s = now_wall_s
+        self._paced_from_wall_s = now_wall_s if step_began_wall_s is None else step_began_wall_s
         self._due = {key for key, o in self.outputs.items() if o.present and tick % o.period_ticks == 0}
 
     def arrived(self, key: str, stamp_s: float) -> None:
@@ -82,7 +87,7 @@ class LockstepBarrier:
             return False
         command = self.outputs.get(COMMAND)
         if command is not None and not command.present:  # paced by the caller's timer at the control period:
-            return now_wall_s - self._started_wall_s >= _PACE_TOLERANCE * self.control_period_s  # timer jitter
+            return now_wall_s - self._paced_from_wall_s >= _PACE_TOLERANCE * self.control_period_s  # timer jitter
         return True
 
     def expire(self, now_wall_s: float) -> list[str]:

@@ -57,6 +57,14 @@ def test_without_a_command_the_simulator_steps_on_the_wall_clock() -> None:
     assert barrier.ready(20.0 + PERIOD_S)
 
 
+def test_the_wall_clock_pace_counts_from_the_steps_beginning() -> None:
+    barrier = _barrier()
+    barrier.expire(20.0)
+    barrier.start_tick(1, now_wall_s=20.003, step_began_wall_s=20.0)  # the step itself took 3 ms
+    assert not barrier.ready(20.0 + 0.5 * PERIOD_S)
+    assert barrier.ready(20.0 + PERIOD_S)  # the next 5 ms poll steps: real time, not every other poll
+
+
 def test_tick_zero_waits_for_the_start_up_timeout() -> None:
     barrier = _barrier()
     barrier.arrived(COMMAND, 0.0)
