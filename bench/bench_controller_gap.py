@@ -25,7 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from fault_injection import walk_scenario
-from forked_child import fallen, in_child
+from forked_child import fallen, gait_phase_parser, in_child
 
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
 from centauro_payload_walk.controller.config import ControllerConfig
@@ -40,13 +40,9 @@ CONTROLLER_MISSED_S = 0.01 * float(parameter_defaults("com_planner")["controller
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--from", dest="start_s", type=float, default=8.0)
-    parser.add_argument("--to", dest="end_s", type=float, default=14.0)
-    parser.add_argument("--every", dest="every_s", type=float, default=0.25)
+    parser = gait_phase_parser(__doc__, every_s=0.25)
     parser.add_argument("--gap", dest="gap_s", type=float, default=1.5)
     parser.add_argument("--restart", action="store_true")
-    parser.add_argument("--after", dest="after_s", type=float, default=8.0)
     args = parser.parse_args()
     scenario = parse_scenario("fault", walk_scenario(args.end_s + args.gap_s + args.after_s + 1.0), arm_pose_table())
     runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=True))

@@ -11,7 +11,6 @@ it: printed first) and the solves that failed after it. One child at a time: two
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -19,7 +18,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from fault_injection import walk_scenario
-from forked_child import fallen, in_child
+from forked_child import fallen, gait_phase_parser, in_child
 
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
 from centauro_payload_walk.scenario import arm_pose_table, parse_scenario
@@ -27,11 +26,7 @@ from sim_bridge.headless_runner import HeadlessRunner, RunConfig
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--from", dest="start_s", type=float, default=8.0)
-    parser.add_argument("--to", dest="end_s", type=float, default=14.0)
-    parser.add_argument("--every", dest="every_s", type=float, default=0.1)
-    parser.add_argument("--after", dest="after_s", type=float, default=8.0)
+    parser = gait_phase_parser(__doc__, every_s=0.1)
     args = parser.parse_args()
     scenario = parse_scenario("fault", walk_scenario(args.end_s + args.after_s + 1.0), arm_pose_table())
     runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=True))

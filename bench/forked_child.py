@@ -3,6 +3,7 @@ row, the parent goes on from where it was (bench_planner_reset.py, bench_control
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 from collections.abc import Callable
@@ -33,3 +34,13 @@ def fallen(truth: GroundTruth, criteria: JudgingCriteria) -> bool:
     """The judged fall criteria a headless child can check every tick (pelvis height, non-foot contacts)."""
     return bool(truth.pelvis_position_m[2] < criteria.min_pelvis_height_m
                 or truth.non_foot_contacts > criteria.max_non_foot_contacts)
+
+
+def gait_phase_parser(description: str | None, every_s: float) -> argparse.ArgumentParser:
+    """The options of a sweep over gait phases: what-ifs from --from to --to every --every s, each played --after s."""
+    parser = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--from", dest="start_s", type=float, default=8.0)
+    parser.add_argument("--to", dest="end_s", type=float, default=14.0)
+    parser.add_argument("--every", dest="every_s", type=float, default=every_s)
+    parser.add_argument("--after", dest="after_s", type=float, default=8.0)
+    return parser
