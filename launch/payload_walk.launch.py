@@ -77,7 +77,9 @@ def _nodes(context, *args, **kwargs):
     directory = Path(tempfile.mkdtemp(prefix="payload_walk_params_"))
     return [
         RegisterEventHandler(OnShutdown(on_shutdown=lambda event, context: shutil.rmtree(directory, True))),
-        *(Node(package=PACKAGE, executable=start.executable, name=start.name, output="screen",
+        # exec_name keeps the process label the executable's even behind the "nice" prefix
+        *(Node(package=PACKAGE, executable=start.executable, exec_name=start.executable, name=start.name,
+               output="screen",
                parameters=[str(path) for path in node_parameter_files(start, directory)],
                sigterm_timeout=STOP_TIMEOUT_S, **({"prefix": f"nice -n {start.niceness}"} if start.niceness else {}),
                respawn=respawn and start.name in RESPAWNABLE, respawn_delay=RESPAWN_DELAY_S,

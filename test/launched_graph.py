@@ -35,7 +35,8 @@ ROS_BUILTIN = {"start_type_description_service"}  # every rclpy node has it; no 
 def launch_ros_command(node: Mapping[str, Any], tmp_dir: Path) -> list[str]:
     """The command launch_ros runs for `Node(**node)` (only the keyword arguments our launch files use)."""
     unsupported = set(node) - {"package", "executable", "name", "parameters", "output", "condition", "on_exit",
-                                "sigterm_timeout", "respawn", "respawn_delay", "prefix"}  # respawn*: not on it
+                                "sigterm_timeout", "respawn", "respawn_delay", "prefix",
+                                "exec_name"}  # respawn*, exec_name (the log's process label): not on it
     assert not unsupported, f"extend launch_ros_command for {unsupported}"
     command = [_executable(node["package"], node["executable"]), "--ros-args", "-r", f"__node:={node['name']}"]
     command = shlex.split(node.get("prefix", "")) + command  # launch's Executable: the prefix, shlex-split, first

@@ -191,6 +191,8 @@ def test_evaluation_nice_reaches_both_launchers(launch_module: types.ModuleType,
     assert all("prefix" not in node for node in nodes)
     nodes, _ = _launch(launch_module, evaluation_nice="7")
     assert {node["name"]: node.get("prefix") for node in nodes}["scenario_driver"] == "nice -n 7"
+    # launch labels a process after its command's first word unless told: "nice-5" in the log otherwise
+    assert all(node["exec_name"] == node["executable"] for node in nodes)
     up_nodes = {n.name: n.niceness for n in _up_nodes(monkeypatch, "--evaluation-nice", "7")}
     assert (up_nodes["scenario_driver"], up_nodes["sim_bridge"]) == (7, 0)
 
