@@ -4,13 +4,14 @@ test-1 with out-of-order, malformed and repeated samples mixed in; and it stores
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
+from centauro_payload_walk.analysis import run_log
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
 from centauro_payload_walk.analysis.run_analysis import analyse_run
 from centauro_payload_walk.analysis.run_data import SERIES_KEYS, NodeDiagnostics, PolygonSeries, RunData, Series
@@ -119,15 +120,20 @@ def _same_run_data(a: RunData, b: RunData) -> None:
     assert a.diagnostics.keys() == b.diagnostics.keys()
 
 
+SMALL_BLOCK_ROWS = 64  # so that 2 s of a 200 Hz series spill several blocks to the temporary file
+
+
 @pytest.fixture(scope="module")
-def logs() -> tuple[RunLog, ListRunLog, HeadlessRunner]:
-    new, old = RunLog(), ListRunLog()
-    runner = HeadlessRunner(RunConfig(load_scenario("test-1"), duration_s=2.0))
-    tee = Tee(new, old)
-    runner._log = tee  # type: ignore[assignment]
-    _mess_up(tee, np.random.default_rng(3), 0.2, 2.0)  # after the first real samples: they set the widths
-    runner.run()
-    return new, old, runner
+def logs() -> Iterator[tuple[RunLog, ListRunLog, HeadlessRunner]]:
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(run_log, "_BLOCK_ROWS", SMALL_BLOCK_ROWS)
+        new, old = RunLog(), ListRunLog()
+        runner = HeadlessRunner(RunConfig(load_scenario("test-1"), duration_s=2.0))
+        tee = Tee(new, old)
+        runner._log = tee  # type: ignore[assignment]
+        _mess_up(tee, np.random.default_rng(3), 0.2, 2.0)  # after the first real samples: they set the widths
+        runner.run()
+        yield new, old, runner
 
 
 def test_arrays_judge_as_the_lists_did(logs: tuple[RunLog, ListRunLog, HeadlessRunner]) -> None:
@@ -142,19 +148,42 @@ def test_arrays_judge_as_the_lists_did(logs: tuple[RunLog, ListRunLog, HeadlessR
     assert new_metrics["duration_s"] > 1.5  # a real run was judged
 
 
-def test_a_sample_costs_its_numbers(logs: tuple[RunLog, ListRunLog, HeadlessRunner]) -> None:
+def test_memory_holds_one_block_per_array(logs: tuple[RunLog, ListRunLog, HeadlessRunner]) -> None:
+    """However long the run, each array keeps only its newest block in memory; the rest is in the spill file."""
     new, _, _ = logs
     data = new.run_data("test-1")
+    assert max(len(s.stamp_s) for s in data.series.values()) > 3 * SMALL_BLOCK_ROWS  # the run did spill
     numbers = sum(s.values.size + 2 * len(s.stamp_s) for s in data.series.values())
     numbers += 4 * sum(len(v) for v in data.support_polygon.vertices)
-    # capacity doubles: at most twice the numbers, plus the first rows of each array
-    assert new.stored_bytes() <= 2 * 8 * numbers + 60 * 256 * 8 * 8
+    assert new.stored_bytes() < 8 * numbers / 2
+
+
+def test_spilled_rows_read_back_whole_and_in_order(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(run_log, "_BLOCK_ROWS", 5)
+    log, rng = RunLog(), np.random.default_rng(0)
+    expected = rng.normal(size=(23, 3))
+    for i, values in enumerate(expected[:11]):
+        log.add("gt_com", 0.01 * i, values)
+    vertices = rng.normal(size=(17, 3))
+    log.add_polygon(0.0, vertices[:4])
+    in_memory = log.stored_bytes()
+    log.add_polygon(0.01, vertices[4:])  # 13 rows at once: spills in the middle of one extend
+    for i, values in enumerate(expected[11:], start=11):
+        log.add("gt_com", 0.01 * i, values)
+    assert log.stored_bytes() == in_memory  # twice the rows, the same memory
+    data = log.run_data("synthetic")
+    np.testing.assert_array_equal(data.series["gt_com"].values, expected)
+    np.testing.assert_array_equal(data.series["gt_com"].stamp_s, 0.01 * np.arange(23))
+    np.testing.assert_array_equal(np.concatenate(data.support_polygon.vertices), vertices)
+    log.add("gt_com", 0.5, expected[0])  # still appendable after a read-back
+    assert len(log.run_data("synthetic").series["gt_com"].stamp_s) == 24
 
 
 @pytest.mark.parametrize("seed", range(5))
-def test_width_and_order_as_the_lists_chose_them(seed: int) -> None:
+def test_width_and_order_as_the_lists_chose_them(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
     """Pure streams with ties of stamps between widths: the earliest sample (stamp, then arrival) sets a series'
-    width; equal stamps keep their arrival order."""
+    width; equal stamps keep their arrival order (blocks of 7 rows: most rows come back from the spill file)."""
+    monkeypatch.setattr(run_log, "_BLOCK_ROWS", 7)
     rng = np.random.default_rng(seed)
     new, old = RunLog(), ListRunLog()
     tee = Tee(new, old)

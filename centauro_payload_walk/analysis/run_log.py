@@ -3,57 +3,84 @@
 The headless runner feeds it from the simulation, the scenario driver from the messages it receives; both then
 call analysis.run_analysis.analyse_run, exactly what `payload_walk analyze` does with a recorded bag.
 
-Samples are kept in growing float64 arrays, one per series and row width: a sample costs its numbers (8 bytes
-each plus two for the stamp and the arrival order), not a Python list of floats (~1 MB per simulated second in
-the scenario driver did that cost, which grew by 540 MB over the 10-minute soak).
+Samples are kept as float64 rows, one array per series and row width: a sample costs its numbers (8 bytes each
+plus two for the stamp and the arrival order), not a Python list of floats (~1 MB per simulated second in the
+scenario driver did that cost, which grew by 540 MB over the 10-minute soak). Even so the judged topics are ~250 kB
+per simulated second (the 10-minute soak: the driver +45 % resident), so only the newest block of each array stays
+in memory and full blocks go to an unlinked temporary file (on disk, in the page cache rather than the process),
+read back once, when the run is judged.
 """
 
 from __future__ import annotations
 
+import os
+import tempfile
 from collections.abc import Iterable
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
 from centauro_payload_walk.analysis.run_data import SERIES_KEYS, NodeDiagnostics, PolygonSeries, RunData, Series
 
-_FIRST_ROWS = 256
+_BLOCK_ROWS = 1024  # rows of an array in memory (5 s of a 200 Hz series); the rows before are spilled
 
 
 class _Rows:
-    """A growing (n, width) float64 array (capacity doubled when full)."""
+    """Growing (n, width) float64 rows: the newest block in memory, the full blocks before it in a temporary file."""
 
     def __init__(self, width: int) -> None:
-        self._data = np.empty((_FIRST_ROWS, width))
-        self.n = 0
+        self._block = np.empty((_BLOCK_ROWS, width))
+        self._in_block = 0
+        self._spill: IO[bytes] | None = None
+        self._spilled = 0
 
-    def _room(self, rows: int) -> np.ndarray:
-        if self.n + rows > len(self._data):
-            grown = np.empty((max(2 * len(self._data), self.n + rows), self._data.shape[1]))
-            grown[:self.n] = self._data[:self.n]
-            self._data = grown
-        return self._data
+    @property
+    def n(self) -> int:
+        return self._spilled + self._in_block
+
+    def _flush_if_full(self) -> None:
+        if self._in_block < _BLOCK_ROWS:
+            return
+        if self._spill is None:
+            self._spill = tempfile.TemporaryFile(prefix="run_log_")
+        self._spill.write(self._block.tobytes())
+        self._spilled += self._in_block
+        self._in_block = 0
 
     def append(self, order: float, stamp_s: float, values: object) -> None:
         """The row (order, stamp, *values)."""
-        data = self._room(1)
-        data[self.n, 0] = order
-        data[self.n, 1] = stamp_s
-        data[self.n, 2:] = values
-        self.n += 1
+        self._flush_if_full()
+        row = self._block[self._in_block]
+        row[0] = order
+        row[1] = stamp_s
+        row[2:] = values
+        self._in_block += 1
 
     def extend(self, block: np.ndarray) -> None:
-        data = self._room(len(block))
-        data[self.n:self.n + len(block)] = block
-        self.n += len(block)
+        done = 0
+        while done < len(block):
+            self._flush_if_full()
+            count = min(len(block) - done, _BLOCK_ROWS - self._in_block)
+            self._block[self._in_block:self._in_block + count] = block[done:done + count]
+            self._in_block += count
+            done += count
 
     @property
     def rows(self) -> np.ndarray:
-        return self._data[:self.n]
+        """Every row, in arrival order (reads the spilled ones back)."""
+        newest = self._block[:self._in_block]
+        if self._spill is None:
+            return newest
+        self._spill.seek(0)
+        spilled = np.frombuffer(self._spill.read(), dtype=np.float64).reshape(self._spilled, -1)
+        self._spill.seek(0, os.SEEK_END)
+        return np.concatenate([spilled, newest])
 
     @property
     def nbytes(self) -> int:
-        return int(self._data.nbytes)
+        """Bytes held in memory."""
+        return int(self._block.nbytes)
 
 
 class RunLog:
@@ -94,7 +121,7 @@ class RunLog:
         return self._last_stamp_s.get(key)
 
     def stored_bytes(self) -> int:
-        """What the samples' arrays hold (allocated capacity) [bytes]."""
+        """What the samples' arrays hold in memory [bytes]."""
         arrays = [r for by_width in self._rows.values() for r in by_width.values()]
         arrays += [self._polygon_stamps, self._polygon_vertices]
         return sum(r.nbytes for r in arrays)
@@ -105,15 +132,17 @@ class RunLog:
         series = {}
         for key, by_width in self._rows.items():
             # the earliest sample (stamp, then arrival) sets the width
-            width = min(by_width, key=lambda w: _earliest(by_width[w].rows))
-            rows = by_width[width].rows
+            rows_by_width = {width: rows.rows for width, rows in by_width.items()}
+            width = min(rows_by_width, key=lambda w: _earliest(rows_by_width[w]))
+            rows = rows_by_width[width]
             rows = rows[np.argsort(rows[:, 1], kind="stable")]  # rows are in arrival order already
             kept = rows[np.all(np.isfinite(rows[:, 2:]), axis=1)]
             if len(kept):
                 series[key] = Series(stamp_s=kept[:, 1].copy(), values=kept[:, 2:].copy())
         polygons = None
         if self._polygon_stamps.n:
-            stamps, counts = self._polygon_stamps.rows[:, 0], self._polygon_stamps.rows[:, 1].astype(int)
+            stamp_rows = self._polygon_stamps.rows
+            stamps, counts = stamp_rows[:, 0], stamp_rows[:, 1].astype(int)
             vertices = np.split(self._polygon_vertices.rows, np.cumsum(counts)[:-1])
             order = np.argsort(stamps, kind="stable")
             polygons = PolygonSeries(stamp_s=stamps[order].copy(), vertices=tuple(vertices[i].copy() for i in order))
