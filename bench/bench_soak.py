@@ -1,5 +1,6 @@
-"""Soak: the node graph walks scenarios/soak.yaml for 10 minutes of sim time (forward and back at 0.05 m/s, arm
-poses cycled, the 2 x 10 kg put down, picked up and half dropped), recorded, once per timing mode.
+"""Soak: the node graph walks scenarios/soak.yaml for 10 minutes of sim time (forward at 0.05 m/s, turning round on
+the spot, walking back; arm poses cycled, the 2 x 10 kg put down, picked up and half dropped), recorded, once per
+timing mode.
 
     .venv/bin/python bench/bench_soak.py [--modes lockstep realtime] [--scenario soak] [--sample-s 5]
 
