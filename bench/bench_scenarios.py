@@ -1,6 +1,7 @@
 """The scenarios in simulation: every scenarios/*.yaml (or a selection) x reactive / nominal, headless.
 
     .venv/bin/python bench/bench_scenarios.py [--scenarios test-1 test-4] [--modes reactive nominal] [--jobs 2]
+                                              [--duration 30] [--set com_planner.min_knee_bend_rad=0.3 ...]
 
 Same cores and judging as the node graph (sim_bridge.headless_runner); prints one Markdown table (rows in order,
 each when its run is done; --jobs runs that many scenarios at once, in separate processes).
@@ -14,10 +15,11 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+import yaml
 
 from centauro_payload_walk.analysis.progress import StderrProgress
 from centauro_payload_walk.scenario import available_scenarios, load_scenario
-from sim_bridge.headless_runner import HeadlessRunner, RunConfig
+from sim_bridge.headless_runner import HeadlessRunner, RunConfig, RunResult
 
 COLUMNS = (
     "scenario", "mode", "fell", "displacement commanded / achieved [m]", "heading change commanded / achieved [deg]",
@@ -33,12 +35,30 @@ def _cm(value: float | None) -> str:
     return "n/a" if value is None else f"{100 * value:.1f}"
 
 
-def row(name: str, mode: str) -> str:
+def parse_overrides(items: list[str]) -> dict[str, dict[str, object]]:
+    """`node.parameter=value` items (values as YAML) -> RunConfig.overrides."""
+    result: dict[str, dict[str, object]] = {}
+    for item in items:
+        key, value = item.split("=", 1)
+        node, name = key.split(".", 1)
+        result.setdefault(node, {})[name] = yaml.safe_load(value)
+    return result
+
+
+def row(name: str, mode: str, duration_s: float | None = None, overrides: dict[str, dict[str, object]] | None = None
+        ) -> str:
     scenario = load_scenario(name)
-    runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=mode == "reactive"))
+    runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=mode == "reactive", duration_s=duration_s,
+                                      overrides=overrides or {}))
     progress = StderrProgress(f"{name} {mode}", unit="s of sim", scale=1.0)
-    result = runner.run(functools.partial(progress.update, total=scenario.duration_s))
+    result = runner.run(functools.partial(progress.update, total=duration_s or scenario.duration_s))
     progress.finish()
+    return table_row(runner, result)
+
+
+def table_row(runner: HeadlessRunner, result: RunResult) -> str:
+    """The table's row of a finished run."""
+    name, mode = runner.config.scenario.name, "reactive" if runner.config.reactive else "nominal"
     m = result.metrics
     zmp, falls, tracking, feet, gap = m["zmp_violation"], m["falls"], m["tracking"], m["loaded_feet"], m["model_gap"]
     trace = result.analysis.traces.get("com_offset_error_m")
@@ -72,13 +92,16 @@ def main() -> None:
     parser.add_argument("--scenarios", nargs="+", default=available_scenarios())
     parser.add_argument("--modes", nargs="+", default=["reactive", "nominal"])
     parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--duration", type=float, default=None, help="sim seconds (default: the scenario's)")
+    parser.add_argument("--set", nargs="*", default=[], help="node.parameter=value overrides")
     args = parser.parse_args()
-    print(f"\nscenarios, headless runner, {os.cpu_count()} cores, {args.jobs} at once")
+    print(f"\nscenarios, headless runner, {os.cpu_count()} cores, {args.jobs} at once, overrides {args.set}")
     print("| " + " | ".join(COLUMNS) + " |")
     print("|---|---|---|" + "---:|" * (len(COLUMNS) - 3))
     runs = [(name, mode) for name in args.scenarios for mode in args.modes]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        for line in pool.map(row, *zip(*runs)):
+        overrides = parse_overrides(args.set)
+        for line in pool.map(functools.partial(row, duration_s=args.duration, overrides=overrides), *zip(*runs)):
             print(line, flush=True)
 
 

@@ -198,13 +198,16 @@ class HeadlessRunner:
                       or truth.non_foot_contacts > criteria.max_non_foot_contacts)
             if fallen and self.config.stop_on_fall:
                 break
-        wall = time.perf_counter() - started
+        return self.result(time.perf_counter() - started, criteria)
+
+    def result(self, wall_time_s: float, criteria: JudgingCriteria | None = None) -> RunResult:
+        """The run so far, judged (also for a caller that steps `tick()` itself)."""
         label = f"{self.config.scenario.name} {'reactive' if self.config.reactive else 'nominal'}"
         for name, stats in self.stats.items():
             self._log.add_diagnostics(f"/{name}", self.sim.time_s, stats.summary())
         run_data = self._log.run_data(label, source="headless")
-        analysis = analyse_run(run_data, criteria, self.robot.total_mass_kg)
-        return RunResult(analysis, self.sim.time_s, wall, {n: s.summary() for n, s in self.stats.items()})
+        analysis = analyse_run(run_data, criteria or JudgingCriteria(), self.robot.total_mass_kg)
+        return RunResult(analysis, self.sim.time_s, wall_time_s, {n: s.summary() for n, s in self.stats.items()})
 
 
 def _log_truth(log: RunLog, truth: GroundTruth) -> None:
