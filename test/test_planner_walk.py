@@ -21,7 +21,6 @@ from centauro_payload_walk.planner.com_planner import (
 )
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
 from centauro_payload_walk.planner.gait import CRAWL_ORDER
-from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.planner.reference import PlannerReference
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.qp_solver import QpResult
@@ -236,19 +235,25 @@ def test_a_landed_foot_is_held_where_the_estimate_has_it(shift_xy_m: tuple[float
         planner.step(3.5, None, None, None, np.zeros(3))  # a pose is position + quaternion
 
 
-def test_footholds_are_pulled_in_to_what_the_legs_reach_at_touchdown() -> None:
-    # at 0.06 m/s a front foot's nominal touchdown is 0.15 m ahead of its nominal point: the knee would be straight
-    cfg = _config(max_step_length_m=0.5, min_knee_bend_rad=0.5)
+def test_footholds_are_pulled_in_by_the_same_distance_every_stride_under_a_payload() -> None:
+    # Reach is checked from where eq. (4) settles the pelvis around the commanded path (a payload 8 cm ahead puts it
+    # ~10 cm back at a front touchdown), not from the plan's pelvis, so pulled-in footholds do not pull the next ones
+    # in further (checked from the plan, they did: the plan fell behind the command stride by stride)
+    cfg = _config(min_knee_bend_rad=0.3)
     planner = ComPlanner(cfg, ROBOT, Terrain())
-    references = _walk(planner, 0.0, 14.0, _forward(0.06))
-    by_time = {round(r.stamp_s / DT): r for r in references}
-    assert planner.touchdowns_pulled_in >= 2 and planner.last_pull_in_m > 0.0
-    reach = LegReach(ROBOT)
-    for leg, _, touchdown in _swings(references):
-        reference = by_time[round(touchdown / DT)]
-        pelvis = pin.SE3(pin.utils.rpyToMatrix(0.0, 0.0, 0.0), reference.pelvis_position_m)
-        bend = reach.knee_bend_rad(leg, pelvis, reference.foot_position_m[leg])
-        assert bend >= cfg.min_knee_bend_rad - 0.05, (leg, touchdown, bend)  # bisection resolution
+    pull_ins: list[tuple[float, float]] = []
+
+    def record(t: float, core: ComPlanner, _: PlannerReference) -> None:
+        if core.touchdowns_pulled_in > len(pull_ins):
+            pull_ins.append((t, core.last_pull_in_m))
+
+    references = _walk(planner, 0.0, 30.0, _forward(0.05), np.array([0.08, 0.0]), record)
+    assert len(pull_ins) >= 8  # the front touchdowns
+    distances = np.array([distance for _, distance in pull_ins])
+    assert distances.min() > 0.05
+    np.testing.assert_allclose(distances, distances[0], atol=0.005)
+    walked_m = references[-1].pelvis_position_m[0] - references[0].pelvis_position_m[0]
+    assert walked_m > 0.85 * 0.05 * 29.0  # the plan keeps up with the command
 
 
 def test_every_planned_zmp_satisfies_the_vertex_constraint_over_a_gait_cycle() -> None:

@@ -26,6 +26,7 @@ from centauro_payload_walk.planner.nominal_kinematics import NominalKinematics
 from centauro_payload_walk.planner.prediction import jerk_prediction
 from centauro_payload_walk.planner.quintic import ScalarTransition
 from centauro_payload_walk.planner.reference import Foothold, PlannerReference, PlanPreview, SolveStats
+from centauro_payload_walk.planner.steady_state import settled_pelvis_point_xy
 from centauro_payload_walk.planner.swing import SwingTrajectory, plan_swing, wheel_floor_height
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.qp_solver import DenseQpSolver, QpData, QpGuess, QpResult
@@ -393,15 +394,18 @@ class ComPlanner:
         """Where `leg` lands at `touchdown_s` and how far [m] that point was pulled in to be within reach.
 
         Wanted: the leg's nominal offset around the frame at mid-stance (planner.footsteps). If the leg would reach it
-        only with its knee bent less than min_knee_bend_rad, with the pelvis where the plan puts it at touchdown, the
-        point moves along the line to the nominal offset around that pelvis (bisection), as far out as still reached.
+        only with its knee bent less than min_knee_bend_rad, with the pelvis where eq. (4) settles it over that swing's
+        support around the frame at touchdown (`_settled_pelvis_at`), the point moves along the line to the nominal
+        offset around that pelvis (bisection), as far out as still reached.
         """
         cfg = self._config
         frame_mid = self._frame.advanced(*velocity, touchdown_s + 0.5 * cfg.stance_duration_s - now_s)
         frame_td = self._frame.advanced(*velocity, touchdown_s - now_s)
         terrain = self._terrain
         wanted_xy = frame_mid.point(cfg.nominal_foot_xy_m(leg))
-        pelvis_xy, yaw = self._planned_pelvis_at(touchdown_s, frame_td, velocity, now_s)
+        if cfg.min_knee_bend_rad <= 0.0:
+            return on_terrain(wanted_xy, leg, cfg, terrain, WHEEL_RADIUS_M, frame_td), 0.0
+        pelvis_xy, yaw = self._settled_pelvis_at(leg, frame_td), frame_td.yaw_rad
 
         def placed(xy: np.ndarray) -> tuple[np.ndarray, bool]:
             point = on_terrain(xy, leg, cfg, terrain, WHEEL_RADIUS_M, frame_td)
@@ -410,8 +414,6 @@ class ComPlanner:
             pelvis = pin.SE3(pin.utils.rpyToMatrix(0.0, 0.0, yaw), np.array([*pelvis_xy, height]))
             return point, self._reach.knee_bend_rad(leg, pelvis, point) >= cfg.min_knee_bend_rad
 
-        if cfg.min_knee_bend_rad <= 0.0:
-            return on_terrain(wanted_xy, leg, cfg, terrain, WHEEL_RADIUS_M, frame_td), 0.0
         point, reached = placed(wanted_xy)
         if reached:
             return point, 0.0
@@ -429,18 +431,21 @@ class ComPlanner:
                 outside = middle
         return best, float(np.linalg.norm(wanted_xy - best[:2]))
 
-    def _planned_pelvis_at(
-        self, time_s: float, frame_then: GaitFrame, velocity: tuple[float, float, float], now_s: float
-    ) -> tuple[np.ndarray, float]:
-        """Planned pelvis x, y (2,) and yaw at `time_s`: CoM plan plus d; beyond the plan it moves with the frame."""
-        plan = self._trajectory
-        com_xy = plan.state(min(time_s, plan.end_s))[0]
-        if time_s > plan.end_s:
-            frame_end = self._frame.advanced(*velocity, plan.end_s - now_s)
-            com_xy = com_xy + np.array([frame_then.x_m - frame_end.x_m, frame_then.y_m - frame_end.y_m])
-        c, s = math.cos(frame_then.yaw_rad), math.sin(frame_then.yaw_rad)
-        d = self._pelvis_from_com_body_m
-        return com_xy + np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]]), frame_then.yaw_rad
+    def _settled_pelvis_at(self, leg: str, frame_td: GaitFrame) -> np.ndarray:
+        """(2,) the pelvis origin (x, y) where eq. (4) settles it at `leg`'s touchdown (planner.steady_state): over
+        the other three legs' nominal footholds around the commanded body path at touchdown (the swing's support),
+        with the estimated offset (reactive mode) and d of the measured joints. Independent of the footholds
+        planned so far, so a pulled-in foothold cannot pull the next one in further."""
+        cfg = self._config
+        rotation = self._rotation(frame_td.yaw_rad)
+        if cfg.beta + cfg.gamma <= 0.0:  # jerk only: nothing pulls the pelvis anywhere, keep it on the path
+            return np.array([frame_td.x_m, frame_td.y_m])
+        feet = np.array([frame_td.point(cfg.nominal_foot_xy_m(other)) for other in LEG_KEYS])  # (4, 2)
+        stance = feet[[i for i, other in enumerate(LEG_KEYS) if other != leg]]
+        offset = self._com_offset_xy_m if cfg.use_estimated_offset else np.zeros(2)
+        d = rotation @ (self._pelvis_from_com_body_m[:2] + cfg.stance_centre_xy_m)
+        point = settled_pelvis_point_xy(stance, feet, offset, d, cfg.beta, cfg.gamma)
+        return np.asarray(point - rotation @ cfg.stance_centre_xy_m)
 
     def _take_landed_footholds(self, time_s: float) -> None:
         """Feet that landed LANDED_AFTER_S ago or more: their foothold (x, y) is where the estimate has them."""
@@ -617,7 +622,11 @@ class ComPlanner:
     # -- reference --------------------------------------------------------------------------------------------------
 
     def _frame_rotation(self) -> np.ndarray:  # (2, 2) world_R_frame
-        c, s = math.cos(self._frame.yaw_rad), math.sin(self._frame.yaw_rad)
+        return self._rotation(self._frame.yaw_rad)
+
+    @staticmethod
+    def _rotation(yaw_rad: float) -> np.ndarray:  # (2, 2)
+        c, s = math.cos(yaw_rad), math.sin(yaw_rad)
         return np.array([[c, -s], [s, c]])
 
     def _com_height_state(self, time_s: float) -> tuple[float, float, float]:
