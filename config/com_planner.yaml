@@ -29,10 +29,11 @@ com_planner:
     # its hip yaw at the edge, front knees straight); at 0.15 m (0.025 m/s, 76 s) nominal walked 1.71 of 1.70 m,
     # reactive fell at 33.8 s; at 0.10 m (0.017 m/s) reactive walked the 76 s (README, "Sideways walking").
     max_lateral_step_m: 0.10
-    # Touchdowns the leg would reach only with its knee bent less than this are pulled in; 0 = off (default).
-    # Off because pulled-in steps cascade (measured, test-1 30 s, 2026-12-16): at 0.5 rad every touchdown was pulled
-    # in, reactive walked 0.66 m of 1.30 m and nominal fell at 28.4 s; off: 1.27 m (reactive) and 1.33 m (nominal),
-    # no fall, the controller keeps every knee >= 0.1 rad (0 of 17 touchdowns below it).
+    # Touchdowns the leg would reach only with its knee bent less than this, from where eq. (4) settles the pelvis
+    # around the commanded path (planner/steady_state.py), are pulled in; 0 = off (default). Off because the robot
+    # does worse with its front feet pulled in under a payload ahead (test-1, 30 s, 0.3 rad, 2026-12-16): reactive
+    # fell at 24.4 s, nominal walked 1.20 of 1.30 m with the ZMP outside 9.0 % of the time; off: reactive 1.29 m,
+    # 1.3 %, no fall. Checked from the plan's pelvis instead, pulled-in steps cascaded (README, issue 14).
     min_knee_bend_rad: 0.0
     step_height_m: 0.09           # swing apex above the higher of lift-off and touchdown [m]
     com_height_m: 0.735           # nominal standing CoM height [m]
