@@ -213,8 +213,7 @@ def test_the_model_is_moved_onto_the_measured_stance_feet(controller: WholeBodyC
     state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02), robot).step(*standing_measurement(0.0))
     # the first tick joins the planner's frame (the standing reference: no shift), then the feet are seen moved
     monkeypatch.setattr(controller._base_state, "step",
-                        lambda joints, imu, allowed=None: state if joints.stamp_s == 0.0
-                        else replace(state, anchor_m=real))
+                        lambda joints, imu: state if joints.stamp_s == 0.0 else replace(state, anchor_m=real))
     gain = controller.config.alignment_gain
     ticks = 100
     for k in range(ticks):
@@ -271,8 +270,7 @@ def test_the_com_moves_against_the_measured_sway(sway_damping: float, monkeypatc
     state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02), robot).step(*standing_measurement(0.0))
     sway = np.array([0.04, -0.03, 0.02])
     monkeypatch.setattr(controller._base_state, "step",
-                        lambda joints, imu, allowed=None: state if joints.stamp_s == 0.0
-                        else replace(state, com_velocity_mps=sway))
+                        lambda joints, imu: state if joints.stamp_s == 0.0 else replace(state, com_velocity_mps=sway))
     for k in range(2):
         controller.step(k * DT, standing_reference(k * DT), *standing_measurement(k * DT))
     solution = controller.last_solution

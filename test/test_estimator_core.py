@@ -22,7 +22,6 @@ from centauro_payload_walk.robot_model import (
     GRAVITY_MPS2,
     HAND_FRAMES,
     LEG_KEYS,
-    WHEEL_RADIUS_M,
     RobotModel,
     load_robot_model,
 )
@@ -370,43 +369,3 @@ def test_base_state_com_velocity_is_the_nominal_models(robot: RobotModel) -> Non
     expected = pin.jacobianCenterOfMass(robot.model, data, tilted(robot, (0.0, 0.0, 0.4)))[:, 6 + arm] * 0.8
     assert np.linalg.norm(expected[:2]) > 1e-3  # the arm moves the CoM sideways or forward, not only up
     np.testing.assert_allclose(state.com_velocity_mps, expected, atol=1e-9)
-
-
-def test_a_wheel_turning_under_a_stance_foot_rolls_it_along_the_ground(robot: RobotModel) -> None:
-    """A held wheel that turns (its motor at its torque limit under a loaded foot) rolls the foot: the ground
-    point stays, the foot and the pelvis move by r per radian. All four rolling forward, the base moves with them;
-    one alone, the odometry (mean over the stance feet) moves by a quarter of it. The velocity leaves the roll out."""
-    joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
-    wheels = [robot.joint_index(f"j_wheel_{i}") for i in (1, 2, 3, 4)]
-    forward = np.array([1.0, -1.0, 1.0, -1.0])  # left wheels turn about +y, right ones about -y
-    turn_rad = 0.1
-    for rolling, expected_x in ((forward, WHEEL_RADIUS_M * turn_rad),
-                                (np.array([1.0, 0.0, 0.0, 0.0]), WHEEL_RADIUS_M * turn_rad / 4.0)):
-        state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02), robot)
-        standing = state.step(joints, imu)
-        position, velocity = joints.position_rad.copy(), np.zeros(robot.n_joints)
-        position[wheels] += rolling * turn_rad
-        velocity[wheels] = rolling * turn_rad / TS
-        rolled = state.step(replace(joints, stamp_s=TS, position_rad=position, velocity_radps=velocity),
-                            replace(imu, stamp_s=TS))
-        np.testing.assert_allclose(rolled.pelvis_position_m - standing.pelvis_position_m,
-                                   [expected_x, 0.0, 0.0], atol=1e-9)
-        np.testing.assert_allclose(rolled.pelvis_velocity_mps, 0.0, atol=1e-9)  # the jitter is kept out of it
-        # each stance foot's contact point: its ground anchor (the standing one) plus its own roll
-        expected_anchors = standing.anchor_m.copy()
-        expected_anchors[:, 0] += WHEEL_RADIUS_M * turn_rad * np.abs(rolling)
-        np.testing.assert_allclose(rolled.anchor_m, expected_anchors, atol=1e-9)
-
-
-def test_a_foot_not_allowed_in_stance_does_not_anchor_the_odometry(robot: RobotModel) -> None:
-    """The controller passes the plan's contacts: a loaded foot the plan has swinging is no anchor."""
-    joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
-    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02), robot)
-    assert state.step(joints, imu).in_stance.all()
-    allowed = np.array([False, True, True, True])
-    restricted = state.step(replace(joints, stamp_s=TS), replace(imu, stamp_s=TS), allowed)
-    np.testing.assert_array_equal(restricted.in_stance, allowed)
-    position = joints.position_rad.copy()
-    position[robot.joint_index("knee_pitch_1")] += 0.2  # lf moves: it would move the base if it counted
-    moved = state.step(replace(joints, stamp_s=2 * TS, position_rad=position), replace(imu, stamp_s=2 * TS), allowed)
-    np.testing.assert_allclose(moved.pelvis_position_m, restricted.pelvis_position_m, atol=1e-12)

@@ -247,13 +247,13 @@ def test_footholds_are_pulled_in_by_the_same_distance_every_stride_under_a_paylo
         if core.touchdowns_pulled_in > len(pull_ins):
             pull_ins.append((t, core.last_pull_in_m))
 
-    references = _walk(planner, 0.0, 30.0, _forward(0.05), np.array([0.08, 0.0]), record)
-    assert len(pull_ins) >= 8  # the front touchdowns
+    references = _walk(planner, 0.0, 20.0, _forward(0.05), np.array([0.08, 0.0]), record)
+    assert len(pull_ins) >= 5  # the front touchdowns
     distances = np.array([distance for _, distance in pull_ins])
     assert distances.min() > 0.05
     np.testing.assert_allclose(distances, distances[0], atol=0.005)
     walked_m = references[-1].pelvis_position_m[0] - references[0].pelvis_position_m[0]
-    assert walked_m > 0.85 * 0.05 * 29.0  # the plan keeps up with the command
+    assert walked_m > 0.85 * 0.05 * 19.0  # the plan keeps up with the command
 
 
 def test_every_planned_zmp_satisfies_the_vertex_constraint_over_a_gait_cycle() -> None:

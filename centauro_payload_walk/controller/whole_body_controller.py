@@ -292,8 +292,8 @@ class WholeBodyController:
         if not np.isfinite(time_s):
             raise InputError("time_s is NaN or inf")
         cfg = self._config
+        self._measured = self._measure(joints, imu)
         tracking = reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
-        self._measured = self._measure(joints, imu, reference if tracking else None)
         if reference is not None and tracking and not self._joined and self._measured is not None:
             joined = self._join_frame(reference, self._measured)
             tracking = joined is not None  # a reference of a frame not joined yet would drag the robot: hold
@@ -488,15 +488,11 @@ class WholeBodyController:
         self._joined = True
         return joined
 
-    def _measure(
-        self, joints: JointStateSample | None, imu: ImuSample | None, reference: ControllerReference | None
-    ) -> BaseState | None:
-        """The base state of this tick; with a reference, only its stance feet may anchor the odometry."""
+    def _measure(self, joints: JointStateSample | None, imu: ImuSample | None) -> BaseState | None:
         if joints is None or imu is None:
             return None
-        allowed = None if reference is None else np.array([reference.in_contact[leg] for leg in LEG_KEYS])
         try:
-            return self._base_state.step(joints, imu, allowed)
+            return self._base_state.step(joints, imu)
         except InputError as err:
             self._base_state_rejections += 1
             self._last_base_state_error = str(err)

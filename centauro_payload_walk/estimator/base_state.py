@@ -7,10 +7,6 @@ estimator process dies). Per step:
 2. Base velocity from the feet that were in stance (their contact points do not move).
 3. Contact forces, eq. (9), for all four feet -> stance hysteresis -> forces over the stance feet only.
 4. Leg odometry: base position from the feet kept in stance; a foot that touches down is anchored where it landed.
-   The anchor is the foot's ground contact point: a held wheel that turns under a loaded foot (its motor at its
-   torque limit) rolls the foot along the ground by r * (wheel angle change) (a rolling sphere's centre moves, the
-   point on the ground does not), which the measured wheel angle tells. Without that term a climbing robot's
-   odometry ran 5-6 cm ahead of it (test-3 reactive, README issue 14).
 
 Bad input raises InputError before anything changes.
 """
@@ -32,8 +28,6 @@ from centauro_payload_walk.robot_model import (
     HAND_FRAMES,
     IMU_FRAME,
     LEG_KEYS,
-    WHEEL_JOINTS,
-    WHEEL_RADIUS_M,
     RobotModel,
     foot_positions,
 )
@@ -65,8 +59,7 @@ class BaseState:
     pelvis_velocity_mps: np.ndarray = field(repr=False)  # (3,) from the stance feet
     angular_velocity_radps: np.ndarray = field(repr=False)  # (3,) gyro, pelvis frame
     foot_position_m: np.ndarray = field(repr=False)  # (4, 3) contact points from the base and the joints
-    anchor_m: np.ndarray = field(repr=False)  # (4, 3) each stance foot's contact point from its anchor on the ground
-    # and its wheel's roll since (else foot_position_m)
+    anchor_m: np.ndarray = field(repr=False)  # (4, 3) where each stance foot was anchored (else foot_position_m)
     in_stance: np.ndarray = field(repr=False)  # (4,) bool
     contact_force_n: np.ndarray = field(repr=False)  # (4, 3) ground force on each foot, 0 in swing
     com_from_pelvis_m: np.ndarray = field(repr=False)  # (3,) nominal CoM minus pelvis origin, world axes
@@ -101,10 +94,6 @@ class BaseStateEstimator:
         self._contact_ids = [robot.frame_id(CONTACT_FRAMES[leg]) for leg in LEG_KEYS]
         self._imu_id = robot.frame_id(IMU_FRAME)
         self._hand_ids = {side: robot.frame_id(frame) for side, frame in HAND_FRAMES.items()}
-        self._wheels = np.array([robot.joint_index(name) for name in WHEEL_JOINTS])  # LEG_KEYS order
-        self._wheel_columns = np.array([robot.model.joints[robot.model.getJointId(name)].idx_v
-                                        for name in WHEEL_JOINTS])  # (4,) into v
-        self._wheel_standing_rad = np.asarray(robot.q_standing[7 + self._wheels])
         self._pelvis_R_imu = _imu_mounting(robot)  # (3, 3)
         standing = foot_positions(robot, self._data, robot.q_standing)
         self._standing = LegOdometryState(
@@ -144,10 +133,7 @@ class BaseStateEstimator:
         odometry = LegOdometryState(memory.odometry.base_position_m + shift, memory.odometry.anchors_m + shift)
         self._memory = _Memory(memory.stamp_s, odometry, memory.in_stance, memory.pelvis_velocity_mps)
 
-    def step(self, joints: JointStateSample, imu: ImuSample, stance_allowed: np.ndarray | None = None) -> BaseState:
-        """`stance_allowed` (4,) bool, LEG_KEYS order: feet that may count as stance (the controller passes the
-        plan's contacts: a swinging foot whose estimated force stays above the off threshold, as the hind feet's
-        climbing test-3's step did, would carry the odometry with it); None = all."""
+    def step(self, joints: JointStateSample, imu: ImuSample) -> BaseState:
         previous = self._memory
         if previous is not None and joints.stamp_s <= previous.stamp_s:
             raise InputError(f"joint state at {joints.stamp_s:.4f} s is not newer than the last step")
@@ -174,13 +160,6 @@ class BaseStateEstimator:
 
         was_stance = previous.in_stance if previous is not None else np.ones(4, dtype=bool)
         omega_world = world_R_pelvis @ omega_pelvis
-        # per foot, how far and how fast the contact frame has rolled from its ground point: r (a x z) per radian
-        # of the wheel (a its axis, world), since the standing angle
-        rolling = WHEEL_RADIUS_M * _cross_z(data.J[3:, self._wheel_columns].T)  # (4, 3)
-        rolled = rolling * (position[self._wheels] - self._wheel_standing_rad)[:, None]
-        ground_offsets = offsets - rolled  # (4, 3) ground contact point minus pelvis origin
-        # The velocity leaves the roll out: a held wheel jitters (rms up to 0.15 rad/s, 2.8 rad/s at a touchdown,
-        # test-1 reactive), which would reach the controller's sway damping; the roll is a slow drift of position.
         if was_stance.any():  # the stance contact points stand still
             foot_from_joints = jacobians[was_stance][:, :, 6:] @ velocity  # (m, 3)
             spin = _cross(omega_world, offsets[was_stance])  # (m, 3) omega x offset
@@ -193,15 +172,13 @@ class BaseStateEstimator:
         forces = self._forces.solve(jacobians, h, torque, np.ones(4, dtype=bool))
         t = self._thresholds
         in_stance = update_stance(was_stance, forces[:, 2], t.contact_force_on_n, t.contact_force_off_n)
-        if stance_allowed is not None:
-            in_stance &= np.asarray(stance_allowed, dtype=bool)
         if not in_stance.all():
             forces = self._forces.solve(jacobians, h, torque, in_stance)
 
         pin.centerOfMass(model, data, q, v, False)  # base at the origin, level with the IMU: vcom is in world axes
         com_velocity = np.array(data.vcom[0])
-        odometry = update_leg_odometry(previous.odometry if previous is not None else self._start(ground_offsets),
-                                       ground_offsets, was_stance & in_stance)
+        odometry = update_leg_odometry(previous.odometry if previous is not None else self._start(offsets), offsets,
+                                       was_stance & in_stance)
         state = BaseState(
             stamp_s=joints.stamp_s,
             pelvis_position_m=finite_array("base position", odometry.base_position_m, (3,)),
@@ -209,7 +186,7 @@ class BaseStateEstimator:
             pelvis_velocity_mps=finite_array("base velocity", base_velocity, (3,)),
             angular_velocity_radps=np.asarray(omega_pelvis),
             foot_position_m=finite_array("foot positions", odometry.base_position_m + offsets, (4, 3)),
-            anchor_m=finite_array("foot anchors", odometry.anchors_m + rolled, (4, 3)),
+            anchor_m=finite_array("foot anchors", odometry.anchors_m, (4, 3)),
             in_stance=in_stance,
             contact_force_n=forces,
             com_from_pelvis_m=com_from_pelvis,
@@ -269,11 +246,6 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a
     b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
     return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=1)
-
-
-def _cross_z(a: np.ndarray) -> np.ndarray:
-    """(m, 3) a_i x (0, 0, 1) of a (m, 3)."""
-    return np.stack((a[:, 1], -a[:, 0], np.zeros(len(a))), axis=1)
 
 
 def rotation_from_xyzw(quat_xyzw: np.ndarray) -> np.ndarray:
