@@ -9,3 +9,8 @@
     # estimator, planner and controller (sim time stops with the simulator, so this one is wall clock); lockstep
     # holds a tick for command_timeout (0.5 s) per silent output, and a loaded machine adds to it
     sensor_timeout_s: 2.0
+    # [ticks] the command computed from tick k's measurements drives the robot from tick k + this on: 1 = the robot's
+    # one-tick latency (its bus cycle), and it lets the lockstep simulator step tick k + 1 while the controller computes
+    # tick k's command (sim_bridge/lockstep.py); 0 = the step right after its sensors. Read at start by the simulator,
+    # the whole-body controller (which reference it tracks: controller/reference.py) and the headless runner.
+    command_latency_ticks: 1

@@ -8,8 +8,6 @@ sim_bridge:
     lockstep_outputs: [joint_command, est_com_offset, planner_reference]
     command_timeout: 0.5        # [s, wall clock] lockstep: an output this late is absent until it publishes again
     startup_timeout: 30.0       # [s, wall clock] lockstep: tick 0 waits this long for every awaited output
-    command_latency_ticks: 0    # real time: the command of tick k drives the step at tick k + this (1 = the robot's
-    # one-tick latency, which today's controller does not walk with: sim_bridge/command_latency.py); lockstep: 0 always
     control_period: 0.005       # [s] one control tick (200 Hz)
     physics_timestep: 0.001     # [s] MuJoCo timestep (1 kHz)
     torque_noise_std: 0.0       # [N m] Gaussian noise on the measured joint torques

@@ -1,14 +1,17 @@
 """`sim_bridge` node: the MuJoCo CENTAURO behind the robot's ROS interface (see msg_defs/topics.yaml).
 
+Both modes: the command of tick k drives the step at tick k + L, L = `command_latency_ticks` (config/shared.yaml,
+read at start; sim_bridge/command_latency.py: 1, the default, = the robot's one-tick latency; 0 = the step right
+after its sensors).
 Lockstep (default): the bridge is the graph's only waiting participant (sim_bridge/lockstep.py). After publishing
-tick k it steps once the command stamped t_k and, at 10 ms boundaries, the estimator's and the planner's outputs
-stamped t_k (their header stamps read from the raw CDR bytes, never deserialised) are in; an output that misses
-`command_timeout` of wall clock is marked absent until it publishes again; without a command the bridge steps on
-the wall clock with the last command held. Which outputs are awaited: `lockstep_outputs`.
-Real-time: steps on a wall-clock timer at the control period; the command of tick k drives the step at tick
-k + `command_latency_ticks` (sim_bridge/command_latency.py: 0, the default, = the step right after its sensors, as
-lockstep; 1 = the robot's one-tick latency). A step whose due command has not arrived runs with the last one held
-and counts as missed.
+tick k it steps once the command stamped t_{k-L} and, at 10 ms boundaries, the estimator's and the planner's outputs
+stamped t_{k-L} (their header stamps read from the raw CDR bytes, never deserialised) are in (L = 1: it steps tick
+k while the controller computes tick k's command); an output that misses `command_timeout` of wall clock is marked
+absent until it publishes again; without a command the bridge steps on the wall clock with the last command held;
+a command for a tick it no longer waits for (after a timeout) or for one not published yet counts as late and is
+not applied. Which outputs are awaited: `lockstep_outputs`.
+Real-time: steps on a wall-clock timer at the control period. A step whose due command has not arrived runs with
+the last one held and counts as missed.
 `command_round_trip` on /diagnostics: wall time from publishing a tick's joint states to its command's arrival.
 
 Publishing: a topic of fixed layout (all but the support polygon and the contact count) is written as CDR bytes into
@@ -69,9 +72,9 @@ PARAMS = [
     ParamSpec("command_timeout", "lockstep: wall-clock wait for a tick's outputs before they count as absent [s]",
               0.001, 10.0),
     ParamSpec("startup_timeout", "lockstep: wall-clock wait at tick 0 for the first outputs [s]", 0.0, 600.0),
-    ParamSpec("command_latency_ticks", "real time: ticks from a command's stamp to the step it drives (1 = the "
-              "robot's one-tick latency, 0 = the step right after its sensors); lockstep: unused", 0,
-              MAX_LATENCY_TICKS),
+    ParamSpec("command_latency_ticks", "ticks from a command's stamp to the step it drives (1 = the robot's one-tick "
+              "latency, 0 = the step right after its sensors); read at start, as the controller reads it", 0,
+              MAX_LATENCY_TICKS, read_only=True),
     ParamSpec("control_period", "control tick [s]; applied at the next ~/reset", 0.001, 0.05),
     ParamSpec("physics_timestep", "MuJoCo timestep [s]; applied at the next ~/reset", 0.0001, 0.005),
     ParamSpec("torque_noise_std", "Gaussian noise on measured joint torques [N m]", 0.0, 50.0),
@@ -171,7 +174,8 @@ class SimBridgeNode(Node):
     def _new_barrier(self) -> LockstepBarrier:
         period = self.sim.config.control_period_s
         periods = {key: max(1, round(LOCKSTEP_OUTPUTS[key][1] / period)) for key in self._awaited}
-        return LockstepBarrier.for_outputs(periods, period, self._timeout_s, self._startup_timeout_s)
+        return LockstepBarrier.for_outputs(periods, period, self._timeout_s, self._startup_timeout_s,
+                                           self._latency.latency_ticks)
 
     def _poll_period(self) -> float:
         if self._lockstep:
@@ -179,9 +183,7 @@ class SimBridgeNode(Node):
         return self.sim.config.control_period_s
 
     def _on_config(self, config: BridgeConfig) -> None:
-        sim_config, lockstep, timeout_s, startup_timeout_s, _, latency = config
-        if latency != self._latency.latency_ticks:
-            self._latency = CommandLatency(latency, self.sim.config.control_period_s)
+        sim_config, lockstep, timeout_s, startup_timeout_s, _, _ = config
         self.sim.set_payload(sim_config.payload_mass_left_kg, sim_config.payload_mass_right_kg)
         self.sim.config = SimConfig(
             model=self.sim.config.model,  # structural: takes effect at ~/reset
@@ -227,19 +229,18 @@ class SimBridgeNode(Node):
         published = self._published_wall_s.pop(round(command.stamp_s, 6), None)
         if published is not None:
             self._round_trip.record(time.monotonic() - published)
-        if not self._lockstep:
+        margin_s = 0.25 * self.sim.config.control_period_s
+        if self._lockstep and not (self._barrier.awaited_stamp_s - margin_s <= command.stamp_s
+                                   <= self.sim.time_s + margin_s):
+            self.late_commands += 1  # for a tick no longer waited for (after a timeout) or from a stray publisher
+        else:
             try:
                 self.sim.check_command(command)
+                self._latency.offer(command)  # applied by the step it is due at
             except InputError as err:
                 self.diagnostics.reject("joint command", str(err))
-                return
-            self._latency.offer(command)  # applied by the step it is due at
-            return
-        if abs(command.stamp_s - self.sim.time_s) > 0.25 * self.sim.config.control_period_s:
-            self.late_commands += 1  # for an earlier tick (after a timeout) or from a stray publisher
-        else:
-            self._apply(command)
-        self._arrived(COMMAND, command.stamp_s)  # even refused: this tick's answer came; the last command holds
+        if self._lockstep:
+            self._arrived(COMMAND, command.stamp_s)  # even refused: the tick's answer came; the last command holds
 
     def _apply(self, command: JointCommand) -> None:
         try:
@@ -278,12 +279,10 @@ class SimBridgeNode(Node):
         began_wall_s = time.monotonic()
         started = time.perf_counter()
         tick_s = self.sim.time_s
-        due_s = tick_s
-        if not self._lockstep:
-            due_s = self._latency.due_stamp_s(tick_s)
-            command = self._latency.due(tick_s)
-            if command is not None:
-                self._apply(command)
+        due_s = self._latency.due_stamp_s(tick_s)
+        command = self._latency.due(tick_s)
+        if command is not None:
+            self._apply(command)
         if self._command_stamp_s is not None and self._command_stamp_s < due_s - 1e-6:
             self.missed_ticks += 1  # stepping on an older command (lockstep: absent controller; real time: late)
         self.sim.step()

@@ -1,14 +1,12 @@
-"""Real time: the command of tick k drives the robot from the step at tick k + latency_ticks on (ROS-free).
+"""The command of tick k drives the robot from the step at tick k + latency_ticks on (ROS-free).
 
 On the robot the measurement of tick k goes to the controller and its command comes back to the drives one tick
 later (EtherCAT cycle): the loop has one tick of latency by design, and the controller has a whole period to
-answer. Lockstep and the headless runner step tick k with the command of tick k (latency 0), and so does real time
-by default (`command_latency_ticks` 0): today's controller does not walk with a fixed latency.
-`bench/bench_command_latency.py --seconds 30` (headless test-1 reactive, each command applied L ticks late,
-deterministic; 2026-12-16): L = 0 walks 30 s (true ZMP outside 4.0 %, 1.27 m), L = 1 falls at 10.6 s (42.4 %),
-L = 2 walks (5.2 %, 1.23 m); L = 3 fell at 12.4 s, L = 1 with rocking_damping 0 at 12.4 s. Not monotonic in L:
-the gait is near a stability margin, not simply too slow; a controller that compensates the latency (predicting
-one tick ahead) is what `command_latency_ticks` 1 needs, and the option is here to measure it, as on the robot.
+answer. `command_latency_ticks` (config/shared.yaml, default 1) models it in the headless runner, in lockstep (the
+simulator then steps tick k + 1 while the controller computes tick k's command: sim_bridge/lockstep.py) and in real
+time. It walks because the controller tracks the reference its latency calls for (controller/reference.py
+`reference_stamp_s`: before that, one tick of latency fell at 10.6 s in 30 s of headless test-1 reactive while two
+ticks walked, see there).
 The queue keeps the commands that arrived, by stamp, and hands out the one due: the newest stamped at or before
 tick - latency_ticks (an older one when the due one is late, which counts as missed; a newer one is never used
 early, so the latency stays fixed).
@@ -18,11 +16,11 @@ from __future__ import annotations
 
 from collections import deque
 
+from centauro_payload_walk.controller.reference import MAX_COMMAND_LATENCY_TICKS as MAX_LATENCY_TICKS
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.sensor_samples import JointCommand
 
 _SAME_STAMP_S = 1e-6
-MAX_LATENCY_TICKS = 4
 
 
 class CommandLatency:

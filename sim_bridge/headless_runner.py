@@ -2,14 +2,17 @@
 
 Not a second implementation: the same core objects the nodes wrap, at the same rates (estimator and planner at
 100 Hz, MPC at 10 Hz inside the planner, controller at 200 Hz), fed in the same order as in the node graph (the
-planner and the controller use the previous estimate / reference, as a message published one tick earlier would
-arrive). Deterministic for a given seed, as fast as the CPU allows: for CI closed-loop tests and parameter sweeps.
+planner uses the previous estimate, the controller the reference `controller.reference.reference_stamp_s` chooses,
+as messages published earlier would arrive). The command of tick k drives the step at tick k +
+`command_latency_ticks` (the shared parameter, as the bridge and the controller node read it). Deterministic for a
+given seed, as fast as the CPU allows: for CI closed-loop tests and parameter sweeps.
 Its ground truth and estimates are collected as an analysis.RunData, so the judging is the bag analyzer's.
 """
 
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -21,6 +24,7 @@ from centauro_payload_walk.analysis.run_analysis import RunAnalysis, analyse_run
 from centauro_payload_walk.analysis.run_log import RunLog
 from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.controller.config import ControllerConfig
+from centauro_payload_walk.controller.reference import reference_stamp_s
 from centauro_payload_walk.controller.whole_body_controller import WholeBodyController
 from centauro_payload_walk.estimator.com_estimator import ComEstimator, contact_thresholds
 from centauro_payload_walk.estimator.config import ESTIMATOR_PERIOD_S, EstimatorConfig
@@ -53,9 +57,9 @@ class RunConfig:
     seed: int = 0
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)  # node name -> {parameter: value}
     stop_on_fall: bool = True
-    # the command of tick k drives the step at tick k + this (sim_bridge/command_latency.py; 0 = the node graph's
-    # lockstep, 1 = the robot's one-tick latency)
-    command_latency_ticks: int = 0
+    # the command of tick k drives the step at tick k + this (sim_bridge/command_latency.py; 1 = the robot's
+    # one-tick latency); None = the shared parameter's value (config/shared.yaml)
+    command_latency_ticks: int | None = None
 
     def parameters(self, node: str) -> dict[str, Any]:
         values = parameter_defaults(node)
@@ -63,6 +67,8 @@ class RunConfig:
         if node == "sim_bridge":
             values["seed"] = self.seed
         values.update(self.overrides.get(node, {}))
+        if self.command_latency_ticks is not None and "command_latency_ticks" in values:
+            values["command_latency_ticks"] = self.command_latency_ticks
         return values
 
 
@@ -104,10 +110,12 @@ class HeadlessRunner:
             ControllerConfig.from_parameters(config.parameters("whole_body_controller")), self.robot,
             contact_thresholds(estimator_config),
         )
-        self._latency = CommandLatency(config.command_latency_ticks, self.sim.config.control_period_s)
+        self._latency = CommandLatency(int(config.parameters("sim_bridge")["command_latency_ticks"]),
+                                       self.sim.config.control_period_s)
         self._estimate: ComEstimate | None = None
         self._last_command: JointCommand | None = None
         self._plan: PlannerReference | None = None
+        self._plans: deque[PlannerReference] = deque(maxlen=4)  # the newest planner steps, oldest first
         self._next_100hz_s = 0.0
         self._arm_pose: str | None = None
         self._log = RunLog()
@@ -116,9 +124,21 @@ class HeadlessRunner:
                        ("whole_body_controller", self.sim.config.control_period_s))}
 
     @property
+    def command_latency_ticks(self) -> int:
+        return self._latency.latency_ticks
+
+    @property
     def reference(self) -> PlannerReference | None:
-        """The planner reference the next tick's controller step uses (that of the last planner step before it)."""
-        return self._plan
+        """The planner reference the next tick's controller step uses (`reference_stamp_s`)."""
+        return self._reference_for(self.sim.time_s, self._plans)
+
+    def _reference_for(self, tick_s: float, plans: deque[PlannerReference]) -> PlannerReference | None:
+        if not plans:
+            return None
+        stamp_s = reference_stamp_s(tick_s, self.sim.config.control_period_s, REFERENCE_PERIOD_S,
+                                    self._latency.latency_ticks) + 1e-6
+        usable = [plan for plan in plans if plan.stamp_s <= stamp_s]
+        return usable[-1] if usable else plans[0]
 
     @property
     def estimate(self) -> ComEstimate | None:
@@ -145,7 +165,7 @@ class HeadlessRunner:
             sim.set_payload(*payload)
 
         joints, imu = sim.joint_state(), sim.imu()
-        previous_estimate, previous_plan = self._estimate, self._plan
+        previous_estimate, plan = self._estimate, self._reference_for(t, self._plans)
         step_100hz = t >= self._next_100hz_s - 1e-9
         if step_100hz:
             self._next_100hz_s += ESTIMATOR_PERIOD_S
@@ -160,11 +180,12 @@ class HeadlessRunner:
             self._plan = self._timed(
                 "com_planner", lambda: self.planner.step(t, velocity, offset, joints.position_rad, pelvis)
             )
+            self._plans.append(self._plan)
             _log_estimate(self._log, self._estimate, self.payload_id.step(self._estimate))
             self._log.add("cmd_vel", t, (command.vx_mps, command.vy_mps, command.yaw_rate_radps))
             self._log.add("planner_contacts", t, [float(self._plan.in_contact[leg]) for leg in FOOT_KEYS])
         if held_command is None:
-            reference = None if previous_plan is None else previous_plan.controller_reference()
+            reference = None if plan is None else plan.controller_reference()
             command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference, joints, imu))
             if step_100hz:  # as the node publishes it
                 self._log.add("wbc_model_odom", t, self.controller.model_configuration[:7])

@@ -1,21 +1,29 @@
-"""The simulator's lockstep barrier: tick k+1 is published once every output due at tick k has arrived (ROS-free).
+"""The simulator's lockstep barrier: the step from tick k waits for every output due at tick k - L (ROS-free).
 
-The simulator is the only participant that waits. It publishes the sensors of tick k (stamp t_k) and holds the next
-step until each awaited output stamped t_k is in: the controller's command every tick, the estimator's and the
-planner's outputs at their 10 ms boundaries. The nodes compute with the newest input by stamp and never hold a step
-for it, because whatever a tick needs (the estimate and the reference of the step before) was already published
-before the sensors that trigger it: the data flow of sim_bridge/headless_runner.py, whatever the CPU load.
+L = `command_latency_ticks` (config/shared.yaml). The simulator is the only participant that waits. It publishes the
+sensors of tick k (stamp t_k) and holds the step from tick k until each awaited output stamped t_{k-L} is in: the
+controller's command every tick, the estimator's and the planner's outputs at their 10 ms boundaries. With L = 0 the
+loop is serial (the bridge steps, the controller computes, the bridge steps); with L = 1, as on the robot, the step
+from tick k applies the command of tick k - 1, so the simulator steps tick k while the controller computes tick k's
+command from the sensors just published (pipelined: the critical path per tick is the longer of the two, not their
+sum). The nodes compute with the newest input by stamp and never hold a step for it, because whatever a tick needs
+(the estimate of the planner step before, the reference `controller.reference.reference_stamp_s` chooses) was
+already published before the sensors that trigger it: the data flow of sim_bridge/headless_runner.py, whatever the
+CPU load. An output that answers tick k - L before the simulator started waiting for it (it was computed beside the
+previous step) counts when the wait begins.
 
 Liveness: an output that misses its wall-clock deadline is marked absent and no longer waited for until it
 publishes again (any stamp), so a dead or stalled node costs one timeout, not one per tick. Without a command the
 simulator steps on the wall clock (the last command held), so the graph never stalls below real time.
 
 Start: tick 0 is held (and republished by the caller, so late subscribers get it) until every awaited output has
-answered it or `startup_timeout_s` passed; those that never answered start absent and join when they publish.
+answered tick 0 itself or `startup_timeout_s` passed; those that never answered start absent and join when they
+publish.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 COMMAND = "joint_command"
@@ -31,7 +39,8 @@ class AwaitedOutput:
     period_ticks: int
     present: bool = True  # False: missed a deadline and silent since: not waited for
     misses: int = 0  # deadlines it missed (each marked it absent)
-    last_stamp_s: float | None = None
+    # the newest stamps that came in: an answer to a tick the barrier awaits only after it arrived (latency > 0)
+    recent_stamps_s: deque[float] = field(default_factory=lambda: deque(maxlen=4))
 
 
 @dataclass
@@ -42,6 +51,7 @@ class LockstepBarrier:
     control_period_s: float
     timeout_s: float
     startup_timeout_s: float
+    latency_ticks: int = 0  # the step from tick k awaits the outputs of tick k - latency_ticks (tick 0: of tick 0)
     tick: int = 0
     _due: set[str] = field(default_factory=set)
     _started_wall_s: float = 0.0
@@ -49,13 +59,20 @@ class LockstepBarrier:
 
     @classmethod
     def for_outputs(cls, periods_ticks: dict[str, int], control_period_s: float, timeout_s: float,
-                    startup_timeout_s: float) -> LockstepBarrier:
+                    startup_timeout_s: float, latency_ticks: int = 0) -> LockstepBarrier:
+        if latency_ticks < 0:
+            raise ValueError(f"latency_ticks must be >= 0, got {latency_ticks}")
         outputs = {key: AwaitedOutput(key, period) for key, period in periods_ticks.items()}
-        return cls(outputs, control_period_s, timeout_s, startup_timeout_s)
+        return cls(outputs, control_period_s, timeout_s, startup_timeout_s, latency_ticks)
 
     @property
-    def tick_time_s(self) -> float:
-        return self.tick * self.control_period_s
+    def awaited_tick(self) -> int:
+        """The tick whose outputs the step from the current tick waits for."""
+        return max(self.tick - self.latency_ticks, 0)
+
+    @property
+    def awaited_stamp_s(self) -> float:
+        return self.awaited_tick * self.control_period_s
 
     @property
     def waiting_for(self) -> frozenset[str]:
@@ -69,16 +86,18 @@ class LockstepBarrier:
         self.tick = tick
         self._started_wall_s = now_wall_s
         self._paced_from_wall_s = now_wall_s if step_began_wall_s is None else step_began_wall_s
-        self._due = {key for key, o in self.outputs.items() if o.present and tick % o.period_ticks == 0}
+        awaited, awaited_s = self.awaited_tick, self.awaited_stamp_s
+        self._due = {key for key, o in self.outputs.items() if o.present and awaited % o.period_ticks == 0
+                     and not any(_same_stamp(stamp_s, awaited_s) for stamp_s in o.recent_stamps_s)}
 
     def arrived(self, key: str, stamp_s: float) -> None:
         """An output `key` stamped `stamp_s` came in (any stamp brings an absent participant back)."""
         output = self.outputs.get(key)
         if output is None:
             return
-        output.last_stamp_s = stamp_s
+        output.recent_stamps_s.append(stamp_s)
         output.present = True
-        if abs(stamp_s - self.tick_time_s) <= _SAME_STAMP_S:
+        if _same_stamp(stamp_s, self.awaited_stamp_s):
             self._due.discard(key)
 
     def ready(self, now_wall_s: float) -> bool:
@@ -101,3 +120,7 @@ class LockstepBarrier:
             self.outputs[key].misses += 1
         self._due.clear()
         return missed
+
+
+def _same_stamp(stamp_s: float, other_s: float) -> bool:
+    return abs(stamp_s - other_s) <= _SAME_STAMP_S

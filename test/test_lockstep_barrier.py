@@ -70,3 +70,26 @@ def test_tick_zero_waits_for_the_start_up_timeout() -> None:
     barrier.arrived(COMMAND, 0.0)
     assert barrier.expire(5.0) == [] and not barrier.ready(5.0)  # past the tick timeout, within the start-up one
     assert barrier.expire(10.5) == ["est", "plan"] and barrier.ready(10.5)
+
+
+def test_with_one_tick_of_latency_a_step_waits_for_the_outputs_of_the_tick_before() -> None:
+    barrier = LockstepBarrier.for_outputs({COMMAND: 1, "est": 2, "plan": 2}, PERIOD_S, timeout_s=0.5,
+                                          startup_timeout_s=10.0, latency_ticks=1)
+    barrier.start_tick(0, now_wall_s=0.0)
+    assert barrier.waiting_for == {COMMAND, "est", "plan"}  # the start: tick 0's own answers (nodes are up)
+    for key in (COMMAND, "est", "plan"):
+        barrier.arrived(key, 0.0)
+    assert barrier.ready(0.001)
+    barrier.start_tick(1, 0.002)  # awaits tick 0 again: every output answered it already
+    assert barrier.waiting_for == frozenset() and barrier.ready(0.002)
+    barrier.start_tick(2, 0.003)  # the step from tick 2 applies the command of tick 1
+    assert barrier.waiting_for == {COMMAND}
+    barrier.arrived(COMMAND, 2 * PERIOD_S)  # tick 2's own command (computed beside this step) is not awaited
+    assert not barrier.ready(0.004)
+    barrier.arrived(COMMAND, PERIOD_S)
+    assert barrier.ready(0.004)
+    barrier.arrived("est", 2 * PERIOD_S)  # computed beside the step from tick 2, before the wait for it began
+    barrier.start_tick(3, 0.005)
+    assert barrier.waiting_for == {"plan"}  # tick 2's command and estimate are in
+    barrier.arrived("plan", 2 * PERIOD_S)
+    assert barrier.ready(0.006)

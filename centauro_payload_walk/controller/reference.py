@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,3 +60,27 @@ class ControllerReference:
             {leg: finite_array(f"foot_velocity_mps[{leg}]", self.foot_velocity_mps[leg], (3,)) for leg in LEG_KEYS},
         )
         object.__setattr__(self, "in_contact", {leg: bool(self.in_contact[leg]) for leg in LEG_KEYS})
+
+
+_STAMP_TOLERANCE = 1e-6
+MAX_COMMAND_LATENCY_TICKS = 4  # the range of the shared parameter command_latency_ticks
+
+
+def reference_stamp_s(tick_s: float, control_period_s: float, reference_period_s: float,
+                      latency_ticks: int) -> float:
+    """Stamp [s] of the planner reference the command computed at `tick_s` tracks, its command applied
+    `latency_ticks` control periods later (sim_bridge/command_latency.py).
+
+    Without latency: the last planner step at least one tick before (the headless runner's data flow). With it: the
+    reference the tick that applies the command would use without latency, made as many whole planner periods older
+    as it takes to have been published by `tick_s` - one tick. A whole number of periods, not the newest step
+    available: the planner steps at 100 Hz, so the controller's reference is a staircase, and which of the two
+    control ticks of a planner period gets the fresh step is part of the closed loop (the estimator samples every
+    second tick). The newest available one, one tick less old, walked the other phase and tipped: headless test-1
+    reactive, 20 s, 2026-12-16: one tick of latency 14.1 % true ZMP outside, 12.8 % on fewer than three loaded feet,
+    model 27 cm off the robot; with this choice 1.7 / 1.4 % / 3.8 cm; no latency 1.4 / 1.1 % / 3.4 cm; nominal mode
+    (no estimated offset in the plan) 4.1 % with 0, 1 or 2 ticks either way."""
+    applied_s = tick_s + latency_ticks * control_period_s
+    without_latency = math.floor((applied_s - control_period_s) / reference_period_s + _STAMP_TOLERANCE)
+    periods_older = math.ceil(latency_ticks * control_period_s / reference_period_s - _STAMP_TOLERANCE)
+    return (without_latency - periods_older) * reference_period_s

@@ -1,13 +1,14 @@
 """`whole_body_controller` node: the 2-level HQP of paper Sec. III-C behind its topics (see msg_defs/topics.yaml).
 
-Driven by /joint_states in lockstep: every joint state (sim time t) gets one ~/joint_command stamped exactly t. The
-first joint state, and any that goes back in time (simulator reset), resets the controller to the measured joints. A
-tick uses the planner reference of the last 10 ms step before it (as the headless runner does); in lockstep the
-simulator published the tick only after that reference, and a tick whose reference DDS has not delivered yet is held
-until it arrives, at most `input_wait_s` of wall time (ros/input_wait.py; 0 in real time). Until a planner reference
-arrives, or when it is older than `reference_timeout_s`, the controller holds the posture. The joint state and the
-latest /imu/data feed the core's own base state (IMU orientation + leg odometry), which keeps the model on the
-measured stance feet; it does not need the estimator. Malformed input is counted and dropped.
+Driven by /joint_states in lockstep: every joint state (sim time t) gets one ~/joint_command stamped exactly t,
+which the simulator applies `command_latency_ticks` later (config/shared.yaml, read at start). The first joint
+state, and any that goes back in time (simulator reset), resets the controller to the measured joints. A tick uses
+the planner reference `controller.reference.reference_stamp_s` chooses for that latency (as the headless runner
+does); in lockstep the simulator published the tick only after that reference, and a tick whose reference DDS has
+not delivered yet is held until it arrives, at most `input_wait_s` of wall time (ros/input_wait.py; 0 in real
+time). Until a planner reference arrives, or when it is older than `reference_timeout_s`, the controller holds the
+posture. The joint state and the latest /imu/data feed the core's own base state (IMU orientation + leg odometry),
+which keeps the model on the measured stance feet; it does not need the estimator. Malformed input is counted and dropped.
 """
 
 from __future__ import annotations
@@ -29,7 +30,11 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from centauro_payload_walk.contract import topic, topic_name
 from centauro_payload_walk.controller.config import NODE_NAME, RANGES, ControllerConfig
-from centauro_payload_walk.controller.reference import ControllerReference
+from centauro_payload_walk.controller.reference import (
+    MAX_COMMAND_LATENCY_TICKS,
+    ControllerReference,
+    reference_stamp_s,
+)
 from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JOINTS, WholeBodyController
 from centauro_payload_walk.degraded_modes import DegradedMode, Level
 from centauro_payload_walk.errors import InputError
@@ -67,7 +72,10 @@ _DESCRIPTIONS = {
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
     for name in (field.name for field in dataclasses.fields(ControllerConfig))
-] + [INPUT_WAIT_PARAM, SENSOR_TIMEOUT_PARAM]  # after the wait the tick goes on with the reference it has
+] + [INPUT_WAIT_PARAM, SENSOR_TIMEOUT_PARAM,  # after the wait the tick goes on with the reference it has
+      ParamSpec("command_latency_ticks", "ticks from a command's stamp to the step it drives, as the simulator applies "
+                "it (config/shared.yaml); chooses the reference each tick tracks; read at start", 0,
+                MAX_COMMAND_LATENCY_TICKS, read_only=True)]
 MODES = (
     # the core holds once the reference is older than reference_timeout_s (sim time): that is this mode
     DegradedMode("no_reference", "planner_reference", Level.WARN,
@@ -76,11 +84,6 @@ MODES = (
                  "no command: the simulator (the robot) is silent", "wall"),
 )
 _REFERENCES_KEPT = 4  # the planner runs at most a step or two ahead of a tick in lockstep
-
-
-def _needed_reference_s(tick_s: float, control_period_s: float) -> float:
-    """Stamp of the planner reference a tick at `tick_s` uses: the last 100 Hz step at least one tick before it."""
-    return math.floor((tick_s - control_period_s) / REFERENCE_PERIOD_S + 1e-6) * REFERENCE_PERIOD_S - 1e-6
 
 
 def _node_config(values: dict[str, Any]) -> tuple[ControllerConfig, float, float]:
@@ -115,10 +118,14 @@ class WholeBodyControllerNode(Node):
         self._model_odom_pub = self.create_publisher(Odometry, topic_name("wbc_model_odom"), 10)
         self._model_odom_period: int | None = None
         self._odom_frame = topic("wbc_model_odom").frame
-        # depth 1: a controller running late (real time) skips to the newest tick instead of working off a backlog
-        # of stale ones; in lockstep the simulator never has more than one tick out
+        # Real time (input_wait_s 0) depth 1: a controller running late skips to the newest tick instead of working
+        # off a backlog of stale ones. Lockstep: with L ticks of command latency the simulator publishes up to L + 1
+        # ticks ahead of the commands it has (it steps tick k with the command of tick k - L), and a lost one would
+        # stall it for command_timeout: depth L + 1 loses none. Both read at start.
+        self._latency_ticks = int(self._params.values()["command_latency_ticks"])
+        depth = 1 if wait_s == 0.0 else 1 + self._latency_ticks
         self._joint_states = from_msg.RawJointStates(self._known_joints)
-        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 1, raw=True)
+        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, depth, raw=True)
         self._imu_samples = from_msg.RawImu()
         self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10, raw=True)
         self._raw_references = from_msg.RawControllerReference()
@@ -208,15 +215,20 @@ class WholeBodyControllerNode(Node):
                 self.core.set_arm_target(*self._pending_arm_goal)  # validated when it arrived
                 self._pending_arm_goal = None
         self._last_stamp_s = joints.stamp_s
-        needed_s = _needed_reference_s(joints.stamp_s, self.core.config.control_period_s)
+        needed_s = self._needed_reference_s(joints.stamp_s)
         if self._reference is not None and self._reference.stamp_s < needed_s:
             self._wait.hold(needed_s, partial(self._command, joints, started))
             return
         self._command(joints, started)
 
+    def _needed_reference_s(self, tick_s: float) -> float:
+        """Stamp of the planner reference the tick at `tick_s` tracks, less a tolerance."""
+        period_s = self.core.config.control_period_s
+        return reference_stamp_s(tick_s, period_s, REFERENCE_PERIOD_S, self._latency_ticks) - 1e-6
+
     def _reference_for(self, tick_s: float) -> ControllerReference | None:
         """The newest reference of a planner step this tick may use: one that overtook it is not (lockstep)."""
-        needed_s = _needed_reference_s(tick_s, self.core.config.control_period_s)
+        needed_s = self._needed_reference_s(tick_s)
         usable = [r for r in self._references if r.stamp_s <= needed_s + 2e-6]
         if usable:
             return max(usable, key=lambda r: r.stamp_s)
