@@ -8,7 +8,8 @@ does); in lockstep the simulator published the tick only after that reference, a
 not delivered yet is held until it arrives, at most `input_wait_s` of wall time (ros/input_wait.py; 0 in real
 time). Until a planner reference arrives, or when it is older than `reference_timeout_s`, the controller holds the
 posture. The joint state and the latest /imu/data feed the core's own base state (IMU orientation + leg odometry),
-which keeps the model on the measured stance feet; it does not need the estimator. Malformed input is counted and dropped.
+which keeps the model on the measured stance feet; it does not need the estimator.
+Malformed input is counted and dropped.
 """
 
 from __future__ import annotations
