@@ -234,6 +234,7 @@ def main() -> None:
     _print_per_sim_second(runs, "run-queue wait per node [s per simulated second]: runnable, waiting for a core "
                           "(/proc schedstat)", "wait_s", 3)
     _print_loops(runs)
+    _print_misses(runs)
 
 
 def _zmp_share(metrics: dict) -> float:
@@ -279,6 +280,25 @@ def _print_loops(runs: list[GraphRun]) -> None:
             cells.append("-" if v is None else f"{v['loop_time_p99_ms']:.1f} / {v['period_ms']:.0f}, "
                                                f"{v['deadline_misses']:.0f}")
         print(f"| {run.label} | " + " | ".join(cells) + " |")
+
+
+def _print_misses(runs: list[GraphRun]) -> None:
+    """Real time: the simulator's missed ticks by cause (sim_bridge/missed_ticks.py), where the bridge reports it."""
+    keys = ("missed_ticks_command_late", "missed_ticks_command_never", "late_command_p50_ms", "late_command_p99_ms",
+            "timer_lateness_p50_ms", "timer_lateness_p99_ms", "timer_skipped_periods")
+    rows = [(run, run.status.get("sim_bridge", {})) for run in runs if run.label.startswith("real-time")]
+    if not any(keys[0] in bridge for _, bridge in rows):
+        return
+    print("\nreal time: missed controller ticks by cause (sim_bridge)")
+    print("| run | command late | never answered | late command p50 / p99 [ms] | timer lateness p50 / p99 [ms] "
+          "| timer periods skipped |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for run, bridge in rows:
+        if keys[0] not in bridge:
+            print(f"| {run.label} | - | - | - | - | - |")
+            continue
+        v = [bridge[key] for key in keys]
+        print(f"| {run.label} | {v[0]:.0f} | {v[1]:.0f} | {v[2]:.1f} / {v[3]:.1f} | {v[4]:.2f} / {v[5]:.2f} | {v[6]:.0f} |")
 
 
 if __name__ == "__main__":

@@ -53,6 +53,7 @@ from centauro_payload_walk.ros.visuals_publisher import VisualsPublisher
 from centauro_payload_walk.sensor_samples import JointCommand, JointStateSample
 from sim_bridge.command_latency import MAX_LATENCY_TICKS, CommandLatency
 from sim_bridge.lockstep import COMMAND, LockstepBarrier
+from sim_bridge.missed_ticks import MissedTicks
 from sim_bridge.mujoco_model import JOINT_GROUPS
 from sim_bridge.simulation import MAX_PAYLOAD_KG, GroundTruth, SimConfig, Simulation
 
@@ -124,6 +125,7 @@ class SimBridgeNode(Node):
         self._round_trip = LoopStats(sim_config.control_period_s)
         self._published_wall_s: dict[float, float] = {}  # tick stamp -> monotonic time its sensors went out
         self.missed_ticks = 0  # ticks stepped without their command
+        self._misses = MissedTicks(sim_config.control_period_s)  # real time: why
         self.late_commands = 0
         self._awaited = awaited
         self._barrier = self._new_barrier()
@@ -226,9 +228,12 @@ class SimBridgeNode(Node):
         except InputError as err:
             self.diagnostics.reject("joint command", str(err))
             return
+        now = time.monotonic()
         published = self._published_wall_s.pop(round(command.stamp_s, 6), None)
         if published is not None:
-            self._round_trip.record(time.monotonic() - published)
+            self._round_trip.record(now - published)
+        if not self._lockstep:
+            self._misses.arrived(now, command.stamp_s)
         margin_s = 0.25 * self.sim.config.control_period_s
         if self._lockstep and not (self._barrier.awaited_stamp_s - margin_s <= command.stamp_s
                                    <= self.sim.time_s + margin_s):
@@ -283,8 +288,10 @@ class SimBridgeNode(Node):
         command = self._latency.due(tick_s)
         if command is not None:
             self._apply(command)
-        if self._command_stamp_s is not None and self._command_stamp_s < due_s - 1e-6:
-            self.missed_ticks += 1  # stepping on an older command (lockstep: absent controller; real time: late)
+        missed = self._command_stamp_s is not None and self._command_stamp_s < due_s - 1e-6
+        self.missed_ticks += missed  # stepping on an older command (lockstep: absent controller; real time: late)
+        if not self._lockstep:
+            self._misses.step(began_wall_s, due_s, missed)
         self.sim.step()
         self._publish_state()
         self._barrier.start_tick(self.sim.tick, self._last_publish_s, began_wall_s)
@@ -352,6 +359,8 @@ class SimBridgeNode(Node):
                if k.startswith("loop_time_")},
             "payload_mass_kg": f"{self.sim.payload_mass_kg[0]:g},{self.sim.payload_mass_kg[1]:g}",
         }
+        if not self._lockstep:
+            values.update(self._misses.summary(self.missed_ticks))
         if self._lockstep:
             for key, output in self._barrier.outputs.items():
                 values[f"absent_{key}"] = not output.present
