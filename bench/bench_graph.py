@@ -298,7 +298,8 @@ def _print_misses(runs: list[GraphRun]) -> None:
             print(f"| {run.label} | - | - | - | - | - |")
             continue
         v = [bridge[key] for key in keys]
-        print(f"| {run.label} | {v[0]:.0f} | {v[1]:.0f} | {v[2]:.1f} / {v[3]:.1f} | {v[4]:.2f} / {v[5]:.2f} | {v[6]:.0f} |")
+        print(f"| {run.label} | {v[0]:.0f} | {v[1]:.0f} | {v[2]:.1f} / {v[3]:.1f} | {v[4]:.2f} / {v[5]:.2f} "
+              f"| {v[6]:.0f} |")
 
 
 if __name__ == "__main__":
