@@ -1,9 +1,11 @@
 """The closed loop with the robot's command latency: headless runs with each command applied L ticks late.
 
 On the robot the command computed from tick k's measurements drives the joints from tick k + 1 (one-tick
-latency); lockstep and the headless runner use latency 0. Same scenario, same seconds, one headless run per
-latency (`RunConfig.command_latency_ticks`, sim_bridge/command_latency.py, the bridge's `command_latency_ticks` in
-real time); prints whether it fell and the judged true-ZMP share. Deterministic: no timing in it.
+latency); the shared parameter `command_latency_ticks` (config/shared.yaml, default 0) models it in the headless
+runner, the lockstep graph and real time. Same scenario, same seconds, one headless run per latency
+(`RunConfig.command_latency_ticks`, sim_bridge/command_latency.py; the controller tracks the reference
+controller.reference.reference_stamp_s chooses for it); prints whether it fell and the judged true-ZMP share.
+Deterministic: no timing in it.
 
     .venv/bin/python bench/bench_command_latency.py [--scenario test-1] [--mode reactive] [--seconds 30]
         [--latencies 0 1 2]

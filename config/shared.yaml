@@ -13,4 +13,7 @@
     # one-tick latency (its bus cycle), and it lets the lockstep simulator step tick k + 1 while the controller computes
     # tick k's command (sim_bridge/lockstep.py); 0 = the step right after its sensors. Read at start by the simulator,
     # the whole-body controller (which reference it tracks: controller/reference.py) and the headless runner.
-    command_latency_ticks: 1
+    # 0 by default: with 1, test-1 reactive walks (30 s headless: true ZMP outside 1.7 % vs nominal 2.9 %) but its
+    # largest ZMP distance outside is 31.8 cm vs nominal's 6.7 cm, and 76 s put it on fewer than three loaded feet
+    # 1.2 % of the time (0: 0.8 %); lockstep timing gained nothing measurable on a loaded machine (README, Timing).
+    command_latency_ticks: 0

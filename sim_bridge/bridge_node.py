@@ -1,7 +1,7 @@
 """`sim_bridge` node: the MuJoCo CENTAURO behind the robot's ROS interface (see msg_defs/topics.yaml).
 
 Both modes: the command of tick k drives the step at tick k + L, L = `command_latency_ticks` (config/shared.yaml,
-read at start; sim_bridge/command_latency.py: 1, the default, = the robot's one-tick latency; 0 = the step right
+read at start; sim_bridge/command_latency.py: 1 = the robot's one-tick latency; 0, the default, = the step right
 after its sensors).
 Lockstep (default): the bridge is the graph's only waiting participant (sim_bridge/lockstep.py). After publishing
 tick k it steps once the command stamped t_{k-L} and, at 10 ms boundaries, the estimator's and the planner's outputs

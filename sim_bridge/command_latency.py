@@ -2,11 +2,11 @@
 
 On the robot the measurement of tick k goes to the controller and its command comes back to the drives one tick
 later (EtherCAT cycle): the loop has one tick of latency by design, and the controller has a whole period to
-answer. `command_latency_ticks` (config/shared.yaml, default 1) models it in the headless runner, in lockstep (the
-simulator then steps tick k + 1 while the controller computes tick k's command: sim_bridge/lockstep.py) and in real
-time. It walks because the controller tracks the reference its latency calls for (controller/reference.py
+answer. `command_latency_ticks` (config/shared.yaml) models it in the headless runner, in lockstep (the simulator
+then steps tick k + 1 while the controller computes tick k's command: sim_bridge/lockstep.py) and in real time. It
+walks because the controller tracks the reference its latency calls for (controller/reference.py
 `reference_stamp_s`: before that, one tick of latency fell at 10.6 s in 30 s of headless test-1 reactive while two
-ticks walked, see there).
+ticks walked, see there); the default stays 0 (why: config/shared.yaml).
 The queue keeps the commands that arrived, by stamp, and hands out the one due: the newest stamped at or before
 tick - latency_ticks (an older one when the due one is late, which counts as missed; a newer one is never used
 early, so the latency stays fixed).

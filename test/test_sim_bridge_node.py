@@ -155,9 +155,9 @@ def test_bad_commands_and_parameters_are_rejected(bridge_graph, spinner) -> None
     descriptor = bridge.describe_parameter("payload_mass_left")
     assert descriptor.type == ParameterType.PARAMETER_DOUBLE
     assert descriptor.floating_point_range[0].to_value == 30.0
-    for latency in (MAX_LATENCY_TICKS + 1, 0):  # out of range, and read-only (the controller read it at start too)
+    for latency in (MAX_LATENCY_TICKS + 1, 1):  # out of range, and read-only (the controller read it at start too)
         results = spinner.set_parameters(client, command_latency_ticks=latency)
-        assert not results[0].successful and bridge.get_parameter("command_latency_ticks").value == 1
+        assert not results[0].successful and bridge.get_parameter("command_latency_ticks").value == 0
     assert bridge.describe_parameter("command_latency_ticks").integer_range[0].to_value == MAX_LATENCY_TICKS
     round_trip = bridge._diagnostic_values()  # the stand commander answered every tick: the loop's round trip
     assert 0.0 < round_trip["command_round_trip_p50_ms"] <= round_trip["command_round_trip_p99_ms"]
