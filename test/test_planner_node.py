@@ -276,7 +276,7 @@ def test_the_estimated_pelvis_of_the_estimate_step_reaches_the_core(graph, spinn
     bad.pose.pose.orientation.w = 0.0  # all-zero quaternion: not an orientation
     probe.odom.publish(bad)
     spinner.wait_for(lambda: planner._rejected["base_odom"] == 1, 2.0, "the malformed odometry counted")
-    assert len(planner._pelvis_poses) == 2
+    assert len(planner.rejoin._pelvis_poses) == 2
 
 
 def test_step_gives_up_after_the_wait_and_a_reset_drops_it(graph, spinner) -> None:  # type: ignore[no-untyped-def]
@@ -337,7 +337,7 @@ def test_a_planner_joining_a_running_graph_starts_where_the_estimate_has_the_rob
     probe.publish_joints(12.0)
     assert _reference_count_stays(probe, 0, 0.3)  # waits for the estimated pelvis
     probe.publish_pelvis(12.0, 0.8, 0.1)
-    spinner.wait_for(lambda: len(planner._pelvis_poses) == 1, 2.0, "the odometry")
+    spinner.wait_for(lambda: len(planner.rejoin._pelvis_poses) == 1, 2.0, "the odometry")
     probe.publish_joints(12.01)
     spinner.wait_for(lambda: len(probe.references) == 1, 2.0, "the first reference")
     first = from_msg.controller_reference(probe.references[-1])
@@ -348,19 +348,19 @@ def test_a_planner_joining_a_running_graph_starts_where_the_estimate_has_the_rob
         np.testing.assert_allclose(shift, [0.8 - ROBOT.q_standing[0], 0.1 - ROBOT.q_standing[1]], atol=1e-6)
     probe.publish_joints(12.02)
     spinner.wait_for(lambda: len(probe.references) == 2, 2.0, "the next reference")
-    assert planner.replans_from_measured_stance == 0
+    assert planner.rejoin.replans_from_measured_stance == 0
     command = probe.create_publisher(JointState, topic_name("joint_command"), 10)
     heard = JointState(name=list(ROBOT.joint_names), position=ROBOT.q_standing[7:].tolist())
     heard.header.stamp.sec, heard.header.stamp.nanosec = 12, 20_000_000
     command.publish(heard)  # the controller's command of 12.02 s: the last one the planner hears before its gap
-    spinner.wait_for(lambda: planner._controller_watch.last_heard_s is not None, 2.0, "the command")
+    spinner.wait_for(lambda: planner.rejoin.controller_last_heard_s is not None, 2.0, "the command")
     probe.publish_pelvis(12.5, 0.9, 0.1)
-    spinner.wait_for(lambda: len(planner._pelvis_poses) == 2, 2.0, "the odometry")
+    spinner.wait_for(lambda: len(planner.rejoin._pelvis_poses) == 2, 2.0, "the odometry")
     probe.publish_joints(12.6)  # away for 0.58 s (> controller_missed_periods x 10 ms): the robot was held
     spinner.wait_for(lambda: len(probe.references) == 3, 2.0, "the reference after the gap")
     # the planner was away, not the controller: its silence counts from the planner's return, and it re-plans from
     # where the estimate has the robot now
-    assert planner.steps_missed_away == 1 and planner.replans_from_measured_stance == 1
+    assert planner.rejoin.steps_missed_away == 1 and planner.rejoin.replans_from_measured_stance == 1
     after = from_msg.controller_reference(probe.references[-1])
     for leg in after.foot_position_m:
         shift = after.foot_position_m[leg][:2] - start.foot_position_m[leg][:2]
@@ -379,13 +379,13 @@ def test_a_planner_joining_with_a_joining_estimator_starts_from_the_controllers_
     pose.header.stamp.sec = 12
     pose.pose.pose.position.x, pose.pose.pose.position.y, pose.pose.pose.orientation.w = 0.7, -0.05, 1.0
     model.publish(pose)
-    spinner.wait_for(lambda: len(planner._model_poses) == 1, 2.0, "the model odometry")
+    spinner.wait_for(lambda: len(planner.rejoin._model_poses) == 1, 2.0, "the model odometry")
     probe.publish_joints(12.01)
     probe.publish_joints(12.5)
     assert _reference_count_stays(probe, 0, 0.3)  # waits for the estimated pelvis first
     probe.publish_joints(12.01 + JOIN_WAIT_FOR_ESTIMATE_S)
     spinner.wait_for(lambda: len(probe.references) == 1, 2.0, "the first reference")
-    assert planner.joined_from_controller == 1
+    assert planner.rejoin.joined_from_controller == 1
     first = from_msg.controller_reference(probe.references[-1])
     start = from_msg.controller_reference(to_msg.planner_reference(
         ComPlanner(default_config(), ROBOT, Terrain()).step(0.0, None, None, None)))

@@ -17,9 +17,9 @@ than the last one (simulator reset) drops a held step and restarts the planner f
 
 from __future__ import annotations
 
-import math
 import time
-from collections import Counter, deque
+from collections import Counter
+from collections.abc import Callable
 from functools import partial
 from typing import Any
 
@@ -35,19 +35,13 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from centauro_payload_walk.contract import FOOT_KEYS, topic, topic_name
-from centauro_payload_walk.degraded_modes import DegradedMode, Level, SilenceDetector
+from centauro_payload_walk.degraded_modes import DegradedMode, Level
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.com_planner import ComPlanner
-from centauro_payload_walk.planner.config import (
-    JOIN_WAIT_FOR_ESTIMATE_S,
-    JOINING_AFTER_S,
-    NODE_NAME,
-    PARAMETER_RANGES,
-    REFERENCE_PERIOD_S,
-    PlannerConfig,
-)
+from centauro_payload_walk.planner.config import NODE_NAME, PARAMETER_RANGES, REFERENCE_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.reference import PlannerReference
+from centauro_payload_walk.planner.rejoin import LivenessConfig, PlannerRejoin, Replan, Stamped, StepInputs
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
@@ -79,15 +73,12 @@ MODES = (
     DegradedMode("no_joint_states", "joint_states", Level.ERROR,
                  "no step: the simulator (the robot) is silent", "wall"),
 )
-_STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary starts the new period
-_SAME_STAMP_S = 1e-6
-_OFFSETS_KEPT = 4  # the previous step's estimate, and the current step's if it overtook its joint state
 
 
-def _node_config(values: dict[str, Any]) -> tuple[PlannerConfig, float, dict[str, float]]:
-    liveness = {name: float(values[name])
-                for name in ("estimate_missed_periods", "controller_missed_periods", SENSOR_TIMEOUT_PARAM.name)}
-    return PlannerConfig.from_parameters(values), float(values[INPUT_WAIT_PARAM.name]), liveness
+def _node_config(values: dict[str, Any]) -> tuple[PlannerConfig, float, LivenessConfig, float]:
+    liveness = LivenessConfig(float(values["estimate_missed_periods"]), float(values["controller_missed_periods"]))
+    return (PlannerConfig.from_parameters(values), float(values[INPUT_WAIT_PARAM.name]), liveness,
+            float(values[SENSOR_TIMEOUT_PARAM.name]))
 
 
 class ComPlannerNode(Node):
@@ -96,7 +87,7 @@ class ComPlannerNode(Node):
         robot = load_robot_model()
         self._joint_names = robot.joint_names
         self._params = ConfigParameters(self, PARAMS, _node_config, self._on_config)
-        config, wait_s, liveness = self._params.config
+        config, wait_s, liveness, sensor_timeout_s = self._params.config
         self.core = ComPlanner(config, robot, Terrain.from_parameters(self._params.values()))
         self._wait = InputWait(self, wait_s)
         self._stats = LoopStats(REFERENCE_PERIOD_S)
@@ -104,11 +95,8 @@ class ComPlannerNode(Node):
         self._last_reason = ""
         self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values, modes=MODES)
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states")
-        self._estimate_watch = SilenceDetector(REFERENCE_PERIOD_S, liveness["estimate_missed_periods"])
-        self._controller_watch = SilenceDetector(REFERENCE_PERIOD_S, liveness["controller_missed_periods"])
-        self.diagnostics.watch_wall("no_joint_states", liveness[SENSOR_TIMEOUT_PARAM.name])
-        self.replans_from_measured_stance = 0
-        self.steps_missed_away = 0  # gaps in this planner's own steps longer than the controller's silence
+        self.rejoin = PlannerRejoin(liveness)  # when to step the core, re-plan, join; the inputs' silence
+        self.diagnostics.watch_wall("no_joint_states", sensor_timeout_s)
 
         self._frame = topic("planner_reference").frame
         self._reference_pub = self.create_publisher(MultiDOFJointTrajectory, topic_name("planner_reference"), 10)
@@ -119,43 +107,35 @@ class ComPlannerNode(Node):
         self._zmp_pub = self.create_publisher(Path, topic_name("planner_zmp_plan"), 10)
         self._polygon_pub = self.create_publisher(PolygonStamped, topic_name("planner_support_polygon"), 10)
         self._markers_pub = self.create_publisher(MarkerArray, topic_name("planner_markers"), 10)
-        self._pelvis_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp, pose (7,))
-        self._model_poses: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # the controller's
         self.create_subscription(Twist, topic_name("cmd_vel"), self._on_cmd_vel, 10)
         self.create_subscription(Vector3Stamped, topic_name("est_com_offset"), self._on_com_offset, 10)
         self.create_subscription(PointStamped, topic_name("est_com"), self._on_est_com, 10)
         self.create_subscription(Odometry, topic_name("est_base_odom"),
-                                 partial(self._on_odom, "base_odom", self._pelvis_poses), 10)
+                                 partial(self._on_odom, "base_odom", self.rejoin.heard_pelvis), 10)
         # joining a running graph whose estimator is joining too: the controller's model is in the graph's frame
         self.create_subscription(Odometry, topic_name("wbc_model_odom"),
-                                 partial(self._on_odom, "model_odom", self._model_poses), 10)
+                                 partial(self._on_odom, "model_odom", self.rejoin.heard_model_pelvis), 10)
         self._joint_states = from_msg.RawJointStates(frozenset(self._joint_names))
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10, raw=True)
         # liveness only: the stamp is read from the raw bytes, the 39-joint message is never deserialised
         self.create_subscription(JointState, topic_name("joint_command"), self._on_joint_command, 10, raw=True)
 
         self._command: VelocityCommand | None = None
-        self._com_offsets: deque[tuple[float, np.ndarray]] = deque(maxlen=_OFFSETS_KEPT)  # (stamp [s], (2,))
         self._com_offset_xy: np.ndarray | None = None  # the one the last step used
         self._estimated_com_xy: np.ndarray | None = None
-        self._joining_since_s: float | None = None  # first joint state of a planner joining a running graph
-        self.joined_from_controller = 0  # joins on the controller's model pelvis (no estimate came)
-        self._last_stamp_s = -math.inf
-        self._last_period: int | None = None
-        self._last_step_s: float | None = None  # None: no step since start or the last reset
+        self._last_stamp_s = 0.0  # of the latest joint state: /cmd_vel is stamped with it
         self.last_reference: PlannerReference | None = None
 
-    def _on_config(self, config: tuple[PlannerConfig, float, dict[str, float]]) -> None:
+    def _on_config(self, config: tuple[PlannerConfig, float, LivenessConfig, float]) -> None:
         self.core.set_config(config[0])
         self._wait.wait_s = config[1]
-        self._estimate_watch.max_missed_periods = config[2]["estimate_missed_periods"]
-        self._controller_watch.max_missed_periods = config[2]["controller_missed_periods"]
-        self.diagnostics.watch_wall("no_joint_states", config[2][SENSOR_TIMEOUT_PARAM.name])
+        self.rejoin.set_liveness(config[2])
+        self.diagnostics.watch_wall("no_joint_states", config[3])
 
     # --- input -------------------------------------------------------------------------------------------------
     def _on_cmd_vel(self, msg: Twist) -> None:
         try:
-            self._command = from_msg.velocity_command(msg, max(self._last_stamp_s, 0.0))
+            self._command = from_msg.velocity_command(msg, self._last_stamp_s)
         except InputError as err:
             self._reject("cmd_vel", str(err))
 
@@ -166,13 +146,12 @@ class ComPlannerNode(Node):
             self._reject("com_offset", str(err))
             return
         stamp = from_msg.stamp_s(msg.header.stamp)
-        self._com_offsets.append((stamp, offset_xy))
-        self._estimate_watch.heard(stamp)
+        self.rejoin.heard_estimate(Stamped(stamp, offset_xy))
         self._wait.offer(stamp)
 
     def _on_joint_command(self, data: bytes) -> None:
         try:
-            self._controller_watch.heard(from_msg.header_stamp_s(data))
+            self.rejoin.heard_command(from_msg.header_stamp_s(data))
         except InputError as err:
             self._reject("joint_command", str(err))
 
@@ -182,13 +161,11 @@ class ComPlannerNode(Node):
         except InputError as err:
             self._reject("est_com", str(err))
 
-    def _on_odom(self, what: str, poses: deque[tuple[float, np.ndarray]], msg: Odometry) -> None:
+    def _on_odom(self, what: str, heard: Callable[[Stamped], None], msg: Odometry) -> None:
         try:
-            pose = from_msg.pose(msg.pose.pose)
+            heard(Stamped(from_msg.stamp_s(msg.header.stamp), from_msg.pose(msg.pose.pose)))
         except InputError as err:
             self._reject(what, str(err))
-            return
-        poses.append((from_msg.stamp_s(msg.header.stamp), pose))
 
     def _on_joint_states(self, data: bytes) -> None:
         try:
@@ -199,84 +176,33 @@ class ComPlannerNode(Node):
             return
         stamp = joints.stamp_s
         self.diagnostics.heard_wall("no_joint_states")
-        if stamp < self._last_stamp_s:
-            self.get_logger().info(f"time went back to {stamp:.3f} s: planner restarts from the measured joints")
-            self._wait.cancel()
-            self.core.reset()
-            self._last_period = None
-            self._last_step_s = None
+        self._last_stamp_s = max(stamp, 0.0)
+        decision = self.rejoin.joint_state(stamp, self.core.config.use_estimated_offset)
+        if decision.replan is Replan.TIME_WENT_BACK:
+            self._wait.cancel()  # a step held for the run that is gone
             self._command = None
-            self._com_offsets.clear()
-            self._pelvis_poses.clear()
-            self._model_poses.clear()
-            self._joining_since_s = None
-            self._estimate_watch.reset()
-            self._controller_watch.reset()
-        self._last_stamp_s = stamp
-        period = math.floor(stamp / REFERENCE_PERIOD_S + _STAMP_EPS)
-        if self._last_period is not None and period <= self._last_period:
-            return
-        start_pelvis = None
-        if self._last_step_s is None and stamp > JOINING_AFTER_S and _newest_before(self._pelvis_poses, stamp) is None:
-            # joining a running graph: the first step waits for the estimated pelvis (the graph's frame), or for a
-            # while, then takes the controller's (a joining estimator waits for this planner's reference)
-            self._joining_since_s = stamp if self._joining_since_s is None else self._joining_since_s
-            model = _newest_before(self._model_poses, stamp)
-            if model is None or stamp - self._joining_since_s < JOIN_WAIT_FOR_ESTIMATE_S:
-                return
-            start_pelvis = model[1]
-            self.joined_from_controller += 1
-            self.get_logger().info(f"no estimated pelvis for {stamp - self._joining_since_s:.2f} s: starting from "
-                                   "the controller's model pelvis; resting until an estimate comes")
-            self._estimate_watch.heard(stamp)  # silent from now on: no_estimate, at rest until the estimator joins
-        self._last_period = period
-        if self._last_step_s is not None and stamp - self._last_step_s > self._away_s():
-            # this planner was away (paused, starved of CPU): what it did not hear meanwhile is no silence of its
-            # inputs (their messages are still queued), so they count as silent from now on. Its plan ran on while
-            # the controller held the robot: it starts over from the measured stance (README, Faults)
-            self.get_logger().info(f"no step for {stamp - self._last_step_s:.2f} s: inputs counted from now, "
-                                   "re-planning from the measured stance")
-            self.steps_missed_away += 1
+        if decision.message:
+            self.get_logger().info(decision.message)
+        if decision.replan is not None:
             self.core.reset()
-            self.replans_from_measured_stance += 1
-            for watch in (self._estimate_watch, self._controller_watch):
-                if watch.last_heard_s is not None:
-                    watch.heard(stamp)
-        self._check_inputs(stamp)
+        if not decision.step:
+            return
+        self.diagnostics.set_mode("no_estimate", decision.no_estimate, stamp)
+        self.diagnostics.set_mode("no_controller", decision.no_controller, stamp)
+        self.core.come_to_rest(decision.come_to_rest)
         self._wait.release()  # a new period: the step held in the last one goes on without its estimate
-        previous_s, self._last_step_s = self._last_step_s, stamp
-        step = partial(self._step, stamp, self._command, positions, start_pelvis)
-        estimate = _newest_before(self._com_offsets, stamp)  # a newer one belongs to a later step
-        if previous_s is not None and (estimate is None or estimate[0] < previous_s - _SAME_STAMP_S):
-            self._wait.hold(previous_s - _SAME_STAMP_S, step, before_s=stamp - _SAME_STAMP_S)
+        step = partial(self._step, stamp, self._command, positions)
+        if decision.wait_for_estimate is not None:
+            needed_s, before_s = decision.wait_for_estimate
+            self._wait.hold(needed_s, step, before_s=before_s)
         else:
             step()
 
-    def _away_s(self) -> float:
-        """A gap between two steps longer than this (sim time): this planner was away."""
-        return self._controller_watch.timeout_s
-
-    def _check_inputs(self, stamp: float) -> None:
-        """Degraded modes on sim time; the core's gait comes to rest while one that needs it is active."""
-        no_estimate = self._estimate_watch.silent(stamp)
-        no_controller = self._controller_watch.silent(stamp)
-        self.diagnostics.set_mode("no_estimate", no_estimate, stamp)
-        controller_back = self.diagnostics.modes.is_active("no_controller") and not no_controller
-        self.diagnostics.set_mode("no_controller", no_controller, stamp)
-        if controller_back:  # the robot stood still while the plan went on: start over from where it stands
-            self.core.reset()
-            self.replans_from_measured_stance += 1
-        self.core.come_to_rest(no_controller or (no_estimate and self.core.config.use_estimated_offset))
-
-    def _step(self, stamp: float, command: VelocityCommand | None, positions: np.ndarray,
-              start_pelvis: np.ndarray | None = None) -> None:
-        estimate = _newest_before(self._com_offsets, stamp)
-        pelvis_before_s = stamp
-        if estimate is not None:
-            self._com_offset_xy = estimate[1]
-            pelvis_before_s = min(stamp, estimate[0] + 2.0 * _SAME_STAMP_S)  # the odometry of the estimate's step
-        pelvis = _newest_before(self._pelvis_poses, pelvis_before_s)
-        pelvis_pose = start_pelvis if pelvis is None else pelvis[1]
+    def _step(self, stamp: float, command: VelocityCommand | None, positions: np.ndarray) -> None:
+        inputs = self.rejoin.step_inputs(stamp)
+        if inputs.com_offset is not None:
+            self._com_offset_xy = inputs.com_offset.value
+        pelvis_pose = None if inputs.pelvis is None else inputs.pelvis.value
         started = time.perf_counter()
         try:
             reference = self.core.step(stamp, command, self._com_offset_xy, positions, pelvis_pose)
@@ -284,6 +210,8 @@ class ComPlannerNode(Node):
             self._reject("planner_step", str(err))
             return
         self._stats.record(time.perf_counter() - started)
+        if inputs.replan is not None:
+            self.get_logger().info(_replanned(inputs, reference))
         self._publish(reference)
 
     def _reject(self, what: str, reason: str) -> None:
@@ -334,10 +262,10 @@ class ComPlannerNode(Node):
             "held_for_estimate": self._wait.held_steps,
             "estimate_absent": self._wait.absent,
             "resting": self.core.resting,
-            "replans_from_measured_stance": self.replans_from_measured_stance,
-            "away_gaps": self.steps_missed_away,
+            "replans_from_measured_stance": self.rejoin.replans_from_measured_stance,
+            "away_gaps": self.rejoin.steps_missed_away,
             "restarts_after_failed_solves": self.core.restarts_after_failures,
-            "joined_from_controller": self.joined_from_controller,
+            "joined_from_controller": self.rejoin.joined_from_controller,
             "last_rejection": self._last_reason,
         }
         values.update({f"rejected_{what}": count for what, count in self._rejected.items()})
@@ -364,12 +292,17 @@ class ComPlannerNode(Node):
         return values
 
 
-def _newest_before(
-    entries: deque[tuple[float, np.ndarray]], before_s: float
-) -> tuple[float, np.ndarray] | None:
-    """The newest (stamp, value) stamped before `before_s`."""
-    earlier = [entry for entry in entries if entry[0] < before_s - _SAME_STAMP_S]
-    return max(earlier, key=lambda entry: entry[0]) if earlier else None
+def _replanned(inputs: StepInputs, reference: PlannerReference) -> str:
+    """One line per re-plan: what it started from and what it plans (README, Faults)."""
+    pelvis = inputs.pelvis
+    start = "no pelvis" if pelvis is None else (
+        f"{inputs.pelvis_source} pelvis of {pelvis.stamp_s:.3f} s at ({pelvis.value[0]:.3f}, {pelvis.value[1]:.3f})")
+    feet = " ".join(f"{leg}{'' if reference.in_contact[leg] else '^'}({p[0]:.3f},{p[1]:.3f},{p[2]:.3f})"
+                    for leg, p in reference.foot_position_m.items())
+    com, velocity = reference.com_position_m, reference.com_velocity_mps
+    return (f"re-planned ({inputs.replan.value if inputs.replan else ''}) at {inputs.stamp_s:.3f} s from the joints "
+            f"of then and the {start}: CoM ({com[0]:.3f}, {com[1]:.3f}) at ({velocity[0]:.3f}, {velocity[1]:.3f}) "
+            f"m/s, feet {feet}")
 
 
 def main() -> int:

@@ -1,0 +1,252 @@
+"""When the planner node steps its core and from which inputs: joining a running graph, re-planning from the
+measured stance after a gap, the degraded modes of its inputs (ROS-free, deterministic).
+
+The node hands every input to `PlannerRejoin` as it arrives (DDS orders nothing across topics, and after a pause
+the queued messages of several topics come in any interleaving) and asks at each joint state what to do
+(`joint_state` -> `StepDecision`), then, when the step runs (at once, or when the estimate it waits for arrived),
+which inputs it uses (`step_inputs` -> `StepInputs`). The decisions, in the order they are taken:
+
+- time went back (a simulator reset): everything restarts, the step is a first step;
+- one step per 10 ms period of the joint-state stamps, the first at or after each boundary;
+- the first step of a planner joining a running graph (its first joint state later than JOINING_AFTER_S) waits
+  for the estimator's pelvis (the graph's frame), or after JOIN_WAIT_FOR_ESTIMATE_S takes the controller's model
+  pelvis and rests until an estimate comes (a joining estimator waits for this planner's reference);
+- a gap between two of its own steps longer than the controller's silence: this planner was away (paused,
+  starved): its inputs count as silent from its return, not from before, and it re-plans from the measured stance;
+- the controller heard again after its silence: the robot was held while the plan went on, re-plan;
+- a step uses the estimate of the previous step; if that has not arrived, it waits for it (the node's InputWait).
+
+A re-plan starts the core from the step's measured joints and the pelvis estimate; both must be of the same
+moment (README, Faults). The pelvis a re-plan starts from is the newest estimate at most REPLAN_POSE_MAX_AGE_S
+older than the joint state it steps with; without one the re-plan step waits for it (`step_inputs` returns None)
+rather than starting from a stale pose or from none (the standing pose at the run's start).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from centauro_payload_walk.degraded_modes import SilenceDetector
+from centauro_payload_walk.errors import InputError
+from centauro_payload_walk.planner.config import JOIN_WAIT_FOR_ESTIMATE_S, JOINING_AFTER_S, REFERENCE_PERIOD_S
+
+_STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary starts the new period
+SAME_STAMP_S = 1e-6
+# Inputs kept per topic, ordered by stamp: after a pause ten queued messages of each topic arrive interleaved, and
+# the estimate a step needs must still be there when the newer ones came first
+KEPT_PER_INPUT = 16
+REPLAN_POSE_MAX_AGE_S = 1.5 * REFERENCE_PERIOD_S  # the previous step's estimate, with half a period of slack
+
+
+class Replan(Enum):
+    """Why the core starts over from the measured stance at this step."""
+
+    TIME_WENT_BACK = "time went back"
+    JOINED = "joined a running graph"
+    AWAY = "this planner was away"
+    CONTROLLER_BACK = "the controller is back"
+
+
+@dataclass(frozen=True)
+class Stamped:
+    """An input value with its header stamp [s, sim time]."""
+
+    stamp_s: float
+    value: np.ndarray  # an offset (2,) or a pose (7,): x, y, z, quaternion x, y, z, w
+
+
+@dataclass(frozen=True)
+class LivenessConfig:
+    """Silence of the inputs, in missed 10 ms periods of sim time (the node's parameters)."""
+
+    estimate_missed_periods: float
+    controller_missed_periods: float
+
+
+@dataclass(frozen=True)
+class StepDecision:
+    """What the node does with one joint state."""
+
+    stamp_s: float
+    step: bool  # False: no step (not a new period, or joining and waiting for a pelvis)
+    replan: Replan | None = None  # the core starts over at this step (reset before stepping)
+    wait_for_estimate: tuple[float, float] | None = None  # hold the step until an estimate stamped in [a, b)
+    no_estimate: bool = False
+    no_controller: bool = False
+    come_to_rest: bool = False
+    message: str = ""  # to log ('' = nothing)
+
+
+@dataclass(frozen=True)
+class StepInputs:
+    """The inputs of one core step; None = no new value (the core keeps its last)."""
+
+    stamp_s: float
+    com_offset: Stamped | None
+    pelvis: Stamped | None
+    pelvis_source: str  # "estimator", "controller" (a join without estimate) or "" (none)
+    replan: Replan | None  # the core starts over at this step, from these inputs
+
+
+class PlannerRejoin:
+    """The planner node's join / re-plan state machine. Not thread-safe: one caller feeds it."""
+
+    def __init__(self, liveness: LivenessConfig) -> None:
+        self._estimate_watch = SilenceDetector(REFERENCE_PERIOD_S, liveness.estimate_missed_periods)
+        self._controller_watch = SilenceDetector(REFERENCE_PERIOD_S, liveness.controller_missed_periods)
+        self._offsets: deque[Stamped] = deque(maxlen=KEPT_PER_INPUT)
+        self._pelvis_poses: deque[Stamped] = deque(maxlen=KEPT_PER_INPUT)
+        self._model_poses: deque[Stamped] = deque(maxlen=KEPT_PER_INPUT)
+        self.replans_from_measured_stance = 0
+        self.steps_missed_away = 0  # gaps in this planner's own steps longer than the controller's silence
+        self.joined_from_controller = 0  # joins on the controller's model pelvis (no estimate came)
+        self.replans_waiting_for_pose = 0  # re-plan steps held for a pelvis of their joint state's moment
+        self._restart()
+
+    def _restart(self) -> None:
+        self._last_stamp_s = -math.inf
+        self._last_period: int | None = None
+        self._last_step_s: float | None = None  # None: no step since the start or the last time going back
+        self._joining_since_s: float | None = None
+        self._controller_silent = False
+        self._replan_pending: Replan | None = None  # the re-plan of a step not run yet
+        self._start_pelvis: Stamped | None = None  # the controller's model pelvis a join starts from
+
+    def set_liveness(self, liveness: LivenessConfig) -> None:
+        self._estimate_watch.max_missed_periods = liveness.estimate_missed_periods
+        self._controller_watch.max_missed_periods = liveness.controller_missed_periods
+
+    # -- inputs -----------------------------------------------------------------------------------------------------
+
+    def heard_estimate(self, offset: Stamped) -> None:
+        """/com_estimator/com_offset (x, y)."""
+        _checked(offset, 2, "com offset")
+        _insert(self._offsets, offset)
+        self._estimate_watch.heard(offset.stamp_s)
+
+    def heard_pelvis(self, pose: Stamped) -> None:
+        """/com_estimator/base_odom: the graph's frame."""
+        _insert(self._pelvis_poses, _checked(pose, 7, "pelvis pose"))
+
+    def heard_model_pelvis(self, pose: Stamped) -> None:
+        """/whole_body_controller/model_odom: the same frame, for a join while the estimator joins too."""
+        _insert(self._model_poses, _checked(pose, 7, "model pelvis pose"))
+
+    def heard_command(self, stamp_s: float) -> None:
+        """/whole_body_controller/joint_command (liveness only)."""
+        if not math.isfinite(stamp_s):
+            raise InputError(f"command stamp must be finite, got {stamp_s}")
+        self._controller_watch.heard(stamp_s)
+
+    @property
+    def controller_timeout_s(self) -> float:
+        return self._controller_watch.timeout_s
+
+    @property
+    def controller_last_heard_s(self) -> float | None:
+        return self._controller_watch.last_heard_s
+
+    # -- decisions --------------------------------------------------------------------------------------------------
+
+    def joint_state(self, stamp_s: float, reactive: bool) -> StepDecision:
+        """A joint state stamped `stamp_s` arrived: step or not, re-plan or not, wait for an estimate or not."""
+        if not math.isfinite(stamp_s):
+            raise InputError(f"joint state stamp must be finite, got {stamp_s}")
+        message = ""
+        time_went_back = stamp_s < self._last_stamp_s
+        if time_went_back:
+            message = f"time went back to {stamp_s:.3f} s: planner restarts from the measured joints"
+            self._restart()
+            for kept in (self._offsets, self._pelvis_poses, self._model_poses):
+                kept.clear()
+            self._estimate_watch.reset()
+            self._controller_watch.reset()
+        self._last_stamp_s = stamp_s
+        period = math.floor(stamp_s / REFERENCE_PERIOD_S + _STAMP_EPS)
+        if self._last_period is not None and period <= self._last_period:
+            return StepDecision(stamp_s, step=False, replan=Replan.TIME_WENT_BACK if time_went_back else None,
+                                message=message)
+        replan = Replan.TIME_WENT_BACK if time_went_back else None
+        if self._last_step_s is None and stamp_s > JOINING_AFTER_S:
+            if _newest_before(self._pelvis_poses, stamp_s) is None:
+                # joining a running graph: the first step waits for the estimated pelvis (the graph's frame), or
+                # for a while, then takes the controller's (a joining estimator waits for this planner's reference)
+                if self._joining_since_s is None:
+                    self._joining_since_s = stamp_s
+                model = _newest_before(self._model_poses, stamp_s)
+                waited_s = stamp_s - self._joining_since_s
+                if model is None or waited_s < JOIN_WAIT_FOR_ESTIMATE_S:
+                    return StepDecision(stamp_s, step=False, replan=replan, message=message)
+                self._start_pelvis = model
+                self.joined_from_controller += 1
+                message = (f"no estimated pelvis for {waited_s:.2f} s: starting from the controller's model pelvis; "
+                           "resting until an estimate comes")
+                self._estimate_watch.heard(stamp_s)  # silent from now on: no_estimate, at rest until it joins
+            replan = Replan.JOINED
+        self._last_period = period
+        if self._last_step_s is not None and stamp_s - self._last_step_s > self._controller_watch.timeout_s:
+            # this planner was away (paused, starved of CPU): what it did not hear meanwhile is no silence of its
+            # inputs (their messages are still queued), so they count as silent from now on. Its plan ran on while
+            # the controller held the robot: it starts over from the measured stance (README, Faults)
+            message = (f"no step for {stamp_s - self._last_step_s:.2f} s: inputs counted from now, re-planning from "
+                       "the measured stance")
+            self.steps_missed_away += 1
+            replan = Replan.AWAY
+            for watch in (self._estimate_watch, self._controller_watch):
+                if watch.last_heard_s is not None:
+                    watch.heard(stamp_s)
+        no_estimate = self._estimate_watch.silent(stamp_s)
+        no_controller = self._controller_watch.silent(stamp_s)
+        if self._controller_silent and not no_controller and replan is None:
+            replan = Replan.CONTROLLER_BACK  # the robot stood still while the plan went on
+        self._controller_silent = no_controller
+        if replan in (Replan.AWAY, Replan.CONTROLLER_BACK):
+            self.replans_from_measured_stance += 1
+        previous_s, self._last_step_s = self._last_step_s, stamp_s
+        estimate = _newest_before(self._offsets, stamp_s)  # a newer one belongs to a later step
+        wait = None
+        if previous_s is not None and (estimate is None or estimate.stamp_s < previous_s - SAME_STAMP_S):
+            wait = (previous_s - SAME_STAMP_S, stamp_s - SAME_STAMP_S)
+        self._replan_pending = replan
+        return StepDecision(stamp_s, step=True, replan=replan, wait_for_estimate=wait, no_estimate=no_estimate,
+                            no_controller=no_controller, come_to_rest=no_controller or (no_estimate and reactive),
+                            message=message)
+
+    def step_inputs(self, stamp_s: float) -> StepInputs:
+        """The inputs of the step at `stamp_s`, when it runs: the newest estimate before it, and the pelvis of that
+        estimate's step (the estimator's odometry; for a join without one, the controller's model pelvis)."""
+        estimate = _newest_before(self._offsets, stamp_s)
+        pelvis_before_s = stamp_s if estimate is None else min(stamp_s, estimate.stamp_s + 2.0 * SAME_STAMP_S)
+        pelvis = _newest_before(self._pelvis_poses, pelvis_before_s)
+        source = "estimator"
+        if pelvis is None and self._start_pelvis is not None:
+            pelvis, source = self._start_pelvis, "controller"
+        replan, self._start_pelvis, self._replan_pending = self._replan_pending, None, None
+        return StepInputs(stamp_s, estimate, pelvis, source if pelvis is not None else "", replan)
+
+
+def _checked(sample: Stamped, size: int, what: str) -> Stamped:
+    value = np.asarray(sample.value, dtype=float)
+    if value.shape != (size,) or not np.all(np.isfinite(value)) or not math.isfinite(sample.stamp_s):
+        raise InputError(f"{what} must be a finite ({size},) value with a finite stamp, got {value.shape}")
+    return sample
+
+
+def _insert(kept: deque[Stamped], sample: Stamped) -> None:
+    """Keep the newest KEPT_PER_INPUT by stamp (arrival order is not stamp order)."""
+    if len(kept) == kept.maxlen and sample.stamp_s <= kept[0].stamp_s:
+        return
+    items = sorted([*kept, sample], key=lambda entry: entry.stamp_s)
+    kept.clear()
+    kept.extend(items[-(kept.maxlen or len(items)):])
+
+
+def _newest_before(kept: deque[Stamped], before_s: float) -> Stamped | None:
+    """The newest entry stamped before `before_s`."""
+    earlier = [entry for entry in kept if entry.stamp_s < before_s - SAME_STAMP_S]
+    return max(earlier, key=lambda entry: entry.stamp_s) if earlier else None
