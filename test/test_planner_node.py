@@ -383,6 +383,9 @@ def test_a_planner_joining_with_a_joining_estimator_starts_from_the_controllers_
     probe.publish_joints(12.01)
     probe.publish_joints(12.5)
     assert _reference_count_stays(probe, 0, 0.3)  # waits for the estimated pelvis first
+    pose.header.stamp.sec, pose.header.stamp.nanosec = 13, 0  # the model's pose at the join (100 Hz in the graph)
+    model.publish(pose)
+    spinner.wait_for(lambda: len(planner.rejoin._model_poses) == 2, 2.0, "the model odometry")
     probe.publish_joints(12.01 + JOIN_WAIT_FOR_ESTIMATE_S)
     spinner.wait_for(lambda: len(probe.references) == 1, 2.0, "the first reference")
     assert planner.rejoin.joined_from_controller == 1

@@ -16,10 +16,14 @@ which inputs it uses (`step_inputs` -> `StepInputs`). The decisions, in the orde
 - the controller heard again after its silence: the robot was held while the plan went on, re-plan;
 - a step uses the estimate of the previous step; if that has not arrived, it waits for it (the node's InputWait).
 
-A re-plan starts the core from the step's measured joints and the pelvis estimate; both must be of the same
-moment (README, Faults). The pelvis a re-plan starts from is the newest estimate at most REPLAN_POSE_MAX_AGE_S
-older than the joint state it steps with; without one the re-plan step waits for it (`step_inputs` returns None)
-rather than starting from a stale pose or from none (the standing pose at the run's start).
+A re-plan (a join, a return) starts the core from the step's measured joints and a pelvis pose of the same
+moment: the newest estimated pelvis before the joint state, no older than the estimate's silence limit
+(`estimate_missed_periods`); for a join without an estimate, the controller's model pelvis, as fresh. Without one
+the step does not run (`step_inputs` returns None; the controller holds the robot meanwhile) and the re-plan is
+made at the first step that has one. Before, a re-plan took the odometry of the step's estimate, and when that
+was not there (the estimate older than every odometry kept: DDS delivers each topic in its own order) it got no
+pelvis and started from the standing pose of the run's start, metres behind the robot in the graph's frame:
+headless, such a re-plan fell 2.9-3.8 s later at each of 3 gait phases tried (README, Faults).
 """
 
 from __future__ import annotations
@@ -40,16 +44,20 @@ SAME_STAMP_S = 1e-6
 # Inputs kept per topic, ordered by stamp: after a pause ten queued messages of each topic arrive interleaved, and
 # the estimate a step needs must still be there when the newer ones came first
 KEPT_PER_INPUT = 16
-REPLAN_POSE_MAX_AGE_S = 1.5 * REFERENCE_PERIOD_S  # the previous step's estimate, with half a period of slack
 
 
 class Replan(Enum):
     """Why the core starts over from the measured stance at this step."""
 
-    TIME_WENT_BACK = "time went back"
+    TIME_WENT_BACK = "time went back"  # a new run: from its start pose
     JOINED = "joined a running graph"
     AWAY = "this planner was away"
     CONTROLLER_BACK = "the controller is back"
+
+    @property
+    def needs_pose(self) -> bool:
+        """Mid-walk: only a pelvis pose of the step's moment puts the stance where the robot is."""
+        return self is not Replan.TIME_WENT_BACK
 
 
 @dataclass(frozen=True)
@@ -90,7 +98,7 @@ class StepInputs:
     com_offset: Stamped | None
     pelvis: Stamped | None
     pelvis_source: str  # "estimator", "controller" (a join without estimate) or "" (none)
-    replan: Replan | None  # the core starts over at this step, from these inputs
+    replan: Replan | None  # the core starts over at this step, from these inputs (reset it before stepping)
 
 
 class PlannerRejoin:
@@ -105,16 +113,18 @@ class PlannerRejoin:
         self.replans_from_measured_stance = 0
         self.steps_missed_away = 0  # gaps in this planner's own steps longer than the controller's silence
         self.joined_from_controller = 0  # joins on the controller's model pelvis (no estimate came)
-        self.replans_waiting_for_pose = 0  # re-plan steps held for a pelvis of their joint state's moment
+        self.replans_waiting_for_pose = 0  # steps not run: their re-plan had no pelvis of their moment
         self._restart()
 
     def _restart(self) -> None:
         self._last_stamp_s = -math.inf
         self._last_period: int | None = None
         self._last_step_s: float | None = None  # None: no step since the start or the last time going back
+        self._last_step_period: int | None = None
         self._joining_since_s: float | None = None
         self._controller_silent = False
-        self._replan_pending: Replan | None = None  # the re-plan of a step not run yet
+        self._decided: dict[float, Replan | None] = {}  # steps decided, not run yet (a held one, the current)
+        self._deferred: Replan | None = None  # a re-plan whose step had no pelvis of its moment: the next one
         self._start_pelvis: Stamped | None = None  # the controller's model pelvis a join starts from
 
     def set_liveness(self, liveness: LivenessConfig) -> None:
@@ -173,12 +183,12 @@ class PlannerRejoin:
                                 message=message)
         replan = Replan.TIME_WENT_BACK if time_went_back else None
         if self._last_step_s is None and stamp_s > JOINING_AFTER_S:
-            if _newest_before(self._pelvis_poses, stamp_s) is None:
+            if self._fresh_pose(self._pelvis_poses, stamp_s) is None:
                 # joining a running graph: the first step waits for the estimated pelvis (the graph's frame), or
                 # for a while, then takes the controller's (a joining estimator waits for this planner's reference)
                 if self._joining_since_s is None:
                     self._joining_since_s = stamp_s
-                model = _newest_before(self._model_poses, stamp_s)
+                model = self._fresh_pose(self._model_poses, stamp_s)
                 waited_s = stamp_s - self._joining_since_s
                 if model is None or waited_s < JOIN_WAIT_FOR_ESTIMATE_S:
                     return StepDecision(stamp_s, step=False, replan=replan, message=message)
@@ -207,27 +217,51 @@ class PlannerRejoin:
         self._controller_silent = no_controller
         if replan in (Replan.AWAY, Replan.CONTROLLER_BACK):
             self.replans_from_measured_stance += 1
-        previous_s, self._last_step_s = self._last_step_s, stamp_s
+        if replan is None:
+            replan = self._deferred  # made at the first step with a pelvis of its moment
+        self._deferred = None
+        previous_period, self._last_step_period = self._last_step_period, period
+        self._last_step_s = stamp_s
         estimate = _newest_before(self._offsets, stamp_s)  # a newer one belongs to a later step
         wait = None
-        if previous_s is not None and (estimate is None or estimate.stamp_s < previous_s - SAME_STAMP_S):
-            wait = (previous_s - SAME_STAMP_S, stamp_s - SAME_STAMP_S)
-        self._replan_pending = replan
+        if previous_period is not None:  # the estimator's step of the previous period: stamped in it or later
+            needed_s = previous_period * REFERENCE_PERIOD_S - SAME_STAMP_S
+            if estimate is None or estimate.stamp_s < needed_s:
+                wait = (needed_s, stamp_s - SAME_STAMP_S)
+        self._decided[stamp_s] = replan
         return StepDecision(stamp_s, step=True, replan=replan, wait_for_estimate=wait, no_estimate=no_estimate,
                             no_controller=no_controller, come_to_rest=no_controller or (no_estimate and reactive),
                             message=message)
 
-    def step_inputs(self, stamp_s: float) -> StepInputs:
+    def step_inputs(self, stamp_s: float) -> StepInputs | None:
         """The inputs of the step at `stamp_s`, when it runs: the newest estimate before it, and the pelvis of that
-        estimate's step (the estimator's odometry; for a join without one, the controller's model pelvis)."""
+        estimate's step. A re-plan's pelvis is the newest one of its moment instead (the estimator's; for a join
+        without one, the controller's model pelvis); None: there is none, the step does not run (the re-plan
+        waits for the next one)."""
         estimate = _newest_before(self._offsets, stamp_s)
-        pelvis_before_s = stamp_s if estimate is None else min(stamp_s, estimate.stamp_s + 2.0 * SAME_STAMP_S)
-        pelvis = _newest_before(self._pelvis_poses, pelvis_before_s)
+        replan = self._decided.pop(stamp_s, None)
+        self._decided = {stamp: decided for stamp, decided in self._decided.items() if stamp > stamp_s}
         source = "estimator"
-        if pelvis is None and self._start_pelvis is not None:
-            pelvis, source = self._start_pelvis, "controller"
-        replan, self._start_pelvis, self._replan_pending = self._replan_pending, None, None
+        if replan is not None and replan.needs_pose:
+            pelvis = self._fresh_pose(self._pelvis_poses, stamp_s)
+            if pelvis is None and self._start_pelvis is not None:
+                pelvis, source = self._start_pelvis, "controller"
+            if pelvis is None:
+                self.replans_waiting_for_pose += 1
+                self._deferred = replan
+                return None
+        else:
+            pelvis_before_s = stamp_s if estimate is None else min(stamp_s, estimate.stamp_s + 2.0 * SAME_STAMP_S)
+            pelvis = _newest_before(self._pelvis_poses, pelvis_before_s)
+        self._start_pelvis = None
         return StepInputs(stamp_s, estimate, pelvis, source if pelvis is not None else "", replan)
+
+    def _fresh_pose(self, kept: deque[Stamped], stamp_s: float) -> Stamped | None:
+        """The newest pose before `stamp_s`, if it is no older than the estimate's silence limit."""
+        pose = _newest_before(kept, stamp_s)
+        if pose is None or stamp_s - pose.stamp_s > self._estimate_watch.timeout_s + SAME_STAMP_S:
+            return None
+        return pose
 
 
 def _checked(sample: Stamped, size: int, what: str) -> Stamped:

@@ -183,8 +183,6 @@ class ComPlannerNode(Node):
             self._command = None
         if decision.message:
             self.get_logger().info(decision.message)
-        if decision.replan is not None:
-            self.core.reset()
         if not decision.step:
             return
         self.diagnostics.set_mode("no_estimate", decision.no_estimate, stamp)
@@ -200,6 +198,10 @@ class ComPlannerNode(Node):
 
     def _step(self, stamp: float, command: VelocityCommand | None, positions: np.ndarray) -> None:
         inputs = self.rejoin.step_inputs(stamp)
+        if inputs is None:  # a re-plan without a pelvis of its moment: nothing published, the controller holds
+            return
+        if inputs.replan is not None:
+            self.core.reset()
         if inputs.com_offset is not None:
             self._com_offset_xy = inputs.com_offset.value
         pelvis_pose = None if inputs.pelvis is None else inputs.pelvis.value
@@ -266,6 +268,7 @@ class ComPlannerNode(Node):
             "away_gaps": self.rejoin.steps_missed_away,
             "restarts_after_failed_solves": self.core.restarts_after_failures,
             "joined_from_controller": self.rejoin.joined_from_controller,
+            "replans_waiting_for_pose": self.rejoin.replans_waiting_for_pose,
             "last_rejection": self._last_reason,
         }
         values.update({f"rejected_{what}": count for what, count in self._rejected.items()})
@@ -294,9 +297,10 @@ class ComPlannerNode(Node):
 
 def _replanned(inputs: StepInputs, reference: PlannerReference) -> str:
     """One line per re-plan: what it started from and what it plans (README, Faults)."""
-    pelvis = inputs.pelvis
+    pelvis, estimate = inputs.pelvis, inputs.com_offset
     start = "no pelvis" if pelvis is None else (
         f"{inputs.pelvis_source} pelvis of {pelvis.stamp_s:.3f} s at ({pelvis.value[0]:.3f}, {pelvis.value[1]:.3f})")
+    start += "" if estimate is None else f", the estimate of {estimate.stamp_s:.3f} s"
     feet = " ".join(f"{leg}{'' if reference.in_contact[leg] else '^'}({p[0]:.3f},{p[1]:.3f},{p[2]:.3f})"
                     for leg, p in reference.foot_position_m.items())
     com, velocity = reference.com_position_m, reference.com_velocity_mps
