@@ -187,21 +187,21 @@ class ComPlannerNode(Node):
             return
         self.diagnostics.set_mode("no_estimate", decision.no_estimate, stamp)
         self.diagnostics.set_mode("no_controller", decision.no_controller, stamp)
-        self.core.come_to_rest(decision.come_to_rest)
         self._wait.release()  # a new period: the step held in the last one goes on without its estimate
-        step = partial(self._step, stamp, self._command, positions)
+        step = partial(self._step, stamp, self._command, positions, decision.come_to_rest)
         if decision.wait_for_estimate is not None:
             needed_s, before_s = decision.wait_for_estimate
             self._wait.hold(needed_s, step, before_s=before_s)
         else:
             step()
 
-    def _step(self, stamp: float, command: VelocityCommand | None, positions: np.ndarray) -> None:
+    def _step(self, stamp: float, command: VelocityCommand | None, positions: np.ndarray, come_to_rest: bool) -> None:
         inputs = self.rejoin.step_inputs(stamp)
         if inputs is None:  # a re-plan without a pelvis of its moment: nothing published, the controller holds
             return
         if inputs.replan is not None:
             self.core.reset()
+        self.core.come_to_rest(come_to_rest or inputs.settling)
         if inputs.com_offset is not None:
             self._com_offset_xy = inputs.com_offset.value
         pelvis_pose = None if inputs.pelvis is None else inputs.pelvis.value
