@@ -140,10 +140,12 @@ def test_test_3_reactive_gets_all_four_feet_onto_the_step_with_the_payload() -> 
     assert pelvis_z[-1] - pelvis_z[0] > 0.10  # the body is up there too, not only the feet
 
 
-def test_a_planner_reset_at_the_worst_gait_phase_settles_and_walks_on() -> None:
+def test_a_planner_reset_at_the_worst_gait_phase_walks_on_without_a_lunge() -> None:
     """The fault scenario (test-1 reactive, 2 x 10 kg, 0.05 m/s from 2 s), the planner re-initialised from the
-    estimate at 9.3 s, lf landing: the worst phase of a sweep over a crawl cycle (README, Faults). Before the settling
-    phase its reference reached 8.7 m/s and the robot fell at 10.97 s; walking, the reference peaks at 0.52 m/s."""
+    estimate at 9.3 s, lf landing: the worst phase of a sweep over a crawl cycle (README, Faults). Before the balanced
+    start and the faster landing its reference reached 8.7 m/s and the robot fell at 10.97 s; walking, the reference
+    peaks at 0.52 m/s. With 1.5 s of settling on four feet the first strides threw the true pelvis forward at 0.66 m/s
+    (walking 0.47; the graph's fault runs fell so), without it 0.44."""
     scenario = parse_scenario("fault", walk_scenario(15.0), arm_pose_table())
     runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=True))
     while runner.sim.time_s < 9.3 - 1e-9:
@@ -151,12 +153,16 @@ def test_a_planner_reset_at_the_worst_gait_phase_settles_and_walks_on() -> None:
     x_at_reset = runner.sim.ground_truth().pelvis_position_m[0]
     failures = runner.planner.last_solve_stats.failures_total  # type: ignore[union-attr]
     runner.planner.reset()
-    criteria, speeds = JudgingCriteria(), []
+    criteria, speeds, pelvis_x = JudgingCriteria(), [], []
     while runner.sim.time_s < 15.0 - 1e-9:
         truth = runner.tick()
+        pelvis_x.append(truth.pelvis_position_m[0])
         assert truth.pelvis_position_m[2] > criteria.min_pelvis_height_m, runner.sim.time_s
         assert truth.non_foot_contacts <= criteria.max_non_foot_contacts, runner.sim.time_s
         speeds.append(np.linalg.norm(runner.reference.com_velocity_mps[:2]))  # type: ignore[union-attr]
     assert max(speeds) < 0.8
     assert runner.planner.last_solve_stats.failures_total == failures  # type: ignore[union-attr]
     assert truth.pelvis_position_m[0] - x_at_reset > 0.1  # walking again: ~0.05 m/s
+    ticks = 10  # the true pelvis's forward speed over 50 ms
+    forward_mps = np.diff(np.array(pelvis_x)[::ticks]) / (ticks * runner.sim.config.control_period_s)
+    assert forward_mps.max() < 0.55, forward_mps.max()

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from centauro_payload_walk.errors import InputError
-from centauro_payload_walk.planner.com_planner import RESTART_SETTLE_S
 from centauro_payload_walk.planner.config import JOIN_WAIT_FOR_ESTIMATE_S
 from centauro_payload_walk.planner.rejoin import (
     KEPT_PER_INPUT,
@@ -302,21 +301,3 @@ def test_a_malformed_input_is_refused_and_changes_nothing(value: np.ndarray) -> 
     inputs = node.inputs(0.1)
     assert inputs.com_offset.stamp_s == pytest.approx(0.095) and inputs.pelvis.stamp_s == pytest.approx(0.095)  # type: ignore[union-attr]
 
-
-def test_after_a_mid_walk_replan_the_planner_rests_for_the_settling_then_walks_as_from_standing() -> None:
-    """Walking through the settling ran the gait frame 7.5 cm ahead of the feet, and the first strides lunged after
-    it (README, Faults): the re-plan rests for RESTART_SETTLE_S from when it ran, the start of a run does not."""
-    node = NodeLike()
-    node.walk(0.0, 4.0)
-    assert not any(inputs.settling for inputs in node.ran.values() if inputs is not None)  # a run's start: no rest
-    node.walk(4.0, 4.6, controller=False, estimator=False)
-    node.tick(4.6, estimator=False)
-    node.tick(4.61, estimator=False)  # the controller is back, the estimator not yet: the re-plan waits
-    assert node.inputs(4.61) is None
-    node.estimate(4.61)
-    node.walk(4.62, 4.62 + RESTART_SETTLE_S + 0.05)
-    replanned = node.inputs(4.62)
-    assert replanned.replan is Replan.CONTROLLER_BACK and replanned.settling  # type: ignore[union-attr]
-    settling = {stamp: inputs.settling for stamp, inputs in node.ran.items() if inputs is not None and stamp >= 4.62}
-    assert all(settling[stamp] for stamp in settling if stamp < 4.62 + RESTART_SETTLE_S - 1e-6)
-    assert not any(settling[stamp] for stamp in settling if stamp >= 4.62 + RESTART_SETTLE_S - 1e-6)

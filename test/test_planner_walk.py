@@ -16,7 +16,6 @@ from centauro_payload_walk.geometry2d import convex_hull_ccw, signed_distance_to
 from centauro_payload_walk.planner.com_planner import (
     LANDING_SPEED_MPS,
     MAX_FAILED_REPLANS,
-    RESTART_SETTLE_S,
     ComPlanner,
 )
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
@@ -651,5 +650,6 @@ def test_a_planner_restarted_mid_walk_steps_first_the_foot_left_farthest_behind(
     references = [planner.step(0.01, None, None, None, pose)]
     references += _walk(planner, 0.02, 4.0, _forward(0.05, from_s=0.02))
     assert _swings(references)[0][0] == "rh"
-    # it settles on four feet first (the MPC brings the CoM over the support without a lunge)
-    assert _swings(references)[0][1] >= 0.01 + RESTART_SETTLE_S - 1e-9
+    # after one four-feet contact phase, as walking from standing (a longer settling made the first strides lunge)
+    t_contact_s = default_config().t_contact_s
+    assert 0.01 + t_contact_s - 1e-9 <= _swings(references)[0][1] <= 0.11 + t_contact_s + 1e-9  # walks from 0.11 s

@@ -53,10 +53,6 @@ HEIGHT_TRANSITION_S = 1.0  # a new com_height_m (or the start-up height) is reac
 AIRBORNE_FOOT_M = 0.01
 LANDING_SHARE = 0.5
 LANDING_SPEED_MPS = 0.25
-# A planner (re)started mid-walk begins at rest where the robot's CoM is, which is seldom where the stance it starts
-# from needs it (up to 20 cm behind, measured): no foot lifts off for this long, so the MPC moves the CoM over the
-# support on four feet instead of lunging (an airborne foot lands first, within this time)
-RESTART_SETTLE_S = 1.5
 # The MPC failing this many replans in a row (0.2 s) has lost the robot: the remainder of its last plan has no
 # terminal constraint and runs off (a reference at 0.4 m/s reached 80 m/s within 1.6 s of "diverging" solves and
 # the robot followed it to the ground, graph pause run, measured 2026-12-16). With a pelvis estimate the planner
@@ -259,9 +255,10 @@ class ComPlanner:
         self._initialised = True
         if pelvis is not None:  # mid-walk: the crawl goes on with the foot it left farthest behind
             self._gait = GaitState(contact_start_s=time_s, next_leg_index=CRAWL_ORDER.index(self._trailing_leg()))
+        # no settling on four feet beyond the contact phase: the CoM was pulled back over the four feet while the
+        # gait frame ran on, and the first strides lunged after it (0.59-0.66 m/s of the true pelvis after a reset
+        # headless, 0.39-0.48 without the settling, 0.47 walking; graph runs fell so; README, Faults)
         self._land_airborne_foot(time_s)
-        if pelvis is not None:
-            self._gait = self._gait.settling(time_s + RESTART_SETTLE_S)
         self._trajectory = self._balanced_start(time_s, com[:2])
 
     def _balanced_start(self, time_s: float, com_xy: np.ndarray) -> ComTrajectory:

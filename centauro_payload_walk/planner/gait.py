@@ -29,7 +29,6 @@ class GaitState:
     next_leg_index: int = 0  # into CRAWL_ORDER
     contact_start_s: float = 0.0
     swing: SwingPhase | None = None
-    settle_until_s: float = 0.0  # no lift-off before this (a restart mid-walk settles on four feet first)
 
     @property
     def next_leg(self) -> str:
@@ -40,16 +39,12 @@ class GaitState:
         if not self.walking:
             return None
         if self.swing is not None:
-            return max(self.swing.touchdown_s + t_contact_s, self.settle_until_s)
-        return max(self.contact_start_s + t_contact_s, self.settle_until_s)
+            return self.swing.touchdown_s + t_contact_s
+        return self.contact_start_s + t_contact_s
 
     def started(self, time_s: float) -> GaitState:
         """Begin walking from standing with a four-feet contact phase at `time_s`."""
         return replace(self, walking=True, started_s=time_s, contact_start_s=time_s)
-
-    def settling(self, until_s: float) -> GaitState:
-        """No leg lifts off before `until_s`: the four-feet phase in progress lasts at least until then."""
-        return replace(self, settle_until_s=until_s)
 
     def stopped(self) -> GaitState:
         return replace(self, walking=False)

@@ -24,13 +24,6 @@ made at the first step that has one. Before, a re-plan took the odometry of the 
 was not there (the estimate older than every odometry kept: DDS delivers each topic in its own order) it got no
 pelvis and started from the standing pose of the run's start, metres behind the robot in the graph's frame:
 headless, such a re-plan fell 2.9-3.8 s later at each of 3 gait phases tried (README, Faults).
-
-After a mid-walk re-plan the planner rests (no walking command) for the core's RESTART_SETTLE_S, then starts
-walking as from standing. The core settles that long on four feet before the first lift-off anyway, but walking, its
-gait frame (where the footholds go) ran on at the commanded speed meanwhile, 7.5 cm at 0.05 m/s, and the first
-strides caught up with it: the CoM was first pulled back over the four feet, then thrown forward (graph, recorded:
-the true pelvis 12 cm back, then forward at 0.6 m/s, vs 0.43 in a stride without a re-plan; headless, the first
-strides after a reset peaked at 0.60-0.66 m/s, 0.47-0.53 with the rest, walking 0.47).
 """
 
 from __future__ import annotations
@@ -44,7 +37,6 @@ import numpy as np
 
 from centauro_payload_walk.degraded_modes import SilenceDetector
 from centauro_payload_walk.errors import InputError
-from centauro_payload_walk.planner.com_planner import RESTART_SETTLE_S
 from centauro_payload_walk.planner.config import JOIN_WAIT_FOR_ESTIMATE_S, JOINING_AFTER_S, REFERENCE_PERIOD_S
 
 _STAMP_EPS = 1e-6  # periods; a stamp exactly on a 10 ms boundary starts the new period
@@ -107,7 +99,6 @@ class StepInputs:
     pelvis: Stamped | None
     pelvis_source: str  # "estimator", "controller" (a join without estimate) or "" (none)
     replan: Replan | None  # the core starts over at this step, from these inputs (reset it before stepping)
-    settling: bool = False  # within RESTART_SETTLE_S of a mid-walk re-plan: no walking command (come to rest)
 
 
 class PlannerRejoin:
@@ -135,7 +126,6 @@ class PlannerRejoin:
         self._decided: dict[float, Replan | None] = {}  # steps decided, not run yet (a held one, the current)
         self._deferred: Replan | None = None  # a re-plan whose step had no pelvis of its moment: the next one
         self._start_pelvis: Stamped | None = None  # the controller's model pelvis a join starts from
-        self._settle_until_s = -math.inf
 
     def set_liveness(self, liveness: LivenessConfig) -> None:
         self._estimate_watch.max_missed_periods = liveness.estimate_missed_periods
@@ -264,10 +254,7 @@ class PlannerRejoin:
             pelvis_before_s = stamp_s if estimate is None else min(stamp_s, estimate.stamp_s + 2.0 * SAME_STAMP_S)
             pelvis = _newest_before(self._pelvis_poses, pelvis_before_s)
         self._start_pelvis = None
-        if replan is not None:
-            self._settle_until_s = stamp_s + RESTART_SETTLE_S if replan.needs_pose else -math.inf
-        return StepInputs(stamp_s, estimate, pelvis, source if pelvis is not None else "", replan,
-                          settling=stamp_s < self._settle_until_s - SAME_STAMP_S)
+        return StepInputs(stamp_s, estimate, pelvis, source if pelvis is not None else "", replan)
 
     def _fresh_pose(self, kept: deque[Stamped], stamp_s: float) -> Stamped | None:
         """The newest pose before `stamp_s`, if it is no older than the estimate's silence limit."""

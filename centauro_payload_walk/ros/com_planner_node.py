@@ -201,7 +201,7 @@ class ComPlannerNode(Node):
             return
         if inputs.replan is not None:
             self.core.reset()
-        self.core.come_to_rest(come_to_rest or inputs.settling)
+        self.core.come_to_rest(come_to_rest)
         if inputs.com_offset is not None:
             self._com_offset_xy = inputs.com_offset.value
         pelvis_pose = None if inputs.pelvis is None else inputs.pelvis.value
