@@ -163,6 +163,6 @@ def test_a_planner_reset_at_the_worst_gait_phase_walks_on_without_a_lunge() -> N
     assert max(speeds) < 0.8
     assert runner.planner.last_solve_stats.failures_total == failures  # type: ignore[union-attr]
     assert truth.pelvis_position_m[0] - x_at_reset > 0.1  # walking again: ~0.05 m/s
-    ticks = 10  # the true pelvis's forward speed over 50 ms
-    forward_mps = np.diff(np.array(pelvis_x)[::ticks]) / (ticks * runner.sim.config.control_period_s)
+    ticks, x = 10, np.array(pelvis_x)  # the true pelvis's forward speed over 50 ms
+    forward_mps = (x[ticks:] - x[:-ticks]) / (ticks * runner.sim.config.control_period_s)
     assert forward_mps.max() < 0.55, forward_mps.max()
