@@ -14,16 +14,18 @@ which inputs it uses (`step_inputs` -> `StepInputs`). The decisions, in the orde
 - a gap between two of its own steps longer than the controller's silence: this planner was away (paused,
   starved): its inputs count as silent from its return, not from before, and it re-plans from the measured stance;
 - the controller heard again after its silence: the robot was held while the plan went on, re-plan;
-- a step uses the estimate of the previous step; if that has not arrived, it waits for it (the node's InputWait).
+- a step uses the estimator's step of the previous period; if that has not arrived, it waits for it (the node's
+  InputWait).
 
 A re-plan (a join, a return) starts the core from the step's measured joints and a pelvis pose of the same
 moment: the newest estimated pelvis before the joint state, no older than the estimate's silence limit
 (`estimate_missed_periods`); for a join without an estimate, the controller's model pelvis, as fresh. Without one
 the step does not run (`step_inputs` returns None; the controller holds the robot meanwhile) and the re-plan is
-made at the first step that has one. Before, a re-plan took the odometry of the step's estimate, and when that
-was not there (the estimate older than every odometry kept: DDS delivers each topic in its own order) it got no
-pelvis and started from the standing pose of the run's start, metres behind the robot in the graph's frame:
-headless, such a re-plan fell 2.9-3.8 s later at each of 3 gait phases tried (README, Faults).
+made at the first step that has one. Before, a re-plan took the odometry of the step's estimate: a planner back
+from its pause re-planned from a pelvis 0.83 s old (recorded graph run), and when none was kept (the estimate
+older than every odometry: DDS delivers each topic in its own order) from none, i.e. from the standing pose of the
+run's start, as far behind the robot as it had walked: headless, such a re-plan fell 2.9-3.8 s later at each of
+3 gait phases tried (README, Faults).
 """
 
 from __future__ import annotations

@@ -12,7 +12,8 @@ whatever the mode (the mode can be switched at any time). /com_estimator/com is 
 tracking-error diagnostic. Outputs: the reference and the contact flags as CDR bytes (ros/cdr_layout.py); the
 support polygon, the plans and the markers, for viewers and recorders only, are built only while a subscriber
 exists (the markers and both paths cost ~5 ms a plan). Malformed input is counted and dropped; a stamp earlier
-than the last one (simulator reset) drops a held step and restarts the planner from the measured joints.
+than the last one (simulator reset) drops a held step and restarts the planner from the measured joints. When to
+step, join or re-plan and from which inputs is decided by the ROS-free `planner.rejoin.PlannerRejoin`.
 """
 
 from __future__ import annotations
