@@ -141,13 +141,12 @@ class ComPlannerNode(Node):
             self._reject("cmd_vel", str(err))
 
     def _on_com_offset(self, msg: Vector3Stamped) -> None:
+        stamp = from_msg.stamp_s(msg.header.stamp)
         try:
-            offset_xy = from_msg.vector3(msg.vector)[:2]
+            self.rejoin.heard_estimate(Stamped(stamp, from_msg.vector3(msg.vector)[:2]))
         except InputError as err:
             self._reject("com_offset", str(err))
             return
-        stamp = from_msg.stamp_s(msg.header.stamp)
-        self.rejoin.heard_estimate(Stamped(stamp, offset_xy))
         self._wait.offer(stamp)
 
     def _on_joint_command(self, data: bytes) -> None:
