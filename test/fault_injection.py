@@ -179,8 +179,11 @@ def _delta(later: float | None, earlier: float | None) -> str:
 def run_with_faults(spinner: Any, tmp_path: Path, faults: list[Fault], duration_s: float, respawn: bool,
                     extra_args: tuple[str, ...] = (), wall_timeout_s: float = 600.0,
                     actions: tuple[tuple[float, Callable[[], None]], ...] = ()) -> FaultRun:
-    """`payload_walk up` of a walk of `duration_s`, the faults injected and the `actions` (sim time, call) run
-    (from this thread) at their sim times."""
+    """`payload_walk up` of a walk of `duration_s`, the faults injected and the `actions` (sim time, call) run at
+    their sim times, each in its own thread: run here, an action waiting for a restarted node's parameter services
+    (seconds under load) holds the fault injection (a run at load 16: the controller's kill went out at 24.2 s of
+    sim time instead of 18 s, and its restart ended after the run). The first exception of an action is raised
+    after the run."""
     scenario = tmp_path / "faults.yaml"
     scenario.write_text(yaml.safe_dump(walk_scenario(duration_s)))
     watch = watch_graph(spinner)
@@ -192,11 +195,21 @@ def run_with_faults(spinner: Any, tmp_path: Path, faults: list[Fault], duration_
     reader.start()
     pending = sorted(faults, key=lambda f: f.at_s)
     calls = sorted(actions, key=lambda a: a[0])
+    acting: list[threading.Thread] = []
+    failures: list[BaseException] = []
+
+    def act(call: Callable[[], None]) -> None:
+        try:
+            call()
+        except BaseException as err:  # raised in the test's thread after the run
+            failures.append(err)
+
     try:
         while up.poll() is None:
             time.sleep(0.02)
             while calls and watch.sim_time_s >= calls[0][0]:
-                calls.pop(0)[1]()
+                acting.append(threading.Thread(target=act, args=(calls.pop(0)[1],), daemon=True))
+                acting[-1].start()
             for fault in list(pending):
                 if watch.sim_time_s >= fault.at_s:
                     pending.remove(fault)
@@ -212,6 +225,10 @@ def run_with_faults(spinner: Any, tmp_path: Path, faults: list[Fault], duration_
             up.send_signal(signal.SIGINT)
             up.wait(timeout=60)
         reader.join(timeout=10)
+        for thread in acting:
+            thread.join(timeout=60)
+    if failures:
+        raise failures[0]
     _note_modes(faults, watch)
     metrics_file = tmp_path / "judged" / "metrics.json"
     metrics = json.loads(metrics_file.read_text()) if metrics_file.exists() else {}
