@@ -35,10 +35,10 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-flaky, 2026-12-16 18:54-19:15 UTC, load 7-12): passed 5 "
-                   "of 7 runs on the final code; the falls come 2-5 s after the re-plan on the controller's return, "
-                   "the true pelvis swaying 0.1-0.2 m and then running forward at ~0.5 m/s (a run-away plan after a "
-                   "re-plan, in the graph only: cause not found); README, Faults", strict=False)
+@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-rejoin2, 2026-12-16 21:09-21:50 UTC, load 7-16): passed 4 "
+                   "of 6 runs with fixes 8-9 (a re-plan from a pelvis of its moment, no settling after it); one fall "
+                   "1.5 s after the restarted controller's return, the true pelvis running 1 m forward, one run with "
+                   "its last kill 6 s late (the harness, fixed since); README, Faults", strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = respawn_faults()
     prober = spinner.add(Node(f"respawn_prober_{os.getpid()}"))
@@ -87,9 +87,10 @@ def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_pat
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-flaky, 2026-12-16 18:54-19:16 UTC, load 7-12): passed 5 "
-                   "of 6 runs on the final code (3 of 6 before controller_missed_periods went from 20 to 50); the fall "
-                   "came after a re-plan on a node's return, as in the respawn test; README, Faults", strict=False)
+@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-rejoin2, 2026-12-16 21:09-21:50 UTC, load 7-16): passed 5 "
+                   "of 6 runs with fixes 8-9 (a re-plan from a pelvis of its moment, no settling after it); the fall "
+                   "began 0.1 s after the planner's return from its pause, the true pelvis 1.6 m forward in 1.8 s; "
+                   "README, Faults", strict=False)
 def test_nodes_paused_for_two_seconds_rejoin(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = pause_faults()
     run = run_with_faults(spinner, tmp_path, faults, duration_s=PAUSE_RUN_S, respawn=False)
