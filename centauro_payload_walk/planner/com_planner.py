@@ -255,9 +255,9 @@ class ComPlanner:
         self._initialised = True
         if pelvis is not None:  # mid-walk: the crawl goes on with the foot it left farthest behind
             self._gait = GaitState(contact_start_s=time_s, next_leg_index=CRAWL_ORDER.index(self._trailing_leg()))
-        # no settling on four feet beyond the contact phase: the CoM was pulled back over the four feet while the
-        # gait frame ran on, and the first strides lunged after it (0.59-0.66 m/s of the true pelvis after a reset
-        # headless, 0.39-0.48 without the settling, 0.47 walking; graph runs fell so; README, Faults)
+        # no settling on four feet beyond the contact phase: with 1.5 s of it the CoM was pulled back over the four
+        # feet while the gait frame ran on, and the first strides lunged after it (true pelvis 0.54-0.66 m/s after a
+        # reset headless, 0.39-0.48 without at 5 of 6 gait phases, 11.8 s 0.65; walking 0.47; README, Faults)
         self._land_airborne_foot(time_s)
         self._trajectory = self._balanced_start(time_s, com[:2])
 
