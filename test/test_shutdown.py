@@ -5,6 +5,7 @@ traceback and the recorder's bag is finalised and reads back whole. Real process
 from __future__ import annotations
 
 import ast
+import os
 import re
 import signal
 import subprocess
@@ -86,3 +87,41 @@ def test_stop_while_walking(spinner, tmp_path: Path) -> None:  # type: ignore[no
     contents = read_bag(bag, topics={"/clock"})
     last_clock = contents.messages["/clock"][-1][1].clock
     assert last_clock.sec + 1e-9 * last_clock.nanosec >= 3.0  # recorded up to the stop
+
+
+def test_nodes_stop_when_their_launcher_is_killed(tmp_path: Path) -> None:
+    """SIGKILL of `payload_walk up` (nothing of it runs to stop them): its nodes, in sessions of their own, stop on
+    their own (ros/node_entry.py) instead of living on as orphans."""
+    scenario = tmp_path / "walk.yaml"
+    scenario.write_text(yaml.safe_dump(walk_scenario(30.0)))
+    up = subprocess.Popen([str(BIN / "payload_walk"), "up", "--scenario", str(scenario), "--quiet"],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    pids: dict[str, int | None] = {}
+    try:
+        started = time.monotonic()
+        while not all(pids.get(name) for name in NODES - {"bag_recorder"}):
+            assert time.monotonic() - started < 120 and up.poll() is None
+            pids = {name: node_pid(up.pid, name) for name in NODES - {"bag_recorder"}}
+            time.sleep(0.1)
+        time.sleep(3.0)  # past the imports: the nodes run
+        up.kill()
+        up.wait(timeout=10)
+        deadline = time.monotonic() + 30.0
+        alive = set(pids)
+        while alive and time.monotonic() < deadline:
+            alive = {name for name in alive if _running(pids[name])}
+            time.sleep(0.2)
+        assert not alive, f"still running after their launcher was killed: {alive}"
+    finally:
+        for pid in filter(None, pids.values()):
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+def _running(pid: int | None) -> bool:
+    try:
+        return pid is not None and "zombie" not in Path(f"/proc/{pid}/status").read_text().lower()
+    except FileNotFoundError:
+        return False

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TextIO
 
 from centauro_payload_walk.graph_parameters import NodeStart
+from centauro_payload_walk.ros.node_entry import LAUNCHER_PID_ENV
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 from centauro_payload_walk.runtime_parameters import RESPAWNABLE, node_parameter_files
 
@@ -67,6 +68,7 @@ class ProcessGraph:
     def start(self) -> None:
         self._env = dict(apply_local_dds_defaults(dict(os.environ)))
         self._env["PYTHONUNBUFFERED"] = "1"
+        self._env[LAUNCHER_PID_ENV] = str(os.getpid())  # the nodes stop if this process dies (ros/node_entry.py)
         self._width = max(len(n.name) for n in self.nodes)
         for node in self.nodes:
             try:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import importlib
 import os
 import signal
+import sys
 from typing import Any
 
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -25,10 +26,29 @@ def _leave(signum: int, frame: Any) -> None:
     os._exit(0)  # nothing exists yet to close; an exception here would surface inside some extension's init
 
 
+# Set by `payload_walk up` (cli/process_graph.py) to its pid: the node stops (SIGTERM) when that launcher dies, even
+# by SIGKILL. Its nodes run in sessions of their own, and a SIGKILLed launcher's real-time graph lived on as orphans
+# at ~0.9 of a core for an hour (2026-12-16).
+LAUNCHER_PID_ENV = "PAYLOAD_WALK_LAUNCHER_PID"
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _stop_with_launcher() -> None:
+    launcher = os.environ.get(LAUNCHER_PID_ENV, "")
+    if not launcher.isdigit() or not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
+    if os.getppid() != int(launcher):  # it died before the prctl
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
 def _run(module: str) -> int:
     for sig in _STOP_SIGNALS:
         signal.signal(sig, _leave)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+    _stop_with_launcher()
     return int(importlib.import_module(module).main())
 
 
