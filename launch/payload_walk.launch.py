@@ -30,6 +30,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from centauro_payload_walk.graph_parameters import graph_starts
+from centauro_payload_walk.ros.node_entry import LAUNCHER_PID_ENV
 from centauro_payload_walk.runtime_parameters import RESPAWNABLE, node_parameter_files
 from launch import LaunchDescription
 
@@ -92,6 +93,7 @@ def generate_launch_description():
     return LaunchDescription([
         SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE",
                                os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")),
+        SetEnvironmentVariable(LAUNCHER_PID_ENV, str(os.getpid())),  # the nodes stop if launch dies (node_entry)
         *(DeclareLaunchArgument(name, default_value=default, description=description)
           for name, default, description in ARGUMENTS),
         OpaqueFunction(function=_nodes),

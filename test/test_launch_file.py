@@ -28,6 +28,7 @@ from centauro_payload_walk.cli import payload_walk, up
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import NodeStart, graph_starts
 from centauro_payload_walk.resources import share_dir
+from centauro_payload_walk.ros.node_entry import LAUNCHER_PID_ENV
 from centauro_payload_walk.runtime_parameters import DUMP_PARAMETER, RESPAWNABLE
 from centauro_payload_walk.scenario import available_scenarios
 
@@ -168,6 +169,13 @@ def test_launch_gives_every_node_what_payload_walk_up_gives(launch_module: types
         assert launched["sim_bridge"]["lockstep"] is not realtime
         _shut_down(others)
         assert not Path(nodes[0]["parameters"][0]).exists()  # the temporary files go with the launch
+
+
+def test_launch_tells_the_nodes_its_pid(launch_module: types.ModuleType) -> None:
+    """The nodes stop when launch dies (ros/node_entry.py); the launch file runs in the launch process."""
+    environment = {a.args[0]: a.args[1] for a in launch_module.generate_launch_description().args[0]
+                   if len(a.args) == 2 and isinstance(a.args[1], str)}
+    assert environment[LAUNCHER_PID_ENV] == str(os.getpid())
 
 
 def test_launch_refuses_bad_arguments(launch_module: types.ModuleType) -> None:

@@ -125,3 +125,25 @@ def _running(pid: int | None) -> bool:
         return pid is not None and "zombie" not in Path(f"/proc/{pid}/status").read_text().lower()
     except FileNotFoundError:
         return False
+
+
+def _node_entry_with_launcher(launcher_pid: int) -> subprocess.CompletedProcess[str]:
+    """A node entry point whose module does not exist: it gets as far as importing it unless it stops first."""
+    code = "import sys; from centauro_payload_walk.ros import node_entry; sys.exit(node_entry._run('no_such_node'))"
+    return subprocess.run([str(BIN / "python"), "-c", code], capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "PAYLOAD_WALK_LAUNCHER_PID": str(launcher_pid)})
+
+
+def test_a_node_whose_launcher_is_already_gone_stops_at_once() -> None:
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    stopped = _node_entry_with_launcher(gone.pid)
+    assert stopped.returncode == 0 and "no_such_node" not in stopped.stderr, stopped.stderr
+    # a launcher alive but not the parent (a launch prefix such as gdb in between) lets the node run
+    launcher = subprocess.Popen(["sleep", "60"])
+    try:
+        ran = _node_entry_with_launcher(launcher.pid)
+    finally:
+        launcher.kill()
+        launcher.wait()
+    assert ran.returncode == 1 and "No module named 'no_such_node'" in ran.stderr, ran.stderr

@@ -26,9 +26,10 @@ def _leave(signum: int, frame: Any) -> None:
     os._exit(0)  # nothing exists yet to close; an exception here would surface inside some extension's init
 
 
-# Set by `payload_walk up` (cli/process_graph.py) to its pid: the node stops (SIGTERM) when that launcher dies, even
-# by SIGKILL. Its nodes run in sessions of their own, and a SIGKILLed launcher's real-time graph lived on as orphans
-# at ~0.9 of a core for an hour (2026-12-16).
+# Set by `payload_walk up` (cli/process_graph.py) and by the launch file to the launcher's pid: the node stops
+# (SIGTERM) when its parent dies, even by SIGKILL. A SIGKILLed launcher's real-time graph lived on as orphans at ~0.9
+# of a core for an hour (2026-12-16). The parent is the launcher, or a launch prefix (e.g. gdb) in between, whose
+# death ends the node too.
 LAUNCHER_PID_ENV = "PAYLOAD_WALK_LAUNCHER_PID"
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
@@ -40,8 +41,12 @@ def _stop_with_launcher() -> None:
     import ctypes
 
     ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
-    if os.getppid() != int(launcher):  # it died before the prctl
+    try:
+        os.kill(int(launcher), 0)
+    except ProcessLookupError:  # it died before the prctl
         os.kill(os.getpid(), signal.SIGTERM)
+    except PermissionError:  # alive, another user's
+        pass
 
 
 def _run(module: str) -> int:
