@@ -7,11 +7,13 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
-from centauro_payload_walk.analysis.plots import Plot
 from centauro_payload_walk.analysis.run_analysis import LOOP_KEYS, RunAnalysis
+
+if TYPE_CHECKING:  # matplotlib costs the scenario driver, which only prints the table, ~30 MB and seconds at start
+    from centauro_payload_walk.analysis.plots import Plot
 
 METRICS_FILE = "metrics.json"
 REPORT_FILE = "report.md"
