@@ -9,8 +9,10 @@ the resident memory (VmRSS) of every node process and every node's newest loop-t
 node reports the p99 of its last 2000 loops, 10-20 s, once a second), every `--sample-s` s of wall time, at the
 simulator's sim time. Judged after it:
 - fell: the scenario driver's judged metrics (falls.fell)
-- RSS growth: last sample against the first one after 60 s of sim time (start-up and warm-up done), per node;
-  the largest growth over the nodes is the verdict (< 5 %)
+- RSS growth: the last sample of the walk (sim time before the scenario's end) against the first one after 60 s of
+  sim time (start-up and warm-up done), per node; the largest growth over the nodes is the verdict (< 5 %). The
+  peak after the walk is printed beside it: the scenario driver then reads back every judged sample (~70 kB per
+  sim second, spilled to disk while it walked: analysis/run_log.py) to judge the run, a one-off, not a leak.
 - loop p99: the median of the p99s a node reported during the first minute of walking (sim 10-70 s) against the
   last minute (the last 60 s of sim time reached); ratio last / first per node, the largest is the verdict (<= 1.2)
 - bag intact: metadata.yaml written (the recorder finalised the bag), every .mcap read to its end with CRCs
@@ -84,7 +86,8 @@ class SoakResult:
     sim_s: float
     wall_s: float
     fell: bool | None
-    rss_growth: dict[str, tuple[int, int, float]]  # node -> (warm kB, last kB, growth %)
+    rss_growth: dict[str, tuple[int, int, float]]  # node -> (warm kB, last kB of the walk, growth %)
+    rss_after_walk_kb: dict[str, int]  # node -> peak VmRSS once the scenario's duration was reached (judging)
     p99: dict[str, tuple[float, float, float]]  # node -> (first minute ms, last minute ms, ratio)
     bag: dict[str, object]
 
@@ -115,7 +118,8 @@ def run_soak(scenario: str, realtime: bool, workdir: Path, sample_s: float) -> S
     fell = json.loads(metrics_file.read_text())["falls"]["fell"] if metrics_file.exists() else None
     (workdir / "samples.json").write_text(json.dumps({"p99_ms": samples.p99_ms, "rss_kb": samples.rss_kb}))
     return SoakResult("realtime" if realtime else "lockstep", up.returncode, samples.sim_time_s, wall_s, fell,
-                      _rss_growth(samples), _p99(samples, samples.sim_time_s), check_bag(bag))
+                      _rss_growth(samples, duration_s), _rss_after_walk(samples, duration_s),
+                      _p99(samples, samples.sim_time_s), check_bag(bag))
 
 
 def stop_graph(up: subprocess.Popen) -> None:  # type: ignore[type-arg]
@@ -125,13 +129,18 @@ def stop_graph(up: subprocess.Popen) -> None:  # type: ignore[type-arg]
         up.wait(timeout=120)
 
 
-def _rss_growth(samples: Samples) -> dict[str, tuple[int, int, float]]:
+def _rss_growth(samples: Samples, duration_s: float) -> dict[str, tuple[int, int, float]]:
     growth = {}
     for name, series in samples.rss_kb.items():
-        warm = [rss for sim_s, rss in series if sim_s >= WARM_S]
+        warm = [rss for sim_s, rss in series if WARM_S <= sim_s < duration_s]
         if len(warm) >= 2:
             growth[name] = (warm[0], warm[-1], 100.0 * (warm[-1] - warm[0]) / warm[0])
     return growth
+
+
+def _rss_after_walk(samples: Samples, duration_s: float) -> dict[str, int]:
+    return {name: max(after) for name, series in samples.rss_kb.items()
+            if (after := [rss for sim_s, rss in series if sim_s >= duration_s])}
 
 
 def _p99(samples: Samples, end_s: float) -> dict[str, tuple[float, float, float]]:
@@ -169,7 +178,7 @@ def check_bag(bag: Path) -> dict[str, object]:
 def print_table(results: list[SoakResult], load_before: tuple[float, ...], load_after: tuple[float, ...]) -> None:
     print(f"\nload average (1, 5, 15 min) before: {load_before[0]:.1f} {load_before[1]:.1f} {load_before[2]:.1f}, "
           f"after: {load_after[0]:.1f} {load_after[1]:.1f} {load_after[2]:.1f} ({os.cpu_count()} cores)")
-    print("| mode | sim [s] | wall [s] | exit | fell | RSS growth after 60 s, largest (node) [%] | "
+    print("| mode | sim [s] | wall [s] | exit | fell | RSS growth of the walk after 60 s, largest (node) [%] | "
           "loop p99 last / first minute, largest (node) | bag: intact, messages, duration [s], size [MB] |")
     print("|---|---:|---:|---:|---|---|---|---|")
     for r in results:
@@ -185,13 +194,16 @@ def print_table(results: list[SoakResult], load_before: tuple[float, ...], load_
         print(f"| {r.mode} | {r.sim_s:.0f} | {r.wall_s:.0f} | {r.exit_code} | {fell} | {rss_text} | {p99_text} | "
               f"{bag_text} |")
     for r in results:
-        print(f"\n{r.mode}: per node RSS warm -> last [MB] (growth %), loop p99 first -> last minute [ms] (ratio)")
+        print(f"\n{r.mode}: per node RSS warm -> end of the walk [MB] (growth %), peak after the walk [MB], "
+              "loop p99 first -> last minute [ms] (ratio)")
         for name in sorted(set(r.rss_growth) | set(r.p99)):
             rss_kb = r.rss_growth.get(name)
             p99 = r.p99.get(name)
             rss_text = "-" if rss_kb is None else f"{rss_kb[0] / 1e3:.0f} -> {rss_kb[1] / 1e3:.0f} ({rss_kb[2]:+.1f})"
+            after = r.rss_after_walk_kb.get(name)
+            rss_text += "" if after is None else f", {after / 1e3:.0f}"
             p99_text = "-" if p99 is None else f"{p99[0]:.2f} -> {p99[1]:.2f} ({p99[2]:.2f})"
-            print(f"  {name:22s} {rss_text:24s} {p99_text}")
+            print(f"  {name:22s} {rss_text:30s} {p99_text}")
         if r.bag.get("warnings"):
             print(f"  bag warnings: {r.bag['warnings']}")
 

@@ -13,6 +13,7 @@ read back once, when the run is judged.
 
 from __future__ import annotations
 
+import array
 import os
 import tempfile
 from collections.abc import Iterable
@@ -91,7 +92,10 @@ class RunLog:
         self._added = 0
         self._polygon_stamps = _Rows(2)  # (stamp [s], vertex count)
         self._polygon_vertices = _Rows(3)  # (x, y, z) of every polygon, one after the other
-        self._diagnostics: dict[str, list[tuple[float, dict[str, float]]]] = {}  # ~1 Hz per node: small
+        # node -> (stamp [s], keys, values): ~1 Hz per node, but for the whole run (a status as a dict of ~40 floats
+        # is ~2.5 kB; as one array, the keys tuple shared with the node's previous status while it stays the same,
+        # ~0.4 kB)
+        self._diagnostics: dict[str, list[tuple[float, tuple[str, ...], array.array[float]]]] = {}
 
     def add(self, key: str, stamp_s: float, values: Iterable[float]) -> None:
         """One sample of a contract key in analysis.run_data.SERIES_KEYS (same layout as the bag extractors)."""
@@ -114,7 +118,11 @@ class RunLog:
         self._polygon_vertices.extend(vertices)
 
     def add_diagnostics(self, node: str, stamp_s: float, values: dict[str, float]) -> None:
-        self._diagnostics.setdefault(node, []).append((float(stamp_s), dict(values)))
+        statuses = self._diagnostics.setdefault(node, [])
+        keys = tuple(values)
+        if statuses and statuses[-1][1] == keys:
+            keys = statuses[-1][1]
+        statuses.append((float(stamp_s), keys, array.array("d", values.values())))
 
     def latest_stamp_s(self, key: str) -> float | None:
         """The stamp of the sample of `key` added last."""
@@ -148,11 +156,12 @@ class RunLog:
             polygons = PolygonSeries(stamp_s=stamps[order].copy(), vertices=tuple(vertices[i].copy() for i in order))
         diagnostics = {}
         for node, statuses in self._diagnostics.items():
-            keys = sorted({k for _, values in statuses for k in values})
+            by_key = [dict(zip(keys, values)) for _, keys, values in statuses]
+            names = sorted({k for values in by_key for k in values})
             diagnostics[node] = NodeDiagnostics(
                 name=node,
-                stamp_s=np.array([stamp for stamp, _ in statuses]),
-                values={k: np.array([values.get(k, np.nan) for _, values in statuses]) for k in keys},
+                stamp_s=np.array([stamp for stamp, _, _ in statuses]),
+                values={k: np.array([values.get(k, np.nan) for values in by_key]) for k in names},
             )
         missing = {key: "no samples" for key in SERIES_KEYS if key not in series}
         if polygons is None:
