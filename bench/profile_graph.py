@@ -61,7 +61,7 @@ CATEGORIES: list[tuple[str, tuple[str, ...]]] = [
                       "centauro_payload_walk/geometry2d.py", "centauro_payload_walk/sensor_samples.py",
                       "centauro_payload_walk/validation.py")),
     ("diagnostics + loop stats", ("ros/diagnostics.py", "loop_stats.py")),
-    (EXECUTOR_CPP, ("ros/node_main.py:run_node", "spin_once")),
+    (EXECUTOR_CPP, ("ros/node_main.py:run_node", "spin_once", "spin_until_future_complete")),
     ("node glue (callbacks)", ("centauro_payload_walk/ros/", "sim_bridge/bridge_node.py", "ros/input_wait.py")),
     ("executor (rclpy)", ("rclpy/",)),
 ]
@@ -153,6 +153,8 @@ def main() -> None:
     parser.add_argument("--record", action="store_true", help="also run and profile the bag recorder")
     parser.add_argument("--realtime", action="store_true", help="real-time mode instead of lockstep")
     parser.add_argument("--settle-s", type=float, default=8.0, help="wall time before sampling starts")
+    parser.add_argument("--keep", type=Path, help="copy each node's profile (cProfile .prof / py-spy raw) here")
+    parser.add_argument("--top", type=int, default=0, help="cprofile: print each node's N largest own CPU times")
     args = parser.parse_args()
     apply_local_dds_defaults()
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
@@ -198,6 +200,12 @@ def main() -> None:
         for name, path in profiles.items():
             leaves: Counter[tuple[str, str]] = Counter()
             counts = read_cprofile(path) if cprofile else read_raw(path, leaves)
+            if args.keep is not None and path.exists():
+                args.keep.mkdir(parents=True, exist_ok=True)
+                shutil.copy(path, args.keep / path.name)
+            if cprofile and args.top and path.exists():
+                print(f"\n{name}: the {args.top} largest own CPU times [s] (cProfile)")
+                pstats.Stats(str(path)).sort_stats("tottime").print_stats(args.top)
             if os.environ.get("PROFILE_LEAVES"):
                 for (category, leaf), n in leaves.most_common(12):
                     print(f"    {n / RATE_HZ:6.1f} s  {category}: {leaf}")

@@ -2,8 +2,11 @@
 
 The executor is rclpy's EventsExecutor (C++ event queue; rclpy.experimental in 7.1.6): on the node graph it took
 the executor's own Python work out of every callback (bench/profile_graph.py). Its `spin()` does not return when
-the context shuts down (SIGINT/SIGTERM, rclpy 7.1.6: measured, it hangs), so the loop spins once at a time while the
-context is ok; each `spin_once` waits at most `_SPIN_TIMEOUT_S` and returns as soon as one callback ran.
+the context shuts down (SIGINT/SIGTERM, rclpy 7.1.6: measured, it hangs), so the loop spins in slices of
+`_SPIN_TIMEOUT_S` (`spin_until_future_complete` on a future a stop signal completes) and checks the context
+between slices. Not `spin_once` per callback: its Python round trip and `rclpy.ok()` cost 11.8 against 6.4 us of
+main-thread CPU per message (one raw subscription at ~4000 messages/s, 2026-12-16), and the scenario driver alone
+takes ~4000 callbacks per sim second. A node's own `try_shutdown` ends the slice with ExternalShutdownException.
 
 Signals: SIGINT/SIGTERM only set a flag that the loop reads between callbacks, so a shutdown never raises inside a
 callback (KeyboardInterrupt there is logged by the EventsExecutor as a fatal callback error with its traceback, and
@@ -87,12 +90,16 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
+    from rclpy.task import Future
 
     stop_requested: list[int] = []
+    stopped = Future()  # completed by a stop signal: ends the spin slice after the callback it arrived in
     building = True
 
     def on_signal(signum: int, frame: object) -> None:
         stop_requested.append(signum)  # read between callbacks
+        if not stopped.done():
+            stopped.set_result(signum)
         if building and interrupt_building:
             raise KeyboardInterrupt
 
@@ -108,8 +115,8 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
         building = False
         profiler = _start_profiler()
         try:
-            while rclpy.ok() and not stop_requested:
-                executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
+            while not stop_requested and rclpy.ok():
+                executor.spin_until_future_complete(stopped, timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
         finally:
             if profiler is not None:
                 profiler.disable()
