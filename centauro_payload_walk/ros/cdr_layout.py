@@ -61,14 +61,24 @@ class CdrLayout:
         self.size = len(image)
         self._image = bytes(np.where(padding, 0, np.frombuffer(image, dtype=np.uint8)).astype(np.uint8))
         self._stamp_offsets = stamp_offsets
-        self._value_bytes = (np.array(value_offsets, dtype=np.intp)[:, None] + np.arange(8)).ravel()  # (8 n,)
-        self._fixed_index = np.flatnonzero(~taken)
-        self._fixed_bytes = np.frombuffer(image, dtype=np.uint8)[self._fixed_index]
+        # Every double of XCDR1 is 8-aligned after the 4-byte encapsulation header, so the values are elements of
+        # one float64 view from byte 4 on, and decode compares the fixed bytes as masked 64-bit words: a fancy index
+        # over every byte and np.array_equal cost ~2x as much per message (the scenario driver decodes ~4000 a sim s)
+        if any((offset - 4) % 8 for offset in value_offsets):
+            raise ValueError("a value slot is not 8-aligned after the encapsulation header")
+        self._doubles = (self.size - 4) // 8
+        self._value_index = (np.array(value_offsets, dtype=np.intp) - 4) // 8
+        mask = np.where(taken, 0, 0xFF).astype(np.uint8).tobytes()
+        fixed = bytes(a & b for a, b in zip(image, mask))
+        self._words = self.size // 8
+        self._word_mask = np.frombuffer(mask, dtype=np.uint64, count=self._words)
+        self._word_fixed = fixed[:8 * self._words]
+        self._tail_mask = int.from_bytes(mask[8 * self._words:], "little")
+        self._tail_fixed = int.from_bytes(fixed[8 * self._words:], "little")
 
     def encode(self, stamp_s: float, values: np.ndarray | Sequence[float]) -> bytes:
         buffer = bytearray(self._image)
-        view = np.frombuffer(buffer, dtype=np.uint8)
-        view[self._value_bytes] = np.ascontiguousarray(values, dtype=self._double).view(np.uint8)
+        np.frombuffer(buffer, dtype=self._double, count=self._doubles, offset=4)[self._value_index] = values
         stamp = sec_nanosec(stamp_s)
         for offset in self._stamp_offsets:
             self._stamp.pack_into(buffer, offset, *stamp)
@@ -81,14 +91,18 @@ class CdrLayout:
         bytes match has exactly this layout; what follows them is not part of the message."""
         if len(data) < self.size:
             return None
-        view = np.frombuffer(data, dtype=np.uint8, count=self.size)
-        if not np.array_equal(view[self._fixed_index], self._fixed_bytes):
+        words = np.frombuffer(data, dtype=np.uint64, count=self._words)
+        if np.bitwise_and(words, self._word_mask).tobytes() != self._word_fixed:
+            return None
+        tail = int.from_bytes(data[8 * self._words:self.size], "little")
+        if tail & self._tail_mask != self._tail_fixed:
             return None
         stamp_s = None
         if self._stamp_offsets:
             sec, nanosec = self._stamp.unpack_from(data, self._stamp_offsets[0])
             stamp_s = sec + 1e-9 * nanosec
-        return stamp_s, view[self._value_bytes].view(self._double).astype(float)
+        doubles = np.frombuffer(data, dtype=self._double, count=self._doubles, offset=4)
+        return stamp_s, doubles[self._value_index].astype(float, copy=False)
 
 
 def sec_nanosec(stamp_s: float) -> tuple[int, int]:
