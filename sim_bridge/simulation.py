@@ -120,6 +120,8 @@ class Simulation:
         self._payload_kg = (0.0, 0.0)
         self._robot_bodies = self._subtree_bodies(self.mj.robot_root_body)
         self._payload_bodies = np.array(list(self.mj.payload_body_id.values()))
+        self._nominal_bodies = np.isin(self._robot_bodies, self._payload_bodies, invert=True)  # (robot bodies,)
+        self._foot_of_geom = {g: leg for leg, g in self.mj.foot_geom_id.items()}
         self.set_payload(self.config.payload_mass_left_kg, self.config.payload_mass_right_kg)
         self.reset()
 
@@ -236,12 +238,12 @@ class Simulation:
         positions = d.xipos[self._robot_bodies]
         total = float(masses.sum())
         com = masses @ positions / total
-        nominal = np.isin(self._robot_bodies, self._payload_bodies, invert=True)
+        nominal = self._nominal_bodies
         com_nominal = masses[nominal] @ positions[nominal] / float(masses[nominal].sum())
 
         forces = {leg: np.zeros(3) for leg in CONTACT_FRAMES}
         weighted_points = {leg: np.zeros(3) for leg in CONTACT_FRAMES}
-        foot_of_geom = {g: leg for leg, g in self.mj.foot_geom_id.items()}
+        foot_of_geom = self._foot_of_geom
         non_foot = 0
         wrench = np.zeros(6)
         for i in range(d.ncon):
