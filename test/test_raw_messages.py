@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import PointStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
@@ -136,3 +136,38 @@ def test_raw_joint_states_and_imu_equal_the_typed_converters() -> None:
             decoder.sample(data)
     with pytest.raises(InputError):
         imus.sample(b"\x00\x01")
+
+
+def test_raw_odometry_and_xyz_equal_the_typed_converters() -> None:
+    """The planner's raw inputs: fast path (the layout of the last message), generic path (other frames or
+    covariances), and the same rejections on both (NaN, a non-unit quaternion, bytes that are no message)."""
+    odometries, offsets = from_msg.RawOdometry(), from_msg.RawXyz(Vector3Stamped)
+    for tick in range(4):
+        x = rng.normal(size=13)
+        x[3:7] /= np.linalg.norm(x[3:7])
+        msg = _odometry(0.01 * tick, x)
+        if tick == 2:  # another layout of the same frames: read the generic way, our layout kept
+            msg.pose.covariance[0] = 0.5
+        stamp, pose = odometries.stamped_pose(serialize_message(msg))
+        assert stamp == from_msg.stamp_s(msg.header.stamp)
+        np.testing.assert_array_equal(pose, from_msg.pose(msg.pose.pose))
+        vector = to_msg.vector3_stamped(0.01 * tick, "world" if tick != 1 else "odom", x[:3])
+        stamp, xyz = offsets.stamped_xyz(serialize_message(vector))
+        assert stamp == from_msg.stamp_s(vector.header.stamp)
+        np.testing.assert_array_equal(xyz, from_msg.vector3(vector.vector))
+    assert odometries.fast_reads == 2 and offsets.fast_reads == 1  # ticks 1 and 3; tick 3 only (a frame came back)
+    for broken in ("nan", "quaternion"):
+        x = np.r_[rng.normal(size=3), 0.0, 0.0, 0.0, 1.0, np.zeros(6)]
+        x[[1] if broken == "nan" else [6]] = np.nan if broken == "nan" else 2.0
+        for data in (serialize_message(_odometry(1.0, x)),):  # the fast path: same layout as the last message
+            with pytest.raises(InputError):
+                odometries.stamped_pose(data)
+            with pytest.raises(InputError):
+                from_msg.pose(_odometry(1.0, x).pose.pose)
+    with pytest.raises(InputError):
+        offsets.stamped_xyz(serialize_message(to_msg.vector3_stamped(1.0, "world", np.array([0.0, np.inf, 0.0]))))
+    for data in (b"\x00\x01\x00\x00\x05", b"\x00\x01"):
+        with pytest.raises(InputError):
+            odometries.stamped_pose(data)
+        with pytest.raises(InputError):
+            offsets.stamped_xyz(data)

@@ -109,13 +109,17 @@ class ComPlannerNode(Node):
         self._polygon_pub = self.create_publisher(PolygonStamped, topic_name("planner_support_polygon"), 10)
         self._markers_pub = self.create_publisher(MarkerArray, topic_name("planner_markers"), 10)
         self.create_subscription(Twist, topic_name("cmd_vel"), self._on_cmd_vel, 10)
-        self.create_subscription(Vector3Stamped, topic_name("est_com_offset"), self._on_com_offset, 10)
-        self.create_subscription(PointStamped, topic_name("est_com"), self._on_est_com, 10)
+        # the estimator's and controller's outputs as bytes, read through their fixed layouts (ros/from_msg.py Raw*)
+        self._com_offsets, self._est_coms = from_msg.RawXyz(Vector3Stamped), from_msg.RawXyz(PointStamped)
+        self.create_subscription(Vector3Stamped, topic_name("est_com_offset"), self._on_com_offset, 10, raw=True)
+        self.create_subscription(PointStamped, topic_name("est_com"), self._on_est_com, 10, raw=True)
         self.create_subscription(Odometry, topic_name("est_base_odom"),
-                                 partial(self._on_odom, "base_odom", self.rejoin.heard_pelvis), 10)
+                                 partial(self._on_odom, "base_odom", self.rejoin.heard_pelvis, from_msg.RawOdometry()),
+                                 10, raw=True)
         # joining a running graph whose estimator is joining too: the controller's model is in the graph's frame
         self.create_subscription(Odometry, topic_name("wbc_model_odom"),
-                                 partial(self._on_odom, "model_odom", self.rejoin.heard_model_pelvis), 10)
+                                 partial(self._on_odom, "model_odom", self.rejoin.heard_model_pelvis,
+                                         from_msg.RawOdometry()), 10, raw=True)
         self._joint_states = from_msg.RawJointStates(frozenset(self._joint_names))
         self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, 10, raw=True)
         # liveness only: the stamp is read from the raw bytes, the 39-joint message is never deserialised
@@ -140,10 +144,10 @@ class ComPlannerNode(Node):
         except InputError as err:
             self._reject("cmd_vel", str(err))
 
-    def _on_com_offset(self, msg: Vector3Stamped) -> None:
-        stamp = from_msg.stamp_s(msg.header.stamp)
+    def _on_com_offset(self, data: bytes) -> None:
         try:
-            self.rejoin.heard_estimate(Stamped(stamp, from_msg.vector3(msg.vector)[:2]))
+            stamp, offset = self._com_offsets.stamped_xyz(data)
+            self.rejoin.heard_estimate(Stamped(stamp, offset[:2]))
         except InputError as err:
             self._reject("com_offset", str(err))
             return
@@ -155,15 +159,16 @@ class ComPlannerNode(Node):
         except InputError as err:
             self._reject("joint_command", str(err))
 
-    def _on_est_com(self, msg: PointStamped) -> None:
+    def _on_est_com(self, data: bytes) -> None:
         try:
-            self._estimated_com_xy = from_msg.vector3(msg.point)[:2]
+            self._estimated_com_xy = self._est_coms.stamped_xyz(data)[1][:2]
         except InputError as err:
             self._reject("est_com", str(err))
 
-    def _on_odom(self, what: str, heard: Callable[[Stamped], None], msg: Odometry) -> None:
+    def _on_odom(self, what: str, heard: Callable[[Stamped], None], odometry: from_msg.RawOdometry,
+                 data: bytes) -> None:
         try:
-            heard(Stamped(from_msg.stamp_s(msg.header.stamp), from_msg.pose(msg.pose.pose)))
+            heard(Stamped(*odometry.stamped_pose(data)))
         except InputError as err:
             self._reject(what, str(err))
 

@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Pose, Twist
+from geometry_msgs.msg import PointStamped, Pose, Twist, Vector3Stamped
+from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
@@ -88,11 +89,18 @@ def vector3(msg: object) -> np.ndarray:
 
 def pose(msg: Pose) -> np.ndarray:
     """geometry_msgs Pose -> (7,) x, y, z [m], quaternion x, y, z, w; rejects NaN/inf and a non-unit quaternion."""
-    q = msg.orientation
-    quaternion = np.array([q.x, q.y, q.z, q.w], dtype=float)
+    p, q = msg.position, msg.orientation
+    return checked_pose(np.array([p.x, p.y, p.z, q.x, q.y, q.z, q.w], dtype=float))
+
+
+def checked_pose(values: np.ndarray) -> np.ndarray:
+    """(7,) x, y, z [m], quaternion x, y, z, w, as `pose` checks it (the quaternion first)."""
+    quaternion = values[3:7]
     if not np.all(np.isfinite(quaternion)) or abs(float(np.linalg.norm(quaternion)) - 1.0) > 1e-3:
         raise InputError("orientation is not a finite unit quaternion")
-    return np.concatenate([vector3(msg.position), quaternion])
+    if not np.all(np.isfinite(values[:3])):
+        raise InputError("vector contains NaN or inf")
+    return values
 
 
 def finite_float(value: float, what: str) -> float:
@@ -281,6 +289,57 @@ class RawControllerReference:
             foot_velocity_mps={leg: twists[entry[f"foot_{leg}"], :3] for leg in FOOT_KEYS},
             in_contact=dict(in_contact) if in_contact is not None else dict.fromkeys(FOOT_KEYS, True),
         )
+
+
+class RawOdometry:
+    """Serialised Odometry -> (header stamp [s], pose (7,) as `pose` gives it): the layout of the last accepted
+    message (to_msg.odometry_layout of its frames) is read straight from the bytes; any other message is
+    deserialised and checked as usual. Deserialising an Odometry into Python costs ~65 us, the layout ~3 us."""
+
+    def __init__(self) -> None:
+        self._layout: CdrLayout | None = None
+        self._frames: tuple[str, str] | None = None
+        self.fast_reads = 0  # messages read straight from their bytes
+
+    def stamped_pose(self, data: bytes) -> tuple[float, np.ndarray]:
+        decoded = self._layout.decode(data) if self._layout is not None else None
+        if decoded is None:
+            msg = deserialize(data, Odometry)
+            result = stamp_s(msg.header.stamp), pose(msg.pose.pose)
+            frames = (msg.header.frame_id, msg.child_frame_id)
+            if frames != self._frames:  # else another layout of those frames (covariances): keep ours
+                self._layout, self._frames = to_msg.odometry_layout(*frames), frames
+            return result
+        self.fast_reads += 1
+        stamp, values = decoded
+        return float(stamp or 0.0), checked_pose(values[:7])
+
+
+class RawXyz:
+    """Serialised PointStamped or Vector3Stamped -> (header stamp [s], (3,) as `vector3` gives it), the same way
+    as RawOdometry (to_msg.xyz_layout of its frame)."""
+
+    def __init__(self, msg_type: type[PointStamped] | type[Vector3Stamped]) -> None:
+        self._type = msg_type
+        self._convert = to_msg.point_stamped if msg_type is PointStamped else to_msg.vector3_stamped
+        self._layout: CdrLayout | None = None
+        self._frame: str | None = None
+        self.fast_reads = 0
+
+    def stamped_xyz(self, data: bytes) -> tuple[float, np.ndarray]:
+        decoded = self._layout.decode(data) if self._layout is not None else None
+        if decoded is None:
+            msg = deserialize(data, self._type)
+            result = stamp_s(msg.header.stamp), vector3(msg.point if self._type is PointStamped else msg.vector)
+            if msg.header.frame_id != self._frame:
+                self._layout = to_msg.xyz_layout(self._convert, msg.header.frame_id)
+                self._frame = msg.header.frame_id
+            return result
+        self.fast_reads += 1
+        stamp, values = decoded
+        if not np.all(np.isfinite(values)):
+            raise InputError("vector contains NaN or inf")
+        return float(stamp or 0.0), values
 
 
 def deserialize(data: bytes, msg_type: type) -> Any:

@@ -119,6 +119,7 @@ class WholeBodyControllerNode(Node):
         self._model_odom_pub = self.create_publisher(Odometry, topic_name("wbc_model_odom"), 10)
         self._model_odom_period: int | None = None
         self._odom_frame = topic("wbc_model_odom").frame
+        self._model_odom_layout = to_msg.odometry_layout(self._odom_frame, BASE_FRAME)  # written as CDR bytes
         # Real time (input_wait_s 0) depth 1: a controller running late skips to the newest tick instead of working
         # off a backlog of stale ones. Lockstep: with L ticks of command latency the simulator publishes up to L + 1
         # ticks ahead of the commands it has (it steps tick k with the command of tick k - L), and a lost one would
@@ -257,9 +258,9 @@ class WholeBodyControllerNode(Node):
         period = math.floor(joints.stamp_s / REFERENCE_PERIOD_S + 1e-6)
         if period != self._model_odom_period:  # on the planner's 10 ms steps, as the headless runner logs it
             self._model_odom_period = period
-            q = self.core.model_configuration
-            self._model_odom_pub.publish(to_msg.odometry(joints.stamp_s, self._odom_frame, BASE_FRAME, q[:3], q[3:7],
-                                                         np.zeros(3), np.zeros(3)))
+            q = self.core.model_configuration  # pose, then a zero twist
+            self._model_odom_pub.publish(self._model_odom_layout.encode(joints.stamp_s, np.concatenate([q[:7],
+                                                                                                       np.zeros(6)])))
         self._stats.record(time.perf_counter() - started)
         self._update_status()
 
