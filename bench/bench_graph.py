@@ -244,16 +244,17 @@ def _zmp_share(metrics: dict) -> float:
 def _print_summary(runs: list[GraphRun], headless_rtf: float) -> None:
     nan = float("nan")
     print("| run | exit | real-time factor | / headless | CPU [core-s per sim s] | controller missed ticks "
-          "| command round trip p50 / p99 [ms] | ZMP outside [%] | forward [m] | fell |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+          "| command round trip p50 / p99 [ms] | ZMP outside [%] | judged ZMP samples | forward [m] | fell |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for run in runs:
         bridge = run.status.get("sim_bridge", {})
         total = sum(run.cpu_s.values()) / max(run.sim_s, 1e-9)
         walked = run.metrics.get("distance_walked", {}).get("forward_m", float("nan"))
+        samples = run.metrics.get("zmp_violation", {}).get("samples", "-")
         print(f"| {run.label} | {run.exit_code} | {run.rtf:.2f} | {run.rtf / headless_rtf:.2f} | {total:.2f} | "
               f"{bridge.get('missed_ticks', float('nan')):.0f} | {bridge.get('command_round_trip_p50_ms', nan):.1f} "
               f"/ {bridge.get('command_round_trip_p99_ms', nan):.1f} | {100 * _zmp_share(run.metrics):.1f} | "
-              f"{walked:.2f} | {run.metrics.get('falls', {}).get('fell', '?')} |")
+              f"{samples} | {walked:.2f} | {run.metrics.get('falls', {}).get('fell', '?')} |")
 
 
 def _print_per_sim_second(runs: list[GraphRun], title: str, seconds: str, digits: int) -> None:
