@@ -7,7 +7,7 @@ A JointState-sized message (39 joints, 1.7 kB of CDR) is published as raw bytes 
 `--seconds` to one raw subscription in another process, spun by rclpy's EventsExecutor as ros/node_main.py spins
 it (slices of `spin_until_future_complete`). Per case: the CPU of each whole process (all threads, os.times) per
 message, the subscriber's main thread alone, and how many messages arrived. Cases: `reliable` (the contract's
-default QoS, depth 10), `best-effort` (the subscription best effort, as scenario_driver's `judged_best_effort`),
+default QoS, depth 10), `best-effort` (the subscription best effort),
 `spin-once` (reliable, the subscriber spinning `spin_once` per callback with `rclpy.ok()`, the loop before
 2026-12-16's fifth round). The cases alternate round by round; the table gives each case's median.
 """

@@ -6,4 +6,3 @@ scenario_driver:
     results_dir: ""         # write <results_dir>/metrics.json at the end ("" = do not write)
     exit_when_done: true    # shut the driver down after the scenario's duration (the launcher then stops the graph)
     cmd_vel_rate: 10.0      # [Hz, sim time] /cmd_vel publication rate
-    judged_best_effort: false  # subscribe to the judged topics best effort (true: cheaper, a dropped sample is not judged)

@@ -25,7 +25,6 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -55,8 +54,6 @@ PARAMS = [
     ParamSpec("results_dir", "directory for metrics.json at the end ('' = none)"),
     ParamSpec("exit_when_done", "shut down after the scenario's duration"),
     ParamSpec("cmd_vel_rate", "/cmd_vel rate [Hz, sim time]", 1.0, 100.0),
-    ParamSpec("judged_best_effort", "subscribe to the judged topics best effort instead of reliable (a sample the "
-              "transport drops is not judged); read at start-up", read_only=True),
 ]
 
 
@@ -186,15 +183,10 @@ class ScenarioDriver(Node):
         """Each judged topic as raw CDR, kept with the sim time it arrived at and decoded in chunks
         (JudgedSamples): the judging is the same, without a Python message per sample. The payload is also read
         at once: the scenario check compares it with the scenario as the run goes."""
-        # best effort: a writer whose only readers are best effort keeps no acknowledgement state for them (bench/
-        # bench_graph.py measures it; README "Timing of the node graph")
-        reliability = ReliabilityPolicy.BEST_EFFORT if self._params.config["judged_best_effort"] else \
-            ReliabilityPolicy.RELIABLE
-        qos = QoSProfile(depth=50, reliability=reliability)
         for key, judged in JUDGED_TOPICS.items():
             callback = self._on_payload if key == "gt_payload_mass" else \
                 (lambda data, key=key: self._judged.add(key, self.sim_time_s, data))
-            self.create_subscription(judged.msg_type, topic_name(key), callback, qos, raw=True)
+            self.create_subscription(judged.msg_type, topic_name(key), callback, 50, raw=True)
         self.create_subscription(DiagnosticArray, topic_name("diagnostics"), self._on_diagnostics, 20)
 
     def _on_payload(self, data: bytes) -> None:
