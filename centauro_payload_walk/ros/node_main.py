@@ -77,6 +77,21 @@ def _start_profiler() -> object | None:
     return profiler
 
 
+class _SpinStop:
+    """The future that ends a spin slice after the callback it was completed in: by a stop signal, or by the
+    context's shutdown (a node's own try_shutdown), so no other callback of the slice runs on a shut-down context.
+    Context.on_shutdown keeps a weak reference to a bound method: run_node holds this object."""
+
+    def __init__(self) -> None:
+        from rclpy.task import Future
+
+        self.future = Future()
+
+    def stop(self) -> None:
+        if not self.future.done():
+            self.future.set_result(None)
+
+
 def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
              interrupt_building: bool = True) -> int:
     """rclpy.init / spin until SIGINT, SIGTERM or shutdown / destroy / try_shutdown.
@@ -90,16 +105,14 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
-    from rclpy.task import Future
 
     stop_requested: list[int] = []
-    stopped = Future()  # completed by a stop signal: ends the spin slice after the callback it arrived in
+    spin_stop = _SpinStop()
     building = True
 
     def on_signal(signum: int, frame: object) -> None:
         stop_requested.append(signum)  # read between callbacks
-        if not stopped.done():
-            stopped.set_result(signum)
+        spin_stop.stop()
         if building and interrupt_building:
             raise KeyboardInterrupt
 
@@ -108,6 +121,7 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
     try:
         rclpy.init(args=list(args) if args is not None else sys.argv,
                    signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.get_default_context().on_shutdown(spin_stop.stop)  # a node ending its own run ends the slice too
         executor = make_executor()
         node = make_node()
         keep_runtime_parameters(node)
@@ -116,7 +130,8 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
         profiler = _start_profiler()
         try:
             while not stop_requested and rclpy.ok():
-                executor.spin_until_future_complete(stopped, timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
+                executor.spin_until_future_complete(spin_stop.future,  # type: ignore[attr-defined]
+                                                    timeout_sec=_SPIN_TIMEOUT_S)
         finally:
             if profiler is not None:
                 profiler.disable()
