@@ -2,8 +2,11 @@
 
 The executor is rclpy's EventsExecutor (C++ event queue; rclpy.experimental in 7.1.6): on the node graph it took
 the executor's own Python work out of every callback (bench/profile_graph.py). Its `spin()` does not return when
-the context shuts down (SIGINT/SIGTERM, rclpy 7.1.6: measured, it hangs), so the loop spins once at a time while the
-context is ok; each `spin_once` waits at most `_SPIN_TIMEOUT_S` and returns as soon as one callback ran.
+the context shuts down (SIGINT/SIGTERM, rclpy 7.1.6: measured, it hangs), so the loop spins in slices of
+`_SPIN_TIMEOUT_S` (`spin_until_future_complete` on a future a stop signal completes) and checks the context
+between slices. Not `spin_once` per callback: its Python round trip and `rclpy.ok()` cost 11.8 against 6.4 us of
+main-thread CPU per message (one raw subscription at ~4000 messages/s, 2026-12-16), and the scenario driver alone
+takes ~4000 callbacks per sim second. A node's own `try_shutdown` ends the slice with ExternalShutdownException.
 
 Signals: SIGINT/SIGTERM only set a flag that the loop reads between callbacks, so a shutdown never raises inside a
 callback (KeyboardInterrupt there is logged by the EventsExecutor as a fatal callback error with its traceback, and
@@ -74,6 +77,21 @@ def _start_profiler() -> object | None:
     return profiler
 
 
+class _SpinStop:
+    """The future that ends a spin slice after the callback it was completed in: by a stop signal, or by the
+    context's shutdown (a node's own try_shutdown), so no other callback of the slice runs on a shut-down context.
+    Context.on_shutdown keeps a weak reference to a bound method: run_node holds this object."""
+
+    def __init__(self) -> None:
+        from rclpy.task import Future
+
+        self.future = Future()
+
+    def stop(self) -> None:
+        if not self.future.done():
+            self.future.set_result(None)
+
+
 def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
              interrupt_building: bool = True) -> int:
     """rclpy.init / spin until SIGINT, SIGTERM or shutdown / destroy / try_shutdown.
@@ -89,10 +107,12 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
     from rclpy.signals import SignalHandlerOptions
 
     stop_requested: list[int] = []
+    spin_stop = _SpinStop()
     building = True
 
     def on_signal(signum: int, frame: object) -> None:
         stop_requested.append(signum)  # read between callbacks
+        spin_stop.stop()
         if building and interrupt_building:
             raise KeyboardInterrupt
 
@@ -101,6 +121,7 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
     try:
         rclpy.init(args=list(args) if args is not None else sys.argv,
                    signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.get_default_context().on_shutdown(spin_stop.stop)  # a node ending its own run ends the slice too
         executor = make_executor()
         node = make_node()
         keep_runtime_parameters(node)
@@ -108,8 +129,9 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
         building = False
         profiler = _start_profiler()
         try:
-            while rclpy.ok() and not stop_requested:
-                executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)  # type: ignore[attr-defined]
+            while not stop_requested and rclpy.ok():
+                executor.spin_until_future_complete(spin_stop.future,  # type: ignore[attr-defined]
+                                                    timeout_sec=_SPIN_TIMEOUT_S)
         finally:
             if profiler is not None:
                 profiler.disable()
