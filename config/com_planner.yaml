@@ -50,3 +50,7 @@ com_planner:
     # loaded machine (load 12-17, 2026-12-16) 5 such flaps of 0.02-0.15 s past it in one 22 s run, each ending in a
     # re-plan from the measured stance, and the robot never walked again (README, Faults)
     controller_missed_periods: 50.0
+    # 10 ms periods: a gap this long in the planner's own steps (it was away) or in the controller's commands (the
+    # simulator held the last one) means the robot was held while the plan ran on -> re-plan from the measured
+    # stance. 10 = the controller's reference_timeout_s, after which it holds (README, Faults)
+    held_replan_periods: 10.0

@@ -16,7 +16,7 @@ def test_defaults_are_table_iii() -> None:
     assert cfg.stance_duration_s == pytest.approx(5.0)
     # node only: the lockstep wait and the liveness of its inputs (degraded modes)
     assert set(default_parameters()) == set(PARAMETER_RANGES) | {"input_wait_s", "estimate_missed_periods",
-                                                                "controller_missed_periods"}
+                                                                "controller_missed_periods", "held_replan_periods"}
 
 
 @pytest.mark.parametrize(

@@ -24,6 +24,7 @@ from centauro_payload_walk.resources import parameter_defaults
 PLANNER = parameter_defaults("com_planner")
 ESTIMATE_MISSED = float(PLANNER["estimate_missed_periods"])
 CONTROLLER_MISSED = float(PLANNER["controller_missed_periods"])
+HELD_REPLAN = float(PLANNER["held_replan_periods"])
 
 
 def _pose(x_m: float, y_m: float = 0.0) -> np.ndarray:
@@ -35,7 +36,7 @@ class NodeLike:
     estimate of its window comes or at the next period's step (the node's InputWait, without its wall clock)."""
 
     def __init__(self) -> None:
-        self.machine = PlannerRejoin(LivenessConfig(ESTIMATE_MISSED, CONTROLLER_MISSED))
+        self.machine = PlannerRejoin(LivenessConfig(ESTIMATE_MISSED, CONTROLLER_MISSED, HELD_REPLAN))
         self.ran: dict[float, StepInputs | None] = {}  # step stamp -> its inputs (None: it did not run)
         self._held: tuple[float, tuple[float, float]] | None = None
         self._absent = False  # the estimate missed a wait: steps do not wait for it until it publishes again
@@ -214,6 +215,42 @@ def test_a_planner_away_longer_than_the_controllers_silence_replans_once_a_pelvi
     inputs = node.inputs(9.61)
     assert inputs.replan is Replan.AWAY and inputs.pelvis.stamp_s == pytest.approx(9.6)  # type: ignore[union-attr]
     assert node.tick(9.62).replan is None and node.machine.replans_from_measured_stance == 1
+
+
+@pytest.mark.parametrize("away_s", [0.05, 0.25])
+def test_a_planner_away_longer_than_the_controllers_hold_replans_and_its_queued_commands_do_not_again(
+        away_s: float) -> None:
+    """Paused for less than the controller's silence (0.5 s) but longer than the controller holds on a stale
+    reference (0.1 s): the plan ran on while the robot stood, so it re-plans (graph: 0.27 s away without one, the
+    swing foot's target 16 cm ahead of the held foot). Its queue kept only the newest commands: that gap in their
+    stamps is this planner's own, not the controller's, and re-plans nothing more."""
+    node = NodeLike()
+    node.walk(0.0, 9.0)
+    back_s = 9.0 + away_s
+    for stamp in (back_s - 0.01, back_s - 0.005):  # queued messages from just before its return
+        node.estimate(stamp, x_m=0.4)
+        node.machine.heard_command(stamp)
+    returned = node.joint_state(back_s)
+    held = away_s > 0.01 * HELD_REPLAN
+    assert returned.replan is (Replan.AWAY if held else None) and not returned.no_controller
+    assert node.machine.steps_missed_away == int(held)
+    node.machine.heard_command(back_s)
+    later = node.walk(back_s + 0.005, back_s + 0.2)
+    assert all(d.replan is None for d in later) and node.machine.replans_from_measured_stance == int(held)
+
+
+@pytest.mark.parametrize("gap_s", [0.05, 0.3])
+def test_a_gap_in_the_controllers_commands_longer_than_its_hold_replans_without_its_silence(gap_s: float) -> None:
+    """The controller paused or starved for less than its silence: the simulator held its last command meanwhile
+    while the plan ran on, so the planner re-plans once it hears it again (no no_controller mode on the way)."""
+    node = NodeLike()
+    node.walk(0.0, 4.0)
+    gone = node.walk(4.0, 4.0 + gap_s, controller=False)
+    assert not any(d.no_controller or d.replan for d in gone)
+    back = node.walk(4.0 + gap_s, 4.2 + gap_s)
+    replans = [d.replan for d in back if d.replan is not None]
+    assert replans == ([Replan.CONTROLLER_BACK] if gap_s > 0.01 * HELD_REPLAN else [])
+    assert node.machine.replans_from_measured_stance == len(replans)
 
 
 def test_a_controller_back_while_the_estimator_is_silent_replans_once_an_estimate_of_the_moment_comes() -> None:

@@ -11,9 +11,14 @@ which inputs it uses (`step_inputs` -> `StepInputs`). The decisions, in the orde
 - the first step of a planner joining a running graph (its first joint state later than JOINING_AFTER_S) waits
   for the estimator's pelvis (the graph's frame), or after JOIN_WAIT_FOR_ESTIMATE_S takes the controller's model
   pelvis and rests until an estimate comes (a joining estimator waits for this planner's reference);
-- a gap between two of its own steps longer than the controller's silence: this planner was away (paused,
-  starved): its inputs count as silent from its return, not from before, and it re-plans from the measured stance;
-- the controller heard again after its silence: the robot was held while the plan went on, re-plan;
+- a gap between two of its own steps longer than `held_replan_periods`: this planner was away (paused, starved)
+  and the controller held the robot (it holds after its reference_timeout_s, 0.1 s): its inputs count as silent
+  from its return, not from before, and it re-plans from the measured stance;
+- the controller heard again after its silence, or after a gap in its command stamps longer than
+  `held_replan_periods` (the simulator held its last command meanwhile): the robot stood while the plan went on,
+  re-plan. Before, both gaps had to exceed the controller's silence (0.5 s): shorter ones (0.2-0.5 s of sim time,
+  a 2 s pause on a loaded machine) left the plan that far ahead of the held robot, and the controller chased it
+  (graph, planner back after 0.27 s: the swing foot's target 16 cm ahead, the true pelvis at 0.50 m/s);
 - a step uses the estimator's step of the previous period; if that has not arrived, it waits for it (the node's
   InputWait).
 
@@ -76,6 +81,7 @@ class LivenessConfig:
 
     estimate_missed_periods: float
     controller_missed_periods: float
+    held_replan_periods: float  # a gap this long in its own steps or the controller's commands: re-plan
 
 
 @dataclass(frozen=True)
@@ -109,6 +115,7 @@ class PlannerRejoin:
     def __init__(self, liveness: LivenessConfig) -> None:
         self._estimate_watch = SilenceDetector(REFERENCE_PERIOD_S, liveness.estimate_missed_periods)
         self._controller_watch = SilenceDetector(REFERENCE_PERIOD_S, liveness.controller_missed_periods)
+        self._held_replan_s = REFERENCE_PERIOD_S * liveness.held_replan_periods
         self._offsets: deque[Stamped] = deque(maxlen=KEPT_PER_INPUT)
         self._pelvis_poses: deque[Stamped] = deque(maxlen=KEPT_PER_INPUT)
         self._model_poses: deque[Stamped] = deque(maxlen=KEPT_PER_INPUT)
@@ -125,6 +132,8 @@ class PlannerRejoin:
         self._last_step_period: int | None = None
         self._joining_since_s: float | None = None
         self._controller_silent = False
+        self._last_command_s: float | None = None  # newest command stamp heard
+        self._command_gap = False  # a gap in the command stamps longer than held_replan_periods: re-plan
         self._decided: dict[float, Replan | None] = {}  # steps decided, not run yet (a held one, the current)
         self._deferred: Replan | None = None  # a re-plan whose step had no pelvis of its moment: the next one
         self._start_pelvis: Stamped | None = None  # the controller's model pelvis a join starts from
@@ -132,6 +141,7 @@ class PlannerRejoin:
     def set_liveness(self, liveness: LivenessConfig) -> None:
         self._estimate_watch.max_missed_periods = liveness.estimate_missed_periods
         self._controller_watch.max_missed_periods = liveness.controller_missed_periods
+        self._held_replan_s = REFERENCE_PERIOD_S * liveness.held_replan_periods
 
     # -- inputs -----------------------------------------------------------------------------------------------------
 
@@ -154,6 +164,11 @@ class PlannerRejoin:
         if not math.isfinite(stamp_s):
             raise InputError(f"command stamp must be finite, got {stamp_s}")
         self._controller_watch.heard(stamp_s)
+        last = self._last_command_s
+        if last is not None and stamp_s > last + self._held_replan_s + SAME_STAMP_S:
+            self._command_gap = True  # the simulator held the last command meanwhile
+        if last is None or stamp_s > last:
+            self._last_command_s = stamp_s
 
     @property
     def controller_timeout_s(self) -> float:
@@ -201,7 +216,7 @@ class PlannerRejoin:
                 self._estimate_watch.heard(stamp_s)  # silent from now on: no_estimate, at rest until it joins
             replan = Replan.JOINED
         self._last_period = period
-        if self._last_step_s is not None and stamp_s - self._last_step_s > self._controller_watch.timeout_s:
+        if self._last_step_s is not None and stamp_s - self._last_step_s > self._held_replan_s + SAME_STAMP_S:
             # this planner was away (paused, starved of CPU): what it did not hear meanwhile is no silence of its
             # inputs (their messages are still queued), so they count as silent from now on. Its plan ran on while
             # the controller held the robot: it starts over from the measured stance (README, Faults)
@@ -212,10 +227,13 @@ class PlannerRejoin:
             for watch in (self._estimate_watch, self._controller_watch):
                 if watch.last_heard_s is not None:
                     watch.heard(stamp_s)
+            # its queue kept only the newest commands: their gap to the last one before is its own, not the robot's
+            self._last_command_s, self._command_gap = None, False
         no_estimate = self._estimate_watch.silent(stamp_s)
         no_controller = self._controller_watch.silent(stamp_s)
-        if self._controller_silent and not no_controller and replan is None:
+        if (self._controller_silent or self._command_gap) and not no_controller and replan is None:
             replan = Replan.CONTROLLER_BACK  # the robot stood still while the plan went on
+        self._command_gap = False
         self._controller_silent = no_controller
         if replan in (Replan.AWAY, Replan.CONTROLLER_BACK):
             self.replans_from_measured_stance += 1

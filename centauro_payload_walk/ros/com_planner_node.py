@@ -64,6 +64,9 @@ PARAMS += [
     ParamSpec("controller_missed_periods", "the controller is silent after this many 10 ms periods of sim time "
               "without a command: degraded mode no_controller (no new step; re-plan from the measured stance when "
               "it is back)", 1.0, 10000.0),
+    ParamSpec("held_replan_periods", "a gap of this many 10 ms periods of sim time in the planner's own steps or in "
+              "the controller's commands means the robot was held while the plan ran on: re-plan from the measured "
+              "stance (the controller holds after its reference_timeout_s)", 1.0, 10000.0),
     SENSOR_TIMEOUT_PARAM,
 ]
 MODES = (
@@ -77,7 +80,8 @@ MODES = (
 
 
 def _node_config(values: dict[str, Any]) -> tuple[PlannerConfig, float, LivenessConfig, float]:
-    liveness = LivenessConfig(float(values["estimate_missed_periods"]), float(values["controller_missed_periods"]))
+    liveness = LivenessConfig(float(values["estimate_missed_periods"]), float(values["controller_missed_periods"]),
+                              float(values["held_replan_periods"]))
     return (PlannerConfig.from_parameters(values), float(values[INPUT_WAIT_PARAM.name]), liveness,
             float(values[SENSOR_TIMEOUT_PARAM.name]))
 
