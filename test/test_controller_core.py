@@ -75,6 +75,27 @@ def test_a_stale_reference_is_not_tracked(controller: WholeBodyController) -> No
     assert controller.stats.tracking
 
 
+def test_a_controller_back_from_missed_ticks_holds_until_a_reference_made_after_its_return(
+        controller: WholeBodyController) -> None:
+    """Paused for 0.3 s (the simulator held its last command): the reference it finds ran on meanwhile (the CoM
+    5 cm ahead); it holds where it was until the planner's re-plan, a reference stamped after its return."""
+    reference = standing_reference(0.0)
+    for k in range(20):
+        controller.step(k * DT, replace(reference, stamp_s=k * DT))
+    held_com = model_com(controller)
+    ahead = replace(reference, com_position_m=reference.com_position_m + np.array([0.05, 0.0, 0.0]))
+    back_s = 19 * DT + 0.3
+    for k in range(3):  # the plan that ran on, stamped up to its return
+        t = back_s + k * DT
+        controller.step(t, replace(ahead, stamp_s=back_s - 0.01))
+        assert not controller.stats.tracking
+    np.testing.assert_allclose(model_com(controller), held_com, atol=1e-5)
+    controller.step(back_s + 3 * DT, replace(reference, stamp_s=back_s + 2 * DT))  # the re-plan
+    assert controller.stats.tracking
+    controller.step(back_s + 4 * DT + 0.05, replace(reference, stamp_s=back_s + 4 * DT + 0.05))  # a 50 ms gap
+    assert controller.stats.tracking
+
+
 def test_stance_feet_hold_touchdown_and_swing_feet_follow(controller: WholeBodyController) -> None:
     start = model_feet(controller)
     base = standing_reference(0.0)

@@ -37,6 +37,9 @@ Stance feet hold the point where they touched down (the planner's foot position 
 moved with the alignment); swing feet follow the planner. The knees are kept KNEE_MIN_BEND_RAD from straight.
 Without a reference, or with one older than `reference_timeout_s`, the controller holds: CoM, pelvis orientation
 and feet keep the model's values of the moment the hold began (the arms still go to their commanded target).
+A controller that missed more than `reference_timeout_s` of ticks (paused, starved of CPU: the simulator held its
+last command meanwhile) holds too, until a reference made after its return: the plan ran on while the robot
+stood, and the planner re-plans from the measured stance once it hears the controller again (planner/rejoin.py).
 """
 
 from __future__ import annotations
@@ -263,6 +266,8 @@ class WholeBodyController:
         self._level2.reset()
         self._base_state.reset()
         self._measured = None
+        self._last_step_s: float | None = None
+        self._returned_s = -np.inf  # a gap in the ticks ended here: references made before are not tracked
         self._joined = False  # the base state and model are in the planner's frame (see `_join_frame`)
         self._model_from_base_state = in_running_graph
         self._alignment = (0.0, 0.0)
@@ -293,7 +298,11 @@ class WholeBodyController:
             raise InputError("time_s is NaN or inf")
         cfg = self._config
         self._measured = self._measure(joints, imu)
-        tracking = reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
+        if self._last_step_s is not None and time_s - self._last_step_s > cfg.reference_timeout_s + 1e-9:
+            self._returned_s = time_s
+        self._last_step_s = time_s
+        tracking = (reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
+                    and reference.stamp_s > self._returned_s + 1e-9)
         if reference is not None and tracking and not self._joined and self._measured is not None:
             joined = self._join_frame(reference, self._measured)
             tracking = joined is not None  # a reference of a frame not joined yet would drag the robot: hold
