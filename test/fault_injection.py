@@ -31,9 +31,10 @@ WATCHED_BY = {
 
 
 # The two multi-fault runs of the tests and bench/bench_faults.py: (faults, duration [s]). The respawn run lasts long
-# enough for the controller's restart to end and the robot to walk after it on a loaded machine too (restarts took
-# 2-10 s of sim time there, measured 2026-12-16; the re-plan then settles 1.5 s before the first step).
-RESPAWN_RUN_S = 32.0
+# enough for the controller's restart to end and the robot to walk after it on a loaded machine too: without its
+# controller the graph steps on the wall clock (1x), so a restart's imports at load 16-22 took 8.5-13.3 s of sim
+# time (the controller killed at 18 s back at 26.6 / 31.3 s, measured 2026-12-16 23:15-23:20 UTC; 32 s left 0.7 s).
+RESPAWN_RUN_S = 40.0
 PAUSE_RUN_S = 22.0
 
 
