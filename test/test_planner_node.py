@@ -395,6 +395,7 @@ def test_a_planner_joining_with_a_joining_estimator_starts_from_the_controllers_
     for leg in first.foot_position_m:
         shift = first.foot_position_m[leg][:2] - start.foot_position_m[leg][:2]
         np.testing.assert_allclose(shift, [0.7 - ROBOT.q_standing[0], -0.05 - ROBOT.q_standing[1]], atol=1e-6)
-    probe.publish_joints(0.15 + 12.01 + JOIN_WAIT_FOR_ESTIMATE_S)  # no estimate for 15 periods: silent, at rest
-    spinner.wait_for(lambda: len(probe.references) == 2, 2.0, "the next reference")
+    for k in (1, 2, 3):  # no estimate for 15 periods: silent, at rest (steps 50 ms apart: no gap of its own)
+        probe.publish_joints(0.05 * k + 12.01 + JOIN_WAIT_FOR_ESTIMATE_S)
+        spinner.wait_for(lambda k=k: len(probe.references) == 1 + k, 2.0, "the next reference")
     assert planner.diagnostics.modes.is_active("no_estimate") and planner.core.resting
