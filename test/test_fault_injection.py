@@ -35,10 +35,10 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-rejoin2, 2026-12-16 21:09-21:50 UTC, load 7-16): passed 4 "
-                   "of 6 runs with fixes 8-9 (a re-plan from a pelvis of its moment, no settling after it); one fall "
-                   "1.5 s after the restarted controller's return, the true pelvis running 1 m forward, one run with "
-                   "its last kill 6 s late (the harness, fixed since); README, Faults", strict=False)
+@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-rejoin3 with fixes 10-11, 2026-12-16 23:34-23:58 UTC, "
+                   "load 6.6-18): passed 7 of 8 runs; the failure fell at 25.8 s, 2.8 s after the restarted "
+                   "controller's return (true pelvis 14 cm back in 0.9 s, then 0.9 m forward in 2.1 s); README, "
+                   "Faults", strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = respawn_faults()
     prober = spinner.add(Node(f"respawn_prober_{os.getpid()}"))
@@ -87,10 +87,6 @@ def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_pat
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-rejoin2, 2026-12-16 21:09-21:50 UTC, load 7-16): passed 5 "
-                   "of 6 runs with fixes 8-9 (a re-plan from a pelvis of its moment, no settling after it); the fall "
-                   "began 0.1 s after the planner's return from its pause, the true pelvis 1.6 m forward in 1.8 s; "
-                   "README, Faults", strict=False)
 def test_nodes_paused_for_two_seconds_rejoin(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = pause_faults()
     run = run_with_faults(spinner, tmp_path, faults, duration_s=PAUSE_RUN_S, respawn=False)
