@@ -38,8 +38,10 @@ moved with the alignment); swing feet follow the planner. The knees are kept KNE
 Without a reference, or with one older than `reference_timeout_s`, the controller holds: CoM, pelvis orientation
 and feet keep the model's values of the moment the hold began (the arms still go to their commanded target).
 A controller that missed more than `reference_timeout_s` of ticks (paused, starved of CPU: the simulator held its
-last command meanwhile) holds too, until a reference made after its return: the plan ran on while the robot
-stood, and the planner re-plans from the measured stance once it hears the controller again (planner/rejoin.py).
+last command meanwhile), or was restarted in a running graph, holds too, until a reference made after its return:
+the plan ran on while the robot stood (a restarted controller found a plan at rest with its CoM 10 cm ahead of the
+measured one, recorded), and the planner re-plans from the measured stance once it hears the controller again
+(planner/rejoin.py); a restarted controller joins the planner's frame on that re-plan.
 """
 
 from __future__ import annotations
@@ -298,8 +300,9 @@ class WholeBodyController:
             raise InputError("time_s is NaN or inf")
         cfg = self._config
         self._measured = self._measure(joints, imu)
-        if self._last_step_s is not None and time_s - self._last_step_s > cfg.reference_timeout_s + 1e-9:
-            self._returned_s = time_s
+        gap = self._last_step_s is not None and time_s - self._last_step_s > cfg.reference_timeout_s + 1e-9
+        if gap or (self._last_step_s is None and self._model_from_base_state):
+            self._returned_s = time_s  # back from missed ticks, or (re)started in a running graph
         self._last_step_s = time_s
         tracking = (reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
                     and reference.stamp_s > self._returned_s + 1e-9)
