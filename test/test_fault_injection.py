@@ -35,10 +35,10 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-rejoin3 with fixes 10-11, 2026-12-16 23:34-23:58 UTC, "
-                   "load 6.6-18): passed 7 of 8 runs; the failure fell at 25.8 s, 2.8 s after the restarted "
-                   "controller's return (true pelvis 14 cm back in 0.9 s, then 0.9 m forward in 2.1 s); README, "
-                   "Faults", strict=False)
+@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-rejoin3, 2026-12-17 00:09-00:22 UTC, load 10-16): with "
+                   "fixes 10-12 passed 10 of 11 runs; the failure fell 0.8 s after the controller's kill, before its "
+                   "restart: the robot held in its last command mid-stride tipped forward; README, Faults",
+                   strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = respawn_faults()
     prober = spinner.add(Node(f"respawn_prober_{os.getpid()}"))
