@@ -86,7 +86,9 @@ def test_stop_while_walking(spinner, tmp_path: Path) -> None:  # type: ignore[no
     _assert_clean(code, output, signal.SIGINT, bag, must_have_bag=True)
     contents = read_bag(bag, topics={"/clock"})
     last_clock = contents.messages["/clock"][-1][1].clock
-    assert last_clock.sec + 1e-9 * last_clock.nanosec >= 3.0  # recorded up to the stop
+    # recorded up to the stop: the recorder may lag the test's own /clock watch by a few messages under load (2.96 s
+    # at load ~10, 2026-12-17), what it had not taken when the stop came is not in the bag
+    assert last_clock.sec + 1e-9 * last_clock.nanosec >= 2.5
 
 
 def test_nodes_stop_when_their_launcher_is_killed(tmp_path: Path) -> None:
