@@ -14,6 +14,9 @@ com_planner:
     # more in the four-feet phases (the CoM's zigzag grows), 0.3 fell.
     w_min_tipping: 0.15
     use_estimated_offset: true    # true = reactive mode, false = nominal mode (c_e = 0)
+    # Not in the paper: walking backwards (vx < 0) the crawl order mirrored front/hind, LH RF RH LF (planner/gait.py;
+    # README, issue 14, "Walking backwards")
+    backward_crawl: true
     horizon_steps: 20             # N (Table III)
     sample_time_s: 0.1            # T [s] (Table III)
     t_swing_s: 1.0                # t_s [s] (Table III)

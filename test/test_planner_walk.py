@@ -19,7 +19,7 @@ from centauro_payload_walk.planner.com_planner import (
     ComPlanner,
 )
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
-from centauro_payload_walk.planner.gait import CRAWL_ORDER
+from centauro_payload_walk.planner.gait import BACKWARD_CRAWL_ORDER, CRAWL_ORDER, GaitState
 from centauro_payload_walk.planner.reference import PlannerReference
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.qp_solver import QpResult
@@ -658,3 +658,59 @@ def test_a_planner_restarted_mid_walk_steps_first_the_foot_left_farthest_behind(
     # after one four-feet contact phase, as walking from standing (a longer settling made the first strides lunge)
     t_contact_s = default_config().t_contact_s
     assert 0.01 + t_contact_s - 1e-9 <= _swings(references)[0][1] <= 0.11 + t_contact_s + 1e-9  # walks from 0.11 s
+
+
+def _step_m(by_time: dict[int, PlannerReference], leg: str, liftoff_s: float, touchdown_s: float) -> np.ndarray:
+    """(3,) where `leg` landed minus where it lifted off."""
+    landed, lifted = by_time[round(touchdown_s / DT)], by_time[round(liftoff_s / DT) - 1]
+    return landed.foot_position_m[leg] - lifted.foot_position_m[leg]
+
+
+def _backward(speed_mps: float, from_s: float = 1.0):  # type: ignore[no-untyped-def]
+    return lambda t: VelocityCommand(t, -speed_mps, 0.0, 0.0) if t >= from_s else None
+
+
+@pytest.mark.parametrize("backward_crawl", [True, False])
+def test_walking_backwards_uses_the_mirrored_crawl_order(backward_crawl: bool) -> None:
+    """Backwards the front leg of a side lifts just before its hind leg (LH RF RH LF), unless configured off."""
+    cfg = _config(backward_crawl=backward_crawl)
+    references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 14.0, _backward(0.05))
+    swings = _swings(references)
+    order = BACKWARD_CRAWL_ORDER if backward_crawl else CRAWL_ORDER
+    assert [leg for leg, _, _ in swings[:8]] == list(order) * 2
+    by_time = {round(r.stamp_s / DT): r for r in references}
+    for leg, liftoff, touchdown in swings:
+        step = _step_m(by_time, leg, liftoff, touchdown)
+        assert step[0] < 0.0, (leg, liftoff, step)
+
+
+def test_a_reversed_command_retraces_the_crawl() -> None:
+    """Forward, then backward without stopping: the foot that stepped last steps back first, then the backward order;
+    every step after the reversal goes back and none is much longer than the stride (the foot swinging at the
+    reversal, if it waited its turn in the backward order, would step twice the stride back: 0.60 m, measured)."""
+    cfg = default_config()
+
+    def command(t: float) -> VelocityCommand:
+        return VelocityCommand(t, 0.05 if t < 13.0 else -0.05, 0.0, 0.0)
+
+    references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 24.0, command)
+    by_time = {round(r.stamp_s / DT): r for r in references}
+    swings = _swings(references)
+    before = [leg for leg, liftoff, _ in swings if liftoff < 13.0]
+    after = [(leg, liftoff, touchdown) for leg, liftoff, touchdown in swings if liftoff > 13.0]
+    assert before == list(CRAWL_ORDER * 3)[: len(before)]
+    assert after[0][0] == before[-1]
+    start = BACKWARD_CRAWL_ORDER.index(after[0][0])
+    assert [leg for leg, _, _ in after] == list((BACKWARD_CRAWL_ORDER[start:] + BACKWARD_CRAWL_ORDER[:start]) * 2)[
+        : len(after)]
+    assert len(after) >= 6
+    for leg, liftoff, touchdown in after:
+        step = _step_m(by_time, leg, liftoff, touchdown)
+        assert -1.3 * cfg.max_step_length_m < step[0] < 0.0, (leg, liftoff, step)
+
+
+def test_a_crawl_order_is_the_four_legs_once_each() -> None:
+    with pytest.raises(InputError, match="order"):
+        GaitState(order=("lf", "lf", "rf", "lh"))
+    with pytest.raises(InputError, match="order"):
+        GaitState(next_leg_index=4)

@@ -19,7 +19,7 @@ from centauro_payload_walk.geometry2d import closest_point_in_polygon, convex_hu
 from centauro_payload_walk.planner.com_trajectory import ComTrajectory
 from centauro_payload_walk.planner.config import REPLAN_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.footsteps import GaitFrame, on_terrain
-from centauro_payload_walk.planner.gait import CRAWL_ORDER, GaitState
+from centauro_payload_walk.planner.gait import BACKWARD_CRAWL_ORDER, CRAWL_ORDER, GaitState
 from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, shift_solution
 from centauro_payload_walk.planner.nominal_kinematics import NominalKinematics
@@ -255,7 +255,8 @@ class ComPlanner:
         self._next_solve_s = time_s
         self._initialised = True
         if pelvis is not None:  # mid-walk: the crawl goes on with the foot it left farthest behind
-            self._gait = GaitState(contact_start_s=time_s, next_leg_index=CRAWL_ORDER.index(self._trailing_leg()))
+            self._gait = GaitState(contact_start_s=time_s, next_leg_index=CRAWL_ORDER.index(self._trailing_leg(
+                CRAWL_ORDER, 1.0)))
         # no settling on four feet beyond the contact phase: with 1.5 s of it the CoM was pulled back over the four
         # feet while the gait frame ran on, and the first strides lunged after it (true pelvis 0.54-0.66 m/s after a
         # reset headless, 0.39-0.48 without at 5 of 6 gait phases, 11.8 s 0.65; walking 0.47; README, Faults)
@@ -287,16 +288,29 @@ class ComPlanner:
                          axis=0)
         return GaitFrame(float(origin[0]), float(origin[1]), yaw)
 
-    def _trailing_leg(self) -> str:
-        """The stance foot farthest behind its nominal place around the gait frame (along the frame's heading): in
-        a crawl the one that stepped longest ago, so the next to step. Ties (the standing stance) keep lf first."""
+    def _trailing_leg(self, order: tuple[str, ...], direction: float) -> str:
+        """The foot farthest behind its nominal place around the gait frame along the direction of walking
+        (`direction` +1 forward, -1 backward; a swinging foot where it lands): in a crawl the one that stepped longest
+        ago, so the next to step. Reversed, the foot that stepped last is the farthest behind and steps first: each
+        foot retraces its step, the crawl runs backwards. Ties (the standing stance) go to the first in `order`."""
         frame, cfg = self._frame, self._config
-        heading = np.array([math.cos(frame.yaw_rad), math.sin(frame.yaw_rad)])
+        heading = direction * np.array([math.cos(frame.yaw_rad), math.sin(frame.yaw_rad)])
 
         def ahead_m(leg: str) -> float:
-            return float(heading @ (self._footholds[leg][:2] - frame.point(cfg.nominal_foot_xy_m(leg))))
+            swing = self._swings[leg]
+            foothold = self._footholds[leg] if swing is None else swing.end_m  # a swinging foot: where it lands
+            return float(heading @ (foothold[:2] - frame.point(cfg.nominal_foot_xy_m(leg))))
 
-        return min(CRAWL_ORDER, key=lambda leg: round(ahead_m(leg), 3))
+        return min(order, key=lambda leg: round(ahead_m(leg), 3))
+
+    def _gait_in_direction(self, velocity: tuple[float, float, float]) -> GaitState:
+        """The gait with the crawl order for `velocity` (config backward_crawl: mirrored when vx < 0). A change of
+        order (walking starts backwards, the command reverses) goes on with the foot now trailing the most."""
+        backward = self._config.backward_crawl and velocity[0] < 0.0
+        order = BACKWARD_CRAWL_ORDER if backward else CRAWL_ORDER
+        if order == self._gait.order:
+            return self._gait
+        return self._gait.in_order(order, self._trailing_leg(order, -1.0 if backward else 1.0))
 
     def _land_airborne_foot(self, time_s: float) -> None:
         """Started from a measured stance with a foot in the air: that foot lands first, straight down, and the
@@ -485,6 +499,8 @@ class ComPlanner:
         velocity = self._walk_velocity(time_s)
         if not self._gait.walking and velocity is not None:
             self._gait = self._gait.started(time_s)
+        if self._gait.walking and velocity is not None:
+            self._gait = self._gait_in_direction(velocity)
         if self._input_faults:
             self._record_failure(time_s, "nan_input", 0.0)
             return

@@ -46,6 +46,8 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
                       "of the foot's distance from it (w_min if lower); max(w_min, w_min_tipping) + 2 w_min <= 1"),
     "use_estimated_offset": ("use_estimated_offset", None, None, "true = reactive mode (c_e from the estimator), "
                              "false = nominal mode (c_e = 0)"),
+    "backward_crawl": ("backward_crawl", None, None, "true = walking backwards (vx < 0) the crawl order has front "
+                       "and hind swapped, LH RF RH LF (planner.gait); false = the paper's LF RH RF LH always"),
     "horizon_steps": ("horizon_steps", 5, 100, "MPC horizon N [steps]; t_s + t_c + 0.25 s <= N T <= 8 s"),
     "sample_time_s": ("sample_time_s", 0.02, 0.1, "MPC step T [s]; at most the 0.1 s replanning period (longer "
                       "steps leave the plan diverging)"),
@@ -78,6 +80,7 @@ class PlannerConfig:
     w_max: float
     w_min_tipping: float
     use_estimated_offset: bool
+    backward_crawl: bool
     horizon_steps: int
     sample_time_s: float
     t_swing_s: float

@@ -1,5 +1,12 @@
 """The crawl gait schedule LF -> RH -> RF -> LH (paper Sec. II), as immutable states and transitions (ROS-free).
 
+The paper's order is a forward crawl: on each side the hind leg lifts just before the front one (LH, then LF;
+RH, then RF), so a hind foot steps up behind its front foot and the front foot then steps away. Walking backwards
+that order has each front foot step back under the body right after its hind foot stepped away, and the support
+triangle of that front swing has its long diagonal far behind (README, issue 14, "Walking backwards"). Backwards
+the gait uses the same order with front and hind swapped, LH -> RF -> RH -> LF (`BACKWARD_CRAWL_ORDER`): on each
+side the front leg lifts just before the hind one, the forward crawl run in reverse.
+
 Each stride is one leg's swing phase (t_s) followed by a four-feet contact phase (t_c). Walking starts from standing
 with a contact phase (the MPC shifts the CoM over the first support triangle before the first lift-off) and stops
 at the next planned lift-off once the command is zero or stale, so the robot always comes to rest on four feet.
@@ -10,7 +17,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from centauro_payload_walk.errors import InputError
+
 CRAWL_ORDER = ("lf", "rh", "rf", "lh")
+BACKWARD_CRAWL_ORDER = ("lh", "rf", "rh", "lf")
 
 
 @dataclass(frozen=True)
@@ -26,13 +36,22 @@ class GaitState:
 
     walking: bool = False
     started_s: float = 0.0  # when walking (last) started
-    next_leg_index: int = 0  # into CRAWL_ORDER
+    next_leg_index: int = 0  # into order
     contact_start_s: float = 0.0
     swing: SwingPhase | None = None
+    order: tuple[str, ...] = CRAWL_ORDER
+
+    def __post_init__(self) -> None:
+        if sorted(self.order) != sorted(CRAWL_ORDER) or not 0 <= self.next_leg_index < len(self.order):
+            raise InputError(f"order must be the four legs once each, got {self.order} (next {self.next_leg_index})")
 
     @property
     def next_leg(self) -> str:
-        return CRAWL_ORDER[self.next_leg_index]
+        return self.order[self.next_leg_index]
+
+    def in_order(self, order: tuple[str, ...], next_leg: str) -> GaitState:
+        """The same state, the crawl going on in `order` with `next_leg` (e.g. the command reversed)."""
+        return replace(self, order=order, next_leg_index=order.index(next_leg))
 
     def next_liftoff_s(self, t_swing_s: float, t_contact_s: float) -> float | None:
         """When the next leg lifts if walking continues (None when standing)."""
@@ -52,14 +71,14 @@ class GaitState:
     def lifted(self, liftoff_s: float, t_swing_s: float) -> GaitState:
         """The next leg lifts off at `liftoff_s`."""
         swing = SwingPhase(self.next_leg, liftoff_s, liftoff_s + t_swing_s)
-        return replace(self, swing=swing, next_leg_index=(self.next_leg_index + 1) % len(CRAWL_ORDER))
+        return replace(self, swing=swing, next_leg_index=(self.next_leg_index + 1) % len(self.order))
 
     def landing(self, leg: str, liftoff_s: float, touchdown_s: float) -> GaitState:
         """Standing, but `leg` is still in the air (a restart mid-swing) and lands at `touchdown_s`; the crawl
         goes on with the leg after it."""
-        index = CRAWL_ORDER.index(leg)
+        index = self.order.index(leg)
         return replace(self, walking=False, swing=SwingPhase(leg, liftoff_s, touchdown_s),
-                       next_leg_index=(index + 1) % len(CRAWL_ORDER), contact_start_s=liftoff_s)
+                       next_leg_index=(index + 1) % len(self.order), contact_start_s=liftoff_s)
 
     def touched_down(self) -> GaitState:
         """The swinging leg lands; a four-feet contact phase begins."""
@@ -76,7 +95,7 @@ class GaitState:
             return swings
         index = self.next_leg_index
         while liftoff <= until_s + 1e-9:
-            swings.append(SwingPhase(CRAWL_ORDER[index], liftoff, liftoff + t_swing_s))
-            index = (index + 1) % len(CRAWL_ORDER)
+            swings.append(SwingPhase(self.order[index], liftoff, liftoff + t_swing_s))
+            index = (index + 1) % len(self.order)
             liftoff += t_swing_s + t_contact_s
         return swings
