@@ -17,6 +17,7 @@ com_planner:
     # Not in the paper: walking backwards (vx < 0) the crawl order mirrored front/hind, LH RF RH LF (planner/gait.py;
     # README, issue 14, "Walking backwards")
     backward_crawl: true
+    backward_ramp_s: 0.0
     horizon_steps: 20             # N (Table III)
     sample_time_s: 0.1            # T [s] (Table III)
     t_swing_s: 1.0                # t_s [s] (Table III)

@@ -166,3 +166,16 @@ def test_a_planner_reset_at_the_worst_gait_phase_walks_on_without_a_lunge() -> N
     ticks, x = 10, np.array(pelvis_x)  # the true pelvis's forward speed over 50 ms
     forward_mps = (x[ticks:] - x[:-ticks]) / (ticks * runner.sim.config.control_period_s)
     assert forward_mps.max() < 0.55, forward_mps.max()
+
+
+def test_backward_walking_with_the_payload_does_not_fall() -> None:
+    """`backward` (test-1's payload and arm pose, 0.05 m/s backwards from 4 s) for 24 s, reactive. With the paper's
+    crawl order in every direction it fell at 22.1 s (0.38 of 0.92 m; nominal at 9.9 s, tipped forward); the
+    mirrored order walks it (README, issue 14, "Walking backwards")."""
+    result = HeadlessRunner(RunConfig(scenario=load_scenario("backward"), reactive=True, duration_s=24.0)).run()
+    assert not result.fell, result.metrics["falls"]
+    tracking = result.metrics["tracking"]
+    assert tracking["commanded_distance_m"] == pytest.approx(0.05 * 20.0, abs=0.01)
+    assert tracking["commanded_displacement_xy_m"][0] < 0.0
+    assert tracking["position_error_m"] <= 0.10 * tracking["commanded_distance_m"], tracking
+    assert tracking["heading_error_deg"] < HEADING_ERROR_DEG, tracking

@@ -714,3 +714,17 @@ def test_a_crawl_order_is_the_four_legs_once_each() -> None:
         GaitState(order=("lf", "lf", "rf", "lh"))
     with pytest.raises(InputError, match="order"):
         GaitState(next_leg_index=4)
+
+
+def test_walking_backwards_from_standing_with_the_ramp_asks_for_no_catch_up_step() -> None:
+    """With the frame at the command at once, the legs that lift last in the first cycle step 0.35 and 0.43 m against
+    the 0.30 m stride; with backward_ramp_s one crawl cycle, none is longer than the stride. The frame goes as far as
+    the ramp's integral."""
+    cfg = _config(backward_ramp_s=6.0)
+    for ramp_s, longest_m in ((0.0, 0.425), (6.0, cfg.max_step_length_m)):
+        planner = ComPlanner(dataclasses.replace(cfg, backward_ramp_s=ramp_s), ROBOT, Terrain())
+        references = _walk(planner, 0.0, 20.0, _backward(0.05))
+        by_time = {round(r.stamp_s / DT): r for r in references}
+        steps = [-_step_m(by_time, leg, liftoff, touchdown)[0] for leg, liftoff, touchdown in _swings(references)]
+        assert len(steps) >= 10 and min(steps) > 0.0
+        assert max(steps) == pytest.approx(longest_m, abs=0.005), (ramp_s, steps)

@@ -19,6 +19,7 @@ from centauro_payload_walk.geometry2d import closest_point_in_polygon, convex_hu
 from centauro_payload_walk.planner.com_trajectory import ComTrajectory
 from centauro_payload_walk.planner.config import REPLAN_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.footsteps import GaitFrame, on_terrain
+from centauro_payload_walk.planner.frame_ramp import FrameRamp
 from centauro_payload_walk.planner.gait import BACKWARD_CRAWL_ORDER, CRAWL_ORDER, GaitState
 from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, shift_solution
@@ -245,6 +246,7 @@ class ComPlanner:
         else:  # where the feet are: walking, the frame runs ahead of the pelvis (measured 16 cm, test-1 at 9.3 s)
             self._frame = self._frame_of_stance(feet, yaw_rad(pin.SE3ToXYZQUAT(pelvis)[3:7]))
         self._landing: dict[str, float] = {}  # leg -> planned touchdown [s], until its foothold is the measured one
+        self._ramp = FrameRamp(time_s, 0.0)  # of the frame's speed, walking backwards (_moving_s)
         ground = float(np.mean([feet[leg][2] for leg in LEG_KEYS]))
         self._height = ScalarTransition(float(com[2]) - ground, self._config.com_height_m, time_s, HEIGHT_TRANSITION_S)
         self._pelvis_from_com_body_m = self._kinematics.pelvis_from_com_in_pelvis_frame(self._joint_positions)
@@ -354,11 +356,18 @@ class ComPlanner:
         """The frame's velocity while walking: the scaled command."""
         return self._scaled_command(time_s)
 
+    def _moving_s(self, velocity: tuple[float, float, float], from_s: float, to_s: float) -> float:
+        """How long at `velocity` moves the gait frame as far as it goes from `from_s` to `to_s`: walking backwards
+        it ramps up to the command after a start or a reversal (planner.frame_ramp, config backward_ramp_s)."""
+        if velocity[0] < 0.0:
+            return self._ramp.elapsed_s(from_s, to_s)
+        return to_s - from_s
+
     def _advance(self, time_s: float) -> None:
         """Move the gait frame with the command, then apply touchdowns and lift-offs due by `time_s`."""
         velocity = self._walk_velocity(time_s)
         if self._gait.walking and velocity is not None and time_s > self._time_s:
-            self._frame = self._frame.advanced(*velocity, time_s - self._time_s)
+            self._frame = self._frame.advanced(*velocity, self._moving_s(velocity, self._time_s, time_s))
         self._time_s = time_s
         self._take_landed_footholds(time_s)
         cfg = self._config
@@ -410,8 +419,9 @@ class ComPlanner:
         offset around that pelvis (bisection), as far out as still reached.
         """
         cfg = self._config
-        frame_mid = self._frame.advanced(*velocity, touchdown_s + 0.5 * cfg.stance_duration_s - now_s)
-        frame_td = self._frame.advanced(*velocity, touchdown_s - now_s)
+        frame_mid = self._frame.advanced(*velocity, self._moving_s(velocity, now_s,
+                                                                   touchdown_s + 0.5 * cfg.stance_duration_s))
+        frame_td = self._frame.advanced(*velocity, self._moving_s(velocity, now_s, touchdown_s))
         terrain = self._terrain
         wanted_xy = frame_mid.point(cfg.nominal_foot_xy_m(leg))
         if cfg.min_knee_bend_rad <= 0.0:
@@ -496,16 +506,20 @@ class ComPlanner:
 
     def _replan(self, time_s: float) -> None:
         self._apply_pending_config(time_s)
+        cfg = self._config
         velocity = self._walk_velocity(time_s)
         if not self._gait.walking and velocity is not None:
             self._gait = self._gait.started(time_s)
+            self._ramp = FrameRamp(time_s, cfg.backward_ramp_s)
         if self._gait.walking and velocity is not None:
+            order = self._gait.order
             self._gait = self._gait_in_direction(velocity)
+            if self._gait.order != order:  # reversed
+                self._ramp = FrameRamp(time_s, cfg.backward_ramp_s)
         if self._input_faults:
             self._record_failure(time_s, "nan_input", 0.0)
             return
         started = time.perf_counter()
-        cfg = self._config
         n, sample_time = cfg.horizon_steps, cfg.sample_time_s
         times = time_s + sample_time * np.arange(1, n + 1)  # (N,)
         swings, footholds = self._horizon_swings(time_s, float(times[-1]), velocity)
@@ -662,7 +676,9 @@ class ComPlanner:
         pelvis[:2] += rotation @ self._pelvis_from_com_body_m[:2]
         pelvis[2] += self._pelvis_from_com_body_m[2]
         velocity = self._walk_velocity(time_s)
-        yaw_rate = velocity[2] if self._gait.walking and velocity is not None else 0.0
+        yaw_rate = 0.0
+        if self._gait.walking and velocity is not None:
+            yaw_rate = velocity[2] * (self._ramp.share(time_s) if velocity[0] < 0.0 else 1.0)
         half_yaw = 0.5 * self._frame.yaw_rad
         positions, velocities, accelerations, contact = {}, {}, {}, {}
         for leg in LEG_KEYS:

@@ -48,6 +48,8 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
                              "false = nominal mode (c_e = 0)"),
     "backward_crawl": ("backward_crawl", None, None, "true = walking backwards (vx < 0) the crawl order has front "
                        "and hind swapped, LH RF RH LF (planner.gait); false = the paper's LF RH RF LH always"),
+    "backward_ramp_s": ("backward_ramp_s", 0.0, 20.0, "walking backwards, the gait frame's speed ramps linearly up to "
+                        "the command over this long after walking starts or the command reverses [s]; 0 = at once"),
     "horizon_steps": ("horizon_steps", 5, 100, "MPC horizon N [steps]; t_s + t_c + 0.25 s <= N T <= 8 s"),
     "sample_time_s": ("sample_time_s", 0.02, 0.1, "MPC step T [s]; at most the 0.1 s replanning period (longer "
                       "steps leave the plan diverging)"),
@@ -81,6 +83,7 @@ class PlannerConfig:
     w_min_tipping: float
     use_estimated_offset: bool
     backward_crawl: bool
+    backward_ramp_s: float
     horizon_steps: int
     sample_time_s: float
     t_swing_s: float
