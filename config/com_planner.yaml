@@ -14,10 +14,15 @@ com_planner:
     # more in the four-feet phases (the CoM's zigzag grows), 0.3 fell.
     w_min_tipping: 0.15
     use_estimated_offset: true    # true = reactive mode, false = nominal mode (c_e = 0)
-    # Not in the paper: walking backwards (vx < 0) the crawl order mirrored front/hind, LH RF RH LF (planner/gait.py;
-    # README, issue 14, "Walking backwards")
+    # Not in the paper: walking backwards (vx < 0) the crawl order mirrored front/hind, LH RF RH LF (planner/gait.py),
+    # and the gait frame ramping up to the command over one crawl cycle after a start or a reversal (no catch-up steps
+    # of 0.35-0.43 m in the first cycle, planner/frame_ramp.py; it costs v t / 2 = 0.15 m of distance). Measured
+    # (`backward` cut to 40 s, test-1's payload, 2026-12-16/17): the paper's order fell at 22.1 s (reactive) / 9.9 s
+    # (nominal); mirrored: no fall (1.88 of 1.80 m, ZMP outside 15.2 %, max 49.5 cm, model gap 18.3 cm) / fell 22.6 s;
+    # mirrored + ramp: no fall (1.73 m, 14.2 %, 6.2 cm, 4.8 cm) / fell 39.9 s (README, issue 14, "Walking backwards").
+    # Forward, sideways and turning (vx >= 0) use neither.
     backward_crawl: true
-    backward_ramp_s: 0.0
+    backward_ramp_s: 6.0
     horizon_steps: 20             # N (Table III)
     sample_time_s: 0.1            # T [s] (Table III)
     t_swing_s: 1.0                # t_s [s] (Table III)
