@@ -9,6 +9,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
+from centauro_payload_walk.planner.config import default_config
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.scenario import arm_pose_table, load_scenario, parse_scenario
 from sim_bridge.headless_runner import HeadlessRunner, RunConfig, RunResult
@@ -170,12 +171,16 @@ def test_a_planner_reset_at_the_worst_gait_phase_walks_on_without_a_lunge() -> N
 
 def test_backward_walking_with_the_payload_does_not_fall() -> None:
     """`backward` (test-1's payload and arm pose, 0.05 m/s backwards from 4 s) for 24 s, reactive. With the paper's
-    crawl order in every direction it fell at 22.1 s (0.38 of 0.92 m; nominal at 9.9 s, tipped forward); the
-    mirrored order walks it (README, issue 14, "Walking backwards")."""
+    crawl order and the frame at the command at once it fell at 22.1 s (0.38 of 0.92 m; nominal at 9.9 s, tipped
+    forward): README, issue 14, "Walking backwards"."""
+    speed_mps, walking_s = 0.05, 20.0
     result = HeadlessRunner(RunConfig(scenario=load_scenario("backward"), reactive=True, duration_s=24.0)).run()
     assert not result.fell, result.metrics["falls"]
     tracking = result.metrics["tracking"]
-    assert tracking["commanded_distance_m"] == pytest.approx(0.05 * 20.0, abs=0.01)
-    assert tracking["commanded_displacement_xy_m"][0] < 0.0
-    assert tracking["position_error_m"] <= 0.10 * tracking["commanded_distance_m"], tracking
+    assert tracking["commanded_displacement_xy_m"][0] == pytest.approx(-speed_mps * walking_s, abs=0.01)
+    # the frame's ramp up to the command (one crawl cycle) walks v t_ramp / 2 less than commanded
+    planned_m = speed_mps * (walking_s - 0.5 * default_config().backward_ramp_s)
+    achieved_xy = tracking["achieved_displacement_xy_m"]
+    assert -achieved_xy[0] >= TRACKED_SHARE * planned_m, tracking
+    assert abs(achieved_xy[1]) < 0.1 * planned_m, tracking
     assert tracking["heading_error_deg"] < HEADING_ERROR_DEG, tracking
