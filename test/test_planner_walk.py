@@ -646,11 +646,13 @@ def test_a_planner_restarted_mid_walk_steps_first_the_foot_left_farthest_behind(
     planner = ComPlanner(default_config(), ROBOT, Terrain())
     pose = np.array([*ROBOT.q_standing[:3], 0.0, 0.0, 0.0, 1.0])
     planner.step(0.0, None, None, None, pose)
-    assert planner._trailing_leg() == "lf"  # the standing footprint: a tie, lf first as at the start
+    assert planner._trailing_leg(CRAWL_ORDER, 1.0) == "lf"  # the standing footprint: a tie, lf first as at the start
+    assert planner._trailing_leg(BACKWARD_CRAWL_ORDER, -1.0) == "lh"  # backwards: that order's first
     planner._footholds["rf"][0] -= 0.06
     planner._footholds["lh"][0] -= 0.03
-    assert planner._trailing_leg() == "rf"
-    monkeypatch.setattr(ComPlanner, "_trailing_leg", lambda self: "rh")
+    assert planner._trailing_leg(CRAWL_ORDER, 1.0) == "rf"
+    assert planner._trailing_leg(BACKWARD_CRAWL_ORDER, -1.0) == "rh"  # farthest ahead: rh and lf tie, rh first
+    monkeypatch.setattr(ComPlanner, "_trailing_leg", lambda self, order, direction: "rh")
     planner.reset()
     references = [planner.step(0.01, None, None, None, pose)]
     references += _walk(planner, 0.02, 4.0, _forward(0.05, from_s=0.02))
