@@ -247,6 +247,7 @@ class ComPlanner:
             self._frame = self._frame_of_stance(feet, yaw_rad(pin.SE3ToXYZQUAT(pelvis)[3:7]))
         self._landing: dict[str, float] = {}  # leg -> planned touchdown [s], until its foothold is the measured one
         self._ramp = FrameRamp(time_s, 0.0)  # of the frame's speed, walking backwards (_moving_s)
+        self._walking_backward = False  # the command's vx < 0 at the last solve while walking
         ground = float(np.mean([feet[leg][2] for leg in LEG_KEYS]))
         self._height = ScalarTransition(float(com[2]) - ground, self._config.com_height_m, time_s, HEIGHT_TRANSITION_S)
         self._pelvis_from_com_body_m = self._kinematics.pelvis_from_com_in_pelvis_frame(self._joint_positions)
@@ -512,10 +513,11 @@ class ComPlanner:
             self._gait = self._gait.started(time_s)
             self._ramp = FrameRamp(time_s, cfg.backward_ramp_s)
         if self._gait.walking and velocity is not None:
-            order = self._gait.order
-            self._gait = self._gait_in_direction(velocity)
-            if self._gait.order != order:  # reversed
+            backward = velocity[0] < 0.0
+            if backward and not self._walking_backward:  # reversed while walking
                 self._ramp = FrameRamp(time_s, cfg.backward_ramp_s)
+            self._walking_backward = backward
+            self._gait = self._gait_in_direction(velocity)
         if self._input_faults:
             self._record_failure(time_s, "nan_input", 0.0)
             return

@@ -2,10 +2,11 @@
 
 The paper's order is a forward crawl: on each side the hind leg lifts just before the front one (LH, then LF;
 RH, then RF), so a hind foot steps up behind its front foot and the front foot then steps away. Walking backwards
-that order has each front foot step back under the body right after its hind foot stepped away, and the support
-triangle of that front swing has its long diagonal far behind (README, issue 14, "Walking backwards"). Backwards
-the gait uses the same order with front and hind swapped, LH -> RF -> RH -> LF (`BACKWARD_CRAWL_ORDER`): on each
-side the front leg lifts just before the hind one, the forward crawl run in reverse.
+in that order each front foot steps back under the body right after its hind foot stepped away; with test-1's
+payload the robot tipped over the front swings' diagonal and fell (headless, reactive at 22.1 s, nominal at 9.9 s).
+Backwards the gait uses the order with front and hind swapped, LH -> RF -> RH -> LF (`BACKWARD_CRAWL_ORDER`): on
+each side the front leg lifts just before the hind one, the forward crawl run in reverse (README, issue 14,
+"Walking backwards").
 
 Each stride is one leg's swing phase (t_s) followed by a four-feet contact phase (t_c). Walking starts from standing
 with a contact phase (the MPC shifts the CoM over the first support triangle before the first lift-off) and stops
