@@ -19,7 +19,8 @@ from centauro_payload_walk.geometry2d import closest_point_in_polygon, convex_hu
 from centauro_payload_walk.planner.com_trajectory import ComTrajectory
 from centauro_payload_walk.planner.config import REPLAN_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.footsteps import GaitFrame, on_terrain
-from centauro_payload_walk.planner.gait import CRAWL_ORDER, GaitState
+from centauro_payload_walk.planner.frame_ramp import FrameRamp
+from centauro_payload_walk.planner.gait import BACKWARD_CRAWL_ORDER, CRAWL_ORDER, GaitState
 from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, shift_solution
 from centauro_payload_walk.planner.nominal_kinematics import NominalKinematics
@@ -245,6 +246,8 @@ class ComPlanner:
         else:  # where the feet are: walking, the frame runs ahead of the pelvis (measured 16 cm, test-1 at 9.3 s)
             self._frame = self._frame_of_stance(feet, yaw_rad(pin.SE3ToXYZQUAT(pelvis)[3:7]))
         self._landing: dict[str, float] = {}  # leg -> planned touchdown [s], until its foothold is the measured one
+        self._ramp = FrameRamp(time_s, 0.0)  # of the frame's speed, walking backwards (_moving_s)
+        self._walking_backward = False  # the command's vx < 0 at the last solve while walking
         ground = float(np.mean([feet[leg][2] for leg in LEG_KEYS]))
         self._height = ScalarTransition(float(com[2]) - ground, self._config.com_height_m, time_s, HEIGHT_TRANSITION_S)
         self._pelvis_from_com_body_m = self._kinematics.pelvis_from_com_in_pelvis_frame(self._joint_positions)
@@ -255,7 +258,8 @@ class ComPlanner:
         self._next_solve_s = time_s
         self._initialised = True
         if pelvis is not None:  # mid-walk: the crawl goes on with the foot it left farthest behind
-            self._gait = GaitState(contact_start_s=time_s, next_leg_index=CRAWL_ORDER.index(self._trailing_leg()))
+            self._gait = GaitState(contact_start_s=time_s, next_leg_index=CRAWL_ORDER.index(self._trailing_leg(
+                CRAWL_ORDER, 1.0)))
         # no settling on four feet beyond the contact phase: with 1.5 s of it the CoM was pulled back over the four
         # feet while the gait frame ran on, and the first strides lunged after it (true pelvis 0.54-0.66 m/s after a
         # reset headless, 0.39-0.48 without at 5 of 6 gait phases, 11.8 s 0.65; walking 0.47; README, Faults)
@@ -287,16 +291,29 @@ class ComPlanner:
                          axis=0)
         return GaitFrame(float(origin[0]), float(origin[1]), yaw)
 
-    def _trailing_leg(self) -> str:
-        """The stance foot farthest behind its nominal place around the gait frame (along the frame's heading): in
-        a crawl the one that stepped longest ago, so the next to step. Ties (the standing stance) keep lf first."""
+    def _trailing_leg(self, order: tuple[str, ...], direction: float) -> str:
+        """The foot farthest behind its nominal place around the gait frame along the direction of walking
+        (`direction` +1 forward, -1 backward; a swinging foot where it lands): in a crawl the one that stepped longest
+        ago, so the next to step. Reversed, the foot that stepped last is the farthest behind and steps first: each
+        foot retraces its step, the crawl runs backwards. Ties (the standing stance) go to the first in `order`."""
         frame, cfg = self._frame, self._config
-        heading = np.array([math.cos(frame.yaw_rad), math.sin(frame.yaw_rad)])
+        heading = direction * np.array([math.cos(frame.yaw_rad), math.sin(frame.yaw_rad)])
 
         def ahead_m(leg: str) -> float:
-            return float(heading @ (self._footholds[leg][:2] - frame.point(cfg.nominal_foot_xy_m(leg))))
+            swing = self._swings[leg]
+            foothold = self._footholds[leg] if swing is None else swing.end_m  # a swinging foot: where it lands
+            return float(heading @ (foothold[:2] - frame.point(cfg.nominal_foot_xy_m(leg))))
 
-        return min(CRAWL_ORDER, key=lambda leg: round(ahead_m(leg), 3))
+        return min(order, key=lambda leg: round(ahead_m(leg), 3))
+
+    def _gait_in_direction(self, velocity: tuple[float, float, float]) -> GaitState:
+        """The gait with the crawl order for `velocity` (config backward_crawl: mirrored when vx < 0). A change of
+        order (walking starts backwards, the command reverses) goes on with the foot now trailing the most."""
+        backward = self._config.backward_crawl and velocity[0] < 0.0
+        order = BACKWARD_CRAWL_ORDER if backward else CRAWL_ORDER
+        if order == self._gait.order:
+            return self._gait
+        return self._gait.in_order(order, self._trailing_leg(order, -1.0 if backward else 1.0))
 
     def _land_airborne_foot(self, time_s: float) -> None:
         """Started from a measured stance with a foot in the air: that foot lands first, straight down, and the
@@ -340,11 +357,18 @@ class ComPlanner:
         """The frame's velocity while walking: the scaled command."""
         return self._scaled_command(time_s)
 
+    def _moving_s(self, velocity: tuple[float, float, float], from_s: float, to_s: float) -> float:
+        """How long at `velocity` moves the gait frame as far as it goes from `from_s` to `to_s`: walking backwards
+        it ramps up to the command after a start or a reversal (planner.frame_ramp, config backward_ramp_s)."""
+        if velocity[0] < 0.0:
+            return self._ramp.elapsed_s(from_s, to_s)
+        return to_s - from_s
+
     def _advance(self, time_s: float) -> None:
         """Move the gait frame with the command, then apply touchdowns and lift-offs due by `time_s`."""
         velocity = self._walk_velocity(time_s)
         if self._gait.walking and velocity is not None and time_s > self._time_s:
-            self._frame = self._frame.advanced(*velocity, time_s - self._time_s)
+            self._frame = self._frame.advanced(*velocity, self._moving_s(velocity, self._time_s, time_s))
         self._time_s = time_s
         self._take_landed_footholds(time_s)
         cfg = self._config
@@ -396,8 +420,9 @@ class ComPlanner:
         offset around that pelvis (bisection), as far out as still reached.
         """
         cfg = self._config
-        frame_mid = self._frame.advanced(*velocity, touchdown_s + 0.5 * cfg.stance_duration_s - now_s)
-        frame_td = self._frame.advanced(*velocity, touchdown_s - now_s)
+        frame_mid = self._frame.advanced(*velocity, self._moving_s(velocity, now_s,
+                                                                   touchdown_s + 0.5 * cfg.stance_duration_s))
+        frame_td = self._frame.advanced(*velocity, self._moving_s(velocity, now_s, touchdown_s))
         terrain = self._terrain
         wanted_xy = frame_mid.point(cfg.nominal_foot_xy_m(leg))
         if cfg.min_knee_bend_rad <= 0.0:
@@ -482,14 +507,21 @@ class ComPlanner:
 
     def _replan(self, time_s: float) -> None:
         self._apply_pending_config(time_s)
+        cfg = self._config
         velocity = self._walk_velocity(time_s)
         if not self._gait.walking and velocity is not None:
             self._gait = self._gait.started(time_s)
+            self._ramp = FrameRamp(time_s, cfg.backward_ramp_s)
+        if self._gait.walking and velocity is not None:
+            backward = velocity[0] < 0.0
+            if backward and not self._walking_backward:  # reversed while walking
+                self._ramp = FrameRamp(time_s, cfg.backward_ramp_s)
+            self._walking_backward = backward
+            self._gait = self._gait_in_direction(velocity)
         if self._input_faults:
             self._record_failure(time_s, "nan_input", 0.0)
             return
         started = time.perf_counter()
-        cfg = self._config
         n, sample_time = cfg.horizon_steps, cfg.sample_time_s
         times = time_s + sample_time * np.arange(1, n + 1)  # (N,)
         swings, footholds = self._horizon_swings(time_s, float(times[-1]), velocity)
@@ -646,7 +678,9 @@ class ComPlanner:
         pelvis[:2] += rotation @ self._pelvis_from_com_body_m[:2]
         pelvis[2] += self._pelvis_from_com_body_m[2]
         velocity = self._walk_velocity(time_s)
-        yaw_rate = velocity[2] if self._gait.walking and velocity is not None else 0.0
+        yaw_rate = 0.0
+        if self._gait.walking and velocity is not None:
+            yaw_rate = velocity[2] * (self._ramp.share(time_s) if velocity[0] < 0.0 else 1.0)
         half_yaw = 0.5 * self._frame.yaw_rad
         positions, velocities, accelerations, contact = {}, {}, {}, {}
         for leg in LEG_KEYS:
