@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -291,55 +292,64 @@ class RawControllerReference:
         )
 
 
-class RawOdometry:
-    """Serialised Odometry -> (header stamp [s], pose (7,) as `pose` gives it): the layout of the last accepted
-    message (to_msg.odometry_layout of its frames) is read straight from the bytes; any other message is
-    deserialised and checked as usual. Deserialising an Odometry into Python costs ~65 us, the layout ~3 us."""
+class _LearntLayout:
+    """Reads a message straight from its bytes in the layout learnt from the last accepted message's frames
+    (`make_layout(*frames)`); any other message is deserialised and checked by the caller, which then `learn`s."""
 
-    def __init__(self) -> None:
+    def __init__(self, make_layout: Callable[..., CdrLayout]) -> None:
+        self._make_layout = make_layout
         self._layout: CdrLayout | None = None
-        self._frames: tuple[str, str] | None = None
+        self._frames: tuple[str, ...] | None = None
         self.fast_reads = 0  # messages read straight from their bytes
 
-    def stamped_pose(self, data: bytes) -> tuple[float, np.ndarray]:
+    def fast(self, data: bytes) -> tuple[float, np.ndarray] | None:
         decoded = self._layout.decode(data) if self._layout is not None else None
         if decoded is None:
-            msg = deserialize(data, Odometry)
-            result = stamp_s(msg.header.stamp), pose(msg.pose.pose)
-            frames = (msg.header.frame_id, msg.child_frame_id)
-            if frames != self._frames:  # else another layout of those frames (covariances): keep ours
-                self._layout, self._frames = to_msg.odometry_layout(*frames), frames
-            return result
+            return None
         self.fast_reads += 1
-        stamp, values = decoded
-        return float(stamp or 0.0), checked_pose(values[:7])
+        return float(decoded[0] or 0.0), decoded[1]
+
+    def learn(self, frames: tuple[str, ...]) -> None:
+        if frames != self._frames:  # else another layout of those frames (e.g. covariances): keep ours
+            self._layout, self._frames = self._make_layout(*frames), frames
 
 
-class RawXyz:
+class RawOdometry(_LearntLayout):
+    """Serialised Odometry -> (header stamp [s], pose (7,) as `pose` gives it), in to_msg.odometry_layout of its
+    frames. Deserialising an Odometry into Python costs ~65 us, the layout ~3 us."""
+
+    def __init__(self) -> None:
+        super().__init__(to_msg.odometry_layout)
+
+    def stamped_pose(self, data: bytes) -> tuple[float, np.ndarray]:
+        fast = self.fast(data)
+        if fast is not None:
+            return fast[0], checked_pose(fast[1][:7])
+        msg = deserialize(data, Odometry)
+        result = stamp_s(msg.header.stamp), pose(msg.pose.pose)
+        self.learn((msg.header.frame_id, msg.child_frame_id))
+        return result
+
+
+class RawXyz(_LearntLayout):
     """Serialised PointStamped or Vector3Stamped -> (header stamp [s], (3,) as `vector3` gives it), the same way
     as RawOdometry (to_msg.xyz_layout of its frame)."""
 
     def __init__(self, msg_type: type[PointStamped] | type[Vector3Stamped]) -> None:
+        convert = to_msg.point_stamped if msg_type is PointStamped else to_msg.vector3_stamped
+        super().__init__(lambda frame: to_msg.xyz_layout(convert, frame))
         self._type = msg_type
-        self._convert = to_msg.point_stamped if msg_type is PointStamped else to_msg.vector3_stamped
-        self._layout: CdrLayout | None = None
-        self._frame: str | None = None
-        self.fast_reads = 0
 
     def stamped_xyz(self, data: bytes) -> tuple[float, np.ndarray]:
-        decoded = self._layout.decode(data) if self._layout is not None else None
-        if decoded is None:
-            msg = deserialize(data, self._type)
-            result = stamp_s(msg.header.stamp), vector3(msg.point if self._type is PointStamped else msg.vector)
-            if msg.header.frame_id != self._frame:
-                self._layout = to_msg.xyz_layout(self._convert, msg.header.frame_id)
-                self._frame = msg.header.frame_id
-            return result
-        self.fast_reads += 1
-        stamp, values = decoded
-        if not np.all(np.isfinite(values)):
-            raise InputError("vector contains NaN or inf")
-        return float(stamp or 0.0), values
+        fast = self.fast(data)
+        if fast is not None:
+            if not np.all(np.isfinite(fast[1])):
+                raise InputError("vector contains NaN or inf")
+            return fast
+        msg = deserialize(data, self._type)
+        result = stamp_s(msg.header.stamp), vector3(msg.point if self._type is PointStamped else msg.vector)
+        self.learn((msg.header.frame_id,))
+        return result
 
 
 def deserialize(data: bytes, msg_type: type) -> Any:
