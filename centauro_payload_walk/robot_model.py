@@ -1,6 +1,7 @@
 """CENTAURO's nominal model: the one source of truth for joint order, frames and the standing pose.
 
-Loaded from example-robot-data; the simulator (sim_bridge.mujoco_model) builds MuJoCo from the same URDF.
+Loaded from example-robot-data's URDF and SRDF; the simulator (sim_bridge.mujoco_model) builds MuJoCo from the
+same URDF.
 The controllers use this nominal model: it never contains the payload.
 
 Joint order (`JOINT_NAMES`, 39 actuated joints) is pinocchio's, i.e. the order of the velocity vector
@@ -125,18 +126,31 @@ class RobotModel:
 
 @lru_cache(maxsize=1)
 def load_robot_model() -> RobotModel:
-    """CENTAURO from example-robot-data, cached (pinocchio models are read-only for callers)."""
+    """CENTAURO from example-robot-data's URDF and SRDF, cached (pinocchio models are read-only for callers).
+
+    Only the kinematic and inertial model: `example_robot_data.load` also builds the visual and collision
+    geometry from the meshes, which no node uses: 1.8 s of CPU per process against 0.01 s, 3.7 s of wall time at
+    load ~10 on 2 cores (bench/bench_model_load.py, 2026-12-17), spent in one C++ call that a signal cannot
+    interrupt, so every node of a graph stopped in its first ~10 s outlived launch's 10 s SIGINT timeout.
+    """
     try:
-        import example_robot_data
+        from example_robot_data.robots_loader import CentauroLoader, getModelPath
     except ImportError as err:  # pragma: no cover - install problem
         raise ModelError("example-robot-data is not installed; run the README's setup") from err
-    robot = example_robot_data.load("centauro")
-    model = robot.model
+    description = Path(CentauroLoader.path)
+    urdf_relative = description / CentauroLoader.urdf_subpath / CentauroLoader.urdf_filename
+    robots_dir = Path(getModelPath(str(urdf_relative)))
+    urdf_path = (robots_dir / urdf_relative).resolve()
+    srdf_path = robots_dir / description / CentauroLoader.srdf_subpath / CentauroLoader.srdf_filename
+    model = pin.buildModelFromUrdf(str(urdf_path), pin.JointModelFreeFlyer())
+    pin.loadReferenceConfigurations(model, str(srdf_path), False)
+    if CentauroLoader.ref_posture not in model.referenceConfigurations:
+        raise ModelError(f"{srdf_path} has no reference posture '{CentauroLoader.ref_posture}'")
     names = tuple(model.names[j] for j in range(2, model.njoints))
     if len(names) != model.nv - 6:
         raise ModelError(f"expected only 1-dof joints after the free flyer, got {len(names)} names for nv={model.nv}")
-    q = _standing_configuration(model, names, np.array(robot.q0, dtype=float))
-    urdf_path = Path(robot.urdf).resolve() if hasattr(robot, "urdf") else Path()
+    q_seed = pin.normalize(model, np.array(model.referenceConfigurations[CentauroLoader.ref_posture], dtype=float))
+    q = _standing_configuration(model, names, q_seed)
     mesh_dir = urdf_path.parent.parent.parent.parent  # .../share/example-robot-data (holds robots/)
     q.setflags(write=False)
     return RobotModel(urdf_path=urdf_path, model=model, joint_names=names, q_standing=q, mesh_dir=mesh_dir)

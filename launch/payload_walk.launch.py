@@ -13,19 +13,13 @@ node's runtime parameter dump is its second parameter file (runtime_parameters.n
 restarted node has every change made to its predecessor.
 """
 
+import atexit
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
-from launch.actions import (
-    DeclareLaunchArgument,
-    OpaqueFunction,
-    RegisterEventHandler,
-    SetEnvironmentVariable,
-    Shutdown,
-)
-from launch.event_handlers import OnShutdown
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable, Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -51,6 +45,15 @@ ARGUMENTS = (  # name, default, description
                          "every change made to them at runtime"),
 )
 RESPAWN_DELAY_S = 1.0
+# Every node starts with SIGINT and SIGTERM blocked, as under `payload_walk up` (cli/process_graph.py), and its entry
+# point (ros/node_entry.py) unblocks them once it handles them. Without it a Ctrl-C in a node's first ~0.3 s (the
+# interpreter importing its site packages) ended it with "Fatal Python error" and exit 1: 2 of 8 real `ros2 launch`
+# runs stopped 2-3 s after start, at load ~9, 2026-12-17. coreutils env, >= 8.31.
+BLOCK_STOP_SIGNALS = "env --block-signal=INT,TERM"
+
+
+def node_prefix(niceness):
+    return f"{BLOCK_STOP_SIGNALS} nice -n {niceness}" if niceness else BLOCK_STOP_SIGNALS
 
 
 def _flag(name, text):
@@ -76,13 +79,16 @@ def _nodes(context, *args, **kwargs):
                           evaluation_nice=_integer("evaluation_nice", value["evaluation_nice"]))
     respawn = _flag("respawn", value["respawn"])
     directory = Path(tempfile.mkdtemp(prefix="payload_walk_params_"))
+    # Removed when `ros2 launch` exits, after its processes: at launch's shutdown event a node still starting had
+    # its parameter file taken away while rcl read it (exit 1, "Couldn't parse params file"; 1 of 10 real
+    # `ros2 launch` runs stopped 15 s after start at load ~21, 2026-12-17).
+    atexit.register(shutil.rmtree, directory, True)
     return [
-        RegisterEventHandler(OnShutdown(on_shutdown=lambda event, context: shutil.rmtree(directory, True))),
-        # exec_name keeps the process label the executable's even behind the "nice" prefix
+        # exec_name keeps the process label the executable's even behind the prefix
         *(Node(package=PACKAGE, executable=start.executable, exec_name=start.executable, name=start.name,
                output="screen",
                parameters=[str(path) for path in node_parameter_files(start, directory)],
-               sigterm_timeout=STOP_TIMEOUT_S, **({"prefix": f"nice -n {start.niceness}"} if start.niceness else {}),
+               sigterm_timeout=STOP_TIMEOUT_S, prefix=node_prefix(start.niceness),
                respawn=respawn and start.name in RESPAWNABLE, respawn_delay=RESPAWN_DELAY_S,
                on_exit=Shutdown(reason="the scenario is done") if start.name == "scenario_driver" else None)
           for start in starts),

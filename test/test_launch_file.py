@@ -8,6 +8,7 @@ test_real_ros2_launch runs the real `ros2 launch` where it is installed.
 
 from __future__ import annotations
 
+import atexit
 import importlib.util
 import itertools
 import os
@@ -17,6 +18,7 @@ import subprocess
 import sys
 import time
 import types
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -67,18 +69,13 @@ class _Node(_Action):
     pass
 
 
-class _OnShutdown(_Action):
-    pass
-
-
 def _launch_stand_ins() -> dict[str, types.ModuleType]:
     modules = {}
     for name, attributes in {
         "launch": {"LaunchDescription": _Action},
         "launch.actions": {"DeclareLaunchArgument": _Action, "OpaqueFunction": _Action,
-                           "SetEnvironmentVariable": _Action, "RegisterEventHandler": _Action, "Shutdown": _Action},
+                           "SetEnvironmentVariable": _Action, "Shutdown": _Action},
         "launch.conditions": {"IfCondition": _IfCondition},
-        "launch.event_handlers": {"OnShutdown": _OnShutdown},
         "launch.substitutions": {"LaunchConfiguration": _LaunchConfiguration},
         "launch_ros": {},
         "launch_ros.actions": {"Node": _Node},
@@ -92,14 +89,18 @@ def _launch_stand_ins() -> dict[str, types.ModuleType]:
 
 
 @pytest.fixture()
-def launch_module(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
+def launch_module(monkeypatch: pytest.MonkeyPatch) -> Iterator[types.ModuleType]:
     for name, module in _launch_stand_ins().items():
         monkeypatch.setitem(sys.modules, name, module)
+    at_exit: list[tuple[Any, ...]] = []  # what the launch process would run when it exits
+    monkeypatch.setattr(atexit, "register", lambda function, *args: at_exit.append((function, *args)))
     spec = importlib.util.spec_from_file_location("payload_walk_launch", LAUNCH_FILE)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module
+    module.exit_launch = lambda: [function(*args) for function, *args in at_exit]
+    yield module
+    module.exit_launch()
 
 
 def _arguments(launch_module: types.ModuleType, **arguments: str) -> dict[str, str]:
@@ -109,20 +110,12 @@ def _arguments(launch_module: types.ModuleType, **arguments: str) -> dict[str, s
     return {**declared, **arguments}
 
 
-def _launch(launch_module: types.ModuleType, **arguments: str) -> tuple[list[dict[str, Any]], list[Any]]:
-    """The Node actions' keyword arguments (those whose condition holds) and the other actions of `_nodes`."""
+def _launch(launch_module: types.ModuleType, **arguments: str) -> list[dict[str, Any]]:
+    """The Node actions' keyword arguments (those whose condition holds) `_nodes` returns."""
     context = _arguments(launch_module, **arguments)
     actions = launch_module._nodes(context)
-    nodes = [a.kwargs for a in actions if isinstance(a, _Node)
-             and ("condition" not in a.kwargs or a.kwargs["condition"].evaluate(context))]
-    return nodes, [a for a in actions if not isinstance(a, _Node)]
-
-
-def _shut_down(others: list[Any]) -> None:
-    for action in others:  # RegisterEventHandler(OnShutdown(on_shutdown=...))
-        handler = action.args[0] if action.args else None
-        if isinstance(handler, _OnShutdown):
-            handler.kwargs["on_shutdown"](None, None)
+    assert all(isinstance(a, _Node) for a in actions), actions
+    return [a.kwargs for a in actions if "condition" not in a.kwargs or a.kwargs["condition"].evaluate(context)]
 
 
 def _up_nodes(monkeypatch: pytest.MonkeyPatch, *argv: str) -> tuple[NodeStart, ...]:
@@ -155,7 +148,7 @@ def test_launch_gives_every_node_what_payload_walk_up_gives(launch_module: types
         if record:
             launch_args.update(record="true", bag_path=bag)
             up_args += ["--record", bag]
-        nodes, others = _launch(launch_module, **launch_args)
+        nodes = _launch(launch_module, **launch_args)
         launched = {node["name"]: _file_parameters(node) for node in nodes}
         for node in nodes:  # one resolved file, no rcl precedence; a respawnable node's runtime dump after it
             assert len(node["parameters"]) == (2 if node["name"] in RESPAWNABLE else 1)
@@ -163,11 +156,12 @@ def test_launch_gives_every_node_what_payload_walk_up_gives(launch_module: types
                 assert launched[node["name"]].pop(DUMP_PARAMETER) == node["parameters"][1]
         up_nodes = _up_nodes(monkeypatch, *up_args)
         assert launched == {n.name: dict(n.parameters) for n in up_nodes}
-        assert {node["name"]: node.get("prefix") for node in nodes} == {  # the same CPU priorities
-            n.name: f"nice -n {n.niceness}" if n.niceness else None for n in up_nodes}
+        assert {node["name"]: node["prefix"] for node in nodes} == {  # the same CPU priorities
+            n.name: launch_module.node_prefix(n.niceness) for n in up_nodes}
         assert ("bag_recorder" in launched) is record
         assert launched["sim_bridge"]["lockstep"] is not realtime
-        _shut_down(others)
+        assert Path(nodes[0]["parameters"][0]).exists()  # for the nodes as long as launch runs
+        launch_module.exit_launch()
         assert not Path(nodes[0]["parameters"][0]).exists()  # the temporary files go with the launch
 
 
@@ -176,6 +170,24 @@ def test_launch_tells_the_nodes_its_pid(launch_module: types.ModuleType) -> None
     environment = {a.args[0]: a.args[1] for a in launch_module.generate_launch_description().args[0]
                    if len(a.args) == 2 and isinstance(a.args[1], str)}
     assert environment[LAUNCHER_PID_ENV] == str(os.getpid())
+
+
+def test_a_launched_node_stopped_as_it_starts_exits_cleanly(launch_module: types.ModuleType, tmp_path: Path) -> None:
+    """launch sends SIGINT whenever the user presses Ctrl-C, also in a node's first instant, when its interpreter
+    imports its site packages: the launch prefix keeps the signal blocked until the entry point handles it."""
+    nodes = _launch(launch_module)
+    estimator = next(node for node in nodes if node["name"] == "com_estimator")
+    command = launch_ros_command(estimator, tmp_path)
+    try:
+        for delay_s in (0.05, 0.15, 0.3):  # env itself takes ~1 ms to block them: not 0
+            process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+            time.sleep(delay_s)
+            process.send_signal(signal.SIGINT)
+            output = process.communicate(timeout=60)[0].decode(errors="replace")
+            assert process.returncode == 0, (delay_s, output[-3000:])
+            assert "Traceback" not in output and "Fatal Python error" not in output, (delay_s, output[-3000:])
+    finally:
+        launch_module.exit_launch()
 
 
 def test_launch_refuses_bad_arguments(launch_module: types.ModuleType) -> None:
@@ -195,10 +207,10 @@ def test_launch_refuses_bad_arguments(launch_module: types.ModuleType) -> None:
 
 def test_evaluation_nice_reaches_both_launchers(launch_module: types.ModuleType,
                                                 monkeypatch: pytest.MonkeyPatch) -> None:
-    nodes, _ = _launch(launch_module, realtime="true", evaluation_nice="0")
-    assert all("prefix" not in node for node in nodes)
-    nodes, _ = _launch(launch_module, evaluation_nice="7")
-    assert {node["name"]: node.get("prefix") for node in nodes}["scenario_driver"] == "nice -n 7"
+    nodes = _launch(launch_module, realtime="true", evaluation_nice="0")
+    assert all("nice" not in node["prefix"] for node in nodes)
+    nodes = _launch(launch_module, evaluation_nice="7")
+    assert {node["name"]: node["prefix"] for node in nodes}["scenario_driver"].endswith(" nice -n 7")
     # launch labels a process after its command's first word unless told: "nice-5" in the log otherwise
     assert all(node["exec_name"] == node["executable"] for node in nodes)
     up_nodes = {n.name: n.niceness for n in _up_nodes(monkeypatch, "--evaluation-nice", "7")}
@@ -242,13 +254,13 @@ def test_launched_nodes_have_the_parameters_payload_walk_up_gives(launch_module:
     else:
         arguments = {"scenario": "test-1", "mode": "reactive", "params_file": str(user_file), "realtime": "true"}
         expected = graph_starts("test-1", "reactive", [user_file], realtime=True)
-    nodes, others = _launch(launch_module, **arguments)
+    nodes = _launch(launch_module, **arguments)
     commands = {node["name"]: launch_ros_command(node, tmp_path) for node in nodes}
     try:
         with running(commands, tmp_path) as processes:
             params = read_parameters(spinner, processes, tmp_path)
     finally:
-        _shut_down(others)
+        launch_module.exit_launch()
     assert set(params) == {n.name for n in expected}
     # every node declares the runtime dump's path (node_main); the launcher sets it for the respawnable ones
     dumps = {node["name"]: str(node["parameters"][1]) for node in nodes if node["name"] in RESPAWNABLE}
@@ -308,9 +320,9 @@ def test_real_ros2_launch(tmp_path: Path) -> None:
 def test_launch_respawn_argument_restarts_the_control_nodes_with_their_runtime_dump(
     launch_module: types.ModuleType,
 ) -> None:
-    nodes, _ = _launch(launch_module)
+    nodes = _launch(launch_module)
     assert not any(node["respawn"] for node in nodes)
-    nodes, _ = _launch(launch_module, respawn="true")
+    nodes = _launch(launch_module, respawn="true")
     assert {node["name"] for node in nodes if node["respawn"]} == set(RESPAWNABLE)
     for node in nodes:
         if node["name"] in RESPAWNABLE:  # the resolved file, then the dump the node writes its changes into
