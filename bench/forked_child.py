@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 from collections.abc import Callable
 from typing import Any
 
-from centauro_payload_walk.analysis.metrics import JudgingCriteria
+import numpy as np
+
+from centauro_payload_walk.analysis.metrics import JudgingCriteria, tilt_rad
 from sim_bridge.simulation import GroundTruth
 
 
@@ -31,8 +34,10 @@ def in_child(work: Callable[[], dict[str, Any]]) -> dict[str, Any]:
 
 
 def fallen(truth: GroundTruth, criteria: JudgingCriteria) -> bool:
-    """The judged fall criteria a headless child can check every tick (pelvis height, non-foot contacts)."""
-    return bool(truth.pelvis_position_m[2] < criteria.min_pelvis_height_m
+    """The judged fall criteria a headless child can check every tick: pelvis height, tilt (left out before, so a
+    robot tipped over without losing height was not counted), non-foot contacts."""
+    tilt = float(tilt_rad(np.asarray(truth.pelvis_orientation_xyzw)[None, :])[0])
+    return bool(truth.pelvis_position_m[2] < criteria.min_pelvis_height_m or tilt > math.radians(criteria.max_tilt_deg)
                 or truth.non_foot_contacts > criteria.max_non_foot_contacts)
 
 

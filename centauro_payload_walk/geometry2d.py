@@ -97,3 +97,12 @@ def planar_registration(source_xy: np.ndarray, target_xy: np.ndarray) -> tuple[f
     a, b = source - source_centroid, target - target_centroid
     yaw = math.atan2(float((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()), float((a * b).sum()))
     return yaw, source_centroid, target_centroid
+
+
+def near_median(points_xy: np.ndarray, tolerance_m: float) -> np.ndarray:
+    """(n,) bool: the points (n, 2) within `tolerance_m` of their (per-axis) median. With at most one outlier among
+    three or more points the median is that of the others, so the outlier is the one left out."""
+    points = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    if not len(points):
+        return np.zeros(0, dtype=bool)
+    return np.asarray(np.linalg.norm(points - np.median(points, axis=0), axis=1) <= tolerance_m)

@@ -96,6 +96,31 @@ def test_a_controller_back_from_missed_ticks_holds_until_a_reference_made_after_
     assert controller.stats.tracking
 
 
+def test_a_controller_back_from_missed_ticks_joins_the_robot_that_tipped_meanwhile(
+        controller: WholeBodyController) -> None:
+    """Held in its last command for 1.4 s, the robot tipped 5 deg (over its stance diagonal, measured headless):
+    on the re-plan after its return the model is put where the base state has the robot (the IMU's orientation)
+    and its feet are latched there. Before, the model stayed level: it held a foot that had come down 7 cm up as a
+    stance foot, and the one that had come up on the ground."""
+    reference = standing_reference(0.0)
+    for k in range(21):
+        controller.step(k * DT, replace(reference, stamp_s=k * DT), *standing_measurement(k * DT))
+    assert controller.frame_joins == 1  # the start of the run: joined at once, nothing moved
+    tipped = replace(standing_measurement(0.0)[1],
+                     orientation_xyzw=pin.Quaternion(pin.rpy.rpyToMatrix(0.06, -0.06, 0.0)).coeffs())  # ~5 deg
+    back_s = 20 * DT + 1.4
+    for k in range(3):  # the planner's re-plan is stamped after the return from the third tick on
+        t = back_s + k * DT
+        joints, _ = standing_measurement(t)
+        controller.step(t, replace(reference, stamp_s=t - DT), joints, replace(tipped, stamp_s=t))
+        assert controller.stats.tracking == (k == 2) and controller.frame_joins == 1 + (k == 2)
+    assert np.degrees(controller.orientation_discrepancy_rad(tipped)) < 0.5
+    measured = controller.measured_base_state
+    assert measured is not None
+    for i, (leg, point) in enumerate(model_feet(controller).items()):
+        np.testing.assert_allclose(point, measured.foot_position_m[i], atol=0.01, err_msg=leg)
+
+
 def test_a_controller_restarted_in_a_running_graph_tracks_and_joins_only_a_reference_made_after_its_start(
         controller: WholeBodyController) -> None:
     """The plan it finds was made while the robot stood without a controller: it holds, and joins the planner's

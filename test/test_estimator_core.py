@@ -14,7 +14,7 @@ import pytest
 
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.estimator import ComEstimate, ComEstimator, default_config
-from centauro_payload_walk.estimator.base_state import BaseStateEstimator, ContactThresholds, frame_shift_xy
+from centauro_payload_walk.estimator.base_state import BaseState, BaseStateEstimator, ContactThresholds, frame_shift_xy
 from centauro_payload_walk.estimator.contact_forces import center_of_pressure, update_stance
 from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
 from centauro_payload_walk.robot_model import (
@@ -23,6 +23,7 @@ from centauro_payload_walk.robot_model import (
     HAND_FRAMES,
     LEG_KEYS,
     RobotModel,
+    leg_joints,
     load_robot_model,
 )
 from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
@@ -300,6 +301,50 @@ def test_leg_odometry_anchors_stance_feet() -> None:
     # Nothing kept in stance: the base is held.
     held = update_leg_odometry(swing, offsets + 1.0, np.zeros(4, dtype=bool))
     np.testing.assert_allclose(held.base_position_m, swing.base_position_m)
+
+
+def stepped_foot(robot: RobotModel, leg: str, step_m: np.ndarray) -> np.ndarray:
+    """q_standing with `leg`'s joints moved so that its contact point is `step_m` (3,) from where it stands."""
+    q = robot.q_standing.copy()
+    frame = robot.frame_id(CONTACT_FRAMES[leg])
+    columns = [6 + robot.joint_index(name) for name in leg_joints(leg)]
+    target = feet_world(robot, q)[LEG_KEYS.index(leg)] + step_m
+    data = robot.model.createData()
+    for _ in range(50):  # Gauss-Newton on the leg's joints
+        pin.computeJointJacobians(robot.model, data, q)
+        pin.updateFramePlacements(robot.model, data)
+        error = target - data.oMf[frame].translation
+        jacobian = pin.getFrameJacobian(robot.model, data, frame, pin.LOCAL_WORLD_ALIGNED)[:3, columns]
+        q[[c + 1 for c in columns]] += np.linalg.lstsq(jacobian, error, rcond=None)[0]
+    assert np.linalg.norm(target - feet_world(robot, q)[LEG_KEYS.index(leg)]) < 1e-6
+    return q
+
+
+def test_a_foot_that_stepped_during_a_gap_does_not_move_the_base(robot: RobotModel) -> None:
+    """The estimator away for 1.4 s (paused) while rh stepped 15 cm forward, in stance before and after: its old
+    anchor would put the base 15 cm back, the mean over four feet 3.75 cm (the graph: 7 cm back at the return,
+    for good). After a gap it is anchored anew and the base stays over the three feet that did not move; between
+    two steps of the normal period nothing changes (no foot steps in 10 ms: moved joints are a moved body)."""
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02)
+    joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
+    stepped = stepped_foot(robot, "rh", np.array([0.15, 0.0, 0.0]))
+    joints_after, imu_after, forces = static_measurement(robot, robot.model, stepped)
+    assert min(force[2] for force in forces.values()) > thresholds.contact_force_on_n  # four feet in stance
+
+    def base_after(gap_s: float) -> tuple[BaseState, BaseState]:
+        base = BaseStateEstimator(thresholds, robot)
+        before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
+        t = 0.03 + gap_s
+        return before, base.step(replace(joints_after, stamp_s=t), replace(imu_after, stamp_s=t))
+
+    before, after = base_after(1.4)
+    assert after.in_stance.all()
+    np.testing.assert_allclose(after.pelvis_position_m, before.pelvis_position_m, atol=1e-9)
+    rh = LEG_KEYS.index("rh")
+    np.testing.assert_allclose(after.anchor_m[rh] - before.anchor_m[rh], [0.15, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(np.delete(after.anchor_m, rh, axis=0), np.delete(before.anchor_m, rh, axis=0))
+    before, after = base_after(TS)
+    np.testing.assert_allclose(after.pelvis_position_m - before.pelvis_position_m, [-0.0375, 0.0, 0.0], atol=1e-6)
 
 
 def test_lever_second_difference_is_exact_for_uneven_stamps() -> None:

@@ -41,7 +41,10 @@ A controller that missed more than `reference_timeout_s` of ticks (paused, starv
 last command meanwhile), or was restarted in a running graph, holds too, until a reference made after its return:
 the plan ran on while the robot stood (a restarted controller found a plan at rest with its CoM 10 cm ahead of the
 measured one, recorded), and the planner re-plans from the measured stance once it hears the controller again
-(planner/rejoin.py); a restarted controller joins the planner's frame on that re-plan.
+(planner/rejoin.py); a restarted controller joins the planner's frame on that re-plan, and so does one back from
+missed ticks, its model put where the base state has the robot: held mid-swing, the robot tips over the diagonal
+of its stance feet (5-7 deg, the swing foot down, the foot behind it up) while the model stays level, and it held
+the swing foot 7 cm up as a stance foot the re-plan had put on the ground (headless, README, Faults).
 """
 
 from __future__ import annotations
@@ -303,6 +306,8 @@ class WholeBodyController:
         gap = self._last_step_s is not None and time_s - self._last_step_s > cfg.reference_timeout_s + 1e-9
         if gap or (self._last_step_s is None and self._model_from_base_state):
             self._returned_s = time_s  # back from missed ticks, or (re)started in a running graph
+        if gap:  # the robot held the last command meanwhile and may have tipped: join again, as a restarted one
+            self._joined, self._model_from_base_state = False, True
         self._last_step_s = time_s
         tracking = (reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
                     and reference.stamp_s > self._returned_s + 1e-9)

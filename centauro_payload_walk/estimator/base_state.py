@@ -22,6 +22,7 @@ import pinocchio as pin
 from centauro_payload_walk.errors import InputError, ModelError
 from centauro_payload_walk.estimator.contact_forces import ContactForceSolver, update_stance
 from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
+from centauro_payload_walk.geometry2d import near_median
 from centauro_payload_walk.robot_model import (
     BASE_FRAME,
     CONTACT_FRAMES,
@@ -37,6 +38,11 @@ from centauro_payload_walk.validation import finite_array
 # Feet whose planned-minus-measured position differs from the others' median by more than this do not count in a
 # frame join (`frame_shift_xy`); stance footholds measured at different landings disagree by up to ~6 cm (drift)
 JOIN_AGREEMENT_M = 0.08
+# A gap this long between two steps (the estimator or controller paused or starved, its queued joint states
+# dropped) can hide a whole step: a foot in stance before and after it may have lifted off and landed elsewhere
+# meanwhile (a planner at rest lands the swing in progress; shortest swing ~0.5 s). After such a gap a foot kept
+# in stance anchors the base only if its old anchor agrees with the others' (`feet_still_anchored`)
+ODOMETRY_GAP_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -177,8 +183,11 @@ class BaseStateEstimator:
 
         pin.centerOfMass(model, data, q, v, False)  # base at the origin, level with the IMU: vcom is in world axes
         com_velocity = np.array(data.vcom[0])
+        kept_stance = was_stance & in_stance
+        if previous is not None and joints.stamp_s - previous.stamp_s > ODOMETRY_GAP_S:
+            kept_stance = feet_still_anchored(previous.odometry, offsets, kept_stance)
         odometry = update_leg_odometry(previous.odometry if previous is not None else self._start(offsets), offsets,
-                                       was_stance & in_stance)
+                                       kept_stance)
         state = BaseState(
             stamp_s=joints.stamp_s,
             pelvis_position_m=finite_array("base position", odometry.base_position_m, (3,)),
@@ -219,6 +228,24 @@ class BaseStateEstimator:
         return self._order
 
 
+def feet_still_anchored(odometry: LegOdometryState, foot_offsets_m: np.ndarray, kept_stance: np.ndarray) -> np.ndarray:
+    """(4,) bool: of the feet in stance before and after a gap in the steps, those whose old anchor still puts the
+    base (anchor - offset, in the plane) within JOIN_AGREEMENT_M of the median of them all; fewer than two such
+    feet: none (the base is held, every foot anchored anew). A foot that stepped while nobody looked puts the base
+    its step length behind: the mean over the kept feet took a quarter of it (a 1.4 s estimator pause in the graph:
+    rh stepped meanwhile, the estimated pelvis jumped 7 cm back at the return and stayed there, the planner planned
+    in that frame and the robot fell, 2 of 6 recorded runs; README, Faults)."""
+    legs = np.flatnonzero(kept_stance)
+    if len(legs) < 2:
+        return np.asarray(kept_stance, dtype=bool)
+    bases = odometry.anchors_m[legs, :2] - foot_offsets_m[legs, :2]
+    agreeing = near_median(bases, JOIN_AGREEMENT_M)
+    still = np.zeros(len(kept_stance), dtype=bool)
+    if agreeing.sum() >= 2:
+        still[legs[agreeing]] = True
+    return still
+
+
 def frame_shift_xy(
     measured: BaseState, foot_position_m: Mapping[str, np.ndarray], in_contact: Mapping[str, bool]
 ) -> np.ndarray | None:
@@ -233,8 +260,7 @@ def frame_shift_xy(
     if len(legs) < 2:
         return None
     residuals = np.array([np.asarray(foot_position_m[LEG_KEYS[i]])[:2] - measured.anchor_m[i, :2] for i in legs])
-    centre = np.median(residuals, axis=0)
-    agreeing = residuals[np.linalg.norm(residuals - centre, axis=1) <= JOIN_AGREEMENT_M]
+    agreeing = residuals[near_median(residuals, JOIN_AGREEMENT_M)]
     if len(agreeing) < 2:
         return None
     return np.asarray(agreeing.mean(axis=0))
