@@ -43,8 +43,9 @@ the plan ran on while the robot stood (a restarted controller found a plan at re
 measured one, recorded), and the planner re-plans from the measured stance once it hears the controller again
 (planner/rejoin.py); a restarted controller joins the planner's frame on that re-plan, and so does one back from
 missed ticks, its model put where the base state has the robot: held mid-swing, the robot tips over the diagonal
-of its stance feet (5-7 deg, the swing foot down, the foot behind it up) while the model stays level, and it held
-the swing foot 7 cm up as a stance foot the re-plan had put on the ground (headless, README, Faults).
+of its stance feet (5-7 deg, the swing foot down, the one diagonally opposite it up) while the model stays level,
+and the controller held the swing foot 7 cm up as a stance foot the re-plan had put on the ground (headless,
+README, Faults).
 """
 
 from __future__ import annotations

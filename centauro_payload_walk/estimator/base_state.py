@@ -40,8 +40,8 @@ from centauro_payload_walk.validation import finite_array
 JOIN_AGREEMENT_M = 0.08
 # A gap this long between two steps (the estimator or controller paused or starved, its queued joint states
 # dropped) can hide a whole step: a foot in stance before and after it may have lifted off and landed elsewhere
-# meanwhile (a planner at rest lands the swing in progress; shortest swing ~0.5 s). After such a gap a foot kept
-# in stance anchors the base only if its old anchor agrees with the others' (`feet_still_anchored`)
+# meanwhile (a planner at rest lands the swing in progress; a swing takes t_swing_s, 1 s). After such a gap a foot
+# kept in stance anchors the base only if its old anchor agrees with the others' (`feet_still_anchored`)
 ODOMETRY_GAP_S = 0.1
 
 
@@ -233,8 +233,8 @@ def feet_still_anchored(odometry: LegOdometryState, foot_offsets_m: np.ndarray, 
     base (anchor - offset, in the plane) within JOIN_AGREEMENT_M of the median of them all; fewer than two such
     feet: none (the base is held, every foot anchored anew). A foot that stepped while nobody looked puts the base
     its step length behind: the mean over the kept feet took a quarter of it (a 1.4 s estimator pause in the graph:
-    rh stepped meanwhile, the estimated pelvis jumped 7 cm back at the return and stayed there, the planner planned
-    in that frame and the robot fell, 2 of 6 recorded runs; README, Faults)."""
+    rh stepped meanwhile, the estimated pelvis jumped 7 cm back at the return, in 6 of 6 recorded runs; README,
+    Faults)."""
     legs = np.flatnonzero(kept_stance)
     if len(legs) < 2:
         return np.asarray(kept_stance, dtype=bool)
