@@ -23,6 +23,12 @@ com_planner:
     # Forward, sideways and turning (vx >= 0) use neither.
     backward_crawl: true
     backward_ramp_s: 6.0
+    # Not in the paper: walking backwards, in a four-feet phase eq. (4)'s z_ref (the paper: the four feet's centre,
+    # where the diagonals cross) moves along the line from the centre of the three feet of the swing before to that
+    # of the swing after (1 = all the way; planner.com_planner._zmp_reference). Walking backwards the real robot
+    # stood on a diagonal while the plan's CoM crossed it (README, issue 14, "Walking backwards: tipping in the
+    # crossing"); measured (backward, reactive, 30 s, 2026-12-17): fewer than three loaded feet 12.5 % at 0, 9.2 % at 1.
+    backward_contact_zmp_blend: 1.0
     horizon_steps: 20             # N (Table III)
     sample_time_s: 0.1            # T [s] (Table III)
     t_swing_s: 1.0                # t_s [s] (Table III)

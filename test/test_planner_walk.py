@@ -716,6 +716,8 @@ def test_a_crawl_order_is_the_four_legs_once_each() -> None:
         GaitState(order=("lf", "lf", "rf", "lh"))
     with pytest.raises(InputError, match="order"):
         GaitState(next_leg_index=4)
+    with pytest.raises(InputError, match="last_leg"):
+        GaitState(last_leg="xx")
 
 
 def test_walking_backwards_from_standing_with_the_ramp_asks_for_no_catch_up_step() -> None:
@@ -730,3 +732,37 @@ def test_walking_backwards_from_standing_with_the_ramp_asks_for_no_catch_up_step
         steps = [-_step_m(by_time, leg, liftoff, touchdown)[0] for leg, liftoff, touchdown in _swings(references)]
         assert len(steps) >= 10 and min(steps) > 0.0
         assert max(steps) == pytest.approx(longest_m, abs=0.005), (ramp_s, steps)
+
+
+@pytest.mark.parametrize(("blend", "largest_jump_m"), [(0.0, (0.14, 0.2)), (1.0, (0.0, 0.09))])
+def test_walking_backwards_the_contact_zmp_reference_moves_across_the_four_feet_phase(
+    blend: float, largest_jump_m: tuple[float, float]
+) -> None:
+    """Backwards, eq. (4)'s ZMP reference in a four-feet phase is blended with the line from the centre of the three
+    feet of the swing before to that of the swing after: at 1 it moves across the phase in steps of the 0.1 s MPC
+    step (the paper's stance centre jumps by half a triangle, 0.16 m, at each touchdown and lift-off of a crossing);
+    three-feet steps keep the stance centre, and walking forward it is the paper's whatever the blend."""
+    cfg = _config(backward_contact_zmp_blend=blend)
+    jumps: list[float] = []
+    checked = {"three": 0, "forward": 0}
+
+    def command(t: float) -> VelocityCommand:
+        return VelocityCommand(t, 0.05 if t >= 14.0 else -0.05, 0.0, 0.0)
+
+    def record(t: float, planner: ComPlanner, _: PlannerReference) -> None:
+        problem = planner.last_problem[0] if planner.last_problem is not None else None
+        if problem is None or abs(t / 0.1 - round(t / 0.1)) > 1e-6 or t < 8.0:
+            return
+        centre = problem.stance_centre_xy_m
+        if command(t).vx_mps > 0.0:
+            np.testing.assert_array_equal(problem.zmp_reference_xy_m, centre)
+            checked["forward"] += 1
+            return
+        three = ~problem.stance.all(axis=1)
+        np.testing.assert_allclose(problem.zmp_reference_xy_m[three], centre[three], atol=1e-12)
+        checked["three"] += int(three.sum())
+        jumps.extend(np.linalg.norm(np.diff(problem.zmp_reference_xy_m, axis=0), axis=1))
+
+    _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 18.0, command, np.array([0.08, 0.0]), record)
+    assert min(checked.values()) > 20, checked
+    assert largest_jump_m[0] <= max(jumps) <= largest_jump_m[1], max(jumps)

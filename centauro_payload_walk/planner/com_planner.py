@@ -544,6 +544,7 @@ class ComPlanner:
                 stance=stance,
                 footholds_xy_m=feet_xy,
                 all_feet_centre_xy_m=feet_xy.mean(axis=1),
+                zmp_reference_xy_m=self._zmp_reference(times, stance, feet_xy, velocity),
             )
         except InputError:
             self._record_failure(time_s, "invalid_problem", time.perf_counter() - started)
@@ -585,6 +586,43 @@ class ComPlanner:
             warm_start_used=result.warm_start_used,
             failures_total=self._failures,
         )
+
+    def _zmp_reference(
+        self,
+        times_s: np.ndarray,
+        stance: np.ndarray,
+        feet_xy: np.ndarray,
+        velocity: tuple[float, float, float] | None,
+    ) -> np.ndarray | None:
+        """(N, 2) eq. (4)'s z_ref_k, or None for the paper's (the stance feet's centre, which in a four-feet phase is
+        where the two diagonals cross and jumps by a triangle's width at each lift-off and touchdown). Walking
+        backwards, in a four-feet phase it is blended (backward_contact_zmp_blend) with the line from the centre of
+        the three feet that stood during the swing before to the centre of the three that stand during the swing
+        after, so that at 1 z_ref moves continuously across the phase."""
+        blend = self._config.backward_contact_zmp_blend
+        if velocity is None or velocity[0] >= 0.0 or blend <= 0.0:
+            return None
+        # the schedule beyond the horizon too: its last four-feet steps lead to a lift-off after it
+        cfg = self._config
+        phases = self._gait.upcoming_swings(cfg.t_swing_s, cfg.t_contact_s, float(times_s[-1]) + cfg.stride_s,
+                                            self._gait.walking)
+        touchdowns = [(phase.touchdown_s, phase.leg) for phase in phases]
+        if self._gait.last_leg is not None and self._gait.swing is None:
+            touchdowns.append((self._gait.contact_start_s, self._gait.last_leg))
+        liftoffs = [(phase.liftoff_s, phase.leg) for phase in phases]
+        reference = np.einsum("ki,kia->ka", stance, feet_xy) / stance.sum(axis=1, keepdims=True)
+        for k, t_k in enumerate(times_s):
+            before = [event for event in touchdowns if event[0] <= t_k + 1e-9]
+            after = [event for event in liftoffs if event[0] > t_k + 1e-9]
+            if not stance[k].all() or not before or not after:
+                continue
+            (landed_s, landed), (lifts_s, lifts) = max(before), min(after)
+            share = (t_k - landed_s) / max(lifts_s - landed_s, 1e-9)
+            centre = {leg: feet_xy[k, [i for i, other in enumerate(LEG_KEYS) if other != leg]].mean(axis=0)
+                      for leg in (landed, lifts)}
+            line = (1.0 - share) * centre[landed] + share * centre[lifts]
+            reference[k] += blend * (line - reference[k])
+        return reference
 
     def _record_failure(self, time_s: float, status: str, elapsed_s: float, result: QpResult | None = None) -> None:
         self._failures += 1

@@ -50,6 +50,10 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
                        "and hind swapped, LH RF RH LF (planner.gait); false = the paper's LF RH RF LH always"),
     "backward_ramp_s": ("backward_ramp_s", 0.0, 20.0, "walking backwards, the gait frame's speed ramps linearly up to "
                         "the command over this long after walking starts or the command reverses [s]; 0 = at once"),
+    "backward_contact_zmp_blend": ("backward_contact_zmp_blend", 0.0, 1.0, "walking backwards, in a four-feet phase "
+                                  "eq. (4)'s ZMP reference is blended by this share with the line from the centre of "
+                                  "the swing before's three stance feet to the swing after's; 0 = the paper's (the "
+                                  "four feet's centre)"),
     "horizon_steps": ("horizon_steps", 5, 100, "MPC horizon N [steps]; t_s + t_c + 0.25 s <= N T <= 8 s"),
     "sample_time_s": ("sample_time_s", 0.02, 0.1, "MPC step T [s]; at most the 0.1 s replanning period (longer "
                       "steps leave the plan diverging)"),
@@ -84,6 +88,7 @@ class PlannerConfig:
     use_estimated_offset: bool
     backward_crawl: bool
     backward_ramp_s: float
+    backward_contact_zmp_blend: float
     horizon_steps: int
     sample_time_s: float
     t_swing_s: float

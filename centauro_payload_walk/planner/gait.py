@@ -41,10 +41,13 @@ class GaitState:
     contact_start_s: float = 0.0
     swing: SwingPhase | None = None
     order: tuple[str, ...] = CRAWL_ORDER
+    last_leg: str | None = None  # the leg that lifted last since walking started (None: none yet)
 
     def __post_init__(self) -> None:
         if sorted(self.order) != sorted(CRAWL_ORDER) or not 0 <= self.next_leg_index < len(self.order):
             raise InputError(f"order must be the four legs once each, got {self.order} (next {self.next_leg_index})")
+        if self.last_leg is not None and self.last_leg not in CRAWL_ORDER:
+            raise InputError(f"last_leg must be a leg or None, got {self.last_leg!r}")
 
     @property
     def next_leg(self) -> str:
@@ -64,7 +67,7 @@ class GaitState:
 
     def started(self, time_s: float) -> GaitState:
         """Begin walking from standing with a four-feet contact phase at `time_s`."""
-        return replace(self, walking=True, started_s=time_s, contact_start_s=time_s)
+        return replace(self, walking=True, started_s=time_s, contact_start_s=time_s, last_leg=None)
 
     def stopped(self) -> GaitState:
         return replace(self, walking=False)
@@ -72,14 +75,15 @@ class GaitState:
     def lifted(self, liftoff_s: float, t_swing_s: float) -> GaitState:
         """The next leg lifts off at `liftoff_s`."""
         swing = SwingPhase(self.next_leg, liftoff_s, liftoff_s + t_swing_s)
-        return replace(self, swing=swing, next_leg_index=(self.next_leg_index + 1) % len(self.order))
+        return replace(self, swing=swing, next_leg_index=(self.next_leg_index + 1) % len(self.order),
+                       last_leg=self.next_leg)
 
     def landing(self, leg: str, liftoff_s: float, touchdown_s: float) -> GaitState:
         """Standing, but `leg` is still in the air (a restart mid-swing) and lands at `touchdown_s`; the crawl
         goes on with the leg after it."""
         index = self.order.index(leg)
         return replace(self, walking=False, swing=SwingPhase(leg, liftoff_s, touchdown_s),
-                       next_leg_index=(index + 1) % len(self.order), contact_start_s=liftoff_s)
+                       next_leg_index=(index + 1) % len(self.order), contact_start_s=liftoff_s, last_leg=leg)
 
     def touched_down(self) -> GaitState:
         """The swinging leg lands; a four-feet contact phase begins."""

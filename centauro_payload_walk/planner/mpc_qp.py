@@ -8,7 +8,8 @@ robot_model.LEG_KEYS order. Per step k = 1..N and axis:
     equal  sum_i s_ki w_ki p_ki = z_k,  sum_i s_ki w_ki = 1                                      eq. (5)
     bounds w_min <= w_ki <= w_max for all 4N weights (a swing foot's s_ki = 0 removes it)        eq. (5), (6)
            on three feet, the swing leg's diagonal partner w_ki >= w_min_tipping (not in the paper, see below)
-z_ref_k = centre of the stance feet, c_p_ref_k = centre of all four feet, d = CoM-to-pelvis vector (constant).
+z_ref_k = centre of the stance feet unless the problem gives another (`zmp_reference_xy_m`; the planner's lead in
+four-feet phases), c_p_ref_k = centre of all four feet, d = CoM-to-pelvis vector (constant).
 The cost does not depend on the weights, so H is singular in them: jerks and ZMPs are unique, weights need not be.
 
 On three feet the robot tips over the diagonal of the two feet beside the swinging leg, lifting the swing leg's
@@ -42,6 +43,7 @@ class MpcProblem:
     stance: np.ndarray = field(repr=False)  # (N, 4) bool s_ki
     footholds_xy_m: np.ndarray = field(repr=False)  # (N, 4, 2) p_ki (used where s_ki)
     all_feet_centre_xy_m: np.ndarray = field(repr=False)  # (N, 2) c_p_ref_k
+    zmp_reference_xy_m: np.ndarray | None = field(default=None, repr=False)  # (N, 2) z_ref_k; None = stance centre
 
     def __post_init__(self) -> None:
         n = np.asarray(self.stance).shape[0]
@@ -52,7 +54,10 @@ class MpcProblem:
             "stance": (n, N_LEGS),
             "footholds_xy_m": (n, N_LEGS, 2),
             "all_feet_centre_xy_m": (n, 2),
+            "zmp_reference_xy_m": (n, 2),
         }
+        if self.zmp_reference_xy_m is None:
+            del shapes["zmp_reference_xy_m"]
         for name, shape in shapes.items():
             array = np.array(getattr(self, name), dtype=bool if name == "stance" else float)
             if array.shape != shape:
@@ -63,9 +68,13 @@ class MpcProblem:
             object.__setattr__(self, name, array)
         if not np.all(self.stance.sum(axis=1) >= 1):
             raise InputError("every MPC step needs at least one stance foot")
+        if self.zmp_reference_xy_m is None:
+            reference = self.stance_centre_xy_m
+            reference.setflags(write=False)
+            object.__setattr__(self, "zmp_reference_xy_m", reference)
 
     @property
-    def stance_centre_xy_m(self) -> np.ndarray:  # (N, 2) z_ref_k
+    def stance_centre_xy_m(self) -> np.ndarray:  # (N, 2)
         counts = self.stance.sum(axis=1, keepdims=True)
         return np.einsum("ki,kia->ka", self.stance, self.footholds_xy_m) / counts
 
@@ -125,7 +134,7 @@ class MpcQp:
         s0 = problem.initial_state  # (3, 2)
         zmp_free = pred.state_to_zmp @ s0 + problem.com_offset_xy_m  # (N, 2) ZMP with zero jerk
         com_free = pred.state_to_position @ s0  # (N, 2)
-        zmp_error = zmp_free - problem.stance_centre_xy_m
+        zmp_error = zmp_free - problem.zmp_reference_xy_m
         pelvis_error = com_free + problem.com_to_pelvis_xy_m - problem.all_feet_centre_xy_m
         g = np.zeros(self.n_variables)
         grad = self.beta * pred.jerk_to_zmp.T @ zmp_error + self.gamma * pred.jerk_to_position.T @ pelvis_error
