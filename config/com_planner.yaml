@@ -27,7 +27,8 @@ com_planner:
     # where the diagonals cross) moves along the line from the centre of the three feet of the swing before to that
     # of the swing after (1 = all the way; planner.com_planner._zmp_reference). Walking backwards the real robot
     # stood on a diagonal while the plan's CoM crossed it (README, issue 14, "Walking backwards: tipping in the
-    # crossing"); measured (backward, reactive, 30 s, 2026-12-17): fewer than three loaded feet 12.5 % at 0, 9.2 % at 1.
+    # crossing"). Measured (backward, 76 s, 2026-12-17), fewer than three loaded feet at 0 / 1: reactive 14.1 / 10.5 %,
+    # nominal 27.1 % and a fall at 39.9 s / 6.6 %, no fall. Forward, sideways and turning (vx >= 0) do not use it.
     backward_contact_zmp_blend: 1.0
     horizon_steps: 20             # N (Table III)
     sample_time_s: 0.1            # T [s] (Table III)
