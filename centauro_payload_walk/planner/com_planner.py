@@ -22,7 +22,7 @@ from centauro_payload_walk.planner.footsteps import GaitFrame, on_terrain
 from centauro_payload_walk.planner.frame_ramp import FrameRamp
 from centauro_payload_walk.planner.gait import BACKWARD_CRAWL_ORDER, CRAWL_ORDER, GaitState
 from centauro_payload_walk.planner.leg_reach import LegReach
-from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, shift_solution
+from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, shift_solution, stance_centre_xy_m
 from centauro_payload_walk.planner.nominal_kinematics import NominalKinematics
 from centauro_payload_walk.planner.prediction import jerk_prediction
 from centauro_payload_walk.planner.quintic import ScalarTransition
@@ -610,7 +610,7 @@ class ComPlanner:
         if self._gait.last_leg is not None and self._gait.swing is None:
             touchdowns.append((self._gait.contact_start_s, self._gait.last_leg))
         liftoffs = [(phase.liftoff_s, phase.leg) for phase in phases]
-        reference = np.einsum("ki,kia->ka", stance, feet_xy) / stance.sum(axis=1, keepdims=True)
+        reference = stance_centre_xy_m(stance, feet_xy)
         for k, t_k in enumerate(times_s):
             before = [event for event in touchdowns if event[0] <= t_k + 1e-9]
             after = [event for event in liftoffs if event[0] > t_k + 1e-9]

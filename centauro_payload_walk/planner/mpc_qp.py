@@ -75,8 +75,13 @@ class MpcProblem:
 
     @property
     def stance_centre_xy_m(self) -> np.ndarray:  # (N, 2)
-        counts = self.stance.sum(axis=1, keepdims=True)
-        return np.einsum("ki,kia->ka", self.stance, self.footholds_xy_m) / counts
+        return stance_centre_xy_m(self.stance, self.footholds_xy_m)
+
+
+def stance_centre_xy_m(stance: np.ndarray, footholds_xy_m: np.ndarray) -> np.ndarray:
+    """(N, 2) the centre of each step's stance feet: stance (N, 4) bool, footholds (N, 4, 2), one stance foot or more
+    per step."""
+    return np.asarray(np.einsum("ki,kia->ka", stance, footholds_xy_m) / stance.sum(axis=1, keepdims=True))
 
 
 @dataclass(frozen=True)
