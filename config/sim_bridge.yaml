@@ -12,6 +12,9 @@ sim_bridge:
     physics_timestep: 0.001     # [s] MuJoCo timestep (1 kHz)
     torque_noise_std: 0.0       # [N m] Gaussian noise on the measured joint torques
     seed: 0                     # noise seed
+    # [Hz, sim time] the evaluation-only ground truth (/sim/ground_truth/*, 13 topics; not the markers), on every
+    # (200 / this)-th tick; 0 = off. Only the judging reads it (scenario_driver, the bag analyzer).
+    ground_truth_rate_hz: 100.0
     tf_rate_hz: 50.0            # [Hz, sim time] /tf for RViz / Foxglove (0 = off); read at start-up
     ground_truth_markers_rate_hz: 10.0  # [Hz, sim time] /sim/ground_truth/markers (0 = off); read at start-up
     # Joint impedance (position actuators), per group; applied at the next ~/reset.

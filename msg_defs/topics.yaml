@@ -86,48 +86,48 @@ topics:
     type: geometry_msgs/msg/PointStamped
     frame: world
     publisher: sim_bridge
-    rate_hz: 200
+    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
     fields: {point: "true whole-body CoM including payload [m]"}
   gt_com_offset:
     name: /sim/ground_truth/com_offset
     type: geometry_msgs/msg/Vector3Stamped
     frame: world
     publisher: sim_bridge
-    rate_hz: 200
+    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
     fields: {vector: "true CoM offset: true CoM minus the nominal-model (payload-free) CoM at the true configuration [m]"}
   gt_payload_mass:
     name: /sim/ground_truth/payload_mass
     type: std_msgs/msg/Float64MultiArray
     publisher: sim_bridge
-    rate_hz: 200
+    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
     fields: {data: "[left hand payload, right hand payload] [kg]; total robot weight = (117.118 kg + sum) * 9.81"}
   gt_payload_location:
     name: /sim/ground_truth/payload_location
     type: geometry_msgs/msg/PointStamped
     frame: pelvis
     publisher: sim_bridge
-    rate_hz: 200
+    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
     fields: {point: "mass-weighted centre of the two hand payloads in the pelvis frame [m] (the hands' midpoint when both are empty)"}
   gt_cop:
     name: /sim/ground_truth/cop
     type: geometry_msgs/msg/PointStamped
     frame: world
     publisher: sim_bridge
-    rate_hz: 200
+    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
     fields: {point: "true CoP/ZMP from foot contact forces (force-weighted contact points) [m]; not published when no foot touches"}
   gt_zmp:
     name: /sim/ground_truth/zmp
     type: geometry_msgs/msg/PointStamped
     frame: world
     publisher: sim_bridge
-    rate_hz: 200
+    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
     fields: {point: "LIPM ZMP of the true motion (= centroidal moment pivot): where the line from the true CoM along the total ground reaction force meets the contact height, c_xy - (c_z - z_c) F_xy / F_z [m]. Unlike the CoP (inside the contacts by physics), it leaves the support polygon when the motion breaks the planner's ZMP model (angular momentum, tipping). Not published when no foot touches"}
   gt_support_polygon:
     name: /sim/ground_truth/support_polygon
     type: geometry_msgs/msg/PolygonStamped
     frame: world
     publisher: sim_bridge
-    rate_hz: 200
+    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
     fields: {polygon: "counter-clockwise convex hull (xy) of the feet in contact, z = each vertex's contact height"}
   gt_odom:
     name: /sim/ground_truth/odom
@@ -135,7 +135,7 @@ topics:
     frame: world
     child_frame: pelvis
     publisher: sim_bridge
-    rate_hz: 200
+    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
     fields: {pose: world_T_pelvis, twist: "pelvis twist (linear in world, angular in pelvis frame)"}
   gt_markers:
     name: /sim/ground_truth/markers
@@ -149,7 +149,7 @@ topics:
     type: geometry_msgs/msg/WrenchStamped
     frame: world
     publisher: sim_bridge
-    rate_hz: 200
+    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
     fields: {wrench.force: "ground reaction force on the foot, world frame [N]; torque unused (zero)"}
   gt_contact_force_rf: {<<: *gt_force, name: /sim/ground_truth/contact_forces/rf}
   gt_contact_force_lh: {<<: *gt_force, name: /sim/ground_truth/contact_forces/lh}
@@ -158,7 +158,7 @@ topics:
     name: /sim/ground_truth/non_foot_contacts
     type: std_msgs/msg/UInt32
     publisher: sim_bridge
-    rate_hz: 200
+    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
     fields: {data: "number of contacts between the ground/terrain and any robot geometry other than a foot (0 when walking)"}
   est_com:
     name: /com_estimator/com

@@ -16,8 +16,11 @@ the last one held and counts as missed.
 
 Publishing: a topic of fixed layout (all but the support polygon and the contact count) is written as CDR bytes into
 its layout (ros/cdr_layout.py: no Python message and no conversion per tick, ~5x cheaper); the other two refill one
-preallocated message each. The sensors go out first, then the evaluation-only ground truth. A new topic is one entry
-in `_raw_topics` (or `_topics`) and one line in `_publish_sensors` or `_publish_ground_truth`.
+preallocated message each. The sensors go out every tick, first, then the evaluation-only ground truth on the ticks
+`ground_truth_rate_hz` selects (k % (control rate / that rate) == 0: at 100 Hz on the estimator's and planner's
+10 ms grid, which the judging pairs estimates with); the ground truth is computed only on ticks that publish it or
+/tf or the markers. A new topic is one entry in `_raw_topics` (or `_topics`) and one line in `_publish_sensors` or
+`_publish_ground_truth`.
 """
 
 from __future__ import annotations
@@ -55,7 +58,7 @@ from sim_bridge.command_latency import MAX_LATENCY_TICKS, CommandLatency
 from sim_bridge.lockstep import COMMAND, LockstepBarrier
 from sim_bridge.missed_ticks import MissedTicks
 from sim_bridge.mujoco_model import JOINT_GROUPS
-from sim_bridge.simulation import MAX_PAYLOAD_KG, GroundTruth, SimConfig, Simulation
+from sim_bridge.simulation import MAX_PAYLOAD_KG, GroundTruth, SimConfig, Simulation, ground_truth_every_ticks
 
 # The outputs lockstep can wait for: contract key -> (message type, period [s]).
 LOCKSTEP_OUTPUTS: dict[str, tuple[type, float]] = {
@@ -80,6 +83,9 @@ PARAMS = [
     ParamSpec("physics_timestep", "MuJoCo timestep [s]; applied at the next ~/reset", 0.0001, 0.005),
     ParamSpec("torque_noise_std", "Gaussian noise on measured joint torques [N m]", 0.0, 50.0),
     ParamSpec("seed", "noise seed", 0, 2**31 - 1),
+    ParamSpec("ground_truth_rate_hz", "evaluation-only ground truth (/sim/ground_truth/*, not the markers) per "
+              "second of sim time: the control rate over a whole number of ticks (0 = off; a new control_period "
+              "must keep it so); applied at the next tick", 0.0, 1000.0),
     ParamSpec("tf_rate_hz", "/tf messages per second of sim time (0 = off)", 0.0, 1000.0, read_only=True),
     ParamSpec("ground_truth_markers_rate_hz", "/sim/ground_truth/markers per second of sim time (0 = off)", 0.0,
               1000.0, read_only=True),
@@ -99,7 +105,8 @@ MODES = (
 )
 
 
-BridgeConfig = tuple[SimConfig, bool, float, float, tuple[str, ...], int]
+# (sim, lockstep, command timeout, startup timeout, awaited outputs, latency ticks, ground truth every n ticks or 0)
+BridgeConfig = tuple[SimConfig, bool, float, float, tuple[str, ...], int, int]
 
 
 def _bridge_config(values: dict[str, Any]) -> BridgeConfig:
@@ -107,8 +114,10 @@ def _bridge_config(values: dict[str, Any]) -> BridgeConfig:
     unknown = sorted(set(outputs) - set(LOCKSTEP_OUTPUTS))
     if unknown:
         raise ConfigError("lockstep_outputs", f"unknown outputs {unknown}; known: {sorted(LOCKSTEP_OUTPUTS)}")
-    return (SimConfig.from_parameters(values), bool(values["lockstep"]), float(values["command_timeout"]),
-            float(values["startup_timeout"]), outputs, int(values["command_latency_ticks"]))
+    sim_config = SimConfig.from_parameters(values)
+    every = ground_truth_every_ticks(float(values["ground_truth_rate_hz"]), float(values["control_period"]))
+    return (sim_config, bool(values["lockstep"]), float(values["command_timeout"]),
+            float(values["startup_timeout"]), outputs, int(values["command_latency_ticks"]), every)
 
 
 class SimBridgeNode(Node):
@@ -117,7 +126,8 @@ class SimBridgeNode(Node):
         self._robot = load_robot_model()
         self._known_joints = frozenset(self._robot.joint_names)
         self._params = ConfigParameters(self, PARAMS, _bridge_config, self._on_config)
-        sim_config, self._lockstep, self._timeout_s, self._startup_timeout_s, awaited, latency = self._params.config
+        (sim_config, self._lockstep, self._timeout_s, self._startup_timeout_s, awaited, latency,
+         self._truth_every) = self._params.config
         self.sim = Simulation(sim_config, self._robot)
         self._stats = LoopStats(sim_config.control_period_s)
         self._latency = CommandLatency(latency, sim_config.control_period_s)
@@ -185,7 +195,7 @@ class SimBridgeNode(Node):
         return self.sim.config.control_period_s
 
     def _on_config(self, config: BridgeConfig) -> None:
-        sim_config, lockstep, timeout_s, startup_timeout_s, _, _ = config
+        sim_config, lockstep, timeout_s, startup_timeout_s, _, _, self._truth_every = config
         self.sim.set_payload(sim_config.payload_mass_left_kg, sim_config.payload_mass_right_kg)
         self.sim.config = SimConfig(
             model=self.sim.config.model,  # structural: takes effect at ~/reset
@@ -308,9 +318,11 @@ class SimBridgeNode(Node):
         return self.sim.time_s - self._command_stamp_s > self._timeout_s
 
     def _publish_state(self) -> None:
-        t, joints, truth = self.sim.time_s, self.sim.joint_state(), self.sim.ground_truth()
+        t, joints = self.sim.time_s, self.sim.joint_state()
+        truth = functools.cache(self.sim.ground_truth)  # computed once, and only if this tick needs it
         self._publish_sensors(t, joints)
-        self._publish_ground_truth(truth)
+        if self._truth_every and self.sim.tick % self._truth_every == 0:
+            self._publish_ground_truth(truth())
         self._visuals.publish(t, joints.position_rad, truth)
         self._last_publish_s = time.monotonic()
         if len(self._published_wall_s) > 16:  # ticks never answered (a dead controller, lockstep timeouts)

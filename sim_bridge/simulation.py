@@ -11,6 +11,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.errors import ConfigError, InputError
 from centauro_payload_walk.geometry2d import convex_hull_ccw
 from centauro_payload_walk.robot_model import CONTACT_FRAMES, HAND_FRAMES, RobotModel, load_robot_model
@@ -75,6 +76,26 @@ class SimConfig:
     @property
     def physics_steps_per_tick(self) -> int:
         return int(round(self.control_period_s / self.model.physics_timestep_s))
+
+
+# The contract keys of the ground truth sim_bridge publishes (at ground_truth_rate_hz) and the headless runner logs.
+GROUND_TRUTH_KEYS = ("gt_com", "gt_com_offset", "gt_payload_mass", "gt_payload_location", "gt_cop", "gt_zmp",
+                     "gt_support_polygon", "gt_odom", "gt_non_foot_contacts",
+                     *(f"gt_contact_force_{leg}" for leg in FOOT_KEYS))
+
+
+def ground_truth_every_ticks(rate_hz: float, control_period_s: float) -> int:
+    """Ticks between two ground-truth samples at `rate_hz` (0 = off); ConfigError unless it divides the control
+    rate (a sample on every n-th tick, as the judging's pairing with the 10 ms estimates needs)."""
+    if rate_hz == 0.0:
+        return 0
+    ticks = 1.0 / (rate_hz * control_period_s)
+    every = round(ticks)
+    if every < 1 or abs(ticks - every) > 1e-6 * ticks:
+        rates = ", ".join(f"{1.0 / (n * control_period_s):g}" for n in (1, 2, 4, 5, 10))
+        raise ConfigError("ground_truth_rate_hz", f"must be 0 (off) or the control rate {1.0 / control_period_s:g} Hz "
+                          f"divided by a whole number of ticks (e.g. {rates}), got {rate_hz:g}")
+    return every
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -17,9 +18,10 @@ from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt32
 
-from centauro_payload_walk.contract import FOOT_KEYS, topic_name
+from centauro_payload_walk.contract import FOOT_KEYS, topic, topic_name
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.robot_model import GRAVITY_MPS2, HAND_FRAMES, load_robot_model
+from centauro_payload_walk.ros.from_msg import header_stamp_s
 from centauro_payload_walk.ros.stand_commander_node import StandCommander
 from sim_bridge.bridge_node import SimBridgeNode
 from sim_bridge.command_latency import MAX_LATENCY_TICKS
@@ -219,10 +221,70 @@ def test_lockstep_waits_for_an_awaited_output_and_goes_on_without_a_silent_one(s
 def test_header_stamp_is_read_from_the_raw_bytes() -> None:
     from rclpy.serialization import serialize_message
 
-    from centauro_payload_walk.ros.from_msg import header_stamp_s
-
     msg = Vector3Stamped()
     msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = 12, 345_000_000, "world"
     assert header_stamp_s(serialize_message(msg)) == pytest.approx(12.345, abs=1e-9)
     with pytest.raises(InputError):
         header_stamp_s(b"\x00\x07")
+
+
+class GroundTruthProbe(Node):
+    """Raw subscriptions to every ground-truth topic: the header stamps of the stamped ones, a count of all."""
+
+    def __init__(self) -> None:
+        import importlib
+
+        from sim_bridge.simulation import GROUND_TRUTH_KEYS
+
+        super().__init__("bridge_test_ground_truth_probe")
+        self.stamps: dict[str, list[float]] = {key: [] for key in GROUND_TRUTH_KEYS}
+        self.counts = dict.fromkeys(GROUND_TRUTH_KEYS, 0)
+        self.joint_stamps: list[float] = []
+        for key in GROUND_TRUTH_KEYS:
+            package, _, name = topic(key).type.split("/")
+            msg_type = getattr(importlib.import_module(f"{package}.msg"), name)
+            self.create_subscription(msg_type, topic_name(key), functools.partial(self._on_truth, key), 100, raw=True)
+        self.create_subscription(JointState, topic_name("joint_states"), lambda m: self.joint_stamps.append(_t(m)),
+                                 100)
+
+    def _on_truth(self, key: str, data: bytes) -> None:
+        self.counts[key] += 1
+        if key not in ("gt_payload_mass", "gt_non_foot_contacts"):  # the two without a header
+            self.stamps[key].append(header_stamp_s(data))
+
+    def ticks_since(self, t_s: float) -> np.ndarray:
+        """The ticks (stamp / 5 ms) of the ground-truth stamps after t_s, every stamped topic's."""
+        stamps = np.array([t for series in self.stamps.values() for t in series if t > t_s])
+        return np.unique(np.round(stamps / 0.005).astype(int))
+
+
+def test_ground_truth_rate_thins_every_ground_truth_topic_and_rejects_a_rate_off_the_tick_grid(spinner) -> None:  # type: ignore[no-untyped-def]
+    bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("lockstep", value=False)]))
+    probe = spinner.add(GroundTruthProbe())
+    client = AsyncParameterClient(probe, "sim_bridge")
+    assert client.wait_for_services(timeout_sec=10.0)
+    spinner.wait_for(lambda: all(n >= 20 for n in probe.counts.values()), 60.0, "every ground-truth topic")
+    # the default (config/sim_bridge.yaml) 100 Hz: every other tick, on the estimator's 10 ms grid
+    assert bridge.get_parameter("ground_truth_rate_hz").value == 100.0
+    ticks = probe.ticks_since(0.0)
+    assert len(ticks) >= 20 and set(ticks % 2) == {0} and set(np.diff(ticks)) == {2}
+    assert len(probe.joint_stamps) > 1.5 * probe.counts["gt_com"]  # the sensors still every tick
+
+    for rate in (30.0, 300.0, 1001.0):  # off the tick grid, above the control rate, out of the range
+        results = spinner.set_parameters(client, ground_truth_rate_hz=rate)
+        assert not results[0].successful and "ground_truth_rate_hz" in results[0].reason, results[0].reason
+    assert "200 Hz divided by a whole number" in spinner.set_parameters(client, ground_truth_rate_hz=30.0)[0].reason
+    assert bridge.get_parameter("ground_truth_rate_hz").value == 100.0  # unchanged, and so is what it publishes
+    since = probe.joint_stamps[-1]
+    spinner.wait_for(lambda: len(probe.ticks_since(since)) >= 10, 30.0, "ground truth after the rejections")
+    assert set(np.diff(probe.ticks_since(since))) == {2}
+
+    assert spinner.set_parameters(client, ground_truth_rate_hz=200.0)[0].successful
+    since = probe.joint_stamps[-1] + 0.01
+    spinner.wait_for(lambda: len(probe.ticks_since(since)) >= 20, 30.0, "ground truth at 200 Hz")
+    assert set(np.diff(probe.ticks_since(since))) == {1}
+
+    assert spinner.set_parameters(client, ground_truth_rate_hz=0.0)[0].successful  # off
+    off_at = probe.joint_stamps[-1] + 0.01
+    spinner.wait_for(lambda: probe.joint_stamps[-1] > off_at + 0.3, 30.0, "0.3 s of sim time")
+    assert len(probe.ticks_since(off_at)) == 0
