@@ -158,7 +158,9 @@ class ScenarioDriver(Node):
         log = self._judged.flush()
         if self._judged.malformed:
             self.get_logger().warning(f"{self._judged.malformed} judged samples were malformed and dropped")
-        self.analysis = analyse_run(log.run_data(self.scenario.name), JudgingCriteria(), self._nominal_mass_kg)
+        run = log.run_data(self.scenario.name)
+        run = dataclasses.replace(run, missing={**run.missing, **NOT_JUDGED_LIVE})
+        self.analysis = analyse_run(run, JudgingCriteria(), self._nominal_mass_kg)
         self.analysis.metrics.update(self.check.result())
         print("\n".join(summary_table([self.analysis.metrics])), flush=True)
         problems = self.check.problems()
@@ -251,10 +253,9 @@ def _judged_topics() -> dict[str, JudgedTopic]:
         topics[key] = JudgedTopic(PointStamped, _stamped("point"), _point_layout(key, to_msg.point_stamped))
     for key in ("gt_com_offset", "est_com_offset"):
         topics[key] = JudgedTopic(Vector3Stamped, _stamped("vector"), _point_layout(key, to_msg.vector3_stamped))
-    for leg in FOOT_KEYS:
-        for prefix in ("gt", "est"):
-            key = f"{prefix}_contact_force_{leg}"
-            topics[key] = JudgedTopic(WrenchStamped, _wrench, _point_layout(key, to_msg.wrench_stamped))
+    for leg in FOOT_KEYS:  # the estimated forces only: NOT_JUDGED_LIVE
+        key = f"est_contact_force_{leg}"
+        topics[key] = JudgedTopic(WrenchStamped, _wrench, _point_layout(key, to_msg.wrench_stamped))
     for key in ("gt_odom", "wbc_model_odom"):
         topics[key] = JudgedTopic(Odometry, _odom, lambda key=key: to_msg.odometry_layout(topic(key).frame, BASE_FRAME),
                                   slice(0, 7))
@@ -270,6 +271,11 @@ def _judged_topics() -> dict[str, JudgedTopic]:
 
 
 JUDGED_TOPICS = _judged_topics()
+# Recorded, and judged from a bag, but not by the driver: the true contact forces feed only the simulator's own
+# check (their sum against the weight, in metrics.json, not in the judged table); the estimated sum is judged
+# against the weight from the true payload. 4 x ground_truth_rate_hz deliveries per sim second fewer.
+NOT_JUDGED_LIVE = {f"gt_contact_force_{leg}": "not subscribed by scenario_driver (judged from a bag)"
+                   for leg in FOOT_KEYS}
 
 
 class JudgedSamples:
