@@ -10,6 +10,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 from centauro_payload_walk.analysis.run_log import RunLog
+from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.cdr_layout import CdrLayout
@@ -171,3 +172,12 @@ def test_raw_odometry_and_xyz_equal_the_typed_converters() -> None:
             odometries.stamped_pose(data)
         with pytest.raises(InputError):
             offsets.stamped_xyz(data)
+
+
+def test_driver_judges_what_the_analysis_reads_without_the_true_contact_forces() -> None:
+    from centauro_payload_walk.analysis.run_data import POLYGON_KEY, SERIES_KEYS
+    from centauro_payload_walk.ros.scenario_driver_node import JUDGED_TOPICS, NOT_JUDGED_LIVE
+
+    assert set(JUDGED_TOPICS) <= {*SERIES_KEYS, POLYGON_KEY}
+    assert set(NOT_JUDGED_LIVE) == {f"gt_contact_force_{leg}" for leg in FOOT_KEYS}
+    assert not set(NOT_JUDGED_LIVE) & set(JUDGED_TOPICS)

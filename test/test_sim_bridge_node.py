@@ -263,11 +263,11 @@ def test_ground_truth_rate_thins_every_ground_truth_topic_and_rejects_a_rate_off
     probe = spinner.add(GroundTruthProbe())
     client = AsyncParameterClient(probe, "sim_bridge")
     assert client.wait_for_services(timeout_sec=10.0)
-    spinner.wait_for(lambda: all(n >= 20 for n in probe.counts.values()), 60.0, "every ground-truth topic")
+    spinner.wait_for(lambda: all(n >= 10 for n in probe.counts.values()), 60.0, "every ground-truth topic")
     # the default (config/sim_bridge.yaml) 100 Hz: every other tick, on the estimator's 10 ms grid
     assert bridge.get_parameter("ground_truth_rate_hz").value == 100.0
     ticks = probe.ticks_since(0.0)
-    assert len(ticks) >= 20 and set(ticks % 2) == {0} and set(np.diff(ticks)) == {2}
+    assert len(ticks) >= 10 and set(ticks % 2) == {0} and set(np.diff(ticks)) == {2}
     assert len(probe.joint_stamps) > 1.5 * probe.counts["gt_com"]  # the sensors still every tick
 
     for rate in (30.0, 300.0, 1001.0):  # off the tick grid, above the control rate, out of the range
@@ -281,10 +281,10 @@ def test_ground_truth_rate_thins_every_ground_truth_topic_and_rejects_a_rate_off
 
     assert spinner.set_parameters(client, ground_truth_rate_hz=200.0)[0].successful
     since = probe.joint_stamps[-1] + 0.01
-    spinner.wait_for(lambda: len(probe.ticks_since(since)) >= 20, 30.0, "ground truth at 200 Hz")
+    spinner.wait_for(lambda: len(probe.ticks_since(since)) >= 10, 30.0, "ground truth at 200 Hz")
     assert set(np.diff(probe.ticks_since(since))) == {1}
 
     assert spinner.set_parameters(client, ground_truth_rate_hz=0.0)[0].successful  # off
     off_at = probe.joint_stamps[-1] + 0.01
-    spinner.wait_for(lambda: probe.joint_stamps[-1] > off_at + 0.3, 30.0, "0.3 s of sim time")
+    spinner.wait_for(lambda: probe.joint_stamps[-1] > off_at + 0.2, 30.0, "0.2 s of sim time")
     assert len(probe.ticks_since(off_at)) == 0

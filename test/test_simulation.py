@@ -109,3 +109,26 @@ def test_zmp_equals_cop_at_rest_and_moves_ahead_of_it_under_a_push(settled: Simu
     pushed = sim.ground_truth()
     assert pushed.contact_force_n["lf"][0] + pushed.contact_force_n["lh"][0] < 0.0
     assert pushed.zmp_m[0] - standing.zmp_m[0] > 0.1  # ~ h F_x / F_z = 0.74 * 300 / 1149 = 0.19 m
+
+
+def test_ground_truth_rate_is_the_control_rate_over_whole_ticks() -> None:
+    from sim_bridge.simulation import ground_truth_every_ticks
+
+    assert [ground_truth_every_ticks(rate, 0.005) for rate in (200.0, 100.0, 50.0, 40.0, 0.0)] == [1, 2, 4, 5, 0]
+    assert ground_truth_every_ticks(250.0, 0.004) == 1
+    for rate, period in ((30.0, 0.005), (150.0, 0.005), (300.0, 0.005), (100.0, 0.004)):
+        with pytest.raises(ConfigError, match=r"ground_truth_rate_hz.*divided by a whole number"):
+            ground_truth_every_ticks(rate, period)
+
+
+def test_ground_truth_keys_are_the_contracts_and_the_default_rate_fits_the_default_tick() -> None:
+    """The topics the contract says come at ground_truth_rate_hz are the ones the rate thins (and the headless
+    runner logs); config/sim_bridge.yaml's default is valid for its control period."""
+    from centauro_payload_walk.contract import all_topics
+    from centauro_payload_walk.resources import parameter_defaults
+    from sim_bridge.simulation import GROUND_TRUTH_KEYS, ground_truth_every_ticks
+
+    at_rate = {spec.key for spec in all_topics() if str(spec.rate_hz).startswith("ground_truth_rate_hz")}
+    assert set(GROUND_TRUTH_KEYS) == at_rate and len(GROUND_TRUTH_KEYS) == 13
+    defaults = parameter_defaults("sim_bridge")
+    assert ground_truth_every_ticks(defaults["ground_truth_rate_hz"], defaults["control_period"]) == 2
