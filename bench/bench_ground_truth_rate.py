@@ -1,15 +1,15 @@
-"""The judged metrics of one run at the simulator's 200 Hz ground truth and at lower `ground_truth_rate_hz`.
+"""The judged metrics of one run with the simulator's ground truth at 200 Hz and thinned as sim_bridge thins it.
 
     .venv/bin/python bench/bench_ground_truth_rate.py [--scenarios test-1 test-2] [--modes reactive nominal]
-        [--seconds 76] [--rates 200 100 50]
+        [--seconds 76] [--rate 100]
 
-Each scenario and mode runs once in the headless runner (deterministic, the bag analyzer's judging); its ground truth
-is then judged as logged (every 5 ms tick) and thinned to each rate the way sim_bridge publishes it (the ticks k
-with k % (200 / rate) == 0, i.e. on the estimator's and planner's 10 ms grid at 100 Hz). The ground truth is
-evaluation only, nothing in the loop reads it, so the thinned run is exactly what the scenario driver would judge
-with the bridge at that rate: the same run, side by side. One more column takes the same rate on the other ticks
-(100 Hz: the odd ones), which the bridge never publishes: how much the metrics move by sampling alone; and one
-the same rate with the support polygon on every tick (the loaded-feet judging's 20 ms contact-change window).
+Each scenario and mode runs once in the headless runner (deterministic, the bag analyzer's judging), which logs the
+ground truth every 5 ms tick. The same run is then judged four ways: as logged; as sim_bridge publishes it at
+`ground_truth_rate_hz` = `--rate` (simulation.THINNED_GROUND_TRUTH_KEYS on the ticks k % (200 / rate) == 0, the
+estimator's and planner's 10 ms grid at 100 Hz; the ZMP, CoP, support polygon and contact count every tick); with
+all the ground truth at that rate; and all of it on the other ticks (the odd ones at 100 Hz), which shows how much
+the metrics move by the sampling alone. The ground truth is evaluation only, nothing in the loop reads it, so a
+thinned run is exactly what the scenario driver would judge with the bridge at that rate: the same run, side by side.
 """
 
 from __future__ import annotations
@@ -28,27 +28,27 @@ from graph_run import short_scenario
 
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
 from centauro_payload_walk.analysis.run_analysis import analyse_run
-from centauro_payload_walk.analysis.run_data import RunData, Series
+from centauro_payload_walk.analysis.run_data import POLYGON_KEY, RunData, Series
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.scenario import load_scenario
 from sim_bridge.headless_runner import HeadlessRunner, RunConfig
-from sim_bridge.simulation import GROUND_TRUTH_KEYS
+from sim_bridge.simulation import THINNED_GROUND_TRUTH_KEYS
 
 CONTROL_PERIOD_S = 0.005
+ALL_GROUND_TRUTH = frozenset({*THINNED_GROUND_TRUTH_KEYS, "gt_cop", "gt_zmp", POLYGON_KEY, "gt_non_foot_contacts"})
 
 
-def thinned(run: RunData, every: int, phase: int = 0, polygon_every: int | None = None) -> RunData:
-    """The run with its ground truth kept on the ticks k % every == phase only (the support polygon on those
-    k % polygon_every == 0 if given)."""
+def thinned(run: RunData, every: int, phase: int = 0, keys: frozenset[str] = ALL_GROUND_TRUTH) -> RunData:
+    """The run with the ground truth of `keys` kept on the ticks k % every == phase only."""
 
-    def on_grid(stamp_s: np.ndarray, every: int = every, phase: int = phase) -> np.ndarray:
+    def on_grid(stamp_s: np.ndarray) -> np.ndarray:
         return np.round(np.asarray(stamp_s) / CONTROL_PERIOD_S).astype(np.int64) % every == phase
 
-    series = {key: (Series(s.stamp_s[keep], s.values[keep]) if key in GROUND_TRUTH_KEYS else s)
+    series = {key: (Series(s.stamp_s[keep], s.values[keep]) if key in keys else s)
               for key, s in run.series.items() for keep in [on_grid(s.stamp_s)]}
     polygons = run.support_polygon
-    if polygons is not None:
-        keep = on_grid(polygons.stamp_s) if polygon_every is None else on_grid(polygons.stamp_s, polygon_every, 0)
+    if polygons is not None and POLYGON_KEY in keys:
+        keep = on_grid(polygons.stamp_s)
         polygons = dataclasses.replace(polygons, stamp_s=polygons.stamp_s[keep],
                                        vertices=tuple(v for v, k in zip(polygons.vertices, keep) if k))
     return dataclasses.replace(run, series=series, support_polygon=polygons)
@@ -71,6 +71,7 @@ ROWS: tuple[tuple[str, Callable[[dict[str, Any]], Any], float], ...] = (
      100.0),
     ("fewer loaded feet than planned [%]", lambda r: _get(r, "loaded_feet", "fewer_than_planned_share"), 100.0),
     ("true CoP outside [%]", lambda r: _get(r, "cop_violation", "share"), 100.0),
+    ("CoP distance outside, max [cm]", lambda r: _get(r, "cop_violation", "distance_max_m"), 100.0),
     ("CoM-offset error mean [cm]", lambda r: _get(r, "com_offset_error", "mean_m"), 100.0),
     ("CoM-offset error p95 [cm]", lambda r: _get(r, "com_offset_error", "p95_m"), 100.0),
     ("CoM-offset error max [cm]", lambda r: _get(r, "com_offset_error", "max_m"), 100.0),
@@ -85,6 +86,7 @@ ROWS: tuple[tuple[str, Callable[[dict[str, Any]], Any], float], ...] = (
      lambda r: _get(r, "payload_identification", "mass_error_after_settling_max"), 1.0),
     ("judged ZMP samples", lambda r: _get(r, "zmp_violation", "samples"), 1.0),
     ("fell", lambda r: _get(r, "falls", "fell"), 1.0),
+    ("fall time [s]", lambda r: _get(r, "falls", "time_s"), 1.0),
 )
 
 
@@ -105,15 +107,15 @@ def main() -> None:
     parser.add_argument("--scenarios", nargs="+", default=["test-1", "test-2"])
     parser.add_argument("--modes", nargs="+", default=["reactive", "nominal"], choices=("reactive", "nominal"))
     parser.add_argument("--seconds", type=float, default=None, help="sim time (default: each scenario's)")
-    parser.add_argument("--rates", nargs="+", type=float, default=[200.0, 100.0, 50.0])
-    parser.add_argument("--other-phase", type=float, default=100.0,
-                        help="also this rate on the other ticks (k % n == n / 2): the sampling's own noise")
+    parser.add_argument("--rate", type=float, default=100.0)
     args = parser.parse_args()
-    columns = [(f"{rate:g} Hz", round(1.0 / (rate * CONTROL_PERIOD_S)), 0, None) for rate in args.rates]
-    if args.other_phase:
-        every = round(1.0 / (args.other_phase * CONTROL_PERIOD_S))
-        columns.append((f"{args.other_phase:g} Hz, other ticks", every, every // 2, None))
-        columns.append((f"{args.other_phase:g} Hz, polygon every tick", every, 0, 1))
+    every = round(1.0 / (args.rate * CONTROL_PERIOD_S))
+    rate = f"{args.rate:g} Hz"
+    thinned_keys = frozenset(THINNED_GROUND_TRUTH_KEYS)
+    columns = [("200 Hz (every tick)", 1, 0, ALL_GROUND_TRUTH),
+               (f"sim_bridge: {rate} thinned, the rest 200 Hz", every, 0, thinned_keys),
+               (f"all at {rate}", every, 0, ALL_GROUND_TRUTH),
+               (f"all at {rate}, the other ticks", every, every // 2, ALL_GROUND_TRUTH)]
     nominal_mass_kg = load_robot_model().total_mass_kg
     import tempfile
 
@@ -123,8 +125,8 @@ def main() -> None:
             scenario = load_scenario(str(short_scenario(Path(tmp), seconds, name)))
             for mode in args.modes:
                 result = HeadlessRunner(RunConfig(scenario=scenario, reactive=mode == "reactive")).run()
-                runs = [analyse_run(thinned(result.analysis.run, every, phase, polygon), JudgingCriteria(),
-                                    nominal_mass_kg).metrics for _, every, phase, polygon in columns]
+                runs = [analyse_run(thinned(result.analysis.run, n, phase, keys), JudgingCriteria(),
+                                    nominal_mass_kg).metrics for _, n, phase, keys in columns]
                 print(f"\n{name} {mode}, {result.sim_time_s:.1f} s sim, ground truth thinned from the same run")
                 print("| metric | " + " | ".join(column[0] for column in columns) + " |")
                 print("|---|" + "---:|" * len(columns))

@@ -12,8 +12,10 @@ sim_bridge:
     physics_timestep: 0.001     # [s] MuJoCo timestep (1 kHz)
     torque_noise_std: 0.0       # [N m] Gaussian noise on the measured joint torques
     seed: 0                     # noise seed
-    # [Hz, sim time] the evaluation-only ground truth (/sim/ground_truth/*, 13 topics; not the markers), on every
-    # (200 / this)-th tick; 0 = off. Only the judging reads it (scenario_driver, the bag analyzer).
+    # [Hz, sim time] the true CoM, CoM offset, payload mass and location, pelvis odometry and contact forces (9 of the
+    # 13 evaluation-only /sim/ground_truth topics), on every (200 / this)-th tick; 0 = off. Only the judging reads
+    # them, against the 100 Hz estimates: 100 judges the same run as 200 did (bench/bench_ground_truth_rate.py).
+    # The ZMP, CoP, support polygon and non-foot contact count stay at 200 Hz: the judging reads single ticks there.
     ground_truth_rate_hz: 100.0
     tf_rate_hz: 50.0            # [Hz, sim time] /tf for RViz / Foxglove (0 = off); read at start-up
     ground_truth_markers_rate_hz: 10.0  # [Hz, sim time] /sim/ground_truth/markers (0 = off); read at start-up

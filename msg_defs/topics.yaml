@@ -113,21 +113,21 @@ topics:
     type: geometry_msgs/msg/PointStamped
     frame: world
     publisher: sim_bridge
-    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
+    rate_hz: 200
     fields: {point: "true CoP/ZMP from foot contact forces (force-weighted contact points) [m]; not published when no foot touches"}
   gt_zmp:
     name: /sim/ground_truth/zmp
     type: geometry_msgs/msg/PointStamped
     frame: world
     publisher: sim_bridge
-    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
+    rate_hz: 200
     fields: {point: "LIPM ZMP of the true motion (= centroidal moment pivot): where the line from the true CoM along the total ground reaction force meets the contact height, c_xy - (c_z - z_c) F_xy / F_z [m]. Unlike the CoP (inside the contacts by physics), it leaves the support polygon when the motion breaks the planner's ZMP model (angular momentum, tipping). Not published when no foot touches"}
   gt_support_polygon:
     name: /sim/ground_truth/support_polygon
     type: geometry_msgs/msg/PolygonStamped
     frame: world
     publisher: sim_bridge
-    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
+    rate_hz: 200
     fields: {polygon: "counter-clockwise convex hull (xy) of the feet in contact, z = each vertex's contact height"}
   gt_odom:
     name: /sim/ground_truth/odom
@@ -158,7 +158,7 @@ topics:
     name: /sim/ground_truth/non_foot_contacts
     type: std_msgs/msg/UInt32
     publisher: sim_bridge
-    rate_hz: ground_truth_rate_hz (sim_bridge parameter, default 100; 0 = off)
+    rate_hz: 200
     fields: {data: "number of contacts between the ground/terrain and any robot geometry other than a foot (0 when walking)"}
   est_com:
     name: /com_estimator/com

@@ -16,11 +16,11 @@ the last one held and counts as missed.
 
 Publishing: a topic of fixed layout (all but the support polygon and the contact count) is written as CDR bytes into
 its layout (ros/cdr_layout.py: no Python message and no conversion per tick, ~5x cheaper); the other two refill one
-preallocated message each. The sensors go out every tick, first, then the evaluation-only ground truth on the ticks
+preallocated message each. The sensors go out first, then the evaluation-only ground truth: the ZMP, CoP, support
+polygon and contact count every tick, the rest (simulation.THINNED_GROUND_TRUTH_KEYS) on the ticks
 `ground_truth_rate_hz` selects (k % (control rate / that rate) == 0: at 100 Hz on the estimator's and planner's
-10 ms grid, which the judging pairs estimates with); the ground truth is computed only on ticks that publish it or
-/tf or the markers. A new topic is one entry in `_raw_topics` (or `_topics`) and one line in `_publish_sensors` or
-`_publish_ground_truth`.
+10 ms grid, which the judging pairs estimates with). A new topic is one entry in `_raw_topics` (or `_topics`) and
+one line in `_publish_sensors` or `_publish_ground_truth`.
 """
 
 from __future__ import annotations
@@ -83,9 +83,10 @@ PARAMS = [
     ParamSpec("physics_timestep", "MuJoCo timestep [s]; applied at the next ~/reset", 0.0001, 0.005),
     ParamSpec("torque_noise_std", "Gaussian noise on measured joint torques [N m]", 0.0, 50.0),
     ParamSpec("seed", "noise seed", 0, 2**31 - 1),
-    ParamSpec("ground_truth_rate_hz", "evaluation-only ground truth (/sim/ground_truth/*, not the markers) per "
-              "second of sim time: the control rate over a whole number of ticks (0 = off; a new control_period "
-              "must keep it so); applied at the next tick", 0.0, 1000.0),
+    ParamSpec("ground_truth_rate_hz", "true CoM, CoM offset, payload, pelvis odometry and contact forces per "
+              "second of sim time (the ZMP, CoP, support polygon and contact count go out every tick): the control "
+              "rate over a whole number of ticks (0 = off; a new control_period must keep it so); applied at the "
+              "next tick", 0.0, 1000.0),
     ParamSpec("tf_rate_hz", "/tf messages per second of sim time (0 = off)", 0.0, 1000.0, read_only=True),
     ParamSpec("ground_truth_markers_rate_hz", "/sim/ground_truth/markers per second of sim time (0 = off)", 0.0,
               1000.0, read_only=True),
@@ -318,11 +319,9 @@ class SimBridgeNode(Node):
         return self.sim.time_s - self._command_stamp_s > self._timeout_s
 
     def _publish_state(self) -> None:
-        t, joints = self.sim.time_s, self.sim.joint_state()
-        truth = functools.cache(self.sim.ground_truth)  # computed once, and only if this tick needs it
+        t, joints, truth = self.sim.time_s, self.sim.joint_state(), self.sim.ground_truth()
         self._publish_sensors(t, joints)
-        if self._truth_every and self.sim.tick % self._truth_every == 0:
-            self._publish_ground_truth(truth())
+        self._publish_ground_truth(truth, bool(self._truth_every) and self.sim.tick % self._truth_every == 0)
         self._visuals.publish(t, joints.position_rad, truth)
         self._last_publish_s = time.monotonic()
         if len(self._published_wall_s) > 16:  # ticks never answered (a dead controller, lockstep timeouts)
@@ -342,19 +341,22 @@ class SimBridgeNode(Node):
         self._publish_raw("joint_states", t, joints.position_rad, joints.velocity_radps, joints.effort_nm)
         self._publish_raw("imu", t, *to_msg.imu_values(self.sim.imu()))
 
-    def _publish_ground_truth(self, truth: GroundTruth) -> None:
+    def _publish_ground_truth(self, truth: GroundTruth, thinned_due: bool) -> None:
+        """The per-tick ground truth, and THINNED_GROUND_TRUTH_KEYS if `thinned_due`."""
         t = truth.stamp_s
-        self._publish_raw("gt_com", t, truth.com_m)
-        self._publish_raw("gt_com_offset", t, truth.com_offset_m)
-        self._publish_raw("gt_payload_mass", t, truth.payload_mass_kg)
-        self._publish_raw("gt_payload_location", t, truth.payload_location_m)
         if truth.cop_m is not None and truth.zmp_m is not None:
             self._publish_raw("gt_cop", t, truth.cop_m)
             self._publish_raw("gt_zmp", t, truth.zmp_m)
         self._publish("gt_support_polygon", to_msg.polygon_stamped, t, "world", list(truth.support_polygon_m))
+        self._publish("gt_non_foot_contacts", to_msg.uint32, truth.non_foot_contacts)
+        if not thinned_due:
+            return
+        self._publish_raw("gt_com", t, truth.com_m)
+        self._publish_raw("gt_com_offset", t, truth.com_offset_m)
+        self._publish_raw("gt_payload_mass", t, truth.payload_mass_kg)
+        self._publish_raw("gt_payload_location", t, truth.payload_location_m)
         self._publish_raw("gt_odom", t, truth.pelvis_position_m, truth.pelvis_orientation_xyzw,
                           truth.pelvis_linear_velocity_mps, truth.pelvis_angular_velocity_radps)
-        self._publish("gt_non_foot_contacts", to_msg.uint32, truth.non_foot_contacts)
         for leg in FOOT_KEYS:
             self._publish_raw(f"gt_contact_force_{leg}", t, truth.contact_force_n[leg])
 

@@ -78,10 +78,13 @@ class SimConfig:
         return int(round(self.control_period_s / self.model.physics_timestep_s))
 
 
-# The contract keys of the ground truth sim_bridge publishes (at ground_truth_rate_hz) and the headless runner logs.
-GROUND_TRUTH_KEYS = ("gt_com", "gt_com_offset", "gt_payload_mass", "gt_payload_location", "gt_cop", "gt_zmp",
-                     "gt_support_polygon", "gt_odom", "gt_non_foot_contacts",
-                     *(f"gt_contact_force_{leg}" for leg in FOOT_KEYS))
+# The ground truth sim_bridge publishes at ground_truth_rate_hz (the headless runner logs it every tick): what the
+# judging pairs with the 100 Hz estimates or holds between samples (CoM, CoM offset, payload, pelvis pose; the
+# contact forces only a bag's check reads). The ZMP, CoP, support polygon and non-foot contact count go out every
+# tick: there the judging reads single ticks (the largest ZMP distance, the 20 ms contact-change windows, a fall's
+# first non-foot contact).
+THINNED_GROUND_TRUTH_KEYS = ("gt_com", "gt_com_offset", "gt_payload_mass", "gt_payload_location", "gt_odom",
+                             *(f"gt_contact_force_{leg}" for leg in FOOT_KEYS))
 
 
 def ground_truth_every_ticks(rate_hz: float, control_period_s: float) -> int:

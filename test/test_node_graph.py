@@ -45,12 +45,13 @@ def test_node_graph_and_headless_runner_give_the_same_outcome(tmp_path: Path) ->
     assert distances[0] == pytest.approx(distances[1], abs=0.05), distances
     assert headless["distance_walked"]["forward_m"] > 0.1  # it walked, so the comparison means something
     assert graph["payload_identification"]["available"], graph["payload_identification"]  # recorded, judged
-    # the driver judges the ground truth at ground_truth_rate_hz (100 Hz: half the headless runner's 200 Hz samples)
-    # and never subscribed to the true contact forces
-    samples = (graph["zmp_violation"]["samples"], headless["zmp_violation"]["samples"])
-    assert samples[0] == pytest.approx(samples[1] / 2, rel=0.1), samples
+    # the bridge thins the true CoM, offset, payload and pelvis to 100 Hz (ground_truth_rate_hz) and keeps the ZMP at
+    # 200 Hz: the driver judges as many samples as the headless runner, which logs every tick; it never subscribed
+    # to the true contact forces
+    for group in ("zmp_violation", "com_offset_error", "com_error", "model_gap"):
+        samples = (graph[group]["samples"], headless[group]["samples"])
+        assert samples[0] == pytest.approx(samples[1], rel=0.1), (group, samples)
     assert "scenario_driver" in graph["missing_topics"]["gt_contact_force_lf"]
-    assert graph["com_offset_error"]["samples"] == pytest.approx(headless["com_offset_error"]["samples"], rel=0.1)
 
 
 @pytest.mark.scenario

@@ -26,6 +26,7 @@ from centauro_payload_walk.ros.stand_commander_node import StandCommander
 from sim_bridge.bridge_node import SimBridgeNode
 from sim_bridge.command_latency import MAX_LATENCY_TICKS
 from sim_bridge.lockstep import COMMAND
+from sim_bridge.simulation import THINNED_GROUND_TRUTH_KEYS
 
 
 class Recorder(Node):
@@ -228,19 +229,21 @@ def test_header_stamp_is_read_from_the_raw_bytes() -> None:
         header_stamp_s(b"\x00\x07")
 
 
+PER_TICK_TRUTH = ("gt_cop", "gt_zmp", "gt_support_polygon")  # and gt_non_foot_contacts (no header): every tick
+
+
 class GroundTruthProbe(Node):
     """Raw subscriptions to every ground-truth topic: the header stamps of the stamped ones, a count of all."""
 
     def __init__(self) -> None:
         import importlib
 
-        from sim_bridge.simulation import GROUND_TRUTH_KEYS
-
         super().__init__("bridge_test_ground_truth_probe")
-        self.stamps: dict[str, list[float]] = {key: [] for key in GROUND_TRUTH_KEYS}
-        self.counts = dict.fromkeys(GROUND_TRUTH_KEYS, 0)
+        keys = (*THINNED_GROUND_TRUTH_KEYS, *PER_TICK_TRUTH, "gt_non_foot_contacts")
+        self.stamps: dict[str, list[float]] = {key: [] for key in keys}
+        self.counts = dict.fromkeys(keys, 0)
         self.joint_stamps: list[float] = []
-        for key in GROUND_TRUTH_KEYS:
+        for key in keys:
             package, _, name = topic(key).type.split("/")
             msg_type = getattr(importlib.import_module(f"{package}.msg"), name)
             self.create_subscription(msg_type, topic_name(key), functools.partial(self._on_truth, key), 100, raw=True)
@@ -252,23 +255,25 @@ class GroundTruthProbe(Node):
         if key not in ("gt_payload_mass", "gt_non_foot_contacts"):  # the two without a header
             self.stamps[key].append(header_stamp_s(data))
 
-    def ticks_since(self, t_s: float) -> np.ndarray:
-        """The ticks (stamp / 5 ms) of the ground-truth stamps after t_s, every stamped topic's."""
-        stamps = np.array([t for series in self.stamps.values() for t in series if t > t_s])
+    def ticks_since(self, t_s: float, keys: tuple[str, ...] = THINNED_GROUND_TRUTH_KEYS) -> np.ndarray:
+        """The ticks (stamp / 5 ms) after t_s of the stamped topics of `keys`."""
+        stamps = np.array([t for key in keys for t in self.stamps.get(key, []) if t > t_s])
         return np.unique(np.round(stamps / 0.005).astype(int))
 
 
-def test_ground_truth_rate_thins_every_ground_truth_topic_and_rejects_a_rate_off_the_tick_grid(spinner) -> None:  # type: ignore[no-untyped-def]
+def test_ground_truth_rate_thins_the_ground_truth_it_names_and_rejects_a_rate_off_the_tick_grid(spinner) -> None:  # type: ignore[no-untyped-def]
     bridge = spinner.add(SimBridgeNode(parameter_overrides=[Parameter("lockstep", value=False)]))
     probe = spinner.add(GroundTruthProbe())
     client = AsyncParameterClient(probe, "sim_bridge")
     assert client.wait_for_services(timeout_sec=10.0)
     spinner.wait_for(lambda: all(n >= 10 for n in probe.counts.values()), 60.0, "every ground-truth topic")
-    # the default (config/sim_bridge.yaml) 100 Hz: every other tick, on the estimator's 10 ms grid
+    # the default (config/sim_bridge.yaml) 100 Hz: every other tick, on the estimator's 10 ms grid; the rest and the
+    # sensors every tick
     assert bridge.get_parameter("ground_truth_rate_hz").value == 100.0
     ticks = probe.ticks_since(0.0)
     assert len(ticks) >= 10 and set(ticks % 2) == {0} and set(np.diff(ticks)) == {2}
-    assert len(probe.joint_stamps) > 1.5 * probe.counts["gt_com"]  # the sensors still every tick
+    assert set(np.diff(probe.ticks_since(0.0, PER_TICK_TRUTH))) == {1}
+    assert probe.counts["gt_non_foot_contacts"] > 1.5 * probe.counts["gt_payload_mass"]
 
     for rate in (30.0, 300.0, 1001.0):  # off the tick grid, above the control rate, out of the range
         results = spinner.set_parameters(client, ground_truth_rate_hz=rate)
@@ -287,4 +292,4 @@ def test_ground_truth_rate_thins_every_ground_truth_topic_and_rejects_a_rate_off
     assert spinner.set_parameters(client, ground_truth_rate_hz=0.0)[0].successful  # off
     off_at = probe.joint_stamps[-1] + 0.01
     spinner.wait_for(lambda: probe.joint_stamps[-1] > off_at + 0.2, 30.0, "0.2 s of sim time")
-    assert len(probe.ticks_since(off_at)) == 0
+    assert len(probe.ticks_since(off_at)) == 0 and len(probe.ticks_since(off_at, PER_TICK_TRUTH)) > 0

@@ -121,14 +121,14 @@ def test_ground_truth_rate_is_the_control_rate_over_whole_ticks() -> None:
             ground_truth_every_ticks(rate, period)
 
 
-def test_ground_truth_keys_are_the_contracts_and_the_default_rate_fits_the_default_tick() -> None:
-    """The topics the contract says come at ground_truth_rate_hz are the ones the rate thins (and the headless
-    runner logs); config/sim_bridge.yaml's default is valid for its control period."""
+def test_thinned_ground_truth_keys_are_the_contracts_and_the_default_rate_fits_the_default_tick() -> None:
+    """The topics the contract says come at ground_truth_rate_hz are the ones the rate thins; config/sim_bridge.yaml's
+    default is valid for its control period."""
     from centauro_payload_walk.contract import all_topics
     from centauro_payload_walk.resources import parameter_defaults
-    from sim_bridge.simulation import GROUND_TRUTH_KEYS, ground_truth_every_ticks
+    from sim_bridge.simulation import THINNED_GROUND_TRUTH_KEYS, ground_truth_every_ticks
 
     at_rate = {spec.key for spec in all_topics() if str(spec.rate_hz).startswith("ground_truth_rate_hz")}
-    assert set(GROUND_TRUTH_KEYS) == at_rate and len(GROUND_TRUTH_KEYS) == 13
+    assert set(THINNED_GROUND_TRUTH_KEYS) == at_rate and len(THINNED_GROUND_TRUTH_KEYS) == 9
     defaults = parameter_defaults("sim_bridge")
     assert ground_truth_every_ticks(defaults["ground_truth_rate_hz"], defaults["control_period"]) == 2

@@ -8,7 +8,6 @@ nominal model; robot_state_publisher's job in a ROS install); the ground-truth m
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -59,23 +58,21 @@ class VisualsPublisher:
             (WORLD_FRAME, *joints.parent_frames), (self._transforms.base_frame, *joints.child_frames)
         )
 
-    def publish(self, stamp_s: float, joint_positions_rad: np.ndarray, truth: Callable[[], Any]) -> None:
+    def publish(self, stamp_s: float, joint_positions_rad: np.ndarray, truth: Any) -> None:
         """/tf and the markers, each when its period of sim time has passed.
 
-        `truth()`: the simulator's ground truth (sim_bridge.simulation.GroundTruth: pelvis pose, support polygon, CoM,
-        ZMP), called only when one of them goes out.
+        `truth`: the simulator's ground truth (sim_bridge.simulation.GroundTruth: pelvis pose, support polygon, CoM,
+        ZMP).
         """
         # both only while someone subscribes (a viewer, a recorder): /tf costs the link transforms of the nominal model
         if self._tf_due.due(stamp_s) and self._tf.get_subscription_count():
             joints = self._transforms.moving(joint_positions_rad)
-            pelvis = truth()
             self._tf.publish(self._encoder.encode(
                 stamp_s,
-                np.vstack([pelvis.pelvis_position_m, joints.translation_m]),
-                np.vstack([pelvis.pelvis_orientation_xyzw, joints.rotation_xyzw]),
+                np.vstack([truth.pelvis_position_m, joints.translation_m]),
+                np.vstack([truth.pelvis_orientation_xyzw, joints.rotation_xyzw]),
             ))
         if self._markers_due.due(stamp_s) and self._markers.get_subscription_count():
-            drawn = truth()
             self._markers.publish(to_msg.ground_truth_markers(
-                stamp_s, WORLD_FRAME, drawn.support_polygon_m, drawn.com_m, drawn.zmp_m
+                stamp_s, WORLD_FRAME, truth.support_polygon_m, truth.com_m, truth.zmp_m
             ))
