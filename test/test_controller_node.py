@@ -275,7 +275,7 @@ def test_standing_robot_tracks_com_sinusoid_over_dds(closed_loop, spinner) -> No
     assert bridge.missed_ticks == 0
 
     errors = np.array([com - harness.reference_at(t).com_position_m for t, com in harness.com if t >= SETTLE_S])
-    assert len(errors) > 0.9 * (end_s - SETTLE_S) * 200
+    assert len(errors) > 0.9 * (end_s - SETTLE_S) * bridge.get_parameter("ground_truth_rate_hz").value  # true CoM
     assert np.sqrt(np.mean(np.sum(errors**2, axis=1))) < 0.01
     sway = np.array([com[1] for t, com in harness.com if t >= SETTLE_S])
     assert sway.max() - sway.min() > 1.8 * SWAY_M
