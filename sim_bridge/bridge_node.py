@@ -16,8 +16,11 @@ the last one held and counts as missed.
 
 Publishing: a topic of fixed layout (all but the support polygon and the contact count) is written as CDR bytes into
 its layout (ros/cdr_layout.py: no Python message and no conversion per tick, ~5x cheaper); the other two refill one
-preallocated message each. The sensors go out first, then the evaluation-only ground truth. A new topic is one entry
-in `_raw_topics` (or `_topics`) and one line in `_publish_sensors` or `_publish_ground_truth`.
+preallocated message each. The sensors go out first, then the evaluation-only ground truth: the ZMP, CoP, support
+polygon and contact count every tick, the rest (simulation.THINNED_GROUND_TRUTH_KEYS) on the ticks
+`ground_truth_rate_hz` selects (k % (control rate / that rate) == 0: at 100 Hz on the estimator's and planner's
+10 ms grid, which the judging pairs estimates with). A new topic is one entry in `_raw_topics` (or `_topics`) and
+one line in `_publish_sensors` or `_publish_ground_truth`.
 """
 
 from __future__ import annotations
@@ -55,7 +58,7 @@ from sim_bridge.command_latency import MAX_LATENCY_TICKS, CommandLatency
 from sim_bridge.lockstep import COMMAND, LockstepBarrier
 from sim_bridge.missed_ticks import MissedTicks
 from sim_bridge.mujoco_model import JOINT_GROUPS
-from sim_bridge.simulation import MAX_PAYLOAD_KG, GroundTruth, SimConfig, Simulation
+from sim_bridge.simulation import MAX_PAYLOAD_KG, GroundTruth, SimConfig, Simulation, ground_truth_every_ticks
 
 # The outputs lockstep can wait for: contract key -> (message type, period [s]).
 LOCKSTEP_OUTPUTS: dict[str, tuple[type, float]] = {
@@ -80,6 +83,10 @@ PARAMS = [
     ParamSpec("physics_timestep", "MuJoCo timestep [s]; applied at the next ~/reset", 0.0001, 0.005),
     ParamSpec("torque_noise_std", "Gaussian noise on measured joint torques [N m]", 0.0, 50.0),
     ParamSpec("seed", "noise seed", 0, 2**31 - 1),
+    ParamSpec("ground_truth_rate_hz", "true CoM, CoM offset, payload, pelvis odometry and contact forces per "
+              "second of sim time (the ZMP, CoP, support polygon and contact count go out every tick): the control "
+              "rate over a whole number of ticks (0 = off; a new control_period must keep it so); applied at the "
+              "next tick", 0.0, 1000.0),
     ParamSpec("tf_rate_hz", "/tf messages per second of sim time (0 = off)", 0.0, 1000.0, read_only=True),
     ParamSpec("ground_truth_markers_rate_hz", "/sim/ground_truth/markers per second of sim time (0 = off)", 0.0,
               1000.0, read_only=True),
@@ -99,7 +106,8 @@ MODES = (
 )
 
 
-BridgeConfig = tuple[SimConfig, bool, float, float, tuple[str, ...], int]
+# (sim, lockstep, command timeout, startup timeout, awaited outputs, latency ticks, ground truth every n ticks or 0)
+BridgeConfig = tuple[SimConfig, bool, float, float, tuple[str, ...], int, int]
 
 
 def _bridge_config(values: dict[str, Any]) -> BridgeConfig:
@@ -107,8 +115,10 @@ def _bridge_config(values: dict[str, Any]) -> BridgeConfig:
     unknown = sorted(set(outputs) - set(LOCKSTEP_OUTPUTS))
     if unknown:
         raise ConfigError("lockstep_outputs", f"unknown outputs {unknown}; known: {sorted(LOCKSTEP_OUTPUTS)}")
-    return (SimConfig.from_parameters(values), bool(values["lockstep"]), float(values["command_timeout"]),
-            float(values["startup_timeout"]), outputs, int(values["command_latency_ticks"]))
+    sim_config = SimConfig.from_parameters(values)
+    every = ground_truth_every_ticks(float(values["ground_truth_rate_hz"]), float(values["control_period"]))
+    return (sim_config, bool(values["lockstep"]), float(values["command_timeout"]),
+            float(values["startup_timeout"]), outputs, int(values["command_latency_ticks"]), every)
 
 
 class SimBridgeNode(Node):
@@ -117,7 +127,8 @@ class SimBridgeNode(Node):
         self._robot = load_robot_model()
         self._known_joints = frozenset(self._robot.joint_names)
         self._params = ConfigParameters(self, PARAMS, _bridge_config, self._on_config)
-        sim_config, self._lockstep, self._timeout_s, self._startup_timeout_s, awaited, latency = self._params.config
+        (sim_config, self._lockstep, self._timeout_s, self._startup_timeout_s, awaited, latency,
+         self._truth_every) = self._params.config
         self.sim = Simulation(sim_config, self._robot)
         self._stats = LoopStats(sim_config.control_period_s)
         self._latency = CommandLatency(latency, sim_config.control_period_s)
@@ -185,7 +196,7 @@ class SimBridgeNode(Node):
         return self.sim.config.control_period_s
 
     def _on_config(self, config: BridgeConfig) -> None:
-        sim_config, lockstep, timeout_s, startup_timeout_s, _, _ = config
+        sim_config, lockstep, timeout_s, startup_timeout_s, _, _, self._truth_every = config
         self.sim.set_payload(sim_config.payload_mass_left_kg, sim_config.payload_mass_right_kg)
         self.sim.config = SimConfig(
             model=self.sim.config.model,  # structural: takes effect at ~/reset
@@ -310,7 +321,7 @@ class SimBridgeNode(Node):
     def _publish_state(self) -> None:
         t, joints, truth = self.sim.time_s, self.sim.joint_state(), self.sim.ground_truth()
         self._publish_sensors(t, joints)
-        self._publish_ground_truth(truth)
+        self._publish_ground_truth(truth, bool(self._truth_every) and self.sim.tick % self._truth_every == 0)
         self._visuals.publish(t, joints.position_rad, truth)
         self._last_publish_s = time.monotonic()
         if len(self._published_wall_s) > 16:  # ticks never answered (a dead controller, lockstep timeouts)
@@ -330,19 +341,22 @@ class SimBridgeNode(Node):
         self._publish_raw("joint_states", t, joints.position_rad, joints.velocity_radps, joints.effort_nm)
         self._publish_raw("imu", t, *to_msg.imu_values(self.sim.imu()))
 
-    def _publish_ground_truth(self, truth: GroundTruth) -> None:
+    def _publish_ground_truth(self, truth: GroundTruth, thinned_due: bool) -> None:
+        """The per-tick ground truth, and THINNED_GROUND_TRUTH_KEYS if `thinned_due`."""
         t = truth.stamp_s
-        self._publish_raw("gt_com", t, truth.com_m)
-        self._publish_raw("gt_com_offset", t, truth.com_offset_m)
-        self._publish_raw("gt_payload_mass", t, truth.payload_mass_kg)
-        self._publish_raw("gt_payload_location", t, truth.payload_location_m)
         if truth.cop_m is not None and truth.zmp_m is not None:
             self._publish_raw("gt_cop", t, truth.cop_m)
             self._publish_raw("gt_zmp", t, truth.zmp_m)
         self._publish("gt_support_polygon", to_msg.polygon_stamped, t, "world", list(truth.support_polygon_m))
+        self._publish("gt_non_foot_contacts", to_msg.uint32, truth.non_foot_contacts)
+        if not thinned_due:
+            return
+        self._publish_raw("gt_com", t, truth.com_m)
+        self._publish_raw("gt_com_offset", t, truth.com_offset_m)
+        self._publish_raw("gt_payload_mass", t, truth.payload_mass_kg)
+        self._publish_raw("gt_payload_location", t, truth.payload_location_m)
         self._publish_raw("gt_odom", t, truth.pelvis_position_m, truth.pelvis_orientation_xyzw,
                           truth.pelvis_linear_velocity_mps, truth.pelvis_angular_velocity_radps)
-        self._publish("gt_non_foot_contacts", to_msg.uint32, truth.non_foot_contacts)
         for leg in FOOT_KEYS:
             self._publish_raw(f"gt_contact_force_{leg}", t, truth.contact_force_n[leg])
 
