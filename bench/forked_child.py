@@ -5,14 +5,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from centauro_payload_walk.analysis.metrics import JudgingCriteria, tilt_rad
+from centauro_payload_walk.analysis.metrics import JudgingCriteria, fall_mask, tilt_rad
 from sim_bridge.simulation import GroundTruth
 
 
@@ -36,9 +35,9 @@ def in_child(work: Callable[[], dict[str, Any]]) -> dict[str, Any]:
 def fallen(truth: GroundTruth, criteria: JudgingCriteria) -> bool:
     """The judged fall criteria a headless child can check every tick: pelvis height, tilt (left out before, so a
     robot tipped over without losing height was not counted), non-foot contacts."""
-    tilt = float(tilt_rad(np.asarray(truth.pelvis_orientation_xyzw)[None, :])[0])
-    return bool(truth.pelvis_position_m[2] < criteria.min_pelvis_height_m or tilt > math.radians(criteria.max_tilt_deg)
-                or truth.non_foot_contacts > criteria.max_non_foot_contacts)
+    tilt = tilt_rad(np.asarray(truth.pelvis_orientation_xyzw)[None, :])  # the ground at z = 0
+    return bool(fall_mask(np.array([truth.pelvis_position_m[2]]), tilt, np.array([truth.non_foot_contacts]),
+                          criteria)[0])
 
 
 def gait_phase_parser(description: str | None, every_s: float) -> argparse.ArgumentParser:

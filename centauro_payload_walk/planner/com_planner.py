@@ -509,12 +509,12 @@ class ComPlanner:
         self._apply_pending_config(time_s)
         cfg = self._config
         velocity = self._walk_velocity(time_s)
-        if not self._gait.walking and velocity is not None:
-            self._gait = self._gait.started(time_s)
-            self._ramp = FrameRamp(time_s, cfg.backward_ramp_s)
-        if self._gait.walking and velocity is not None:
+        if velocity is not None:
+            starting = not self._gait.walking
+            if starting:
+                self._gait = self._gait.started(time_s)
             backward = velocity[0] < 0.0
-            if backward and not self._walking_backward:  # reversed while walking
+            if starting or (backward and not self._walking_backward):  # started, or reversed while walking
                 self._ramp = FrameRamp(time_s, cfg.backward_ramp_s)
             self._walking_backward = backward
             self._gait = self._gait_in_direction(velocity)
