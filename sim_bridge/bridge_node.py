@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import functools
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -106,19 +107,35 @@ MODES = (
 )
 
 
-# (sim, lockstep, command timeout, startup timeout, awaited outputs, latency ticks, ground truth every n ticks or 0)
-BridgeConfig = tuple[SimConfig, bool, float, float, tuple[str, ...], int, int]
+@dataclass(frozen=True)
+class BridgeConfig:
+    """sim_bridge's parameters, validated: the simulation's and how the node steps it."""
 
+    sim: SimConfig
+    lockstep: bool
+    command_timeout_s: float
+    startup_timeout_s: float
+    awaited_outputs: tuple[str, ...]  # lockstep waits for these before each step
+    command_latency_ticks: int
+    ground_truth_every_ticks: int  # 0 = the thinned ground-truth topics are off
 
-def _bridge_config(values: dict[str, Any]) -> BridgeConfig:
-    outputs = tuple(values["lockstep_outputs"])
-    unknown = sorted(set(outputs) - set(LOCKSTEP_OUTPUTS))
-    if unknown:
-        raise ConfigError("lockstep_outputs", f"unknown outputs {unknown}; known: {sorted(LOCKSTEP_OUTPUTS)}")
-    sim_config = SimConfig.from_parameters(values)
-    every = ground_truth_every_ticks(float(values["ground_truth_rate_hz"]), float(values["control_period"]))
-    return (sim_config, bool(values["lockstep"]), float(values["command_timeout"]),
-            float(values["startup_timeout"]), outputs, int(values["command_latency_ticks"]), every)
+    @classmethod
+    def from_parameters(cls, values: dict[str, Any]) -> BridgeConfig:
+        """Raises ConfigError naming the parameter."""
+        outputs = tuple(values["lockstep_outputs"])
+        unknown = sorted(set(outputs) - set(LOCKSTEP_OUTPUTS))
+        if unknown:
+            raise ConfigError("lockstep_outputs", f"unknown outputs {unknown}; known: {sorted(LOCKSTEP_OUTPUTS)}")
+        return cls(
+            sim=SimConfig.from_parameters(values),
+            lockstep=bool(values["lockstep"]),
+            command_timeout_s=float(values["command_timeout"]),
+            startup_timeout_s=float(values["startup_timeout"]),
+            awaited_outputs=outputs,
+            command_latency_ticks=int(values["command_latency_ticks"]),
+            ground_truth_every_ticks=ground_truth_every_ticks(float(values["ground_truth_rate_hz"]),
+                                                              float(values["control_period"])),
+        )
 
 
 class SimBridgeNode(Node):
@@ -126,19 +143,21 @@ class SimBridgeNode(Node):
         super().__init__(node_name, **kwargs)
         self._robot = load_robot_model()
         self._known_joints = frozenset(self._robot.joint_names)
-        self._params = ConfigParameters(self, PARAMS, _bridge_config, self._on_config)
-        (sim_config, self._lockstep, self._timeout_s, self._startup_timeout_s, awaited, latency,
-         self._truth_every) = self._params.config
+        self._params = ConfigParameters(self, PARAMS, BridgeConfig.from_parameters, self._on_config)
+        config = self._params.config
+        sim_config = config.sim
+        self._lockstep, self._timeout_s = config.lockstep, config.command_timeout_s
+        self._startup_timeout_s, self._truth_every = config.startup_timeout_s, config.ground_truth_every_ticks
         self.sim = Simulation(sim_config, self._robot)
         self._stats = LoopStats(sim_config.control_period_s)
-        self._latency = CommandLatency(latency, sim_config.control_period_s)
+        self._latency = CommandLatency(config.command_latency_ticks, sim_config.control_period_s)
         # wall time from a tick's joint states going out to its command coming in (the loop's round trip)
         self._round_trip = LoopStats(sim_config.control_period_s)
         self._published_wall_s: dict[float, float] = {}  # tick stamp -> monotonic time its sensors went out
         self.missed_ticks = 0  # ticks stepped without their command
         self._misses = MissedTicks(sim_config.control_period_s)  # real time: why
         self.late_commands = 0
-        self._awaited = awaited
+        self._awaited = config.awaited_outputs
         self._barrier = self._new_barrier()
         self._command_stamp_s: float | None = None  # of the last command applied
         self._wall_started = time.monotonic()
@@ -173,7 +192,7 @@ class SimBridgeNode(Node):
         self._commands = from_msg.RawJointStates(self._known_joints)
         self.create_subscription(JointState, topic_name(COMMAND), self._on_command, qos, raw=True)
         for key, (msg_type, _) in LOCKSTEP_OUTPUTS.items():
-            if key != COMMAND and key in awaited:
+            if key != COMMAND and key in self._awaited:
                 self.create_subscription(msg_type, topic_name(key), functools.partial(self._on_output, key), qos,
                                          raw=True)
         self.create_service(Trigger, service_name("sim_reset"), self._on_reset)
@@ -196,7 +215,8 @@ class SimBridgeNode(Node):
         return self.sim.config.control_period_s
 
     def _on_config(self, config: BridgeConfig) -> None:
-        sim_config, lockstep, timeout_s, startup_timeout_s, _, _, self._truth_every = config
+        sim_config, lockstep, timeout_s = config.sim, config.lockstep, config.command_timeout_s
+        self._truth_every = config.ground_truth_every_ticks
         self.sim.set_payload(sim_config.payload_mass_left_kg, sim_config.payload_mass_right_kg)
         self.sim.config = SimConfig(
             model=self.sim.config.model,  # structural: takes effect at ~/reset
@@ -206,7 +226,7 @@ class SimBridgeNode(Node):
             torque_noise_std_nm=sim_config.torque_noise_std_nm,
             seed=sim_config.seed,
         )
-        self._barrier.timeout_s, self._barrier.startup_timeout_s = timeout_s, startup_timeout_s
+        self._barrier.timeout_s, self._barrier.startup_timeout_s = timeout_s, config.startup_timeout_s
         if (lockstep, timeout_s) != (self._lockstep, self._timeout_s):
             self._lockstep, self._timeout_s = lockstep, timeout_s
             self._poll_timer.cancel()
@@ -214,7 +234,7 @@ class SimBridgeNode(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         try:
-            sim_config = self._params.config[0]
+            sim_config = self._params.config.sim
             self.sim = Simulation(sim_config, self._robot)
             self._stats = LoopStats(sim_config.control_period_s)
             self.diagnostics.stats = self._stats
