@@ -339,8 +339,9 @@ class SimBridgeNode(Node):
         return self.sim.time_s - self._command_stamp_s > self._timeout_s
 
     def _publish_state(self) -> None:
-        t, joints, truth = self.sim.time_s, self.sim.joint_state(), self.sim.ground_truth()
+        t, joints = self.sim.time_s, self.sim.joint_state()
         self._publish_sensors(t, joints)
+        truth = self.sim.ground_truth()  # evaluation only: computed after the sensors are out (~0.13 ms a tick)
         self._publish_ground_truth(truth, bool(self._truth_every) and self.sim.tick % self._truth_every == 0)
         self._visuals.publish(t, joints.position_rad, truth)
         self._last_publish_s = time.monotonic()
