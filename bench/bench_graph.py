@@ -46,6 +46,7 @@ class Variant:
     bin_dir: Path | None = None  # executables of another venv (None = this one)
     evaluation_nice: int | None = None  # this tree's launcher: nice increment of driver and recorder (None: default)
     params_file: str | None = None  # this tree's launcher: a user parameter file
+    groups: tuple[tuple[str, ...], ...] = ()  # this tree's launcher: nodes sharing one process (ros/node_group.py)
 
 
 @dataclass(frozen=True)
@@ -108,11 +109,12 @@ def _variant(text: str, with_bin: bool) -> Variant:
     name, _, rest = text.partition(":")
     if with_bin:
         return Variant(name, bin_dir=Path(rest))
-    if rest.startswith(("evaluation_nice=", "params_file=")):
+    if rest.startswith(("evaluation_nice=", "params_file=", "groups=")):
         options = dict(item.split("=", 1) for item in rest.split(",") if item)
         nice = options.get("evaluation_nice")
+        groups = tuple(tuple(g.split("+")) for g in options.get("groups", "").split("/") if g)
         return Variant(name, evaluation_nice=None if nice is None else int(nice),
-                       params_file=options.get("params_file"))
+                       params_file=options.get("params_file"), groups=groups)
     env = dict(item.split("=", 1) for item in rest.split(",") if item)
     return Variant(name, env=env)
 
@@ -157,7 +159,7 @@ def run_graph_once(scenario: Path, mode: str, realtime: bool, record: bool, vari
     wait: dict[str, float] = {}
     listener = DiagnosticsListener()
     try:
-        with ProcessGraph(nodes, quiet=True) as graph:
+        with ProcessGraph(nodes, quiet=True, groups=variant.groups) as graph:
             pids = graph.pids()
             started = time.monotonic()
             base: tuple[float, float, dict[str, float], dict[str, float]] | None = None  # once walking started
@@ -200,7 +202,8 @@ def main() -> None:
     parser.add_argument("--variant", action="append", default=[], help="NAME:VAR=VALUE,... (environment)")
     parser.add_argument("--bin", action="append", default=[], help="NAME:/path/to/other/venv/bin")
     parser.add_argument("--launch", action="append", default=[],
-                        help="NAME:evaluation_nice=N,params_file=PATH (this tree's launcher options)")
+                        help="NAME:evaluation_nice=N,params_file=PATH,groups=A+B/C+D (this tree's launcher options; "
+                             "groups: nodes sharing one process each, ros/node_group.py)")
     parser.add_argument("--repeat", type=int, default=1)
     args = parser.parse_args()
     apply_local_dds_defaults()

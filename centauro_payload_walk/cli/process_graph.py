@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
+from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import NodeStart
 from centauro_payload_walk.ros.node_entry import LAUNCHER_PID_ENV
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
@@ -24,13 +25,29 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 def node_command(node: NodeStart, params_dir: Path) -> list[str]:
     """The command line: the node name and its parameter files (runtime_parameters.node_parameter_files: the one
     resolved file of graph_parameters, then a respawnable node's runtime dump)."""
-    # nice(1) lowers the priority before the interpreter starts, so every thread the node makes inherits it
-    prefix = ["nice", "-n", str(node.niceness)] if node.niceness else []
-    args = [*prefix, _executable_path(node.executable), "--ros-args", "-r", f"__node:={node.name}"]
+    args = [*_nice_prefix(node.niceness), _executable_path(node.executable), "--ros-args", "-r",
+            f"__node:={node.name}"]
     if node.parameters:
         for path in node_parameter_files(node, params_dir):
             args += ["--params-file", str(path)]
     return args
+
+
+def group_command(nodes: Sequence[NodeStart], params_dir: Path) -> list[str]:
+    """Several nodes in one process (ros/node_group.py): each under its own (default) name, each parameter file
+    keyed by its node's name, at the lowest priority any of them asks for."""
+    args = [*_nice_prefix(max(n.niceness for n in nodes)), _executable_path("node_group"),
+            *(n.name for n in nodes), "--ros-args"]
+    for node in nodes:
+        if node.parameters:
+            for path in node_parameter_files(node, params_dir):
+                args += ["--params-file", str(path)]
+    return args
+
+
+def _nice_prefix(niceness: int) -> list[str]:
+    # nice(1) lowers the priority before the interpreter starts, so every thread the node makes inherits it
+    return ["nice", "-n", str(niceness)] if niceness else []
 
 
 def _executable_path(name: str) -> str:
@@ -39,12 +56,24 @@ def _executable_path(name: str) -> str:
     return str(candidate) if candidate.exists() else name
 
 
+def _label(nodes: Sequence[NodeStart]) -> str:
+    return "+".join(n.name for n in nodes)
+
+
 class ProcessGraph:
     """Context manager: `with ProcessGraph(nodes) as graph: ...`; stops everything on exit."""
 
     def __init__(self, nodes: Sequence[NodeStart], out: TextIO | None = None, quiet: bool = False,
-                 respawn: bool = False) -> None:
+                 respawn: bool = False, groups: Sequence[Sequence[str]] = ()) -> None:
+        """`groups`: node names that run together in one process each (ros/node_group.py); a group with a node
+        not in `nodes` is left out; with `respawn`, one with a respawnable node is refused (ConfigError)."""
         self.nodes = nodes
+        names = {n.name for n in nodes}
+        self._groups = [tuple(g) for g in groups if set(g) <= names]
+        for group in self._groups:
+            if respawn and set(group) & set(RESPAWNABLE):
+                raise ConfigError("groups", f"with respawn {sorted(set(group) & set(RESPAWNABLE))} restart alone: "
+                                            f"not in a process with other nodes")
         self._out = out or sys.stdout
         self._quiet = quiet
         self._processes: dict[str, subprocess.Popen[str]] = {}
@@ -69,30 +98,43 @@ class ProcessGraph:
         self._env = dict(apply_local_dds_defaults(dict(os.environ)))
         self._env["PYTHONUNBUFFERED"] = "1"
         self._env[LAUNCHER_PID_ENV] = str(os.getpid())  # the nodes stop if this process dies (ros/node_entry.py)
-        self._width = max(len(n.name) for n in self.nodes)
-        for node in self.nodes:
+        by_name = {n.name: n for n in self.nodes}
+        grouped = {name for group in self._groups for name in group}
+        processes = [[by_name[name] for name in group] for group in self._groups]
+        processes += [[node] for node in self.nodes if node.name not in grouped]
+        self._width = max(len(_label(p)) for p in processes)
+        for process_nodes in processes:
             try:
-                self._launch(node)
+                self._launch(process_nodes)
             except OSError:
                 self.stop()
                 raise
 
-    def _launch(self, node: NodeStart) -> None:
+    def _launch(self, nodes: Sequence[NodeStart]) -> None:
+        params_dir = Path(self._params_dir.name)
+        command = node_command(nodes[0], params_dir) if len(nodes) == 1 else group_command(nodes, params_dir)
         # The child inherits this thread's signal mask: it starts with the stop signals blocked, and its entry point
         # (ros/node_entry.py) unblocks them once it handles them, so a stop during its interpreter start-up waits.
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
         try:
             process = subprocess.Popen(
-                node_command(node, Path(self._params_dir.name)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                text=True, env=self._env,
+                command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=self._env,
                 start_new_session=True,  # Ctrl-C reaches the children only through us, so stopping is ordered
             )
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
-        self._processes[node.name] = process
-        thread = threading.Thread(target=self._pump, args=(node.name.ljust(self._width), process), daemon=True)
+        for node in nodes:
+            self._processes[node.name] = process  # a node's process, shared by the nodes of a group
+        thread = threading.Thread(target=self._pump, args=(_label(nodes).ljust(self._width), process), daemon=True)
         thread.start()
         self._threads.append(thread)
+
+    def _unique_processes(self) -> dict[str, subprocess.Popen[str]]:
+        """Process label ("a+b" for a group) -> its process."""
+        labels: dict[int, list[str]] = {}
+        for name, process in self._processes.items():
+            labels.setdefault(id(process), []).append(name)
+        return {"+".join(names): self._processes[names[0]] for names in labels.values()}
 
     def respawn_dead(self) -> dict[str, int]:
         """With `respawn`: start again every RESPAWNABLE node that died (same command: its resolved parameters,
@@ -106,7 +148,7 @@ class ProcessGraph:
                 self.restarts.setdefault(node.name, []).append(code)
                 self._note(f"payload_walk up: {node.name} died ({code}): restarting it "
                            f"(restart {len(self.restarts[node.name])}) with its parameters and runtime changes")
-                self._launch(node)
+                self._launch([node])
                 restarted[node.name] = code
         return restarted
 
@@ -124,8 +166,12 @@ class ProcessGraph:
                     self._out.flush()
 
     def pids(self) -> dict[str, int]:
-        """Process id of each node (for CPU accounting and profilers)."""
-        return {n: p.pid for n, p in self._processes.items()}
+        """Process id of each process, by its node's name ("a+b" for a group; for CPU accounting and profilers)."""
+        return {label: p.pid for label, p in self._unique_processes().items()}
+
+    def same_process(self, a: str, b: str) -> bool:
+        """Whether nodes `a` and `b` run in one process (a group)."""
+        return self._processes[a] is self._processes[b]
 
     def dead(self) -> dict[str, int]:
         """Processes that exited on their own (name -> exit code)."""
@@ -135,11 +181,12 @@ class ProcessGraph:
         """SIGINT every node, wait, SIGKILL stragglers. Returns exit codes of nodes that died before the stop."""
         died_early = {} if self.stopping else self.dead()
         self.stopping = True
-        for process in self._processes.values():
+        processes = list(self._unique_processes().values())
+        for process in processes:
             if process.poll() is None:
                 process.send_signal(signal.SIGINT)
         deadline = time.monotonic() + timeout_s
-        for process in self._processes.values():
+        for process in processes:
             try:
                 process.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:

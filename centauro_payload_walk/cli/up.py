@@ -20,6 +20,7 @@ from types import FrameType
 from centauro_payload_walk.cli.process_graph import ProcessGraph
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import MODES, NodeStart, graph_starts
+from centauro_payload_walk.run_mode import EVALUATION_NODES
 from centauro_payload_walk.runtime_parameters import RESPAWNABLE
 from centauro_payload_walk.scenario import available_scenarios, load_scenario
 
@@ -42,6 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--evaluation-nice", type=int, default=None, metavar="N",
                         help="nice increment (0-19: lower CPU priority) of the scenario driver and the recorder "
                              "(default: 10 with --realtime, else 0; see centauro_payload_walk/run_mode.py)")
+    parser.add_argument("--evaluation-process", action="store_true",
+                        help="run the scenario driver and the bag recorder in one process (ros/node_group.py): one "
+                             "DDS participant, so each topic both read costs its publisher one delivery, not two")
     parser.add_argument("--respawn", action="store_true",
                         help="restart the estimator, planner or controller when it dies, with its parameters and "
                              "every change made to them at runtime (default: a dead node ends the run)")
@@ -56,15 +60,17 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as err:
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2
-    return run_graph(nodes, args.wall_timeout, args.quiet, load_scenario(args.scenario).duration_s, args.respawn)
+    return run_graph(nodes, args.wall_timeout, args.quiet, load_scenario(args.scenario).duration_s, args.respawn,
+                     groups=[EVALUATION_NODES] if args.evaluation_process else [])
 
 
 def run_graph(nodes: Sequence[NodeStart], wall_timeout_s: float, quiet: bool = False,
-              total_sim_s: float | None = None, respawn: bool = False) -> int:
+              total_sim_s: float | None = None, respawn: bool = False, groups: Sequence[Sequence[str]] = ()) -> int:
     """Run until the scenario driver exits; 0 if it finished and no other node died (with `respawn`: no node that
     is not restarted, see runtime_parameters.RESPAWNABLE).
 
-    With `total_sim_s` (the scenario's duration) a terminal shows the sim time reached, rate and ETA.
+    With `total_sim_s` (the scenario's duration) a terminal shows the sim time reached, rate and ETA. `groups`:
+    node names that share one process each (cli/process_graph.py).
     """
     from centauro_payload_walk.ros.sim_clock_progress import SimClockProgress
 
@@ -77,7 +83,7 @@ def run_graph(nodes: Sequence[NodeStart], wall_timeout_s: float, quiet: bool = F
     started = time.monotonic()
     progress = SimClockProgress("sim time", total_sim_s)
     try:
-        with ProcessGraph(nodes, quiet=quiet, respawn=respawn) as graph:
+        with ProcessGraph(nodes, quiet=quiet, respawn=respawn, groups=groups) as graph:
             killed: dict[str, int] = {}  # died by a signal, not restarted: the others go on degraded
             while not stop_requested:
                 graph.respawn_dead()
@@ -98,7 +104,9 @@ def run_graph(nodes: Sequence[NodeStart], wall_timeout_s: float, quiet: bool = F
                     print(f"payload_walk up: wall timeout {wall_timeout_s:g} s", file=sys.stderr)
                     return 1
                 progress.wait(0.1)
-            died = graph.stop()
+            # a node in the driver's process ended with it
+            died = {n: c for n, c in graph.stop().items()
+                    if n == "scenario_driver" or not graph.same_process(n, "scenario_driver")}
             print(f"payload_walk up: every node stopped; exit codes {graph.exit_codes}", file=sys.stderr)
             if graph.restarts:
                 print(f"payload_walk up: restarted {graph.restarts} (node: exit codes of the dead runs)",

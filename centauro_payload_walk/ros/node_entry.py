@@ -83,3 +83,7 @@ def scenario_driver() -> int:
 
 def bag_recorder() -> int:
     return _run("centauro_payload_walk.ros.recorder_node")
+
+
+def node_group() -> int:
+    return _run("centauro_payload_walk.ros.node_group")

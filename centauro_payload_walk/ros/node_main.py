@@ -94,12 +94,20 @@ class _SpinStop:
 
 def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
              interrupt_building: bool = True) -> int:
-    """rclpy.init / spin until SIGINT, SIGTERM or shutdown / destroy / try_shutdown.
+    """One node's process: `run_nodes` with a single node."""
+    return run_nodes([make_node], args, interrupt_building)
 
-    A signal while `make_node` runs interrupts it (KeyboardInterrupt: model loading takes seconds, more under load,
+
+def run_nodes(make_nodes: Sequence[Callable[[], object]], args: Sequence[str] | None = None,
+              interrupt_building: bool = True) -> int:
+    """rclpy.init / build the nodes in order / spin them on one executor until SIGINT, SIGTERM or shutdown /
+    destroy them in reverse order / try_shutdown. Nodes in one process share its DDS participant (ros/node_group.py),
+    and a node ending its own run (`context.try_shutdown`) ends it for all of them.
+
+    A signal while a `make_node` runs interrupts it (KeyboardInterrupt: model loading takes seconds, more under load,
     and a launcher kills what does not stop within 10 s), and whatever the interrupted constructor raises then is
     the stop, not an error. `interrupt_building=False` (the recorder: its constructor opens the bag) keeps the
-    signal until the node is built and then destroys it, so what it opened is closed properly.
+    signal until the nodes are built and then destroys them, so what they opened is closed properly.
     """
     apply_local_dds_defaults()
     import rclpy
@@ -117,15 +125,17 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
             raise KeyboardInterrupt
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    node = None
+    nodes: list[object] = []
     try:
         rclpy.init(args=list(args) if args is not None else sys.argv,
                    signal_handler_options=SignalHandlerOptions.NO)
         rclpy.get_default_context().on_shutdown(spin_stop.stop)  # a node ending its own run ends the slice too
         executor = make_executor()
-        node = make_node()
-        keep_runtime_parameters(node)
-        executor.add_node(node)  # type: ignore[attr-defined]
+        for make_node in make_nodes:
+            node = make_node()
+            nodes.append(node)
+            keep_runtime_parameters(node)
+            executor.add_node(node)  # type: ignore[attr-defined]
         building = False
         profiler = _start_profiler()
         try:
@@ -135,7 +145,8 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
         finally:
             if profiler is not None:
                 profiler.disable()
-                profiler.dump_stats(os.path.join(os.environ[PROFILE_ENV], f"{node.get_name()}.prof"))  # type: ignore[attr-defined]
+                name = "+".join(n.get_name() for n in nodes)  # type: ignore[attr-defined]
+                profiler.dump_stats(os.path.join(os.environ[PROFILE_ENV], f"{name}.prof"))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
@@ -143,7 +154,7 @@ def run_node(make_node: Callable[[], object], args: Sequence[str] | None = None,
             raise
     finally:
         building = False
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()  # type: ignore[attr-defined]
         rclpy.try_shutdown()
         for sig, handler in previous.items():
