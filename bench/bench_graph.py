@@ -47,6 +47,7 @@ class Variant:
     evaluation_nice: int | None = None  # this tree's launcher: nice increment of driver and recorder (None: default)
     params_file: str | None = None  # this tree's launcher: a user parameter file
     groups: tuple[tuple[str, ...], ...] = ()  # this tree's launcher: nodes sharing one process (ros/node_group.py)
+    nice: tuple[tuple[str, int], ...] = ()  # this tree's launcher: (node, nice increment) replacing the launcher's
 
 
 @dataclass(frozen=True)
@@ -109,12 +110,14 @@ def _variant(text: str, with_bin: bool) -> Variant:
     name, _, rest = text.partition(":")
     if with_bin:
         return Variant(name, bin_dir=Path(rest))
-    if rest.startswith(("evaluation_nice=", "params_file=", "groups=")):
+    if rest.startswith(("evaluation_nice=", "params_file=", "groups=", "nice=")):
         options = dict(item.split("=", 1) for item in rest.split(",") if item)
         nice = options.get("evaluation_nice")
         groups = tuple(tuple(g.split("+")) for g in options.get("groups", "").split("/") if g)
+        nodes_nice = tuple((n, int(v)) for n, _, v in (item.partition(":") for item in
+                                                         options.get("nice", "").split("/") if item))
         return Variant(name, evaluation_nice=None if nice is None else int(nice),
-                       params_file=options.get("params_file"), groups=groups)
+                       params_file=options.get("params_file"), groups=groups, nice=nodes_nice)
     env = dict(item.split("=", 1) for item in rest.split(",") if item)
     return Variant(name, env=env)
 
@@ -151,6 +154,7 @@ def run_graph_once(scenario: Path, mode: str, realtime: bool, record: bool, vari
         nodes = graph_starts(str(scenario), mode, [variant.params_file] if variant.params_file else [],
                              bag_path=bag_path, results_dir=str(results), realtime=realtime,
                              evaluation_nice=variant.evaluation_nice)
+        nodes = [replace(n, niceness=dict(variant.nice).get(n.name, n.niceness)) for n in nodes]
     else:  # that venv's own launcher: its parameters, defaults and priorities, not this tree's
         nodes = _starts_of(variant.bin_dir, [str(scenario), mode, bag_path, str(results), realtime])
     saved = {k: os.environ.get(k) for k in variant.env}
@@ -202,8 +206,9 @@ def main() -> None:
     parser.add_argument("--variant", action="append", default=[], help="NAME:VAR=VALUE,... (environment)")
     parser.add_argument("--bin", action="append", default=[], help="NAME:/path/to/other/venv/bin")
     parser.add_argument("--launch", action="append", default=[],
-                        help="NAME:evaluation_nice=N,params_file=PATH,groups=A+B/C+D (this tree's launcher options; "
-                             "groups: nodes sharing one process each, ros/node_group.py)")
+                        help="NAME:evaluation_nice=N,params_file=PATH,groups=A+B/C+D,nice=A:N/B:M (this tree's "
+                             "launcher options; groups: nodes sharing one process each, ros/node_group.py; "
+                             "nice: a node's nice increment)")
     parser.add_argument("--repeat", type=int, default=1)
     args = parser.parse_args()
     apply_local_dds_defaults()
