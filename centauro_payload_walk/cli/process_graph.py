@@ -66,10 +66,14 @@ class ProcessGraph:
     def __init__(self, nodes: Sequence[NodeStart], out: TextIO | None = None, quiet: bool = False,
                  respawn: bool = False, groups: Sequence[Sequence[str]] = ()) -> None:
         """`groups`: node names that run together in one process each (ros/node_group.py); a group with a node
-        not in `nodes` is left out; with `respawn`, one with a respawnable node is refused (ConfigError)."""
+        not in `nodes` is left out (e.g. the recorder without a recording); a node in two groups, and with
+        `respawn` a group with a respawnable node, are refused (ConfigError)."""
         self.nodes = nodes
         names = {n.name for n in nodes}
         self._groups = [tuple(g) for g in groups if set(g) <= names]
+        grouped = [name for group in self._groups for name in group]
+        if len(grouped) != len(set(grouped)):
+            raise ConfigError("groups", f"a node in two processes: {[tuple(g) for g in groups]}")
         for group in self._groups:
             if respawn and set(group) & set(RESPAWNABLE):
                 raise ConfigError("groups", f"with respawn {sorted(set(group) & set(RESPAWNABLE))} restart alone: "

@@ -20,7 +20,6 @@ from types import FrameType
 from centauro_payload_walk.cli.process_graph import ProcessGraph
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import MODES, NodeStart, graph_starts
-from centauro_payload_walk.run_mode import EVALUATION_NODES
 from centauro_payload_walk.runtime_parameters import RESPAWNABLE
 from centauro_payload_walk.scenario import available_scenarios, load_scenario
 
@@ -43,12 +42,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--evaluation-nice", type=int, default=None, metavar="N",
                         help="nice increment (0-19: lower CPU priority) of the scenario driver and the recorder "
                              "(default: 10 with --realtime, else 0; see centauro_payload_walk/run_mode.py)")
-    parser.add_argument("--evaluation-process", action="store_true",
-                        help="run the scenario driver and the bag recorder in one process (ros/node_group.py): one "
-                             "DDS participant, so each topic both read costs its publisher one delivery, not two")
+    parser.add_argument("--group", action="append", default=[], type=_group, metavar="NODE+NODE",
+                        help="run these nodes in one process (ros/node_group.py; repeatable), e.g. "
+                             "scenario_driver+bag_recorder or com_estimator+com_planner: one DDS participant, so a "
+                             "topic both read costs its publisher one delivery, not two")
     parser.add_argument("--respawn", action="store_true",
                         help="restart the estimator, planner or controller when it dies, with its parameters and "
                              "every change made to them at runtime (default: a dead node ends the run)")
+
+
+def _group(text: str) -> tuple[str, ...]:
+    from centauro_payload_walk.ros.node_group import group_names
+
+    try:
+        names = tuple(group_names(text.split("+")))
+    except ConfigError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    if len(names) < 2:
+        raise argparse.ArgumentTypeError(f"a group is two nodes or more, joined by '+': {text!r}")
+    return names
 
 
 def run(args: argparse.Namespace) -> int:
@@ -60,8 +72,12 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as err:
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2
-    return run_graph(nodes, args.wall_timeout, args.quiet, load_scenario(args.scenario).duration_s, args.respawn,
-                     groups=[EVALUATION_NODES] if args.evaluation_process else [])
+    try:
+        return run_graph(nodes, args.wall_timeout, args.quiet, load_scenario(args.scenario).duration_s,
+                         args.respawn, groups=args.group)
+    except ConfigError as err:  # a group the process graph refuses, before any node starts
+        print(f"payload_walk up: {err}", file=sys.stderr)
+        return 2
 
 
 def run_graph(nodes: Sequence[NodeStart], wall_timeout_s: float, quiet: bool = False,
