@@ -5,9 +5,10 @@ Each node keeps its own executable (`ros2 run centauro_payload_walk scenario_dri
 nodes, each under its own name, in one rclpy context and spins them on one executor (ros/node_main.run_nodes). Why:
 nodes in one context share its DDS participant, and a writer sends a message once per participant it reaches, not
 once per reader, so every topic both nodes read costs its publisher one delivery instead of two (and the process,
-its interpreter and its DDS threads exist once). `payload_walk up --evaluation-process` runs the two
-evaluation-only nodes, the scenario driver and the bag recorder, this way (README, "Timing of the node graph").
-The nodes share one thread: only nodes that never hold a control loop's deadline belong together.
+its interpreter and its DDS threads exist once). `payload_walk up --group scenario_driver+bag_recorder --group
+com_estimator+com_planner` runs the graph so (README, "Timing of the node graph", seventh round). The nodes share
+one thread, so their callbacks run one after another: in lockstep the estimator's and planner's steps do anyway;
+in real time the driver's /cmd_vel (stale for the planner after 0.5 s) would queue behind the recorder's work.
 
 Parameter files are keyed by node name (graph_parameters.NodeStart), so each node takes its own entries; a
 `__node:=` remap would rename every node of the process and is refused. A node ending its own run (the driver
