@@ -42,9 +42,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--evaluation-nice", type=int, default=None, metavar="N",
                         help="nice increment (0-19: lower CPU priority) of the scenario driver and the recorder "
                              "(default: 10 with --realtime, else 0; see centauro_payload_walk/run_mode.py)")
+    parser.add_argument("--group", action="append", default=[], type=_group, metavar="NODE+NODE",
+                        help="run these nodes in one process (ros/node_group.py; repeatable), e.g. "
+                             "scenario_driver+bag_recorder or com_estimator+com_planner: one DDS participant, so a "
+                             "topic both read costs its publisher one delivery, not two (a lockstep measure: in real "
+                             "time the planner's step waits behind the estimator's and the driver's /cmd_vel behind "
+                             "the recorder: README, Timing)")
     parser.add_argument("--respawn", action="store_true",
                         help="restart the estimator, planner or controller when it dies, with its parameters and "
                              "every change made to them at runtime (default: a dead node ends the run)")
+
+
+def _group(text: str) -> tuple[str, ...]:
+    from centauro_payload_walk.ros.node_group import group_names
+
+    try:
+        names = tuple(group_names(text.split("+")))
+    except ConfigError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    if len(names) < 2:
+        raise argparse.ArgumentTypeError(f"a group is two nodes or more, joined by '+': {text!r}")
+    return names
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,15 +74,21 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as err:
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2
-    return run_graph(nodes, args.wall_timeout, args.quiet, load_scenario(args.scenario).duration_s, args.respawn)
+    try:
+        return run_graph(nodes, args.wall_timeout, args.quiet, load_scenario(args.scenario).duration_s,
+                         args.respawn, groups=args.group)
+    except ConfigError as err:  # a group the process graph refuses, before any node starts
+        print(f"payload_walk up: {err}", file=sys.stderr)
+        return 2
 
 
 def run_graph(nodes: Sequence[NodeStart], wall_timeout_s: float, quiet: bool = False,
-              total_sim_s: float | None = None, respawn: bool = False) -> int:
+              total_sim_s: float | None = None, respawn: bool = False, groups: Sequence[Sequence[str]] = ()) -> int:
     """Run until the scenario driver exits; 0 if it finished and no other node died (with `respawn`: no node that
     is not restarted, see runtime_parameters.RESPAWNABLE).
 
-    With `total_sim_s` (the scenario's duration) a terminal shows the sim time reached, rate and ETA.
+    With `total_sim_s` (the scenario's duration) a terminal shows the sim time reached, rate and ETA. `groups`:
+    node names that share one process each (cli/process_graph.py).
     """
     from centauro_payload_walk.ros.sim_clock_progress import SimClockProgress
 
@@ -77,7 +101,7 @@ def run_graph(nodes: Sequence[NodeStart], wall_timeout_s: float, quiet: bool = F
     started = time.monotonic()
     progress = SimClockProgress("sim time", total_sim_s)
     try:
-        with ProcessGraph(nodes, quiet=quiet, respawn=respawn) as graph:
+        with ProcessGraph(nodes, quiet=quiet, respawn=respawn, groups=groups) as graph:
             killed: dict[str, int] = {}  # died by a signal, not restarted: the others go on degraded
             while not stop_requested:
                 graph.respawn_dead()
@@ -98,7 +122,9 @@ def run_graph(nodes: Sequence[NodeStart], wall_timeout_s: float, quiet: bool = F
                     print(f"payload_walk up: wall timeout {wall_timeout_s:g} s", file=sys.stderr)
                     return 1
                 progress.wait(0.1)
-            died = graph.stop()
+            # a node in the driver's process ended with it
+            died = {n: c for n, c in graph.stop().items()
+                    if n == "scenario_driver" or not graph.same_process(n, "scenario_driver")}
             print(f"payload_walk up: every node stopped; exit codes {graph.exit_codes}", file=sys.stderr)
             if graph.restarts:
                 print(f"payload_walk up: restarted {graph.restarts} (node: exit codes of the dead runs)",
