@@ -36,6 +36,9 @@ WATCHED_BY = {
 # time (the controller killed at 18 s back at 26.6 / 31.3 s, measured 2026-12-16 23:15-23:20 UTC; 32 s left 0.7 s).
 RESPAWN_RUN_S = 40.0
 PAUSE_RUN_S = 22.0
+PAUSE_SIM_S = 1.4  # CI's 2 s wall-clock pauses at ~1x real time (main 0d205e1: the estimator 4.04 -> 5.53 s)
+# A pause ends after this much wall time at most, whatever the clock did (a simulator that stopped stepping).
+PAUSE_WALL_LIMIT_S = 60.0
 
 
 def respawn_faults() -> list[Fault]:
@@ -45,7 +48,9 @@ def respawn_faults() -> list[Fault]:
 
 
 def pause_faults() -> list[Fault]:
-    """SIGSTOP of the estimator, planner and controller for 2 s of wall clock each, one after the other."""
+    """SIGSTOP of the estimator, planner and controller, one after the other, each SIGCONT once the simulator's
+    clock went `PAUSE_SIM_S` on: the same fault on a quiet and on a loaded machine (2 s of wall clock were 1.4 s of
+    sim time on CI's quiet machine, 0.2-0.8 s on this shared one)."""
     return [Fault(4.0, "com_estimator", "stop"), Fault(9.0, "com_planner", "stop"),
             Fault(14.0, "whole_body_controller", "stop")]
 
@@ -64,9 +69,10 @@ def walk_scenario(duration_s: float, walk_from_s: float = 2.0) -> dict[str, Any]
 class Fault:
     at_s: float  # sim time of the signal
     node: str
-    kind: str  # "kill" (SIGKILL) or "stop" (SIGSTOP, SIGCONT after stop_s of wall clock)
-    stop_s: float = 2.0
+    kind: str  # "kill" (SIGKILL) or "stop" (SIGSTOP, SIGCONT after stop_s of sim time)
+    stop_s: float = PAUSE_SIM_S
     sent_s: float | None = None  # sim time it was sent
+    resumed_s: float | None = None  # sim time of the SIGCONT of a "stop"
     degraded_s: float | None = None  # sim time the watching node entered its degraded mode
     recovered_s: float | None = None  # sim time it left it
     x_at_recovery_m: float | None = None
@@ -250,8 +256,22 @@ def _inject(up_pid: int, fault: Fault, watch: Watch) -> bool:
         os.kill(pid, signal.SIGKILL)
         return True
     os.kill(pid, signal.SIGSTOP)
-    threading.Timer(fault.stop_s, os.kill, (pid, signal.SIGCONT)).start()
+    threading.Thread(target=_resume_after_sim_time, args=(pid, fault, watch), daemon=True).start()
     return True
+
+
+def _resume_after_sim_time(pid: int, fault: Fault, watch: Watch) -> None:
+    """SIGCONT once the sim clock went `fault.stop_s` on from the SIGSTOP (the others step on without the paused
+    node: lockstep waits for no paused estimator or planner, and for a paused controller only the bridge's
+    command_timeout)."""
+    assert fault.sent_s is not None
+    give_up = time.monotonic() + PAUSE_WALL_LIMIT_S
+    try:
+        while watch.sim_time_s < fault.sent_s + fault.stop_s and time.monotonic() < give_up:
+            time.sleep(0.002)
+    finally:
+        fault.resumed_s = watch.sim_time_s
+        os.kill(pid, signal.SIGCONT)
 
 
 def _note_modes(faults: list[Fault], watch: Watch) -> None:

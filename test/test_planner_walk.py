@@ -571,6 +571,29 @@ def test_come_to_rest_lands_the_swing_and_starts_no_new_step() -> None:
     assert _swings(_walk(planner, 12.0, 16.0, _forward(0.05)))  # walks on
 
 
+def test_a_rest_lifted_late_in_the_contact_phase_gets_a_whole_contact_phase_before_the_next_lift_off() -> None:
+    """An estimator paused 1.4 s of sim time at 4.0 s (CI's pause; README, Faults): the planner rests while RH's
+    swing lands, its plans settle the CoM over the four feet, and the estimate is back 0.1 s before RF's lift-off.
+    RF lifted then, with the CoM on its side of the diagonal; the MPC threw the CoM (headless 0.85 m/s, two
+    restarts after failed solves; here, without the robot, 167 m/s). Now walking starts again with a whole contact phase of plans that shift it."""
+    cfg = default_config()
+    planner = ComPlanner(cfg, ROBOT, Terrain())
+    walking = _walk(planner, 0.0, 3.2, _forward(0.06))  # RH lifts at 3.0, lands at 4.0; RF would lift at 4.5
+    planner.come_to_rest()
+    resting = _walk(planner, 3.2, 4.4, _forward(0.06))
+    planner.come_to_rest(False)
+    after = _walk(planner, 4.4, 8.0, _forward(0.06))
+    swings = _swings(walking + resting + after)
+    assert [leg for leg, _, _ in swings[:3]] == ["lf", "rh", "rf"]
+    assert swings[2][1] == pytest.approx(4.5 + cfg.t_contact_s)  # stopped at 4.5, restarted at that solve
+    lifted = next(r for r in after if not r.in_contact["rf"])
+    triangle = np.array([lifted.foot_position_m[leg][:2] for leg in ("lf", "lh", "rh")])
+    assert signed_distance_to_polygon(lifted.com_position_m[:2], convex_hull_ccw(triangle)) < -0.03  # inside
+    assert planner.last_solve_stats is not None and planner.last_solve_stats.failures_total == 0
+    # the same walk without the rest peaks at 0.33 m/s; RF lifting at 4.5 s: 167 m/s, 27 failed solves
+    assert max(float(np.linalg.norm(r.com_velocity_mps[:2])) for r in after) < 0.4
+
+
 def test_a_planner_started_mid_swing_lands_the_airborne_foot_first() -> None:
     """Restarted from a measured stance with a foot 6 cm up: that foot comes down first, straight, then the crawl
     goes on with the next leg."""

@@ -265,6 +265,7 @@ class ComPlanner:
         # reset headless, 0.39-0.48 without at 5 of 6 gait phases, 11.8 s 0.65; walking 0.47; README, Faults)
         self._land_airborne_foot(time_s)
         self._trajectory = self._balanced_start(time_s, com[:2])
+        self._walking_plans_since_s: float | None = None  # the plans in use since then planned the swings ahead
 
     def _balanced_start(self, time_s: float, com_xy: np.ndarray) -> ComTrajectory:
         """At rest at `com_xy`, accelerating so that its ZMP is the point nearest to the CoM (plus c_e) that the MPC
@@ -384,7 +385,7 @@ class ComPlanner:
                 continue
             liftoff = self._gait.next_liftoff_s(cfg.t_swing_s, cfg.t_contact_s)
             if swing is None and liftoff is not None and liftoff <= time_s + 1e-9:
-                if velocity is None or not self._plan_covers_swing(liftoff + cfg.t_swing_s):
+                if velocity is None or not self._plan_covers_swing(liftoff, liftoff + cfg.t_swing_s):
                     # command zero or stale, or no plan made for this swing: stay on four feet; walking restarts
                     # (with a contact phase) at a solve that sees an active command
                     self._gait = self._gait.stopped()
@@ -404,10 +405,16 @@ class ComPlanner:
                 continue
             break
 
-    def _plan_covers_swing(self, touchdown_s: float) -> bool:
-        """Was the CoM plan in use made while walking (so it knows the lift-off), and does it last to touchdown?"""
-        plan = self._trajectory
-        return plan.start_s >= self._gait.started_s - 1e-9 and plan.end_s >= touchdown_s - 1e-9
+    def _plan_covers_swing(self, liftoff_s: float, touchdown_s: float) -> bool:
+        """Was the CoM plan in use made while walking (so it knows the lift-off), a whole contact phase of such
+        plans before the lift-off, and does it last to touchdown? Plans solved at rest (come_to_rest, a zero or
+        stale command) settle the CoM over four feet instead of shifting it over the next support triangle: with
+        the rest lifted 0.1 s before the lift-off the leg lifted with the CoM on its side (headless, an estimator
+        paused 1.4 s at 4.0 s: the reference threw the CoM at 0.85 m/s, two restarts after failed solves;
+        README, Faults). Then the gait stops there, and walking starts again with a whole contact phase."""
+        plan, since_s = self._trajectory, self._walking_plans_since_s
+        return (since_s is not None and liftoff_s >= since_s + self._config.t_contact_s - 1e-9
+                and plan.start_s >= self._gait.started_s - 1e-9 and plan.end_s >= touchdown_s - 1e-9)
 
     def _touchdown_target(
         self, leg: str, touchdown_s: float, velocity: tuple[float, float, float], now_s: float
@@ -566,6 +573,10 @@ class ComPlanner:
         self._failed_in_a_row = 0
         self._last_solution = solution
         self._trajectory = ComTrajectory(time_s, sample_time, initial_state, solution.jerk_mps3)
+        if velocity is None:
+            self._walking_plans_since_s = None
+        elif self._walking_plans_since_s is None:
+            self._walking_plans_since_s = time_s
         self._last_good = (time_s, result, cfg)
         self._preview = PlanPreview(
             solve_stamp_s=time_s,
