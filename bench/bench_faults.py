@@ -4,7 +4,8 @@
     .venv/bin/python bench/bench_faults.py [--only respawn,kill,stop]
 
 Rows: SIGKILL of the estimator, planner and controller with `--respawn` (one run, 4 / 11 / 18 s); SIGKILL of each
-without it (one run each, at 5 s); SIGSTOP of each for 2 s of wall clock, then SIGCONT (one run, 4 / 9 / 14 s).
+without it (one run each, at 5 s); SIGSTOP of each, then SIGCONT once the sim clock went 1.4 s on (one run, 4 / 9 /
+14 s; CI's 2 s wall-clock pauses at ~1x real time, the same fault on any machine's load).
 Columns (sim time unless said): fell (judged metrics of the run), time from the signal to the degraded mode of the
 node that notices (the planner for the estimator, the controller for the planner, the simulator for the
 controller: its /diagnostics `degraded_*_since_s`), time from the signal to leaving that mode, how far the true
@@ -40,7 +41,7 @@ def runs(only: set[str]) -> list[tuple[str, list[Fault], float, bool]]:
     if "kill" in only:
         plan += [(f"kill {node}", [Fault(5.0, node, "kill")], 13.0, False) for node in NODES]
     if "stop" in only:
-        plan.append(("stop 2 s", pause_faults(), PAUSE_RUN_S, False))
+        plan.append(("stop 1.4 s of sim time", pause_faults(), PAUSE_RUN_S, False))
     return plan
 
 

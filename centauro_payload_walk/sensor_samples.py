@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from centauro_payload_walk.errors import InputError
-from centauro_payload_walk.validation import finite_array
+from centauro_payload_walk.validation import finite_array, quaternion_norm
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,7 @@ class ImuSample:
             if array.shape != (size,):
                 raise InputError(f"{label} must have {size} entries, got {array.size}")
             object.__setattr__(self, label, array)
-        norm = float(np.linalg.norm(self.orientation_xyzw))
+        norm = quaternion_norm(self.orientation_xyzw)
         if abs(norm - 1.0) > 1e-3:
             raise InputError(f"orientation quaternion has norm {norm:.4f}, expected 1")
 

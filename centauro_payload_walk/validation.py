@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from centauro_payload_walk.errors import InputError
@@ -16,3 +18,11 @@ def finite_array(name: str, values: object, shape: tuple[int, ...] | None = None
         raise InputError(f"{name} contains NaN or inf")
     array.setflags(write=False)
     return array
+
+
+def quaternion_norm(values: np.ndarray) -> float:
+    """The norm of a finite quaternion (4,); inf if an entry is beyond 2, which no unit quaternion has: its square
+    could overflow (1e308 from a broken publisher: numpy's overflow warning, then inf anyway)."""
+    if float(np.abs(values).max()) > 2.0:
+        return math.inf
+    return float(np.linalg.norm(values))

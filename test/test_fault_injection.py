@@ -1,6 +1,7 @@
 """Fault injection in the node graph (`payload_walk up`, test-1 reactive with 2 x 10 kg): SIGKILL of the estimator,
-planner and controller with and without --respawn, and each paused by SIGSTOP for 2 s. With respawn the robot does
-not fall and walks on; without, it comes to rest and does not fall. Real signals to real processes."""
+planner and controller with and without --respawn, and each paused by SIGSTOP for 1.4 s of sim time (SIGCONT when the
+clock passed it: CI's 2 s wall-clock pauses on its quiet machine, the same fault on a loaded one). With respawn the
+robot does not fall and walks on; without, it comes to rest and does not fall. Real signals to real processes."""
 
 from __future__ import annotations
 
@@ -87,12 +88,7 @@ def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_pat
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17): CI on 0d205e1 fell 4.4 s after the controller's pause (each 2 s pause "
-                   "1.4 s of sim time there, 0.2-0.8 s on this loaded machine); with fixes 13-14 (issue-17-pause4, "
-                   "2026-12-17) 11 of 12 runs here and 11 of 13 probe runs with 1.4 s sim-time pauses passed; left: "
-                   "a run-away after the controller's return and a violent resume after the estimator's; README, "
-                   "Faults", strict=False)
-def test_nodes_paused_for_two_seconds_rejoin(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+def test_nodes_paused_for_1_4_s_of_sim_time_rejoin(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = pause_faults()
     run = run_with_faults(spinner, tmp_path, faults, duration_s=PAUSE_RUN_S, respawn=False)
     print("\n".join(run.table_rows(respawn=False)))

@@ -2,7 +2,8 @@
 messages per node through exactly the calls its subscription callbacks make (serialised, through the raw-path
 converters of ros/from_msg.py it subscribes with, then the core), with
 the numbers of the same outputs as the node writes them (ros/to_msg.py). Property: each input is either rejected with
-InputError (counted) or accepted, and then every float the node would publish is finite; anything else (another
+InputError (counted) or accepted, and then every float the node would publish is finite, and no arithmetic on
+the way overflowed (numpy's warning is an error here); anything else (another
 exception, a crash of pinocchio, proxsuite or MuJoCo, a NaN) fails. The counts are printed at the end (README,
 "Faults")."""
 
@@ -51,6 +52,10 @@ CASES = int(os.environ.get("FUZZ_CASES", "600"))  # per test (CI); each case is 
 FUZZ = settings(max_examples=CASES, deadline=None, database=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 TALLY = Tally()
+# A value whose arithmetic overflows reaches neither a core nor a converter's own check (a huge finite value is
+# refused with its reason, from_msg.MAX_ABS_VALUE); numpy's warning fails the case. Before, 1e308 joint efforts
+# overflowed in the estimator's contact-force least squares (its result refused only afterwards).
+pytestmark = pytest.mark.filterwarnings("error:overflow encountered:RuntimeWarning")
 
 
 @dataclass(repr=False)

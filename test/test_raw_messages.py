@@ -181,3 +181,39 @@ def test_driver_judges_what_the_analysis_reads_without_the_true_contact_forces()
     assert set(JUDGED_TOPICS) <= {*SERIES_KEYS, POLYGON_KEY}
     assert set(NOT_JUDGED_LIVE) == {f"gt_contact_force_{leg}" for leg in FOOT_KEYS}
     assert not set(NOT_JUDGED_LIVE) & set(JUDGED_TOPICS)
+
+
+@pytest.mark.parametrize("value", [1e300, -1e7, 1e308])
+def test_a_finite_but_absurd_value_is_refused_on_both_paths(value: float) -> None:
+    """A number larger in magnitude than from_msg.MAX_ABS_VALUE (1e6: no measurement or command of the robot comes
+    near it) is refused with its reason by the typed converters and on the raw fast path (the layout of the last
+    message) alike; up to the bound it is taken. Before, 1e308 efforts reached the estimator core and overflowed."""
+    n = len(NAMES)
+    decoder, odometries, offsets = from_msg.RawJointStates(frozenset(NAMES)), from_msg.RawOdometry(), \
+        from_msg.RawXyz(Vector3Stamped)
+    x = rng.normal(size=3 * n)
+    decoder.sample(serialize_message(_joint_state(0.0, x)))  # learns the layout
+    pose = np.r_[rng.normal(size=3), 0.0, 0.0, 0.0, 1.0, np.zeros(6)]
+    odometries.stamped_pose(serialize_message(_odometry(0.0, pose)))
+    offsets.stamped_xyz(serialize_message(to_msg.vector3_stamped(0.0, "world", pose[:3])))
+    for index in (1, n + 1, 2 * n + 1):  # a position, a velocity, an effort
+        bad = x.copy()
+        bad[index] = value
+        msg = _joint_state(0.005, bad)
+        with pytest.raises(InputError, match="not physical"):
+            decoder.sample(serialize_message(msg))
+        with pytest.raises(InputError, match="not physical"):
+            from_msg.joint_state(msg, frozenset(NAMES))
+        if index < 2 * n:  # a command's efforts are not read
+            with pytest.raises(InputError, match="not physical"):
+                from_msg.joint_command(msg, frozenset(NAMES))
+    far = pose.copy()
+    far[0] = value
+    with pytest.raises(InputError, match="not physical"):
+        odometries.stamped_pose(serialize_message(_odometry(0.01, far)))
+    with pytest.raises(InputError, match="not physical"):
+        offsets.stamped_xyz(serialize_message(to_msg.vector3_stamped(0.01, "world", far[:3])))
+    assert (decoder.fast_reads, odometries.fast_reads, offsets.fast_reads) == (3, 1, 1)  # refused on the fast path
+    edge = x.copy()
+    edge[2 * n + 1] = from_msg.MAX_ABS_VALUE
+    assert decoder.sample(serialize_message(_joint_state(0.01, edge))).effort_nm[1] == from_msg.MAX_ABS_VALUE

@@ -9,7 +9,7 @@ import numpy as np
 
 from centauro_payload_walk.contract import FOOT_KEYS as LEG_KEYS  # = robot_model.LEG_KEYS, without pinocchio
 from centauro_payload_walk.errors import InputError
-from centauro_payload_walk.validation import finite_array
+from centauro_payload_walk.validation import finite_array, quaternion_norm
 
 # joint_names of /com_planner/reference (msg_defs/topics.yaml key planner_reference), in contract order
 REFERENCE_ENTRIES = ("com", "pelvis", *(f"foot_{leg}" for leg in LEG_KEYS))
@@ -39,7 +39,7 @@ class ControllerReference:
         for name in ("com_position_m", "com_velocity_mps", "pelvis_angular_velocity_radps"):
             object.__setattr__(self, name, finite_array(name, getattr(self, name), (3,)))
         quaternion = finite_array("pelvis_orientation_xyzw", self.pelvis_orientation_xyzw, (4,))
-        norm = float(np.linalg.norm(quaternion))
+        norm = quaternion_norm(quaternion)
         if abs(norm - 1.0) > 1e-3:
             raise InputError(f"pelvis_orientation_xyzw has norm {norm:.4f}, expected 1")
         quaternion = quaternion / norm

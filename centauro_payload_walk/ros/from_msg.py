@@ -1,11 +1,12 @@
-"""Every ROS message -> core type conversion. Raises InputError on malformed content; never returns NaN."""
+"""Every ROS message -> core type conversion. Raises InputError on malformed content; never returns NaN, nor a
+number of a magnitude no measurement or command of this robot has (`MAX_ABS_VALUE`)."""
 
 from __future__ import annotations
 
 import math
 import struct
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -25,8 +26,15 @@ from centauro_payload_walk.recording.topic_info import OfferedQos
 from centauro_payload_walk.ros import to_msg
 from centauro_payload_walk.ros.cdr_layout import CdrLayout, sec_nanosec
 from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
+from centauro_payload_walk.validation import quaternion_norm
 
 _CDR_STAMP = {0: struct.Struct(">iI"), 1: struct.Struct("<iI")}  # encapsulation byte 1: 0 big, 1 little endian
+# No number the robot measures or is sent comes near it: positions within metres and radians, its weight ~1.2 kN
+# the largest force, joint velocities and torques in the hundreds. A larger finite value is a broken publisher's;
+# in a core it overflows (1e308 joint efforts: the estimator's contact-force least squares came out inf and was
+# refused only there, 19 times in 1000 fuzz cases; README, Faults). Squares of 1e6 stay far from float's 1.8e308.
+MAX_ABS_VALUE = 1e6
+_Sample = TypeVar("_Sample")
 
 
 def stamp_s(stamp: Time) -> float:
@@ -42,17 +50,36 @@ def header_stamp_s(data: bytes) -> float:
     return sec + 1e-9 * nanosec
 
 
+def physical(sample: _Sample) -> _Sample:
+    """`sample` (a frozen dataclass whose arrays its constructor checked finite) if none of its numbers is larger
+    in magnitude than MAX_ABS_VALUE."""
+    for name in sample.__dataclass_fields__:  # type: ignore[attr-defined]
+        value = getattr(sample, name)
+        for array in value.values() if isinstance(value, dict) else (value,):
+            if isinstance(array, np.ndarray):
+                bounded(array, name)
+    return sample
+
+
+def bounded(values: np.ndarray, what: str) -> np.ndarray:
+    """`values` if no entry is larger in magnitude than MAX_ABS_VALUE (NaN passes: the finite checks' business)."""
+    largest = float(np.abs(values).max()) if values.size else 0.0
+    if largest > MAX_ABS_VALUE:
+        raise InputError(f"{what} holds a value of magnitude {largest:.3g} > {MAX_ABS_VALUE:.0e} (not physical)")
+    return values
+
+
 def joint_state(msg: JointState, known_names: frozenset[str] | None = None) -> JointStateSample:
     names = tuple(msg.name)
     _check_names(names, known_names)
     n = len(names)
-    return JointStateSample(
+    return physical(JointStateSample(
         stamp_s=stamp_s(msg.header.stamp),
         names=names,
         position_rad=np.asarray(msg.position, dtype=float),
         velocity_radps=np.asarray(msg.velocity, dtype=float) if len(msg.velocity) else np.zeros(n),
         effort_nm=np.asarray(msg.effort, dtype=float) if len(msg.effort) else np.zeros(n),
-    )
+    ))
 
 
 def joint_command(msg: JointState, known_names: frozenset[str]) -> JointCommand:
@@ -62,22 +89,22 @@ def joint_command(msg: JointState, known_names: frozenset[str]) -> JointCommand:
     if len(msg.position) != len(names):
         raise InputError(f"{len(msg.position)} positions for {len(names)} joint names")
     velocity = np.asarray(msg.velocity, dtype=float) if len(msg.velocity) else np.zeros(len(names))
-    return JointCommand(
+    return physical(JointCommand(
         stamp_s=stamp_s(msg.header.stamp),
         names=names,
         position_rad=np.asarray(msg.position, dtype=float),
         velocity_radps=velocity,
-    )
+    ))
 
 
 def imu(msg: Imu) -> ImuSample:
     o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
-    return ImuSample(
+    return physical(ImuSample(
         stamp_s=stamp_s(msg.header.stamp),
         orientation_xyzw=np.array([o.x, o.y, o.z, o.w]),
         angular_velocity_radps=np.array([w.x, w.y, w.z]),
         linear_acceleration_mps2=np.array([a.x, a.y, a.z]),
-    )
+    ))
 
 
 def vector3(msg: object) -> np.ndarray:
@@ -85,7 +112,7 @@ def vector3(msg: object) -> np.ndarray:
     values = np.array([msg.x, msg.y, msg.z], dtype=float)  # type: ignore[attr-defined]
     if not np.all(np.isfinite(values)):
         raise InputError("vector contains NaN or inf")
-    return values
+    return bounded(values, "vector")
 
 
 def pose(msg: Pose) -> np.ndarray:
@@ -97,10 +124,11 @@ def pose(msg: Pose) -> np.ndarray:
 def checked_pose(values: np.ndarray) -> np.ndarray:
     """(7,) x, y, z [m], quaternion x, y, z, w, as `pose` checks it (the quaternion first)."""
     quaternion = values[3:7]
-    if not np.all(np.isfinite(quaternion)) or abs(float(np.linalg.norm(quaternion)) - 1.0) > 1e-3:
+    if not np.all(np.isfinite(quaternion)) or abs(quaternion_norm(quaternion) - 1.0) > 1e-3:
         raise InputError("orientation is not a finite unit quaternion")
     if not np.all(np.isfinite(values[:3])):
         raise InputError("vector contains NaN or inf")
+    bounded(values[:3], "position")
     return values
 
 
@@ -160,7 +188,7 @@ def controller_reference(
 
     rotation = point.transforms[names.index("pelvis")].rotation
     duration = point.time_from_start
-    return ControllerReference(
+    return physical(ControllerReference(
         stamp_s=stamp_s(msg.header.stamp) + duration.sec + 1e-9 * duration.nanosec,
         com_position_m=translation("com"),
         com_velocity_mps=velocity("com"),
@@ -169,7 +197,7 @@ def controller_reference(
         foot_position_m={leg: translation(f"foot_{leg}") for leg in FOOT_KEYS},
         foot_velocity_mps={leg: velocity(f"foot_{leg}") for leg in FOOT_KEYS},
         in_contact=dict(in_contact) if in_contact is not None else dict.fromkeys(FOOT_KEYS, True),
-    )
+    ))
 
 
 class RawJointStates:
@@ -190,15 +218,15 @@ class RawJointStates:
     def sample(self, data: bytes) -> JointStateSample:
         stamp, names, position, velocity, effort = self._decode(data, require_positions=False)
         n = len(names)
-        return JointStateSample(stamp_s=stamp, names=names, position_rad=position,
-                                velocity_radps=velocity if len(velocity) else np.zeros(n),
-                                effort_nm=effort if len(effort) else np.zeros(n))
+        return physical(JointStateSample(stamp_s=stamp, names=names, position_rad=position,
+                                         velocity_radps=velocity if len(velocity) else np.zeros(n),
+                                         effort_nm=effort if len(effort) else np.zeros(n)))
 
     def command(self, data: bytes) -> JointCommand:
         """As joint_command: positions required, velocities optional (empty = zero), efforts ignored."""
         stamp, names, position, velocity, _ = self._decode(data, require_positions=True)
-        return JointCommand(stamp_s=stamp, names=names, position_rad=position,
-                            velocity_radps=velocity if len(velocity) else np.zeros(len(names)))
+        return physical(JointCommand(stamp_s=stamp, names=names, position_rad=position,
+                                     velocity_radps=velocity if len(velocity) else np.zeros(len(names))))
 
     def _decode(self, data: bytes, require_positions: bool) -> tuple[float, tuple[str, ...], np.ndarray, np.ndarray,
                                                                       np.ndarray]:
@@ -252,8 +280,8 @@ class RawImu:
             return sample
         self.fast_reads += 1
         stamp, values = decoded
-        return ImuSample(stamp_s=float(stamp or 0.0), orientation_xyzw=values[:4], angular_velocity_radps=values[4:7],
-                         linear_acceleration_mps2=values[7:])
+        return physical(ImuSample(stamp_s=float(stamp or 0.0), orientation_xyzw=values[:4],
+                                  angular_velocity_radps=values[4:7], linear_acceleration_mps2=values[7:]))
 
 
 class RawControllerReference:
@@ -280,7 +308,7 @@ class RawControllerReference:
         n = len(REFERENCE_ENTRIES)  # poses (xyz, xyzw) then velocity twists (linear, angular), in entry order
         poses, twists = values[:7 * n].reshape(n, 7), values[7 * n:13 * n].reshape(n, 6)
         entry = {name: i for i, name in enumerate(REFERENCE_ENTRIES)}
-        return ControllerReference(
+        return physical(ControllerReference(
             stamp_s=float(stamp or 0.0),
             com_position_m=poses[entry["com"], :3],
             com_velocity_mps=twists[entry["com"], :3],
@@ -289,7 +317,7 @@ class RawControllerReference:
             foot_position_m={leg: poses[entry[f"foot_{leg}"], :3] for leg in FOOT_KEYS},
             foot_velocity_mps={leg: twists[entry[f"foot_{leg}"], :3] for leg in FOOT_KEYS},
             in_contact=dict(in_contact) if in_contact is not None else dict.fromkeys(FOOT_KEYS, True),
-        )
+        ))
 
 
 class _LearntLayout:
@@ -345,7 +373,7 @@ class RawXyz(_LearntLayout):
         if fast is not None:
             if not np.all(np.isfinite(fast[1])):
                 raise InputError("vector contains NaN or inf")
-            return fast
+            return fast[0], bounded(fast[1], "vector")
         msg = deserialize(data, self._type)
         result = stamp_s(msg.header.stamp), vector3(msg.point if self._type is PointStamped else msg.vector)
         self.learn((msg.header.frame_id,))
@@ -376,7 +404,9 @@ def joint_positions(sample: JointStateSample, joint_names: tuple[str, ...]) -> n
 
 def velocity_command(msg: Twist, stamp_s: float) -> VelocityCommand:
     """/cmd_vel (body frame: linear.x forward, linear.y left, angular.z yaw rate) received at `stamp_s`."""
-    return VelocityCommand(stamp_s=stamp_s, vx_mps=msg.linear.x, vy_mps=msg.linear.y, yaw_rate_radps=msg.angular.z)
+    command = VelocityCommand(stamp_s=stamp_s, vx_mps=msg.linear.x, vy_mps=msg.linear.y, yaw_rate_radps=msg.angular.z)
+    bounded(np.array([command.vx_mps, command.vy_mps, command.yaw_rate_radps]), "velocity command")
+    return command
 
 
 def _check_names(names: tuple[str, ...], known_names: frozenset[str] | None) -> None:
