@@ -108,8 +108,9 @@ class GroundTruth:
     stamp_s: float
     com_m: np.ndarray  # (3,) whole-body CoM including payload
     com_offset_m: np.ndarray  # (3,) true CoM minus nominal-model (payload-free) CoM at the true configuration
-    cop_m: np.ndarray | None  # (3,) force-weighted foot contact point; None when no foot touches
-    zmp_m: np.ndarray | None  # (3,) LIPM ZMP of the true motion (centroidal moment pivot); None when no foot touches
+    cop_m: np.ndarray | None  # (3,) force-weighted foot contact point; None as zmp_m
+    # (3,) LIPM ZMP of the true motion (centroidal moment pivot); None when no foot touches and before the first step
+    zmp_m: np.ndarray | None
     support_polygon_m: np.ndarray  # (k, 3) CCW hull of the feet in contact (z = each foot's contact height)
     contact_force_n: dict[str, np.ndarray]  # leg -> (3,)
     foot_position_m: dict[str, np.ndarray]  # leg -> (3,) lowest point of the foot sphere
@@ -296,7 +297,10 @@ class Simulation:
         fz_total = sum(max(f[2], 0.0) for f in forces.values())
         total_force = np.sum(list(forces.values()), axis=0)  # (3,)
         cop = zmp = None
-        if fz_total > CONTACT_FORCE_THRESHOLD_N:
+        # Not at tick 0 (spawned, no physics step yet): the contact forces there are the solver's answer to the spawn
+        # pose's penetration (test-1: one foot 99 N of 1345 N), not of a motion. The bridge publishes tick 0, again
+        # for late subscribers, so a bag had that sample or not by when its recorder came up (the demo's 54.1 cm).
+        if fz_total > CONTACT_FORCE_THRESHOLD_N and self.tick > 0:
             cop = np.sum(list(weighted_points.values()), axis=0) / fz_total
             zmp = np.array([*(com[:2] - (com[2] - cop[2]) * total_force[:2] / total_force[2]), cop[2]])
         stance_points = np.array([

@@ -132,3 +132,15 @@ def test_thinned_ground_truth_keys_are_the_contracts_and_the_default_rate_fits_t
     assert set(THINNED_GROUND_TRUTH_KEYS) == at_rate and len(THINNED_GROUND_TRUTH_KEYS) == 9
     defaults = parameter_defaults("sim_bridge")
     assert ground_truth_every_ticks(defaults["ground_truth_rate_hz"], defaults["control_period"]) == 2
+
+
+def test_no_cop_or_zmp_at_the_spawn_before_the_first_step() -> None:
+    # tick 0: the spawn pose's penetration loads one foot only (the graph demo's 54.1 cm "largest ZMP distance")
+    sim = Simulation(SimConfig(payload_mass_left_kg=10.0, payload_mass_right_kg=10.0))
+    spawned = sim.ground_truth()
+    assert spawned.cop_m is None and spawned.zmp_m is None
+    sim.step()
+    stepped = sim.ground_truth()
+    assert stepped.cop_m is not None and stepped.zmp_m is not None
+    sim.reset()  # the bridge's ~/reset spawns again
+    assert sim.ground_truth().zmp_m is None
