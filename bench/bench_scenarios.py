@@ -23,7 +23,8 @@ from sim_bridge.headless_runner import HeadlessRunner, RunConfig, RunResult
 
 COLUMNS = (
     "scenario", "mode", "fell", "displacement commanded / achieved [m]", "heading change commanded / achieved [deg]",
-    "ZMP outside [%]", "... with 4 / 3 / <3 loaded feet [%]", "ZMP dist. mean / max [cm]",
+    "ZMP outside [%]", "... with 4 / 3 / <3 loaded feet [%]", "ZMP dist. mean / max / max kept 20 ms [cm]",
+    "largest ZMP dist.: at [s], samples in a row, loaded feet",
     "<3 loaded feet [%]", "fewer loaded than planned [%]", "offset error after 3 s, median / max [cm]",
     "model vs true pelvis max [cm]", "feet on the step, max", "touchdowns pulled in",
     "straight-knee touchdowns / all (min knee bend [rad])", "sim / wall [s]",
@@ -74,11 +75,18 @@ def table_row(runner: HeadlessRunner, result: RunResult) -> str:
     groups = zmp["by_loaded_feet"]
     by_feet = " / ".join(_cm(groups[k]["violation_share"]) if groups[k]["samples"] else "-"
                          for k in ("4", "3", "fewer than 3"))
+    largest = "-"
+    if zmp.get("distance_max_at_s") is not None:
+        around = "/".join("-" if n is None else str(n) for n in zmp["distance_max_loaded_feet_before_after"])
+        largest = (f"{zmp['distance_max_at_s']:.3f}, {zmp['distance_max_samples']}, "
+                   f"{zmp['distance_max_loaded_feet']} (around: {around})")
     cells = [
         name, mode, fell,
         f"{tracking['commanded_distance_m']:.2f} / {tracking['achieved_distance_m']:.2f}",
         f"{tracking['commanded_heading_change_deg']:.0f} / {tracking['achieved_heading_change_deg']:.0f}",
-        _cm(zmp["share"]), by_feet, f"{_cm(zmp['distance_mean_m'])} / {_cm(zmp['distance_max_m'])}",
+        _cm(zmp["share"]), by_feet,
+        " / ".join(_cm(zmp[key]) for key in ("distance_mean_m", "distance_max_m", "sustained_distance_max_m")),
+        largest,
         _cm(feet.get("fewer_than_three_share")), _cm(feet.get("fewer_than_planned_share")), error,
         _cm(gap.get("max_m")), feet_up, str(runner.planner.touchdowns_pulled_in),
         f"{knees.straight_touchdowns} / {knees.touchdowns} ({knees.min_touchdown_knee_bend_rad:.2f})",

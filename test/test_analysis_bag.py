@@ -218,6 +218,12 @@ def test_known_answers_from_a_synthetic_bag(tmp_path: Path) -> None:
         assert stats["share"] == pytest.approx(share, abs=1e-12)
         assert stats["distance_mean_m"] == pytest.approx(np.mean(outside), abs=1e-9)
         assert stats["distance_max_m"] == pytest.approx(max(outside), abs=1e-9)
+        # every violation here is one sample: none is kept for 20 ms, all are short ones
+        assert stats["sustained_distance_max_m"] == 0.0 and stats["short_violations_share"] == 1.0
+        assert stats["distance_max_samples"] == 1
+    zmp = run["zmp_violation"]  # the first 0.006 m sample is k = 25, on four feet, four before and after
+    assert zmp["distance_max_at_s"] == pytest.approx(known.stamps_s[25] - known.stamps_s[0], abs=1e-9)
+    assert zmp["distance_max_loaded_feet"] == 4 and zmp["distance_max_loaded_feet_before_after"] == [4, 4]
 
     error = run["com_offset_error"]
     assert error["samples"] == len(known.offset_errors_m)

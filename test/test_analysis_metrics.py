@@ -140,3 +140,25 @@ def test_samples_near_planned_contact_changes() -> None:
     near = m.near_changes(changes, stamps, window_s=0.02)
     np.testing.assert_array_equal(np.flatnonzero(near), [3, 4, 5, 6, 7, 8])
     assert not m.near_changes(np.zeros(0), stamps, 0.02).any()
+
+
+def test_violation_episodes_and_the_distance_kept_for_a_span() -> None:
+    stamps = np.arange(12) * 0.005  # 200 Hz
+    # a one-sample spike of 0.30 m (a foot unloaded for one tick), then 5 samples 0.02-0.05 m outside
+    distances = np.array([0.0, 0.30, 0.0, 0.0, 0.02, 0.05, 0.04, 0.03, 0.02, 0.0, 0.0, 0.01])
+    outside = distances > 1e-6
+    assert m.violation_episodes(stamps, outside, 0.006) == [(1, 1), (4, 8), (11, 11)]
+    gapped = stamps.copy()
+    gapped[6:] += 0.1  # a gap in the samples ends a violation
+    assert m.violation_episodes(gapped, outside, 0.006) == [(1, 1), (4, 5), (6, 8), (11, 11)]
+    assert m.samples_per_span(stamps, 0.02) == 4 and m.samples_per_span(stamps, 0.0) == 1
+    assert m.samples_per_span(stamps[::2], 0.02) == 2  # 100 Hz
+    # kept for 15 ms (3 samples): the best 3 in a row of 0.02 0.05 0.04 0.03 0.02 is 0.05 0.04 0.03; not the spike
+    assert m.sustained_distance_max_m(stamps, distances, 0.015, 0.006, 1e-6) == pytest.approx(0.03)
+    assert m.sustained_distance_max_m(stamps, distances, 0.02, 0.006, 1e-6) == pytest.approx(0.02)
+    assert m.sustained_distance_max_m(stamps, distances, 0.0, 0.006, 1e-6) == pytest.approx(0.30)  # the raw max
+    assert m.sustained_distance_max_m(stamps, distances, 0.03, 0.006, 1e-6) == 0.0  # 6 samples: none that long
+    assert m.sustained_distance_max_m(gapped, distances, 0.02, 0.006, 1e-6) == 0.0  # no 4 in a row any more
+    with_inf = distances.copy()
+    with_inf[6] = np.inf  # no polygon: not outside, ends the violation
+    assert m.sustained_distance_max_m(stamps, with_inf, 0.01, 0.006, 1e-6) == pytest.approx(0.02)

@@ -33,6 +33,11 @@ class JudgingCriteria:
     # Samples this close (in all, centred) to a planned touchdown or lift-off are not judged for loaded feet: the real
     # foot lands or unloads within a few ms of the planned instant.
     contact_change_window_s: float = 0.02
+    # The largest CoP/ZMP distance outside is also given held for at least this long (the smallest distance over the
+    # span, 4 samples at 200 Hz): a foot unloading for one 5 ms sample collapses the true support polygon for that
+    # sample only, and the single-sample maximum is then decided by which foot bounced (README, "The largest ZMP
+    # distance is one tick"). The same 20 ms as the contact-change window.
+    sustained_violation_s: float = 0.02
     tracking_tolerance: float = 0.10  # achieved distance / heading change within this share of the commanded
     min_heading_tolerance_deg: float = 3.0  # ... but at least this (a straight walk commands no turn)
     # Payload identification: an estimate within these of the truth is "settled"; confident = confidence >= 0.5
@@ -48,7 +53,8 @@ class JudgingCriteria:
             if not getattr(self, name) > 0.0:
                 raise ConfigError(name, f"must be > 0, got {getattr(self, name)}")
         for name in ("polygon_tolerance_m", "small_error_m", "max_match_gap_s", "max_non_foot_contacts",
-                     "contact_change_window_s", "tracking_tolerance", "min_heading_tolerance_deg"):
+                     "contact_change_window_s", "sustained_violation_s", "tracking_tolerance",
+                     "min_heading_tolerance_deg"):
             if getattr(self, name) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
 
@@ -108,6 +114,47 @@ def violation_stats(distances_outside_m: np.ndarray, tolerance_m: float) -> Viol
     distances = distances[np.isfinite(distances)]
     violated = distances[distances > tolerance_m]
     return ViolationStats(samples=len(distances), violations=len(violated), distances_m=violated)
+
+
+def violation_episodes(stamp_s: np.ndarray, outside: np.ndarray, max_gap_s: float) -> list[tuple[int, int]]:
+    """(first, last) indices of the runs of consecutive samples with `outside` (n,) true; a stamp gap above
+    max_gap_s ends a run."""
+    stamps = np.asarray(stamp_s, dtype=float)
+    flags = np.asarray(outside, dtype=bool)
+    episodes: list[tuple[int, int]] = []
+    first = None
+    for i, flag in enumerate(flags):
+        if first is not None and (not flag or stamps[i] - stamps[i - 1] > max_gap_s):
+            episodes.append((first, i - 1))
+            first = None
+        if flag and first is None:
+            first = i
+    if first is not None:
+        episodes.append((first, len(flags) - 1))
+    return episodes
+
+
+def samples_per_span(stamp_s: np.ndarray, span_s: float) -> int:
+    """How many consecutive samples cover span_s, each covering one sample period (the median stamp step); >= 1."""
+    steps = np.diff(np.asarray(stamp_s, dtype=float))
+    if not len(steps) or span_s <= 0.0:
+        return 1
+    return max(1, int(np.ceil(span_s / float(np.median(steps)) - 1e-6)))
+
+
+def sustained_distance_max_m(stamp_s: np.ndarray, distances_m: np.ndarray, span_s: float, max_gap_s: float,
+                             tolerance_m: float) -> float:
+    """The largest distance outside that the point kept for at least span_s: over every span of consecutive samples
+    (no stamp gap above max_gap_s) covering span_s, the smallest distance in it; the largest of those. None if no
+    span stays outside: 0 (distances (n,) from distances_outside_polygons, the same n stamps)."""
+    distances = np.nan_to_num(np.asarray(distances_m, dtype=float), nan=0.0, posinf=0.0)
+    k = samples_per_span(stamp_s, span_s)
+    best = 0.0
+    for first, last in violation_episodes(stamp_s, distances > tolerance_m, max_gap_s):
+        if last - first + 1 >= k:
+            best = max(best, float(np.lib.stride_tricks.sliding_window_view(distances[first:last + 1], k)
+                                   .min(axis=1).max()))
+    return best
 
 
 def error_stats(errors_m: np.ndarray, small_error_m: float) -> ErrorStats:

@@ -115,6 +115,23 @@ def _by_loaded_feet(metrics: dict[str, Any]) -> str:
     return " / ".join(_number(groups[label]["violation_share"], 100.0, 1) for label in ("4", "3", "fewer than 3"))
 
 
+def _sustained(metrics: dict[str, Any], group: str) -> str:
+    held = _get(metrics, group, "sustained_distance_max_m")
+    return _NA if held is None else _number(held, 100.0)
+
+
+def _largest(metrics: dict[str, Any], group: str) -> str:
+    """The single sample of the largest distance outside: when, how many samples in a row were outside there, and
+    the loaded feet at it (and just before and after that violation)."""
+    at = _get(metrics, group, "distance_max_at_s")
+    if at is None:
+        return _NA
+    section = metrics[group]
+    before, after = ("-" if n is None else n for n in section["distance_max_loaded_feet_before_after"])
+    return (f"{at:.3f} s, {section['distance_max_samples']} in a row, "
+            f"{section['distance_max_loaded_feet']} feet ({before} / {after})")
+
+
 def _payload(metrics: dict[str, Any], quantity: str, scale: float) -> str:
     """Slowest settling over the constant-payload spans / largest error after it; "never" if a span never settled."""
     payload = metrics.get("payload_identification", {})
@@ -138,6 +155,9 @@ _ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
      lambda r: _number(_get(r, "loaded_feet", "fewer_than_planned_share"), 100.0)),
     ("ZMP distance outside when violated, mean / max [cm]",
      lambda r: _pair(r, "zmp_violation", ("distance_mean_m", "distance_max_m"), 100.0)),
+    ("ZMP distance outside kept for sustained_violation_s (20 ms), max [cm]", lambda r: _sustained(r, "zmp_violation")),
+    ("largest ZMP distance outside: at [s], samples outside in a row, loaded feet (before / after)",
+     lambda r: _largest(r, "zmp_violation")),
     ("true CoP outside the support polygon [% of samples]",
      lambda r: _number(_get(r, "cop_violation", "share"), 100.0)),
     ("CoP distance outside when violated, mean / max [cm]",

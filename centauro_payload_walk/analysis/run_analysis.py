@@ -152,9 +152,40 @@ class _Analysis:
             "share": stats.share,
             "distance_mean_m": stats.mean_distance_m,
             "distance_max_m": stats.max_distance_m,
+            **self._largest_violation(points.stamp_s[i], distances, loaded),
             "samples_without_polygon": int(len(points) - len(i)),
             "by_loaded_feet": by_feet,  # loaded feet = vertices of the true support polygon
         }
+
+    def _largest_violation(self, stamp_s: np.ndarray, distances: np.ndarray, loaded: np.ndarray) -> dict[str, Any]:
+        """Where the largest distance outside was, how long that violation lasted, and the largest distance kept
+        for at least sustained_violation_s; the share of violated samples in violations shorter than that."""
+        criteria = self.criteria
+        outside = np.isfinite(distances) & (distances > criteria.polygon_tolerance_m)
+        span = criteria.sustained_violation_s
+        result: dict[str, Any] = {
+            "sustained_violation_s": span,
+            "sustained_distance_max_m": m.sustained_distance_max_m(
+                stamp_s, distances, span, criteria.max_match_gap_s, criteria.polygon_tolerance_m),
+        }
+        if not outside.any():
+            return result
+        worst = int(np.argmax(np.where(outside, distances, -np.inf)))
+        episodes = m.violation_episodes(stamp_s, outside, criteria.max_match_gap_s)
+        first, last = next(e for e in episodes if e[0] <= worst <= e[1])
+        short = m.samples_per_span(stamp_s, span)
+        period = float(np.median(np.diff(stamp_s))) if len(stamp_s) > 1 else 0.0
+        result.update({
+            "distance_max_at_s": float(stamp_s[worst] - self.t0),
+            "distance_max_samples": last - first + 1,  # consecutive samples outside in the violation of the max
+            "distance_max_lasted_s": (last - first + 1) * period,
+            "distance_max_loaded_feet": int(loaded[worst]),
+            # at the samples just before and after that violation (None at the run's ends)
+            "distance_max_loaded_feet_before_after": [int(loaded[first - 1]) if first > 0 else None,
+                                                      int(loaded[last + 1]) if last + 1 < len(loaded) else None],
+            "short_violations_share": sum(b - a + 1 for a, b in episodes if b - a + 1 < short) / int(outside.sum()),
+        })
+        return result
 
     def com_offset(self) -> dict[str, Any]:
         reason = self.run.unavailable("est_com_offset")
