@@ -33,10 +33,10 @@ class JudgingCriteria:
     # Samples this close (in all, centred) to a planned touchdown or lift-off are not judged for loaded feet: the real
     # foot lands or unloads within a few ms of the planned instant.
     contact_change_window_s: float = 0.02
-    # The largest CoP/ZMP distance outside is also given held for at least this long (the smallest distance over the
-    # span, 4 samples at 200 Hz): a foot unloading for one 5 ms sample collapses the true support polygon for that
-    # sample only, and the single-sample maximum is then decided by which foot bounced (README, "The largest ZMP
-    # distance is one tick"). The same 20 ms as the contact-change window.
+    # The largest CoP/ZMP distance outside is also given kept for at least this long (the smallest distance over the
+    # span, 4 samples at 200 Hz): a stance foot unloading for one 5 ms sample collapses the true support polygon for
+    # that sample only, and the single-sample maximum is then decided by which foot unloaded (README, "The largest
+    # ZMP distance: single samples"). The same 20 ms as the contact-change window.
     sustained_violation_s: float = 0.02
     tracking_tolerance: float = 0.10  # achieved distance / heading change within this share of the commanded
     min_heading_tolerance_deg: float = 3.0  # ... but at least this (a straight walk commands no turn)
@@ -145,8 +145,8 @@ def samples_per_span(stamp_s: np.ndarray, span_s: float) -> int:
 def sustained_distance_max_m(stamp_s: np.ndarray, distances_m: np.ndarray, span_s: float, max_gap_s: float,
                              tolerance_m: float) -> float:
     """The largest distance outside that the point kept for at least span_s: over every span of consecutive samples
-    (no stamp gap above max_gap_s) covering span_s, the smallest distance in it; the largest of those. None if no
-    span stays outside: 0 (distances (n,) from distances_outside_polygons, the same n stamps)."""
+    (no stamp gap above max_gap_s) covering span_s, the smallest distance in it; the largest of those, 0 if no span
+    stays outside. distances (n,) from distances_outside_polygons at the n stamps; inf (no polygon) is not outside."""
     distances = np.nan_to_num(np.asarray(distances_m, dtype=float), nan=0.0, posinf=0.0)
     k = samples_per_span(stamp_s, span_s)
     best = 0.0
