@@ -14,7 +14,13 @@ import pytest
 
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.estimator import ComEstimate, ComEstimator, default_config
-from centauro_payload_walk.estimator.base_state import BaseState, BaseStateEstimator, ContactThresholds, frame_shift_xy
+from centauro_payload_walk.estimator.base_state import (
+    BaseState,
+    BaseStateEstimator,
+    ContactThresholds,
+    feet_not_slipping,
+    frame_shift_xy,
+)
 from centauro_payload_walk.estimator.contact_forces import center_of_pressure, update_stance
 from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
 from centauro_payload_walk.robot_model import (
@@ -325,7 +331,7 @@ def test_a_foot_that_stepped_during_a_gap_does_not_move_the_base(robot: RobotMod
     anchor would put the base 15 cm back, the mean over four feet 3.75 cm (the graph: 7 cm back at the return,
     for good). After a gap it is anchored anew and the base stays over the three feet that did not move; between
     two steps of the normal period nothing changes (no foot steps in 10 ms: moved joints are a moved body)."""
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0)
     joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
     stepped = stepped_foot(robot, "rh", np.array([0.15, 0.0, 0.0]))
     joints_after, imu_after, forces = static_measurement(robot, robot.model, stepped)
@@ -345,6 +351,51 @@ def test_a_foot_that_stepped_during_a_gap_does_not_move_the_base(robot: RobotMod
     np.testing.assert_allclose(np.delete(after.anchor_m, rh, axis=0), np.delete(before.anchor_m, rh, axis=0))
     before, after = base_after(TS)
     np.testing.assert_allclose(after.pelvis_position_m - before.pelvis_position_m, [-0.0375, 0.0, 0.0], atol=1e-6)
+
+
+def test_a_stance_foot_that_slips_is_anchored_anew_and_does_not_move_the_base(robot: RobotModel) -> None:
+    """Four loaded stance feet, rh's contact point 2 cm further forward from one 10 ms step to the next (the joints
+    say so: it slid, the others did not). Without slip rejection the base moves back by a quarter of it; with
+    slip_speed_mps 0.12 (1.2 mm in 10 ms) rh moved unlike the other three, so it is anchored anew where it is and the
+    base stays over the three. A foot moving within the tolerance (1 mm in 10 ms) still counts."""
+    joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
+
+    def base_after(slip_m: float, slip_speed_mps: float) -> tuple[BaseState, BaseState]:
+        slipped = stepped_foot(robot, "rh", np.array([slip_m, 0.0, 0.0]))
+        joints_after, imu_after, forces = static_measurement(robot, robot.model, slipped)
+        thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, slip_speed_mps)
+        assert min(force[2] for force in forces.values()) > thresholds.contact_force_on_n
+        base = BaseStateEstimator(thresholds, robot)
+        before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
+        return before, base.step(replace(joints_after, stamp_s=0.04), replace(imu_after, stamp_s=0.04))
+
+    rh = LEG_KEYS.index("rh")
+    before, after = base_after(0.02, 0.0)
+    np.testing.assert_allclose(after.pelvis_position_m - before.pelvis_position_m, [-0.005, 0.0, 0.0], atol=1e-6)
+    before, after = base_after(0.02, 0.12)
+    assert after.in_stance.all()
+    np.testing.assert_allclose(after.pelvis_position_m, before.pelvis_position_m, atol=1e-9)
+    np.testing.assert_allclose(after.anchor_m[rh] - before.anchor_m[rh], [0.02, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(np.delete(after.anchor_m, rh, axis=0), np.delete(before.anchor_m, rh, axis=0))
+    before, after = base_after(0.001, 0.12)
+    np.testing.assert_allclose(after.pelvis_position_m - before.pelvis_position_m, [-0.00025, 0.0, 0.0], atol=1e-6)
+
+
+def test_slip_rejection_needs_three_feet_and_two_that_agree() -> None:
+    """Two stance feet cannot tell which one slid: both are kept; of four, the one that moved unlike the median is
+    left out; three that all moved differently are kept as they are (no two agree)."""
+    before = np.array([[0.3, 0.3, -0.7], [0.3, -0.3, -0.7], [-0.3, 0.3, -0.7], [-0.3, -0.3, -0.7]])
+    after = before + np.array([-0.0005, 0.0, 0.0])  # the body moved 0.5 mm forward over 10 ms (0.05 m/s) ...
+    after[3, 0] += 0.002  # ... and rh slid 2 mm forward meanwhile (0.2 m/s)
+    four = np.ones(4, dtype=bool)
+    np.testing.assert_array_equal(feet_not_slipping(before, after, four, 0.01, 0.12), [True, True, True, False])
+    np.testing.assert_array_equal(feet_not_slipping(before, after, four, 0.01, 0.25), four)
+    two = np.array([True, False, False, True])
+    np.testing.assert_array_equal(feet_not_slipping(before, after, two, 0.01, 0.12), two)
+    after[0, 1] += 0.002
+    after[1, 0] -= 0.002
+    three = np.array([True, True, False, True])
+    np.testing.assert_array_equal(feet_not_slipping(before, after, three, 0.01, 0.12), three)
 
 
 def test_lever_second_difference_is_exact_for_uneven_stamps() -> None:
@@ -407,7 +458,7 @@ def test_base_state_com_velocity_is_the_nominal_models(robot: RobotModel) -> Non
     velocity = np.zeros(robot.n_joints)
     arm = robot.joint_index("j_arm1_1")
     velocity[arm] = 0.8
-    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02), robot).step(
+    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0), robot).step(
         replace(joints, velocity_radps=velocity), imu)
     np.testing.assert_allclose(state.pelvis_velocity_mps, np.zeros(3), atol=1e-12)
     data = robot.model.createData()

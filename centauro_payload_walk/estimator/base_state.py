@@ -6,7 +6,8 @@ estimator process dies). Per step:
 1. world_R_pelvis from the IMU orientation; forward kinematics of the nominal model at the measured joints.
 2. Base velocity from the feet that were in stance (their contact points do not move).
 3. Contact forces, eq. (9), for all four feet -> stance hysteresis -> forces over the stance feet only.
-4. Leg odometry: base position from the feet kept in stance; a foot that touches down is anchored where it landed.
+4. Leg odometry: base position from the feet kept in stance; a foot that touches down is anchored where it landed,
+   one that moves unlike the other stance feet (slides) is anchored anew (`feet_not_slipping`).
 
 Bad input raises InputError before anything changes.
 """
@@ -53,6 +54,7 @@ class ContactThresholds:
     contact_force_off_n: float
     contact_base_row_weight: float
     max_imu_age_s: float
+    slip_speed_mps: float  # leg odometry's slip rejection (`feet_not_slipping`); 0 = off
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,7 @@ class _Memory:
     odometry: LegOdometryState
     in_stance: np.ndarray  # (4,)
     pelvis_velocity_mps: np.ndarray  # (3,)
+    foot_offsets_m: np.ndarray  # (4, 3) contact points minus pelvis origin, world axes
 
 
 class BaseStateEstimator:
@@ -137,7 +140,8 @@ class BaseStateEstimator:
         if memory is None:
             return
         odometry = LegOdometryState(memory.odometry.base_position_m + shift, memory.odometry.anchors_m + shift)
-        self._memory = _Memory(memory.stamp_s, odometry, memory.in_stance, memory.pelvis_velocity_mps)
+        self._memory = _Memory(memory.stamp_s, odometry, memory.in_stance, memory.pelvis_velocity_mps,
+                               memory.foot_offsets_m)
 
     def step(self, joints: JointStateSample, imu: ImuSample) -> BaseState:
         previous = self._memory
@@ -186,6 +190,9 @@ class BaseStateEstimator:
         kept_stance = was_stance & in_stance
         if previous is not None and joints.stamp_s - previous.stamp_s > ODOMETRY_GAP_S:
             kept_stance = feet_still_anchored(previous.odometry, offsets, kept_stance)
+        if previous is not None and t.slip_speed_mps > 0.0:
+            kept_stance = feet_not_slipping(previous.foot_offsets_m, offsets, kept_stance,
+                                            joints.stamp_s - previous.stamp_s, t.slip_speed_mps)
         odometry = update_leg_odometry(previous.odometry if previous is not None else self._start(offsets), offsets,
                                        kept_stance)
         state = BaseState(
@@ -203,7 +210,7 @@ class BaseStateEstimator:
             imu_from_pelvis_m=data.oMf[self._imu_id].translation.copy(),
             hand_from_pelvis_m={side: data.oMf[i].translation.copy() for side, i in self._hand_ids.items()},
         )
-        self._memory = _Memory(joints.stamp_s, odometry, in_stance, base_velocity)
+        self._memory = _Memory(joints.stamp_s, odometry, in_stance, base_velocity, offsets)
         return state
 
     def _start(self, offsets: np.ndarray) -> LegOdometryState:
@@ -244,6 +251,28 @@ def feet_still_anchored(odometry: LegOdometryState, foot_offsets_m: np.ndarray, 
     if agreeing.sum() >= 2:
         still[legs[agreeing]] = True
     return still
+
+
+def feet_not_slipping(previous_offsets_m: np.ndarray, foot_offsets_m: np.ndarray, kept_stance: np.ndarray,
+                      period_s: float, slip_speed_mps: float) -> np.ndarray:
+    """(4,) bool: of three or more feet kept in stance, those whose contact point moved relative to the pelvis
+    (in the plane, world axes) over the last `period_s` within slip_speed_mps * period_s of the median of them all:
+    the base velocity each foot implies agrees with the others'. A foot left out slid (or is counted in stance while
+    it still moves) and is anchored anew where it is, so its motion does not carry the base along. With fewer than
+    three feet, or fewer than two agreeing, the feet are kept as they are (two feet cannot tell which one slid).
+    Without it the odometry ran 5-6 cm ahead of the real pelvis after test-3's step (README, issue 14: the hind feet
+    slide back while the front ones climb). A test of the feet's positions (anchor - offset against the median)
+    instead of their motion re-anchored slow kinematic creep too and walked off by 6 cm on the step."""
+    legs = np.flatnonzero(kept_stance)
+    if len(legs) < 3:
+        return np.asarray(kept_stance, dtype=bool)
+    moved = foot_offsets_m[legs, :2] - previous_offsets_m[legs, :2]
+    agreeing = near_median(moved, slip_speed_mps * period_s)
+    if agreeing.sum() < 2:
+        return np.asarray(kept_stance, dtype=bool)
+    kept = np.zeros(len(kept_stance), dtype=bool)
+    kept[legs[agreeing]] = True
+    return kept
 
 
 def frame_shift_xy(

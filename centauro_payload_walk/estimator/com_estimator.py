@@ -43,7 +43,7 @@ class _State:
 def contact_thresholds(config: EstimatorConfig) -> ContactThresholds:
     """The base-state settings of an estimator configuration."""
     return ContactThresholds(config.contact_force_on_n, config.contact_force_off_n, config.contact_base_row_weight,
-                             config.max_imu_age_s)
+                             config.max_imu_age_s, config.slip_speed_mps)
 
 
 class ComEstimator:
