@@ -16,9 +16,6 @@ com_estimator:
     # payload invalidates; 0 = estimate forces from the leg joint torques only, 1 = eq. (9) as printed.
     contact_base_row_weight: 0.0
     max_imu_age_s: 0.02           # an IMU sample older (or newer) than this w.r.t. the joint state is stale [s]
-    # Leg odometry's slip rejection: of three or more stance feet, one that moves relative to the pelvis (in the
-    # plane) faster than this unlike the median of them slides, and is anchored anew where it is; 0 = off [m/s]
-    slip_speed_mps: 0.12
     initial_offset_std_m: 0.15    # prior standard deviation of c_e after start / reset [m]
     # true: the prior mean of c_e after start / reset is the force balance's CoP minus the nominal CoM (a restarted
     # estimator under 20 kg starts near the true offset); false: 0, as the paper starts

@@ -31,5 +31,8 @@ whole_body_controller:
     # every lift-off excites (test-1 reactive, 20 s, 2026-12-16: fewer than three loaded feet 4.1 % at 0, 2.2 % at
     # 0.3, 1.2 % at 0.5, 1.6 % at 0.7 and at 0.85; at 1.0 it fell at 4.7 s); 0 = off
     sway_damping: 0.5
+    # The base state's leg odometry: of three or more stance feet, one that moves relative to the pelvis (in the plane)
+    # faster than this unlike the median of them slides, and is anchored anew where it is; 0 = off [m/s]
+    slip_speed_mps: 0.12
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

@@ -36,6 +36,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "alignment_gain": (0.0, 100.0),
     "rocking_damping": (0.0, 5.0),
     "sway_damping": (0.0, 5.0),
+    "slip_speed_mps": (0.0, 5.0),
 }
 GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body", "alignment_gain")
 
@@ -66,6 +67,7 @@ class ControllerConfig:
     alignment_gain: float  # [1/s] rate at which the model is moved onto the measured stance feet; 0 = open loop
     rocking_damping: float  # share of the measured roll / pitch rate beyond the commanded one the pelvis turns against
     sway_damping: float  # share of the measured horizontal CoM velocity beyond the commanded one the CoM moves against
+    slip_speed_mps: float  # the base state's leg odometry re-anchors a stance foot moving this much unlike the others
 
     def __post_init__(self) -> None:
         for item in fields(self):

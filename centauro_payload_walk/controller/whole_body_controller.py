@@ -28,6 +28,9 @@ odometry + gyro through the nominal model) beyond what the last tick commanded m
 CoM ran +-1 cm around the model's, which put the true ZMP +-8 cm around the planned one, and at mid-swing the swing
 leg's diagonal partner unloaded although the plan kept the ZMP 8.5 cm inside the triangle (test-1 reactive, 25 s:
 3.8 % of the samples on fewer than three feet in three-feet phases; with sway_damping 0.5, 0.1 %). 1.0 fell at 4.7 s.
+The base state's leg odometry re-anchors a stance foot that moves unlike the other stance feet (`slip_speed_mps`,
+estimator.base_state.feet_not_slipping): in test-3 the hind feet slide back while the front ones climb the step,
+and without it the odometry, hence the model, ran 5-6 cm ahead of the robot (model gap 7.4 cm; with it 3.5 cm).
 Without measurements (or alignment_gain = 0) the model runs open loop, as before. Ground truth is never used.
 
 A leg task is the foot's contact point plus its tilt (the direction of the foot frame's z axis, latched with
@@ -149,7 +152,7 @@ class WholeBodyController:
         self._robot = robot
         self._config = self._checked_config(config)
         thresholds = contact_thresholds or estimator_thresholds(estimator_default_config())
-        self._base_state = BaseStateEstimator(thresholds, robot)
+        self._base_state = BaseStateEstimator(replace(thresholds, slip_speed_mps=self._config.slip_speed_mps), robot)
         self._measured: BaseState | None = None
         self._base_state_rejections = 0
         self._last_base_state_error = ""
@@ -245,6 +248,9 @@ class WholeBodyController:
 
     def set_config(self, config: ControllerConfig) -> None:
         self._config = self._checked_config(config)
+        if self._base_state.thresholds.slip_speed_mps != self._config.slip_speed_mps:
+            self._base_state.set_thresholds(replace(self._base_state.thresholds,
+                                                    slip_speed_mps=self._config.slip_speed_mps))
 
     def reset(self, joint_positions: np.ndarray | None = None, in_running_graph: bool = False) -> None:
         """Model back to the standing base pose with `joint_positions` (39,), or the standing joints if None.

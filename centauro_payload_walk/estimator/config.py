@@ -33,7 +33,6 @@ RANGES: dict[str, tuple[float, float]] = {
     "contact_force_off_n": (0.0, 5000.0),
     "contact_base_row_weight": (0.0, 1.0),
     "max_imu_age_s": (1e-4, 1.0),
-    "slip_speed_mps": (0.0, 5.0),
     "initial_offset_std_m": (1e-4, 2.0),
     "period_s": (1e-4, 1.0),
 }
@@ -52,9 +51,6 @@ class EstimatorConfig:
     contact_base_row_weight: float
     max_imu_age_s: float
     initial_offset_std_m: float
-    # leg odometry: a stance foot moving relative to the pelvis faster than this unlike the median of three or more
-    # stance feet slides and is anchored anew (0 = off; estimator.base_state.feet_not_slipping)
-    slip_speed_mps: float
     # True: the first step after a start or reset takes c_e from the force balance (CoP - nominal CoM) instead of
     # 0, so an estimator restarted under a payload does not start from a zero offset
     initial_offset_from_forces: bool = True
@@ -102,7 +98,6 @@ class EstimatorConfig:
                 "contact_base_row_weight": float(values["contact_base_row_weight"]),
                 "max_imu_age_s": float(values["max_imu_age_s"]),
                 "initial_offset_std_m": float(values["initial_offset_std_m"]),
-                "slip_speed_mps": float(values["slip_speed_mps"]),
                 "initial_offset_from_forces": values["initial_offset_from_forces"],
             }
         except KeyError as err:

@@ -59,9 +59,6 @@ PARAMS = [
     ParamSpec("contact_base_row_weight", "weight of eq. (9)'s unactuated rows (0: leg torques only, 1: as printed)",
               *RANGES["contact_base_row_weight"]),
     ParamSpec("max_imu_age_s", "largest IMU-to-joint-state stamp difference accepted [s]", *RANGES["max_imu_age_s"]),
-    ParamSpec("slip_speed_mps", "leg odometry: a stance foot moving faster than this unlike the median of three or "
-              "more stance feet slides and is anchored anew; 0 = off [m/s]",
-              *RANGES["slip_speed_mps"]),
     ParamSpec("initial_offset_std_m", "prior standard deviation of c_e after start / ~/reset [m]",
               *RANGES["initial_offset_std_m"]),
     ParamSpec("initial_offset_from_forces", "c_e after start / ~/reset from the force balance (CoP - nominal CoM); "

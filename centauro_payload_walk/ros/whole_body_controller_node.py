@@ -69,6 +69,8 @@ _DESCRIPTIONS = {
     "alignment_gain": "rate at which the model is moved onto the measured stance feet (x, y, yaw) [1/s]; 0 = open loop",
     "rocking_damping": "share of the measured roll / pitch rate beyond the commanded one the pelvis turns against",
     "sway_damping": "share of the measured horizontal CoM velocity beyond the commanded one the CoM moves against",
+    "slip_speed_mps": "base state: of three or more stance feet, one moving faster than this unlike the median slides "
+                      "and is anchored anew [m/s]; 0 = off",
 }
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
