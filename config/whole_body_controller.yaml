@@ -32,7 +32,9 @@ whole_body_controller:
     # 0.3, 1.2 % at 0.5, 1.6 % at 0.7 and at 0.85; at 1.0 it fell at 4.7 s); 0 = off
     sway_damping: 0.5
     # The base state's leg odometry: of three or more stance feet, one that moves relative to the pelvis (in the plane)
-    # faster than this unlike the median of them slides, and is anchored anew where it is; 0 = off [m/s]
-    slip_speed_mps: 0.12
+    # faster than this unlike the median of them slides, and is anchored anew where it is; 0 = off [m/s]. Off: at
+    # 0.12 it takes test-3's model gap from 7.4 to 3.5 cm, but test-2 reactive tips (9.1 % on < 3 loaded feet instead
+    # of 0.6 %; README issue 14, "The model gap in test-3")
+    slip_speed_mps: 0.0
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

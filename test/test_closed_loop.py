@@ -139,9 +139,6 @@ def test_test_3_reactive_gets_all_four_feet_onto_the_step_with_the_payload() -> 
     assert raised["all_four_raised_first_s"] is not None, raised
     pelvis_z = result.analysis.run.series["gt_odom"].values[:, 2]
     assert pelvis_z[-1] - pelvis_z[0] > 0.10  # the body is up there too, not only the feet
-    # issue 14: the controller's model stays on the robot over the climb too (7.4 cm before the leg odometry's slip
-    # rejection, 2026-12-16: the hind feet slide back while the front ones climb)
-    assert result.metrics["model_gap"]["max_m"] < MODEL_GAP_M, result.metrics["model_gap"]
 
 
 def test_a_planner_reset_at_the_worst_gait_phase_walks_on_without_a_lunge() -> None:

@@ -28,9 +28,10 @@ odometry + gyro through the nominal model) beyond what the last tick commanded m
 CoM ran +-1 cm around the model's, which put the true ZMP +-8 cm around the planned one, and at mid-swing the swing
 leg's diagonal partner unloaded although the plan kept the ZMP 8.5 cm inside the triangle (test-1 reactive, 25 s:
 3.8 % of the samples on fewer than three feet in three-feet phases; with sway_damping 0.5, 0.1 %). 1.0 fell at 4.7 s.
-The base state's leg odometry re-anchors a stance foot that moves unlike the other stance feet (`slip_speed_mps`,
-estimator.base_state.feet_not_slipping): in test-3 the hind feet slide back while the front ones climb the step,
-and without it the odometry, hence the model, ran 5-6 cm ahead of the robot (model gap 7.4 cm; with it 3.5 cm).
+The base state's leg odometry can re-anchor a stance foot that moves unlike the other stance feet (`slip_speed_mps`,
+estimator.base_state.feet_not_slipping; off by default): in test-3 the hind feet slide back while the front ones
+climb the step, and the odometry, hence the model, runs 5-6 cm ahead of the robot (model gap 7.4 cm; with 0.12 m/s
+3.5 cm), but test-2 reactive then tipped onto two feet 9.1 % of the time instead of 0.6 % (README, issue 14).
 Without measurements (or alignment_gain = 0) the model runs open loop, as before. Ground truth is never used.
 
 A leg task is the foot's contact point plus its tilt (the direction of the foot frame's z axis, latched with

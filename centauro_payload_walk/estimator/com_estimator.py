@@ -42,8 +42,8 @@ class _State:
 
 def contact_thresholds(config: EstimatorConfig) -> ContactThresholds:
     """The base-state settings of an estimator configuration; its leg odometry keeps every stance foot (no slip
-    rejection: with it the planner's estimate moved too and test-1 reactive tipped more, 1.1 % vs 0.8 % on fewer
-    than three loaded feet; README issue 14, "The model gap in test-3")."""
+    rejection: in the estimator too it moved the planner's estimate and test-1 reactive tipped more, 1.1 % vs 0.8 %
+    on fewer than three loaded feet; README issue 14, "The model gap in test-3")."""
     return ContactThresholds(config.contact_force_on_n, config.contact_force_off_n, config.contact_base_row_weight,
                              config.max_imu_age_s, 0.0)
 
