@@ -45,9 +45,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--group", action="append", default=[], type=_group, metavar="NODE+NODE",
                         help="run these nodes in one process (ros/node_group.py; repeatable), e.g. "
                              "scenario_driver+bag_recorder or com_estimator+com_planner: one DDS participant, so a "
-                             "topic both read costs its publisher one delivery, not two (a lockstep measure: in real "
-                             "time the planner's step waits behind the estimator's and the driver's /cmd_vel behind "
-                             "the recorder: README, Timing)")
+                             "topic both read costs its publisher one delivery, not two (in real time the planner's "
+                             "step waits behind the estimator's and, under load, the driver's /cmd_vel behind the "
+                             "recorder: README, Timing)")
     parser.add_argument("--respawn", action="store_true",
                         help="restart the estimator, planner or controller when it dies, with its parameters and "
                              "every change made to them at runtime (default: a dead node ends the run)")
