@@ -55,9 +55,10 @@ def test_node_graph_and_headless_runner_give_the_same_outcome(tmp_path: Path) ->
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="known failure (issues 13, 14): on 2 cores the real-time graph misses controller ticks "
-                   "(3968 in 30 s on a quiet machine) and with the closed base loop the robot falls (5.8 s in, "
-                   "fresh-clone CI run 2026-12-16); README, Timing of the node graph", strict=False)
+@pytest.mark.xfail(reason="depends on the machine's load (issue 13): on 2 cores the real-time graph misses 1300-2800 "
+                   "controller ticks in 30 s even when quiet; quiet, it walked (7 of 7 bench runs and the fresh-clone "
+                   "CIs, 2026-12-17), under load 5-17 it fell or stood (README, Timing of the node graph)",
+                   strict=False)
 def test_node_graph_walks_in_real_time(tmp_path: Path) -> None:
     """--realtime: the simulator on the wall clock, no node waits; the short test-1 still walks without a fall."""
     scenario_file = tmp_path / "short-test-1.yaml"
