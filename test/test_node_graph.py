@@ -56,7 +56,7 @@ def test_node_graph_and_headless_runner_give_the_same_outcome(tmp_path: Path) ->
 
 @pytest.mark.scenario
 @pytest.mark.xfail(reason="depends on the machine's load (issue 13): on 2 cores the real-time graph misses 1300-2800 "
-                   "controller ticks in 30 s even when quiet; quiet, it walked (7 of 7 bench runs and the fresh-clone "
+                   "controller ticks in 30 s even when quiet; quiet, it walked (8 of 8 bench runs and the fresh-clone "
                    "CIs, 2026-12-17), under load 5-17 it fell or stood (README, Timing of the node graph)",
                    strict=False)
 def test_node_graph_walks_in_real_time(tmp_path: Path) -> None:
