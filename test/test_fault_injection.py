@@ -36,9 +36,10 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17, branch issue-17-faults5, 2026-12-17 05:25-05:46 UTC, load 6-14): with "
-                   "fixes 10-15 passed 9 of 11 runs; the two failures fell 5.5 and 10.2 s after the restarted "
-                   "controller's return (a sway, then a run-away forward), not found; README, Faults", strict=False)
+@pytest.mark.xfail(reason="flaky (issue 17), worse on a quiet machine: with fixes 10-15 it passed 9 of 11 runs at "
+                   "load 6-14 but 1 of 3 quiet (and XFAILed in both fresh-clone CIs, 2026-12-17); the failures fall "
+                   "2.7-10 s after a restarted planner's or controller's return, cause not found; README, Faults",
+                   strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = respawn_faults()
     prober = spinner.add(Node(f"respawn_prober_{os.getpid()}"))
