@@ -25,24 +25,21 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 def node_command(node: NodeStart, params_dir: Path) -> list[str]:
     """The command line: the node name and its parameter files (runtime_parameters.node_parameter_files: the one
     resolved file of graph_parameters, then a respawnable node's runtime dump)."""
-    args = [*_nice_prefix(node.niceness), _executable_path(node.executable), "--ros-args", "-r",
-            f"__node:={node.name}"]
-    if node.parameters:
-        for path in node_parameter_files(node, params_dir):
-            args += ["--params-file", str(path)]
-    return args
+    return [*_nice_prefix(node.niceness), _executable_path(node.executable), "--ros-args", "-r",
+            f"__node:={node.name}", *_params_file_args(node, params_dir)]
 
 
 def group_command(nodes: Sequence[NodeStart], params_dir: Path) -> list[str]:
     """Several nodes in one process (ros/node_group.py): each under its own (default) name, each parameter file
     keyed by its node's name, at the lowest priority any of them asks for."""
-    args = [*_nice_prefix(max(n.niceness for n in nodes)), _executable_path("node_group"),
-            *(n.name for n in nodes), "--ros-args"]
-    for node in nodes:
-        if node.parameters:
-            for path in node_parameter_files(node, params_dir):
-                args += ["--params-file", str(path)]
-    return args
+    return [*_nice_prefix(max(n.niceness for n in nodes)), _executable_path("node_group"),
+            *(n.name for n in nodes), "--ros-args", *(arg for n in nodes for arg in _params_file_args(n, params_dir))]
+
+
+def _params_file_args(node: NodeStart, params_dir: Path) -> list[str]:
+    if not node.parameters:
+        return []
+    return [arg for path in node_parameter_files(node, params_dir) for arg in ("--params-file", str(path))]
 
 
 def _nice_prefix(niceness: int) -> list[str]:
