@@ -8,7 +8,7 @@ PACKAGE = "centauro_payload_walk"
 
 # Every node executable enters through ros/node_entry.py (signal handlers before the heavy imports).
 NODE_EXECUTABLES = ("sim_bridge", "stand_commander", "com_estimator", "com_planner", "whole_body_controller",
-                    "scenario_driver", "bag_recorder", "node_group")
+                    "scenario_driver", "bag_recorder", "node_group", "sim_bridge_with_controller")
 EXECUTABLES = {
     **{name: f"centauro_payload_walk.ros.node_entry:{name}" for name in NODE_EXECUTABLES},
     "payload_walk": "centauro_payload_walk.cli.payload_walk:main",

@@ -2,7 +2,8 @@
 
     .venv/bin/python bench/bench_graph.py [--scenario test-1] [--mode reactive] [--seconds 76]
         [--configs lockstep lockstep+record realtime realtime+record] [--variant NAME:VAR=VALUE,...]
-        [--bin NAME:/other/venv/bin] [--launch NAME:evaluation_nice=N,params_file=PATH] [--repeat 1]
+        [--bin NAME:/other/venv/bin] [--launch NAME:evaluation_nice=N,params_file=PATH,controller_in_bridge=1]
+        [--repeat 1]
 
 First the headless runner (sim_bridge/headless_runner.py) runs the scenario for `--seconds` in this process; then
 `payload_walk up`'s node list runs it once per configuration (lockstep or real-time, with or without the bag
@@ -48,6 +49,7 @@ class Variant:
     params_file: str | None = None  # this tree's launcher: a user parameter file
     groups: tuple[tuple[str, ...], ...] = ()  # this tree's launcher: nodes sharing one process (ros/node_group.py)
     nice: tuple[tuple[str, int], ...] = ()  # this tree's launcher: (node, nice increment) replacing the launcher's
+    controller_in_bridge: bool = False  # this tree's launcher: the controller in the simulator's loop
 
 
 @dataclass(frozen=True)
@@ -110,14 +112,16 @@ def _variant(text: str, with_bin: bool) -> Variant:
     name, _, rest = text.partition(":")
     if with_bin:
         return Variant(name, bin_dir=Path(rest))
-    if rest.startswith(("evaluation_nice=", "params_file=", "groups=", "nice=")):
+    if not rest or rest.startswith(("evaluation_nice=", "params_file=", "groups=", "nice=",
+                                    "controller_in_bridge=")):
         options = dict(item.split("=", 1) for item in rest.split(",") if item)
         nice = options.get("evaluation_nice")
         groups = tuple(tuple(g.split("+")) for g in options.get("groups", "").split("/") if g)
         nodes_nice = tuple((n, int(v)) for n, _, v in (item.partition(":") for item in
                                                          options.get("nice", "").split("/") if item))
         return Variant(name, evaluation_nice=None if nice is None else int(nice),
-                       params_file=options.get("params_file"), groups=groups, nice=nodes_nice)
+                       params_file=options.get("params_file"), groups=groups, nice=nodes_nice,
+                       controller_in_bridge=options.get("controller_in_bridge", "0") in ("1", "true"))
     env = dict(item.split("=", 1) for item in rest.split(",") if item)
     return Variant(name, env=env)
 
@@ -163,7 +167,8 @@ def run_graph_once(scenario: Path, mode: str, realtime: bool, record: bool, vari
     wait: dict[str, float] = {}
     listener = DiagnosticsListener()
     try:
-        with ProcessGraph(nodes, quiet=True, groups=variant.groups) as graph:
+        with ProcessGraph(nodes, quiet=True, groups=variant.groups,
+                          controller_in_bridge=variant.controller_in_bridge) as graph:
             pids = graph.pids()
             started = time.monotonic()
             base: tuple[float, float, dict[str, float], dict[str, float]] | None = None  # once walking started
@@ -206,9 +211,10 @@ def main() -> None:
     parser.add_argument("--variant", action="append", default=[], help="NAME:VAR=VALUE,... (environment)")
     parser.add_argument("--bin", action="append", default=[], help="NAME:/path/to/other/venv/bin")
     parser.add_argument("--launch", action="append", default=[],
-                        help="NAME:evaluation_nice=N,params_file=PATH,groups=A+B/C+D,nice=A:N/B:M (this tree's "
-                             "launcher options; groups: nodes sharing one process each, ros/node_group.py; "
-                             "nice: a node's nice increment)")
+                        help="NAME:evaluation_nice=N,params_file=PATH,groups=A+B/C+D,nice=A:N/B:M,"
+                             "controller_in_bridge=1 (this tree's launcher options, NAME: alone = none; groups: nodes "
+                             "sharing one process each, ros/node_group.py; nice: a node's nice increment; "
+                             "controller_in_bridge: the controller in the simulator's loop)")
     parser.add_argument("--repeat", type=int, default=1)
     args = parser.parse_args()
     apply_local_dds_defaults()
@@ -252,17 +258,20 @@ def _zmp_share(metrics: dict) -> float:
 def _print_summary(runs: list[GraphRun], headless_rtf: float) -> None:
     nan = float("nan")
     print("| run | exit | real-time factor | / headless | CPU [core-s per sim s] | controller missed ticks "
-          "| command round trip p50 / p99 [ms] | ZMP outside [%] | judged ZMP samples | forward [m] | fell |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+          "| command round trip p50 / p99 [ms] | ZMP outside [%] | judged ZMP samples | forward [m] | commanded [m] "
+          "| fell |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for run in runs:
         bridge = run.status.get("sim_bridge", {})
         total = sum(run.cpu_s.values()) / max(run.sim_s, 1e-9)
         walked = run.metrics.get("distance_walked", {}).get("forward_m", float("nan"))
         samples = run.metrics.get("zmp_violation", {}).get("samples", "-")
+        # a robot that stands (the planner's /cmd_vel stale: a starved driver) walks less than it was told
+        commanded = run.metrics.get("tracking", {}).get("commanded_displacement_xy_m", [nan])[0]
         print(f"| {run.label} | {run.exit_code} | {run.rtf:.2f} | {run.rtf / headless_rtf:.2f} | {total:.2f} | "
               f"{bridge.get('missed_ticks', float('nan')):.0f} | {bridge.get('command_round_trip_p50_ms', nan):.1f} "
               f"/ {bridge.get('command_round_trip_p99_ms', nan):.1f} | {100 * _zmp_share(run.metrics):.1f} | "
-              f"{samples} | {walked:.2f} | {run.metrics.get('falls', {}).get('fell', '?')} |")
+              f"{samples} | {walked:.2f} | {commanded:.2f} | {run.metrics.get('falls', {}).get('fell', '?')} |")
 
 
 def _print_per_sim_second(runs: list[GraphRun], title: str, seconds: str, digits: int) -> None:

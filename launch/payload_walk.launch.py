@@ -8,6 +8,9 @@ and use_sim_time, then `params_file` last, resolved with the precedence document
 launch ends when the scenario driver does, like `payload_walk up`.
 Not `parameters=[files..., {dict}]`: launch_ros writes a dict under `/**`, which loses to the node-name entries of
 config/*.yaml whatever the order (parameter_files explains rcl's rule).
+`controller_in_bridge:=true` runs the simulator and the whole-body controller in one process, the controller stepped
+inside the simulator's 200 Hz loop (centauro_payload_walk/controller_in_bridge.py; as `payload_walk up
+--controller-in-bridge`): one Node action without a name (a name would rename both nodes), each node's file.
 `respawn:=true` restarts the estimator, planner or controller when it dies, as `payload_walk up --respawn`: such a
 node's runtime parameter dump is its second parameter file (runtime_parameters.node_parameter_files), so a
 restarted node has every change made to its predecessor.
@@ -23,6 +26,7 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironment
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from centauro_payload_walk import controller_in_bridge as in_bridge
 from centauro_payload_walk.graph_parameters import graph_starts
 from centauro_payload_walk.ros.node_entry import LAUNCHER_PID_ENV
 from centauro_payload_walk.runtime_parameters import RESPAWNABLE, node_parameter_files
@@ -43,6 +47,8 @@ ARGUMENTS = (  # name, default, description
                         "else none)"),
     ("respawn", "false", "true: restart the estimator, planner or controller when it dies, with its parameters and "
                          "every change made to them at runtime"),
+    ("controller_in_bridge", "false", "true: the simulator steps the whole-body controller inside its 200 Hz loop, "
+                                      "one process, no DDS hop for sensors and command (not with respawn)"),
 )
 RESPAWN_DELAY_S = 1.0
 # Every node starts with SIGINT and SIGTERM blocked, as under `payload_walk up` (cli/process_graph.py), and its entry
@@ -78,6 +84,9 @@ def _nodes(context, *args, **kwargs):
                           results_dir=value["results_dir"] or None, realtime=_flag("realtime", value["realtime"]),
                           evaluation_nice=_integer("evaluation_nice", value["evaluation_nice"]))
     respawn = _flag("respawn", value["respawn"])
+    fused = _flag("controller_in_bridge", value["controller_in_bridge"])
+    if fused:
+        in_bridge.check_layout(respawn)  # ConfigError: launch reports it and starts nothing
     directory = Path(tempfile.mkdtemp(prefix="payload_walk_params_"))
     # Removed when `ros2 launch` exits, after its processes: at launch's shutdown event a node still starting had
     # its parameter file taken away while rcl read it (exit 1, "Couldn't parse params file"; 1 of 10 real
@@ -91,7 +100,11 @@ def _nodes(context, *args, **kwargs):
                sigterm_timeout=STOP_TIMEOUT_S, prefix=node_prefix(start.niceness),
                respawn=respawn and start.name in RESPAWNABLE, respawn_delay=RESPAWN_DELAY_S,
                on_exit=Shutdown(reason="the scenario is done") if start.name == "scenario_driver" else None)
-          for start in starts),
+          for start in starts if not (fused and start.name in in_bridge.NODES)),
+        *([Node(package=PACKAGE, executable=in_bridge.EXECUTABLE, exec_name=in_bridge.EXECUTABLE, output="screen",
+                parameters=[str(path) for start in starts if start.name in in_bridge.NODES
+                            for path in node_parameter_files(start, directory)],
+                sigterm_timeout=STOP_TIMEOUT_S, prefix=node_prefix(0))] if fused else []),
     ]
 
 

@@ -13,6 +13,11 @@ not applied. Which outputs are awaited: `lockstep_outputs`.
 Real-time: steps on a wall-clock timer at the control period. A step whose due command has not arrived runs with
 the last one held and counts as missed.
 `command_round_trip` on /diagnostics: wall time from publishing a tick's joint states to its command's arrival.
+With the controller in the loop (`controller=`, sim_bridge/bridge_with_controller.py): right after a tick's sensors
+are out, the bridge hands the same samples to the controller node in its process and takes the command it returns
+as if it had arrived (no /joint_command subscription); in lockstep the controller reports the planner reference
+(`InLoopController.report_references_to`) in place of this node's subscription, and the ticks between the planner's
+10 ms steps follow each other at once, their command being in when they are published.
 
 Publishing: a topic of fixed layout (all but the support polygon and the contact count) is written as CDR bytes into
 its layout (ros/cdr_layout.py: no Python message and no conversion per tick, ~5x cheaper); the other two refill one
@@ -27,8 +32,9 @@ from __future__ import annotations
 
 import functools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from geometry_msgs.msg import PointStamped, PolygonStamped, Vector3Stamped, WrenchStamped
@@ -54,7 +60,7 @@ from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 from centauro_payload_walk.ros.visuals_publisher import VisualsPublisher
-from centauro_payload_walk.sensor_samples import JointCommand, JointStateSample
+from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
 from sim_bridge.command_latency import MAX_LATENCY_TICKS, CommandLatency
 from sim_bridge.lockstep import COMMAND, LockstepBarrier
 from sim_bridge.missed_ticks import MissedTicks
@@ -67,6 +73,16 @@ LOCKSTEP_OUTPUTS: dict[str, tuple[type, float]] = {
     "est_com_offset": (Vector3Stamped, ESTIMATOR_PERIOD_S),
     "planner_reference": (MultiDOFJointTrajectory, REFERENCE_PERIOD_S),
 }
+
+
+
+class InLoopController(Protocol):
+    """A controller node stepped inside the bridge's loop (ros/whole_body_controller_node.py, `in_loop=True`)."""
+
+    def step_in_loop(self, joints: JointStateSample, imu: ImuSample) -> JointCommand | None: ...
+
+    def report_references_to(self, report: Callable[[float], None]) -> None: ...
+
 
 PARAMS = [
     ParamSpec("payload_mass_left", "left-hand payload [kg], 0 = none; applied at once", 0.0, MAX_PAYLOAD_KG),
@@ -139,8 +155,11 @@ class BridgeConfig:
 
 
 class SimBridgeNode(Node):
-    def __init__(self, node_name: str = "sim_bridge", **kwargs: Any) -> None:
+    def __init__(self, node_name: str = "sim_bridge", controller: InLoopController | None = None,
+                 **kwargs: Any) -> None:
+        """`controller`: stepped in this node's loop with each tick's sensors (none: commands over DDS)."""
         super().__init__(node_name, **kwargs)
+        self._controller = controller
         self._robot = load_robot_model()
         self._known_joints = frozenset(self._robot.joint_names)
         self._params = ConfigParameters(self, PARAMS, BridgeConfig.from_parameters, self._on_config)
@@ -190,9 +209,14 @@ class SimBridgeNode(Node):
         self._visuals = VisualsPublisher(self, self._robot, float(rates["tf_rate_hz"]),
                                          float(rates["ground_truth_markers_rate_hz"]))
         self._commands = from_msg.RawJointStates(self._known_joints)
-        self.create_subscription(JointState, topic_name(COMMAND), self._on_command, qos, raw=True)
+        # outputs that come from the controller in the loop, not over DDS
+        from_controller = {COMMAND, "planner_reference"} if controller is not None else set()
+        if controller is None:
+            self.create_subscription(JointState, topic_name(COMMAND), self._on_command, qos, raw=True)
+        else:
+            controller.report_references_to(functools.partial(self._on_controller_output, "planner_reference"))
         for key, (msg_type, _) in LOCKSTEP_OUTPUTS.items():
-            if key != COMMAND and key in self._awaited:
+            if key not in from_controller and key in self._awaited:
                 self.create_subscription(msg_type, topic_name(key), functools.partial(self._on_output, key), qos,
                                          raw=True)
         self.create_service(Trigger, service_name("sim_reset"), self._on_reset)
@@ -259,6 +283,12 @@ class SimBridgeNode(Node):
         except InputError as err:
             self.diagnostics.reject("joint command", str(err))
             return
+        self._take_command(command)
+        if self._lockstep:
+            self._arrived(COMMAND, command.stamp_s)  # even refused: the tick's answer came; the last command holds
+
+    def _take_command(self, command: JointCommand) -> None:
+        """A command came in (over DDS or from the controller in the loop): queued for the step it is due at."""
         now = time.monotonic()
         published = self._published_wall_s.pop(round(command.stamp_s, 6), None)
         if published is not None:
@@ -275,8 +305,20 @@ class SimBridgeNode(Node):
                 self._latency.offer(command)  # applied by the step it is due at
             except InputError as err:
                 self.diagnostics.reject("joint command", str(err))
+
+    def _step_controller(self, joints: JointStateSample, imu: ImuSample) -> None:
+        """The controller in the loop answers the tick just published; in lockstep that is the tick's answer even
+        without a command (a repeated tick, a refused step: the last command holds), as over DDS."""
+        assert self._controller is not None
+        command = self._controller.step_in_loop(joints, imu)
+        if command is not None:
+            self._take_command(command)
         if self._lockstep:
-            self._arrived(COMMAND, command.stamp_s)  # even refused: the tick's answer came; the last command holds
+            self._barrier.arrived(COMMAND, joints.stamp_s)  # the caller steps on (`_advance_while_ready`)
+
+    def _on_controller_output(self, key: str, stamp_s: float) -> None:
+        if self._lockstep:
+            self._arrived(key, stamp_s)
 
     def _apply(self, command: JointCommand) -> None:
         try:
@@ -298,6 +340,13 @@ class SimBridgeNode(Node):
     def _arrived(self, key: str, stamp_s: float) -> None:
         self._barrier.arrived(key, stamp_s)
         if self._barrier.ready(time.monotonic()):
+            self._advance_while_ready()
+
+    def _advance_while_ready(self) -> None:
+        """Lockstep: step, and again while the next tick's awaited outputs are already in (with the controller in
+        the loop every tick's command is; the planner's and the estimator's come between callbacks)."""
+        self._advance()
+        while self._lockstep and self._barrier.ready(time.monotonic()):
             self._advance()
 
     def _on_timer(self) -> None:
@@ -307,7 +356,7 @@ class SimBridgeNode(Node):
         now = time.monotonic()
         self._barrier.expire(now)
         if self._barrier.ready(now):
-            self._advance()
+            self._advance_while_ready()
         elif self._barrier.tick == 0 and now - self._last_publish_s > self._timeout_s:
             self._publish_state()  # tick 0 again, for nodes that subscribed after it went out
 
@@ -339,8 +388,10 @@ class SimBridgeNode(Node):
         return self.sim.time_s - self._command_stamp_s > self._timeout_s
 
     def _publish_state(self) -> None:
-        t, joints = self.sim.time_s, self.sim.joint_state()
-        self._publish_sensors(t, joints)
+        t, joints, imu = self.sim.time_s, self.sim.joint_state(), self.sim.imu()
+        self._publish_sensors(t, joints, imu)
+        if self._controller is not None:
+            self._step_controller(joints, imu)  # before the ground truth: the command's path is the loop's
         truth = self.sim.ground_truth()  # evaluation only: computed after the sensors are out (~0.13 ms a tick)
         self._publish_ground_truth(truth, bool(self._truth_every) and self.sim.tick % self._truth_every == 0)
         self._visuals.publish(t, joints.position_rad, truth)
@@ -356,11 +407,11 @@ class SimBridgeNode(Node):
         publisher, layout = self._raw_topics[key]
         publisher.publish(layout.encode(stamp_s, np.concatenate(values) if len(values) > 1 else values[0]))
 
-    def _publish_sensors(self, t: float, joints: JointStateSample) -> None:
+    def _publish_sensors(self, t: float, joints: JointStateSample, imu: ImuSample) -> None:
         self._publish_raw("clock", t, ())
         self._published_wall_s[round(t, 6)] = time.monotonic()
         self._publish_raw("joint_states", t, joints.position_rad, joints.velocity_radps, joints.effort_nm)
-        self._publish_raw("imu", t, *to_msg.imu_values(self.sim.imu()))
+        self._publish_raw("imu", t, *to_msg.imu_values(imu))
 
     def _publish_ground_truth(self, truth: GroundTruth, thinned_due: bool) -> None:
         """The per-tick ground truth, and THINNED_GROUND_TRUTH_KEYS if `thinned_due`."""
@@ -390,6 +441,7 @@ class SimBridgeNode(Node):
             "missed_ticks": self.missed_ticks,
             "late_commands": self.late_commands,
             "command_latency_ticks": self._latency.latency_ticks,
+            "controller_in_loop": self._controller is not None,
             **{f"command_round_trip_{k.removeprefix('loop_time_')}": v for k, v in self._round_trip.summary().items()
                if k.startswith("loop_time_")},
             "payload_mass_kg": f"{self.sim.payload_mass_kg[0]:g},{self.sim.payload_mass_kg[1]:g}",

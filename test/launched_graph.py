@@ -38,7 +38,9 @@ def launch_ros_command(node: Mapping[str, Any], tmp_dir: Path) -> list[str]:
                                 "sigterm_timeout", "respawn", "respawn_delay", "prefix",
                                 "exec_name"}  # respawn*, exec_name (the log's process label): not on it
     assert not unsupported, f"extend launch_ros_command for {unsupported}"
-    command = [_executable(node["package"], node["executable"]), "--ros-args", "-r", f"__node:={node['name']}"]
+    command = [_executable(node["package"], node["executable"]), "--ros-args"]
+    if node.get("name") is not None:  # launch_ros remaps the node name only when given one
+        command += ["-r", f"__node:={node['name']}"]
     command = shlex.split(node.get("prefix", "")) + command  # launch's Executable: the prefix, shlex-split, first
     for index, item in enumerate(node.get("parameters", [])):
         if isinstance(item, Mapping):

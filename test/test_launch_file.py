@@ -26,6 +26,7 @@ import pytest
 import yaml
 from launched_graph import differences, launch_ros_command, read_parameters, running
 
+from centauro_payload_walk import controller_in_bridge as in_bridge
 from centauro_payload_walk.cli import payload_walk, up
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import NodeStart, graph_starts
@@ -215,6 +216,31 @@ def test_evaluation_nice_reaches_both_launchers(launch_module: types.ModuleType,
     assert all(node["exec_name"] == node["executable"] for node in nodes)
     up_nodes = {n.name: n.niceness for n in _up_nodes(monkeypatch, "--evaluation-nice", "7")}
     assert (up_nodes["scenario_driver"], up_nodes["sim_bridge"]) == (7, 0)
+
+
+def test_controller_in_bridge_is_one_process_with_each_nodes_parameters(launch_module: types.ModuleType,
+                                                                        spinner: Any, tmp_path: Path) -> None:
+    """controller_in_bridge:=true: one unnamed Node action for the simulator and the controller (a name would
+    rename both), started as launch_ros would, each node reading back exactly its own resolved parameters."""
+    with pytest.raises(ConfigError, match="cannot be restarted alone"):
+        _launch(launch_module, controller_in_bridge="true", respawn="true")
+    nodes = _launch(launch_module, realtime="true", controller_in_bridge="true")
+    fused = [node for node in nodes if node["executable"] == in_bridge.EXECUTABLE]
+    assert len(fused) == 1 and fused[0].get("name") is None
+    assert {node["name"] for node in nodes if node is not fused[0]} == {"com_estimator", "com_planner",
+                                                                        "scenario_driver"}
+    expected = {n.name: n for n in graph_starts("test-1", "reactive", realtime=True) if n.name in in_bridge.NODES}
+    try:
+        with running({in_bridge.EXECUTABLE: launch_ros_command(fused[0], tmp_path)}, tmp_path) as processes:
+            params = read_parameters(spinner, {name: processes[in_bridge.EXECUTABLE] for name in in_bridge.NODES},
+                                     tmp_path)
+    finally:
+        launch_module.exit_launch()
+    dump = {"whole_body_controller": str(fused[0]["parameters"][-1]), "sim_bridge": ""}  # only the controller's
+    found = {name: differences(name, {**start.parameters, DUMP_PARAMETER: dump[name]}, params[name])
+             for name, start in expected.items()}
+    assert found == {name: [] for name in expected}
+    assert params["sim_bridge"]["lockstep"] is False and params["whole_body_controller"]["input_wait_s"] == 0.0
 
 
 def _check_test_3_nominal(params: dict[str, dict[str, Any]]) -> None:

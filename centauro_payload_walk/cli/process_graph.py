@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
+from centauro_payload_walk import controller_in_bridge as in_bridge
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import NodeStart
 from centauro_payload_walk.ros.node_entry import LAUNCHER_PID_ENV
@@ -34,6 +35,13 @@ def group_command(nodes: Sequence[NodeStart], params_dir: Path) -> list[str]:
     keyed by its node's name, at the lowest priority any of them asks for."""
     return [*_nice_prefix(max(n.niceness for n in nodes)), _executable_path("node_group"),
             *(n.name for n in nodes), "--ros-args", *(arg for n in nodes for arg in _params_file_args(n, params_dir))]
+
+
+def in_bridge_command(nodes: Sequence[NodeStart], params_dir: Path) -> list[str]:
+    """The simulator with the controller in its loop, one process (sim_bridge/bridge_with_controller.py): each
+    node's parameter file, keyed by its name; no name remap (it would rename both)."""
+    return [*_nice_prefix(max(n.niceness for n in nodes)), _executable_path(in_bridge.EXECUTABLE),
+            "--ros-args", *(arg for n in nodes for arg in _params_file_args(n, params_dir))]
 
 
 def _params_file_args(node: NodeStart, params_dir: Path) -> list[str]:
@@ -61,13 +69,19 @@ class ProcessGraph:
     """Context manager: `with ProcessGraph(nodes) as graph: ...`; stops everything on exit."""
 
     def __init__(self, nodes: Sequence[NodeStart], out: TextIO | None = None, quiet: bool = False,
-                 respawn: bool = False, groups: Sequence[Sequence[str]] = ()) -> None:
+                 respawn: bool = False, groups: Sequence[Sequence[str]] = (),
+                 controller_in_bridge: bool = False) -> None:
         """`groups`: node names that run together in one process each (ros/node_group.py); a group with a node
         not in `nodes` is left out (e.g. the recorder without a recording); a node in two groups, and with
-        `respawn` a group with a respawnable node, are refused (ConfigError)."""
+        `respawn` a group with a respawnable node, are refused (ConfigError). `controller_in_bridge`: the
+        simulator steps the controller in its process (centauro_payload_walk/controller_in_bridge.py; refused with
+        `respawn` or a group holding either)."""
         self.nodes = nodes
         names = {n.name for n in nodes}
         self._groups = [tuple(g) for g in groups if set(g) <= names]
+        self._in_bridge = controller_in_bridge
+        if controller_in_bridge:
+            in_bridge.check_layout(respawn, self._groups)
         grouped = [name for group in self._groups for name in group]
         if len(grouped) != len(set(grouped)):
             raise ConfigError("groups", f"a node in two processes: {[tuple(g) for g in groups]}")
@@ -100,8 +114,9 @@ class ProcessGraph:
         self._env["PYTHONUNBUFFERED"] = "1"
         self._env[LAUNCHER_PID_ENV] = str(os.getpid())  # the nodes stop if this process dies (ros/node_entry.py)
         by_name = {n.name: n for n in self.nodes}
-        grouped = {name for group in self._groups for name in group}
-        processes = [[by_name[name] for name in group] for group in self._groups]
+        process_groups = [*self._groups, *([in_bridge.NODES] if self._in_bridge else [])]
+        grouped = {name for group in process_groups for name in group}
+        processes = [[by_name[name] for name in group] for group in process_groups]
         processes += [[node] for node in self.nodes if node.name not in grouped]
         self._width = max(len(_label(p)) for p in processes)
         for process_nodes in processes:
@@ -113,7 +128,12 @@ class ProcessGraph:
 
     def _launch(self, nodes: Sequence[NodeStart]) -> None:
         params_dir = Path(self._params_dir.name)
-        command = node_command(nodes[0], params_dir) if len(nodes) == 1 else group_command(nodes, params_dir)
+        if len(nodes) == 1:
+            command = node_command(nodes[0], params_dir)
+        elif tuple(n.name for n in nodes) == in_bridge.NODES:
+            command = in_bridge_command(nodes, params_dir)
+        else:
+            command = group_command(nodes, params_dir)
         # The child inherits this thread's signal mask: it starts with the stop signals blocked, and its entry point
         # (ros/node_entry.py) unblocks them once it handles them, so a stop during its interpreter start-up waits.
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)

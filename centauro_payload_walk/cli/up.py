@@ -48,6 +48,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "topic both read costs its publisher one delivery, not two (in real time the planner's "
                              "step waits behind the estimator's and, under load, the driver's /cmd_vel behind the "
                              "recorder: README, Timing)")
+    parser.add_argument("--controller-in-bridge", action="store_true",
+                        help="the simulator steps the whole-body controller inside its 200 Hz loop, in its process "
+                             "(no DDS hop for the sensors and the command; both stay ROS nodes with their "
+                             "parameters and topics: centauro_payload_walk/controller_in_bridge.py); not with "
+                             "--respawn or a --group holding either")
     parser.add_argument("--respawn", action="store_true",
                         help="restart the estimator, planner or controller when it dies, with its parameters and "
                              "every change made to them at runtime (default: a dead node ends the run)")
@@ -76,19 +81,21 @@ def run(args: argparse.Namespace) -> int:
         return 2
     try:
         return run_graph(nodes, args.wall_timeout, args.quiet, load_scenario(args.scenario).duration_s,
-                         args.respawn, groups=args.group)
+                         args.respawn, groups=args.group, controller_in_bridge=args.controller_in_bridge)
     except ConfigError as err:  # a group the process graph refuses, before any node starts
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2
 
 
 def run_graph(nodes: Sequence[NodeStart], wall_timeout_s: float, quiet: bool = False,
-              total_sim_s: float | None = None, respawn: bool = False, groups: Sequence[Sequence[str]] = ()) -> int:
+              total_sim_s: float | None = None, respawn: bool = False, groups: Sequence[Sequence[str]] = (),
+              controller_in_bridge: bool = False) -> int:
     """Run until the scenario driver exits; 0 if it finished and no other node died (with `respawn`: no node that
     is not restarted, see runtime_parameters.RESPAWNABLE).
 
     With `total_sim_s` (the scenario's duration) a terminal shows the sim time reached, rate and ETA. `groups`:
-    node names that share one process each (cli/process_graph.py).
+    node names that share one process each (cli/process_graph.py); `controller_in_bridge`: the controller in the
+    simulator's loop (centauro_payload_walk/controller_in_bridge.py).
     """
     from centauro_payload_walk.ros.sim_clock_progress import SimClockProgress
 
@@ -101,7 +108,8 @@ def run_graph(nodes: Sequence[NodeStart], wall_timeout_s: float, quiet: bool = F
     started = time.monotonic()
     progress = SimClockProgress("sim time", total_sim_s)
     try:
-        with ProcessGraph(nodes, quiet=quiet, respawn=respawn, groups=groups) as graph:
+        with ProcessGraph(nodes, quiet=quiet, respawn=respawn, groups=groups,
+                          controller_in_bridge=controller_in_bridge) as graph:
             killed: dict[str, int] = {}  # died by a signal, not restarted: the others go on degraded
             while not stop_requested:
                 graph.respawn_dead()

@@ -87,3 +87,7 @@ def bag_recorder() -> int:
 
 def node_group() -> int:
     return _run("centauro_payload_walk.ros.node_group")
+
+
+def sim_bridge_with_controller() -> int:
+    return _run("sim_bridge.bridge_with_controller")

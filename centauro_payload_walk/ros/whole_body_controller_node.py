@@ -9,6 +9,13 @@ not delivered yet is held until it arrives, at most `input_wait_s` of wall time 
 time). Until a planner reference arrives, or when it is older than `reference_timeout_s`, the controller holds the
 posture. The joint state and the latest /imu/data feed the core's own base state (IMU orientation + leg odometry),
 which keeps the model on the measured stance feet; it does not need the estimator.
+In the simulator's loop (`in_loop=True`, sim_bridge/bridge_with_controller.py, `payload_walk up
+--controller-in-bridge`): the simulator calls `step_in_loop` with the sensors of each tick it just published and
+applies the command returned; the node then has no /joint_states or /imu/data subscription (no DDS hop on the 200 Hz
+chain) and never holds a tick. Everything else is as above: parameters, /diagnostics, the planner's topics, and the
+command and model odometry still published for observers. In lockstep the simulator waits for the planner reference
+through `report_references_to` (a reference with its contact flags) instead of its own subscription, so the tick
+after it never runs before this node has both.
 Malformed input is counted and dropped.
 """
 
@@ -18,6 +25,7 @@ import dataclasses
 import math
 import time
 from collections import Counter, deque
+from collections.abc import Callable
 from functools import partial
 from typing import Any
 
@@ -48,7 +56,7 @@ from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
 from centauro_payload_walk.ros.input_wait import INPUT_WAIT_PARAM, SENSOR_TIMEOUT_PARAM, InputWait
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
-from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
+from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
 
 _DESCRIPTIONS = {
     "control_period_s": "integration step = the simulator's control tick [s]",
@@ -95,7 +103,8 @@ def _node_config(values: dict[str, Any]) -> tuple[ControllerConfig, float, float
 
 
 class WholeBodyControllerNode(Node):
-    def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
+    def __init__(self, node_name: str = NODE_NAME, in_loop: bool = False, **kwargs: Any) -> None:
+        """`in_loop`: stepped by the simulator in its process (`step_in_loop`), not by /joint_states."""
         super().__init__(node_name, **kwargs)
         self._robot = load_robot_model()
         self._joint_index = {name: i for i, name in enumerate(self._robot.joint_names)}
@@ -128,10 +137,14 @@ class WholeBodyControllerNode(Node):
         # stall it for command_timeout: depth L + 1 loses none. Both read at start.
         self._latency_ticks = int(self._params.values()["command_latency_ticks"])
         depth = 1 if wait_s == 0.0 else 1 + self._latency_ticks
+        self.in_loop = in_loop
         self._joint_states = from_msg.RawJointStates(self._known_joints)
-        self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, depth, raw=True)
         self._imu_samples = from_msg.RawImu()
-        self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10, raw=True)
+        if not in_loop:
+            self.create_subscription(JointState, topic_name("joint_states"), self._on_joint_states, depth, raw=True)
+            self.create_subscription(Imu, topic_name("imu"), self._on_imu, 10, raw=True)
+        self._report_reference: Callable[[float], None] | None = None  # in the loop: the simulator's lockstep
+        self._contacts_owed = self._contacts_ahead = False  # the newest reference without / flags before it
         self._raw_references = from_msg.RawControllerReference()
         self.create_subscription(MultiDOFJointTrajectory, topic_name("planner_reference"), self._on_reference, 10,
                                  raw=True)
@@ -161,6 +174,11 @@ class WholeBodyControllerNode(Node):
             return
         self._references.append(self._reference)
         self._wait.offer(self._reference.stamp_s)
+        if self._report_reference is not None:  # the planner publishes a step's contact flags right after it
+            self._contacts_owed = not self._contacts_ahead
+            self._contacts_ahead = False
+            if not self._contacts_owed:
+                self._report_reference(self._reference.stamp_s)
 
     def _on_contacts(self, msg: UInt8MultiArray) -> None:
         try:
@@ -171,6 +189,11 @@ class WholeBodyControllerNode(Node):
         if self._reference is not None:
             self._reference = dataclasses.replace(self._reference, in_contact=self._contacts)
             self._references[-1] = self._reference
+        if self._report_reference is not None:
+            self._contacts_ahead = not self._contacts_owed  # DDS does not order the two topics
+            if self._contacts_owed and self._reference is not None:
+                self._contacts_owed = False
+                self._report_reference(self._reference.stamp_s)
 
     def _on_arm_reference(self, msg: JointState) -> None:
         try:
@@ -188,6 +211,21 @@ class WholeBodyControllerNode(Node):
         except InputError as err:
             self._reject("imu", str(err))
 
+    def report_references_to(self, report: Callable[[float], None]) -> None:
+        """In the simulator's loop: `report(stamp_s)` once this node has the planner reference of `stamp_s` and its
+        contact flags (the simulator's lockstep waits for that instead of its own subscription)."""
+        self._report_reference = report
+
+    def step_in_loop(self, joints: JointStateSample, imu: ImuSample) -> JointCommand | None:
+        """The simulator's tick, in its process: the sensors it just published -> the command for that tick (also
+        published), None if the tick gets none (a repeated tick, a refused step). Never held for a reference: in
+        lockstep the simulator published the tick only after this node reported it (`report_references_to`)."""
+        started = time.perf_counter()
+        self._imu = imu
+        if not self._accept_tick(joints):
+            return None
+        return self._command(joints, started)
+
     def _on_joint_states(self, data: bytes) -> None:
         started = time.perf_counter()
         self._wait.release()  # a newer tick: the bridge gave up waiting for the held one
@@ -196,10 +234,21 @@ class WholeBodyControllerNode(Node):
         except InputError as err:
             self._reject("joint_states", str(err))
             return
+        if not self._accept_tick(joints):
+            return
+        needed_s = self._needed_reference_s(joints.stamp_s)
+        if self._reference is not None and self._reference.stamp_s < needed_s:
+            self._wait.hold(needed_s, partial(self._command, joints, started))
+            return
+        self._command(joints, started)
+
+    def _accept_tick(self, joints: JointStateSample) -> bool:
+        """Whether `joints` is a new tick to command; resets the controller on the first one and on a time jump
+        back (simulator reset)."""
         self.diagnostics.heard_wall("no_joint_states")
         if joints.stamp_s == self._last_stamp_s:
             self.duplicate_ticks += 1
-            return  # this tick has its command already
+            return False  # this tick has its command already
         if joints.stamp_s < self._last_stamp_s:
             self.get_logger().info(f"time went back to {joints.stamp_s:.3f} s: controller reset")
             self._last_stamp_s = -math.inf
@@ -207,10 +256,11 @@ class WholeBodyControllerNode(Node):
             self._references.clear()
             self._contacts = None
             self._had_reference = False
+            self._contacts_owed = self._contacts_ahead = False
         if self._last_stamp_s == -math.inf:
             if set(joints.names) != self._known_joints:
                 self._reject("joint_states", "the first joint state must hold all joints (it sets the posture)")
-                return
+                return False
             positions = np.empty(self._robot.n_joints)
             positions[[self._joint_index[n] for n in joints.names]] = joints.position_rad
             self._started_in_running_graph = joints.stamp_s > JOINING_AFTER_S
@@ -219,11 +269,7 @@ class WholeBodyControllerNode(Node):
                 self.core.set_arm_target(*self._pending_arm_goal)  # validated when it arrived
                 self._pending_arm_goal = None
         self._last_stamp_s = joints.stamp_s
-        needed_s = self._needed_reference_s(joints.stamp_s)
-        if self._reference is not None and self._reference.stamp_s < needed_s:
-            self._wait.hold(needed_s, partial(self._command, joints, started))
-            return
-        self._command(joints, started)
+        return True
 
     def _needed_reference_s(self, tick_s: float) -> float:
         """Stamp of the planner reference the tick at `tick_s` tracks, less a tolerance."""
@@ -238,7 +284,7 @@ class WholeBodyControllerNode(Node):
             return max(usable, key=lambda r: r.stamp_s)
         return min(self._references, key=lambda r: r.stamp_s) if self._references else None
 
-    def _command(self, joints: JointStateSample, started: float) -> None:
+    def _command(self, joints: JointStateSample, started: float) -> JointCommand | None:
         reference = self._reference_for(joints.stamp_s)
         if self._imu is None and self._started_in_running_graph:
             reference = None  # hold until the base state can join the planner's frame (core: `_join_frame`)
@@ -246,7 +292,7 @@ class WholeBodyControllerNode(Node):
             command = self.core.step(joints.stamp_s, reference, joints, self._imu)
         except InputError as err:
             self._reject("controller_step", str(err))
-            return
+            return None
         self._had_reference = self._had_reference or self._reference is not None
         self.diagnostics.set_mode("no_reference", self._had_reference and not self.core.stats.tracking,
                                   joints.stamp_s)
@@ -265,6 +311,7 @@ class WholeBodyControllerNode(Node):
                                                                                                        np.zeros(6)])))
         self._stats.record(time.perf_counter() - started)
         self._update_status()
+        return command
 
     def _update_status(self) -> None:
         stats = self.core.stats
