@@ -12,7 +12,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 EXECUTABLES = ("sim_bridge", "stand_commander", "com_estimator", "com_planner", "whole_body_controller",
-               "scenario_driver", "bag_recorder", "node_group", "payload_walk")
+               "scenario_driver", "bag_recorder", "node_group", "sim_bridge_with_controller", "payload_walk")
 SKIP = shutil.ignore_patterns(".git", ".venv", "build", "install", "log", "bags", "__pycache__", "*.egg-info", "out")
 
 
