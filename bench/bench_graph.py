@@ -31,6 +31,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from graph_run import process_cpu_seconds, process_run_queue_seconds, short_scenario
 
+from centauro_payload_walk import controller_in_bridge
 from centauro_payload_walk.cli.process_graph import ProcessGraph
 from centauro_payload_walk.graph_parameters import NodeStart, graph_starts
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
@@ -49,7 +50,8 @@ class Variant:
     params_file: str | None = None  # this tree's launcher: a user parameter file
     groups: tuple[tuple[str, ...], ...] = ()  # this tree's launcher: nodes sharing one process (ros/node_group.py)
     nice: tuple[tuple[str, int], ...] = ()  # this tree's launcher: (node, nice increment) replacing the launcher's
-    controller_in_bridge: bool = False  # this tree's launcher: the controller in the simulator's loop
+    controller_in_bridge: bool | None = None  # this tree's launcher: the controller in the simulator's loop (None:
+    # the launcher's default, controller_in_bridge.choose)
 
 
 @dataclass(frozen=True)
@@ -121,7 +123,8 @@ def _variant(text: str, with_bin: bool) -> Variant:
                                                          options.get("nice", "").split("/") if item))
         return Variant(name, evaluation_nice=None if nice is None else int(nice),
                        params_file=options.get("params_file"), groups=groups, nice=nodes_nice,
-                       controller_in_bridge=options.get("controller_in_bridge", "0") in ("1", "true"))
+                       controller_in_bridge=None if "controller_in_bridge" not in options
+                       else options["controller_in_bridge"] in ("1", "true"))
     env = dict(item.split("=", 1) for item in rest.split(",") if item)
     return Variant(name, env=env)
 
@@ -167,8 +170,10 @@ def run_graph_once(scenario: Path, mode: str, realtime: bool, record: bool, vari
     wait: dict[str, float] = {}
     listener = DiagnosticsListener()
     try:
-        with ProcessGraph(nodes, quiet=True, groups=variant.groups,
-                          controller_in_bridge=variant.controller_in_bridge) as graph:
+        # --bin (another venv's executables): separate processes, the only layout main's venv has
+        fused = variant.bin_dir is None and controller_in_bridge.choose(variant.controller_in_bridge, realtime,
+                                                                        False, variant.groups)
+        with ProcessGraph(nodes, quiet=True, groups=variant.groups, controller_in_bridge=fused) as graph:
             pids = graph.pids()
             started = time.monotonic()
             base: tuple[float, float, dict[str, float], dict[str, float]] | None = None  # once walking started
@@ -212,9 +217,10 @@ def main() -> None:
     parser.add_argument("--bin", action="append", default=[], help="NAME:/path/to/other/venv/bin")
     parser.add_argument("--launch", action="append", default=[],
                         help="NAME:evaluation_nice=N,params_file=PATH,groups=A+B/C+D,nice=A:N/B:M,"
-                             "controller_in_bridge=1 (this tree's launcher options, NAME: alone = none; groups: nodes "
-                             "sharing one process each, ros/node_group.py; nice: a node's nice increment; "
-                             "controller_in_bridge: the controller in the simulator's loop)")
+                             "controller_in_bridge=0|1 (this tree's launcher options, NAME: alone = its defaults; "
+                             "groups: nodes sharing one process each, ros/node_group.py; nice: a node's nice "
+                             "increment; controller_in_bridge: the controller in the simulator's loop or not, "
+                             "default: the launcher's, in it in real time)")
     parser.add_argument("--repeat", type=int, default=1)
     args = parser.parse_args()
     apply_local_dds_defaults()

@@ -8,9 +8,10 @@ and use_sim_time, then `params_file` last, resolved with the precedence document
 launch ends when the scenario driver does, like `payload_walk up`.
 Not `parameters=[files..., {dict}]`: launch_ros writes a dict under `/**`, which loses to the node-name entries of
 config/*.yaml whatever the order (parameter_files explains rcl's rule).
-`controller_in_bridge:=true` runs the simulator and the whole-body controller in one process, the controller stepped
-inside the simulator's 200 Hz loop (centauro_payload_walk/controller_in_bridge.py; as `payload_walk up
---controller-in-bridge`): one Node action without a name (a name would rename both nodes), each node's file.
+`controller_in_bridge:=true` (the default in real time without respawn) runs the simulator and the whole-body
+controller in one process, the controller stepped inside the simulator's 200 Hz loop
+(centauro_payload_walk/controller_in_bridge.py; as `payload_walk up --controller-in-bridge`): one Node action without
+a name (a name would rename both nodes), each node's file.
 `respawn:=true` restarts the estimator, planner or controller when it dies, as `payload_walk up --respawn`: such a
 node's runtime parameter dump is its second parameter file (runtime_parameters.node_parameter_files), so a
 restarted node has every change made to its predecessor.
@@ -47,8 +48,9 @@ ARGUMENTS = (  # name, default, description
                         "else none)"),
     ("respawn", "false", "true: restart the estimator, planner or controller when it dies, with its parameters and "
                          "every change made to them at runtime"),
-    ("controller_in_bridge", "false", "true: the simulator steps the whole-body controller inside its 200 Hz loop, "
-                                      "one process, no DDS hop for sensors and command (not with respawn)"),
+    ("controller_in_bridge", "", "true: the simulator steps the whole-body controller inside its 200 Hz loop, one "
+                                 "process, no DDS hop for sensors and command (not with respawn); false: separate "
+                                 "processes; '' = true in real time without respawn, else false"),
 )
 RESPAWN_DELAY_S = 1.0
 # Every node starts with SIGINT and SIGTERM blocked, as under `payload_walk up` (cli/process_graph.py), and its entry
@@ -84,9 +86,10 @@ def _nodes(context, *args, **kwargs):
                           results_dir=value["results_dir"] or None, realtime=_flag("realtime", value["realtime"]),
                           evaluation_nice=_integer("evaluation_nice", value["evaluation_nice"]))
     respawn = _flag("respawn", value["respawn"])
-    fused = _flag("controller_in_bridge", value["controller_in_bridge"])
-    if fused:
-        in_bridge.check_layout(respawn)  # ConfigError: launch reports it and starts nothing
+    requested = value["controller_in_bridge"]
+    # ConfigError for an impossible request: launch reports it and starts nothing
+    fused = in_bridge.choose(_flag("controller_in_bridge", requested) if requested else None,
+                             _flag("realtime", value["realtime"]), respawn)
     directory = Path(tempfile.mkdtemp(prefix="payload_walk_params_"))
     # Removed when `ros2 launch` exits, after its processes: at launch's shutdown event a node still starting had
     # its parameter file taken away while rcl read it (exit 1, "Couldn't parse params file"; 1 of 10 real

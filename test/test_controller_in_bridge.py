@@ -54,6 +54,17 @@ def test_the_controller_in_the_loop_gets_what_its_subscriptions_would_decode() -
     assert joint_decoder.fast_reads == 2 and imu_decoder.fast_reads == 2
 
 
+def test_real_time_puts_the_controller_in_the_bridge_unless_told_or_it_cannot() -> None:
+    choose = controller_in_bridge.choose
+    assert choose(None, realtime=True, respawn=False) and not choose(None, realtime=False, respawn=False)
+    assert not choose(None, realtime=True, respawn=True)  # the controller restarts alone
+    assert not choose(None, realtime=True, respawn=False, groups=[("sim_bridge", "com_estimator")])
+    assert choose(None, realtime=True, respawn=False, groups=[("scenario_driver", "bag_recorder")])
+    assert not choose(False, realtime=True, respawn=False) and choose(True, realtime=False, respawn=False)
+    with pytest.raises(ConfigError, match="cannot be restarted alone"):
+        choose(True, realtime=True, respawn=True)
+
+
 def test_the_layout_refuses_respawn_and_groups_with_its_nodes(tmp_path: Path) -> None:
     controller_in_bridge.check_layout(False, [("scenario_driver", "bag_recorder")])
     with pytest.raises(ConfigError, match="cannot be restarted alone"):

@@ -142,8 +142,10 @@ def test_launch_gives_every_node_what_payload_walk_up_gives(launch_module: types
     bag = str(tmp_path / "bag")
     for mode, params_file, record, realtime in itertools.product(("reactive", "nominal"), ("", str(user_file)),
                                                                  (False, True), (False, True)):
-        launch_args = {"scenario": scenario, "mode": mode, "params_file": params_file, "realtime": str(realtime)}
-        up_args = ["--scenario", scenario, "--mode", mode] + ["--realtime"] * realtime
+        # every node its own process (real time defaults to the controller in the bridge: the test below)
+        launch_args = {"scenario": scenario, "mode": mode, "params_file": params_file, "realtime": str(realtime),
+                       "controller_in_bridge": "false"}
+        up_args = ["--scenario", scenario, "--mode", mode, "--no-controller-in-bridge"] + ["--realtime"] * realtime
         if params_file:
             up_args += ["--params-file", params_file]
         if record:
@@ -220,11 +222,17 @@ def test_evaluation_nice_reaches_both_launchers(launch_module: types.ModuleType,
 
 def test_controller_in_bridge_is_one_process_with_each_nodes_parameters(launch_module: types.ModuleType,
                                                                         spinner: Any, tmp_path: Path) -> None:
-    """controller_in_bridge:=true: one unnamed Node action for the simulator and the controller (a name would
-    rename both), started as launch_ros would, each node reading back exactly its own resolved parameters."""
+    """controller_in_bridge (by default in real time without respawn): one unnamed Node action for the simulator
+    and the controller (a name would rename both), started as launch_ros would, each node reading back exactly its
+    own resolved parameters."""
     with pytest.raises(ConfigError, match="cannot be restarted alone"):
         _launch(launch_module, controller_in_bridge="true", respawn="true")
-    nodes = _launch(launch_module, realtime="true", controller_in_bridge="true")
+    with pytest.raises(ValueError, match="controller_in_bridge must be true or false"):
+        _launch(launch_module, controller_in_bridge="inside")
+    executables = {a: sorted(n["executable"] for n in _launch(launch_module, **dict(zip(("realtime", "respawn"), a))))
+                   for a in (("false", "false"), ("true", "true"))}  # the default: separate processes
+    assert all("whole_body_controller" in e and in_bridge.EXECUTABLE not in e for e in executables.values())
+    nodes = _launch(launch_module, realtime="true")  # the default in real time
     fused = [node for node in nodes if node["executable"] == in_bridge.EXECUTABLE]
     assert len(fused) == 1 and fused[0].get("name") is None
     assert {node["name"] for node in nodes if node is not fused[0]} == {"com_estimator", "com_planner",

@@ -55,12 +55,15 @@ def test_node_graph_and_headless_runner_give_the_same_outcome(tmp_path: Path) ->
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="depends on the machine's load (issue 13): on 2 cores the real-time graph misses 1300-2800 "
-                   "controller ticks in 30 s even when quiet; quiet, it walked (8 of 8 bench runs and the fresh-clone "
-                   "CIs, 2026-12-17), under load 5-17 it fell or stood (README, Timing of the node graph)",
+@pytest.mark.xfail(reason="depends on the machine's load (issue 13): with separate processes the real-time graph "
+                   "missed 1300-2800 controller ticks in 30 s even when quiet and walked (8 of 8 bench runs, "
+                   "2026-12-17); with the controller in the bridge (the real-time default since) it misses none, but "
+                   "at load 10-20 the one loop fell behind real time and the estimator and planner over DDS with it: "
+                   "it fell in 1 of 4 runs (README, Timing of the node graph, eighth round)",
                    strict=False)
 def test_node_graph_walks_in_real_time(tmp_path: Path) -> None:
-    """--realtime: the simulator on the wall clock, no node waits; the short test-1 still walks without a fall."""
+    """--realtime: the simulator on the wall clock, no node waits, the controller in the bridge's loop (the
+    default); the short test-1 still walks without a fall."""
     scenario_file = tmp_path / "short-test-1.yaml"
     scenario_file.write_text(yaml.safe_dump(SHORT_TEST_1))
     result = _payload_walk("up", "--scenario", str(scenario_file), "--realtime", "--quiet",

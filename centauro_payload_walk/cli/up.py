@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
 
+from centauro_payload_walk import controller_in_bridge
 from centauro_payload_walk.cli.process_graph import ProcessGraph
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import MODES, NodeStart, graph_starts
@@ -48,11 +49,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "topic both read costs its publisher one delivery, not two (in real time the planner's "
                              "step waits behind the estimator's and, under load, the driver's /cmd_vel behind the "
                              "recorder: README, Timing)")
-    parser.add_argument("--controller-in-bridge", action="store_true",
+    parser.add_argument("--controller-in-bridge", action=argparse.BooleanOptionalAction, default=None,
                         help="the simulator steps the whole-body controller inside its 200 Hz loop, in its process "
                              "(no DDS hop for the sensors and the command; both stay ROS nodes with their "
                              "parameters and topics: centauro_payload_walk/controller_in_bridge.py); not with "
-                             "--respawn or a --group holding either")
+                             "--respawn or a --group holding either. Default: with --realtime unless --respawn or "
+                             "such a group; --no-controller-in-bridge: separate processes")
     parser.add_argument("--respawn", action="store_true",
                         help="restart the estimator, planner or controller when it dies, with its parameters and "
                              "every change made to them at runtime (default: a dead node ends the run)")
@@ -80,9 +82,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2
     try:
+        fused = controller_in_bridge.choose(args.controller_in_bridge, args.realtime, args.respawn, args.group)
         return run_graph(nodes, args.wall_timeout, args.quiet, load_scenario(args.scenario).duration_s,
-                         args.respawn, groups=args.group, controller_in_bridge=args.controller_in_bridge)
-    except ConfigError as err:  # a group the process graph refuses, before any node starts
+                         args.respawn, groups=args.group, controller_in_bridge=fused)
+    except ConfigError as err:  # a layout the process graph refuses, before any node starts
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2
 
