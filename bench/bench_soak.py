@@ -43,7 +43,8 @@ from centauro_payload_walk.ros_env import apply_local_dds_defaults
 from centauro_payload_walk.scenario import load_scenario
 
 BIN = Path(sys.executable).parent
-NODES = ("sim_bridge", "com_estimator", "com_planner", "whole_body_controller", "scenario_driver", "bag_recorder")
+NODES = ("sim_bridge", "com_estimator", "com_planner", "whole_body_controller", "scenario_driver", "bag_recorder",
+         "sim_bridge_with_controller")  # the last: both in one process, real time's default (controller_in_bridge.py)
 WARM_S = 60.0  # sim time after which RSS counts as warm
 FIRST_MINUTE_S = (10.0, 70.0)  # sim time span of "the first minute" of walking (the walk starts at 4 s)
 
