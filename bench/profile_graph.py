@@ -36,6 +36,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from graph_run import short_scenario, thread_cpu_seconds
 
+from centauro_payload_walk import controller_in_bridge
 from centauro_payload_walk.cli.process_graph import ProcessGraph
 from centauro_payload_walk.graph_parameters import graph_starts
 from centauro_payload_walk.ros.node_main import PROFILE_ENV
@@ -152,6 +153,9 @@ def main() -> None:
     parser.add_argument("--mode", default="reactive", choices=("reactive", "nominal"))
     parser.add_argument("--record", action="store_true", help="also run and profile the bag recorder")
     parser.add_argument("--realtime", action="store_true", help="real-time mode instead of lockstep")
+    parser.add_argument("--controller-in-bridge", action=argparse.BooleanOptionalAction, default=None,
+                        help="the controller in the simulator's loop, one process (default: as payload_walk up, "
+                             "in real time)")
     parser.add_argument("--settle-s", type=float, default=8.0, help="wall time before sampling starts")
     parser.add_argument("--keep", type=Path, help="copy each node's profile (cProfile .prof / py-spy raw) here")
     parser.add_argument("--top", type=int, default=0, help="cprofile: print each node's N largest own CPU times")
@@ -169,7 +173,8 @@ def main() -> None:
         if cprofile:  # the whole spin (start-up excluded); CPU from /proc from settle-s on, as with py-spy
             (Path(tmp) / "prof").mkdir()
             os.environ[PROFILE_ENV] = str(Path(tmp) / "prof")
-        with ProcessGraph(nodes, quiet=True) as graph:
+        fused = controller_in_bridge.choose(args.controller_in_bridge, args.realtime, False)
+        with ProcessGraph(nodes, quiet=True, controller_in_bridge=fused) as graph:
             time.sleep(args.settle_s)
             pids = graph.pids()
             cpu_before = {name: thread_cpu_seconds(pid) or (0.0, 0.0) for name, pid in pids.items()}
@@ -192,6 +197,9 @@ def main() -> None:
                 spy.send_signal(2)
             for spy in spies:
                 spy.wait(timeout=60)
+        if cprofile:  # a process names its file after its nodes in the order it built them
+            written = {frozenset(p.stem.split("+")): p for p in (Path(tmp) / "prof").glob("*.prof")}
+            profiles = {name: written.get(frozenset(name.split("+")), path) for name, path in profiles.items()}
         print(f"\nprofile: test-1 {args.mode}, {args.seconds:g} s sim, "
               f"{'real-time' if args.realtime else 'lockstep'}{', recording' if args.record else ''}, "
               f"{os.cpu_count()} cores, {sampled_s:.0f} s wall, "
