@@ -230,6 +230,7 @@ class SimBridgeNode(Node):
     def _new_barrier(self) -> LockstepBarrier:
         period = self.sim.config.control_period_s
         periods = {key: max(1, round(LOCKSTEP_OUTPUTS[key][1] / period)) for key in self._awaited}
+        self._ticks_per_callback = max(periods.values(), default=1)  # with the controller in the loop
         return LockstepBarrier.for_outputs(periods, period, self._timeout_s, self._startup_timeout_s,
                                            self._latency.latency_ticks)
 
@@ -343,10 +344,16 @@ class SimBridgeNode(Node):
             self._advance_while_ready()
 
     def _advance_while_ready(self) -> None:
-        """Lockstep: step, and again while the next tick's awaited outputs are already in (with the controller in
-        the loop every tick's command is; the planner's and the estimator's come between callbacks)."""
+        """Lockstep: step. With the controller in the loop, whose command is in as soon as a tick is published, also
+        the next ticks whose outputs are all in, up to one period of the slowest awaited output (the planner's 10 ms:
+        then it waits for that one), and then back to the executor, so its callbacks (the other outputs, services, a
+        stop) run even while no output is awaited (the planner and the estimator absent)."""
         self._advance()
-        while self._lockstep and self._barrier.ready(time.monotonic()):
+        if self._controller is None:
+            return
+        for _ in range(self._ticks_per_callback - 1):
+            if not (self._lockstep and self._barrier.ready(time.monotonic())):
+                return
             self._advance()
 
     def _on_timer(self) -> None:
