@@ -26,6 +26,7 @@ import pytest
 import yaml
 from launched_graph import differences, launch_ros_command, read_parameters, running
 
+from centauro_payload_walk import controller_in_bridge as in_bridge
 from centauro_payload_walk.cli import payload_walk, up
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import NodeStart, graph_starts
@@ -141,8 +142,10 @@ def test_launch_gives_every_node_what_payload_walk_up_gives(launch_module: types
     bag = str(tmp_path / "bag")
     for mode, params_file, record, realtime in itertools.product(("reactive", "nominal"), ("", str(user_file)),
                                                                  (False, True), (False, True)):
-        launch_args = {"scenario": scenario, "mode": mode, "params_file": params_file, "realtime": str(realtime)}
-        up_args = ["--scenario", scenario, "--mode", mode] + ["--realtime"] * realtime
+        # every node its own process (real time defaults to the controller in the bridge: the test below)
+        launch_args = {"scenario": scenario, "mode": mode, "params_file": params_file, "realtime": str(realtime),
+                       "controller_in_bridge": "false"}
+        up_args = ["--scenario", scenario, "--mode", mode, "--no-controller-in-bridge"] + ["--realtime"] * realtime
         if params_file:
             up_args += ["--params-file", params_file]
         if record:
@@ -217,6 +220,37 @@ def test_evaluation_nice_reaches_both_launchers(launch_module: types.ModuleType,
     assert (up_nodes["scenario_driver"], up_nodes["sim_bridge"]) == (7, 0)
 
 
+def test_controller_in_bridge_is_one_process_with_each_nodes_parameters(launch_module: types.ModuleType,
+                                                                        spinner: Any, tmp_path: Path) -> None:
+    """controller_in_bridge (by default in real time without respawn): one unnamed Node action for the simulator
+    and the controller (a name would rename both), started as launch_ros would, each node reading back exactly its
+    own resolved parameters."""
+    with pytest.raises(ConfigError, match="cannot be restarted alone"):
+        _launch(launch_module, controller_in_bridge="true", respawn="true")
+    with pytest.raises(ValueError, match="controller_in_bridge must be true or false"):
+        _launch(launch_module, controller_in_bridge="inside")
+    executables = {a: sorted(n["executable"] for n in _launch(launch_module, **dict(zip(("realtime", "respawn"), a))))
+                   for a in (("false", "false"), ("true", "true"))}  # the default: separate processes
+    assert all("whole_body_controller" in e and in_bridge.EXECUTABLE not in e for e in executables.values())
+    nodes = _launch(launch_module, realtime="true")  # the default in real time
+    fused = [node for node in nodes if node["executable"] == in_bridge.EXECUTABLE]
+    assert len(fused) == 1 and fused[0].get("name") is None
+    assert {node["name"] for node in nodes if node is not fused[0]} == {"com_estimator", "com_planner",
+                                                                        "scenario_driver"}
+    expected = {n.name: n for n in graph_starts("test-1", "reactive", realtime=True) if n.name in in_bridge.NODES}
+    try:
+        with running({in_bridge.EXECUTABLE: launch_ros_command(fused[0], tmp_path)}, tmp_path) as processes:
+            params = read_parameters(spinner, {name: processes[in_bridge.EXECUTABLE] for name in in_bridge.NODES},
+                                     tmp_path)
+    finally:
+        launch_module.exit_launch()
+    dump = {"whole_body_controller": str(fused[0]["parameters"][-1]), "sim_bridge": ""}  # only the controller's
+    found = {name: differences(name, {**start.parameters, DUMP_PARAMETER: dump[name]}, params[name])
+             for name, start in expected.items()}
+    assert found == {name: [] for name in expected}
+    assert params["sim_bridge"]["lockstep"] is False and params["whole_body_controller"]["input_wait_s"] == 0.0
+
+
 def _check_test_3_nominal(params: dict[str, dict[str, Any]]) -> None:
     """What the issue found wrong: written out by hand, not taken from graph_starts."""
     bridge, planner, driver = params["sim_bridge"], params["com_planner"], params["scenario_driver"]
@@ -252,7 +286,8 @@ def test_launched_nodes_have_the_parameters_payload_walk_up_gives(launch_module:
         arguments = {"scenario": "test-3", "mode": "nominal", "record": "true"}
         expected = graph_starts("test-3", "nominal", bag_path="")
     else:
-        arguments = {"scenario": "test-1", "mode": "reactive", "params_file": str(user_file), "realtime": "true"}
+        arguments = {"scenario": "test-1", "mode": "reactive", "params_file": str(user_file), "realtime": "true",
+                     "controller_in_bridge": "false"}  # a process per node (in the bridge: the test above)
         expected = graph_starts("test-1", "reactive", [user_file], realtime=True)
     nodes = _launch(launch_module, **arguments)
     commands = {node["name"]: launch_ros_command(node, tmp_path) for node in nodes}
