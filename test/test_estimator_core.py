@@ -353,6 +353,25 @@ def test_a_foot_that_stepped_during_a_gap_does_not_move_the_base(robot: RobotMod
     np.testing.assert_allclose(after.pelvis_position_m - before.pelvis_position_m, [-0.0375, 0.0, 0.0], atol=1e-6)
 
 
+def test_a_base_state_started_with_a_foot_in_the_air_puts_the_stance_feet_on_the_ground(robot: RobotModel) -> None:
+    """A node restarted while rh swings 12 cm up: the three stance feet (by their force) are on the standing
+    ground, so the base is at its true height; with rh counted in it was 3 cm low, and stayed so."""
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0)
+    truth = with_masses(robot.model, [("pelvis", 30.0, (0.2, 0.3, 0.0))])  # the CoM over the lf-rf-lh triangle
+    swinging = stepped_foot(robot, "rh", np.array([0.0, 0.0, 0.12]))
+    three_legs = ("lf", "rf", "lh")
+    joints, imu, forces = static_measurement(robot, truth, swinging, three_legs)
+    assert min(forces[leg][2] for leg in three_legs) > thresholds.contact_force_on_n
+    state = BaseStateEstimator(thresholds, robot).step(replace(joints, stamp_s=20.0), replace(imu, stamp_s=20.0))
+    assert list(state.in_stance) == [leg in three_legs for leg in LEG_KEYS]
+    assert state.pelvis_position_m[2] == pytest.approx(robot.q_standing[2], abs=1e-9)
+    np.testing.assert_allclose(state.foot_position_m[:3, 2], feet_world(robot, robot.q_standing)[:3, 2], atol=1e-9)
+    standing, imu_standing, _ = static_measurement(robot, truth, robot.q_standing)  # unchanged on four feet
+    first = BaseStateEstimator(thresholds, robot).step(replace(standing, stamp_s=0.01),
+                                                       replace(imu_standing, stamp_s=0.01))
+    np.testing.assert_allclose(first.pelvis_position_m, robot.q_standing[:3], atol=1e-9)
+
+
 def test_a_stance_foot_that_slips_is_anchored_anew_and_does_not_move_the_base(robot: RobotModel) -> None:
     """Four loaded stance feet, rh's contact point 2 cm further forward from one 10 ms step to the next (the joints
     say so: it slid, the others did not). Without slip rejection the base moves back by a quarter of it; with

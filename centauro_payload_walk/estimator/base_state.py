@@ -193,8 +193,8 @@ class BaseStateEstimator:
         if previous is not None and t.slip_speed_mps > 0.0:
             kept_stance = feet_not_slipping(previous.foot_offsets_m, offsets, kept_stance,
                                             joints.stamp_s - previous.stamp_s, t.slip_speed_mps)
-        odometry = update_leg_odometry(previous.odometry if previous is not None else self._start(offsets), offsets,
-                                       kept_stance)
+        odometry = update_leg_odometry(previous.odometry if previous is not None else self._start(offsets, in_stance),
+                                       offsets, kept_stance)
         state = BaseState(
             stamp_s=joints.stamp_s,
             pelvis_position_m=finite_array("base position", odometry.base_position_m, (3,)),
@@ -213,14 +213,19 @@ class BaseStateEstimator:
         self._memory = _Memory(joints.stamp_s, odometry, in_stance, base_velocity, offsets)
         return state
 
-    def _start(self, offsets: np.ndarray) -> LegOdometryState:
+    def _start(self, offsets: np.ndarray, in_stance: np.ndarray) -> LegOdometryState:
         """The first step's odometry: every foot anchored where the measured joints put it, under the standing
-        pose's pelvis (x, y) and on the standing feet's ground (mean z). At the start of a run the joints are the
-        standing ones; a node restarted mid-walk has its feet wherever the gait left them, and anchoring them at
-        the standing footprint would make the base jump at each of their lift-offs."""
+        pose's pelvis (x, y), the feet in stance (by their force; all four if none) on the standing feet's ground
+        (mean z). At the start of a run the joints are the standing ones; a node restarted mid-walk has its feet
+        wherever the gait left them, and anchoring them at the standing footprint would make the base jump at each
+        of their lift-offs. A foot in the air is not on the ground: counted in, a restart in mid-swing put the base
+        a quarter of that foot's height too low, for good (graph, 2026-12-17: a restarted estimator 2 cm, a
+        restarted controller 4.8 cm; the restarted planner's stance footholds then lay 2 cm under the ground it
+        knows, and every swing from one of them was raised 0.3 m to clear that ground)."""
         standing = self._standing
+        feet = in_stance if in_stance.any() else np.ones(len(offsets), dtype=bool)
         base = standing.base_position_m.copy()
-        base[2] = float(np.mean(standing.anchors_m[:, 2]) - np.mean(offsets[:, 2]))
+        base[2] = float(np.mean(standing.anchors_m[:, 2]) - np.mean(offsets[feet, 2]))
         return LegOdometryState(base_position_m=base, anchors_m=base + offsets)
 
     def _joint_order(self, names: tuple[str, ...]) -> np.ndarray:
