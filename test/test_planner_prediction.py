@@ -117,6 +117,21 @@ def test_plan_swing_clears_the_step_edge_with_the_wheel() -> None:
     assert flat.apex_z_m == pytest.approx(0.08)
 
 
+def test_a_foothold_under_the_ground_is_no_obstacle_to_its_own_swing() -> None:
+    """Footholds from an estimated pelvis a few mm to 2 cm low: the swing's apex is the clearance above the higher
+    end, not raised by the whole 0.3 m limit (0.39 m swings after a planner restart); the step is still cleared
+    by as much above the ground the foot stands on."""
+    r = WHEEL_RADIUS_M
+    for sunk_m in (1e-4, 0.005, 0.02):
+        start, end = np.array([0.0, 0.3, -sunk_m]), np.array([0.4, 0.3, 0.0])
+        assert plan_swing("lf", 0.0, 1.0, start, end, 0.08, Terrain(), r).apex_z_m == pytest.approx(0.08)
+        assert plan_swing("lf", 0.0, 1.0, end, start, 0.08, Terrain(), r).apex_z_m == pytest.approx(0.08)
+    terrain = Terrain(step_enabled=True, step_x_m=1.2, step_height_m=0.15)
+    on_ground = plan_swing("lf", 0.0, 1.0, np.array([0.95, 0.3, 0.0]), np.array([1.4, 0.3, 0.15]), 0.08, terrain, r)
+    sunk = plan_swing("lf", 0.0, 1.0, np.array([0.95, 0.3, -0.02]), np.array([1.4, 0.3, 0.13]), 0.08, terrain, r)
+    assert sunk.apex_z_m == pytest.approx(on_ground.apex_z_m - 0.02, abs=1e-9)
+
+
 def test_wheel_floor_height_rises_towards_the_riser() -> None:
     terrain = Terrain(step_enabled=True, step_x_m=1.2, step_height_m=0.15)
     r = WHEEL_RADIUS_M

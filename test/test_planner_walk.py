@@ -662,6 +662,23 @@ def test_a_restarted_planner_starts_where_the_estimate_has_the_robot() -> None:
         np.testing.assert_allclose(again.foot_position_m[leg], standing.foot_position_m[leg], atol=1e-9)
 
 
+def test_a_planner_restarted_on_a_pelvis_estimate_that_is_low_swings_its_feet_as_high_as_ever() -> None:
+    """Restarted mid-walk with the estimated pelvis 2 cm below the true one (a restarted estimator, before its fix,
+    counted a swinging foot as on the ground): the stance is levelled there, 2 cm under the flat ground the planner
+    knows; each swing's apex stays step_height_m above its end points (every swing was 0.39 m high)."""
+    config = default_config()
+    pelvis = ROBOT.q_standing[:7].copy()
+    pelvis[:3] += np.array([0.4, 0.0, -0.02])
+    planner = ComPlanner(config, ROBOT, Terrain())
+    _walk(planner, 0.0, 3.0, _forward(0.05))
+    planner.reset()
+    planner.step(3.0, None, None, None, pelvis)
+    references = _walk(planner, 3.01, 9.0, _forward(0.05, from_s=3.0))
+    assert len(_swings(references)) >= 3
+    highest = max(float(reference.foot_position_m[leg][2]) for reference in references for leg in LEG_KEYS)
+    assert highest == pytest.approx(config.step_height_m, abs=0.021)
+
+
 def test_a_planner_restarted_mid_walk_steps_first_the_foot_left_farthest_behind(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:

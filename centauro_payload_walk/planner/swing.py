@@ -93,17 +93,25 @@ def plan_swing(
     wheel_radius_m: float,
     margin_m: float = 0.03,
 ) -> SwingTrajectory:
-    """A swing whose apex is `clearance_m` above the higher end, raised until the wheel clears `terrain`."""
+    """A swing whose apex is `clearance_m` above the higher end, raised until the wheel clears `terrain`.
+
+    An end point below the terrain under it (a foothold from the estimated pelvis, whose height is off by a few mm
+    to cm) lowers the terrain of its half by as much: the ground it stands on is no obstacle. Before, any such end
+    point raised the apex by the whole _MAX_EXTRA_APEX_M (a restarted planner's footholds 2 cm under the ground:
+    every swing 0.39 m high, graph, 2026-12-17)."""
     start, end = np.asarray(start_m, dtype=float), np.asarray(end_m, dtype=float)
     apex = max(start[2], end[2]) + clearance_m
     nominal = SwingTrajectory(leg, liftoff_s, touchdown_s, start, end, apex)
     required = apex
+    sunk = [min(0.0, float(point[2]) - wheel_floor_height(terrain, float(point[0]), float(point[1]), wheel_radius_m))
+            for point in (start, end)]
     for tau in np.linspace(0.0, 1.0, _PATH_SAMPLES + 1)[1:-1]:
         xy = nominal.position(liftoff_s + tau * nominal.duration_s)[:2]
         floor = wheel_floor_height(terrain, float(xy[0]), float(xy[1]), wheel_radius_m)
         # z = z_end + (apex - z_end) * sigma on each half, z_end = that half's end on the ground
         z_end, sigma = (start[2], quintic_blend(2.0 * tau)[0]) if tau < 0.5 else (end[2], 1.0 - quintic_blend(
             2.0 * tau - 1.0)[0])
+        floor += sunk[0] if tau < 0.5 else sunk[1]
         if floor > z_end + 1e-6 and sigma > 1e-3:  # terrain above the end point: pass it with the margin
             required = max(required, z_end + (floor + margin_m - z_end) / sigma)
     apex = min(required, max(start[2], end[2]) + clearance_m + _MAX_EXTRA_APEX_M)
