@@ -36,9 +36,9 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17), worse on a quiet machine: with fixes 10-15 it passed 9 of 11 runs at "
-                   "load 6-14 but 1 of 3 quiet (and XFAILed in both fresh-clone CIs, 2026-12-17); the failures fall "
-                   "2.7-10 s after a restarted planner's or controller's return, cause not found; README, Faults",
+@pytest.mark.xfail(reason="flaky (issue 17): with fixes 16-17 (a restart in mid-swing, swings 0.39 m high) it passed "
+                   "10 of 12 runs at load 14-21, its schedule 5 of 7 recorded (2026-12-17); every failure fell "
+                   "4.6-15.3 s after the restarted controller's return, cause not found; README, Faults",
                    strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = respawn_faults()
