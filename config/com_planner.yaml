@@ -45,11 +45,14 @@ com_planner:
     # its hip yaw at the edge, front knees straight); at 0.15 m (0.025 m/s, 76 s) nominal walked 1.71 of 1.70 m,
     # reactive fell at 33.8 s; at 0.10 m (0.017 m/s) reactive walked the 76 s (README, "Sideways walking").
     max_lateral_step_m: 0.10
-    # Touchdowns the leg would reach only with its knee bent less than this, from where eq. (4) settles the pelvis
-    # around the commanded path (planner/steady_state.py), are pulled in; 0 = off (default). Off because the robot
-    # does worse with its front feet pulled in under a payload ahead (test-1, 30 s, 0.3 rad, 2026-12-16): reactive
-    # fell at 24.4 s, nominal walked 1.20 of 1.30 m with the ZMP outside 9.0 % of the time; off: reactive 1.29 m,
-    # 1.3 %, nominal 1.34 m, 2.9 %, no fall. Checked from the plan's pelvis, pulled-in steps cascaded (README).
+    # Not in the paper: the smallest knee bend of a touchdown with the pelvis where the plan puts it then; 0 = off
+    # (default). On, the MPC keeps the CoM at each touchdown in its horizon far enough along the walking direction
+    # that the leg reaches its foothold with this bend (planner/mpc_qp.py `com_reach_bound`), and a point its plan
+    # cannot reach (the bounded solve failed) is pulled in at lift-off, counted on /diagnostics. Off because the
+    # robot does far worse with it (test-1 30 s, 2026-12-17): the planned front footholds are 0.67-0.71 m ahead of
+    # the plan's pelvis, the nominal leg reaches 0.53-0.54 m, so the plan moves the pelvis 14-18 cm further forward
+    # at every front touchdown; at 0.15 rad reactive fell at 6.7 s, nominal walked with the ZMP outside 30.1 % of
+    # the time (off: no fall, 1.3 % / 2.95 %). README, issue 14, "Reach from the plan's pelvis".
     min_knee_bend_rad: 0.0
     step_height_m: 0.09           # swing apex above the higher of lift-off and touchdown [m]
     com_height_m: 0.735           # nominal standing CoM height [m]

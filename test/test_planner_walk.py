@@ -20,6 +20,7 @@ from centauro_payload_walk.planner.com_planner import (
 )
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
 from centauro_payload_walk.planner.gait import BACKWARD_CRAWL_ORDER, CRAWL_ORDER, GaitState
+from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.planner.reference import PlannerReference
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.qp_solver import QpResult
@@ -234,25 +235,74 @@ def test_a_landed_foot_is_held_where_the_estimate_has_it(shift_xy_m: tuple[float
         planner.step(3.5, None, None, None, np.zeros(3))  # a pose is position + quaternion
 
 
-def test_footholds_are_pulled_in_by_the_same_distance_every_stride_under_a_payload() -> None:
-    # Reach is checked from where eq. (4) settles the pelvis around the commanded path (a payload 8 cm ahead puts it
-    # ~10 cm back at a front touchdown), not from the plan's pelvis, so pulled-in footholds do not pull the next ones
-    # in further (checked from the plan, they did: the plan fell behind the command stride by stride)
-    cfg = _config(min_knee_bend_rad=0.3)
-    planner = ComPlanner(cfg, ROBOT, Terrain())
-    pull_ins: list[tuple[float, float]] = []
+def test_the_plan_puts_the_pelvis_where_each_leg_reaches_its_foothold_at_touchdown() -> None:
+    # A payload 8 cm ahead (reactive) puts the plan's pelvis back; without the reach bound a front foot lands 0.67-0.71
+    # m ahead of it, beyond the leg (knee straight). With it the plan's own pelvis at every touchdown reaches the
+    # foothold with the knee bent min_knee_bend_rad, and the footholds stay where the gait puts them (none pulled in)
+    margin = 0.3
+    planner = ComPlanner(_config(min_knee_bend_rad=margin), ROBOT, Terrain())
+    unbounded = ComPlanner(_config(min_knee_bend_rad=0.0), ROBOT, Terrain())
+    reach = LegReach(ROBOT)
+    bends: dict[str, list[float]] = {leg: [] for leg in LEG_KEYS}
+    footholds: dict[str, list[np.ndarray]] = {leg: [] for leg in LEG_KEYS}
+    previous: dict[int, PlannerReference] = {}
 
-    def record(t: float, core: ComPlanner, _: PlannerReference) -> None:
-        if core.touchdowns_pulled_in > len(pull_ins):
-            pull_ins.append((t, core.last_pull_in_m))
+    def record(t: float, core: ComPlanner, reference: PlannerReference) -> None:
+        before = previous.get(id(core))
+        previous[id(core)] = reference
+        if before is None or core is not planner:
+            return
+        for leg in LEG_KEYS:
+            if reference.in_contact[leg] and not before.in_contact[leg]:  # the touchdown instant
+                pelvis = pin.SE3(pin.utils.rpyToMatrix(0.0, 0.0, 0.0), reference.pelvis_position_m.copy())
+                bends[leg].append(reach.knee_bend_rad(leg, pelvis, reference.foot_position_m[leg]))
+                footholds[leg].append(reference.foot_position_m[leg].copy())
 
-    references = _walk(planner, 0.0, 20.0, _forward(0.05), np.array([0.08, 0.0]), record)
-    assert len(pull_ins) >= 5  # the front touchdowns
-    distances = np.array([distance for _, distance in pull_ins])
-    assert distances.min() > 0.05
-    np.testing.assert_allclose(distances, distances[0], atol=0.005)
+    offset = np.array([0.08, 0.0])
+    references = _walk(planner, 0.0, 12.0, _forward(0.05), offset, record)
+    free = _walk(unbounded, 0.0, 12.0, _forward(0.05), offset)
+    assert len(bends["lf"]) + len(bends["rf"]) >= 4 and len(bends["lh"]) + len(bends["rh"]) >= 3
+    assert min(min(values) for values in bends.values()) >= margin - 0.02
+    assert planner.touchdowns_pulled_in == 0 and planner.reach_bounds_dropped == 0
+    # the same footholds as without the bound (the gait's; footholds do not follow the plan's CoM)
+    free_lf = [r.foot_position_m["lf"].copy() for r in free if r.in_contact["lf"]]
+    for foothold in footholds["lf"]:
+        assert min(float(np.linalg.norm(foothold - other)) for other in free_lf) < 1e-6
     walked_m = references[-1].pelvis_position_m[0] - references[0].pelvis_position_m[0]
-    assert walked_m > 0.8 * 0.05 * 19.0  # the plan keeps up with the command (0.81 m: the start is slow)
+    assert walked_m > 0.8 * 0.05 * 11.0  # the plan keeps up with the command
+
+
+def test_a_touchdown_the_plan_cannot_reach_is_pulled_in_at_lift_off_and_counted(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # the MPC cannot meet a reach bound (here: every bounded solve fails): it plans without, and the lifting leg's
+    # touchdown point is pulled in until the plan's pelvis (made before the lift-off) reaches it with the margin
+    margin = 0.3
+    planner = ComPlanner(_config(min_knee_bend_rad=margin), ROBOT, Terrain())
+    solve = planner._solver.solve
+
+    def failing_when_bounded(data, guess=None):  # type: ignore[no-untyped-def]
+        result = solve(data, guess)
+        bounded = bool(np.any(data.C[4 * planner.config.horizon_steps :] != 0.0))
+        return dataclasses.replace(result, solved=False, status="forced") if bounded else result
+
+    monkeypatch.setattr(planner._solver, "solve", failing_when_bounded)
+    reach = LegReach(ROBOT)
+    checked: list[float] = []
+    reached_target = planner._reached_target
+
+    def checked_target(leg: str, touchdown_s: float, point_m: np.ndarray) -> tuple[np.ndarray, float]:
+        target, pulled_in_m = reached_target(leg, touchdown_s, point_m)
+        if pulled_in_m > 0.0:
+            pelvis = planner._pelvis_at_touchdown(leg, target, planner._planned_pelvis_xy(touchdown_s))
+            checked.append(reach.knee_bend_rad(leg, pelvis, target))
+        return target, pulled_in_m
+
+    monkeypatch.setattr(planner, "_reached_target", checked_target)
+    _walk(planner, 0.0, 9.0, _forward(0.05), np.array([0.08, 0.0]))
+    assert planner.reach_bounds_dropped > 0
+    assert planner.touchdowns_pulled_in == len(checked) >= 3 and planner.last_pull_in_m > 0.05
+    assert min(checked) >= margin
 
 
 def test_every_planned_zmp_satisfies_the_vertex_constraint_over_a_gait_cycle() -> None:
