@@ -30,6 +30,13 @@ com_planner:
     # crossing"). Measured (backward, 76 s, 2026-12-17), fewer than three loaded feet at 0 / 1: reactive 14.1 / 10.5 %,
     # nominal 27.1 % and a fall at 39.9 s / 6.6 %, no fall. Forward, sideways and turning (vx >= 0) do not use it.
     backward_contact_zmp_blend: 1.0
+    # Not in the paper: walking backwards, the front feet's mid-stance point is this much further back (the stance
+    # centre with it). Backwards the front foot that lifts next must push the CoM across the diagonal in the
+    # four-feet phase before its lift-off, at the end of its stance, where the stride has left it furthest ahead:
+    # 0.64 m ahead of the planned pelvis, past the leg's reach (knee at the IK's 0.10 rad), and it unloaded (README,
+    # issue 14, "Walking backwards: the front feet out of reach"). Measured (backward, 30 s, reactive, 2026-12-17),
+    # fewer than three loaded feet: 9.2 % (0), 1.0 % (0.10).
+    backward_front_foot_shift_m: 0.10
     horizon_steps: 20             # N (Table III)
     sample_time_s: 0.1            # T [s] (Table III)
     t_swing_s: 1.0                # t_s [s] (Table III)

@@ -43,6 +43,10 @@ def test_defaults_are_table_iii() -> None:
         ({"t_swing_s": 0.0}, "t_swing_s"),
         ({"com_height_m": 2.0}, "com_height_m"),
         ({"nominal_foot_front_x_m": 0.2, "nominal_foot_hind_x_m": 0.05}, "nominal_foot_front_x_m"),
+        ({"backward_front_foot_shift_m": 0.25}, "backward_front_foot_shift_m"),
+        ({"nominal_foot_front_x_m": 0.3, "backward_front_foot_shift_m": 0.15}, "backward_front_foot_shift_m"),
+        ({"nominal_foot_front_x_m": 0.4, "nominal_foot_hind_x_m": 0.05, "backward_front_foot_shift_m": 0.1},
+         "backward_front_foot_shift_m"),  # backwards the front feet would be 0.25 m ahead of the hind
         ({"horizon_steps": 20.0}, "horizon_steps"),  # wrong type
         ({"use_estimated_offset": 1}, "use_estimated_offset"),
         ({"alpha": float("nan")}, "alpha"),

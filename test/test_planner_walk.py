@@ -20,6 +20,7 @@ from centauro_payload_walk.planner.com_planner import (
 )
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
 from centauro_payload_walk.planner.gait import BACKWARD_CRAWL_ORDER, CRAWL_ORDER, GaitState
+from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.planner.reference import PlannerReference
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.qp_solver import QpResult
@@ -790,3 +791,31 @@ def test_walking_backwards_the_contact_zmp_reference_moves_across_the_four_feet_
     _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 18.0, command, np.array([0.08, 0.0]), record)
     assert min(checked.values()) > 20, checked
     assert largest_jump_m[0] <= max(jumps) <= largest_jump_m[1], max(jumps)
+
+
+@pytest.mark.parametrize(("shift_m", "reached"), [(0.0, False), (None, True)])
+def test_walking_backwards_the_front_foot_is_within_reach_until_its_lift_off(
+    shift_m: float | None, reached: bool
+) -> None:
+    """Backwards, a front foot's stance ends furthest ahead of the pelvis, in the four-feet phase in which it must push
+    the CoM across the diagonal before it lifts. At the nominal offset with a payload 8 cm ahead it is out of the
+    leg's reach from the planned pelvis from 0.25 s before its lift-off on (0.62-0.67 m ahead; in closed loop the
+    robot stood on the diagonal); with the front feet backward_front_foot_shift_m (the default) further back the
+    knee is still bent by >= 0.3 rad 0.1 s before the lift-off (0.58 m ahead)."""
+    cfg = default_config() if shift_m is None else _config(backward_front_foot_shift_m=shift_m)
+    reach = LegReach(ROBOT)
+    bends: list[float] = []
+
+    def record(t: float, planner: ComPlanner, reference: PlannerReference) -> None:
+        gait = planner._gait
+        liftoff_s = gait.next_liftoff_s(cfg.t_swing_s, cfg.t_contact_s)
+        if t < 8.0 or gait.swing is not None or liftoff_s is None or gait.next_leg[1] != "f":
+            return
+        if abs(t - (liftoff_s - 0.1)) > 0.5 * DT:  # the crossing's end
+            return
+        pelvis = pin.XYZQUATToSE3(np.concatenate([reference.pelvis_position_m, reference.pelvis_orientation_xyzw]))
+        bends.append(reach.knee_bend_rad(gait.next_leg, pelvis, reference.foot_position_m[gait.next_leg]))
+
+    _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 24.0, _backward(0.05), np.array([0.08, 0.0]), record)
+    assert len(bends) >= 4, bends
+    assert (min(bends) >= 0.3) == reached, bends

@@ -72,6 +72,7 @@ class ComPlanner:
 
     def __init__(self, config: PlannerConfig, robot: RobotModel, terrain: Terrain) -> None:
         self._config = config
+        self._backward_footing = config.backward_footing()
         self._pending_config: PlannerConfig | None = None
         self._robot = robot
         self._terrain = terrain
@@ -297,7 +298,7 @@ class ComPlanner:
         (`direction` +1 forward, -1 backward; a swinging foot where it lands): in a crawl the one that stepped longest
         ago, so the next to step. Reversed, the foot that stepped last is the farthest behind and steps first: each
         foot retraces its step, the crawl runs backwards. Ties (the standing stance) go to the first in `order`."""
-        frame, cfg = self._frame, self._config
+        frame, cfg = self._frame, self._footing()
         heading = direction * np.array([math.cos(frame.yaw_rad), math.sin(frame.yaw_rad)])
 
         def ahead_m(leg: str) -> float:
@@ -426,7 +427,7 @@ class ComPlanner:
         support around the frame at touchdown (`_settled_pelvis_at`), the point moves along the line to the nominal
         offset around that pelvis (bisection), as far out as still reached.
         """
-        cfg = self._config
+        cfg = self._footing()
         frame_mid = self._frame.advanced(*velocity, self._moving_s(velocity, now_s,
                                                                    touchdown_s + 0.5 * cfg.stance_duration_s))
         frame_td = self._frame.advanced(*velocity, self._moving_s(velocity, now_s, touchdown_s))
@@ -465,7 +466,7 @@ class ComPlanner:
         the other three legs' nominal footholds around the commanded body path at touchdown (the swing's support),
         with the estimated offset (reactive mode) and d of the measured joints. Independent of the footholds
         planned so far, so a pulled-in foothold cannot pull the next one in further."""
-        cfg = self._config
+        cfg = self._footing()
         rotation = self._rotation(frame_td.yaw_rad)
         if cfg.beta + cfg.gamma <= 0.0:  # jerk only: nothing pulls the pelvis anywhere, keep it on the path
             return np.array([frame_td.x_m, frame_td.y_m])
@@ -507,6 +508,7 @@ class ComPlanner:
         if new is None or new == old:
             return
         self._config = new
+        self._backward_footing = new.backward_footing()
         if new.com_height_m != old.com_height_m:
             current = self._height.state(time_s)[0]
             self._height = ScalarTransition(current, new.com_height_m, time_s, HEIGHT_TRANSITION_S)
@@ -547,7 +549,8 @@ class ComPlanner:
             problem = MpcProblem(
                 initial_state=initial_state,
                 com_offset_xy_m=com_offset,
-                com_to_pelvis_xy_m=self._frame_rotation() @ (self._pelvis_from_com_body_m[:2] + cfg.stance_centre_xy_m),
+                com_to_pelvis_xy_m=self._frame_rotation() @ (self._pelvis_from_com_body_m[:2]
+                                                             + self._footing().stance_centre_xy_m),
                 stance=stance,
                 footholds_xy_m=feet_xy,
                 all_feet_centre_xy_m=feet_xy.mean(axis=1),
@@ -698,6 +701,14 @@ class ComPlanner:
         return QpGuess(*shift_solution(result.x, result.y, result.z, n, shift))
 
     # -- reference --------------------------------------------------------------------------------------------------
+
+    def _footing(self) -> PlannerConfig:
+        """The configuration whose nominal footholds (and stance centre) the steps follow: walking backwards (the
+        command of the last solve while walking) the front feet backward_front_foot_shift_m further back. Backwards
+        the front foot that lifts next pushes the CoM across the diagonal in the four-feet phase before its lift-off;
+        at the nominal offset it was 0.64 m ahead of the planned pelvis there, past its leg's reach, and unloaded
+        (README, issue 14, "Walking backwards: the front feet out of reach")."""
+        return self._backward_footing if self._walking_backward else self._config
 
     def _frame_rotation(self) -> np.ndarray:  # (2, 2) world_R_frame
         return self._rotation(self._frame.yaw_rad)

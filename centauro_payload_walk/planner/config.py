@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -33,6 +33,7 @@ JOIN_WAIT_FOR_ESTIMATE_S = 1.0
 # + 0.25 s holds for the gaits in range; one stride alone, or T > 0.1 s, can diverge at full step length).
 HORIZON_MARGIN_S = 0.25  # N T >= t_s + t_c + this
 MAX_HORIZON_S = 8.0
+MIN_FOOT_FRONT_X_M = 0.2  # also walking backwards (backward_front_foot_shift_m)
 
 # parameter name -> (field, min, max, description). Booleans have no range (None).
 PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
@@ -54,6 +55,9 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
                                   "eq. (4)'s ZMP reference is blended by this share with the line from the centre of "
                                   "the swing before's three stance feet to the swing after's; 0 = the paper's (the "
                                   "four feet's centre)"),
+    "backward_front_foot_shift_m": ("backward_front_foot_shift_m", 0.0, 0.2, "walking backwards, the front feet's "
+                                    "mid-stance x (nominal_foot_front_x_m) is this much further back, so that the "
+                                    "front foot that lifts next is still within its leg's reach [m]; 0 = as forward"),
     "horizon_steps": ("horizon_steps", 5, 100, "MPC horizon N [steps]; t_s + t_c + 0.25 s <= N T <= 8 s"),
     "sample_time_s": ("sample_time_s", 0.02, 0.1, "MPC step T [s]; at most the 0.1 s replanning period (longer "
                       "steps leave the plan diverging)"),
@@ -69,7 +73,8 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
                           "path) is pulled in; 0 = off"),
     "step_height_m": ("step_height_m", 0.02, 0.3, "swing apex above the higher of lift-off and touchdown [m]"),
     "com_height_m": ("com_height_m", 0.4, 1.0, "CoM height h above the stance feet, omega = sqrt(g / h) [m]"),
-    "nominal_foot_front_x_m": ("foot_front_x_m", 0.2, 0.8, "front feet x in the pelvis frame at mid-stance [m]"),
+    "nominal_foot_front_x_m": ("foot_front_x_m", MIN_FOOT_FRONT_X_M, 0.8,
+                               "front feet x in the pelvis frame at mid-stance [m]"),
     "nominal_foot_hind_x_m": ("foot_hind_x_m", -0.6, 0.1, "hind feet x in the pelvis frame at mid-stance [m]"),
     "nominal_foot_half_width_m": ("foot_half_width_m", 0.15, 0.6, "feet |y| in the pelvis frame at mid-stance [m]"),
 }
@@ -89,6 +94,7 @@ class PlannerConfig:
     backward_crawl: bool
     backward_ramp_s: float
     backward_contact_zmp_blend: float
+    backward_front_foot_shift_m: float
     horizon_steps: int
     sample_time_s: float
     t_swing_s: float
@@ -134,6 +140,16 @@ class PlannerConfig:
             )
         if self.foot_front_x_m - self.foot_hind_x_m < 0.3:
             raise ConfigError("nominal_foot_front_x_m", "front and hind feet must be at least 0.3 m apart")
+        backward_front_x_m = self.foot_front_x_m - self.backward_front_foot_shift_m
+        if backward_front_x_m < MIN_FOOT_FRONT_X_M or backward_front_x_m - self.foot_hind_x_m < 0.3:
+            raise ConfigError("backward_front_foot_shift_m", f"walking backwards the front feet would be at x = "
+                              f"{backward_front_x_m:.3f} m, below the front feet's range or within 0.3 m of the hind")
+
+    def backward_footing(self) -> PlannerConfig:
+        """This configuration with the nominal footholds of walking backwards (the front feet
+        backward_front_foot_shift_m further back, the stance centre with them)."""
+        return replace(self, foot_front_x_m=self.foot_front_x_m - self.backward_front_foot_shift_m,
+                       backward_front_foot_shift_m=0.0)
 
     @property
     def tipping_weight_bound(self) -> float:
