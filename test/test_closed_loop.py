@@ -172,7 +172,7 @@ def test_a_planner_reset_at_the_worst_gait_phase_walks_on_without_a_lunge() -> N
 def test_backward_walking_with_the_payload_does_not_fall() -> None:
     """`backward` (test-1's payload and arm pose, 0.05 m/s backwards from 4 s) for 24 s, reactive. With the paper's
     crawl order and the frame at the command at once it fell at 22.1 s (0.38 of 0.92 m; nominal at 9.9 s, tipped
-    forward): README, issue 14, "Walking backwards". Fewer than three feet loaded less than 10 % of the time."""
+    forward): README, issue 14, "Walking backwards". Fewer than three feet loaded less than 3 % of the time."""
     speed_mps, walking_s = 0.05, 20.0
     result = HeadlessRunner(RunConfig(scenario=load_scenario("backward"), reactive=True, duration_s=24.0)).run()
     assert not result.fell, result.metrics["falls"]
@@ -185,5 +185,7 @@ def test_backward_walking_with_the_payload_does_not_fall() -> None:
     assert abs(achieved_xy[1]) < 0.1 * planned_m, tracking
     assert tracking["heading_error_deg"] < HEADING_ERROR_DEG, tracking
     # standing on a diagonal while the CoM crosses it (README, "Walking backwards: tipping in the crossing"): 11.7 % of
-    # the judged samples with the paper's z_ref in the four-feet phases, 8.5 % with backward_contact_zmp_blend 1
-    assert result.metrics["loaded_feet"]["fewer_than_three_share"] < 0.10, result.metrics["loaded_feet"]
+    # the judged samples with the paper's z_ref in the four-feet phases, 8.5 % with backward_contact_zmp_blend 1 and
+    # the front feet at their forward offset (the one that lifts next out of reach: "... the front feet out of
+    # reach"), 1.3 % with them backward_front_foot_shift_m further back
+    assert result.metrics["loaded_feet"]["fewer_than_three_share"] < 0.03, result.metrics["loaded_feet"]
