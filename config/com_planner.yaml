@@ -34,8 +34,9 @@ com_planner:
     # centre with it). Backwards the front foot that lifts next must push the CoM across the diagonal in the
     # four-feet phase before its lift-off, at the end of its stance, where the stride has left it furthest ahead:
     # 0.64 m ahead of the planned pelvis, past the leg's reach (knee at the IK's 0.10 rad), and it unloaded (README,
-    # issue 14, "Walking backwards: the front feet out of reach"). Measured (backward, 30 s, reactive, 2026-12-17),
-    # fewer than three loaded feet: 9.2 % (0), 1.0 % (0.10).
+    # issue 14, "Walking backwards: the front feet out of reach"). Measured (backward, 76 s, 2026-12-17), fewer than
+    # three loaded feet at 0 / 0.10: reactive 10.5 / 1.1 %, nominal 6.6 / 9.9 % (30 s reactive: 0.15 gave 1.5 %
+    # against 0.10's 1.2 %). Forward, sideways and turning (vx >= 0) do not use it.
     backward_front_foot_shift_m: 0.10
     horizon_steps: 20             # N (Table III)
     sample_time_s: 0.1            # T [s] (Table III)
