@@ -699,12 +699,15 @@ def _backward(speed_mps: float, from_s: float = 1.0):  # type: ignore[no-untyped
 
 @pytest.mark.parametrize("backward_crawl", [True, False])
 def test_walking_backwards_uses_the_mirrored_crawl_order(backward_crawl: bool) -> None:
-    """Backwards the front leg of a side lifts just before its hind leg (LH RF RH LF), unless configured off."""
+    """Backwards the front leg of a side lifts just before its hind leg (LH RF RH LF), unless configured off. From
+    standing the first to step is the foot farthest from its place (backward_front_foot_shift_m: a front foot)."""
     cfg = _config(backward_crawl=backward_crawl)
     references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 14.0, _backward(0.05))
     swings = _swings(references)
     order = BACKWARD_CRAWL_ORDER if backward_crawl else CRAWL_ORDER
-    assert [leg for leg, _, _ in swings[:8]] == list(order) * 2
+    first = order.index(swings[0][0])
+    assert swings[0][0] in ("lf", "rf")
+    assert [leg for leg, _, _ in swings[:8]] == (list(order) * 3)[first:first + 8]
     by_time = {round(r.stamp_s / DT): r for r in references}
     for leg, liftoff, touchdown in swings:
         step = _step_m(by_time, leg, liftoff, touchdown)
@@ -748,8 +751,8 @@ def test_a_crawl_order_is_the_four_legs_once_each() -> None:
 def test_walking_backwards_from_standing_with_the_ramp_asks_for_no_catch_up_step() -> None:
     """With the frame at the command at once, the legs that lift last in the first cycle step 0.35 and 0.43 m against
     the 0.30 m stride; with backward_ramp_s one crawl cycle, none is longer than the stride. The frame goes as far as
-    the ramp's integral."""
-    cfg = _config(backward_ramp_s=6.0)
+    the ramp's integral. (The front feet at their forward offset: backward_front_foot_shift_m moves them further.)"""
+    cfg = _config(backward_ramp_s=6.0, backward_front_foot_shift_m=0.0)
     for ramp_s, longest_m in ((0.0, 0.425), (6.0, cfg.max_step_length_m)):
         planner = ComPlanner(dataclasses.replace(cfg, backward_ramp_s=ramp_s), ROBOT, Terrain())
         references = _walk(planner, 0.0, 20.0, _backward(0.05))
