@@ -765,12 +765,15 @@ def _backward(speed_mps: float, from_s: float = 1.0):  # type: ignore[no-untyped
 
 @pytest.mark.parametrize("backward_crawl", [True, False])
 def test_walking_backwards_uses_the_mirrored_crawl_order(backward_crawl: bool) -> None:
-    """Backwards the front leg of a side lifts just before its hind leg (LH RF RH LF), unless configured off."""
+    """Backwards the front leg of a side lifts just before its hind leg (LH RF RH LF), unless configured off. From
+    standing the first to step is the foot farthest from its place (backward_front_foot_shift_m: a front foot)."""
     cfg = _config(backward_crawl=backward_crawl)
     references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 14.0, _backward(0.05))
     swings = _swings(references)
     order = BACKWARD_CRAWL_ORDER if backward_crawl else CRAWL_ORDER
-    assert [leg for leg, _, _ in swings[:8]] == list(order) * 2
+    first = order.index(swings[0][0])
+    assert swings[0][0] in ("lf", "rf")
+    assert [leg for leg, _, _ in swings[:8]] == (list(order) * 3)[first:first + 8]
     by_time = {round(r.stamp_s / DT): r for r in references}
     for leg, liftoff, touchdown in swings:
         step = _step_m(by_time, leg, liftoff, touchdown)
@@ -814,8 +817,8 @@ def test_a_crawl_order_is_the_four_legs_once_each() -> None:
 def test_walking_backwards_from_standing_with_the_ramp_asks_for_no_catch_up_step() -> None:
     """With the frame at the command at once, the legs that lift last in the first cycle step 0.35 and 0.43 m against
     the 0.30 m stride; with backward_ramp_s one crawl cycle, none is longer than the stride. The frame goes as far as
-    the ramp's integral."""
-    cfg = _config(backward_ramp_s=6.0)
+    the ramp's integral. (The front feet at their forward offset: backward_front_foot_shift_m moves them further.)"""
+    cfg = _config(backward_ramp_s=6.0, backward_front_foot_shift_m=0.0)
     for ramp_s, longest_m in ((0.0, 0.425), (6.0, cfg.max_step_length_m)):
         planner = ComPlanner(dataclasses.replace(cfg, backward_ramp_s=ramp_s), ROBOT, Terrain())
         references = _walk(planner, 0.0, 20.0, _backward(0.05))
@@ -857,3 +860,31 @@ def test_walking_backwards_the_contact_zmp_reference_moves_across_the_four_feet_
     _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 18.0, command, np.array([0.08, 0.0]), record)
     assert min(checked.values()) > 20, checked
     assert largest_jump_m[0] <= max(jumps) <= largest_jump_m[1], max(jumps)
+
+
+@pytest.mark.parametrize(("shift_m", "reached"), [(0.0, False), (None, True)])
+def test_walking_backwards_the_front_foot_is_within_reach_until_its_lift_off(
+    shift_m: float | None, reached: bool
+) -> None:
+    """Backwards, a front foot's stance ends furthest ahead of the pelvis, in the four-feet phase in which it must push
+    the CoM across the diagonal before it lifts. At the nominal offset with a payload 8 cm ahead it is out of the
+    leg's reach from the planned pelvis from 0.25 s before its lift-off on (0.62-0.67 m ahead; in closed loop the
+    robot stood on the diagonal); with the front feet backward_front_foot_shift_m (the default) further back the
+    knee is still bent by >= 0.3 rad 0.1 s before the lift-off (0.58 m ahead)."""
+    cfg = default_config() if shift_m is None else _config(backward_front_foot_shift_m=shift_m)
+    reach = LegReach(ROBOT)
+    bends: list[float] = []
+
+    def record(t: float, planner: ComPlanner, reference: PlannerReference) -> None:
+        gait = planner._gait
+        liftoff_s = gait.next_liftoff_s(cfg.t_swing_s, cfg.t_contact_s)
+        if t < 8.0 or gait.swing is not None or liftoff_s is None or gait.next_leg[1] != "f":
+            return
+        if abs(t - (liftoff_s - 0.1)) > 0.5 * DT:  # the crossing's end
+            return
+        pelvis = pin.XYZQUATToSE3(np.concatenate([reference.pelvis_position_m, reference.pelvis_orientation_xyzw]))
+        bends.append(reach.knee_bend_rad(gait.next_leg, pelvis, reference.foot_position_m[gait.next_leg]))
+
+    _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 24.0, _backward(0.05), np.array([0.08, 0.0]), record)
+    assert len(bends) >= 4, bends
+    assert (min(bends) >= 0.3) == reached, bends
