@@ -59,7 +59,8 @@ def test_node_graph_and_headless_runner_give_the_same_outcome(tmp_path: Path) ->
                    "missed 1300-2800 controller ticks in 30 s even when quiet and walked (8 of 8 bench runs, "
                    "2026-12-17); with the controller in the bridge (the real-time default since) it misses none, but "
                    "at load 10-20 the one loop fell behind real time and the estimator and planner over DDS with it: "
-                   "it fell in 1 of 6 runs (README, Timing of the node graph, eighth round)",
+                   "it fell in 1 of 6 runs; in a quiet window 4 of 4 walked, loop p99 7.7-10.4 ms against 5 "
+                   "(README, Timing of the node graph)",
                    strict=False)
 def test_node_graph_walks_in_real_time(tmp_path: Path) -> None:
     """--realtime: the simulator on the wall clock, no node waits, the controller in the bridge's loop (the
