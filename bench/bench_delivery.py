@@ -9,7 +9,10 @@ it (slices of `spin_until_future_complete`). Per case: the CPU of each whole pro
 message, the subscriber's main thread alone, and how many messages arrived. Cases: `reliable` (the contract's
 default QoS, depth 10), `best-effort` (the subscription best effort),
 `spin-once` (reliable, the subscriber spinning `spin_once` per callback with `rclpy.ok()`, the loop before
-2026-12-16's fifth round). The cases alternate round by round; the table gives each case's median.
+2026-12-16's fifth round), `async` (reliable, the publisher's process with RMW_FASTRTPS_PUBLICATION_MODE=ASYNCHRONOUS:
+Fast DDS sends from its own thread, so `publish` returns once the sample is in the writer's history). The
+publisher's main thread is what a publish costs the loop that calls it. The cases alternate round by round; the
+table gives each case's median.
 """
 
 from __future__ import annotations
@@ -57,7 +60,7 @@ def publish(seconds: float, rate: float) -> None:
     while publisher.get_subscription_count() == 0:
         time.sleep(0.05)
     time.sleep(0.5)
-    started_cpu, count = _cpu_s(), 0
+    started_cpu, started_main, count = _cpu_s(), time.thread_time(), 0
     started = time.monotonic()
     while (now := time.monotonic()) < started + seconds:
         publisher.publish(data)
@@ -65,7 +68,7 @@ def publish(seconds: float, rate: float) -> None:
         ahead = started + count / rate - now
         if ahead > 0.001:
             time.sleep(ahead)
-    print(_cpu_s() - started_cpu, count)
+    print(_cpu_s() - started_cpu, time.thread_time() - started_main, count)
 
 
 def subscribe(case: str) -> None:
@@ -100,20 +103,22 @@ def subscribe(case: str) -> None:
     print(_cpu_s() - cpu, time.thread_time() - main, received[0])
 
 
-def run_case(case: str, seconds: float, rate: float) -> tuple[float, float, float, float]:
-    """(publisher, subscriber, subscriber main thread) CPU per message [us], share of messages received."""
+def run_case(case: str, seconds: float, rate: float) -> tuple[float, ...]:
+    """(publisher, publisher main thread, subscriber, subscriber main thread) CPU per message [us], share of
+    messages received."""
     me = [sys.executable, __file__]
     subscriber = subprocess.Popen([*me, "--role", "subscribe", "--case", case], stdout=subprocess.PIPE, text=True)
     time.sleep(1.0)
+    env = dict(os.environ, **({"RMW_FASTRTPS_PUBLICATION_MODE": "ASYNCHRONOUS"} if case == "async" else {}))
     publisher = subprocess.run([*me, "--role", "publish", "--seconds", str(seconds), "--rate", str(rate)],
-                               stdout=subprocess.PIPE, text=True, check=True)
+                               stdout=subprocess.PIPE, text=True, check=True, env=env)
     time.sleep(0.5)
     subscriber.send_signal(signal.SIGINT)
     out = subscriber.communicate(timeout=30)[0]
-    publisher_cpu, sent = (float(v) for v in publisher.stdout.split())
+    publisher_cpu, publisher_main, sent = (float(v) for v in publisher.stdout.split())
     subscriber_cpu, subscriber_main, got = (float(v) for v in out.split())
-    return (1e6 * publisher_cpu / sent, 1e6 * subscriber_cpu / max(got, 1), 1e6 * subscriber_main / max(got, 1),
-            got / sent)
+    return (1e6 * publisher_cpu / sent, 1e6 * publisher_main / sent, 1e6 * subscriber_cpu / max(got, 1),
+            1e6 * subscriber_main / max(got, 1), got / sent)
 
 
 def main() -> None:
@@ -124,7 +129,7 @@ def main() -> None:
     parser.add_argument("--rate", type=float, default=4000.0, help="messages per second")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--cases", nargs="+", default=["reliable", "best-effort", "spin-once"],
-                        choices=("reliable", "best-effort", "spin-once"))
+                        choices=("reliable", "best-effort", "spin-once", "async"))
     args = parser.parse_args()
     if args.role == "publish":
         return publish(args.seconds, args.rate)
@@ -135,18 +140,20 @@ def main() -> None:
 
     apply_local_dds_defaults()
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-    results: dict[str, list[tuple[float, float, float, float]]] = {case: [] for case in args.cases}
+    results: dict[str, list[tuple[float, ...]]] = {case: [] for case in args.cases}
     for _ in range(args.rounds):
         for case in args.cases:
             results[case].append(run_case(case, args.seconds, args.rate))
             print(f"{case}: {results[case][-1]}", flush=True)
     print(f"\nCPU per delivered message [us], median of {args.rounds} alternating rounds, {args.rate:g} messages/s "
           f"for {args.seconds:g} s; load average {os.getloadavg()[0]:.1f}")
-    print("| case | publisher process | subscriber process | subscriber main thread | received [%] |")
-    print("|---|---:|---:|---:|---:|")
+    print("| case | publisher process | publisher main thread | subscriber process | subscriber main thread "
+          "| received [%] |")
+    print("|---|---:|---:|---:|---:|---:|")
     for case, rows in results.items():
-        cells = [statistics.median(row[i] for row in rows) for i in range(4)]
-        print(f"| {case} | {cells[0]:.1f} | {cells[1]:.1f} | {cells[2]:.1f} | {100 * cells[3]:.1f} |")
+        cells = [statistics.median(row[i] for row in rows) for i in range(5)]
+        print(f"| {case} | {cells[0]:.1f} | {cells[1]:.1f} | {cells[2]:.1f} | {cells[3]:.1f} | "
+              f"{100 * cells[4]:.1f} |")
 
 
 if __name__ == "__main__":

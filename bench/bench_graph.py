@@ -2,7 +2,8 @@
 
     .venv/bin/python bench/bench_graph.py [--scenario test-1] [--mode reactive] [--seconds 76]
         [--configs lockstep lockstep+record realtime realtime+record] [--variant NAME:VAR=VALUE,...]
-        [--bin NAME:/other/venv/bin] [--launch NAME:evaluation_nice=N,params_file=PATH,controller_in_bridge=1]
+        [--bin NAME:/other/venv/bin[,controller_in_bridge=0|1]]
+        [--launch NAME:evaluation_nice=N,params_file=PATH,controller_in_bridge=1]
         [--repeat 1]
 
 First the headless runner (sim_bridge/headless_runner.py) runs the scenario for `--seconds` in this process; then
@@ -112,8 +113,10 @@ class DiagnosticsListener:
 
 def _variant(text: str, with_bin: bool) -> Variant:
     name, _, rest = text.partition(":")
-    if with_bin:
-        return Variant(name, bin_dir=Path(rest))
+    if with_bin:  # NAME:/path/bin[,controller_in_bridge=0|1]
+        path, _, option = rest.partition(",")
+        fused = option.partition("=")[2] if option.startswith("controller_in_bridge=") else None
+        return Variant(name, bin_dir=Path(path), controller_in_bridge=None if fused is None else fused in ("1", "true"))
     if not rest or rest.startswith(("evaluation_nice=", "params_file=", "groups=", "nice=",
                                     "controller_in_bridge=")):
         options = dict(item.split("=", 1) for item in rest.split(",") if item)
@@ -170,9 +173,8 @@ def run_graph_once(scenario: Path, mode: str, realtime: bool, record: bool, vari
     wait: dict[str, float] = {}
     listener = DiagnosticsListener()
     try:
-        # --bin (another venv's executables): separate processes, the only layout main's venv has
-        fused = variant.bin_dir is None and controller_in_bridge.choose(variant.controller_in_bridge, realtime,
-                                                                        False, variant.groups)
+        # --bin (another venv's executables): the same layout choice, its sim_bridge_with_controller
+        fused = controller_in_bridge.choose(variant.controller_in_bridge, realtime, False, variant.groups)
         with ProcessGraph(nodes, quiet=True, groups=variant.groups, controller_in_bridge=fused) as graph:
             pids = graph.pids()
             started = time.monotonic()
@@ -214,7 +216,10 @@ def main() -> None:
     parser.add_argument("--configs", nargs="+", default=["lockstep", "lockstep+record", "realtime",
                                                          "realtime+record"])
     parser.add_argument("--variant", action="append", default=[], help="NAME:VAR=VALUE,... (environment)")
-    parser.add_argument("--bin", action="append", default=[], help="NAME:/path/to/other/venv/bin")
+    parser.add_argument("--bin", action="append", default=[],
+                        help="NAME:/path/to/other/venv/bin[,controller_in_bridge=0|1] (default: the launcher's "
+                             "layout; a venv without sim_bridge_with_controller needs controller_in_bridge=0 in "
+                             "real time)")
     parser.add_argument("--launch", action="append", default=[],
                         help="NAME:evaluation_nice=N,params_file=PATH,groups=A+B/C+D,nice=A:N/B:M,"
                              "controller_in_bridge=0|1 (this tree's launcher options, NAME: alone = its defaults; "
@@ -254,6 +259,7 @@ def main() -> None:
     _print_per_sim_second(runs, "run-queue wait per node [s per simulated second]: runnable, waiting for a core "
                           "(/proc schedstat)", "wait_s", 3)
     _print_loops(runs)
+    _print_phases(runs)
     _print_misses(runs)
 
 
@@ -304,6 +310,24 @@ def _print_loops(runs: list[GraphRun]) -> None:
             cells.append("-" if v is None else f"{v['loop_time_p99_ms']:.1f} / {v['period_ms']:.0f}, "
                                                f"{v['deadline_misses']:.0f}")
         print(f"| {run.label} | " + " | ".join(cells) + " |")
+
+
+def _print_phases(runs: list[GraphRun]) -> None:
+    """The simulator's step, phase by phase (sim_bridge PHASES, LoopPhases), where its /diagnostics has them."""
+    from sim_bridge.bridge_node import PHASES
+
+    rows = [(run, run.status.get("sim_bridge", {})) for run in runs]
+    names = [p for p in (*PHASES, "total") if any(f"phase_{p}_p99_ms" in bridge for _, bridge in rows)]
+    if not names:
+        return
+    for suffix, what in (("", "wall"), ("_cpu", "thread CPU")):
+        print(f"\nsim_bridge step by phase, {what} time p50 / p99 [ms] (last 2000 steps)")
+        print("| run | " + " | ".join(names) + " |")
+        print("|---|" + "---:|" * len(names))
+        for run, bridge in rows:
+            cells = [f"{bridge[f'phase_{p}{suffix}_p50_ms']:.2f} / {bridge[f'phase_{p}{suffix}_p99_ms']:.2f}"
+                     if f"phase_{p}{suffix}_p99_ms" in bridge else "-" for p in names]
+            print(f"| {run.label} | " + " | ".join(cells) + " |")
 
 
 def _print_misses(runs: list[GraphRun]) -> None:

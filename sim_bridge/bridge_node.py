@@ -31,6 +31,7 @@ one line in `_publish_sensors` or `_publish_ground_truth`.
 from __future__ import annotations
 
 import functools
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -51,7 +52,7 @@ from centauro_payload_walk.contract import FOOT_KEYS, service_name, topic, topic
 from centauro_payload_walk.degraded_modes import DegradedMode, Level
 from centauro_payload_walk.errors import ConfigError, InputError
 from centauro_payload_walk.estimator.config import ESTIMATOR_PERIOD_S
-from centauro_payload_walk.loop_stats import LoopStats
+from centauro_payload_walk.loop_stats import LoopPhases, LoopStats
 from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
@@ -73,6 +74,10 @@ LOCKSTEP_OUTPUTS: dict[str, tuple[type, float]] = {
     "est_com_offset": (Vector3Stamped, ESTIMATOR_PERIOD_S),
     "planner_reference": (MultiDOFJointTrajectory, REFERENCE_PERIOD_S),
 }
+# A step's phases, in order: wall and thread CPU time of each on /diagnostics (LoopPhases: phase_<name>[_cpu]_p50_ms /
+# _p99_ms, and "total"), to tell a step that computes too long from one that waits for a core; "controller" only
+# with the controller in the loop
+PHASES = ("command", "physics", "sensors", "controller", "ground_truth", "ground_truth_publish", "visuals", "rest")
 
 
 
@@ -169,6 +174,7 @@ class SimBridgeNode(Node):
         self._startup_timeout_s, self._truth_every = config.startup_timeout_s, config.ground_truth_every_ticks
         self.sim = Simulation(sim_config, self._robot)
         self._stats = LoopStats(sim_config.control_period_s)
+        self._phases = LoopPhases(PHASES if controller is not None else tuple(p for p in PHASES if p != "controller"))
         self._latency = CommandLatency(config.command_latency_ticks, sim_config.control_period_s)
         # wall time from a tick's joint states going out to its command coming in (the loop's round trip)
         self._round_trip = LoopStats(sim_config.control_period_s)
@@ -370,6 +376,7 @@ class SimBridgeNode(Node):
     def _advance(self) -> None:
         began_wall_s = time.monotonic()
         started = time.perf_counter()
+        self._phases.begin()
         tick_s = self.sim.time_s
         due_s = self._latency.due_stamp_s(tick_s)
         command = self._latency.due(tick_s)
@@ -379,11 +386,15 @@ class SimBridgeNode(Node):
         self.missed_ticks += missed  # stepping on an older command (lockstep: absent controller; real time: late)
         if not self._lockstep:
             self._misses.step(began_wall_s, due_s, missed)
+        self._phases.mark("command")
         self.sim.step()
+        self._phases.mark("physics")
         self._publish_state()
         self._barrier.start_tick(self.sim.tick, self._last_publish_s, began_wall_s)
         self._stats.record(time.perf_counter() - started)
         self.diagnostics.set_mode("no_command", self._command_silent(), self.sim.time_s)
+        self._phases.mark("rest")
+        self._phases.end()
 
     def _command_silent(self) -> bool:
         """Lockstep: the barrier gave up on the command; real time: none for command_timeout of sim time."""
@@ -397,11 +408,16 @@ class SimBridgeNode(Node):
     def _publish_state(self) -> None:
         t, joints, imu = self.sim.time_s, self.sim.joint_state(), self.sim.imu()
         self._publish_sensors(t, joints, imu)
+        self._phases.mark("sensors")
         if self._controller is not None:
             self._step_controller(joints, imu)  # before the ground truth: the command's path is the loop's
+            self._phases.mark("controller")
         truth = self.sim.ground_truth()  # evaluation only: computed after the sensors are out (~0.13 ms a tick)
+        self._phases.mark("ground_truth")
         self._publish_ground_truth(truth, bool(self._truth_every) and self.sim.tick % self._truth_every == 0)
+        self._phases.mark("ground_truth_publish")
         self._visuals.publish(t, joints.position_rad, truth)
+        self._phases.mark("visuals")
         self._last_publish_s = time.monotonic()
         if len(self._published_wall_s) > 16:  # ticks never answered (a dead controller, lockstep timeouts)
             self._published_wall_s.clear()
@@ -449,10 +465,13 @@ class SimBridgeNode(Node):
             "late_commands": self.late_commands,
             "command_latency_ticks": self._latency.latency_ticks,
             "controller_in_loop": self._controller is not None,
+            # this process's Fast DDS writers (sim_bridge/bridge_with_controller.py); rmw_fastrtps's default: sync
+            "publication_mode": os.environ.get("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS"),
             **{f"command_round_trip_{k.removeprefix('loop_time_')}": v for k, v in self._round_trip.summary().items()
                if k.startswith("loop_time_")},
             "payload_mass_kg": f"{self.sim.payload_mass_kg[0]:g},{self.sim.payload_mass_kg[1]:g}",
         }
+        values.update(self._phases.summary())
         if not self._lockstep:
             values.update(self._misses.summary(self.missed_ticks))
         if self._lockstep:

@@ -137,6 +137,7 @@ class Simulation:
         self.data = mujoco.MjData(self.model)
         self._scratch = mujoco.MjData(self.model)
         self._index = {name: i for i, name in enumerate(self.mj.joint_names)}
+        self._indices: dict[tuple[str, ...], np.ndarray] = {}  # a command's joint names -> model indices
         # (39,) each, in the same order: what a command may ask for (a finite 1e308 made MuJoCo reset the world)
         self._q_ref_low = self.robot.joint_lower_rad - COMMAND_LIMIT_MARGIN_RAD
         self._q_ref_high = self.robot.joint_upper_rad + COMMAND_LIMIT_MARGIN_RAD
@@ -211,10 +212,14 @@ class Simulation:
         """The model indices of the command's joints; InputError for an unknown joint or a reference outside the
         joint's range by more than COMMAND_LIMIT_MARGIN_RAD, or faster than COMMAND_VELOCITY_FACTOR times its
         velocity limit."""
-        try:
-            idx = np.array([self._index[n] for n in command.names])
-        except KeyError as err:
-            raise InputError(f"unknown joint name {err.args[0]!r}") from None
+        idx = self._indices.get(command.names)
+        if idx is None:  # the controller sends the same names every tick: looked up once
+            try:
+                idx = np.array([self._index[n] for n in command.names])
+            except KeyError as err:
+                raise InputError(f"unknown joint name {err.args[0]!r}") from None
+            if len(self._indices) < 16:  # a stray publisher's many layouts stay uncached
+                self._indices[command.names] = idx
         outside = (command.position_rad < self._q_ref_low[idx]) | (command.position_rad > self._q_ref_high[idx])
         too_fast = np.abs(command.velocity_radps) > self._dq_ref_max[idx]
         if outside.any() or too_fast.any():

@@ -4,6 +4,7 @@ sim_bridge/bridge_with_controller.py): what it hands the controller, what it ref
 from __future__ import annotations
 
 import ast
+import dataclasses
 import json
 import re
 import subprocess
@@ -80,6 +81,10 @@ def test_the_layout_refuses_respawn_and_groups_with_its_nodes(tmp_path: Path) ->
     files = [command[i + 1] for i, arg in enumerate(command) if arg == "--params-file"]
     assert [Path(f).name for f in files][:2] == ["sim_bridge.yaml", "whole_body_controller.yaml"]
     assert "__node:=" not in " ".join(command)  # it would give both nodes one name
+    venv = tmp_path / "other" / "bin"  # nodes given as another venv's executables (bench_graph.py --bin)
+    elsewhere = [dataclasses.replace(by_name[n], executable=str(venv / by_name[n].executable))
+                 for n in controller_in_bridge.NODES]
+    assert in_bridge_command(elsewhere, tmp_path)[0] == str(venv / controller_in_bridge.EXECUTABLE)
 
 
 @pytest.mark.parametrize(("args", "reason"), [
@@ -166,6 +171,11 @@ def test_the_fused_process_keeps_contract_parameters_and_outcome(spinner, tmp_pa
         spinner.wait_for(lambda: any(n.endswith("whole_body_controller") for n in values) and any(
             v.get("controller_in_loop") == "True" for n, v in values.items() if n.endswith("sim_bridge")), 30.0,
             "/diagnostics of both nodes, the bridge's with its controller in the loop")
+        bridge = next(v for n, v in values.items() if n.endswith("sim_bridge"))
+        assert bridge["publication_mode"] == "ASYNCHRONOUS", bridge  # bridge_with_controller.py's default
+        # the step by phase, the controller's among them, each within the whole step
+        assert 0.0 < float(bridge["phase_controller_cpu_p50_ms"]) <= float(bridge["phase_total_cpu_p99_ms"])
+        assert float(bridge["phase_physics_p50_ms"]) <= float(bridge["phase_total_p99_ms"])
         commanded = sorted(commands)
         assert np.allclose(np.diff(commanded[-50:]), 0.005, atol=1e-6)  # one command every tick
 

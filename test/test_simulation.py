@@ -144,3 +144,21 @@ def test_no_cop_or_zmp_at_the_spawn_before_the_first_step() -> None:
     assert stepped.cop_m is not None and stepped.zmp_m is not None
     sim.reset()  # the bridge's ~/reset spawns again
     assert sim.ground_truth().zmp_m is None
+
+
+def test_a_command_goes_to_its_joints_whatever_names_came_before() -> None:
+    """The joint indices of a command's names are looked up once (Simulation.check_command): a later command with
+    other names, or the same names in another order, still drives exactly its own joints; an unknown name is
+    refused however often it comes."""
+    sim = Simulation()
+    names = sim.mj.joint_names
+    knee, hip = "knee_pitch_1", "hip_pitch_1"
+    for order in ((knee, hip), (hip, knee), (knee, hip)):
+        sim.apply(JointCommand(0.0, order, np.array([0.3, -0.2]) if order[0] == knee else np.array([-0.2, 0.3]),
+                               np.zeros(2)))
+        ctrl = sim.data.ctrl[sim.mj.actuator_id]
+        assert ctrl[names.index(knee)] == pytest.approx(0.3)
+        assert ctrl[names.index(hip)] == pytest.approx(-0.2)
+    for _ in range(2):
+        with pytest.raises(InputError, match="unknown joint"):
+            sim.apply(JointCommand(0.0, (knee, "no_such_joint"), np.zeros(2), np.zeros(2)))

@@ -39,8 +39,11 @@ def group_command(nodes: Sequence[NodeStart], params_dir: Path) -> list[str]:
 
 def in_bridge_command(nodes: Sequence[NodeStart], params_dir: Path) -> list[str]:
     """The simulator with the controller in its loop, one process (sim_bridge/bridge_with_controller.py): each
-    node's parameter file, keyed by its name; no name remap (it would rename both)."""
-    return [*_nice_prefix(max(n.niceness for n in nodes)), _executable_path(in_bridge.EXECUTABLE),
+    node's parameter file, keyed by its name; no name remap (it would rename both). Next to the nodes' own
+    executables when they are paths (bench_graph.py --bin: another venv's)."""
+    first = Path(nodes[0].executable)
+    executable = str(first.with_name(in_bridge.EXECUTABLE)) if first.is_absolute() else in_bridge.EXECUTABLE
+    return [*_nice_prefix(max(n.niceness for n in nodes)), _executable_path(executable),
             "--ros-args", *(arg for n in nodes for arg in _params_file_args(n, params_dir))]
 
 
