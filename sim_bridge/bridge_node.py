@@ -31,7 +31,6 @@ one line in `_publish_sensors` or `_publish_ground_truth`.
 from __future__ import annotations
 
 import functools
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -465,8 +464,6 @@ class SimBridgeNode(Node):
             "late_commands": self.late_commands,
             "command_latency_ticks": self._latency.latency_ticks,
             "controller_in_loop": self._controller is not None,
-            # this process's Fast DDS writers (sim_bridge/bridge_with_controller.py); rmw_fastrtps's default: sync
-            "publication_mode": os.environ.get("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS"),
             **{f"command_round_trip_{k.removeprefix('loop_time_')}": v for k, v in self._round_trip.summary().items()
                if k.startswith("loop_time_")},
             "payload_mass_kg": f"{self.sim.payload_mass_kg[0]:g},{self.sim.payload_mass_kg[1]:g}",

@@ -8,22 +8,14 @@ entries of the parameter files (keyed by node name, as graph_parameters writes t
 both one name and is refused). The controller is built first (`in_loop=True`: no /joint_states or /imu/data
 subscription); the simulator then hands it every tick's sensors right after publishing them and applies the
 command it returns (sim_bridge/bridge_node.py).
-
-Fast DDS publishes asynchronously in this process (RMW_FASTRTPS_PUBLICATION_MODE, unless the environment sets it):
-`publish` queues the sample and Fast DDS's own thread, without the GIL, sends it to every reader, so the ~17 writes
-of a tick cost the loop half as much (bench/bench_delivery.py `async`) and the readers' wake-ups no longer run inside
-the step. README "Timing of the node graph", ninth round.
 """
 
 from __future__ import annotations
 
-import os
 import sys
 from collections.abc import Sequence
 
 from centauro_payload_walk.errors import ConfigError
-
-PUBLICATION_MODE_ENV = "RMW_FASTRTPS_PUBLICATION_MODE"  # read by rmw_fastrtps when the process's participant is made
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -31,7 +23,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     if any("__node:=" in arg for arg in argv):
         print("sim_bridge_with_controller: a __node:= remap would give both nodes that name", file=sys.stderr)
         return 2
-    os.environ.setdefault(PUBLICATION_MODE_ENV, "ASYNCHRONOUS")  # before rclpy makes the participant
     from centauro_payload_walk.ros.node_main import run_nodes
     from centauro_payload_walk.ros.whole_body_controller_node import WholeBodyControllerNode
     from sim_bridge.bridge_node import SimBridgeNode

@@ -172,7 +172,6 @@ def test_the_fused_process_keeps_contract_parameters_and_outcome(spinner, tmp_pa
             v.get("controller_in_loop") == "True" for n, v in values.items() if n.endswith("sim_bridge")), 30.0,
             "/diagnostics of both nodes, the bridge's with its controller in the loop")
         bridge = next(v for n, v in values.items() if n.endswith("sim_bridge"))
-        assert bridge["publication_mode"] == "ASYNCHRONOUS", bridge  # bridge_with_controller.py's default
         # the step by phase, the controller's among them, each within the whole step
         assert 0.0 < float(bridge["phase_controller_cpu_p50_ms"]) <= float(bridge["phase_total_cpu_p99_ms"])
         assert float(bridge["phase_physics_p50_ms"]) <= float(bridge["phase_total_p99_ms"])
