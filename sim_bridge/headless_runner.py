@@ -150,10 +150,12 @@ class HeadlessRunner:
         """The command the simulator applied in the last tick."""
         return self._last_command
 
-    def tick(self, held_command: JointCommand | None = None) -> GroundTruth:
+    def tick(self, held_command: JointCommand | None = None, gone: frozenset[str] = frozenset()) -> GroundTruth:
         """One control period of the whole loop; returns the ground truth after it. With `held_command` the
         controller is gone (dead or paused): it is not stepped and the simulator holds that command, as sim_bridge
-        holds the last one it got (its no_command mode)."""
+        holds the last one it got (its no_command mode). `gone` may hold "com_estimator" (not stepped: the planner
+        gets no estimate, as from a dead or not yet joined node) and "com_planner" (not stepped: no new reference,
+        the controller's last one grows stale and it holds after its reference_timeout_s)."""
         sim, t = self.sim, self.sim.time_s
         scenario = self.config.scenario
         pose = scenario.arm_pose_at(t)
@@ -169,7 +171,8 @@ class HeadlessRunner:
         step_100hz = t >= self._next_100hz_s - 1e-9
         if step_100hz:
             self._next_100hz_s += ESTIMATOR_PERIOD_S
-            self._estimate = self._timed("com_estimator", lambda: self.estimator.step(joints, imu))
+            self._estimate = (None if "com_estimator" in gone
+                              else self._timed("com_estimator", lambda: self.estimator.step(joints, imu)))
             command = scenario.velocity_at(t)
             velocity = VelocityCommand(t, command.vx_mps, command.vy_mps, command.yaw_rate_radps)
             offset = pelvis = None
@@ -177,13 +180,15 @@ class HeadlessRunner:
                 offset = previous_estimate.com_offset_m[:2]
                 pelvis = np.concatenate([previous_estimate.pelvis_position_m,
                                          previous_estimate.pelvis_orientation_xyzw])
-            self._plan = self._timed(
-                "com_planner", lambda: self.planner.step(t, velocity, offset, joints.position_rad, pelvis)
-            )
-            self._plans.append(self._plan)
-            _log_estimate(self._log, self._estimate, self.payload_id.step(self._estimate))
+            if "com_planner" not in gone:
+                self._plan = self._timed(
+                    "com_planner", lambda: self.planner.step(t, velocity, offset, joints.position_rad, pelvis)
+                )
+                self._plans.append(self._plan)
+                self._log.add("planner_contacts", t, [float(self._plan.in_contact[leg]) for leg in FOOT_KEYS])
+            if self._estimate is not None:
+                _log_estimate(self._log, self._estimate, self.payload_id.step(self._estimate))
             self._log.add("cmd_vel", t, (command.vx_mps, command.vy_mps, command.yaw_rate_radps))
-            self._log.add("planner_contacts", t, [float(self._plan.in_contact[leg]) for leg in FOOT_KEYS])
         if held_command is None:
             reference = None if plan is None else plan.controller_reference()
             command = self._timed("whole_body_controller", lambda: self.controller.step(t, reference, joints, imu))

@@ -37,6 +37,28 @@ def test_headless_runner_is_deterministic() -> None:
     assert np.ptp(runs[0][:, 0]) > 0.005  # it did move (walking starts at 4 s)
 
 
+def test_a_node_gone_from_the_headless_runner_is_not_stepped() -> None:
+    # bench/bench_respawn_schedule.py plays dead nodes with it: a dead planner leaves the controller a reference
+    # that grows stale (it holds), a dead estimator leaves the planner without an estimate
+    runner = HeadlessRunner(RunConfig(scenario=TEST_1, reactive=True, duration_s=3.0))
+    for _ in range(200):
+        runner.tick()
+    assert runner.controller.stats.tracking
+    last = runner.reference
+    for _ in range(30):  # 0.15 s > the controller's reference_timeout_s
+        runner.tick(gone=frozenset({"com_planner"}))
+    assert last is not None and runner.reference is last
+    assert not runner.controller.stats.tracking
+    for _ in range(4):
+        runner.tick(gone=frozenset({"com_estimator"}))
+    assert runner.estimate is None
+    reference = runner.reference
+    assert reference is not None and reference.stamp_s > last.stamp_s  # the planner stepped without an estimate
+    for _ in range(4):
+        runner.tick()
+    assert runner.estimate is not None and runner.controller.stats.tracking
+
+
 def test_planner_reference_reaches_the_controller_the_same_way_by_message_and_in_process() -> None:
     runner = HeadlessRunner(RunConfig(scenario=TEST_1, reactive=True, duration_s=6.0))
     while runner.sim.time_s < 5.0:  # a swing is under way
