@@ -1,7 +1,8 @@
 """The respawn test's whole fault schedule, headless, with the outages a loaded machine gives (README "Faults").
 
     .venv/bin/python bench/bench_respawn_schedule.py [--estimator 0.8 3.5] [--planner 0.8 3.5]
-                                                     [--controller 0.8 3.5] [--end 40.0]
+                                                     [--controller 0.8 3.5] [--end 40.0] [--startup-gap 0.0]
+                                                     [--kills 4 11 18]
 
 test/test_fault_injection.py::test_killed_nodes_are_restarted_and_the_walk_goes_on in the graph kills the estimator
 at 4 s, the planner at 11 s and the controller at 18 s (with `step_height_m` set to 0.08 at 8 s), and each comes
@@ -16,7 +17,9 @@ kill to the restarted node's first step), one branch per outage forked at each k
 - controller dead: the simulator holds its last command, the planner rests after `controller_missed_periods`;
   restarted: a new controller from the measured joints (in a running graph: joins the planner's frame on the
   re-plan), the arm pose re-sent (the scenario driver re-sends it at the command rate), the planner re-plans
-  from the measured stance at its next step.
+  from the measured stance at its next step. `--startup-gap`: what a recorded graph run showed at that return, the
+  restarted controller's first tick, then none for that long (the bridge holding the command), then the planner
+  re-planning twice, 10 ms apart (the gap in the commands is longer than `held_replan_periods`).
 Per combination: whether and when it fell, how far the true pelvis went forward from 0.5 s after the controller's
 return to the end (the test asks > 0.05 m), the largest |controller model - true pelvis| in the plane and the
 largest model - IMU angle after that return. One child at a time: two processes, one simulating.
@@ -65,6 +68,7 @@ class Schedule:
         self.criteria = JudgingCriteria()
         self.fell_s: float | None = None
         self.retuned = False
+        self.startup_gap_s = 0.0  # a restarted controller's gap in its ticks after the first one (graph: 0.125 s)
 
     def run_until(self, until_s: float, gone: frozenset[str] = frozenset(),
                   each_tick: Callable[[], None] | None = None) -> bool:
@@ -131,8 +135,16 @@ class Schedule:
             runner.controller.set_arm_target(ARM_JOINTS, pose.positions_rad)
         back_s = runner.sim.time_s
         self.run_until(back_s + 0.005)  # the planner hears its first command, re-plans at its next step
+        if self.startup_gap_s > 0.0:  # graph: its first tick, then none for a while (start-up), the bridge holding
+            command = runner.last_command
+            while self.fell_s is None and runner.sim.time_s < back_s + 0.005 + self.startup_gap_s - 1e-9:
+                if fallen(runner.tick(held_command=command), self.criteria):
+                    self.fell_s = runner.sim.time_s
         runner.planner.come_to_rest(False)
         runner.planner.reset()
+        if self.startup_gap_s > 0.0:  # and the planner re-plans again at its next step for that gap in the commands
+            self.run_until(runner.sim.time_s + 0.01)
+            runner.planner.reset()
         max_gap, max_tilt, x_from = 0.0, 0.0, None
 
         def follow() -> None:
@@ -163,11 +175,18 @@ def main() -> None:
     parser.add_argument("--planner", nargs="+", type=float, default=[0.8, 3.5])
     parser.add_argument("--controller", nargs="+", type=float, default=[0.8, 3.5])
     parser.add_argument("--end", dest="end_s", type=float, default=RESPAWN_RUN_S)
+    parser.add_argument("--kills", nargs=3, type=float, default=[fault.at_s for fault in respawn_faults()],
+                        help="sim times of the estimator's, planner's and controller's kills [s]")
+    parser.add_argument("--startup-gap", dest="startup_gap_s", type=float, default=0.0,
+                        help="sim s without ticks after the restarted controller's first, then two re-plans 10 ms "
+                             "apart (a recorded graph run: 0.125 s)")
     args = parser.parse_args()
-    kills = [fault.at_s for fault in respawn_faults()]
+    kills = list(args.kills)
     scenario = parse_scenario("fault", walk_scenario(args.end_s), arm_pose_table())
     schedule = Schedule(HeadlessRunner(RunConfig(scenario=scenario, reactive=True)), args.end_s)
-    print(f"kills at {kills} s (estimator, planner, controller), outages in sim time, run to {args.end_s} s")
+    schedule.startup_gap_s = args.startup_gap_s
+    print(f"kills at {kills} s (estimator, planner, controller), outages in sim time, run to {args.end_s} s, "
+          f"restarted controller's start-up gap {args.startup_gap_s} s")
     print("| estimator out [s] | planner out [s] | controller out [s] | fell at [s] | controller back at [s] | "
           "walked from 0.5 s after it [m] | max model - true pelvis after [m] | max model - IMU after [deg] |")
     print("|---:|---:|---:|---|---:|---:|---:|---:|")
