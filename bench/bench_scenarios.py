@@ -18,6 +18,7 @@ import numpy as np
 import yaml
 
 from centauro_payload_walk.analysis.progress import StderrProgress
+from centauro_payload_walk.controller.whole_body_controller import STRAIGHT_KNEE_RAD
 from centauro_payload_walk.scenario import available_scenarios, load_scenario
 from sim_bridge.headless_runner import HeadlessRunner, RunConfig, RunResult
 
@@ -27,7 +28,8 @@ COLUMNS = (
     "largest ZMP dist.: at [s], samples in a row, loaded feet",
     "<3 loaded feet [%]", "fewer loaded than planned [%]", "offset error after 3 s, median / max [cm]",
     "model vs true pelvis max [cm]", "feet on the step, max", "touchdowns pulled in",
-    "straight-knee touchdowns / all (min knee bend [rad])", "sim / wall [s]",
+    f"straight-knee touchdowns (bent < {STRAIGHT_KNEE_RAD} rad) / all",
+    "knee bend at touchdown, front / hind: min, p10, median [rad]", "sim / wall [s]",
 )
 
 
@@ -89,7 +91,9 @@ def table_row(runner: HeadlessRunner, result: RunResult) -> str:
         largest,
         _cm(feet.get("fewer_than_three_share")), _cm(feet.get("fewer_than_planned_share")), error,
         _cm(gap.get("max_m")), feet_up, str(runner.planner.touchdowns_pulled_in),
-        f"{knees.straight_touchdowns} / {knees.touchdowns} ({knees.min_touchdown_knee_bend_rad:.2f})",
+        f"{knees.straight_touchdowns} / {knees.touchdowns}",
+        " / ".join(f"{k.min_rad:.2f}, {k.p10_rad:.2f}, {k.median_rad:.2f}" for k in (knees.front_knees,
+                                                                                 knees.hind_knees)),
         f"{result.sim_time_s:.0f} / {result.wall_time_s:.0f}",
     ]
     return "| " + " | ".join(cells) + " |"

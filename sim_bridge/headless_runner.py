@@ -25,7 +25,7 @@ from centauro_payload_walk.analysis.run_log import RunLog
 from centauro_payload_walk.contract import FOOT_KEYS
 from centauro_payload_walk.controller.config import ControllerConfig
 from centauro_payload_walk.controller.reference import reference_stamp_s
-from centauro_payload_walk.controller.whole_body_controller import WholeBodyController
+from centauro_payload_walk.controller.whole_body_controller import WholeBodyController, touchdown_knee_values
 from centauro_payload_walk.estimator.com_estimator import ComEstimator, contact_thresholds
 from centauro_payload_walk.estimator.config import ESTIMATOR_PERIOD_S, EstimatorConfig
 from centauro_payload_walk.estimator.estimate import ComEstimate
@@ -225,7 +225,10 @@ class HeadlessRunner:
         """The run so far, judged (also for a caller that steps `tick()` itself)."""
         label = f"{self.config.scenario.name} {'reactive' if self.config.reactive else 'nominal'}"
         for name, stats in self.stats.items():
-            self._log.add_diagnostics(f"/{name}", self.sim.time_s, stats.summary())
+            values = stats.summary()
+            if name == "whole_body_controller":  # as the node publishes them
+                values.update(touchdown_knee_values(self.controller.stats))
+            self._log.add_diagnostics(f"/{name}", self.sim.time_s, values)
         run_data = self._log.run_data(label, source="headless")
         analysis = analyse_run(run_data, criteria or JudgingCriteria(), self.robot.total_mass_kg)
         return RunResult(analysis, self.sim.time_s, wall_time_s, {n: s.summary() for n, s in self.stats.items()})

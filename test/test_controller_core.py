@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -308,8 +309,8 @@ def test_touchdowns_are_counted_with_the_measured_knee_bend(controller: WholeBod
     base = standing_reference(0.0)
     knee = robot.joint_names.index("knee_pitch_1")  # lf
     swinging = {leg: leg != "lf" for leg in LEG_KEYS}
-    for k, (contact, knee_rad) in enumerate([(swinging, None), (base.in_contact, 0.02),  # lands straight
-                                             (base.in_contact, 0.02), (swinging, None), (base.in_contact, None)]):
+    for k, (contact, knee_rad) in enumerate([(swinging, None), (base.in_contact, 0.35),  # lands straight
+                                             (base.in_contact, 0.35), (swinging, None), (base.in_contact, None)]):
         joints, imu = standing_measurement(k * DT)
         if knee_rad is not None:
             position = joints.position_rad.copy()
@@ -318,8 +319,13 @@ def test_touchdowns_are_counted_with_the_measured_knee_bend(controller: WholeBod
         controller.step(k * DT, replace(base, stamp_s=k * DT, in_contact=contact), joints, imu)
     stats = controller.stats
     assert stats.touchdowns == 2  # a foot staying down is not a new touchdown
-    assert stats.straight_touchdowns == 1
-    assert stats.min_touchdown_knee_bend_rad == pytest.approx(0.02)
+    assert stats.straight_touchdowns == 1  # 0.35 rad: within 0.4 rad of straight, though past the IK's 0.1 rad bound
+    assert stats.min_touchdown_knee_bend_rad == pytest.approx(0.35)
+    standing_bend = abs(float(robot.q_standing[7 + robot.joint_index("knee_pitch_1")]))
+    front, hind = stats.front_knees, stats.hind_knees
+    assert (front.touchdowns, front.straight, hind.touchdowns, hind.straight) == (2, 1, 0, 0)
+    assert front.min_rad == pytest.approx(0.35) and front.median_rad == pytest.approx((0.35 + standing_bend) / 2)
+    assert front.min_rad < front.p10_rad < front.median_rad and math.isnan(hind.median_rad)
 
 
 @pytest.mark.parametrize("sway_damping", [0.0, 0.5])

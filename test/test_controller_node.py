@@ -164,6 +164,7 @@ def test_holds_posture_and_drops_malformed_input(spinner) -> None:  # type: igno
     latest = harness.diagnostics[-1]
     assert latest["rejected_reference"] == "2" and latest["rejected_arm_reference"] == "2"
     assert latest["level1_status"] == "solved" and "active_velocity_limits" in latest
+    assert latest["front_touchdowns"] == "0" and "front_touchdown_knee_min_rad" not in latest  # none yet: no bends
 
 
 def _set_parameters_ok(node: Node, client_node: Node, spinner, **values: object) -> bool:  # type: ignore[no-untyped-def]

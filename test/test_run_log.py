@@ -13,6 +13,7 @@ import pytest
 
 from centauro_payload_walk.analysis import run_log
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
+from centauro_payload_walk.analysis.report import summary_table
 from centauro_payload_walk.analysis.run_analysis import analyse_run
 from centauro_payload_walk.analysis.run_data import SERIES_KEYS, NodeDiagnostics, PolygonSeries, RunData, Series
 from centauro_payload_walk.analysis.run_log import RunLog
@@ -199,3 +200,24 @@ def test_width_and_order_as_the_lists_chose_them(seed: int, monkeypatch: pytest.
         assert tee.latest_stamp_s(key) is not None
     tee.add_polygon(0.0, np.zeros((3, 3)))
     _same_run_data(new.run_data("synthetic"), old.run_data("synthetic"))
+
+
+def test_the_touchdown_knees_are_read_from_the_controllers_last_status() -> None:
+    """The controller's /diagnostics carry running counts and bends: the analyzer reports the last (the whole run),
+    per leg pair, in the metrics and in the report's table; a pair without touchdowns has no bends."""
+    log = RunLog()
+    log.add("gt_com", 0.0, [0.0, 0.0, 0.7])
+    log.add("gt_com", 2.0, [0.1, 0.0, 0.7])
+    empty = {"front_touchdowns": 0, "front_straight_knee_touchdowns": 0, "hind_touchdowns": 0,
+             "hind_straight_knee_touchdowns": 0}
+    log.add_diagnostics("/whole_body_controller", 1.0, empty)
+    log.add_diagnostics("/whole_body_controller", 2.0, {
+        **empty, "front_touchdowns": 3, "front_straight_knee_touchdowns": 2, "front_touchdown_knee_min_rad": 0.1,
+        "front_touchdown_knee_p10_rad": 0.12, "front_touchdown_knee_median_rad": 0.2})
+    metrics = analyse_run(log.run_data("knees"), JudgingCriteria(), 100.0).metrics
+    knees = metrics["touchdown_knees"]
+    assert knees["front"] == {"touchdowns": 3, "straight": 2, "min_rad": 0.1, "p10_rad": 0.12, "median_rad": 0.2}
+    assert knees["hind"]["touchdowns"] == 0 and knees["hind"]["median_rad"] is None
+    row = next(line for line in summary_table([metrics]) if "knee bend" in line)
+    assert "2 / 3, 0.10, 0.12, 0.20 / 0 / 0, n/a" in row
+    assert not analyse_run(RunLog().run_data("none"), JudgingCriteria(), 100.0).metrics["touchdown_knees"]["available"]

@@ -80,6 +80,18 @@ def _degraded(metrics: dict[str, Any]) -> str:
     return "; ".join(cells) or "none"
 
 
+def _knees(metrics: dict[str, Any]) -> str:
+    knees = metrics.get("touchdown_knees", {})
+    if not knees.get("available"):
+        return _NA
+    cells = []
+    for pair in ("front", "hind"):
+        k = knees[pair]
+        bends = ", ".join(_number(k[key], 1.0, 2) for key in ("min_rad", "p10_rad", "median_rad"))
+        cells.append(f"{k['straight']} / {k['touchdowns']}, {bends}")
+    return " / ".join(cells)
+
+
 def _fall(metrics: dict[str, Any]) -> str:
     falls = metrics.get("falls", {})
     if not falls.get("available"):
@@ -181,6 +193,7 @@ _ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
     ("controller model vs true pelvis, max / final [cm]",
      lambda r: _pair(r, "model_gap", ("max_m", "final_m"), 100.0, 1)),
     ("loaded feet on raised ground (step), max", _raised),
+    ("knee bend at the planned touchdowns, front / hind: straight / all, min, p10, median [rad]", _knees),
     ("payload mass: slowest settling [s] / largest error after [kg]", lambda r: _payload(r, "mass", 1.0)),
     ("payload per hand: slowest settling [s] / largest error after [kg]", lambda r: _payload(r, "hands", 1.0)),
     ("payload location (xy): slowest settling [s] / largest error after [cm]",

@@ -60,6 +60,7 @@ def analyse_run(run: RunData, criteria: m.JudgingCriteria, nominal_mass_kg: floa
         "raised_ground": analysis.raised_ground(),
         "payload_identification": analysis.payload_identification(),
         "loop_times": analysis.loop_times(),
+        "touchdown_knees": analysis.touchdown_knees(),
         "degraded_modes": analysis.degraded_modes(),
     }
     return RunAnalysis(run=run, metrics=metrics, traces=analysis.traces, violations=analysis.violations)
@@ -472,6 +473,27 @@ class _Analysis:
                     nodes.setdefault(name, {})[mode] = {"time_s": time_s, "entries": int(round(entries))}
         total = sum(mode["time_s"] for modes in nodes.values() for mode in modes.values())
         return {"available": True, "degraded": bool(nodes), "time_s_total": total, "nodes": nodes}
+
+    def touchdown_knees(self) -> dict[str, Any]:
+        """The measured knee bend at the planned touchdowns, per leg pair (the controller's /diagnostics: running
+        counts and min / p10 / median over its run so far, so the last values hold for the whole run)."""
+        nodes = [node for name, node in self.run.diagnostics.items() if name.endswith("whole_body_controller")]
+        if not nodes or "front_touchdowns" not in nodes[0].values:
+            return _unavailable(self.run.unavailable("diagnostics") or "no touchdown knees in the controller's status")
+        values = nodes[0].values
+
+        def last(key: str) -> float | None:
+            finite = values.get(key, np.zeros(0))
+            finite = finite[np.isfinite(finite)]
+            return float(finite[-1]) if finite.size else None
+
+        result: dict[str, Any] = {"available": True}
+        for pair in ("front", "hind"):
+            result[pair] = {"touchdowns": int(last(f"{pair}_touchdowns") or 0),
+                            "straight": int(last(f"{pair}_straight_knee_touchdowns") or 0),
+                            **{f"{name}_rad": last(f"{pair}_touchdown_knee_{name}_rad")
+                               for name in ("min", "p10", "median")}}
+        return result
 
     def loop_times(self) -> dict[str, Any]:
         if not self.run.diagnostics:

@@ -54,6 +54,7 @@ README, Faults).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -102,8 +103,34 @@ from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointS
 ARM_TARGET_JOINTS = ("torso_yaw", *ARM_JOINTS)  # what ~/arm_reference may set (the hands' kinematic chains)
 _ACTIVE_TOLERANCE = 1e-7  # rad/s: a variable this close to a bound counts as an active limit
 KNEE_MIN_BEND_RAD = 0.1  # the IK keeps every knee at least this far from straight
-# A foot that touches down with its measured knee bent less than this lands straight: it can neither push nor absorb
-STRAIGHT_KNEE_RAD = 0.1
+# A foot that touches down with its measured knee bent less than this lands straight. Why 0.4 rad, from the nominal
+# leg's geometry (hip pitch - knee - ankle pitch; the hip-ankle distance r is 0.500 m at knee 0): the leg can still
+# lengthen by r(0) - r(k) = 0.1 / 0.5 / 1.0 / 1.5 cm from a bend of 0.1 / 0.3 / 0.4 / 0.5 rad (standing, front knee
+# 1.30 rad: 9.7 cm), and dr/dk, the leg length a knee error or torque moves, is 0.012 / 0.036 / 0.048 / 0.059 m/rad
+# (90 deg: 0.166). Below 0.4 rad a landing leg has lost 90 % of its standing extension reserve (less than the 1.4-2.1
+# cm the front feet arrive high at the planned touchdown, README issue 14) and 92 % of its compliance along the leg,
+# (dr/dk)^2: it can neither reach down, push nor absorb. The IK's own bound (0.1 rad) counted only knees past it.
+STRAIGHT_KNEE_RAD = 0.4
+FRONT_LEGS = ("lf", "rf")
+
+
+@dataclass(frozen=True)
+class TouchdownKnees:
+    """The measured knee bends [rad] of one leg pair's touchdowns (planned instants) so far."""
+
+    touchdowns: int
+    straight: int  # bent less than STRAIGHT_KNEE_RAD
+    min_rad: float  # nan before the first
+    p10_rad: float
+    median_rad: float
+
+    @staticmethod
+    def of(bends_rad: Sequence[float]) -> TouchdownKnees:
+        if not bends_rad:
+            return TouchdownKnees(0, 0, math.nan, math.nan, math.nan)
+        bends = np.asarray(bends_rad, dtype=float)
+        return TouchdownKnees(len(bends), int(np.count_nonzero(bends < STRAIGHT_KNEE_RAD)), float(bends.min()),
+                              float(np.percentile(bends, 10.0)), float(np.median(bends)))
 
 
 @dataclass(frozen=True)
@@ -127,6 +154,21 @@ class ControllerStats:
     touchdowns: int  # planned touchdowns seen with measured joints, since construction
     straight_touchdowns: int  # ... of which the measured knee was bent less than STRAIGHT_KNEE_RAD
     min_touchdown_knee_bend_rad: float  # smallest measured knee bend at a touchdown (inf before the first)
+    front_knees: TouchdownKnees  # the front legs' touchdowns (lf, rf)
+    hind_knees: TouchdownKnees  # the hind legs' touchdowns (lh, rh)
+
+
+def touchdown_knee_values(stats: ControllerStats) -> dict[str, float]:
+    """The touchdown knee bends as /diagnostics key/values (the analyzer reads them back): per leg pair the count,
+    how many landed straight, and min / p10 / median [rad] once there is one."""
+    values: dict[str, float] = {}
+    for pair, knees in (("front", stats.front_knees), ("hind", stats.hind_knees)):
+        values[f"{pair}_touchdowns"] = knees.touchdowns
+        values[f"{pair}_straight_knee_touchdowns"] = knees.straight
+        if knees.touchdowns:
+            values.update({f"{pair}_touchdown_knee_{name}_rad": value for name, value in
+                           (("min", knees.min_rad), ("p10", knees.p10_rad), ("median", knees.median_rad))})
+    return values
 
 
 @dataclass(frozen=True)
@@ -160,6 +202,8 @@ class WholeBodyController:
         self._touchdowns = 0
         self._straight_touchdowns = 0
         self._min_touchdown_knee_bend_rad = float("inf")
+        self._touchdown_bends_rad: dict[bool, list[float]] = {True: [], False: []}  # front? -> bends
+        self._touchdown_knees = {front: TouchdownKnees.of([]) for front in (True, False)}
         self._knee_names = {leg: leg_joints(leg)[2] for leg in LEG_KEYS}
         self._kin = Kinematics(robot)
         self._reference_kin = Kinematics(robot, with_com=False)  # FK of the arm target, for the hand references
@@ -286,7 +330,8 @@ class WholeBodyController:
         self._alignment = (0.0, 0.0)
         self._stats = ControllerStats(0.0, 0.0, False, "not run", "not run", 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0,
                                       self._base_state_rejections, self._touchdowns, self._straight_touchdowns,
-                                      self._min_touchdown_knee_bend_rad)
+                                      self._min_touchdown_knee_bend_rad, self._touchdown_knees[True],
+                                      self._touchdown_knees[False])
         self._last_solution: HierarchySolution | None = None
 
     def set_arm_target(self, names: Sequence[str], positions_rad: Sequence[float] | np.ndarray) -> None:
@@ -358,6 +403,8 @@ class WholeBodyController:
             touchdowns=self._touchdowns,
             straight_touchdowns=self._straight_touchdowns,
             min_touchdown_knee_bend_rad=self._min_touchdown_knee_bend_rad,
+            front_knees=self._touchdown_knees[True],
+            hind_knees=self._touchdown_knees[False],
         )
         return JointCommand(
             stamp_s=float(time_s),
@@ -570,6 +617,9 @@ class WholeBodyController:
             self._touchdowns += 1
             self._straight_touchdowns += int(bend < STRAIGHT_KNEE_RAD)
             self._min_touchdown_knee_bend_rad = min(self._min_touchdown_knee_bend_rad, bend)
+            front = leg in FRONT_LEGS
+            self._touchdown_bends_rad[front].append(bend)
+            self._touchdown_knees[front] = TouchdownKnees.of(self._touchdown_bends_rad[front])
 
     def _set_reference_targets(self, reference: ControllerReference) -> list[str]:
         """Targets from the planner; returns the legs that touch down at this tick."""

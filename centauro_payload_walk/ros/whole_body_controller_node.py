@@ -44,7 +44,11 @@ from centauro_payload_walk.controller.reference import (
     ControllerReference,
     reference_stamp_s,
 )
-from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JOINTS, WholeBodyController
+from centauro_payload_walk.controller.whole_body_controller import (
+    ARM_TARGET_JOINTS,
+    WholeBodyController,
+    touchdown_knee_values,
+)
 from centauro_payload_walk.degraded_modes import DegradedMode, Level
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.loop_stats import LoopStats
@@ -360,6 +364,7 @@ class WholeBodyControllerNode(Node):
             "duplicate_ticks": self.duplicate_ticks,
             "last_rejection": self._last_reason,
         }
+        values.update(touchdown_knee_values(stats))
         if self._reference is not None and math.isfinite(self._last_stamp_s):
             values["reference_age_s"] = self._last_stamp_s - self._reference.stamp_s
         if self._imu is not None:
