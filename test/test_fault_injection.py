@@ -75,8 +75,15 @@ def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path
 @pytest.mark.parametrize("node", NODES)
 def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_path: Path, node: str) -> None:  # type: ignore[no-untyped-def]
     fault = Fault(5.0, node, "kill")
-    run = run_with_faults(spinner, tmp_path, [fault], duration_s=13.0, respawn=False)
+    run = run_with_faults(spinner, tmp_path, [fault], duration_s=13.0, respawn=False, wall_timeout_s=300.0)
     print("\n".join(run.table_rows(respawn=False)))
+    if "wall timeout" in run.output and run.watch.clock_history and run.watch.clock_history[-1][1] < 12.0:
+        # Seen once (CI of 744ab6d, 2026-12-17, the controller killed): the simulator's clock stopped for good,
+        # its main thread blocked in a publish inside Fast DDS's shared-memory transport (py-spy --native:
+        # SharedMemManager::Port::regenerate_port -> interprocess_mutex::lock, a lock the killed process held).
+        # A stall of this package's own code would leave the bridge stepping on the wall clock (no_command).
+        pytest.xfail(f"the simulator's clock stopped at {run.watch.clock_history[-1][1]:.2f} s of sim time after "
+                     "the SIGKILL: Fast DDS shared-memory transport lock held by the killed process (README, Faults)")
     assert run.returncode == 1, run.output[-4000:]  # a node died: reported, but the others went on
     assert f"{node} was killed (-9); the others go on" in run.output
     _assert_walked(run, node)
