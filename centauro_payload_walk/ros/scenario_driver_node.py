@@ -58,6 +58,9 @@ PARAMS = [
 
 
 CHECK_PERIOD_S = 5.0  # [s, sim time] how often the simulator's and the planner's parameters are read again
+# [s, sim time] the next try while a checked node's parameter services are not up yet: a slow start (a node group's
+# imports) must not leave a run shorter than CHECK_PERIOD_S never checked
+CHECK_RETRY_S = 0.1
 
 
 def _driver_config(values: dict[str, Any]) -> dict[str, Any]:
@@ -129,18 +132,22 @@ class ScenarioDriver(Node):
             self._bridge_params.set_parameters([Parameter("payload_mass_left", value=float(payload[0])),
                                                 Parameter("payload_mass_right", value=float(payload[1]))])
         if t >= self._next_check_s:
-            self._next_check_s = t + CHECK_PERIOD_S
-            self._read_checked_parameters(t)
+            self._next_check_s = t + (CHECK_PERIOD_S if self._read_checked_parameters(t) else CHECK_RETRY_S)
         if t >= scenario.duration_s:
             self.finish()
 
-    def _read_checked_parameters(self, t_s: float) -> None:
+    def _read_checked_parameters(self, t_s: float) -> bool:
+        """Asks every checked node that is up; False if one was not (tried again after CHECK_RETRY_S; a request
+        that is never answered is asked again at the next check)."""
+        all_asked = True
         for node, client in self._param_clients.items():
             if not client.services_are_ready():
-                continue  # not up yet: tried again at the next check (as is a request that is never answered)
+                all_asked = False
+                continue
             names = self.check.parameter_names(node)
             future = client.get_parameters(names)
             future.add_done_callback(lambda f, node=node, names=names: self._on_parameters(node, names, t_s, f))
+        return all_asked
 
     def _on_parameters(self, node: str, names: list[str], t_s: float, future: Any) -> None:
         result = future.result()
