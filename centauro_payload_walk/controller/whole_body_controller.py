@@ -199,9 +199,6 @@ class WholeBodyController:
         self._measured: BaseState | None = None
         self._base_state_rejections = 0
         self._last_base_state_error = ""
-        self._touchdowns = 0
-        self._straight_touchdowns = 0
-        self._min_touchdown_knee_bend_rad = float("inf")
         self._touchdown_bends_rad: dict[bool, list[float]] = {True: [], False: []}  # front? -> bends
         self._touchdown_knees = {front: TouchdownKnees.of([]) for front in (True, False)}
         self._knee_names = {leg: leg_joints(leg)[2] for leg in LEG_KEYS}
@@ -329,9 +326,8 @@ class WholeBodyController:
         self._model_from_base_state = in_running_graph
         self._alignment = (0.0, 0.0)
         self._stats = ControllerStats(0.0, 0.0, False, "not run", "not run", 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0,
-                                      self._base_state_rejections, self._touchdowns, self._straight_touchdowns,
-                                      self._min_touchdown_knee_bend_rad, self._touchdown_knees[True],
-                                      self._touchdown_knees[False])
+                                      self._base_state_rejections, *self._touchdown_totals(),
+                                      self._touchdown_knees[True], self._touchdown_knees[False])
         self._last_solution: HierarchySolution | None = None
 
     def set_arm_target(self, names: Sequence[str], positions_rad: Sequence[float] | np.ndarray) -> None:
@@ -385,6 +381,7 @@ class WholeBodyController:
         active = 7 + self._joint_indices
         self._q[active] = self._q[active].clip(self._q_lower, self._q_upper)  # round-off only
         self._kin.update(self._q)
+        touchdowns, straight_touchdowns, min_touchdown_knee_bend_rad = self._touchdown_totals()
         self._stats = ControllerStats(
             stamp_s=float(time_s),
             cycle_time_s=time.perf_counter() - start,
@@ -400,9 +397,9 @@ class WholeBodyController:
             alignment_offset_m=self._alignment[0],
             alignment_yaw_rad=self._alignment[1],
             base_state_rejections=self._base_state_rejections,
-            touchdowns=self._touchdowns,
-            straight_touchdowns=self._straight_touchdowns,
-            min_touchdown_knee_bend_rad=self._min_touchdown_knee_bend_rad,
+            touchdowns=touchdowns,
+            straight_touchdowns=straight_touchdowns,
+            min_touchdown_knee_bend_rad=min_touchdown_knee_bend_rad,
             front_knees=self._touchdown_knees[True],
             hind_knees=self._touchdown_knees[False],
         )
@@ -610,13 +607,16 @@ class WholeBodyController:
             self._kin.update(self._q)
         return float(np.linalg.norm(offset)), float(yaw)
 
+    def _touchdown_totals(self) -> tuple[int, int, float]:
+        """Both leg pairs together: touchdowns, how many straight, smallest bend [rad] (inf before the first)."""
+        front, hind = self._touchdown_knees[True], self._touchdown_knees[False]
+        bends = (*self._touchdown_bends_rad[True], *self._touchdown_bends_rad[False])
+        return front.touchdowns + hind.touchdowns, front.straight + hind.straight, min(bends, default=float("inf"))
+
     def _count_touchdowns(self, legs: list[str], joints: JointStateSample) -> None:
         """The measured knee bend of each leg touching down this tick (the planned instant)."""
         for leg in legs:
             bend = abs(float(joints.position_rad[joints.names.index(self._knee_names[leg])]))
-            self._touchdowns += 1
-            self._straight_touchdowns += int(bend < STRAIGHT_KNEE_RAD)
-            self._min_touchdown_knee_bend_rad = min(self._min_touchdown_knee_bend_rad, bend)
             front = leg in FRONT_LEGS
             self._touchdown_bends_rad[front].append(bend)
             self._touchdown_knees[front] = TouchdownKnees.of(self._touchdown_bends_rad[front])
