@@ -10,7 +10,9 @@ message, the subscriber's main thread alone, and how many messages arrived. Case
 default QoS, depth 10), `best-effort` (the subscription best effort),
 `spin-once` (reliable, the subscriber spinning `spin_once` per callback with `rclpy.ok()`, the loop before
 2026-12-16's fifth round), `async` (reliable, the publisher's process with RMW_FASTRTPS_PUBLICATION_MODE=ASYNCHRONOUS:
-Fast DDS sends from its own thread, so `publish` returns once the sample is in the writer's history). The
+Fast DDS sends from its own thread, so `publish` returns once the sample is in the writer's history), `shm` and
+`udp` (reliable, both processes with user data over Fast DDS's shared memory / over loopback UDP,
+PAYLOAD_WALK_DDS_USER_DATA=shm / udp, centauro_payload_walk/ros_env.py; the other cases take this environment's). The
 publisher's main thread is what a publish costs the loop that calls it. The cases alternate round by round; the
 table gives each case's median.
 """
@@ -106,10 +108,16 @@ def subscribe(case: str) -> None:
 def run_case(case: str, seconds: float, rate: float) -> tuple[float, ...]:
     """(publisher, publisher main thread, subscriber, subscriber main thread) CPU per message [us], share of
     messages received."""
+    from centauro_payload_walk.ros_env import USER_DATA_TRANSPORT_ENV, apply_local_dds_defaults
+
     me = [sys.executable, __file__]
-    subscriber = subprocess.Popen([*me, "--role", "subscribe", "--case", case], stdout=subprocess.PIPE, text=True)
+    both = dict(os.environ)
+    if case in ("shm", "udp"):
+        both = dict(apply_local_dds_defaults({**both, USER_DATA_TRANSPORT_ENV: case}))
+    subscriber = subprocess.Popen([*me, "--role", "subscribe", "--case", case], stdout=subprocess.PIPE, text=True,
+                                  env=both)
     time.sleep(1.0)
-    env = dict(os.environ, **({"RMW_FASTRTPS_PUBLICATION_MODE": "ASYNCHRONOUS"} if case == "async" else {}))
+    env = dict(both, **({"RMW_FASTRTPS_PUBLICATION_MODE": "ASYNCHRONOUS"} if case == "async" else {}))
     publisher = subprocess.run([*me, "--role", "publish", "--seconds", str(seconds), "--rate", str(rate)],
                                stdout=subprocess.PIPE, text=True, check=True, env=env)
     time.sleep(0.5)
@@ -129,7 +137,7 @@ def main() -> None:
     parser.add_argument("--rate", type=float, default=4000.0, help="messages per second")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--cases", nargs="+", default=["reliable", "best-effort", "spin-once"],
-                        choices=("reliable", "best-effort", "spin-once", "async"))
+                        choices=("reliable", "best-effort", "spin-once", "async", "shm", "udp"))
     args = parser.parse_args()
     if args.role == "publish":
         return publish(args.seconds, args.rate)

@@ -30,6 +30,7 @@ from launch_ros.actions import Node
 from centauro_payload_walk import controller_in_bridge as in_bridge
 from centauro_payload_walk.graph_parameters import graph_starts
 from centauro_payload_walk.ros.node_entry import LAUNCHER_PID_ENV
+from centauro_payload_walk.ros_env import apply_local_dds_defaults
 from centauro_payload_walk.runtime_parameters import RESPAWNABLE, node_parameter_files
 from launch import LaunchDescription
 
@@ -111,10 +112,16 @@ def _nodes(context, *args, **kwargs):
     ]
 
 
+def _dds_environment() -> dict[str, str]:
+    """What apply_local_dds_defaults adds to or changes in this environment (a user's own values stay)."""
+    applied = apply_local_dds_defaults(dict(os.environ))
+    return {name: value for name, value in applied.items() if os.environ.get(name) != value}
+
+
 def generate_launch_description():
     return LaunchDescription([
-        SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE",
-                               os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")),
+        # the DDS defaults of `payload_walk up` (ros_env.py): localhost discovery, user data over loopback UDP
+        *(SetEnvironmentVariable(name, value) for name, value in _dds_environment().items()),
         SetEnvironmentVariable(LAUNCHER_PID_ENV, str(os.getpid())),  # the nodes stop if launch dies (node_entry)
         *(DeclareLaunchArgument(name, default_value=default, description=description)
           for name, default, description in ARGUMENTS),

@@ -11,9 +11,12 @@ from pathlib import Path
 
 import pytest
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+from centauro_payload_walk.ros_env import apply_local_dds_defaults
+
+# the launchers' DDS defaults (localhost, Fast DDS, user data over loopback UDP), so the test process's own readers
+# take no shared-memory port a killed node could leave locked either
+apply_local_dds_defaults()
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
-os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 os.environ.setdefault("MUJOCO_GL", "egl")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 

@@ -32,6 +32,7 @@ from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import NodeStart, graph_starts
 from centauro_payload_walk.resources import share_dir
 from centauro_payload_walk.ros.node_entry import LAUNCHER_PID_ENV
+from centauro_payload_walk.ros_env import PROFILES_FILE_ENV, USER_DATA_TRANSPORT_ENV, udp_loopback_profile
 from centauro_payload_walk.runtime_parameters import DUMP_PARAMETER, RESPAWNABLE
 from centauro_payload_walk.scenario import available_scenarios
 
@@ -173,6 +174,20 @@ def test_launch_tells_the_nodes_its_pid(launch_module: types.ModuleType) -> None
     environment = {a.args[0]: a.args[1] for a in launch_module.generate_launch_description().args[0]
                    if len(a.args) == 2 and isinstance(a.args[1], str)}
     assert environment[LAUNCHER_PID_ENV] == str(os.getpid())
+
+
+def test_launch_sets_the_dds_defaults_of_payload_walk_up(launch_module: types.ModuleType,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """Localhost discovery and user data over loopback UDP (ros_env.py), a user's own profile file kept."""
+    def environment() -> dict[str, str]:
+        return {a.args[0]: a.args[1] for a in launch_module.generate_launch_description().args[0]
+                if len(a.args) == 2 and isinstance(a.args[1], str)}
+
+    monkeypatch.delenv(PROFILES_FILE_ENV, raising=False)
+    monkeypatch.delenv(USER_DATA_TRANSPORT_ENV, raising=False)
+    assert environment()[PROFILES_FILE_ENV] == str(udp_loopback_profile())
+    monkeypatch.setenv(PROFILES_FILE_ENV, "/home/me/fastdds.xml")
+    assert PROFILES_FILE_ENV not in environment()  # launch passes the user's own value on unchanged
 
 
 def test_a_launched_node_stopped_as_it_starts_exits_cleanly(launch_module: types.ModuleType, tmp_path: Path) -> None:
