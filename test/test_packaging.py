@@ -36,7 +36,8 @@ def test_colcon_installs_executables_where_ros2_run_looks(colcon_install: Path) 
     marker = colcon_install / "share" / "ament_index" / "resource_index" / "packages" / "centauro_payload_walk"
     assert marker.is_file()
     share = colcon_install / "share" / "centauro_payload_walk"
-    for data in ("package.xml", "config/sim_bridge.yaml", "config/shared.yaml", "msg_defs/topics.yaml"):
+    for data in ("package.xml", "config/sim_bridge.yaml", "config/shared.yaml", "msg_defs/topics.yaml",
+                 "dds/udp_loopback.xml"):
         assert (share / data).is_file(), data
     assert list((share / "launch").glob("*.launch.py")), "launch file not installed"
 
