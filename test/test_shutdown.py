@@ -75,10 +75,7 @@ def _assert_clean(code: int, output: str, sig: int, bag: Path, must_have_bag: bo
 @pytest.mark.scenario
 @pytest.mark.parametrize(("sig", "after_start_s"), [
     (signal.SIGTERM, 0.0),
-    pytest.param(signal.SIGINT, 2.0, marks=pytest.mark.xfail(strict=False, reason=(
-        "issue 17 item 6, open: a SIGINT that lands while a node imports (CI of 1ecadeb, 2026-12-17) raised the "
-        "handler's KeyboardInterrupt inside importlib's module-lock callback, which Python prints as 'Exception "
-        "ignored in: <function _get_module_lock.<locals>.cb>' with a traceback; every node still exited 0"))),
+    (signal.SIGINT, 2.0),  # the CI of 1ecadeb: it landed in importlib's module-lock callback, test_node_main.py
 ])
 def test_stop_during_start_up(spinner, tmp_path: Path, sig: int, after_start_s: float) -> None:  # type: ignore[no-untyped-def]
     """0 s: the nodes' interpreters are starting; 2 s: they import rclpy, pinocchio, MuJoCo, load the model."""

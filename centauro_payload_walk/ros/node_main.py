@@ -106,7 +106,9 @@ def run_nodes(make_nodes: Sequence[Callable[[], object]], args: Sequence[str] | 
 
     A signal while a `make_node` runs interrupts it (KeyboardInterrupt: model loading takes seconds, more under load,
     and a launcher kills what does not stop within 10 s), and whatever the interrupted constructor raises then is
-    the stop, not an error. `interrupt_building=False` (the recorder: its constructor opens the bag) keeps the
+    the stop, not an error; where Python drops the KeyboardInterrupt instead (raised inside a weakref callback, e.g.
+    importlib's module lock) the stop still holds: the nodes finish building and are destroyed unspun, and the
+    dropped interrupt is not printed. `interrupt_building=False` (the recorder: its constructor opens the bag) keeps the
     signal until the nodes are built and then destroys them, so what they opened is closed properly.
     """
     apply_local_dds_defaults()
@@ -124,6 +126,16 @@ def run_nodes(make_nodes: Sequence[Callable[[], object]], args: Sequence[str] | 
         if building and interrupt_building:
             raise KeyboardInterrupt
 
+    default_unraisable_hook = sys.unraisablehook
+
+    def on_unraisable(unraisable: object) -> None:
+        # A stop raised where Python cannot propagate it (importlib's module-lock weakref callback, a finaliser) is
+        # dropped there and printed with a traceback; it is still in stop_requested, so the nodes are built and
+        # destroyed without spinning: nothing to report.
+        if not (stop_requested and getattr(unraisable, "exc_type", None) is KeyboardInterrupt):
+            default_unraisable_hook(unraisable)  # type: ignore[arg-type]
+
+    sys.unraisablehook = on_unraisable
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     nodes: list[object] = []
     try:
@@ -159,4 +171,5 @@ def run_nodes(make_nodes: Sequence[Callable[[], object]], args: Sequence[str] | 
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        sys.unraisablehook = default_unraisable_hook
     return 0
