@@ -94,6 +94,7 @@ class ScenarioDriver(Node):
         self._param_clients = {node: AsyncParameterClient(self, node) for node in CHECKED_NODES}
         self._bridge_params = self._param_clients["sim_bridge"]
         self._next_check_s = 0.0
+        self._not_asked_yet: set[str] = set()  # this check's nodes whose parameter services were not up
         self.create_subscription(Clock, topic_name("clock"), self._on_clock, 10, raw=True)
         self._subscribe_ground_truth()
         self.get_logger().info(f"scenario {self.scenario.name}: {self.scenario.description}")
@@ -137,17 +138,19 @@ class ScenarioDriver(Node):
             self.finish()
 
     def _read_checked_parameters(self, t_s: float) -> bool:
-        """Asks every checked node that is up; False if one was not (tried again after CHECK_RETRY_S; a request
-        that is never answered is asked again at the next check)."""
-        all_asked = True
-        for node, client in self._param_clients.items():
+        """Asks every checked node of this check that is up; False if one was not (only those are tried again,
+        after CHECK_RETRY_S; a request that is never answered is asked again at the next check)."""
+        if not self._not_asked_yet:
+            self._not_asked_yet = set(self._param_clients)
+        for node in sorted(self._not_asked_yet):
+            client = self._param_clients[node]
             if not client.services_are_ready():
-                all_asked = False
                 continue
+            self._not_asked_yet.discard(node)
             names = self.check.parameter_names(node)
             future = client.get_parameters(names)
             future.add_done_callback(lambda f, node=node, names=names: self._on_parameters(node, names, t_s, f))
-        return all_asked
+        return not self._not_asked_yet
 
     def _on_parameters(self, node: str, names: list[str], t_s: float, future: Any) -> None:
         result = future.result()
