@@ -38,13 +38,14 @@ class SpinningExecutor:
     def __init__(self) -> None:
         self._executors: list = []
         self._threads: list[threading.Thread] = []
+        self._stop = threading.Event()
 
     def add(self, node):  # type: ignore[no-untyped-def]
         from rclpy.executors import SingleThreadedExecutor
 
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        thread = threading.Thread(target=executor.spin, daemon=True)
+        thread = threading.Thread(target=self._spin, args=(executor,), daemon=True)
         thread.start()
         self._executors.append(executor)
         self._threads.append(thread)
@@ -69,13 +70,19 @@ class SpinningExecutor:
         result = future.result()
         return [result.result] if atomic else list(result.results)
 
+    def _spin(self, executor) -> None:  # type: ignore[no-untyped-def]
+        while not self._stop.is_set():
+            executor.spin_once(timeout_sec=0.05)
+
     def shutdown(self) -> None:
         nodes = [node for executor in self._executors for node in executor.get_nodes()]  # shutdown() forgets them
-        # generous timeouts: on a loaded machine a spin thread destroyed under way raised InvalidHandle (2 s)
-        for executor in self._executors:
-            executor.shutdown(timeout_sec=30.0)
+        # The spin threads end before their executors go: an executor shut down under a thread still in a callback
+        # destroyed the guard condition that callback's handler then triggered (InvalidHandle in the thread).
+        self._stop.set()
         for thread in self._threads:
             thread.join(timeout=30.0)
+        for executor in self._executors:
+            executor.shutdown(timeout_sec=30.0)
         for node in nodes:  # a node left alive keeps its services on the graph, answering nothing, for later tests
             node.destroy_node()
 
