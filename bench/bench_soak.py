@@ -3,6 +3,7 @@ the spot, walking back; arm poses cycled, the 2 x 10 kg put down, picked up and 
 timing mode.
 
     .venv/bin/python bench/bench_soak.py [--modes lockstep realtime] [--scenario soak] [--sample-s 5]
+        [--seconds S] [--warm-s 60]
 
 `payload_walk up --scenario soak --record BAG` per mode (lockstep, then `--realtime`), one at a time. While it runs:
 the resident memory (VmRSS) of every node process and every node's newest loop-time p99 from /diagnostics (each
@@ -13,6 +14,8 @@ simulator's sim time. Judged after it:
   sim time (start-up and warm-up done), per node; the largest growth over the nodes is the verdict (< 5 %). The
   peak after the walk is printed beside it: the scenario driver then reads back every judged sample (~70 kB per
   sim second, spilled to disk while it walked: analysis/run_log.py) to judge the run, a one-off, not a leak.
+  Beside it each node's RSS slope over the same samples (least squares, kB per sim s): with `--seconds` (the
+  scenario cut to S s of sim time) a shorter run shows a linear growth without the 10 minutes.
 - loop p99: the median of the p99s a node reported during the first minute of walking (sim 10-70 s) against the
   last minute (the last 60 s of sim time reached); ratio last / first per node, the largest is the verdict (<= 1.2)
 - bag intact: metadata.yaml written (the recorder finalised the bag), every .mcap read to its end with CRCs
@@ -34,10 +37,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_graph import DiagnosticsListener
+from graph_run import short_scenario
 
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 from centauro_payload_walk.scenario import load_scenario
@@ -45,7 +50,7 @@ from centauro_payload_walk.scenario import load_scenario
 BIN = Path(sys.executable).parent
 NODES = ("sim_bridge", "com_estimator", "com_planner", "whole_body_controller", "scenario_driver", "bag_recorder",
          "sim_bridge_with_controller")  # the last: both in one process, real time's default (controller_in_bridge.py)
-WARM_S = 60.0  # sim time after which RSS counts as warm
+WARM_S = 60.0  # sim time after which RSS counts as warm (default of --warm-s)
 FIRST_MINUTE_S = (10.0, 70.0)  # sim time span of "the first minute" of walking (the walk starts at 4 s)
 
 
@@ -87,13 +92,14 @@ class SoakResult:
     sim_s: float
     wall_s: float
     fell: bool | None
-    rss_growth: dict[str, tuple[int, int, float]]  # node -> (warm kB, last kB of the walk, growth %)
+    rss_growth: dict[str, tuple[int, int, float, float]]  # node -> (warm kB, last kB of the walk, growth %, slope
+    # kB per sim s)
     rss_after_walk_kb: dict[str, int]  # node -> peak VmRSS once the scenario's duration was reached (judging)
     p99: dict[str, tuple[float, float, float]]  # node -> (first minute ms, last minute ms, ratio)
     bag: dict[str, object]
 
 
-def run_soak(scenario: str, realtime: bool, workdir: Path, sample_s: float) -> SoakResult:
+def run_soak(scenario: str, realtime: bool, workdir: Path, sample_s: float, warm_s: float = WARM_S) -> SoakResult:
     duration_s = load_scenario(scenario).duration_s
     bag = workdir / "bag"
     samples = Samples()
@@ -119,7 +125,7 @@ def run_soak(scenario: str, realtime: bool, workdir: Path, sample_s: float) -> S
     fell = json.loads(metrics_file.read_text())["falls"]["fell"] if metrics_file.exists() else None
     (workdir / "samples.json").write_text(json.dumps({"p99_ms": samples.p99_ms, "rss_kb": samples.rss_kb}))
     return SoakResult("realtime" if realtime else "lockstep", up.returncode, samples.sim_time_s, wall_s, fell,
-                      _rss_growth(samples, duration_s), _rss_after_walk(samples, duration_s),
+                      _rss_growth(samples, duration_s, warm_s), _rss_after_walk(samples, duration_s),
                       _p99(samples, samples.sim_time_s), check_bag(bag))
 
 
@@ -130,12 +136,15 @@ def stop_graph(up: subprocess.Popen) -> None:  # type: ignore[type-arg]
         up.wait(timeout=120)
 
 
-def _rss_growth(samples: Samples, duration_s: float) -> dict[str, tuple[int, int, float]]:
+def _rss_growth(samples: Samples, duration_s: float, warm_s: float) -> dict[str, tuple[int, int, float, float]]:
     growth = {}
     for name, series in samples.rss_kb.items():
-        warm = [rss for sim_s, rss in series if WARM_S <= sim_s < duration_s]
-        if len(warm) >= 2:
-            growth[name] = (warm[0], warm[-1], 100.0 * (warm[-1] - warm[0]) / warm[0])
+        warm = [(sim_s, rss) for sim_s, rss in series if warm_s <= sim_s < duration_s]
+        sim = np.array([s for s, _ in warm])
+        if len(warm) >= 2 and np.ptp(sim) > 0.0:
+            first, last = warm[0][1], warm[-1][1]
+            slope = float(np.polyfit(sim, np.array([r for _, r in warm], dtype=float), 1)[0])
+            growth[name] = (first, last, 100.0 * (last - first) / first, slope)
     return growth
 
 
@@ -195,16 +204,17 @@ def print_table(results: list[SoakResult], load_before: tuple[float, ...], load_
         print(f"| {r.mode} | {r.sim_s:.0f} | {r.wall_s:.0f} | {r.exit_code} | {fell} | {rss_text} | {p99_text} | "
               f"{bag_text} |")
     for r in results:
-        print(f"\n{r.mode}: per node RSS warm -> end of the walk [MB] (growth %), peak after the walk [MB], "
-              "loop p99 first -> last minute [ms] (ratio)")
+        print(f"\n{r.mode}: per node RSS warm -> end of the walk [MB] (growth %, slope kB per sim s), peak after "
+              "the walk [MB], loop p99 first -> last minute [ms] (ratio)")
         for name in sorted(set(r.rss_growth) | set(r.p99)):
             rss_kb = r.rss_growth.get(name)
             p99 = r.p99.get(name)
-            rss_text = "-" if rss_kb is None else f"{rss_kb[0] / 1e3:.0f} -> {rss_kb[1] / 1e3:.0f} ({rss_kb[2]:+.1f})"
+            rss_text = ("-" if rss_kb is None else
+                        f"{rss_kb[0] / 1e3:.1f} -> {rss_kb[1] / 1e3:.1f} ({rss_kb[2]:+.1f} %, {rss_kb[3]:.1f})")
             after = r.rss_after_walk_kb.get(name)
             rss_text += "" if after is None else f", {after / 1e3:.0f}"
             p99_text = "-" if p99 is None else f"{p99[0]:.2f} -> {p99[1]:.2f} ({p99[2]:.2f})"
-            print(f"  {name:22s} {rss_text:30s} {p99_text}")
+            print(f"  {name:26s} {rss_text:42s} {p99_text}")
         if r.bag.get("warnings"):
             print(f"  bag warnings: {r.bag['warnings']}")
 
@@ -215,17 +225,21 @@ def main() -> None:
     parser.add_argument("--scenario", default="soak")
     parser.add_argument("--sample-s", type=float, default=5.0, help="RSS sampling period [s, wall clock]")
     parser.add_argument("--keep", type=Path, default=None, help="keep bags and logs in this directory")
+    parser.add_argument("--seconds", type=float, default=None, help="cut the scenario to this much sim time [s]")
+    parser.add_argument("--warm-s", type=float, default=WARM_S, help="sim time after which RSS counts [s]")
     args = parser.parse_args()
     apply_local_dds_defaults()
     load_before = os.getloadavg()
     results = []
     with tempfile.TemporaryDirectory(prefix="bench_soak_") as tmp:
         root = args.keep or Path(tmp)
+        scenario = args.scenario if args.seconds is None else str(short_scenario(Path(tmp), args.seconds,
+                                                                                   args.scenario))
         for mode in args.modes:
             workdir = root / mode
             workdir.mkdir(parents=True, exist_ok=True)
-            print(f"== {args.scenario} in {mode} (ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')})", flush=True)
-            results.append(run_soak(args.scenario, mode == "realtime", workdir, args.sample_s))
+            print(f"== {scenario} in {mode} (ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')})", flush=True)
+            results.append(run_soak(scenario, mode == "realtime", workdir, args.sample_s, args.warm_s))
             print_table(results[-1:], load_before, os.getloadavg())
     print_table(results, load_before, os.getloadavg())
 

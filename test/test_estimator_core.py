@@ -6,6 +6,8 @@ that balance the (possibly payload-carrying) robot, and an IMU at rest reading R
 
 from __future__ import annotations
 
+import ctypes
+import gc
 from dataclasses import replace
 
 import numpy as np
@@ -20,6 +22,7 @@ from centauro_payload_walk.estimator.base_state import (
     ContactThresholds,
     feet_not_slipping,
     frame_shift_xy,
+    xyzw_from_rotation,
 )
 from centauro_payload_walk.estimator.contact_forces import center_of_pressure, update_stance
 from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
@@ -484,3 +487,44 @@ def test_base_state_com_velocity_is_the_nominal_models(robot: RobotModel) -> Non
     expected = pin.jacobianCenterOfMass(robot.model, data, tilted(robot, (0.0, 0.0, 0.4)))[:, 6 + arm] * 0.8
     assert np.linalg.norm(expected[:2]) > 1e-3  # the arm moves the CoM sideways or forward, not only up
     np.testing.assert_allclose(state.com_velocity_mps, expected, atol=1e-9)
+
+
+class _MallInfo2(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_size_t) for name in ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks",
+                                                      "fsmblks", "uordblks", "fordblks", "keepcost")]
+
+
+def malloc_in_use_bytes() -> int:
+    """Bytes the C heap (glibc malloc) has handed out and not got back: where a C extension's leak shows, which
+    tracemalloc does not see."""
+    try:
+        mallinfo2 = ctypes.CDLL("libc.so.6").mallinfo2
+    except (OSError, AttributeError):
+        pytest.skip("needs glibc >= 2.33 (mallinfo2)")
+    mallinfo2.restype = _MallInfo2
+    gc.collect()
+    info = mallinfo2()
+    return int(info.uordblks + info.hblkhd)
+
+
+def test_estimator_steps_hold_no_memory(robot: RobotModel) -> None:
+    """The estimator keeps no history: 3000 steps (30 s) leave the C heap as it was. With eigenpy's Quaternion(R)
+    on a row-major matrix (80 bytes never freed a call, two calls a step) it grew 480 kB (base_state
+    .xyzw_from_rotation; the graph's estimator grew 16 kB per sim s: README, Faults, soak)."""
+    joints, imu, _ = static_measurement(robot, robot.model, tilted(robot, (0.05, -0.04, 0.3)))
+    estimator = ComEstimator(default_config(), robot)
+    run_static(estimator, joints, imu, 200)  # warm: first allocations, caches
+    before = malloc_in_use_bytes()
+    estimate = run_static(estimator, joints, imu, 3000, t0=200 * TS)
+    grown = malloc_in_use_bytes() - before
+    assert grown < 48_000, f"the C heap grew {grown} bytes in 3000 steps"
+    expected_xyzw = pin.Quaternion(pin.rpy.rpyToMatrix(0.05, -0.04, 0.3)).coeffs()
+    assert np.allclose(np.abs(expected_xyzw @ estimate.pelvis_orientation_xyzw), 1.0)
+
+
+def test_quaternion_of_a_rotation_is_pinocchios_bit_for_bit() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        rotation = pin.exp3(rng.normal(size=3))
+        for layout in (np.ascontiguousarray(rotation), np.asfortranarray(rotation)):
+            assert np.array_equal(xyzw_from_rotation(layout), pin.Quaternion(rotation).normalized().coeffs())

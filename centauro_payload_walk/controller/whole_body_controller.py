@@ -81,6 +81,7 @@ from centauro_payload_walk.estimator.base_state import (
     BaseStateEstimator,
     ContactThresholds,
     frame_shift_xy,
+    xyzw_from_rotation,
 )
 from centauro_payload_walk.estimator.com_estimator import contact_thresholds as estimator_thresholds
 from centauro_payload_walk.estimator.config import default_config as estimator_default_config
@@ -540,7 +541,7 @@ class WholeBodyController:
                          foot_position_m=measured.foot_position_m + shift3, anchor_m=measured.anchor_m + shift3)
         if self._model_from_base_state:
             self._q[:3] = joined.pelvis_position_m
-            self._q[3:7] = pin.Quaternion(joined.world_R_pelvis).normalized().coeffs()
+            self._q[3:7] = xyzw_from_rotation(joined.world_R_pelvis)
             self._kin.update(self._q)
             self._enter_hold()
         else:

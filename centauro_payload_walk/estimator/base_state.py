@@ -77,7 +77,7 @@ class BaseState:
 
     @property
     def pelvis_orientation_xyzw(self) -> np.ndarray:
-        return np.asarray(pin.Quaternion(self.world_R_pelvis).normalized().coeffs())
+        return xyzw_from_rotation(self.world_R_pelvis)
 
     @property
     def world_T_pelvis(self) -> pin.SE3:
@@ -156,7 +156,7 @@ class BaseStateEstimator:
 
         world_R_pelvis = rotation_from_xyzw(imu.orientation_xyzw) @ self._pelvis_R_imu.T
         omega_pelvis = self._pelvis_R_imu @ imu.angular_velocity_radps  # (3,) pelvis frame
-        quat_xyzw = pin.Quaternion(world_R_pelvis).normalized().coeffs()
+        quat_xyzw = xyzw_from_rotation(world_R_pelvis)
 
         model, data = self._model, self._data
         q = np.concatenate([np.zeros(3), quat_xyzw, position])  # base at the origin: offsets, not positions
@@ -306,6 +306,15 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a
     b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
     return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=1)
+
+
+def xyzw_from_rotation(rotation: np.ndarray) -> np.ndarray:
+    """Quaternion (x, y, z, w), normalised, of a rotation matrix (3, 3).
+
+    The matrix goes to pinocchio in column-major order: eigenpy 3.13's Quaternion(R) never frees the column-major
+    copy it makes of a row-major matrix (numpy's default), 80 bytes a call; at one or two calls a tick the estimator
+    grew 16 kB and the controller 11 kB per sim second (README, Faults: soak). Same numbers, bit for bit."""
+    return np.asarray(pin.Quaternion(np.asfortranarray(rotation)).normalized().coeffs())
 
 
 def rotation_from_xyzw(quat_xyzw: np.ndarray) -> np.ndarray:
