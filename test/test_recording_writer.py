@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+import tracemalloc
 from pathlib import Path
 
 import pytest
@@ -111,6 +112,59 @@ def test_flushed_chunks_survive_a_killed_writer(tmp_path: Path) -> None:
     assert [_x_of(m) for _, m in contents.messages["/points"]] == list(range(50))
     assert any("not finalised" in w for w in contents.warnings)
     assert not (killed / "metadata.yaml").exists()
+
+
+def _write_flushed(path: Path, topics: int, chunks: int) -> None:
+    """`chunks` flushes (the recorder's once a second) of one message per topic, plus chunks closed by size."""
+    with BagWriter(path, chunk_size_bytes=4096) as writer:
+        names = [f"/count_{k}" for k in range(topics)]
+        for name in names:
+            writer.add_topic(RecordedTopic(name, "std_msgs/msg/UInt32", ""))
+        for i in range(chunks):
+            for k, name in enumerate(names):
+                writer.write(name, 1_000_000 * i + k, _count(i))
+            writer.flush()
+
+
+def test_chunk_indexes_are_kept_packed_and_written_as_mcap_would(tmp_path: Path,
+                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """The chunk indexes, kept serialised, make the file mcap-python writes with its own objects, byte for byte,
+    and its summary indexes every chunk; what the writer holds per flushed chunk of 45 topics stays small (mcap's
+    ChunkIndex objects: ~4 kB each, for the whole recording)."""
+    _write_flushed(tmp_path / "packed" / "bag", topics=45, chunks=40)  # the same name: it is in the metadata
+    with monkeypatch.context() as patch:
+        patch.setattr(BagWriter, "_pack_chunk_indexes", lambda self: None)
+        _write_flushed(tmp_path / "objects" / "bag", topics=45, chunks=40)
+    packed = (tmp_path / "packed" / "bag" / "bag_0.mcap").read_bytes()
+    assert packed == (tmp_path / "objects" / "bag" / "bag_0.mcap").read_bytes()
+    with open(tmp_path / "packed" / "bag" / "bag_0.mcap", "rb") as stream:
+        summary = make_reader(stream).get_summary()
+        assert summary is not None and summary.statistics is not None
+        assert len(summary.chunk_indexes) == summary.statistics.chunk_count >= 40
+        assert sum(1 for _ in make_reader(stream).iter_messages()) == 45 * 40  # read through the index
+
+    writer = BagWriter(tmp_path / "memory", chunk_size_bytes=1 << 20)
+    names = [f"/count_{k}" for k in range(45)]
+    for name in names:
+        writer.add_topic(RecordedTopic(name, "std_msgs/msg/UInt32", ""))
+    data = _count(1)
+
+    def flushed_chunks(n: int, first: int) -> None:
+        for i in range(first, first + n):
+            for k, name in enumerate(names):
+                writer.write(name, 1_000_000 * i + k, data)
+            writer.flush()
+
+    flushed_chunks(20, 0)
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        flushed_chunks(300, 20)
+        per_chunk = (tracemalloc.get_traced_memory()[0] - before) / 300
+    finally:
+        tracemalloc.stop()
+    writer.close()
+    assert per_chunk < 1000, f"{per_chunk:.0f} bytes held per flushed chunk"
 
 
 def _x_of(message: object) -> int:

@@ -11,7 +11,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 from types import TracebackType
+from typing import Any
 
+from mcap.data_stream import RecordBuilder
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
@@ -28,6 +30,22 @@ from centauro_payload_walk.recording.topic_info import RecordedTopic
 COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 METADATA_FILE = "metadata.yaml"
 _LIBRARY = "centauro_payload_walk (mcap-python)"
+
+
+class _PackedChunkIndexes:
+    """Chunk index records already serialised, in chunk order, standing in the MCAP writer's list of chunk indexes:
+    `finish()` writes them into the summary section as it would its own `ChunkIndex` objects (same bytes).
+
+    mcap-python keeps one ChunkIndex per chunk until `finish()`, a dict entry and an int per channel: ~4 kB a chunk
+    with the graph's 45 topics. The recorder closes a chunk at least once a second of wall clock (flush_period_s),
+    so that grew the recorder by ~4 kB per wall second, the whole run (README, Faults: soak); as bytes, ~0.5 kB."""
+
+    def __init__(self) -> None:
+        self.records = bytearray()
+        self.count = 0
+
+    def write(self, stream: RecordBuilder) -> None:
+        stream.write(self.records)
 
 
 class BagWriter:
@@ -62,6 +80,10 @@ class BagWriter:
             enable_data_crcs=True,
         )
         self._mcap.start(profile="ros2", library=_LIBRARY)
+        # mcap-python 1.6's own list (private: requirements.txt pins the version; test_recording_writer checks the
+        # file is byte for byte what mcap writes without this and that the index no longer grows per chunk)
+        self._chunk_indexes: list[Any] | None = getattr(self._mcap, "_Writer__chunk_indices", None)
+        self._packed_indexes = _PackedChunkIndexes()
         self._schema_ids: dict[str, int] = {}
         self._channel_ids: dict[str, int] = {}
         self._topics: dict[str, RecordedTopic] = {}
@@ -125,6 +147,7 @@ class BagWriter:
         """Closes the open chunk and hands everything to the OS (survives a killed process, not a power cut)."""
         self._check_open()
         self._mcap.flush()
+        self._pack_chunk_indexes()
 
     def summary(self) -> BagSummary:
         return BagSummary(
@@ -152,6 +175,21 @@ class BagWriter:
         temporary.write_text(metadata_yaml(summary), encoding="utf-8")
         temporary.replace(self.bag_dir / METADATA_FILE)
         return summary
+
+    def _pack_chunk_indexes(self) -> None:
+        """The chunk indexes the MCAP writer added since the last call, serialised into the packed ones."""
+        indexes = self._chunk_indexes
+        if indexes is None:
+            return
+        new = [index for index in indexes if index is not self._packed_indexes]
+        if not new:
+            return
+        builder = RecordBuilder()
+        for index in new:
+            index.write(builder)
+        self._packed_indexes.records += builder.end()
+        self._packed_indexes.count += len(new)
+        indexes[:] = [self._packed_indexes]
 
     def _check_open(self) -> None:
         if self.closed:
