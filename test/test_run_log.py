@@ -4,6 +4,7 @@ test-1 with out-of-order, malformed and repeated samples mixed in; and it stores
 from __future__ import annotations
 
 import json
+import tracemalloc
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -119,6 +120,11 @@ def _same_run_data(a: RunData, b: RunData) -> None:
     for va, vb in zip(a.support_polygon.vertices, b.support_polygon.vertices):
         np.testing.assert_array_equal(va, vb)
     assert a.diagnostics.keys() == b.diagnostics.keys()
+    for node in a.diagnostics:
+        np.testing.assert_array_equal(a.diagnostics[node].stamp_s, b.diagnostics[node].stamp_s, err_msg=node)
+        assert a.diagnostics[node].values.keys() == b.diagnostics[node].values.keys()
+        for key, values in a.diagnostics[node].values.items():
+            np.testing.assert_array_equal(values, b.diagnostics[node].values[key], err_msg=f"{node} {key}")
 
 
 SMALL_BLOCK_ROWS = 64  # so that 2 s of a 200 Hz series spill several blocks to the temporary file
@@ -200,6 +206,53 @@ def test_width_and_order_as_the_lists_chose_them(seed: int, monkeypatch: pytest.
         assert tee.latest_stamp_s(key) is not None
     tee.add_polygon(0.0, np.zeros((3, 3)))
     _same_run_data(new.run_data("synthetic"), old.run_data("synthetic"))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_statuses_spill_and_read_back_as_the_lists_kept_them(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each node's /diagnostics statuses, their keys changing now and then (a counter that appears, a mode), some
+    statuses out of stamp order: read back in arrival order with NaN where a status lacks a key, as the list log
+    kept them; the memory they hold stops growing once they spill (blocks of 4 statuses here; ~1 Hz per node for
+    the whole run: the driver grew ~3 kB per wall second while it kept them all, README Faults, soak)."""
+    monkeypatch.setattr(run_log, "_STATUS_BLOCK_ROWS", 4)
+    rng = np.random.default_rng(seed)
+    new, old = RunLog(), ListRunLog()
+    keys = [f"value_{k}" for k in range(12)]
+    key_sets = {node: [keys[:6]] for node in ("/a", "/b", "/c")}
+    for i in range(300):
+        node = str(rng.choice(list(key_sets)))
+        if rng.random() < 0.05:  # a new set of keys for that node, or back to one it had
+            key_sets[node].append(sorted(rng.choice(keys, size=int(rng.integers(1, 12)), replace=False)))
+        chosen = key_sets[node][int(rng.integers(len(key_sets[node])))] if rng.random() < 0.2 else key_sets[node][-1]
+        status = {k: float(rng.normal()) for k in chosen}
+        stamp = 0.5 * i + (float(rng.uniform(-3.0, 0.0)) if rng.random() < 0.1 else 0.0)
+        new.add_diagnostics(node, stamp, status)
+        old.add_diagnostics(node, stamp, status)
+    held = new.stored_bytes()
+    more = [(str(node), 0.5 * i, {k: float(rng.normal()) for k in key_sets[str(node)][-1]})
+            for i, node in enumerate(rng.choice(list(key_sets), size=400), start=300)]  # keys seen before
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        for status in more:
+            new.add_diagnostics(*status)
+        grown = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    assert grown < 20_000, f"{grown} bytes more in memory after 400 statuses"  # all kept in memory: ~200 kB
+    assert new.stored_bytes() == held
+    for status in more:
+        old.add_diagnostics(*status)
+    new_data, old_data = new.run_data("synthetic"), old.run_data("synthetic")
+    for data in (new_data, old_data):
+        assert set(data.diagnostics) == {"/a", "/b", "/c"}
+    for node in new_data.diagnostics:
+        np.testing.assert_array_equal(new_data.diagnostics[node].stamp_s, old_data.diagnostics[node].stamp_s)
+        assert new_data.diagnostics[node].values.keys() == old_data.diagnostics[node].values.keys()
+        for key, values in new_data.diagnostics[node].values.items():
+            np.testing.assert_array_equal(values, old_data.diagnostics[node].values[key], err_msg=f"{node} {key}")
+    sets = sum(len({tuple(s) for s in sets}) for sets in key_sets.values())
+    assert held - RunLog().stored_bytes() <= sets * 4 * (2 + len(keys)) * 8  # one block per set of keys
 
 
 def test_the_touchdown_knees_are_read_from_the_controllers_last_status() -> None:

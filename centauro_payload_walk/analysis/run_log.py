@@ -8,12 +8,13 @@ plus two for the stamp and the arrival order), not a Python list of floats (~1 M
 scenario driver did that cost, which grew by 540 MB over the 10-minute soak). Even so the judged topics are ~250 kB
 per simulated second (the 10-minute soak: the driver +45 % resident), so only the newest block of each array stays
 in memory and full blocks go to an unlinked temporary file (on disk, in the page cache rather than the process),
-read back once, when the run is judged.
+read back once, when the run is judged. The nodes' statuses on /diagnostics (~1 Hz per node of wall clock, for the
+whole run: ~0.5 kB each kept in memory grew the driver by ~3 kB per wall second, README, Faults: soak) go the same
+way, one row array per node and set of keys.
 """
 
 from __future__ import annotations
 
-import array
 import os
 import tempfile
 from collections.abc import Iterable
@@ -25,13 +26,14 @@ import numpy as np
 from centauro_payload_walk.analysis.run_data import SERIES_KEYS, NodeDiagnostics, PolygonSeries, RunData, Series
 
 _BLOCK_ROWS = 1024  # rows of an array in memory (5 s of a 200 Hz series); the rows before are spilled
+_STATUS_BLOCK_ROWS = 64  # a node's statuses (~1 Hz, ~50 values each): 64 s, 25 kB
 
 
 class _Rows:
     """Growing (n, width) float64 rows: the newest block in memory, the full blocks before it in a temporary file."""
 
-    def __init__(self, width: int) -> None:
-        self._block = np.empty((_BLOCK_ROWS, width))
+    def __init__(self, width: int, block_rows: int | None = None) -> None:
+        self._block = np.empty((_BLOCK_ROWS if block_rows is None else block_rows, width))
         self._in_block = 0
         self._spill: IO[bytes] | None = None
         self._spilled = 0
@@ -41,7 +43,7 @@ class _Rows:
         return self._spilled + self._in_block
 
     def _flush_if_full(self) -> None:
-        if self._in_block < _BLOCK_ROWS:
+        if self._in_block < len(self._block):
             return
         if self._spill is None:
             self._spill = tempfile.TemporaryFile(prefix="run_log_")
@@ -62,7 +64,7 @@ class _Rows:
         done = 0
         while done < len(block):
             self._flush_if_full()
-            count = min(len(block) - done, _BLOCK_ROWS - self._in_block)
+            count = min(len(block) - done, len(self._block) - self._in_block)
             self._block[self._in_block:self._in_block + count] = block[done:done + count]
             self._in_block += count
             done += count
@@ -92,10 +94,9 @@ class RunLog:
         self._added = 0
         self._polygon_stamps = _Rows(2)  # (stamp [s], vertex count)
         self._polygon_vertices = _Rows(3)  # (x, y, z) of every polygon, one after the other
-        # node -> (stamp [s], keys, values): ~1 Hz per node, but for the whole run (a status as a dict of ~40 floats
-        # is ~2.5 kB; as one array, the keys tuple shared with the node's previous status while it stays the same,
-        # ~0.4 kB)
-        self._diagnostics: dict[str, list[tuple[float, tuple[str, ...], array.array[float]]]] = {}
+        # node -> its statuses' keys -> rows of (arrival order, stamp [s], values...)
+        self._diagnostics: dict[str, dict[tuple[str, ...], _Rows]] = {}
+        self._statuses = 0
 
     def add(self, key: str, stamp_s: float, values: Iterable[float]) -> None:
         """One sample of a contract key in analysis.run_data.SERIES_KEYS (same layout as the bag extractors)."""
@@ -118,11 +119,13 @@ class RunLog:
         self._polygon_vertices.extend(vertices)
 
     def add_diagnostics(self, node: str, stamp_s: float, values: dict[str, float]) -> None:
-        statuses = self._diagnostics.setdefault(node, [])
+        by_keys = self._diagnostics.setdefault(node, {})
         keys = tuple(values)
-        if statuses and statuses[-1][1] == keys:
-            keys = statuses[-1][1]
-        statuses.append((float(stamp_s), keys, array.array("d", values.values())))
+        rows = by_keys.get(keys)
+        if rows is None:
+            rows = by_keys[keys] = _Rows(2 + len(keys), _STATUS_BLOCK_ROWS)
+        rows.append(self._statuses, stamp_s, list(values.values()))
+        self._statuses += 1
 
     def latest_stamp_s(self, key: str) -> float | None:
         """The stamp of the sample of `key` added last."""
@@ -132,6 +135,7 @@ class RunLog:
         """What the samples' arrays hold in memory [bytes]."""
         arrays = [r for by_width in self._rows.values() for r in by_width.values()]
         arrays += [self._polygon_stamps, self._polygon_vertices]
+        arrays += [r for by_keys in self._diagnostics.values() for r in by_keys.values()]
         return sum(r.nbytes for r in arrays)
 
     def run_data(self, label: str, source: str = "live") -> RunData:
@@ -155,14 +159,22 @@ class RunLog:
             order = np.argsort(stamps, kind="stable")
             polygons = PolygonSeries(stamp_s=stamps[order].copy(), vertices=tuple(vertices[i].copy() for i in order))
         diagnostics = {}
-        for node, statuses in self._diagnostics.items():
-            by_key = [dict(zip(keys, values)) for _, keys, values in statuses]
-            names = sorted({k for values in by_key for k in values})
-            diagnostics[node] = NodeDiagnostics(
-                name=node,
-                stamp_s=np.array([stamp for stamp, _, _ in statuses]),
-                values={k: np.array([values.get(k, np.nan) for values in by_key]) for k in names},
-            )
+        for node, by_keys in self._diagnostics.items():
+            segments = [(keys, rows.rows) for keys, rows in by_keys.items()]
+            arrival = np.concatenate([rows[:, 0] for _, rows in segments])
+            stamps = np.concatenate([rows[:, 1] for _, rows in segments])
+            order = np.argsort(arrival, kind="stable")  # the statuses in arrival order
+            position = np.empty_like(order)
+            position[order] = np.arange(len(order))
+            values: dict[str, np.ndarray] = {k: np.full(len(order), np.nan)
+                                             for k in sorted({k for keys, _ in segments for k in keys})}
+            start = 0
+            for keys, rows in segments:
+                where = position[start:start + len(rows)]
+                for column, key in enumerate(keys):
+                    values[key][where] = rows[:, 2 + column]
+                start += len(rows)
+            diagnostics[node] = NodeDiagnostics(name=node, stamp_s=stamps[order], values=values)
         missing = {key: "no samples" for key in SERIES_KEYS if key not in series}
         if polygons is None:
             missing["gt_support_polygon"] = "no samples"
