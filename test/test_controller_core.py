@@ -275,7 +275,8 @@ def test_the_model_is_moved_onto_the_measured_stance_feet(controller: WholeBodyC
     state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0), robot).step(*standing_measurement(0.0))
     # the first tick joins the planner's frame (the standing reference: no shift), then the feet are seen moved
     monkeypatch.setattr(controller._base_state, "step",
-                        lambda joints, imu: state if joints.stamp_s == 0.0 else replace(state, anchor_m=real))
+                        lambda joints, imu, planned_swing=None:
+                        state if joints.stamp_s == 0.0 else replace(state, anchor_m=real))
     gain = controller.config.alignment_gain
     ticks = 100
     for k in range(ticks):
@@ -337,10 +338,31 @@ def test_the_com_moves_against_the_measured_sway(sway_damping: float, monkeypatc
     state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0), robot).step(*standing_measurement(0.0))
     sway = np.array([0.04, -0.03, 0.02])
     monkeypatch.setattr(controller._base_state, "step",
-                        lambda joints, imu: state if joints.stamp_s == 0.0 else replace(state, com_velocity_mps=sway))
+                        lambda joints, imu, planned_swing=None:
+                        state if joints.stamp_s == 0.0 else replace(state, com_velocity_mps=sway))
     for k in range(2):
         controller.step(k * DT, standing_reference(k * DT), *standing_measurement(k * DT))
     solution = controller.last_solution
     assert solution is not None
     commanded = solution.j1[:3] @ solution.dq2
     np.testing.assert_allclose(commanded, [-sway_damping * sway[0], -sway_damping * sway[1], 0.0], atol=2e-3)
+
+
+def test_the_base_state_is_told_which_feet_the_plan_has_in_swing(controller: WholeBodyController,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """The controller's own base state leaves the feet of the reference's planned swing out of the odometry
+    (`base_state.odometry_feet`); without a current reference it is told no plan."""
+    told: list[object] = []
+    step = controller._base_state.step
+    monkeypatch.setattr(controller._base_state, "step",
+                        lambda joints, imu, planned_swing=None: told.append(planned_swing) or step(joints, imu,
+                                                                                                   planned_swing))
+    rh_up = replace(standing_reference(0.0), in_contact={leg: leg != "rh" for leg in LEG_KEYS})
+    controller.step(0.0, rh_up, *standing_measurement(0.0))
+    controller.step(DT, replace(rh_up, stamp_s=DT), *standing_measurement(DT))
+    controller.step(2 * DT, None, *standing_measurement(2 * DT))
+    stale = controller.config.reference_timeout_s + 3 * DT
+    controller.step(stale, rh_up, *standing_measurement(stale))
+    np.testing.assert_array_equal(told[0], [leg == "rh" for leg in LEG_KEYS])
+    np.testing.assert_array_equal(told[1], [leg == "rh" for leg in LEG_KEYS])
+    assert told[2] is None and told[3] is None

@@ -20,6 +20,7 @@ from centauro_payload_walk.estimator.base_state import (
     ContactThresholds,
     feet_not_slipping,
     frame_shift_xy,
+    odometry_feet,
 )
 from centauro_payload_walk.estimator.contact_forces import center_of_pressure, update_stance
 from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
@@ -398,6 +399,45 @@ def test_a_stance_foot_that_slips_is_anchored_anew_and_does_not_move_the_base(ro
     np.testing.assert_allclose(np.delete(after.anchor_m, rh, axis=0), np.delete(before.anchor_m, rh, axis=0))
     before, after = base_after(0.001, 0.12)
     np.testing.assert_allclose(after.pelvis_position_m - before.pelvis_position_m, [-0.00025, 0.0, 0.0], atol=1e-6)
+
+
+def test_a_foot_in_its_planned_swing_does_not_carry_the_base_though_it_reads_loaded(robot: RobotModel) -> None:
+    """rh's contact point moves 2 cm forward and 1 cm up in 10 ms while eq. (9) still reads it loaded (the static
+    torques say so; in test-3 a hind foot lifting onto the step read above the 60 N off threshold). Without the
+    plan it stays in stance and the base moves back by a quarter of its motion; with rh in its planned swing it is
+    anchored anew where it is, the base stays over the other three, and its stance flag is still the measured one.
+    The next step, the plan has rh down again: it anchors the base from where it landed, not from before the swing."""
+    joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
+    lifted = stepped_foot(robot, "rh", np.array([0.02, 0.0, 0.01]))
+    joints_after, imu_after, forces = static_measurement(robot, robot.model, lifted)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0)
+    assert forces["rh"][2] > thresholds.contact_force_on_n
+    rh = LEG_KEYS.index("rh")
+    swing = np.array([leg == "rh" for leg in LEG_KEYS])
+
+    def run(planned_swing: np.ndarray | None) -> tuple[BaseState, BaseState, BaseStateEstimator]:
+        base = BaseStateEstimator(thresholds, robot)
+        before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
+        after = base.step(replace(joints_after, stamp_s=0.04), replace(imu_after, stamp_s=0.04), planned_swing)
+        return before, after, base
+
+    before, after, _ = run(None)
+    np.testing.assert_allclose(after.pelvis_position_m - before.pelvis_position_m, [-0.005, 0.0, -0.0025], atol=1e-6)
+    before, after, base = run(swing)
+    assert after.in_stance.all()
+    np.testing.assert_allclose(after.pelvis_position_m, before.pelvis_position_m, atol=1e-9)
+    np.testing.assert_allclose(after.anchor_m[rh] - before.anchor_m[rh], [0.02, 0.0, 0.01], atol=1e-6)
+    np.testing.assert_allclose(np.delete(after.anchor_m, rh, axis=0), np.delete(before.anchor_m, rh, axis=0))
+    landed = base.step(replace(joints_after, stamp_s=0.05), replace(imu_after, stamp_s=0.05), ~swing)
+    np.testing.assert_allclose(landed.pelvis_position_m, before.pelvis_position_m, atol=1e-9)
+    np.testing.assert_allclose(landed.anchor_m, after.anchor_m, atol=1e-9)
+
+
+def test_odometry_feet_leave_out_only_planned_swings() -> None:
+    kept = np.array([True, True, False, True])
+    np.testing.assert_array_equal(odometry_feet(kept, None), kept)
+    np.testing.assert_array_equal(odometry_feet(kept, np.array([False, True, True, False])),
+                                  [True, False, False, True])
 
 
 def test_slip_rejection_needs_three_feet_and_two_that_agree() -> None:

@@ -32,6 +32,9 @@ The base state's leg odometry can re-anchor a stance foot that moves unlike the 
 estimator.base_state.feet_not_slipping; off by default): in test-3 the hind feet slide back while the front ones
 climb the step, and the odometry, hence the model, runs 5-6 cm ahead of the robot (model gap 7.4 cm; with 0.12 m/s
 3.5 cm), but test-2 reactive then tipped onto two feet 9.1 % of the time instead of 0.6 % (README, issue 14).
+A foot in the reference's planned swing does not anchor that odometry, whatever eq. (9) reads for it
+(estimator.base_state.odometry_feet): test-3's hind feet lifting onto the step still read above the 60 N off
+threshold and dragged it (test-3 reactive, 40 s: model gap 8.9 -> 5.9 cm, < 3 loaded feet 4.9 -> 2.4 %).
 Without measurements (or alignment_gain = 0) the model runs open loop, as before. Ground truth is never used.
 
 A leg task is the foot's contact point plus its tilt (the direction of the foot frame's z axis, latched with
@@ -351,7 +354,10 @@ class WholeBodyController:
         if not np.isfinite(time_s):
             raise InputError("time_s is NaN or inf")
         cfg = self._config
-        self._measured = self._measure(joints, imu)
+        current = reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
+        planned_swing = (np.array([not reference.in_contact[leg] for leg in LEG_KEYS])
+                         if reference is not None and current else None)
+        self._measured = self._measure(joints, imu, planned_swing)
         gap = self._last_step_s is not None and time_s - self._last_step_s > cfg.reference_timeout_s + 1e-9
         if gap or (self._last_step_s is None and self._model_from_base_state):
             self._returned_s = time_s  # back from missed ticks, or (re)started in a running graph
@@ -557,11 +563,12 @@ class WholeBodyController:
         self._joined = True
         return joined
 
-    def _measure(self, joints: JointStateSample | None, imu: ImuSample | None) -> BaseState | None:
+    def _measure(self, joints: JointStateSample | None, imu: ImuSample | None,
+                 planned_swing: np.ndarray | None) -> BaseState | None:
         if joints is None or imu is None:
             return None
         try:
-            return self._base_state.step(joints, imu)
+            return self._base_state.step(joints, imu, planned_swing)
         except InputError as err:
             self._base_state_rejections += 1
             self._last_base_state_error = str(err)

@@ -7,7 +7,8 @@ estimator process dies). Per step:
 2. Base velocity from the feet that were in stance (their contact points do not move).
 3. Contact forces, eq. (9), for all four feet -> stance hysteresis -> forces over the stance feet only.
 4. Leg odometry: base position from the feet kept in stance; a foot that touches down is anchored where it landed,
-   one that moves unlike the other stance feet (slides) is anchored anew (`feet_not_slipping`).
+   one that moves unlike the other stance feet (slides) is anchored anew (`feet_not_slipping`), one the plan has in
+   swing (when the caller knows the plan) is not kept, whatever its estimated force (`odometry_feet`).
 
 Bad input raises InputError before anything changes.
 """
@@ -143,7 +144,9 @@ class BaseStateEstimator:
         self._memory = _Memory(memory.stamp_s, odometry, memory.in_stance, memory.pelvis_velocity_mps,
                                memory.foot_offsets_m)
 
-    def step(self, joints: JointStateSample, imu: ImuSample) -> BaseState:
+    def step(self, joints: JointStateSample, imu: ImuSample, planned_swing: np.ndarray | None = None) -> BaseState:
+        """`planned_swing`: (4,) bool, the feet the plan has in swing at this step (None: no plan known); they do
+        not anchor the odometry (`odometry_feet`), the stance set and the forces are the measured ones."""
         previous = self._memory
         if previous is not None and joints.stamp_s <= previous.stamp_s:
             raise InputError(f"joint state at {joints.stamp_s:.4f} s is not newer than the last step")
@@ -187,7 +190,7 @@ class BaseStateEstimator:
 
         pin.centerOfMass(model, data, q, v, False)  # base at the origin, level with the IMU: vcom is in world axes
         com_velocity = np.array(data.vcom[0])
-        kept_stance = was_stance & in_stance
+        kept_stance = odometry_feet(was_stance & in_stance, planned_swing)
         if previous is not None and joints.stamp_s - previous.stamp_s > ODOMETRY_GAP_S:
             kept_stance = feet_still_anchored(previous.odometry, offsets, kept_stance)
         if previous is not None and t.slip_speed_mps > 0.0:
@@ -238,6 +241,18 @@ class BaseStateEstimator:
             self._order = np.array([lookup[n] for n in self._robot.joint_names])
             self._names = names
         return self._order
+
+
+def odometry_feet(kept_stance: np.ndarray, planned_swing: np.ndarray | None) -> np.ndarray:
+    """(4,) bool: the feet kept in stance that the plan does not have in swing (all of them without a plan). A foot
+    in its planned swing is re-anchored under the base every step instead, so its motion does not carry the base and
+    it lands anchored where it is. eq. (9) assumes slow motion: in test-3 the hind feet lifting onto the step still
+    read above the 60 N off threshold, and counted in stance they dragged the odometry (lh -7.4, rh -10.1 cm; README,
+    issue 14)."""
+    kept = np.asarray(kept_stance, dtype=bool)
+    if planned_swing is None:
+        return kept
+    return kept & ~np.asarray(planned_swing, dtype=bool)
 
 
 def feet_still_anchored(odometry: LegOdometryState, foot_offsets_m: np.ndarray, kept_stance: np.ndarray) -> np.ndarray:
