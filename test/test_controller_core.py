@@ -272,7 +272,8 @@ def test_the_model_is_moved_onto_the_measured_stance_feet(controller: WholeBodyC
     c, s = np.cos(yaw), np.sin(yaw)
     real = held.copy()
     real[:, :2] = (held[:, :2] - centre) @ np.array([[c, -s], [s, c]]).T + centre + shift
-    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0), robot).step(*standing_measurement(0.0))
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0)
+    state = BaseStateEstimator(thresholds, robot).step(*standing_measurement(0.0))
     # the first tick joins the planner's frame (the standing reference: no shift), then the feet are seen moved
     monkeypatch.setattr(controller._base_state, "step",
                         lambda joints, imu, planned_swing=None:
@@ -335,7 +336,8 @@ def test_the_com_moves_against_the_measured_sway(sway_damping: float, monkeypatc
     -sway_damping v in x, y (the body's sway on the compliant legs is damped), nothing in z."""
     robot = load_robot_model()
     controller = WholeBodyController(replace(default_config(), sway_damping=sway_damping), robot)
-    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0), robot).step(*standing_measurement(0.0))
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0)
+    state = BaseStateEstimator(thresholds, robot).step(*standing_measurement(0.0))
     sway = np.array([0.04, -0.03, 0.02])
     monkeypatch.setattr(controller._base_state, "step",
                         lambda joints, imu, planned_swing=None:
@@ -366,3 +368,10 @@ def test_the_base_state_is_told_which_feet_the_plan_has_in_swing(controller: Who
     np.testing.assert_array_equal(told[0], [leg == "rh" for leg in LEG_KEYS])
     np.testing.assert_array_equal(told[1], [leg == "rh" for leg in LEG_KEYS])
     assert told[2] is None and told[3] is None
+
+
+def test_the_odometry_parameters_reach_the_base_state(controller: WholeBodyController) -> None:
+    assert controller._base_state.thresholds.swing_release_force_n == controller.config.swing_release_force_n == 0.0
+    controller.set_config(replace(controller.config, swing_release_force_n=1e4, slip_speed_mps=0.2))
+    thresholds = controller._base_state.thresholds
+    assert thresholds.swing_release_force_n == 1e4 and thresholds.slip_speed_mps == 0.2

@@ -332,7 +332,7 @@ def test_a_foot_that_stepped_during_a_gap_does_not_move_the_base(robot: RobotMod
     anchor would put the base 15 cm back, the mean over four feet 3.75 cm (the graph: 7 cm back at the return,
     for good). After a gap it is anchored anew and the base stays over the three feet that did not move; between
     two steps of the normal period nothing changes (no foot steps in 10 ms: moved joints are a moved body)."""
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0)
     joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
     stepped = stepped_foot(robot, "rh", np.array([0.15, 0.0, 0.0]))
     joints_after, imu_after, forces = static_measurement(robot, robot.model, stepped)
@@ -357,7 +357,7 @@ def test_a_foot_that_stepped_during_a_gap_does_not_move_the_base(robot: RobotMod
 def test_a_base_state_started_with_a_foot_in_the_air_puts_the_stance_feet_on_the_ground(robot: RobotModel) -> None:
     """A node restarted while rh swings 12 cm up: the three stance feet (by their force) are on the standing
     ground, so the base is at its true height; with rh counted in it was 3 cm low, and stayed so."""
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0)
     truth = with_masses(robot.model, [("pelvis", 30.0, (0.2, 0.3, 0.0))])  # the CoM over the lf-rf-lh triangle
     swinging = stepped_foot(robot, "rh", np.array([0.0, 0.0, 0.12]))
     three_legs = ("lf", "rf", "lh")
@@ -383,7 +383,7 @@ def test_a_stance_foot_that_slips_is_anchored_anew_and_does_not_move_the_base(ro
     def base_after(slip_m: float, slip_speed_mps: float) -> tuple[BaseState, BaseState]:
         slipped = stepped_foot(robot, "rh", np.array([slip_m, 0.0, 0.0]))
         joints_after, imu_after, forces = static_measurement(robot, robot.model, slipped)
-        thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, slip_speed_mps)
+        thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, slip_speed_mps, 0.0)
         assert min(force[2] for force in forces.values()) > thresholds.contact_force_on_n
         base = BaseStateEstimator(thresholds, robot)
         before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
@@ -404,26 +404,29 @@ def test_a_stance_foot_that_slips_is_anchored_anew_and_does_not_move_the_base(ro
 def test_a_foot_in_its_planned_swing_does_not_carry_the_base_though_it_reads_loaded(robot: RobotModel) -> None:
     """rh's contact point moves 2 cm forward and 1 cm up in 10 ms while eq. (9) still reads it loaded (the static
     torques say so; in test-3 a hind foot lifting onto the step read above the 60 N off threshold). Without the
-    plan it stays in stance and the base moves back by a quarter of its motion; with rh in its planned swing it is
-    anchored anew where it is, the base stays over the other three, and its stance flag is still the measured one.
-    The next step, the plan has rh down again: it anchors the base from where it landed, not from before the swing."""
+    plan, or with swing_release_force_n 0, it stays in the odometry and the base moves back by a quarter of its
+    motion; with rh in its planned swing and reading less than swing_release_force_n it is anchored anew where it
+    is, the base stays over the other three, and its stance flag is still the measured one. The next step, the plan
+    has rh down again: it anchors the base from where it landed, not from before the swing. A planned-swing foot
+    reading more than swing_release_force_n (landed early, not lifted yet) still counts."""
     joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
     lifted = stepped_foot(robot, "rh", np.array([0.02, 0.0, 0.01]))
     joints_after, imu_after, forces = static_measurement(robot, robot.model, lifted)
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0)
-    assert forces["rh"][2] > thresholds.contact_force_on_n
+    assert forces["rh"][2] > 120.0
     rh = LEG_KEYS.index("rh")
     swing = np.array([leg == "rh" for leg in LEG_KEYS])
 
-    def run(planned_swing: np.ndarray | None) -> tuple[BaseState, BaseState, BaseStateEstimator]:
-        base = BaseStateEstimator(thresholds, robot)
+    def run(release_n: float, planned_swing: np.ndarray | None) -> tuple[BaseState, BaseState, BaseStateEstimator]:
+        base = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, release_n), robot)
         before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
         after = base.step(replace(joints_after, stamp_s=0.04), replace(imu_after, stamp_s=0.04), planned_swing)
         return before, after, base
 
-    before, after, _ = run(None)
-    np.testing.assert_allclose(after.pelvis_position_m - before.pelvis_position_m, [-0.005, 0.0, -0.0025], atol=1e-6)
-    before, after, base = run(swing)
+    dragged = np.array([-0.005, 0.0, -0.0025])
+    for release_n, planned_swing in ((1e4, None), (0.0, swing), (0.5 * forces["rh"][2], swing)):
+        before, after, _ = run(release_n, planned_swing)
+        np.testing.assert_allclose(after.pelvis_position_m - before.pelvis_position_m, dragged, atol=1e-6)
+    before, after, base = run(1e4, swing)
     assert after.in_stance.all()
     np.testing.assert_allclose(after.pelvis_position_m, before.pelvis_position_m, atol=1e-9)
     np.testing.assert_allclose(after.anchor_m[rh] - before.anchor_m[rh], [0.02, 0.0, 0.01], atol=1e-6)
@@ -433,11 +436,14 @@ def test_a_foot_in_its_planned_swing_does_not_carry_the_base_though_it_reads_loa
     np.testing.assert_allclose(landed.anchor_m, after.anchor_m, atol=1e-9)
 
 
-def test_odometry_feet_leave_out_only_planned_swings() -> None:
+def test_odometry_feet_leave_out_only_planned_swings_below_the_release_force() -> None:
     kept = np.array([True, True, False, True])
-    np.testing.assert_array_equal(odometry_feet(kept, None), kept)
-    np.testing.assert_array_equal(odometry_feet(kept, np.array([False, True, True, False])),
-                                  [True, False, False, True])
+    force = np.array([300.0, 80.0, 0.0, 300.0])
+    swing = np.array([False, True, True, True])
+    np.testing.assert_array_equal(odometry_feet(kept, None, force, 1e4), kept)
+    np.testing.assert_array_equal(odometry_feet(kept, swing, force, 0.0), kept)
+    np.testing.assert_array_equal(odometry_feet(kept, swing, force, 120.0), [True, False, False, True])
+    np.testing.assert_array_equal(odometry_feet(kept, swing, force, 1e4), [True, False, False, False])
 
 
 def test_slip_rejection_needs_three_feet_and_two_that_agree() -> None:
@@ -517,7 +523,7 @@ def test_base_state_com_velocity_is_the_nominal_models(robot: RobotModel) -> Non
     velocity = np.zeros(robot.n_joints)
     arm = robot.joint_index("j_arm1_1")
     velocity[arm] = 0.8
-    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0), robot).step(
+    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0), robot).step(
         replace(joints, velocity_radps=velocity), imu)
     np.testing.assert_allclose(state.pelvis_velocity_mps, np.zeros(3), atol=1e-12)
     data = robot.model.createData()

@@ -37,6 +37,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "rocking_damping": (0.0, 5.0),
     "sway_damping": (0.0, 5.0),
     "slip_speed_mps": (0.0, 5.0),
+    "swing_release_force_n": (0.0, 1e4),
 }
 GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body", "alignment_gain")
 
@@ -68,6 +69,7 @@ class ControllerConfig:
     rocking_damping: float  # share of the measured roll / pitch rate beyond the commanded one the pelvis turns against
     sway_damping: float  # share of the measured horizontal CoM velocity beyond the commanded one the CoM moves against
     slip_speed_mps: float  # the base state's leg odometry re-anchors a stance foot moving this much unlike the others
+    swing_release_force_n: float  # a foot in its planned swing reading less than this leaves the leg odometry
 
     def __post_init__(self) -> None:
         for item in fields(self):

@@ -32,9 +32,10 @@ The base state's leg odometry can re-anchor a stance foot that moves unlike the 
 estimator.base_state.feet_not_slipping; off by default): in test-3 the hind feet slide back while the front ones
 climb the step, and the odometry, hence the model, runs 5-6 cm ahead of the robot (model gap 7.4 cm; with 0.12 m/s
 3.5 cm), but test-2 reactive then tipped onto two feet 9.1 % of the time instead of 0.6 % (README, issue 14).
-A foot in the reference's planned swing does not anchor that odometry, whatever eq. (9) reads for it
-(estimator.base_state.odometry_feet): test-3's hind feet lifting onto the step still read above the 60 N off
-threshold and dragged it (test-3 reactive, 40 s: model gap 8.9 -> 5.9 cm, < 3 loaded feet 4.9 -> 2.4 %).
+A foot in the reference's planned swing reading less than `swing_release_force_n` does not anchor that odometry
+(estimator.base_state.odometry_feet; off by default): test-3's hind feet lifting onto the step still read above the
+60 N off threshold and dragged it (test-3 reactive, 40 s, every planned swing out: model gap 8.9 -> 5.9 cm, < 3
+loaded feet 4.9 -> 2.4 %), but test-1 reactive then tipped onto two feet 1.2 % of the time instead of 0.9 %.
 Without measurements (or alignment_gain = 0) the model runs open loop, as before. Ground truth is never used.
 
 A leg task is the foot's contact point plus its tilt (the direction of the foot frame's z axis, latched with
@@ -198,7 +199,7 @@ class WholeBodyController:
         self._robot = robot
         self._config = self._checked_config(config)
         thresholds = contact_thresholds or estimator_thresholds(estimator_default_config())
-        self._base_state = BaseStateEstimator(replace(thresholds, slip_speed_mps=self._config.slip_speed_mps), robot)
+        self._base_state = BaseStateEstimator(self._odometry_thresholds(thresholds), robot)
         self._measured: BaseState | None = None
         self._base_state_rejections = 0
         self._last_base_state_error = ""
@@ -293,9 +294,14 @@ class WholeBodyController:
 
     def set_config(self, config: ControllerConfig) -> None:
         self._config = self._checked_config(config)
-        if self._base_state.thresholds.slip_speed_mps != self._config.slip_speed_mps:
-            self._base_state.set_thresholds(replace(self._base_state.thresholds,
-                                                    slip_speed_mps=self._config.slip_speed_mps))
+        thresholds = self._odometry_thresholds(self._base_state.thresholds)
+        if thresholds != self._base_state.thresholds:
+            self._base_state.set_thresholds(thresholds)
+
+    def _odometry_thresholds(self, thresholds: ContactThresholds) -> ContactThresholds:
+        """The base state's settings with this controller's leg-odometry parameters."""
+        return replace(thresholds, slip_speed_mps=self._config.slip_speed_mps,
+                       swing_release_force_n=self._config.swing_release_force_n)
 
     def reset(self, joint_positions: np.ndarray | None = None, in_running_graph: bool = False) -> None:
         """Model back to the standing base pose with `joint_positions` (39,), or the standing joints if None.

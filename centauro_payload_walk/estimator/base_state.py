@@ -8,7 +8,7 @@ estimator process dies). Per step:
 3. Contact forces, eq. (9), for all four feet -> stance hysteresis -> forces over the stance feet only.
 4. Leg odometry: base position from the feet kept in stance; a foot that touches down is anchored where it landed,
    one that moves unlike the other stance feet (slides) is anchored anew (`feet_not_slipping`), one the plan has in
-   swing (when the caller knows the plan) is not kept, whatever its estimated force (`odometry_feet`).
+   swing (when the caller knows the plan) and reads less than `swing_release_force_n` is not kept (`odometry_feet`).
 
 Bad input raises InputError before anything changes.
 """
@@ -56,6 +56,7 @@ class ContactThresholds:
     contact_base_row_weight: float
     max_imu_age_s: float
     slip_speed_mps: float  # leg odometry's slip rejection (`feet_not_slipping`); 0 = off
+    swing_release_force_n: float  # a foot in its planned swing reading less leaves the odometry (`odometry_feet`)
 
 
 @dataclass(frozen=True)
@@ -145,8 +146,9 @@ class BaseStateEstimator:
                                memory.foot_offsets_m)
 
     def step(self, joints: JointStateSample, imu: ImuSample, planned_swing: np.ndarray | None = None) -> BaseState:
-        """`planned_swing`: (4,) bool, the feet the plan has in swing at this step (None: no plan known); they do
-        not anchor the odometry (`odometry_feet`), the stance set and the forces are the measured ones."""
+        """`planned_swing`: (4,) bool, the feet the plan has in swing at this step (None: no plan known); those
+        reading less than swing_release_force_n do not anchor the odometry (`odometry_feet`), the stance set and the
+        forces are the measured ones."""
         previous = self._memory
         if previous is not None and joints.stamp_s <= previous.stamp_s:
             raise InputError(f"joint state at {joints.stamp_s:.4f} s is not newer than the last step")
@@ -190,7 +192,7 @@ class BaseStateEstimator:
 
         pin.centerOfMass(model, data, q, v, False)  # base at the origin, level with the IMU: vcom is in world axes
         com_velocity = np.array(data.vcom[0])
-        kept_stance = odometry_feet(was_stance & in_stance, planned_swing)
+        kept_stance = odometry_feet(was_stance & in_stance, planned_swing, forces[:, 2], t.swing_release_force_n)
         if previous is not None and joints.stamp_s - previous.stamp_s > ODOMETRY_GAP_S:
             kept_stance = feet_still_anchored(previous.odometry, offsets, kept_stance)
         if previous is not None and t.slip_speed_mps > 0.0:
@@ -243,16 +245,17 @@ class BaseStateEstimator:
         return self._order
 
 
-def odometry_feet(kept_stance: np.ndarray, planned_swing: np.ndarray | None) -> np.ndarray:
-    """(4,) bool: the feet kept in stance that the plan does not have in swing (all of them without a plan). A foot
-    in its planned swing is re-anchored under the base every step instead, so its motion does not carry the base and
-    it lands anchored where it is. eq. (9) assumes slow motion: in test-3 the hind feet lifting onto the step still
-    read above the 60 N off threshold, and counted in stance they dragged the odometry (lh -7.4, rh -10.1 cm; README,
-    issue 14)."""
+def odometry_feet(kept_stance: np.ndarray, planned_swing: np.ndarray | None, normal_force_n: np.ndarray,
+                  release_force_n: float) -> np.ndarray:
+    """(4,) bool: the feet kept in stance, less those the plan has in swing whose normal force (eq. (9)) is below
+    `release_force_n` (0: none left out; above the robot's weight: every planned swing). Such a foot is re-anchored
+    under the base every step instead, so its motion does not carry the base and it lands anchored where it is.
+    eq. (9) assumes slow motion: in test-3 the hind feet lifting onto the step still read above the 60 N off
+    threshold, and counted in stance they dragged the odometry (lh -7.4, rh -10.1 cm; README, issue 14)."""
     kept = np.asarray(kept_stance, dtype=bool)
-    if planned_swing is None:
+    if planned_swing is None or release_force_n <= 0.0:  # off: as without a plan, bit for bit
         return kept
-    return kept & ~np.asarray(planned_swing, dtype=bool)
+    return kept & ~(np.asarray(planned_swing, dtype=bool) & (np.asarray(normal_force_n) < release_force_n))
 
 
 def feet_still_anchored(odometry: LegOdometryState, foot_offsets_m: np.ndarray, kept_stance: np.ndarray) -> np.ndarray:

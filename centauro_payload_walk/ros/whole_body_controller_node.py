@@ -83,6 +83,8 @@ _DESCRIPTIONS = {
     "sway_damping": "share of the measured horizontal CoM velocity beyond the commanded one the CoM moves against",
     "slip_speed_mps": "base state: of three or more stance feet, one moving faster than this unlike the median slides "
                       "and is anchored anew [m/s]; 0 = off",
+    "swing_release_force_n": "base state: a foot in its planned swing reading less than this does not anchor the leg "
+                             "odometry [N]; 0 = off",
 }
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
