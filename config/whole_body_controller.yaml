@@ -39,7 +39,8 @@ whole_body_controller:
     # The base state's leg odometry: a foot in the reference's planned swing whose eq. (9) normal force is below this
     # does not anchor it (re-anchored under the base every tick); 0 = off, 10000 = every planned swing [N]. Off: at
     # 10000 test-3's model gap (40 s) goes from 8.9 to 5.9 cm reactive and 7.6 to 7.2 cm nominal, but test-1 reactive
-    # is on < 3 loaded feet 1.2 % instead of 0.9 % (issue 14's bound: 1 %; README issue 14, "planned swings out")
+    # is on < 3 loaded feet 1.2 % instead of 0.9 % (issue 14's bound: 1 %); at 120 N test-3's gap is 6.3 cm, test-1
+    # reactive 1.0 % (README issue 14, "planned swings out")
     swing_release_force_n: 0.0
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2
