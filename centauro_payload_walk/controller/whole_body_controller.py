@@ -32,6 +32,10 @@ The base state's leg odometry can re-anchor a stance foot that moves unlike the 
 estimator.base_state.feet_not_slipping; off by default): in test-3 the hind feet slide back while the front ones
 climb the step, and the odometry, hence the model, runs 5-6 cm ahead of the robot (model gap 7.4 cm; with 0.12 m/s
 3.5 cm), but test-2 reactive then tipped onto two feet 9.1 % of the time instead of 0.6 % (README, issue 14).
+A foot in the reference's planned swing reading less than `swing_release_force_n` does not anchor that odometry
+(estimator.base_state.odometry_feet; off by default): test-3's hind feet lifting onto the step still read above the
+60 N off threshold and dragged it (test-3 reactive, 40 s, every planned swing out: model gap 8.9 -> 5.9 cm, < 3
+loaded feet 4.9 -> 2.4 %), but test-1 reactive then tipped onto two feet 1.2 % of the time instead of 0.9 %.
 Without measurements (or alignment_gain = 0) the model runs open loop, as before. Ground truth is never used.
 
 A leg task is the foot's contact point plus its tilt (the direction of the foot frame's z axis, latched with
@@ -196,7 +200,7 @@ class WholeBodyController:
         self._robot = robot
         self._config = self._checked_config(config)
         thresholds = contact_thresholds or estimator_thresholds(estimator_default_config())
-        self._base_state = BaseStateEstimator(replace(thresholds, slip_speed_mps=self._config.slip_speed_mps), robot)
+        self._base_state = BaseStateEstimator(self._odometry_thresholds(thresholds), robot)
         self._measured: BaseState | None = None
         self._base_state_rejections = 0
         self._last_base_state_error = ""
@@ -291,9 +295,14 @@ class WholeBodyController:
 
     def set_config(self, config: ControllerConfig) -> None:
         self._config = self._checked_config(config)
-        if self._base_state.thresholds.slip_speed_mps != self._config.slip_speed_mps:
-            self._base_state.set_thresholds(replace(self._base_state.thresholds,
-                                                    slip_speed_mps=self._config.slip_speed_mps))
+        thresholds = self._odometry_thresholds(self._base_state.thresholds)
+        if thresholds != self._base_state.thresholds:
+            self._base_state.set_thresholds(thresholds)
+
+    def _odometry_thresholds(self, thresholds: ContactThresholds) -> ContactThresholds:
+        """The base state's settings with this controller's leg-odometry parameters."""
+        return replace(thresholds, slip_speed_mps=self._config.slip_speed_mps,
+                       swing_release_force_n=self._config.swing_release_force_n)
 
     def reset(self, joint_positions: np.ndarray | None = None, in_running_graph: bool = False) -> None:
         """Model back to the standing base pose with `joint_positions` (39,), or the standing joints if None.
@@ -352,7 +361,10 @@ class WholeBodyController:
         if not np.isfinite(time_s):
             raise InputError("time_s is NaN or inf")
         cfg = self._config
-        self._measured = self._measure(joints, imu)
+        current = reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
+        planned_swing = (np.array([not reference.in_contact[leg] for leg in LEG_KEYS])
+                         if reference is not None and current else None)
+        self._measured = self._measure(joints, imu, planned_swing)
         gap = self._last_step_s is not None and time_s - self._last_step_s > cfg.reference_timeout_s + 1e-9
         if gap or (self._last_step_s is None and self._model_from_base_state):
             self._returned_s = time_s  # back from missed ticks, or (re)started in a running graph
@@ -558,11 +570,12 @@ class WholeBodyController:
         self._joined = True
         return joined
 
-    def _measure(self, joints: JointStateSample | None, imu: ImuSample | None) -> BaseState | None:
+    def _measure(self, joints: JointStateSample | None, imu: ImuSample | None,
+                 planned_swing: np.ndarray | None) -> BaseState | None:
         if joints is None or imu is None:
             return None
         try:
-            return self._base_state.step(joints, imu)
+            return self._base_state.step(joints, imu, planned_swing)
         except InputError as err:
             self._base_state_rejections += 1
             self._last_base_state_error = str(err)
