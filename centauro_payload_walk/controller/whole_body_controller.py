@@ -371,8 +371,7 @@ class WholeBodyController:
         if gap:  # the robot held the last command meanwhile and may have tipped: join again, as a restarted one
             self._joined, self._model_from_base_state = False, True
         self._last_step_s = time_s
-        tracking = (reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
-                    and reference.stamp_s > self._returned_s + 1e-9)
+        tracking = reference is not None and current and reference.stamp_s > self._returned_s + 1e-9
         if reference is not None and tracking and not self._joined and self._measured is not None:
             joined = self._join_frame(reference, self._measured)
             tracking = joined is not None  # a reference of a frame not joined yet would drag the robot: hold
@@ -623,9 +622,9 @@ class WholeBodyController:
 
     def _touchdown_totals(self) -> tuple[int, int, float]:
         """Both leg pairs together: touchdowns, how many straight, smallest bend [rad] (inf before the first)."""
-        front, hind = self._touchdown_knees[True], self._touchdown_knees[False]
-        bends = (*self._touchdown_bends_rad[True], *self._touchdown_bends_rad[False])
-        return front.touchdowns + hind.touchdowns, front.straight + hind.straight, min(bends, default=float("inf"))
+        pairs = self._touchdown_knees.values()
+        return (sum(k.touchdowns for k in pairs), sum(k.straight for k in pairs),
+                min((k.min_rad for k in pairs if k.touchdowns), default=float("inf")))
 
     def _count_touchdowns(self, legs: list[str], joints: JointStateSample) -> None:
         """The measured knee bend of each leg touching down this tick (the planned instant)."""
