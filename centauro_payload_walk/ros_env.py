@@ -6,6 +6,7 @@ import os
 from collections.abc import MutableMapping
 from pathlib import Path
 
+from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.resources import share_dir
 
 PROFILES_FILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # Fast DDS 2.14 reads this name (XMLParserCommon.cpp)
@@ -28,7 +29,7 @@ def apply_local_dds_defaults(environ: MutableMapping[str, str] | None = None) ->
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     transport = env.get(USER_DATA_TRANSPORT_ENV, "udp")
     if transport not in USER_DATA_TRANSPORTS:
-        raise ValueError(f"{USER_DATA_TRANSPORT_ENV}={transport!r}: expected one of {', '.join(USER_DATA_TRANSPORTS)}")
+        raise ConfigError(USER_DATA_TRANSPORT_ENV, f"{transport!r} is not one of {', '.join(USER_DATA_TRANSPORTS)}")
     ours = str(udp_loopback_profile())
     if transport == "udp":
         env.setdefault(PROFILES_FILE_ENV, ours)

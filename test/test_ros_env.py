@@ -6,6 +6,7 @@ import xml.etree.ElementTree as ElementTree
 
 import pytest
 
+from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.ros_env import (
     PROFILES_FILE_ENV,
     USER_DATA_TRANSPORT_ENV,
@@ -38,7 +39,7 @@ def test_shared_memory_on_request_also_below_a_launcher_that_set_the_profile() -
 
 
 def test_an_unknown_transport_is_refused() -> None:
-    with pytest.raises(ValueError, match=USER_DATA_TRANSPORT_ENV):
+    with pytest.raises(ConfigError, match=USER_DATA_TRANSPORT_ENV):
         apply_local_dds_defaults({USER_DATA_TRANSPORT_ENV: "tcp"})
 
 

@@ -12,6 +12,8 @@ Signals: SIGINT/SIGTERM only set a flag that the loop reads between callbacks, s
 callback (KeyboardInterrupt there is logged by the EventsExecutor as a fatal callback error with its traceback, and
 the SingleThreadedExecutor could die in take_message on a context shut down under it). The process then destroys
 its nodes (the recorder finalises its bag) and exits 0. While the node is still being built, see `run_node`;
+a node refusing its start-up configuration (a parameter override out of range, a bad environment value) exits 2
+with that reason in one line on stderr instead of a traceback;
 signals during the imports before are ros/node_entry.py's. A node ends its own run with
 `node.context.try_shutdown()`.
 """
@@ -23,6 +25,7 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 
+from centauro_payload_walk.errors import PayloadWalkError
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 
 _SPIN_TIMEOUT_S = 0.1
@@ -111,8 +114,12 @@ def run_nodes(make_nodes: Sequence[Callable[[], object]], args: Sequence[str] | 
     dropped interrupt is not printed. `interrupt_building=False` (the recorder: its constructor opens the bag) keeps the
     signal until the nodes are built and then destroys them, so what they opened is closed properly.
     """
-    apply_local_dds_defaults()
+    try:
+        apply_local_dds_defaults()
+    except PayloadWalkError as err:
+        return _refuse_start(err)
     import rclpy
+    from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
@@ -138,6 +145,7 @@ def run_nodes(make_nodes: Sequence[Callable[[], object]], args: Sequence[str] | 
     sys.unraisablehook = on_unraisable
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     nodes: list[object] = []
+    exit_code = 0
     try:
         rclpy.init(args=list(args) if args is not None else sys.argv,
                    signal_handler_options=SignalHandlerOptions.NO)
@@ -161,6 +169,11 @@ def run_nodes(make_nodes: Sequence[Callable[[], object]], args: Sequence[str] | 
                 profiler.dump_stats(os.path.join(os.environ[PROFILE_ENV], f"{name}.prof"))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (ParameterException, PayloadWalkError) as err:
+        if not building:
+            raise
+        if not stop_requested:
+            exit_code = _refuse_start(err)
     except Exception:
         if not (building and stop_requested):  # e.g. a C extension turning the KeyboardInterrupt into its own error
             raise
@@ -172,4 +185,9 @@ def run_nodes(make_nodes: Sequence[Callable[[], object]], args: Sequence[str] | 
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         sys.unraisablehook = default_unraisable_hook
-    return 0
+    return exit_code
+
+
+def _refuse_start(err: Exception) -> int:
+    print(f"{os.path.basename(sys.argv[0])}: {err}", file=sys.stderr)
+    return 2
