@@ -3,7 +3,7 @@
     .venv/bin/python bench/bench_graph.py [--scenario test-1] [--mode reactive] [--seconds 76]
         [--configs lockstep lockstep+record realtime realtime+record] [--variant NAME:VAR=VALUE,...]
         [--bin NAME:/other/venv/bin[,controller_in_bridge=0|1]]
-        [--launch NAME:evaluation_nice=N,params_file=PATH,controller_in_bridge=1]
+        [--launch NAME:evaluation_nice=N,params_file=PATH,controller_in_bridge=1,rt_priority=N]
         [--repeat 1]
 
 First the headless runner (sim_bridge/headless_runner.py) runs the scenario for `--seconds` in this process; then
@@ -53,6 +53,7 @@ class Variant:
     nice: tuple[tuple[str, int], ...] = ()  # this tree's launcher: (node, nice increment) replacing the launcher's
     controller_in_bridge: bool | None = None  # this tree's launcher: the controller in the simulator's loop (None:
     # the launcher's default, controller_in_bridge.choose)
+    rt_priority: int | None = None  # this tree's launcher: the loop nodes' top SCHED_FIFO priority (None: default)
 
 
 @dataclass(frozen=True)
@@ -118,13 +119,17 @@ def _variant(text: str, with_bin: bool) -> Variant:
         fused = option.partition("=")[2] if option.startswith("controller_in_bridge=") else None
         return Variant(name, bin_dir=Path(path), controller_in_bridge=None if fused is None else fused in ("1", "true"))
     if not rest or rest.startswith(("evaluation_nice=", "params_file=", "groups=", "nice=",
-                                    "controller_in_bridge=")):
-        options = dict(item.split("=", 1) for item in rest.split(",") if item)
+                                    "controller_in_bridge=", "rt_priority=")):
+        items = dict(item.split("=", 1) for item in rest.split(",") if item)
+        options = {k: v for k, v in items.items() if not k.isupper()}
+        env = {k: v for k, v in items.items() if k.isupper()}  # an environment variable beside the options
+        priority = options.get("rt_priority")
         nice = options.get("evaluation_nice")
         groups = tuple(tuple(g.split("+")) for g in options.get("groups", "").split("/") if g)
         nodes_nice = tuple((n, int(v)) for n, _, v in (item.partition(":") for item in
                                                          options.get("nice", "").split("/") if item))
-        return Variant(name, evaluation_nice=None if nice is None else int(nice),
+        return Variant(name, env=env, evaluation_nice=None if nice is None else int(nice),
+                       rt_priority=None if priority is None else int(priority),
                        params_file=options.get("params_file"), groups=groups, nice=nodes_nice,
                        controller_in_bridge=None if "controller_in_bridge" not in options
                        else options["controller_in_bridge"] in ("1", "true"))
@@ -163,7 +168,7 @@ def run_graph_once(scenario: Path, mode: str, realtime: bool, record: bool, vari
     if variant.bin_dir is None:
         nodes = graph_starts(str(scenario), mode, [variant.params_file] if variant.params_file else [],
                              bag_path=bag_path, results_dir=str(results), realtime=realtime,
-                             evaluation_nice=variant.evaluation_nice)
+                             evaluation_nice=variant.evaluation_nice, rt_priority=variant.rt_priority)
         nodes = [replace(n, niceness=dict(variant.nice).get(n.name, n.niceness)) for n in nodes]
     else:  # that venv's own launcher: its parameters, defaults and priorities, not this tree's
         nodes = _starts_of(variant.bin_dir, [str(scenario), mode, bag_path, str(results), realtime])
@@ -222,7 +227,9 @@ def main() -> None:
                              "real time)")
     parser.add_argument("--launch", action="append", default=[],
                         help="NAME:evaluation_nice=N,params_file=PATH,groups=A+B/C+D,nice=A:N/B:M,"
-                             "controller_in_bridge=0|1 (this tree's launcher options, NAME: alone = its defaults; "
+                             "controller_in_bridge=0|1,rt_priority=N[,VAR=VALUE] (this tree's launcher options, "
+                             "NAME: alone = its defaults; rt_priority: the loop nodes' SCHED_FIFO priorities "
+                             "(rt_scheduling.py); an upper-case key is an environment variable of the run; "
                              "groups: nodes sharing one process each, ros/node_group.py; nice: a node's nice "
                              "increment; controller_in_bridge: the controller in the simulator's loop or not, "
                              "default: the launcher's, in it in real time)")
@@ -299,7 +306,7 @@ def _print_per_sim_second(runs: list[GraphRun], title: str, seconds: str, digits
 
 
 def _print_loops(runs: list[GraphRun]) -> None:
-    print("\nloop time p99 / period [ms] and deadline misses per node (/diagnostics)")
+    print("\nloop time p99 / period [ms] and deadline misses per node, its SCHED_FIFO priority if any (/diagnostics)")
     names = sorted({n for run in runs for n in run.status})
     print("| run | " + " | ".join(names) + " |")
     print("|---|" + "---:|" * len(names))
@@ -307,8 +314,10 @@ def _print_loops(runs: list[GraphRun]) -> None:
         cells = []
         for name in names:
             v = run.status.get(name)
+            # the SCHED_FIFO priority the OS reports for the node's executor thread (rt_scheduling.py), if any
+            fifo = f", FIFO {v['rt_priority']:.0f}" if v is not None and v.get("rt_priority", 0) > 0 else ""
             cells.append("-" if v is None else f"{v['loop_time_p99_ms']:.1f} / {v['period_ms']:.0f}, "
-                                               f"{v['deadline_misses']:.0f}")
+                                               f"{v['deadline_misses']:.0f}{fifo}")
         print(f"| {run.label} | " + " | ".join(cells) + " |")
 
 

@@ -10,9 +10,9 @@ first-appearance rule (see parameter_files) would otherwise let config/<node>.ya
   2. config/<node>.yaml     the node's defaults (the paper's Tables I-III)
   3. the run                the scenario's start parameters (`Scenario.node_parameters`: payload, terrain, planner
                             overrides), the mode (com_planner `use_estimated_offset`), lockstep or real time
-                            (`run_mode.timing_parameters`), `use_sim_time` (true for every node but sim_bridge,
-                            which makes the clock), scenario_driver's `scenario`, `mode` and `results_dir`,
-                            bag_recorder's `bag_path`
+                            (`run_mode.timing_parameters`), the loop nodes' `rt_priority`, `use_sim_time` (true
+                            for every node but sim_bridge, which makes the clock), scenario_driver's `scenario`,
+                            `mode` and `results_dir`, bag_recorder's `bag_path`
   4. the user's files       `--params-file` (repeatable) / `params_file:=`, in the order given. A file applies to a
                             node as rcl would apply that file alone: its entries matching the node (`/**`, `/*`,
                             `name`, `/name`) in the order their keys first appear in it. So a `/**` file and a
@@ -38,7 +38,14 @@ from centauro_payload_walk.parameter_files import (
     values_layer,
 )
 from centauro_payload_walk.resources import parameter_defaults
-from centauro_payload_walk.run_mode import EVALUATION_NODES, MAX_NICENESS, evaluation_niceness, timing_parameters
+from centauro_payload_walk.rt_scheduling import graph_rt_priorities
+from centauro_payload_walk.run_mode import (
+    EVALUATION_NODES,
+    MAX_NICENESS,
+    default_rt_priority,
+    evaluation_niceness,
+    timing_parameters,
+)
 from centauro_payload_walk.scenario import load_scenario
 
 MODES = ("reactive", "nominal")
@@ -98,23 +105,27 @@ def default_results_dir(bag_path: str) -> str:
 
 def graph_starts(scenario: str, mode: str, user_files: Sequence[Path | str] = (), bag_path: str | None = None,
                  results_dir: str | None = None, realtime: bool = False,
-                 evaluation_nice: int | None = None) -> tuple[NodeStart, ...]:
+                 evaluation_nice: int | None = None, rt_priority: int | None = None) -> tuple[NodeStart, ...]:
     """Every node of one run. `bag_path`: None = no recorder, "" = the recorder's own name (bags/run_<time>);
     `results_dir`: None = `default_results_dir(bag_path)` for a named bag, else none; `realtime`: the simulator
     on the wall clock and no node waiting for inputs, instead of lockstep; `evaluation_nice`: nice increment of
-    the scenario driver and the recorder, 0..19 (None = run_mode.evaluation_niceness). Raises ConfigError."""
+    the scenario driver and the recorder, 0..19 (None = run_mode.evaluation_niceness); `rt_priority`: the loop
+    nodes' SCHED_FIFO priorities from this top one, 1..99 (rt_scheduling.graph_rt_priorities; 0 = none, None =
+    run_mode.default_rt_priority). Raises ConfigError."""
     if mode not in MODES:
         raise ConfigError("mode", f"must be one of {list(MODES)}, got '{mode}'")
     niceness = evaluation_niceness(realtime) if evaluation_nice is None else evaluation_nice
     if isinstance(niceness, bool) or not isinstance(niceness, int) or not 0 <= niceness <= MAX_NICENESS:
         raise ConfigError("evaluation_nice", f"must be an integer in [0, {MAX_NICENESS}], got {niceness!r}")
+    priorities = graph_rt_priorities(default_rt_priority(realtime) if rt_priority is None else rt_priority)
     start = load_scenario(scenario).node_parameters(reactive=mode == "reactive")
     user_layers = tuple(read_parameter_file(path) for path in user_files)
     if results_dir is None:
         results_dir = default_results_dir(bag_path) if bag_path else ""
     timing = timing_parameters(realtime)
     run: dict[str, dict[str, object]] = {
-        name: {**start.get(name, {}), **timing.get(name, {}), "use_sim_time": name != "sim_bridge"}
+        name: {**start.get(name, {}), **timing.get(name, {}), "use_sim_time": name != "sim_bridge",
+               **({"rt_priority": priorities[name]} if name in priorities else {})}
         for name in GRAPH_NODES}
     run["scenario_driver"].update(scenario=scenario, mode=mode, results_dir=results_dir)
     if bag_path is not None:

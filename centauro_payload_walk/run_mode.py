@@ -10,7 +10,8 @@ within a tick, the evaluation-only ones (scenario driver, bag recorder) only kee
 on a robot whose logging runs below its control loop. So real time starts the evaluation nodes with a higher nice
 value (a lower priority; no privilege is needed to lower one's own priority, and none to raise is asked for).
 Lockstep keeps every node at the launcher's priority: the graph uses all the CPU there is, and a niced judge would
-fall behind it and drop samples.
+fall behind it and drop samples. Real time also runs the loop nodes under SCHED_FIFO (`default_rt_priority`,
+rt_scheduling.py), where the OS allows it.
 """
 
 from __future__ import annotations
@@ -34,3 +35,17 @@ MAX_NICENESS = 19
 def evaluation_niceness(realtime: bool) -> int:
     """The default nice increment of the evaluation nodes (`payload_walk up --evaluation-nice`)."""
     return 10 if realtime else 0
+
+
+REALTIME_RT_PRIORITY = 80  # the simulator + controller; estimator 79, planner 78 (rt_scheduling.graph_rt_priorities)
+
+
+def default_rt_priority(realtime: bool) -> int:
+    """The default top SCHED_FIFO priority of the loop nodes (`payload_walk up --rt-priority`; rt_scheduling.py).
+
+    Real time: 80. Measured under load (README, Timing: "Real-time scheduling"), it took the bridge's loop p99 from
+    20-33 to 6-9 ms and the real-time factor from 0.46-0.58 to 0.78-0.97, and none of 6 runs fell (3 of 6 without).
+    Where the OS refuses, each node warns and runs with the normal policy. Lockstep: 0. There the graph uses all
+    the CPU it gets, so a real-time loop takes the cores from the unprioritised judge and recorder (a third of the
+    ZMP samples judged in the one run measured) and from everything else on the machine."""
+    return REALTIME_RT_PRIORITY if realtime else 0

@@ -17,3 +17,9 @@
     # largest ZMP distance outside is 31.8 cm vs nominal's 6.7 cm, and 76 s put it on fewer than three loaded feet
     # 1.2 % of the time (0: 0.8 %); lockstep timing gained nothing measurable on a loaded machine (README, Timing).
     command_latency_ticks: 0
+    # [1-99, 0 = off] SCHED_FIFO priority of the node's process once it is built (all its threads; the highest of
+    # its nodes in a process of several), as a robot runs its control loop (centauro_payload_walk/rt_scheduling.py).
+    # Where the OS refuses (no CAP_SYS_NICE, `ulimit -r` below it) one warning and the normal policy. Read at start.
+    # `payload_walk up --rt-priority N` / launch `rt_priority:=N` set it per node: simulator and controller N,
+    # estimator N - 1, planner N - 2, the scenario driver and recorder none.
+    rt_priority: 0

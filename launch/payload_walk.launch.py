@@ -44,6 +44,9 @@ ARGUMENTS = (  # name, default, description
     ("realtime", "false", "true: the simulator steps on the wall clock, no node waits for inputs (default: lockstep)"),
     ("evaluation_nice", "", "nice increment (0-19) of the scenario driver and the recorder ('' = 10 in real time, "
                             "else 0; centauro_payload_walk/run_mode.py)"),
+    ("rt_priority", "", "SCHED_FIFO priority (1-99, 0 = off) of the simulator and controller; estimator N-1, "
+                        "planner N-2, driver and recorder none; refused by the OS: a warning and the normal policy "
+                        "('' = 80 in real time, else 0; centauro_payload_walk/run_mode.py, rt_scheduling.py)"),
     ("bag_path", "", "with record: the bag directory ('' = bags/run_<time> under the working directory)"),
     ("results_dir", "", "where the scenario driver writes metrics.json ('' = <bag_path>-judged with a bag_path, "
                         "else none)"),
@@ -85,7 +88,8 @@ def _nodes(context, *args, **kwargs):
     starts = graph_starts(value["scenario"], value["mode"], [value["params_file"]] if value["params_file"] else [],
                           bag_path=value["bag_path"] if _flag("record", value["record"]) else None,
                           results_dir=value["results_dir"] or None, realtime=_flag("realtime", value["realtime"]),
-                          evaluation_nice=_integer("evaluation_nice", value["evaluation_nice"]))
+                          evaluation_nice=_integer("evaluation_nice", value["evaluation_nice"]),
+                          rt_priority=_integer("rt_priority", value["rt_priority"]))
     respawn = _flag("respawn", value["respawn"])
     requested = value["controller_in_bridge"]
     # ConfigError for an impossible request: launch reports it and starts nothing

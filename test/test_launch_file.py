@@ -221,6 +221,24 @@ def test_launch_refuses_bad_arguments(launch_module: types.ModuleType) -> None:
         _launch(launch_module, evaluation_nice="low")
     with pytest.raises(ConfigError, match="evaluation_nice: must be an integer in"):
         _launch(launch_module, evaluation_nice="20")
+    with pytest.raises(ValueError, match="rt_priority must be an integer"):
+        _launch(launch_module, rt_priority="high")
+    with pytest.raises(ConfigError, match=r"rt_priority: must be an integer in \[0, 99\]"):
+        _launch(launch_module, rt_priority="100")
+
+
+def test_rt_priority_reaches_both_launchers(launch_module: types.ModuleType,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    """`rt_priority:=N` / `--rt-priority N`: the loop nodes' parameter (rt_scheduling.graph_rt_priorities), in the
+    fused process each node's file; the evaluation nodes none."""
+    nodes = _launch(launch_module, realtime="true", record="true", rt_priority="40")
+    files = [_file_parameters({"name": name, "parameters": node["parameters"]}) for node in nodes
+             for name in ([node["name"]] if node.get("name") else in_bridge.NODES)]
+    assert sorted(values["rt_priority"] for values in files) == [0, 0, 38, 39, 40, 40]
+    up_nodes = {n.name: n.parameters["rt_priority"] for n in _up_nodes(monkeypatch, "--rt-priority", "40",
+                                                                        "--realtime")}
+    assert up_nodes == {"sim_bridge": 40, "whole_body_controller": 40, "com_estimator": 39, "com_planner": 38,
+                        "scenario_driver": 0}
 
 
 def test_evaluation_nice_reaches_both_launchers(launch_module: types.ModuleType,

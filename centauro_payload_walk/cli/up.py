@@ -43,6 +43,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--evaluation-nice", type=int, default=None, metavar="N",
                         help="nice increment (0-19: lower CPU priority) of the scenario driver and the recorder "
                              "(default: 10 with --realtime, else 0; see centauro_payload_walk/run_mode.py)")
+    parser.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                        help="SCHED_FIFO priority (1-99, 0 = off) of the simulator and controller; the estimator "
+                             "gets N-1, the planner N-2, the driver and recorder none. Where the OS refuses (no "
+                             "CAP_SYS_NICE, `ulimit -r` below N) a node warns and runs with the normal policy "
+                             "(centauro_payload_walk/rt_scheduling.py; default: 80 with --realtime, else 0)")
     parser.add_argument("--group", action="append", default=[], type=_group, metavar="NODE+NODE",
                         help="run these nodes in one process (ros/node_group.py; repeatable), e.g. "
                              "scenario_driver+bag_recorder or com_estimator+com_planner: one DDS participant, so a "
@@ -77,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
         nodes = graph_starts(args.scenario, args.mode, args.params_file,
                              bag_path=None if args.record is None else str(args.record),
                              results_dir=None if args.results_dir is None else str(args.results_dir),
-                             realtime=args.realtime, evaluation_nice=args.evaluation_nice)
+                             realtime=args.realtime, evaluation_nice=args.evaluation_nice,
+                             rt_priority=args.rt_priority)
     except ConfigError as err:
         print(f"payload_walk up: {err}", file=sys.stderr)
         return 2

@@ -13,6 +13,8 @@ from rclpy.node import Node
 from centauro_payload_walk.contract import topic_name
 from centauro_payload_walk.degraded_modes import DegradedMode, DegradedModes, Level, SilenceDetector
 from centauro_payload_walk.loop_stats import LoopStats
+from centauro_payload_walk.rt_scheduling import PARAMETER as RT_PARAMETER
+from centauro_payload_walk.rt_scheduling import scheduling_values
 
 SENSOR_WATCH_PERIOD_S = 0.1  # wall clock
 
@@ -108,6 +110,9 @@ class NodeDiagnostics:
         if self._extra is not None:
             values.update(self._extra())
         values.update(self.modes.diagnostic_values())
+        if self._node.has_parameter(RT_PARAMETER):  # declared once the process's nodes are built (node_main)
+            # the policy the OS reports for this (the executor's) thread, beside the request
+            values.update(scheduling_values(int(self._node.get_parameter(RT_PARAMETER).value)))
         degraded = self.modes.message()
         status = DiagnosticStatus(
             level=bytes([max(_level_number(self._level), int(self.modes.level))]),

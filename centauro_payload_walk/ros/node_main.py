@@ -66,6 +66,39 @@ def keep_runtime_parameters(node: object) -> None:
     node.add_post_set_parameters_callback(record)  # type: ignore[attr-defined]
 
 
+def declare_rt_priority(node: object) -> int:
+    """The node's `rt_priority` (read-only, 0-99, default in config/shared.yaml; rt_scheduling.py); a parameter
+    file naming the node overrides it as usual."""
+    from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+
+    from centauro_payload_walk.parameter_files import read_parameter_file, resolve
+    from centauro_payload_walk.resources import config_file
+    from centauro_payload_walk.rt_scheduling import MAX_RT_PRIORITY, PARAMETER, validate_rt_priority
+
+    descriptor = ParameterDescriptor(
+        description="SCHED_FIFO priority of this node's process once built (1-99, the highest wins in a process of "
+                    "several nodes; 0 = the normal policy); where the OS refuses, a warning and the normal policy",
+        read_only=True, integer_range=[IntegerRange(from_value=0, to_value=MAX_RT_PRIORITY, step=1)])
+    # from config/shared.yaml's `/**`: a node without its own config/<node>.yaml (stand_commander) has it too
+    fqn = node.get_fully_qualified_name()  # type: ignore[attr-defined]
+    default = resolve(fqn, (read_parameter_file(config_file("shared")),))[PARAMETER]
+    return validate_rt_priority(node.declare_parameter(PARAMETER, default, descriptor).value)  # type: ignore[attr-defined]
+
+
+def apply_rt_scheduling(nodes: Sequence[object]) -> None:
+    """The process's real-time policy, the highest `rt_priority` of its nodes, for all its threads (the executor's
+    alone did not pay: README, Timing); a refusal is one warning (rt_scheduling.apply_rt_priority)."""
+    from centauro_payload_walk.rt_scheduling import apply_rt_priority
+
+    priority = max(declare_rt_priority(node) for node in nodes)
+    result = apply_rt_priority(priority)
+    logger = nodes[0].get_logger()  # type: ignore[attr-defined]
+    if result.refused:
+        logger.warning(result.warning())
+    elif priority:
+        logger.info(f"SCHED_FIFO priority {priority} on {result.threads_set} thread(s)")
+
+
 def _start_profiler() -> object | None:
     if not os.environ.get(PROFILE_ENV):
         return None
@@ -148,6 +181,7 @@ def run_nodes(make_nodes: Sequence[Callable[[], object]], args: Sequence[str] | 
             nodes.append(node)
             keep_runtime_parameters(node)
             executor.add_node(node)  # type: ignore[attr-defined]
+        apply_rt_scheduling(nodes)
         building = False
         profiler = _start_profiler()
         try:
