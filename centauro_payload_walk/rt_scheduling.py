@@ -4,7 +4,8 @@ On the robot the control loop runs under SCHED_FIFO (`chrt -f 80` or the same ca
 thread preempts every normal (SCHED_OTHER) thread at once instead of waiting for its fair share of a core. A node
 asks for it with its `rt_priority` parameter (1-99, 0 = off); `payload_walk up --rt-priority N` and the launch
 argument `rt_priority:=N` give the loop nodes theirs (`graph_rt_priorities`: rate-monotonic, the 200 Hz simulator
-and controller highest), the evaluation nodes (scenario driver, recorder) none.
+and controller highest), the evaluation nodes (scenario driver, recorder) none; `--realtime` asks for 80 unless
+told otherwise (run_mode.default_rt_priority: measured there).
 
 The policy goes to every thread the process has once its nodes are built (`apply_rt_priority`), not only to the
 executor's: the loop's inputs arrive through Fast DDS's receive threads, which would otherwise wait behind normal
