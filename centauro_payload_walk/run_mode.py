@@ -44,7 +44,7 @@ def default_rt_priority(realtime: bool) -> int:
     """The default top SCHED_FIFO priority of the loop nodes (`payload_walk up --rt-priority`; rt_scheduling.py).
 
     Real time: 80. Measured under load (README, Timing: "Real-time scheduling"), it took the bridge's loop p99 from
-    19-33 to 6-14 ms and the real-time factor from 0.46-0.61 to 0.78-0.97; 1 of 8 runs fell, against 3 of 8 without.
+    15-33 to 6-14 ms and the real-time factor from 0.46-0.74 to 0.78-0.97; 1 of 10 runs fell, against 3 of 10 without.
     Where the OS refuses, each node warns and runs with the normal policy. Lockstep: 0. There the graph uses all
     the CPU it gets, so a real-time loop takes the cores from the unprioritised judge and recorder (a third of the
     ZMP samples judged in the one run measured) and from everything else on the machine."""
