@@ -124,11 +124,13 @@ def graph_starts(scenario: str, mode: str, user_files: Sequence[Path | str] = ()
         results_dir = default_results_dir(bag_path) if bag_path else ""
     timing = timing_parameters(realtime)
     run: dict[str, dict[str, object]] = {
-        name: {**start.get(name, {}), **timing.get(name, {}), "use_sim_time": name != "sim_bridge",
-               **({"rt_priority": priorities[name]} if name in priorities else {})}
+        name: {**start.get(name, {}), **timing.get(name, {}), "use_sim_time": name != "sim_bridge"}
         for name in GRAPH_NODES}
     run["scenario_driver"].update(scenario=scenario, mode=mode, results_dir=results_dir)
     if bag_path is not None:
         run[RECORDER] = {"bag_path": bag_path, "use_sim_time": True}
+    for name, values in run.items():
+        if name in priorities:
+            values["rt_priority"] = priorities[name]
     return tuple(replace(node_start(name, values, user_layers), niceness=niceness if name in EVALUATION_NODES else 0)
                  for name, values in run.items())

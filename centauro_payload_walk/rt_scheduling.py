@@ -4,7 +4,7 @@ On the robot the control loop runs under SCHED_FIFO (`chrt -f 80` or the same ca
 thread preempts every normal (SCHED_OTHER) thread at once instead of waiting for its fair share of a core. A node
 asks for it with its `rt_priority` parameter (1-99, 0 = off); `payload_walk up --rt-priority N` and the launch
 argument `rt_priority:=N` give the loop nodes theirs (`graph_rt_priorities`: rate-monotonic, the 200 Hz simulator
-and controller highest), the evaluation nodes (scenario driver, recorder) none; `--realtime` asks for 80 unless
+and controller highest), the evaluation nodes (scenario driver, recorder) 1; `--realtime` asks for 80 unless
 told otherwise (run_mode.default_rt_priority: measured there).
 
 The policy goes to every thread the process has once its nodes are built (`apply_rt_priority`), not only to the
@@ -28,13 +28,18 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 from centauro_payload_walk.errors import ConfigError
+from centauro_payload_walk.run_mode import EVALUATION_NODES
 
 MAX_RT_PRIORITY = 99  # SCHED_FIFO's range on Linux: 1..99
 PARAMETER = "rt_priority"
 # Rate-monotonic: the faster loop gets the higher priority. The 200 Hz simulator and controller (one process in
-# real time) get N, the 100 Hz estimator N - 1, the 10 Hz MPC planner N - 2 (never below 1); nodes not named here,
-# the evaluation-only scenario driver and recorder, keep the normal policy.
+# real time) get N, the 100 Hz estimator N - 1, the 10 Hz MPC planner N - 2 (never below 1).
 PRIORITY_BELOW_TOP = {"sim_bridge": 0, "whole_body_controller": 0, "com_estimator": 1, "com_planner": 2}
+# The evaluation nodes (the scenario driver sends /cmd_vel and judges, the recorder writes the bag) get the lowest
+# real-time priority: below every loop node, above all normal work. At the normal policy the loop and the machine's
+# other load starved them: late /cmd_vel (short walks), a third to half of the ZMP samples unjudged, and one
+# recorded real-time run fell that walked at 1 (README, Timing: "Real-time scheduling").
+EVALUATION_RT_PRIORITY = 1
 POLICY_NAMES = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO", os.SCHED_RR: "SCHED_RR",
                 os.SCHED_BATCH: "SCHED_BATCH", os.SCHED_IDLE: "SCHED_IDLE"}
 
@@ -51,7 +56,8 @@ def graph_rt_priorities(top: int) -> dict[str, int]:
     validate_rt_priority(top, "rt_priority")
     if top == 0:
         return {}
-    return {name: max(1, top - below) for name, below in PRIORITY_BELOW_TOP.items()}
+    return {**{name: max(1, top - below) for name, below in PRIORITY_BELOW_TOP.items()},
+            **dict.fromkeys(EVALUATION_NODES, EVALUATION_RT_PRIORITY)}
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,8 @@ def default_rt_priority(realtime: bool) -> int:
 
     Real time: 80. Measured under load (README, Timing: "Real-time scheduling"), it took the bridge's loop p99 from
     15-33 to 6-14 ms and the real-time factor from 0.46-0.74 to 0.78-0.97; 1 of 10 runs fell, against 3 of 10 without.
-    Where the OS refuses, each node warns and runs with the normal policy. Lockstep: 0. There the graph uses all
-    the CPU it gets, so a real-time loop takes the cores from the unprioritised judge and recorder (a third of the
-    ZMP samples judged in the one run measured) and from everything else on the machine."""
+    The driver and recorder then get 1 (rt_scheduling.EVALUATION_RT_PRIORITY). Where the OS refuses, each node
+    warns and runs with the normal policy. Lockstep: 0. There the graph uses all the CPU it gets, so real-time
+    priorities would take the cores from everything else on the machine (and, at the normal policy, from the judge:
+    a third of the ZMP samples judged in the one run measured)."""
     return REALTIME_RT_PRIORITY if realtime else 0

@@ -21,5 +21,5 @@
     # its nodes in a process of several), as a robot runs its control loop (centauro_payload_walk/rt_scheduling.py).
     # Where the OS refuses (no CAP_SYS_NICE, `ulimit -r` below it) one warning and the normal policy. Read at start.
     # `payload_walk up --rt-priority N` / launch `rt_priority:=N` set it per node: simulator and controller N,
-    # estimator N - 1, planner N - 2, the scenario driver and recorder none.
+    # estimator N - 1, planner N - 2, the scenario driver and recorder 1.
     rt_priority: 0

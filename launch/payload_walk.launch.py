@@ -45,7 +45,7 @@ ARGUMENTS = (  # name, default, description
     ("evaluation_nice", "", "nice increment (0-19) of the scenario driver and the recorder ('' = 10 in real time, "
                             "else 0; centauro_payload_walk/run_mode.py)"),
     ("rt_priority", "", "SCHED_FIFO priority (1-99, 0 = off) of the simulator and controller; estimator N-1, "
-                        "planner N-2, driver and recorder none; refused by the OS: a warning and the normal policy "
+                        "planner N-2, driver and recorder 1; refused by the OS: a warning and the normal policy "
                         "('' = 80 in real time, else 0; centauro_payload_walk/run_mode.py, rt_scheduling.py)"),
     ("bag_path", "", "with record: the bag directory ('' = bags/run_<time> under the working directory)"),
     ("results_dir", "", "where the scenario driver writes metrics.json ('' = <bag_path>-judged with a bag_path, "

@@ -230,15 +230,15 @@ def test_launch_refuses_bad_arguments(launch_module: types.ModuleType) -> None:
 def test_rt_priority_reaches_both_launchers(launch_module: types.ModuleType,
                                             monkeypatch: pytest.MonkeyPatch) -> None:
     """`rt_priority:=N` / `--rt-priority N`: the loop nodes' parameter (rt_scheduling.graph_rt_priorities), in the
-    fused process each node's file; the evaluation nodes none."""
+    fused process each node's file; the evaluation nodes 1."""
     nodes = _launch(launch_module, realtime="true", record="true", rt_priority="40")
     files = [_file_parameters({"name": name, "parameters": node["parameters"]}) for node in nodes
              for name in ([node["name"]] if node.get("name") else in_bridge.NODES)]
-    assert sorted(values["rt_priority"] for values in files) == [0, 0, 38, 39, 40, 40]
+    assert sorted(values["rt_priority"] for values in files) == [1, 1, 38, 39, 40, 40]
     up_nodes = {n.name: n.parameters["rt_priority"] for n in _up_nodes(monkeypatch, "--rt-priority", "40",
                                                                         "--realtime")}
     assert up_nodes == {"sim_bridge": 40, "whole_body_controller": 40, "com_estimator": 39, "com_planner": 38,
-                        "scenario_driver": 0}
+                        "scenario_driver": 1}
 
 
 def test_evaluation_nice_reaches_both_launchers(launch_module: types.ModuleType,

@@ -33,12 +33,13 @@ def test_validation_takes_0_to_99_and_nothing_else() -> None:
             validate_rt_priority(bad)
 
 
-def test_rate_monotonic_split_and_evaluation_nodes_get_none() -> None:
+def test_rate_monotonic_split_and_evaluation_nodes_get_the_lowest() -> None:
     assert graph_rt_priorities(0) == {}
     assert graph_rt_priorities(80) == {"sim_bridge": 80, "whole_body_controller": 80, "com_estimator": 79,
-                                       "com_planner": 78}
+                                       "com_planner": 78, "scenario_driver": 1, "bag_recorder": 1}
     assert graph_rt_priorities(1) == {"sim_bridge": 1, "whole_body_controller": 1, "com_estimator": 1,
-                                      "com_planner": 1}  # never below 1: 0 would mean "off"
+                                      "com_planner": 1, "scenario_driver": 1,
+                                      "bag_recorder": 1}  # never below 1: 0 would mean "off"
     with pytest.raises(ConfigError):
         graph_rt_priorities(100)
 
@@ -49,9 +50,9 @@ def test_the_launcher_sets_it_per_node_and_config_keeps_it_off() -> None:
                                                                rt_priority=50)}
     assert {name: values["rt_priority"] for name, values in starts.items()} == {
         "sim_bridge": 50, "whole_body_controller": 50, "com_estimator": 49, "com_planner": 48,
-        "scenario_driver": 0, "bag_recorder": 0}
+        "scenario_driver": 1, "bag_recorder": 1}
     defaults = {s.name: s.parameters["rt_priority"] for s in graph_starts("test-1", "reactive", realtime=True)}
-    assert (defaults["sim_bridge"], defaults["com_planner"], defaults["scenario_driver"]) == (80, 78, 0)
+    assert (defaults["sim_bridge"], defaults["com_planner"], defaults["scenario_driver"]) == (80, 78, 1)
     assert all(s.parameters["rt_priority"] == 0 for s in graph_starts("test-1", "reactive"))  # lockstep: none
     off = graph_starts("test-1", "reactive", realtime=True, rt_priority=0)
     assert all(s.parameters["rt_priority"] == 0 for s in off)

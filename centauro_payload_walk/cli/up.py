@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default: 10 with --realtime, else 0; see centauro_payload_walk/run_mode.py)")
     parser.add_argument("--rt-priority", type=int, default=None, metavar="N",
                         help="SCHED_FIFO priority (1-99, 0 = off) of the simulator and controller; the estimator "
-                             "gets N-1, the planner N-2, the driver and recorder none. Where the OS refuses (no "
+                             "gets N-1, the planner N-2, the driver and recorder 1. Where the OS refuses (no "
                              "CAP_SYS_NICE, `ulimit -r` below N) a node warns and runs with the normal policy "
                              "(centauro_payload_walk/rt_scheduling.py; default: 80 with --realtime, else 0)")
     parser.add_argument("--group", action="append", default=[], type=_group, metavar="NODE+NODE",
