@@ -28,6 +28,7 @@ COLUMNS = (
     "largest ZMP dist.: at [s], samples in a row, loaded feet",
     "<3 loaded feet [%]", "fewer loaded than planned [%]", "offset error after 3 s, median / max [cm]",
     "model vs true pelvis max [cm]", "feet on the step, max", "touchdowns pulled in",
+    "touchdowns shortened (last [cm])",
     f"straight-knee touchdowns (bent < {STRAIGHT_KNEE_RAD} rad) / all",
     "knee bend at touchdown, front / hind: min, p10, median [rad]", "sim / wall [s]",
 )
@@ -91,6 +92,7 @@ def table_row(runner: HeadlessRunner, result: RunResult) -> str:
         largest,
         _cm(feet.get("fewer_than_three_share")), _cm(feet.get("fewer_than_planned_share")), error,
         _cm(gap.get("max_m")), feet_up, str(runner.planner.touchdowns_pulled_in),
+        f"{knees.touchdowns_shortened} ({_cm(knees.last_shortening_m)})",
         f"{knees.straight_touchdowns} / {knees.touchdowns}",
         " / ".join(f"{k.min_rad:.2f}, {k.p10_rad:.2f}, {k.median_rad:.2f}" for k in (knees.front_knees,
                                                                                  knees.hind_knees)),
