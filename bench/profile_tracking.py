@@ -32,6 +32,12 @@ from centauro_payload_walk.scenario import load_scenario
 from sim_bridge.headless_runner import HeadlessRunner, RunConfig
 from sim_bridge.simulation import GroundTruth
 
+KNEE_AFTER_S = 0.2  # the knee this long after a planned touchdown, when the landed leg carries its share
+
+
+def _rad(value: object) -> str:
+    return "-" if value is None else f"{value:.2f}"
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -78,6 +84,10 @@ def main() -> None:
         plan = runner.reference  # the reference the controller uses this tick
         truth = runner.tick()
         q_model = runner.controller.model_configuration
+        knees_now = runner.sim.joint_state().position_rad
+        for row in touchdowns:  # the knee a while after the planned touchdown: what the landed leg stands on
+            if row["knee_after"] is None and truth.stamp_s >= row["t_s"] + KNEE_AFTER_S - 1e-9:  # type: ignore[operator]
+                row["knee_after"] = abs(float(knees_now[knee[row["leg"]]]))  # type: ignore[index]
         model_feet = foot_positions(robot, data, q_model)
         true_feet = truth.foot_position_m
         gap = q_model[:2] - truth.pelvis_position_m[:2]
@@ -119,9 +129,11 @@ def main() -> None:
                         state["airborne"], state["contact_s"] = True, None
                     elif state["airborne"] and state["contact_s"] is None:
                         state["contact_s"] = truth.stamp_s
+                        state["contact_knee"] = abs(float(knees_now[knee[leg]]))
                         row = state["row"]
                         if row is not None:
                             row["late_s"] = truth.stamp_s - row["t_s"]  # type: ignore[index, operator]
+                            row["knee_landed"] = state["contact_knee"]  # type: ignore[index]
                             del swing_state[leg]
                 if stance_planned[leg] and not previous["stance"][leg] and plan is not None:  # type: ignore[index]
                     pin.framesForwardKinematics(robot.model, data, _true_configuration(runner, truth))
@@ -136,11 +148,13 @@ def main() -> None:
                            "knee": float(runner.sim.joint_state().position_rad[knee[leg]]),
                            "bend_planned": reach.knee_bend_rad(leg, planned_pelvis, planned),
                            "bend_true": reach.knee_bend_rad(leg, true_pelvis, planned),
-                           "pelvis_ahead": _pelvis_ahead_m(plan), "late_s": None}
+                           "pelvis_ahead": _pelvis_ahead_m(plan), "late_s": None, "knee_landed": None,
+                           "knee_after": None}
                     touchdowns.append(row)
                     state = swing_state.get(leg)
                     if state is not None and state["contact_s"] is not None:  # landed before the planned instant
                         row["late_s"] = state["contact_s"] - truth.stamp_s  # type: ignore[operator]
+                        row["knee_landed"] = state["contact_knee"]
                         del swing_state[leg]
                     elif state is not None:
                         state["row"] = row
@@ -184,15 +198,16 @@ def main() -> None:
     print(f"fewer than three loaded feet while more were planned: {100 * fewer_feet_ticks / max(ticks, 1):.2f} % "
           "of ticks")
     print("\n| touchdown [s] | leg | real foot - planned x, y, z [cm] | hip-ankle distance [m] | knee [rad] | "
-          "knee bend needed from the planned / true pelvis [rad] | planned pelvis - feet centre [cm] | late [s] |")
-    print("|---:|---|---:|---:|---:|---:|---:|---:|")
+          "knee bend needed from the planned / true pelvis [rad] | planned pelvis - feet centre [cm] | late [s] | "
+          f"knee at first contact / {KNEE_AFTER_S} s after [rad] |")
+    print("|---:|---|---:|---:|---:|---:|---:|---:|---:|")
     for row in touchdowns:
         error = row["error"]
         late = row["late_s"]
         print(f"| {row['t_s']:.2f} | {row['leg']} | {100 * error[0]:.1f}, {100 * error[1]:.1f}, "  # type: ignore[index]
               f"{100 * error[2]:.1f} | {row['reach']:.3f} | {row['knee']:.2f} | {row['bend_planned']:.2f} / "  # type: ignore[index]
               f"{row['bend_true']:.2f} | {100 * row['pelvis_ahead']:.1f} | "  # type: ignore[operator]
-              f"{'-' if late is None else f'{late:.3f}'} |")
+              f"{'-' if late is None else f'{late:.3f}'} | {_rad(row['knee_landed'])} / {_rad(row['knee_after'])} |")
     print("\n| " + " | ".join(COLUMNS) + " |")
     print("| " + "---|" * len(COLUMNS))
     print(table_row(runner, runner.result(0.0)))
@@ -208,6 +223,11 @@ def main() -> None:
               f"{min(abs(float(r['knee'])) for r in rows):.2f} rad, late median / max "  # type: ignore[arg-type]
               f"{np.median(lates) if lates else float('nan'):.3f} / {max(lates) if lates else float('nan'):.3f} s, "
               f"real - planned z median {100 * np.median([r['error'][2] for r in rows]):.1f} cm")  # type: ignore[index]
+        for key, what in (("knee_landed", "at first contact"), ("knee_after", f"{KNEE_AFTER_S} s after")):
+            bends = [float(r[key]) for r in rows if r[key] is not None]  # type: ignore[arg-type]
+            if bends:
+                print(f"  knee {what}: min / p10 / median {min(bends):.2f} / {np.percentile(bends, 10):.2f} / "
+                      f"{np.median(bends):.2f} rad, below 0.4 rad {sum(b < 0.4 for b in bends)} of {len(bends)}")
 
 
 def _pelvis_ahead_m(plan: object) -> float:
