@@ -30,7 +30,8 @@ COLUMNS = (
     "model vs true pelvis max [cm]", "feet on the step, max", "touchdowns pulled in",
     "touchdowns shortened (last [cm])",
     f"straight-knee touchdowns (bent < {STRAIGHT_KNEE_RAD} rad) / all",
-    "knee bend at touchdown, front / hind: min, p10, median [rad]", "sim / wall [s]",
+    "knee bend at touchdown, front / hind: min, p10, median [rad]",
+    "knee bend at landing (loaded again), front / hind: straight / all, min, p10, median [rad]", "sim / wall [s]",
 )
 
 
@@ -96,6 +97,8 @@ def table_row(runner: HeadlessRunner, result: RunResult) -> str:
         f"{knees.straight_touchdowns} / {knees.touchdowns}",
         " / ".join(f"{k.min_rad:.2f}, {k.p10_rad:.2f}, {k.median_rad:.2f}" for k in (knees.front_knees,
                                                                                  knees.hind_knees)),
+        " / ".join(f"{k.straight} of {k.touchdowns}, {k.min_rad:.2f}, {k.p10_rad:.2f}, {k.median_rad:.2f}"
+                   for k in (knees.front_landing_knees, knees.hind_landing_knees)),
         f"{result.sim_time_s:.0f} / {result.wall_time_s:.0f}",
     ]
     return "| " + " | ".join(cells) + " |"

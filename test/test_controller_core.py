@@ -411,3 +411,31 @@ def test_a_swing_target_out_of_reach_is_shortened_and_held_where_the_knee_stays_
             t = k * DT
             controller.step(t, replace(base, stamp_s=t, foot_position_m=dict(base.foot_position_m) | {"lf": foothold}))
         np.testing.assert_allclose(model_feet(controller)["lf"], foot, atol=2e-3)
+
+
+def test_a_landing_is_counted_with_the_knee_when_the_base_state_has_the_foot_loaded_again(
+    controller: WholeBodyController,
+) -> None:
+    """The knee at the planned touchdown says nothing of a foot still in the air then: the landing is when the base
+    state has the foot loaded again after it lifted in its planned swing (here late: after the planned instant)."""
+    robot = load_robot_model()
+    base = standing_reference(0.0)
+    joints, imu = standing_measurement(0.0)
+    controller.step(0.0, base, joints, imu)
+    measured = controller.measured_base_state
+    assert measured is not None
+    knee = robot.joint_names.index("knee_pitch_1")  # lf
+    swinging = {leg: leg != "lf" for leg in LEG_KEYS}
+    up = np.array([leg != "lf" for leg in LEG_KEYS])
+    down = np.ones(4, dtype=bool)
+    # (planned contact, measured stance, lf knee): loaded in the planned swing, lifted, planned touchdown while still
+    # up, loaded at 0.12 rad a tick later, then stays loaded
+    for contact, stance, knee_rad in ((swinging, down, 1.0), (swinging, up, 0.5), (base.in_contact, up, 0.4),
+                                      (base.in_contact, down, 0.12), (base.in_contact, down, 0.6)):
+        position = joints.position_rad.copy()
+        position[knee] = knee_rad
+        controller._count_landings(contact, replace(measured, in_stance=stance),
+                                   replace(joints, position_rad=position))
+    landing = controller._landing_knees[True]
+    assert (landing.touchdowns, landing.straight) == (1, 1) and landing.min_rad == pytest.approx(0.12)
+    assert controller._landing_knees[False].touchdowns == 0

@@ -89,6 +89,10 @@ def _knees(metrics: dict[str, Any]) -> str:
         k = knees[pair]
         bends = ", ".join(_number(k[key], 1.0, 2) for key in ("min_rad", "p10_rad", "median_rad"))
         cells.append(f"{k['straight']} / {k['touchdowns']}, {bends}")
+        landing = k.get("landing")
+        if landing:
+            bends = ", ".join(_number(landing[key], 1.0, 2) for key in ("min_rad", "p10_rad", "median_rad"))
+            cells[-1] += f" (loaded again: {landing['straight']} / {landing['landings']}, {bends})"
     return " / ".join(cells)
 
 
@@ -193,7 +197,8 @@ _ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
     ("controller model vs true pelvis, max / final [cm]",
      lambda r: _pair(r, "model_gap", ("max_m", "final_m"), 100.0, 1)),
     ("loaded feet on raised ground (step), max", _raised),
-    ("knee bend at the planned touchdowns, front / hind: straight / all, min, p10, median [rad]", _knees),
+    ("knee bend at the planned touchdowns (and when loaded again), front / hind: straight / all, min, p10, median "
+     "[rad]", _knees),
     ("payload mass: slowest settling [s] / largest error after [kg]", lambda r: _payload(r, "mass", 1.0)),
     ("payload per hand: slowest settling [s] / largest error after [kg]", lambda r: _payload(r, "hands", 1.0)),
     ("payload location (xy): slowest settling [s] / largest error after [cm]",

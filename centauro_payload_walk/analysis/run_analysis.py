@@ -476,7 +476,8 @@ class _Analysis:
 
     def touchdown_knees(self) -> dict[str, Any]:
         """The measured knee bend at the planned touchdowns, per leg pair (the controller's /diagnostics: running
-        counts and min / p10 / median over its run so far, so the last values hold for the whole run)."""
+        counts and min / p10 / median over its run so far, so the last values hold for the whole run), and at the
+        landings (the foot loaded again after its swing, per the controller's base state)."""
         nodes = [node for name, node in self.run.diagnostics.items() if name.endswith("whole_body_controller")]
         if not nodes or "front_touchdowns" not in nodes[0].values:
             return _unavailable(self.run.unavailable("diagnostics") or "no touchdown knees in the controller's status")
@@ -493,6 +494,11 @@ class _Analysis:
                             "straight": int(last(f"{pair}_straight_knee_touchdowns") or 0),
                             **{f"{name}_rad": last(f"{pair}_touchdown_knee_{name}_rad")
                                for name in ("min", "p10", "median")}}
+            if f"{pair}_landings" in values:  # when the base state first has the foot loaded again (newer runs)
+                result[pair]["landing"] = {"landings": int(last(f"{pair}_landings") or 0),
+                                           "straight": int(last(f"{pair}_straight_knee_landings") or 0),
+                                           **{f"{name}_rad": last(f"{pair}_landing_knee_{name}_rad")
+                                              for name in ("min", "p10", "median")}}
         return result
 
     def loop_times(self) -> dict[str, Any]:

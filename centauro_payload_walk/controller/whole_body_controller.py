@@ -165,18 +165,25 @@ class ControllerStats:
     hind_knees: TouchdownKnees  # the hind legs' touchdowns (lh, rh)
     touchdowns_shortened: int = 0  # touchdowns held short of the planner's foothold (min_touchdown_knee_rad)
     last_shortening_m: float = 0.0  # how far the last of them was moved back
+    # The measured knee bends when the base state first has a foot loaded again after it lifted in its planned swing
+    # (a late foot lands after the planned instant, and a knee held bent until then can straighten to reach down:
+    # measured, README issue 14, "Front knees: the step shortened where the leg is")
+    front_landing_knees: TouchdownKnees = TouchdownKnees(0, 0, math.nan, math.nan, math.nan)
+    hind_landing_knees: TouchdownKnees = TouchdownKnees(0, 0, math.nan, math.nan, math.nan)
 
 
 def touchdown_knee_values(stats: ControllerStats) -> dict[str, float]:
     """The touchdown knee bends as /diagnostics key/values (the analyzer reads them back): per leg pair the count,
     how many landed straight, and min / p10 / median [rad] once there is one."""
     values: dict[str, float] = {}
-    for pair, knees in (("front", stats.front_knees), ("hind", stats.hind_knees)):
-        values[f"{pair}_touchdowns"] = knees.touchdowns
-        values[f"{pair}_straight_knee_touchdowns"] = knees.straight
-        if knees.touchdowns:
-            values.update({f"{pair}_touchdown_knee_{name}_rad": value for name, value in
-                           (("min", knees.min_rad), ("p10", knees.p10_rad), ("median", knees.median_rad))})
+    for pair, knees, landing in (("front", stats.front_knees, stats.front_landing_knees),
+                                 ("hind", stats.hind_knees, stats.hind_landing_knees)):
+        for event, bends in (("touchdown", knees), ("landing", landing)):
+            values[f"{pair}_{event}s"] = bends.touchdowns
+            values[f"{pair}_straight_knee_{event}s"] = bends.straight
+            if bends.touchdowns:
+                values.update({f"{pair}_{event}_knee_{name}_rad": value for name, value in
+                               (("min", bends.min_rad), ("p10", bends.p10_rad), ("median", bends.median_rad))})
     return values
 
 
@@ -211,6 +218,9 @@ class WholeBodyController:
         self._last_base_state_error = ""
         self._touchdown_bends_rad: dict[bool, list[float]] = {True: [], False: []}  # front? -> bends
         self._touchdown_knees = {front: TouchdownKnees.of([]) for front in (True, False)}
+        self._landing_bends_rad: dict[bool, list[float]] = {True: [], False: []}
+        self._landing_knees = {front: TouchdownKnees.of([]) for front in (True, False)}
+        self._lifted: set[str] = set()  # legs the base state had off the ground in their planned swing
         self._knee_names = {leg: leg_joints(leg)[2] for leg in LEG_KEYS}
         self._touchdowns_shortened = 0
         self._last_shortening_m = 0.0
@@ -338,6 +348,7 @@ class WholeBodyController:
         )
         self._head_rad = q[7 + self._posture_indices[len(ARM_TARGET_JOINTS) :]].copy()
         self._lift_off_m = {}
+        self._lifted = set()
         self._enter_hold()
         self._level1.reset()
         self._level2.reset()
@@ -351,7 +362,8 @@ class WholeBodyController:
         self._stats = ControllerStats(0.0, 0.0, False, "not run", "not run", 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0,
                                       self._base_state_rejections, *self._touchdown_totals(),
                                       self._touchdown_knees[True], self._touchdown_knees[False],
-                                      self._touchdowns_shortened, self._last_shortening_m)
+                                      self._touchdowns_shortened, self._last_shortening_m,
+                                      self._landing_knees[True], self._landing_knees[False])
         self._last_solution: HierarchySolution | None = None
 
     def set_arm_target(self, names: Sequence[str], positions_rad: Sequence[float] | np.ndarray) -> None:
@@ -394,6 +406,7 @@ class WholeBodyController:
             touched_down = self._set_reference_targets(reference)
             if joints is not None and self._measured is not None:
                 self._count_touchdowns(touched_down, joints)
+                self._count_landings(reference.in_contact, self._measured, joints)
         elif self._tracking:
             self._enter_hold()
         self._tracking = tracking
@@ -430,6 +443,8 @@ class WholeBodyController:
             hind_knees=self._touchdown_knees[False],
             touchdowns_shortened=self._touchdowns_shortened,
             last_shortening_m=self._last_shortening_m,
+            front_landing_knees=self._landing_knees[True],
+            hind_landing_knees=self._landing_knees[False],
         )
         return JointCommand(
             stamp_s=float(time_s),
@@ -661,6 +676,19 @@ class WholeBodyController:
             front = leg in FRONT_LEGS
             self._touchdown_bends_rad[front].append(bend)
             self._touchdown_knees[front] = TouchdownKnees.of(self._touchdown_bends_rad[front])
+
+    def _count_landings(self, in_contact: dict[str, bool], measured: BaseState, joints: JointStateSample) -> None:
+        """The measured knee bend of each foot the base state has loaded again after it lifted in its swing."""
+        for i, leg in enumerate(LEG_KEYS):
+            if not measured.in_stance[i]:
+                if not in_contact[leg]:
+                    self._lifted.add(leg)
+            elif leg in self._lifted:
+                self._lifted.discard(leg)
+                front = leg in FRONT_LEGS
+                self._landing_bends_rad[front].append(
+                    abs(float(joints.position_rad[joints.names.index(self._knee_names[leg])])))
+                self._landing_knees[front] = TouchdownKnees.of(self._landing_bends_rad[front])
 
     def _set_reference_targets(self, reference: ControllerReference) -> list[str]:
         """Targets from the planner; returns the legs that touch down at this tick."""
