@@ -42,10 +42,5 @@ whole_body_controller:
     # is on < 3 loaded feet 1.2 % instead of 0.9 % (issue 14's bound: 1 %); at 120 N test-3's gap is 6.3 cm, test-1
     # reactive 1.0 % (README issue 14, "planned swings out")
     swing_release_force_n: 0.0
-    # [rad] a swing foot's target that the leg (from the model's hip) reaches only with the knee bent less than this
-    # is moved back horizontally along the step to where it is reached with this bend, the swing knee is kept at
-    # least this bent, and a foot touching down so is held where it lands (touchdowns_shortened on /diagnostics);
-    # 0 = off: the front feet then land at the IK's 0.10 rad knee bound (README issue 14, "Front knees")
-    min_touchdown_knee_rad: 0.0
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

@@ -377,42 +377,6 @@ def test_the_odometry_parameters_reach_the_base_state(controller: WholeBodyContr
     assert thresholds.swing_release_force_n == 1e4 and thresholds.slip_speed_mps == 0.2
 
 
-@pytest.mark.parametrize("min_touchdown_knee_rad", [0.0, 0.4])
-def test_a_swing_target_out_of_reach_is_shortened_and_held_where_the_knee_stays_bent(
-    min_touchdown_knee_rad: float,
-) -> None:
-    """lf swings to a foothold 0.25 m ahead of where it stands, on the ground: from the standing pelvis beyond the
-    leg's reach. Off, the IK straightens the knee to its 0.1 rad bound and the stance target is the foothold; at
-    0.4 rad the target is moved back along the step to where the knee is bent 0.4 rad, the foot goes there, and
-    the touchdown is held there and counted as shortened."""
-    robot = load_robot_model()
-    controller = WholeBodyController(replace(default_config(), min_touchdown_knee_rad=min_touchdown_knee_rad), robot)
-    knee = 7 + robot.joint_index("knee_pitch_1")
-    base = standing_reference(0.0)
-    start = model_feet(controller)["lf"]
-    foothold = start + np.array([0.25, 0.0, 0.0])
-    swinging = {leg: leg != "lf" for leg in LEG_KEYS}
-    for k in range(300):  # 1.5 s in swing at the foothold (the swing's end), then the touchdown
-        t = k * DT
-        contact = base.in_contact if k == 299 else swinging
-        controller.step(t, replace(base, stamp_s=t, foot_position_m=dict(base.foot_position_m) | {"lf": foothold},
-                                   in_contact=contact))
-    bend = abs(float(controller.model_configuration[knee]))
-    foot = model_feet(controller)["lf"]
-    stats = controller.stats
-    if min_touchdown_knee_rad == 0.0:
-        assert bend == pytest.approx(0.1, abs=1e-3) and stats.touchdowns_shortened == 0
-    else:
-        assert bend == pytest.approx(0.4, abs=0.02) and stats.touchdowns_shortened == 1
-        assert foothold[0] - foot[0] == pytest.approx(stats.last_shortening_m, abs=5e-3)
-        assert 0.03 < stats.last_shortening_m < 0.25
-        assert abs(foot[1] - foothold[1]) < 5e-3 and abs(foot[2] - foothold[2]) < 5e-3  # on the ground, on line
-        for k in range(300, 340):  # in stance the foot is held where it was shortened to, not pushed on
-            t = k * DT
-            controller.step(t, replace(base, stamp_s=t, foot_position_m=dict(base.foot_position_m) | {"lf": foothold}))
-        np.testing.assert_allclose(model_feet(controller)["lf"], foot, atol=2e-3)
-
-
 def test_a_landing_is_counted_with_the_knee_when_the_base_state_has_the_foot_loaded_again(
     controller: WholeBodyController,
 ) -> None:

@@ -69,7 +69,6 @@ import pinocchio as pin
 from centauro_payload_walk.controller.arm_target import ArmTarget
 from centauro_payload_walk.controller.config import ControllerConfig
 from centauro_payload_walk.controller.kinematics import Kinematics
-from centauro_payload_walk.controller.leg_span import LegSpan, leg_spans, shortened_target
 from centauro_payload_walk.controller.qp import build_problem, level_solver
 from centauro_payload_walk.controller.reference import ControllerReference
 from centauro_payload_walk.controller.tasks import (
@@ -118,7 +117,6 @@ KNEE_MIN_BEND_RAD = 0.1  # the IK keeps every knee at least this far from straig
 # (dr/dk)^2: it can neither reach down, push nor absorb. The IK's own bound (0.1 rad) counted only knees past it.
 STRAIGHT_KNEE_RAD = 0.4
 FRONT_LEGS = ("lf", "rf")
-SHORTENED_TOUCHDOWN_M = 0.005  # a touchdown target moved back more than this counts as shortened
 
 
 @dataclass(frozen=True)
@@ -163,13 +161,11 @@ class ControllerStats:
     min_touchdown_knee_bend_rad: float  # smallest measured knee bend at a touchdown (inf before the first)
     front_knees: TouchdownKnees  # the front legs' touchdowns (lf, rf)
     hind_knees: TouchdownKnees  # the hind legs' touchdowns (lh, rh)
-    touchdowns_shortened: int = 0  # touchdowns held short of the planner's foothold (min_touchdown_knee_rad)
-    last_shortening_m: float = 0.0  # how far the last of them was moved back
     # The measured knee bends when the base state first has a foot loaded again after it lifted in its planned swing
     # (a late foot lands after the planned instant, and a knee held bent until then can straighten to reach down:
-    # measured, README issue 14, "Front knees: the step shortened where the leg is")
-    front_landing_knees: TouchdownKnees = TouchdownKnees(0, 0, math.nan, math.nan, math.nan)
-    hind_landing_knees: TouchdownKnees = TouchdownKnees(0, 0, math.nan, math.nan, math.nan)
+    # measured, README issue 14, "Front knees: bent at the planned instant is not bent at the landing")
+    front_landing_knees: TouchdownKnees
+    hind_landing_knees: TouchdownKnees
 
 
 def touchdown_knee_values(stats: ControllerStats) -> dict[str, float]:
@@ -209,7 +205,6 @@ class WholeBodyController:
     ) -> None:
         """`contact_thresholds`: the base state's stance detection; None = the estimator's defaults."""
         self._robot = robot
-        self._spans: dict[str, LegSpan] | None = None
         self._config = self._checked_config(config)
         thresholds = contact_thresholds or estimator_thresholds(estimator_default_config())
         self._base_state = BaseStateEstimator(self._odometry_thresholds(thresholds), robot)
@@ -222,10 +217,6 @@ class WholeBodyController:
         self._landing_knees = {front: TouchdownKnees.of([]) for front in (True, False)}
         self._lifted: set[str] = set()  # legs the base state had off the ground in their planned swing
         self._knee_names = {leg: leg_joints(leg)[2] for leg in LEG_KEYS}
-        self._touchdowns_shortened = 0
-        self._last_shortening_m = 0.0
-        self._lift_off_m: dict[str, np.ndarray] = {}  # a swinging leg's last stance point
-        self._swing_legs: list[str] = []  # legs the reference has swinging this tick
         self._kin = Kinematics(robot)
         self._reference_kin = Kinematics(robot, with_com=False)  # FK of the arm target, for the hand references
         wheels = {robot.joint_index(name) for name in WHEEL_JOINTS}
@@ -235,12 +226,9 @@ class WholeBodyController:
         limited = robot.has_position_limits[self._joint_indices]
         self._q_lower = np.where(limited, robot.joint_lower_rad[self._joint_indices], -np.inf)
         self._q_upper = np.where(limited, robot.joint_upper_rad[self._joint_indices], np.inf)
-        self._knee_columns: dict[str, tuple[int, bool]] = {}  # leg -> (QP column, knee bends negative)
         for leg in LEG_KEYS:  # a knee stays bent to its side: through straight it would buckle the other way
             column = int(np.flatnonzero(self._joint_indices == robot.joint_index(leg_joints(leg)[2]))[0])
-            negative = bool(robot.q_standing[7 + self._joint_indices[column]] < 0.0)
-            self._knee_columns[leg] = (column, negative)
-            if negative:
+            if robot.q_standing[7 + self._joint_indices[column]] < 0.0:
                 self._q_upper[column] = min(self._q_upper[column], -KNEE_MIN_BEND_RAD)
             else:
                 self._q_lower[column] = max(self._q_lower[column], KNEE_MIN_BEND_RAD)
@@ -347,7 +335,6 @@ class WholeBodyController:
             q[7 + self._arm_indices],
         )
         self._head_rad = q[7 + self._posture_indices[len(ARM_TARGET_JOINTS) :]].copy()
-        self._lift_off_m = {}
         self._lifted = set()
         self._enter_hold()
         self._level1.reset()
@@ -362,7 +349,6 @@ class WholeBodyController:
         self._stats = ControllerStats(0.0, 0.0, False, "not run", "not run", 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0,
                                       self._base_state_rejections, *self._touchdown_totals(),
                                       self._touchdown_knees[True], self._touchdown_knees[False],
-                                      self._touchdowns_shortened, self._last_shortening_m,
                                       self._landing_knees[True], self._landing_knees[False])
         self._last_solution: HierarchySolution | None = None
 
@@ -441,8 +427,6 @@ class WholeBodyController:
             min_touchdown_knee_bend_rad=min_touchdown_knee_bend_rad,
             front_knees=self._touchdown_knees[True],
             hind_knees=self._touchdown_knees[False],
-            touchdowns_shortened=self._touchdowns_shortened,
-            last_shortening_m=self._last_shortening_m,
             front_landing_knees=self._landing_knees[True],
             hind_landing_knees=self._landing_knees[False],
         )
@@ -519,8 +503,6 @@ class WholeBodyController:
     def _checked_config(self, config: ControllerConfig) -> ControllerConfig:
         if not isinstance(config, ControllerConfig):
             raise ConfigError("config", f"expected a ControllerConfig, got {type(config).__name__}")
-        bend = config.min_touchdown_knee_rad
-        self._spans = leg_spans(self._robot, bend) if bend > 0.0 else None
         return config
 
     def _velocity_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -528,17 +510,8 @@ class WholeBodyController:
         cfg = self._config
         v_max = cfg.velocity_limit_scale * self._v_max
         q = self._q[7 + self._joint_indices]
-        q_lower, q_upper = self._q_lower, self._q_upper
-        if self._spans is not None and self._swing_legs:  # swing knees kept as bent as their shortened targets need
-            q_lower, q_upper = q_lower.copy(), q_upper.copy()
-            for leg in self._swing_legs:
-                column, negative = self._knee_columns[leg]
-                if negative:
-                    q_upper[column] = min(q_upper[column], -cfg.min_touchdown_knee_rad)
-                else:
-                    q_lower[column] = max(q_lower[column], cfg.min_touchdown_knee_rad)
-        from_lower = (q_lower - q) / cfg.control_period_s
-        from_upper = (q_upper - q) / cfg.control_period_s
+        from_lower = (self._q_lower - q) / cfg.control_period_s
+        from_upper = (self._q_upper - q) / cfg.control_period_s
         # clipping to +-v_max keeps lower <= upper even if a joint starts outside its range: it is pulled back in
         joint_lower = from_lower.clip(-v_max, v_max)
         joint_upper = from_upper.clip(-v_max, v_max)
@@ -549,7 +522,6 @@ class WholeBodyController:
     def _enter_hold(self) -> None:
         """Targets = the model now: CoM, pelvis orientation, every foot (point and tilt) latched where it is."""
         self._tracking = False
-        self._swing_legs = []
         kin = self._kin
         self._hold_com_m = kin.com_m.copy()
         self._hold_rotation = kin.placement(self._robot.frame_id(BASE_FRAME)).rotation.copy()
@@ -693,7 +665,6 @@ class WholeBodyController:
     def _set_reference_targets(self, reference: ControllerReference) -> list[str]:
         """Targets from the planner; returns the legs that touch down at this tick."""
         touched_down = []
-        self._swing_legs = []
         self._com_task.set_target(reference.com_position_m, reference.com_velocity_mps)
         x, y, z, w = reference.pelvis_orientation_xyzw
         rotation = pin.Quaternion(w, x, y, z).toRotationMatrix()
@@ -701,32 +672,15 @@ class WholeBodyController:
         for leg, task in self._foot_tasks.items():
             if reference.in_contact[leg]:
                 point = self._stance_point_m[leg]
-                if point is None:  # touchdown: hold the planner's foothold (or where it is reached) from now on
-                    point, shortened_m = self._reached(leg, reference.foot_position_m[leg])
-                    if shortened_m > SHORTENED_TOUCHDOWN_M:
-                        self._touchdowns_shortened += 1
-                        self._last_shortening_m = shortened_m
+                if point is None:  # touchdown: hold the planner's foothold from now on
+                    point = reference.foot_position_m[leg].copy()
                     self._stance_point_m[leg] = point
                     touched_down.append(leg)
                 task.set_target(point, np.zeros(3))
             else:
-                if self._stance_point_m[leg] is not None:  # lift-off
-                    self._lift_off_m[leg] = self._stance_point_m[leg]  # type: ignore[assignment]
                 self._stance_point_m[leg] = None
-                self._swing_legs.append(leg)
-                target, _ = self._reached(leg, reference.foot_position_m[leg])
-                task.set_target(target, reference.foot_velocity_mps[leg])
+                task.set_target(reference.foot_position_m[leg], reference.foot_velocity_mps[leg])
         return touched_down
-
-    def _reached(self, leg: str, target_m: np.ndarray) -> tuple[np.ndarray, float]:
-        """`target_m` moved back along the step to where the model's leg reaches it with the knee bent
-        min_touchdown_knee_rad (leg_span.shortened_target), and how far [m]; as it is when that is off."""
-        if self._spans is None:
-            return target_m.copy(), 0.0
-        span = self._spans[leg]
-        hip = self._kin.placement(span.hip_frame).translation
-        lift_off = self._lift_off_m.get(leg)
-        return shortened_target(target_m, target_m if lift_off is None else lift_off, hip, span)
 
     def _set_upper_body_targets(self) -> None:
         arm = self._arm_target

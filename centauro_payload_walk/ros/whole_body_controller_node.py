@@ -85,8 +85,6 @@ _DESCRIPTIONS = {
                       "and is anchored anew [m/s]; 0 = off",
     "swing_release_force_n": "base state: a foot in its planned swing reading less than this does not anchor the leg "
                              "odometry [N]; 0 = off",
-    "min_touchdown_knee_rad": "a swing target the leg reaches only with the knee bent less than this is moved back "
-                              "along the step to where it is reached so, and held there at touchdown [rad]; 0 = off",
 }
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
@@ -358,8 +356,6 @@ class WholeBodyControllerNode(Node):
             "base_state_rejections": stats.base_state_rejections,
             "touchdowns": stats.touchdowns,
             "straight_knee_touchdowns": stats.straight_touchdowns,
-            "touchdowns_shortened": stats.touchdowns_shortened,
-            "last_shortening_m": stats.last_shortening_m,
             "qp_fallbacks": self.qp_fallbacks,
             "commands_sent": self.commands_sent,
             "late_references": self._wait.late_steps,
