@@ -393,13 +393,16 @@ def test_a_landing_is_counted_with_the_knee_when_the_base_state_has_the_foot_loa
     up = np.array([leg != "lf" for leg in LEG_KEYS])
     down = np.ones(4, dtype=bool)
     # (planned contact, measured stance, lf knee): loaded in the planned swing, lifted, planned touchdown while still
-    # up, loaded at 0.12 rad a tick later, then stays loaded
+    # up, loaded at 0.12 rad a tick later, then stays loaded; next swing: lands early at 0.7 rad, bounces, lands again
     for contact, stance, knee_rad in ((swinging, down, 1.0), (swinging, up, 0.5), (base.in_contact, up, 0.4),
-                                      (base.in_contact, down, 0.12), (base.in_contact, down, 0.6)):
+                                      (base.in_contact, down, 0.12), (base.in_contact, down, 0.6),
+                                      (swinging, up, 0.9), (swinging, down, 0.7), (swinging, up, 0.8),
+                                      (swinging, down, 0.75), (base.in_contact, down, 0.75)):
         position = joints.position_rad.copy()
         position[knee] = knee_rad
         controller._count_landings(contact, replace(measured, in_stance=stance),
                                    replace(joints, position_rad=position))
     landing = controller._landing_knees[True]
-    assert (landing.touchdowns, landing.straight) == (1, 1) and landing.min_rad == pytest.approx(0.12)
+    assert (landing.touchdowns, landing.straight) == (2, 1) and landing.min_rad == pytest.approx(0.12)
+    assert landing.median_rad == pytest.approx((0.12 + 0.7) / 2)  # the bounce's second landing is not counted
     assert controller._landing_knees[False].touchdowns == 0

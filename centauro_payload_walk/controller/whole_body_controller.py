@@ -216,6 +216,7 @@ class WholeBodyController:
         self._landing_bends_rad: dict[bool, list[float]] = {True: [], False: []}
         self._landing_knees = {front: TouchdownKnees.of([]) for front in (True, False)}
         self._lifted: set[str] = set()  # legs the base state had off the ground in their planned swing
+        self._landed: set[str] = set()  # legs whose landing of this swing is counted (a foot may bounce)
         self._knee_names = {leg: leg_joints(leg)[2] for leg in LEG_KEYS}
         self._kin = Kinematics(robot)
         self._reference_kin = Kinematics(robot, with_com=False)  # FK of the arm target, for the hand references
@@ -335,7 +336,7 @@ class WholeBodyController:
             q[7 + self._arm_indices],
         )
         self._head_rad = q[7 + self._posture_indices[len(ARM_TARGET_JOINTS) :]].copy()
-        self._lifted = set()
+        self._lifted, self._landed = set(), set()
         self._enter_hold()
         self._level1.reset()
         self._level2.reset()
@@ -650,17 +651,21 @@ class WholeBodyController:
             self._touchdown_knees[front] = TouchdownKnees.of(self._touchdown_bends_rad[front])
 
     def _count_landings(self, in_contact: dict[str, bool], measured: BaseState, joints: JointStateSample) -> None:
-        """The measured knee bend of each foot the base state has loaded again after it lifted in its swing."""
+        """The measured knee bend of each foot the base state has loaded again after it lifted in its swing (once
+        per swing: an early foot can bounce off and land again before its planned touchdown)."""
         for i, leg in enumerate(LEG_KEYS):
             if not measured.in_stance[i]:
-                if not in_contact[leg]:
+                if not in_contact[leg] and leg not in self._landed:
                     self._lifted.add(leg)
             elif leg in self._lifted:
                 self._lifted.discard(leg)
+                self._landed.add(leg)
                 front = leg in FRONT_LEGS
                 self._landing_bends_rad[front].append(
                     abs(float(joints.position_rad[joints.names.index(self._knee_names[leg])])))
                 self._landing_knees[front] = TouchdownKnees.of(self._landing_bends_rad[front])
+            if in_contact[leg] and leg not in self._lifted:
+                self._landed.discard(leg)
 
     def _set_reference_targets(self, reference: ControllerReference) -> list[str]:
         """Targets from the planner; returns the legs that touch down at this tick."""
