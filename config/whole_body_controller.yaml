@@ -42,5 +42,10 @@ whole_body_controller:
     # is on < 3 loaded feet 1.2 % instead of 0.9 % (issue 14's bound: 1 %); at 120 N test-3's gap is 6.3 cm, test-1
     # reactive 1.0 % (README issue 14, "planned swings out")
     swing_release_force_n: 0.0
+    # [rad] a front leg's knee is kept at least this bent from its lift-off until the base state has the foot loaded
+    # again, and the landed foot is then held where it landed (not pushed on to the planner's foothold: the
+    # shortened step is counted, touchdowns_shortened on /diagnostics); 0 = off, the IK's 0.1 rad bound: the front
+    # knees then land straight (README issue 14, "Front knees: what the leg can do")
+    front_landing_knee_rad: 0.0
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

@@ -406,3 +406,59 @@ def test_a_landing_is_counted_with_the_knee_when_the_base_state_has_the_foot_loa
     assert (landing.touchdowns, landing.straight) == (2, 1) and landing.min_rad == pytest.approx(0.12)
     assert landing.median_rad == pytest.approx((0.12 + 0.7) / 2)  # the bounce's second landing is not counted
     assert controller._landing_knees[False].touchdowns == 0
+
+
+@pytest.mark.parametrize("front_landing_knee_rad", [0.0, 0.4])
+def test_a_front_knee_is_kept_bent_until_the_foot_is_loaded_and_the_foot_is_then_held_where_it_landed(
+    front_landing_knee_rad: float, monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """lf swings to a foothold 0.25 m ahead on the ground, beyond the leg's reach from the standing pelvis. Off, the
+    IK straightens the knee to its 0.1 rad bound and the touchdown holds the foothold. At 0.4 rad the knee stays that
+    bent through the swing and past the planned touchdown while the base state has the foot unloaded; once loaded the
+    foot is held where the model has it (short of the foothold, counted), not pushed on."""
+    robot = load_robot_model()
+    # alignment off: the measured robot stands still while the model swings, and would be moved onto it
+    config = replace(default_config(), front_landing_knee_rad=front_landing_knee_rad, alignment_gain=0.0)
+    controller = WholeBodyController(config, robot)
+    joints, imu = standing_measurement(0.0)
+    controller.step(0.0, standing_reference(0.0), joints, imu)
+    standing = controller.measured_base_state
+    assert standing is not None
+    loaded = {"lf": True}
+    original = controller._measure
+
+    def measure(*args: object) -> object:  # the base state as measured, lf loaded or not as the test says
+        measured = original(*args)  # type: ignore[arg-type]
+        stance = measured.in_stance.copy()
+        stance[LEG_KEYS.index("lf")] = loaded["lf"]
+        return replace(measured, in_stance=stance)
+
+    monkeypatch.setattr(controller, "_measure", measure)
+    knee = 7 + robot.joint_index("knee_pitch_1")
+    base = standing_reference(0.0)
+    foothold = model_feet(controller)["lf"] + np.array([0.25, 0.0, 0.0])
+    swinging = {leg: leg != "lf" for leg in LEG_KEYS}
+    positions = dict(base.foot_position_m) | {"lf": foothold}
+    bends = []
+    for k in range(1, 401):  # 1.5 s swing (lifted after 0.05 s), 0.25 s down but unloaded, then loaded
+        t = k * DT
+        loaded["lf"] = k < 10 or k >= 350
+        joints, imu = standing_measurement(t)
+        controller.step(t, replace(base, stamp_s=t, foot_position_m=positions,
+                                   in_contact=base.in_contact if k >= 300 else swinging), joints, imu)
+        bends.append(abs(float(controller.model_configuration[knee])))
+        if k == 349:
+            before_load = model_feet(controller)["lf"]
+    stats = controller.stats
+    if front_landing_knee_rad == 0.0:
+        assert min(bends) == pytest.approx(0.1, abs=1e-3) and stats.touchdowns_shortened == 0
+        return
+    assert min(bends[:349]) >= 0.4 - 1e-6  # in the swing and while down but unloaded
+    assert stats.touchdowns_shortened == 1 and stats.front_landing_knees.touchdowns == 1
+    held = controller._stance_point_m["lf"]
+    assert held is not None
+    assert stats.last_shortening_m == pytest.approx(float(np.linalg.norm(foothold[:2] - before_load[:2])), abs=5e-3)
+    assert stats.last_shortening_m > 0.05
+    # the stance target: where it landed in the plane (at the foothold's height: the loaded real foot is on the
+    # ground), not the foothold it would be pushed on to
+    np.testing.assert_allclose(held, [*before_load[:2], foothold[2]], atol=5e-3)

@@ -38,6 +38,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "sway_damping": (0.0, 5.0),
     "slip_speed_mps": (0.0, 5.0),
     "swing_release_force_n": (0.0, 1e4),
+    "front_landing_knee_rad": (0.0, 1.2),
 }
 GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body", "alignment_gain")
 
@@ -70,6 +71,7 @@ class ControllerConfig:
     sway_damping: float  # share of the measured horizontal CoM velocity beyond the commanded one the CoM moves against
     slip_speed_mps: float  # the base state's leg odometry re-anchors a stance foot moving this much unlike the others
     swing_release_force_n: float  # a foot in its planned swing reading less than this leaves the leg odometry
+    front_landing_knee_rad: float  # front knees kept this bent from lift-off until loaded again, held there; 0 = off
 
     def __post_init__(self) -> None:
         for item in fields(self):

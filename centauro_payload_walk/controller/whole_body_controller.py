@@ -117,6 +117,7 @@ KNEE_MIN_BEND_RAD = 0.1  # the IK keeps every knee at least this far from straig
 # (dr/dk)^2: it can neither reach down, push nor absorb. The IK's own bound (0.1 rad) counted only knees past it.
 STRAIGHT_KNEE_RAD = 0.4
 FRONT_LEGS = ("lf", "rf")
+SHORTENED_TOUCHDOWN_M = 0.005  # a front foot held this far or more from the planner's foothold counts as shortened
 
 
 @dataclass(frozen=True)
@@ -166,6 +167,8 @@ class ControllerStats:
     # measured, README issue 14, "Front knees: bent at the planned instant is not bent at the landing")
     front_landing_knees: TouchdownKnees
     hind_landing_knees: TouchdownKnees
+    touchdowns_shortened: int  # front feet held where they landed short of the foothold (front_landing_knee_rad)
+    last_shortening_m: float  # ... the last one's distance from the foothold in the plane
 
 
 def touchdown_knee_values(stats: ControllerStats) -> dict[str, float]:
@@ -217,6 +220,9 @@ class WholeBodyController:
         self._landing_knees = {front: TouchdownKnees.of([]) for front in (True, False)}
         self._lifted: set[str] = set()  # legs the base state had off the ground in their planned swing
         self._landed: set[str] = set()  # legs whose landing of this swing is counted (a foot may bounce)
+        self._touchdowns_shortened = 0
+        self._last_shortening_m = 0.0
+        self._foothold_m: dict[str, np.ndarray] = {}  # the planner's foothold of a front foot not loaded yet
         self._knee_names = {leg: leg_joints(leg)[2] for leg in LEG_KEYS}
         self._kin = Kinematics(robot)
         self._reference_kin = Kinematics(robot, with_com=False)  # FK of the arm target, for the hand references
@@ -227,9 +233,12 @@ class WholeBodyController:
         limited = robot.has_position_limits[self._joint_indices]
         self._q_lower = np.where(limited, robot.joint_lower_rad[self._joint_indices], -np.inf)
         self._q_upper = np.where(limited, robot.joint_upper_rad[self._joint_indices], np.inf)
+        self._knee_columns: dict[str, tuple[int, bool]] = {}  # leg -> (QP column, bends to negative angles)
         for leg in LEG_KEYS:  # a knee stays bent to its side: through straight it would buckle the other way
             column = int(np.flatnonzero(self._joint_indices == robot.joint_index(leg_joints(leg)[2]))[0])
-            if robot.q_standing[7 + self._joint_indices[column]] < 0.0:
+            negative = bool(robot.q_standing[7 + self._joint_indices[column]] < 0.0)
+            self._knee_columns[leg] = (column, negative)
+            if negative:
                 self._q_upper[column] = min(self._q_upper[column], -KNEE_MIN_BEND_RAD)
             else:
                 self._q_lower[column] = max(self._q_lower[column], KNEE_MIN_BEND_RAD)
@@ -337,6 +346,7 @@ class WholeBodyController:
         )
         self._head_rad = q[7 + self._posture_indices[len(ARM_TARGET_JOINTS) :]].copy()
         self._lifted, self._landed = set(), set()
+        self._foothold_m = {}
         self._enter_hold()
         self._level1.reset()
         self._level2.reset()
@@ -350,7 +360,8 @@ class WholeBodyController:
         self._stats = ControllerStats(0.0, 0.0, False, "not run", "not run", 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0,
                                       self._base_state_rejections, *self._touchdown_totals(),
                                       self._touchdown_knees[True], self._touchdown_knees[False],
-                                      self._landing_knees[True], self._landing_knees[False])
+                                      self._landing_knees[True], self._landing_knees[False],
+                                      self._touchdowns_shortened, self._last_shortening_m)
         self._last_solution: HierarchySolution | None = None
 
     def set_arm_target(self, names: Sequence[str], positions_rad: Sequence[float] | np.ndarray) -> None:
@@ -430,6 +441,8 @@ class WholeBodyController:
             hind_knees=self._touchdown_knees[False],
             front_landing_knees=self._landing_knees[True],
             hind_landing_knees=self._landing_knees[False],
+            touchdowns_shortened=self._touchdowns_shortened,
+            last_shortening_m=self._last_shortening_m,
         )
         return JointCommand(
             stamp_s=float(time_s),
@@ -511,8 +524,20 @@ class WholeBodyController:
         cfg = self._config
         v_max = cfg.velocity_limit_scale * self._v_max
         q = self._q[7 + self._joint_indices]
-        from_lower = (self._q_lower - q) / cfg.control_period_s
-        from_upper = (self._q_upper - q) / cfg.control_period_s
+        q_lower, q_upper = self._q_lower, self._q_upper
+        bend = cfg.front_landing_knee_rad
+        bent = [leg for leg in FRONT_LEGS if self._tracking and bend > 0.0 and
+                (self._stance_point_m[leg] is None or leg in self._foothold_m)]  # swinging, or down but not loaded
+        if bent:
+            q_lower, q_upper = q_lower.copy(), q_upper.copy()
+            for leg in bent:
+                column, negative = self._knee_columns[leg]
+                if negative:
+                    q_upper[column] = min(q_upper[column], -bend)
+                else:
+                    q_lower[column] = max(q_lower[column], bend)
+        from_lower = (q_lower - q) / cfg.control_period_s
+        from_upper = (q_upper - q) / cfg.control_period_s
         # clipping to +-v_max keeps lower <= upper even if a joint starts outside its range: it is pulled back in
         joint_lower = from_lower.clip(-v_max, v_max)
         joint_upper = from_upper.clip(-v_max, v_max)
@@ -523,6 +548,7 @@ class WholeBodyController:
     def _enter_hold(self) -> None:
         """Targets = the model now: CoM, pelvis orientation, every foot (point and tilt) latched where it is."""
         self._tracking = False
+        self._foothold_m = {}
         kin = self._kin
         self._hold_com_m = kin.com_m.copy()
         self._hold_rotation = kin.placement(self._robot.frame_id(BASE_FRAME)).rotation.copy()
@@ -664,6 +690,10 @@ class WholeBodyController:
                 self._landing_bends_rad[front].append(
                     abs(float(joints.position_rad[joints.names.index(self._knee_names[leg])])))
                 self._landing_knees[front] = TouchdownKnees.of(self._landing_bends_rad[front])
+                foothold = self._foothold_m.pop(leg, None)
+                if foothold is not None:  # landed after its planned touchdown: held there, not pushed on
+                    point = self._stance_point_m[leg] = self._held_where_it_is(leg, foothold)
+                    self._foot_tasks[leg].set_target(point, np.zeros(3))
             if in_contact[leg] and leg not in self._lifted:
                 self._landed.discard(leg)
 
@@ -679,13 +709,30 @@ class WholeBodyController:
                 point = self._stance_point_m[leg]
                 if point is None:  # touchdown: hold the planner's foothold from now on
                     point = reference.foot_position_m[leg].copy()
+                    if leg in FRONT_LEGS and self._config.front_landing_knee_rad > 0.0:
+                        if leg in self._lifted:  # still up: towards the foothold, knee bent, until loaded
+                            self._foothold_m[leg] = point.copy()  # (_count_landings)
+                        else:  # loaded already (landed early, or never seen up): held where it is
+                            point = self._held_where_it_is(leg, point)
                     self._stance_point_m[leg] = point
                     touched_down.append(leg)
                 task.set_target(point, np.zeros(3))
             else:
                 self._stance_point_m[leg] = None
+                self._foothold_m.pop(leg, None)
                 task.set_target(reference.foot_position_m[leg], reference.foot_velocity_mps[leg])
         return touched_down
+
+    def _held_where_it_is(self, leg: str, foothold_m: np.ndarray) -> np.ndarray:
+        """A landed front foot's stance point: the model's foot in the plane (the model is aligned with the measured
+        stance feet, so that is where the real foot is), the foothold's height; counted if short of the foothold."""
+        point = self._foot_tasks[leg].position_m(self._kin).copy()
+        point[2] = foothold_m[2]
+        short = float(np.linalg.norm(point[:2] - foothold_m[:2]))
+        if short >= SHORTENED_TOUCHDOWN_M:
+            self._touchdowns_shortened += 1
+            self._last_shortening_m = short
+        return point
 
     def _set_upper_body_targets(self) -> None:
         arm = self._arm_target

@@ -85,6 +85,8 @@ _DESCRIPTIONS = {
                       "and is anchored anew [m/s]; 0 = off",
     "swing_release_force_n": "base state: a foot in its planned swing reading less than this does not anchor the leg "
                              "odometry [N]; 0 = off",
+    "front_landing_knee_rad": "front knees kept at least this bent from lift-off until the foot is loaded again, the "
+                              "landed foot then held where it landed [rad]; 0 = off",
 }
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
@@ -356,6 +358,8 @@ class WholeBodyControllerNode(Node):
             "base_state_rejections": stats.base_state_rejections,
             "touchdowns": stats.touchdowns,
             "straight_knee_touchdowns": stats.straight_touchdowns,
+            "touchdowns_shortened": stats.touchdowns_shortened,
+            "last_shortening_m": stats.last_shortening_m,
             "qp_fallbacks": self.qp_fallbacks,
             "commands_sent": self.commands_sent,
             "late_references": self._wait.late_steps,
