@@ -45,7 +45,9 @@ whole_body_controller:
     # [rad] a front leg's knee is kept at least this bent from its lift-off until the base state has the foot loaded
     # again, and the landed foot is then held where it landed (not pushed on to the planner's foothold: the
     # shortened step is counted, touchdowns_shortened on /diagnostics); 0 = off, the IK's 0.1 rad bound: the front
-    # knees then land straight (README issue 14, "Front knees: what the leg can do")
+    # knees then land straight. Off: test-1 reactive 30 s at 0.4 lands them at 0.40 rad but is on < 3 loaded feet
+    # 3.9 % instead of 1.8 % (with com_planner beta 0.5: 0.7 %, but nominal then 12.4 %; README issue 14, "Front
+    # knees: what the leg can do")
     front_landing_knee_rad: 0.0
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

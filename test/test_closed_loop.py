@@ -141,14 +141,20 @@ def test_short_test_1_reactive_tracks_the_command_on_the_robot_it_measures(
     assert knees.touchdowns >= 15 and knees.hind_knees.straight == 0, knees  # the front knees: the test below
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14 item 3, open: every front touchdown of test-1 lands with the knee "
-                   "at the IK's 0.10 rad bound (30 s reactive: 9 of 9), the planned foothold out of the leg's reach "
-                   "from the plan's pelvis; front feet further back fell at 12.9 s (README issue 14, \"Front knees\")")
+@pytest.mark.xfail(strict=True, reason="issue 14 item 3, open: every front foot of test-1 lands with the knee at the "
+                   "IK's 0.10 rad bound (30 s reactive: 9 of 9 at the planned instant and at the landing); the front "
+                   "leg is past its reach before its swing with the pelvis where reactive mode plans it; "
+                   "front_landing_knee_rad 0.4 bends them but tips more at Table III's beta (README issue 14, "
+                   "\"Front knees: what the leg can do\")")
 def test_short_test_1_reactive_front_knees_land_bent(
     short_test_1_runs: dict[str, tuple[HeadlessRunner, RunResult]],
 ) -> None:
-    front = short_test_1_runs["reactive"][0].controller.stats.front_knees
+    # bent at the planned instant and when the foot is loaded again: a knee held bent in the air can straighten to
+    # reach down (measured: the planned-instant count alone read 0 of 9 straight for feet landing at 0.10 rad)
+    stats = short_test_1_runs["reactive"][0].controller.stats
+    front, landing = stats.front_knees, stats.front_landing_knees
     assert front.touchdowns >= 8 and front.straight == 0, front
+    assert landing.touchdowns >= 8 and landing.straight == 0, landing
 
 
 def test_short_test_1_reactive_bounds_and_splits_the_time_on_fewer_loaded_feet(

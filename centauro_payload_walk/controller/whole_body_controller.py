@@ -43,6 +43,11 @@ the hold targets): the simulator's feet are spheres (locked wheels), so a foot t
 even though the contact frame of the nominal model stays put. Position (3) + tilt (2) uses all five leg joints.
 Stance feet hold the point where they touched down (the planner's foot position at the first stance tick, then
 moved with the alignment); swing feet follow the planner. The knees are kept KNEE_MIN_BEND_RAD from straight.
+With `front_landing_knee_rad` (off by default) a front knee is kept that bent from lift-off until the base state has
+its foot loaded again, and the landed foot is held where it landed: in reactive mode the front leg is past its reach
+before its swing, and a knee held bent only in the air straightens to reach down (README issue 14, "Front knees:
+what the leg can do"; test-1 reactive 30 s at 0.4 rad: bent 0.40 rad at every landing, but on fewer than three
+loaded feet 3.9 % instead of 1.8 % with Table III's beta, 0.7 % with beta 0.5, which nominal mode does not stand).
 Without a reference, or with one older than `reference_timeout_s`, the controller holds: CoM, pelvis orientation
 and feet keep the model's values of the moment the hold began (the arms still go to their commanded target).
 A controller that missed more than `reference_timeout_s` of ticks (paused, starved of CPU: the simulator held its
