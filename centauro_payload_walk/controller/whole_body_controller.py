@@ -43,6 +43,11 @@ the hold targets): the simulator's feet are spheres (locked wheels), so a foot t
 even though the contact frame of the nominal model stays put. Position (3) + tilt (2) uses all five leg joints.
 Stance feet hold the point where they touched down (the planner's foot position at the first stance tick, then
 moved with the alignment); swing feet follow the planner. The knees are kept KNEE_MIN_BEND_RAD from straight.
+With `front_landing_knee_rad` (off by default) a front knee is kept that bent from lift-off until the base state has
+its foot loaded again, and the landed foot is held where it landed: in reactive mode the front leg is past its reach
+before its swing, and a knee held bent only in the air straightens to reach down (README issue 14, "Front knees:
+what the leg can do"; test-1 reactive 30 s at 0.4 rad: bent 0.40 rad at every landing, but on fewer than three
+loaded feet 3.9 % instead of 1.8 % with Table III's beta, 0.7 % with beta 0.5, which nominal mode does not stand).
 Without a reference, or with one older than `reference_timeout_s`, the controller holds: CoM, pelvis orientation
 and feet keep the model's values of the moment the hold began (the arms still go to their commanded target).
 A controller that missed more than `reference_timeout_s` of ticks (paused, starved of CPU: the simulator held its
@@ -117,6 +122,7 @@ KNEE_MIN_BEND_RAD = 0.1  # the IK keeps every knee at least this far from straig
 # (dr/dk)^2: it can neither reach down, push nor absorb. The IK's own bound (0.1 rad) counted only knees past it.
 STRAIGHT_KNEE_RAD = 0.4
 FRONT_LEGS = ("lf", "rf")
+SHORTENED_TOUCHDOWN_M = 0.005  # a front foot held this far or more from the planner's foothold counts as shortened
 
 
 @dataclass(frozen=True)
@@ -161,18 +167,27 @@ class ControllerStats:
     min_touchdown_knee_bend_rad: float  # smallest measured knee bend at a touchdown (inf before the first)
     front_knees: TouchdownKnees  # the front legs' touchdowns (lf, rf)
     hind_knees: TouchdownKnees  # the hind legs' touchdowns (lh, rh)
+    # The measured knee bends when the base state first has a foot loaded again after it lifted in its planned swing
+    # (a late foot lands after the planned instant, and a knee held bent until then can straighten to reach down:
+    # measured, README issue 14, "Front knees: bent at the planned instant is not bent at the landing")
+    front_landing_knees: TouchdownKnees
+    hind_landing_knees: TouchdownKnees
+    touchdowns_shortened: int  # front feet held where they landed short of the foothold (front_landing_knee_rad)
+    last_shortening_m: float  # ... the last one's distance from the foothold in the plane
 
 
 def touchdown_knee_values(stats: ControllerStats) -> dict[str, float]:
     """The touchdown knee bends as /diagnostics key/values (the analyzer reads them back): per leg pair the count,
     how many landed straight, and min / p10 / median [rad] once there is one."""
     values: dict[str, float] = {}
-    for pair, knees in (("front", stats.front_knees), ("hind", stats.hind_knees)):
-        values[f"{pair}_touchdowns"] = knees.touchdowns
-        values[f"{pair}_straight_knee_touchdowns"] = knees.straight
-        if knees.touchdowns:
-            values.update({f"{pair}_touchdown_knee_{name}_rad": value for name, value in
-                           (("min", knees.min_rad), ("p10", knees.p10_rad), ("median", knees.median_rad))})
+    for pair, knees, landing in (("front", stats.front_knees, stats.front_landing_knees),
+                                 ("hind", stats.hind_knees, stats.hind_landing_knees)):
+        for event, bends in (("touchdown", knees), ("landing", landing)):
+            values[f"{pair}_{event}s"] = bends.touchdowns
+            values[f"{pair}_straight_knee_{event}s"] = bends.straight
+            if bends.touchdowns:
+                values.update({f"{pair}_{event}_knee_{name}_rad": value for name, value in
+                               (("min", bends.min_rad), ("p10", bends.p10_rad), ("median", bends.median_rad))})
     return values
 
 
@@ -206,6 +221,13 @@ class WholeBodyController:
         self._last_base_state_error = ""
         self._touchdown_bends_rad: dict[bool, list[float]] = {True: [], False: []}  # front? -> bends
         self._touchdown_knees = {front: TouchdownKnees.of([]) for front in (True, False)}
+        self._landing_bends_rad: dict[bool, list[float]] = {True: [], False: []}
+        self._landing_knees = {front: TouchdownKnees.of([]) for front in (True, False)}
+        self._lifted: set[str] = set()  # legs the base state had off the ground in their planned swing
+        self._landed: set[str] = set()  # legs whose landing of this swing is counted (a foot may bounce)
+        self._touchdowns_shortened = 0
+        self._last_shortening_m = 0.0
+        self._foothold_m: dict[str, np.ndarray] = {}  # the planner's foothold of a front foot not loaded yet
         self._knee_names = {leg: leg_joints(leg)[2] for leg in LEG_KEYS}
         self._kin = Kinematics(robot)
         self._reference_kin = Kinematics(robot, with_com=False)  # FK of the arm target, for the hand references
@@ -216,9 +238,12 @@ class WholeBodyController:
         limited = robot.has_position_limits[self._joint_indices]
         self._q_lower = np.where(limited, robot.joint_lower_rad[self._joint_indices], -np.inf)
         self._q_upper = np.where(limited, robot.joint_upper_rad[self._joint_indices], np.inf)
+        self._knee_columns: dict[str, tuple[int, bool]] = {}  # leg -> (QP column, bends to negative angles)
         for leg in LEG_KEYS:  # a knee stays bent to its side: through straight it would buckle the other way
             column = int(np.flatnonzero(self._joint_indices == robot.joint_index(leg_joints(leg)[2]))[0])
-            if robot.q_standing[7 + self._joint_indices[column]] < 0.0:
+            negative = bool(robot.q_standing[7 + self._joint_indices[column]] < 0.0)
+            self._knee_columns[leg] = (column, negative)
+            if negative:
                 self._q_upper[column] = min(self._q_upper[column], -KNEE_MIN_BEND_RAD)
             else:
                 self._q_lower[column] = max(self._q_lower[column], KNEE_MIN_BEND_RAD)
@@ -325,6 +350,8 @@ class WholeBodyController:
             q[7 + self._arm_indices],
         )
         self._head_rad = q[7 + self._posture_indices[len(ARM_TARGET_JOINTS) :]].copy()
+        self._lifted, self._landed = set(), set()
+        self._foothold_m = {}
         self._enter_hold()
         self._level1.reset()
         self._level2.reset()
@@ -337,7 +364,9 @@ class WholeBodyController:
         self._alignment = (0.0, 0.0)
         self._stats = ControllerStats(0.0, 0.0, False, "not run", "not run", 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0,
                                       self._base_state_rejections, *self._touchdown_totals(),
-                                      self._touchdown_knees[True], self._touchdown_knees[False])
+                                      self._touchdown_knees[True], self._touchdown_knees[False],
+                                      self._landing_knees[True], self._landing_knees[False],
+                                      self._touchdowns_shortened, self._last_shortening_m)
         self._last_solution: HierarchySolution | None = None
 
     def set_arm_target(self, names: Sequence[str], positions_rad: Sequence[float] | np.ndarray) -> None:
@@ -380,6 +409,7 @@ class WholeBodyController:
             touched_down = self._set_reference_targets(reference)
             if joints is not None and self._measured is not None:
                 self._count_touchdowns(touched_down, joints)
+                self._count_landings(reference.in_contact, self._measured, joints)
         elif self._tracking:
             self._enter_hold()
         self._tracking = tracking
@@ -414,6 +444,10 @@ class WholeBodyController:
             min_touchdown_knee_bend_rad=min_touchdown_knee_bend_rad,
             front_knees=self._touchdown_knees[True],
             hind_knees=self._touchdown_knees[False],
+            front_landing_knees=self._landing_knees[True],
+            hind_landing_knees=self._landing_knees[False],
+            touchdowns_shortened=self._touchdowns_shortened,
+            last_shortening_m=self._last_shortening_m,
         )
         return JointCommand(
             stamp_s=float(time_s),
@@ -495,8 +529,20 @@ class WholeBodyController:
         cfg = self._config
         v_max = cfg.velocity_limit_scale * self._v_max
         q = self._q[7 + self._joint_indices]
-        from_lower = (self._q_lower - q) / cfg.control_period_s
-        from_upper = (self._q_upper - q) / cfg.control_period_s
+        q_lower, q_upper = self._q_lower, self._q_upper
+        bend = cfg.front_landing_knee_rad
+        bent = [leg for leg in FRONT_LEGS if self._tracking and bend > 0.0 and
+                (self._stance_point_m[leg] is None or leg in self._foothold_m)]  # swinging, or down but not loaded
+        if bent:
+            q_lower, q_upper = q_lower.copy(), q_upper.copy()
+            for leg in bent:
+                column, negative = self._knee_columns[leg]
+                if negative:
+                    q_upper[column] = min(q_upper[column], -bend)
+                else:
+                    q_lower[column] = max(q_lower[column], bend)
+        from_lower = (q_lower - q) / cfg.control_period_s
+        from_upper = (q_upper - q) / cfg.control_period_s
         # clipping to +-v_max keeps lower <= upper even if a joint starts outside its range: it is pulled back in
         joint_lower = from_lower.clip(-v_max, v_max)
         joint_upper = from_upper.clip(-v_max, v_max)
@@ -507,6 +553,7 @@ class WholeBodyController:
     def _enter_hold(self) -> None:
         """Targets = the model now: CoM, pelvis orientation, every foot (point and tilt) latched where it is."""
         self._tracking = False
+        self._foothold_m = {}
         kin = self._kin
         self._hold_com_m = kin.com_m.copy()
         self._hold_rotation = kin.placement(self._robot.frame_id(BASE_FRAME)).rotation.copy()
@@ -634,6 +681,27 @@ class WholeBodyController:
             self._touchdown_bends_rad[front].append(bend)
             self._touchdown_knees[front] = TouchdownKnees.of(self._touchdown_bends_rad[front])
 
+    def _count_landings(self, in_contact: dict[str, bool], measured: BaseState, joints: JointStateSample) -> None:
+        """The measured knee bend of each foot the base state has loaded again after it lifted in its swing (once
+        per swing: an early foot can bounce off and land again before its planned touchdown)."""
+        for i, leg in enumerate(LEG_KEYS):
+            if not measured.in_stance[i]:
+                if not in_contact[leg] and leg not in self._landed:
+                    self._lifted.add(leg)
+            elif leg in self._lifted:
+                self._lifted.discard(leg)
+                self._landed.add(leg)
+                front = leg in FRONT_LEGS
+                self._landing_bends_rad[front].append(
+                    abs(float(joints.position_rad[joints.names.index(self._knee_names[leg])])))
+                self._landing_knees[front] = TouchdownKnees.of(self._landing_bends_rad[front])
+                foothold = self._foothold_m.pop(leg, None)
+                if foothold is not None:  # landed after its planned touchdown: held there, not pushed on
+                    point = self._stance_point_m[leg] = self._held_where_it_is(leg, foothold)
+                    self._foot_tasks[leg].set_target(point, np.zeros(3))
+            if in_contact[leg] and leg not in self._lifted:
+                self._landed.discard(leg)
+
     def _set_reference_targets(self, reference: ControllerReference) -> list[str]:
         """Targets from the planner; returns the legs that touch down at this tick."""
         touched_down = []
@@ -646,13 +714,30 @@ class WholeBodyController:
                 point = self._stance_point_m[leg]
                 if point is None:  # touchdown: hold the planner's foothold from now on
                     point = reference.foot_position_m[leg].copy()
+                    if leg in FRONT_LEGS and self._config.front_landing_knee_rad > 0.0:
+                        if leg in self._lifted:  # still up: towards the foothold, knee bent, until loaded
+                            self._foothold_m[leg] = point.copy()  # (_count_landings)
+                        else:  # loaded already (landed early, or never seen up): held where it is
+                            point = self._held_where_it_is(leg, point)
                     self._stance_point_m[leg] = point
                     touched_down.append(leg)
                 task.set_target(point, np.zeros(3))
             else:
                 self._stance_point_m[leg] = None
+                self._foothold_m.pop(leg, None)
                 task.set_target(reference.foot_position_m[leg], reference.foot_velocity_mps[leg])
         return touched_down
+
+    def _held_where_it_is(self, leg: str, foothold_m: np.ndarray) -> np.ndarray:
+        """A landed front foot's stance point: the model's foot in the plane (the model is aligned with the measured
+        stance feet, so that is where the real foot is), the foothold's height; counted if short of the foothold."""
+        point = self._foot_tasks[leg].position_m(self._kin).copy()
+        point[2] = foothold_m[2]
+        short = float(np.linalg.norm(point[:2] - foothold_m[:2]))
+        if short >= SHORTENED_TOUCHDOWN_M:
+            self._touchdowns_shortened += 1
+            self._last_shortening_m = short
+        return point
 
     def _set_upper_body_targets(self) -> None:
         arm = self._arm_target
