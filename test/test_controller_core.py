@@ -272,7 +272,7 @@ def test_the_model_is_moved_onto_the_measured_stance_feet(controller: WholeBodyC
     c, s = np.cos(yaw), np.sin(yaw)
     real = held.copy()
     real[:, :2] = (held[:, :2] - centre) @ np.array([[c, -s], [s, c]]).T + centre + shift
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0)
     state = BaseStateEstimator(thresholds, robot).step(*standing_measurement(0.0))
     # the first tick joins the planner's frame (the standing reference: no shift), then the feet are seen moved
     monkeypatch.setattr(controller._base_state, "step",
@@ -336,7 +336,7 @@ def test_the_com_moves_against_the_measured_sway(sway_damping: float, monkeypatc
     -sway_damping v in x, y (the body's sway on the compliant legs is damped), nothing in z."""
     robot = load_robot_model()
     controller = WholeBodyController(replace(default_config(), sway_damping=sway_damping), robot)
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0)
     state = BaseStateEstimator(thresholds, robot).step(*standing_measurement(0.0))
     sway = np.array([0.04, -0.03, 0.02])
     monkeypatch.setattr(controller._base_state, "step",

@@ -22,6 +22,7 @@ from centauro_payload_walk.estimator.base_state import (
     ContactThresholds,
     feet_not_slipping,
     frame_shift_xy,
+    load_weights,
     odometry_feet,
     xyzw_from_rotation,
 )
@@ -313,6 +314,41 @@ def test_leg_odometry_anchors_stance_feet() -> None:
     np.testing.assert_allclose(held.base_position_m, swing.base_position_m)
 
 
+def test_leg_odometry_weighs_stance_feet_by_their_load() -> None:
+    """rh, lightly loaded, slides 4 cm back under the base (its offset 4 cm further back) while the other three stand:
+    counted alike the base moves a quarter of it forward and every anchor stays; weighted (rh at a quarter of full
+    load) the base moves 0.25 / 3.25 of it and rh's anchor three quarters of the way to where the new base puts it, so
+    once it is loaded again it votes from there; unloaded rh (weight 0) leaves the base on the other three and is
+    re-anchored as a swing foot. Zero weights for every kept foot count them alike."""
+    anchors = np.array([[0.5, 0.3, 0.0], [0.5, -0.3, 0.0], [-0.2, 0.3, 0.0], [-0.2, -0.3, 0.0]])
+    base = np.array([0.0, 0.0, 0.8])
+    state = LegOdometryState(base_position_m=base, anchors_m=anchors)
+    offsets = anchors - base
+    offsets[3, 0] -= 0.04
+    all_feet = np.ones(4, dtype=bool)
+    alike = update_leg_odometry(state, offsets, all_feet)
+    np.testing.assert_allclose(alike.base_position_m - base, [0.01, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(alike.anchors_m, anchors)
+    np.testing.assert_allclose(update_leg_odometry(state, offsets, all_feet, np.zeros(4)).base_position_m,
+                               alike.base_position_m, atol=1e-12)
+    weighted = update_leg_odometry(state, offsets, all_feet, np.array([1.0, 1.0, 1.0, 0.25]))
+    np.testing.assert_allclose(weighted.base_position_m - base, [0.04 * 0.25 / 3.25, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(weighted.anchors_m[:3], anchors[:3])
+    put = weighted.base_position_m + offsets[3]
+    np.testing.assert_allclose(weighted.anchors_m[3], anchors[3] + 0.75 * (put - anchors[3]), atol=1e-12)
+    unloaded = update_leg_odometry(state, offsets, all_feet, np.array([1.0, 1.0, 1.0, 0.0]))
+    np.testing.assert_allclose(unloaded.base_position_m, base, atol=1e-12)
+    np.testing.assert_allclose(unloaded.anchors_m[3], base + offsets[3], atol=1e-12)
+    # a foot not kept counts for nothing, whatever its weight
+    swing = update_leg_odometry(state, offsets, np.array([True, True, True, False]), np.array([0.0, 1.0, 1.0, 1.0]))
+    np.testing.assert_allclose(swing.base_position_m, base, atol=1e-12)
+
+
+def test_load_weights_are_the_normal_force_over_full_load_clipped() -> None:
+    assert load_weights(np.array([100.0, 300.0, -20.0, 600.0]), 0.0) is None
+    np.testing.assert_allclose(load_weights(np.array([100.0, 300.0, -20.0, 600.0]), 400.0), [0.25, 0.75, 0.0, 1.0])
+
+
 def stepped_foot(robot: RobotModel, leg: str, step_m: np.ndarray) -> np.ndarray:
     """q_standing with `leg`'s joints moved so that its contact point is `step_m` (3,) from where it stands."""
     q = robot.q_standing.copy()
@@ -335,7 +371,7 @@ def test_a_foot_that_stepped_during_a_gap_does_not_move_the_base(robot: RobotMod
     anchor would put the base 15 cm back, the mean over four feet 3.75 cm (the graph: 7 cm back at the return,
     for good). After a gap it is anchored anew and the base stays over the three feet that did not move; between
     two steps of the normal period nothing changes (no foot steps in 10 ms: moved joints are a moved body)."""
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0)
     joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
     stepped = stepped_foot(robot, "rh", np.array([0.15, 0.0, 0.0]))
     joints_after, imu_after, forces = static_measurement(robot, robot.model, stepped)
@@ -360,7 +396,7 @@ def test_a_foot_that_stepped_during_a_gap_does_not_move_the_base(robot: RobotMod
 def test_a_base_state_started_with_a_foot_in_the_air_puts_the_stance_feet_on_the_ground(robot: RobotModel) -> None:
     """A node restarted while rh swings 12 cm up: the three stance feet (by their force) are on the standing
     ground, so the base is at its true height; with rh counted in it was 3 cm low, and stayed so."""
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0)
     truth = with_masses(robot.model, [("pelvis", 30.0, (0.2, 0.3, 0.0))])  # the CoM over the lf-rf-lh triangle
     swinging = stepped_foot(robot, "rh", np.array([0.0, 0.0, 0.12]))
     three_legs = ("lf", "rf", "lh")
@@ -386,7 +422,7 @@ def test_a_stance_foot_that_slips_is_anchored_anew_and_does_not_move_the_base(ro
     def base_after(slip_m: float, slip_speed_mps: float) -> tuple[BaseState, BaseState]:
         slipped = stepped_foot(robot, "rh", np.array([slip_m, 0.0, 0.0]))
         joints_after, imu_after, forces = static_measurement(robot, robot.model, slipped)
-        thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, slip_speed_mps, 0.0)
+        thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, slip_speed_mps, 0.0, 0.0)
         assert min(force[2] for force in forces.values()) > thresholds.contact_force_on_n
         base = BaseStateEstimator(thresholds, robot)
         before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
@@ -420,7 +456,7 @@ def test_a_foot_in_its_planned_swing_does_not_carry_the_base_though_it_reads_loa
     swing = np.array([leg == "rh" for leg in LEG_KEYS])
 
     def run(release_n: float, planned_swing: np.ndarray | None) -> tuple[BaseState, BaseState, BaseStateEstimator]:
-        base = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, release_n), robot)
+        base = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, release_n, 0.0), robot)
         before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
         after = base.step(replace(joints_after, stamp_s=0.04), replace(imu_after, stamp_s=0.04), planned_swing)
         return before, after, base
@@ -526,7 +562,7 @@ def test_base_state_com_velocity_is_the_nominal_models(robot: RobotModel) -> Non
     velocity = np.zeros(robot.n_joints)
     arm = robot.joint_index("j_arm1_1")
     velocity[arm] = 0.8
-    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0), robot).step(
+    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0), robot).step(
         replace(joints, velocity_radps=velocity), imu)
     np.testing.assert_allclose(state.pelvis_velocity_mps, np.zeros(3), atol=1e-12)
     data = robot.model.createData()

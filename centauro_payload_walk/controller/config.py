@@ -38,6 +38,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "sway_damping": (0.0, 5.0),
     "slip_speed_mps": (0.0, 5.0),
     "swing_release_force_n": (0.0, 1e4),
+    "odometry_full_load_n": (0.0, 1e4),
 }
 GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body", "alignment_gain")
 
@@ -70,6 +71,7 @@ class ControllerConfig:
     sway_damping: float  # share of the measured horizontal CoM velocity beyond the commanded one the CoM moves against
     slip_speed_mps: float  # the base state's leg odometry re-anchors a stance foot moving this much unlike the others
     swing_release_force_n: float  # a foot in its planned swing reading less than this leaves the leg odometry
+    odometry_full_load_n: float  # a stance foot counts in the leg odometry by its load up to this; 0 = all alike
 
     def __post_init__(self) -> None:
         for item in fields(self):

@@ -36,6 +36,9 @@ A foot in the reference's planned swing reading less than `swing_release_force_n
 (estimator.base_state.odometry_feet; off by default): test-3's hind feet lifting onto the step still read above the
 60 N off threshold and dragged it (test-3 reactive, 40 s, every planned swing out: model gap 8.9 -> 5.9 cm, < 3
 loaded feet 4.9 -> 2.4 %), but test-1 reactive then tipped onto two feet 1.2 % of the time instead of 0.9 %.
+Each stance foot can count in that odometry by its eq. (9) load (`odometry_full_load_n`, estimator.base_state.
+load_weights; off by default): a lightly loaded foot's slide goes into its anchor, not the base (test-3 reactive,
+40 s, at 300 N: model gap 8.9 -> 3.7 cm; README issue 14, "The model gap: stance feet by their load").
 Without measurements (or alignment_gain = 0) the model runs open loop, as before. Ground truth is never used.
 
 A leg task is the foot's contact point plus its tilt (the direction of the foot frame's z axis, latched with
@@ -302,7 +305,8 @@ class WholeBodyController:
     def _odometry_thresholds(self, thresholds: ContactThresholds) -> ContactThresholds:
         """The base state's settings with this controller's leg-odometry parameters."""
         return replace(thresholds, slip_speed_mps=self._config.slip_speed_mps,
-                       swing_release_force_n=self._config.swing_release_force_n)
+                       swing_release_force_n=self._config.swing_release_force_n,
+                       odometry_full_load_n=self._config.odometry_full_load_n)
 
     def reset(self, joint_positions: np.ndarray | None = None, in_running_graph: bool = False) -> None:
         """Model back to the standing base pose with `joint_positions` (39,), or the standing joints if None.

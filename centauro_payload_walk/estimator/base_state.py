@@ -8,7 +8,9 @@ estimator process dies). Per step:
 3. Contact forces, eq. (9), for all four feet -> stance hysteresis -> forces over the stance feet only.
 4. Leg odometry: base position from the feet kept in stance; a foot that touches down is anchored where it landed,
    one that moves unlike the other stance feet (slides) is anchored anew (`feet_not_slipping`), one the plan has in
-   swing (when the caller knows the plan) and reads less than `swing_release_force_n` is not kept (`odometry_feet`).
+   swing (when the caller knows the plan) and reads less than `swing_release_force_n` is not kept (`odometry_feet`);
+   with `odometry_full_load_n` each kept foot counts by its load and a light one's anchor follows the base
+   (`load_weights`, leg_odometry.update_leg_odometry).
 
 Bad input raises InputError before anything changes.
 """
@@ -57,6 +59,7 @@ class ContactThresholds:
     max_imu_age_s: float
     slip_speed_mps: float  # leg odometry's slip rejection (`feet_not_slipping`); 0 = off
     swing_release_force_n: float  # a foot in its planned swing reading less leaves the odometry (`odometry_feet`)
+    odometry_full_load_n: float  # a kept foot counts in the odometry by its load up to this (`load_weights`); 0 = alike
 
 
 @dataclass(frozen=True)
@@ -199,7 +202,7 @@ class BaseStateEstimator:
             kept_stance = feet_not_slipping(previous.foot_offsets_m, offsets, kept_stance,
                                             joints.stamp_s - previous.stamp_s, t.slip_speed_mps)
         odometry = update_leg_odometry(previous.odometry if previous is not None else self._start(offsets, in_stance),
-                                       offsets, kept_stance)
+                                       offsets, kept_stance, load_weights(forces[:, 2], t.odometry_full_load_n))
         state = BaseState(
             stamp_s=joints.stamp_s,
             pelvis_position_m=finite_array("base position", odometry.base_position_m, (3,)),
@@ -256,6 +259,19 @@ def odometry_feet(kept_stance: np.ndarray, planned_swing: np.ndarray | None, nor
     if planned_swing is None or release_force_n <= 0.0:  # off: as without a plan, bit for bit
         return kept
     return kept & ~(np.asarray(planned_swing, dtype=bool) & (np.asarray(normal_force_n) < release_force_n))
+
+
+def load_weights(normal_force_n: np.ndarray, full_load_n: float) -> np.ndarray | None:
+    """(4,) how firmly each stance foot stands in the leg odometry: its eq. (9) normal force over `full_load_n`, in
+    [0, 1]; None (every kept foot fixed, all alike) for full_load_n <= 0. A foot holds the ground by friction in
+    proportion to its load, so a light one (lifting, landing, unloaded by the body's tilt) is the one that slides:
+    it counts in the base by its weight and its anchor follows the base by the rest, each step
+    (`update_leg_odometry`; at the controller's 200 Hz a foot at 0.9 is re-anchored with a time constant of ~0.05 s).
+    In test-3 eq. (9) reads 125 N (median, p90 204 N) on feet that really carry nothing: the hind feet lifting onto
+    the step, which dragged the odometry (README issue 14, "The model gap: stance feet by their load")."""
+    if full_load_n <= 0.0:
+        return None
+    return np.clip(np.asarray(normal_force_n, dtype=float) / full_load_n, 0.0, 1.0)
 
 
 def feet_still_anchored(odometry: LegOdometryState, foot_offsets_m: np.ndarray, kept_stance: np.ndarray) -> np.ndarray:

@@ -45,7 +45,7 @@ def contact_thresholds(config: EstimatorConfig) -> ContactThresholds:
     rejection: in the estimator too it moved the planner's estimate and test-1 reactive tipped more, 1.1 % vs 0.8 %
     on fewer than three loaded feet; README issue 14, "The model gap in test-3")."""
     return ContactThresholds(config.contact_force_on_n, config.contact_force_off_n, config.contact_base_row_weight,
-                             config.max_imu_age_s, 0.0, 0.0)
+                             config.max_imu_age_s, 0.0, 0.0, 0.0)
 
 
 class ComEstimator:

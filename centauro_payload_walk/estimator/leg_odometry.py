@@ -14,7 +14,7 @@ class LegOdometryState:
 
 
 def update_leg_odometry(
-    state: LegOdometryState, foot_offsets_m: np.ndarray, kept_stance: np.ndarray
+    state: LegOdometryState, foot_offsets_m: np.ndarray, kept_stance: np.ndarray, weights: np.ndarray | None = None
 ) -> LegOdometryState:
     """One step of leg odometry.
 
@@ -22,11 +22,22 @@ def update_leg_odometry(
     kept_stance: (k,) feet in stance both at the previous and this step; only they constrain the base.
     Every other foot is re-anchored under the new base, so a foot that touches down is fixed where it landed.
     With no kept foot (airborne, or all feet just touched down) the base position is held.
+    weights: (k,) in [0, 1], how firmly each kept foot stands (None: all fully): it counts in the base by its weight
+    (all kept feet 0: alike), and its anchor moves (1 - weight) of the way to where the new base puts it, so a
+    weight-0 foot is re-anchored as one not kept and a weight-1 foot stays fixed. Weighting the base alone, the
+    slide of a light foot came back into it once the foot was loaded again (replay of test-3: no better).
     """
-    if kept_stance.any():
+    kept_weights = None if weights is None else np.asarray(weights, dtype=float)[kept_stance]
+    if kept_stance.any() and kept_weights is not None and kept_weights.sum() > 0.0:
+        votes = state.anchors_m[kept_stance] - foot_offsets_m[kept_stance]
+        base = kept_weights @ votes / kept_weights.sum()
+    elif kept_stance.any():
         kept = state.anchors_m[kept_stance] - foot_offsets_m[kept_stance]
         base = kept.sum(axis=0) / len(kept)  # = np.mean(axis=0), bit for bit, at a third of its time
     else:
         base = state.base_position_m
     anchors = np.where(kept_stance[:, None], state.anchors_m, base + foot_offsets_m)
+    if weights is not None:
+        loose = np.where(kept_stance, 1.0 - np.clip(weights, 0.0, 1.0), 0.0)[:, None]
+        anchors = anchors + loose * (base + foot_offsets_m - anchors)
     return LegOdometryState(base_position_m=base, anchors_m=anchors)

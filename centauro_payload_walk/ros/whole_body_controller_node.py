@@ -85,6 +85,8 @@ _DESCRIPTIONS = {
                       "and is anchored anew [m/s]; 0 = off",
     "swing_release_force_n": "base state: a foot in its planned swing reading less than this does not anchor the leg "
                              "odometry [N]; 0 = off",
+    "odometry_full_load_n": "base state: a stance foot counts in the leg odometry in proportion to its eq. (9) normal "
+                            "force up to this [N]; 0 = all alike",
 }
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")

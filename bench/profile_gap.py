@@ -1,0 +1,151 @@
+"""Where the controller's model parts from the real pelvis, per tick: odometry vs model, by foot and phase (headless).
+
+    .venv/bin/python bench/profile_gap.py [--scenario test-3] [--mode reactive] [--duration 40] [--every 1]
+                                          [--set whole_body_controller.odometry_full_load_n=200 ...]
+
+gap = (model - odometry) + (odometry - real pelvis), in the plane (the analyzer's model gap is x, y). The odometry
+is the controller's own base state (leg odometry + IMU). Its error grows, per tick, by
+- each foot it keeps in stance (anchor unchanged since the last tick): the foot's real motion (slip) and its
+  kinematic offset's error change (nominal contact point vs the simulated sphere's lowest point), each weighted as the
+  odometry weighs it (inferred from the base: the rest goes to "re-anchoring / weights");
+- re-anchoring: a foot leaving the kept set moves the mean onto the others'.
+Each foot's share is filed under (leg, planned stance / swing, really loaded / unloaded). The ground truth is for
+judging only: nothing of it goes back into the loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import defaultdict
+
+import numpy as np
+import pinocchio as pin
+from bench_scenarios import COLUMNS, parse_overrides, table_row
+
+from centauro_payload_walk.robot_model import LEG_KEYS
+from centauro_payload_walk.scenario import load_scenario
+from sim_bridge.headless_runner import HeadlessRunner, RunConfig
+
+
+def _rpy_deg(quat_xyzw: np.ndarray) -> np.ndarray:
+    x, y, z, w = quat_xyzw
+    return np.degrees(pin.rpy.matrixToRpy(pin.Quaternion(w, x, y, z).toRotationMatrix()))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenario", default="test-3")
+    parser.add_argument("--mode", default="reactive", choices=("reactive", "nominal"))
+    parser.add_argument("--duration", type=float, default=40.0)
+    parser.add_argument("--set", nargs="*", default=[], help="node.parameter=value overrides")
+    parser.add_argument("--every", type=float, default=1.0, help="print a line every this many seconds")
+    parser.add_argument("--save", default="", help="write the per-tick record here (.npz), for replaying the odometry")
+    args = parser.parse_args()
+
+    scenario = load_scenario(args.scenario)
+    runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=args.mode == "reactive",
+                                      duration_s=args.duration, overrides=parse_overrides(args.set)))
+    shares: dict[str, np.ndarray] = defaultdict(lambda: np.zeros(2))
+    windows: dict[int, np.ndarray] = defaultdict(lambda: np.zeros(2))  # second -> odometry error growth
+    unloaded_kept_force: list[float] = []
+    previous = None
+    worst = (0.0, 0.0, "")
+    next_print = 0.0
+    record: dict[str, list[np.ndarray]] = defaultdict(list)
+    print(f"{scenario.name} {args.mode}, {args.duration:.0f} s, overrides {args.set}")
+    print("| t [s] | model - real x, y [cm] | odometry - real x, y [cm] | model - odometry x, y [cm] | real roll, "
+          "pitch [deg] | model - real z [cm] | planned swing | odometry keeps | really loaded | eq. (9) fz [N] |")
+    print("|---:|---:|---:|---:|---:|---:|---|---|---|---|")
+    while runner.sim.time_s < args.duration - 1e-9:
+        plan = runner.reference
+        truth = runner.tick()
+        measured = runner.controller.measured_base_state
+        if measured is None:
+            continue
+        q_model = runner.controller.model_configuration
+        real = truth.pelvis_position_m
+        odometry = measured.pelvis_position_m
+        offsets = measured.foot_position_m - odometry
+        true_feet = np.array([truth.foot_position_m[leg] for leg in LEG_KEYS])
+        true_offsets = true_feet - real
+        loaded = np.array([truth.in_contact[leg] for leg in LEG_KEYS])
+        swing = np.array([plan is not None and not plan.in_contact[leg] for leg in LEG_KEYS])
+        error = odometry[:2] - real[:2]
+        model_gap = q_model[:2] - real[:2]
+        t = truth.stamp_s
+        if args.save:
+            for key, value in (("t", t), ("offsets", offsets), ("in_stance", measured.in_stance),
+                               ("fz", measured.contact_force_n[:, 2]), ("odometry", odometry), ("real", real),
+                               ("anchors", measured.anchor_m), ("true_feet", true_feet), ("loaded", loaded),
+                               ("swing", swing), ("model", q_model[:7]),
+                               ("real_quat", truth.pelvis_orientation_xyzw)):
+                record[key].append(np.array(value))
+        if previous is not None:
+            kept = np.all(measured.anchor_m == previous["anchors"], axis=1)
+            growth = error - previous["error"]
+            windows[int(t)] += growth
+            explained = np.zeros(2)
+            if kept.any():
+                n = int(kept.sum())
+                for i in np.flatnonzero(kept):
+                    key = (f"{LEG_KEYS[i]} {'swing' if swing[i] else 'stance'} in the plan, "
+                           f"{'loaded' if loaded[i] else 'unloaded'}")
+                    slip = -(true_feet[i, :2] - previous["true_feet"][i, :2]) / n
+                    kinematic = -((offsets[i, :2] - true_offsets[i, :2])
+                                  - (previous["offsets"][i, :2] - previous["true_offsets"][i, :2])) / n
+                    shares[key + ": slip"] += slip
+                    shares[key + ": offset error"] += kinematic
+                    explained += slip + kinematic
+                    if not loaded[i]:
+                        unloaded_kept_force.append(float(measured.contact_force_n[i, 2]))
+            shares["re-anchoring / weights"] += growth - explained
+        if np.linalg.norm(model_gap) > worst[0]:
+            worst = (float(np.linalg.norm(model_gap)), t,
+                     f"model - real {100 * model_gap[0]:.1f}, {100 * model_gap[1]:.1f} cm = odometry - real "
+                     f"{100 * error[0]:.1f}, {100 * error[1]:.1f} + model - odometry "
+                     f"{100 * (q_model[0] - odometry[0]):.1f}, {100 * (q_model[1] - odometry[1]):.1f}; real roll, "
+                     f"pitch {_rpy_deg(truth.pelvis_orientation_xyzw)[0]:.1f}, "
+                     f"{_rpy_deg(truth.pelvis_orientation_xyzw)[1]:.1f} deg, model "
+                     f"{_rpy_deg(q_model[3:7])[0]:.1f}, {_rpy_deg(q_model[3:7])[1]:.1f} deg; swing "
+                     f"{[leg for i, leg in enumerate(LEG_KEYS) if swing[i]]}, loaded "
+                     f"{[leg for i, leg in enumerate(LEG_KEYS) if loaded[i]]}, stance "
+                     f"{[leg for i, leg in enumerate(LEG_KEYS) if measured.in_stance[i]]}")
+        if t >= next_print - 1e-9:
+            next_print += args.every
+            kept_now = (np.all(measured.anchor_m == previous["anchors"], axis=1) if previous is not None
+                        else measured.in_stance)
+            rpy = _rpy_deg(truth.pelvis_orientation_xyzw)
+            print(f"| {t:.1f} | {100 * model_gap[0]:.1f}, {100 * model_gap[1]:.1f} | {100 * error[0]:.1f}, "
+                  f"{100 * error[1]:.1f} | {100 * (q_model[0] - odometry[0]):.1f}, "
+                  f"{100 * (q_model[1] - odometry[1]):.1f} | {rpy[0]:.1f}, {rpy[1]:.1f} | "
+                  f"{100 * (q_model[2] - real[2]):.1f} | "
+                  f"{''.join(leg for i, leg in enumerate(LEG_KEYS) if swing[i])} | "
+                  f"{' '.join(leg for i, leg in enumerate(LEG_KEYS) if kept_now[i])} | "
+                  f"{' '.join(leg for i, leg in enumerate(LEG_KEYS) if loaded[i])} | "
+                  f"{' '.join(f'{f:.0f}' for f in measured.contact_force_n[:, 2])} |", flush=True)
+        previous = {"anchors": measured.anchor_m.copy(), "error": error, "true_feet": true_feet,
+                    "offsets": offsets, "true_offsets": true_offsets}
+    if args.save:
+        np.savez_compressed(args.save, **{key: np.array(values) for key, values in record.items()})
+    print(f"\nmax |model - real pelvis| {100 * worst[0]:.1f} cm at {worst[1]:.2f} s: {worst[2]}")
+    print("odometry - real pelvis, growth by kept foot and phase, x, y [cm] (|share| >= 0.3 cm):")
+    for key in sorted(shares):
+        if np.abs(shares[key]).max() >= 0.003:
+            print(f"  {key}: {100 * shares[key][0]:.1f}, {100 * shares[key][1]:.1f}")
+    total = sum(shares.values(), np.zeros(2))
+    print(f"  total: {100 * total[0]:.1f}, {100 * total[1]:.1f}")
+    if unloaded_kept_force:
+        forces = np.array(unloaded_kept_force)
+        print(f"feet kept in the odometry while really unloaded: {len(forces)} foot-ticks, eq. (9) fz median / p90 "
+              f"{np.median(forces):.0f} / {np.percentile(forces, 90):.0f} N")
+    print("odometry error growth per second, x, y [cm] (|growth| >= 0.3 cm):")
+    for second in sorted(windows):
+        if np.abs(windows[second]).max() >= 0.003:
+            print(f"  {second}-{second + 1} s: {100 * windows[second][0]:.1f}, {100 * windows[second][1]:.1f}")
+    print("\n| " + " | ".join(COLUMNS) + " |")
+    print("| " + "---|" * len(COLUMNS))
+    print(table_row(runner, runner.result(0.0)))
+
+
+if __name__ == "__main__":
+    main()

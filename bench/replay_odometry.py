@@ -1,0 +1,75 @@
+"""Replays the controller's leg odometry over a `profile_gap.py --save` record with other rules (no simulation).
+
+    .venv/bin/python bench/replay_odometry.py record.npz [--full-load 0 200 300] [--slip 0 0.25]
+                                                        [--release 0 10000]
+
+Open loop: the recorded joints, IMU and eq. (9) forces (as the record's kinematic offsets and normal forces) go
+through `update_leg_odometry` with each rule; the rule of the recorded run reproduces its odometry (printed). The
+model gap is estimated as the recorded one plus the mean change of the stance feet's anchors (what the model is
+aligned onto) through the alignment's first-order lag (alignment_gain). The robot's own motion would change with the
+rule in closed loop, so this ranks rules, it does not replace running them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+
+import numpy as np
+
+from centauro_payload_walk.estimator.base_state import feet_not_slipping, load_weights, odometry_feet
+from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
+
+
+def replay(record: dict[str, np.ndarray], full_load_n: float, slip_mps: float, release_n: float
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 3) the odometry's base positions and (T, 4, 3) its anchors under the rule."""
+    offsets, in_stance, fz, swing, stamps = (record[k] for k in ("offsets", "in_stance", "fz", "swing", "t"))
+    state = LegOdometryState(record["odometry"][0].copy(), record["anchors"][0].copy())
+    bases, anchors = [state.base_position_m], [state.anchors_m]
+    for k in range(1, len(stamps)):
+        kept = odometry_feet(in_stance[k - 1] & in_stance[k], swing[k], fz[k], release_n)
+        if slip_mps > 0.0:
+            kept = feet_not_slipping(offsets[k - 1], offsets[k], kept, stamps[k] - stamps[k - 1], slip_mps)
+        state = update_leg_odometry(state, offsets[k], kept, load_weights(fz[k], full_load_n))
+        bases.append(state.base_position_m)
+        anchors.append(state.anchors_m)
+    return np.array(bases), np.array(anchors)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("record")
+    parser.add_argument("--full-load", nargs="+", type=float, default=[0.0])
+    parser.add_argument("--slip", nargs="+", type=float, default=[0.0])
+    parser.add_argument("--release", nargs="+", type=float, default=[0.0])
+    parser.add_argument("--alignment-gain", type=float, default=10.0)
+    parser.add_argument("--after", type=float, default=0.0, help="judge from this time on [s]")
+    args = parser.parse_args()
+    record = dict(np.load(args.record))
+    stamps, real, recorded, model = record["t"], record["real"], record["odometry"], record["model"]
+    judged = stamps >= args.after
+    same, _ = replay(record, 0.0, 0.0, 0.0)
+    print(f"{args.record}: {len(stamps)} ticks, {stamps[0]:.2f}-{stamps[-1]:.2f} s; the plain rule reproduces the "
+          f"recorded odometry within {1e3 * np.abs(same - recorded).max():.3f} mm")
+    print("| full load [N] | slip [m/s] | release [N] | odometry - real max [cm] (at [s]) | "
+          "estimated model gap max [cm] (at [s]) |")
+    print("|---:|---:|---:|---:|---:|")
+    dt = float(np.median(np.diff(stamps)))
+    for full_load, slip, release in itertools.product(args.full_load, args.slip, args.release):
+        bases, anchors = replay(record, full_load, slip, release)
+        error = np.linalg.norm(bases[:, :2] - real[:, :2], axis=1)
+        # the model is aligned onto the stance feet's anchors (not the base): their mean change moves it
+        moved = (anchors - record["anchors"])[:, :, :2] * record["in_stance"][:, :, None]
+        change = moved.sum(axis=1) / np.maximum(record["in_stance"].sum(axis=1), 1)[:, None]
+        lagged = np.zeros_like(change)
+        for k in range(1, len(change)):  # the model follows the odometry at alignment_gain
+            lagged[k] = lagged[k - 1] + args.alignment_gain * dt * (change[k] - lagged[k - 1])
+        gap = np.linalg.norm(model[:, :2] + lagged - real[:, :2], axis=1)
+        i, j = np.argmax(np.where(judged, error, -1.0)), np.argmax(np.where(judged, gap, -1.0))
+        print(f"| {full_load:g} | {slip:g} | {release:g} | {100 * error[i]:.1f} ({stamps[i]:.1f}) | "
+              f"{100 * gap[j]:.1f} ({stamps[j]:.1f}) |")
+
+
+if __name__ == "__main__":
+    main()
