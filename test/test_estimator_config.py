@@ -8,6 +8,7 @@ from dataclasses import replace
 import pytest
 
 from centauro_payload_walk.errors import ConfigError
+from centauro_payload_walk.estimator.com_estimator import contact_thresholds
 from centauro_payload_walk.estimator.config import (
     CUSTOM_PRESET,
     PRESETS,
@@ -26,6 +27,12 @@ def test_default_is_param_1_table_i() -> None:
     # The YAML's explicit diagonals are Table I too, so switching to "custom" starts from the paper values.
     assert tuple(default_parameters()["q_diag"]) == config.process_noise_diag
     assert tuple(default_parameters()["r_diag"]) == config.measurement_noise_diag
+
+
+def test_the_leg_odometry_load_weight_reaches_the_base_state_off_by_default() -> None:
+    assert contact_thresholds(default_config()).odometry_full_load_n == 0.0
+    config = EstimatorConfig.from_parameters(default_parameters() | {"odometry_full_load_n": 300.0})
+    assert contact_thresholds(config).odometry_full_load_n == 300.0
 
 
 def test_presets_change_only_the_documented_entries() -> None:
@@ -56,6 +63,7 @@ def test_named_preset_overrides_explicit_diagonals_custom_uses_them() -> None:
         ({"contact_force_off_n": 200.0}, "contact_force_off_n"),
         ({"contact_base_row_weight": 1.5}, "contact_base_row_weight"),
         ({"max_imu_age_s": math.inf}, "max_imu_age_s"),
+        ({"odometry_full_load_n": -1.0}, "odometry_full_load_n"),
     ],
 )
 def test_bad_values_are_rejected_naming_the_field(change: dict[str, object], field: str) -> None:

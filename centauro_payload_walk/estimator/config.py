@@ -34,6 +34,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "contact_base_row_weight": (0.0, 1.0),
     "max_imu_age_s": (1e-4, 1.0),
     "initial_offset_std_m": (1e-4, 2.0),
+    "odometry_full_load_n": (0.0, 1e4),
     "period_s": (1e-4, 1.0),
 }
 
@@ -51,6 +52,7 @@ class EstimatorConfig:
     contact_base_row_weight: float
     max_imu_age_s: float
     initial_offset_std_m: float
+    odometry_full_load_n: float  # leg odometry: a stance foot counts by its load up to this (base_state.load_weights)
     # True: the first step after a start or reset takes c_e from the force balance (CoP - nominal CoM) instead of
     # 0, so an estimator restarted under a payload does not start from a zero offset
     initial_offset_from_forces: bool = True
@@ -98,6 +100,7 @@ class EstimatorConfig:
                 "contact_base_row_weight": float(values["contact_base_row_weight"]),
                 "max_imu_age_s": float(values["max_imu_age_s"]),
                 "initial_offset_std_m": float(values["initial_offset_std_m"]),
+                "odometry_full_load_n": float(values["odometry_full_load_n"]),
                 "initial_offset_from_forces": values["initial_offset_from_forces"],
             }
         except KeyError as err:

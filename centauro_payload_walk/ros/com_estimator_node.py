@@ -61,6 +61,8 @@ PARAMS = [
     ParamSpec("max_imu_age_s", "largest IMU-to-joint-state stamp difference accepted [s]", *RANGES["max_imu_age_s"]),
     ParamSpec("initial_offset_std_m", "prior standard deviation of c_e after start / ~/reset [m]",
               *RANGES["initial_offset_std_m"]),
+    ParamSpec("odometry_full_load_n", "leg odometry: a stance foot counts in the base by its eq. (9) normal force up "
+              "to this, a lighter one's anchor follows the base [N]; 0 = all alike", *RANGES["odometry_full_load_n"]),
     ParamSpec("initial_offset_from_forces", "c_e after start / ~/reset from the force balance (CoP - nominal CoM); "
               "false: 0, as the paper"),
 ]
