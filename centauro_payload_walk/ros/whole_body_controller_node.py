@@ -87,6 +87,8 @@ _DESCRIPTIONS = {
                              "odometry [N]; 0 = off",
     "front_landing_knee_rad": "front knees kept at least this bent from lift-off until the foot is loaded again, the "
                               "landed foot then held where it landed [rad]; 0 = off",
+    "odometry_full_load_n": "base state: a stance foot counts in the leg odometry in proportion to its eq. (9) normal "
+                            "force up to this [N]; 0 = all alike",
 }
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
