@@ -16,10 +16,6 @@ com_estimator:
     # payload invalidates; 0 = estimate forces from the leg joint torques only, 1 = eq. (9) as printed.
     contact_base_row_weight: 0.0
     max_imu_age_s: 0.02           # an IMU sample older (or newer) than this w.r.t. the joint state is stale [s]
-    # Leg odometry (the planner's pelvis and landed footholds): a stance foot counts in the base by w = its eq. (9)
-    # normal force / this (<= 1), its anchor follows the base by 1 - w each step; 0 = off (the controller's parameter
-    # of the same name; README issue 14, "stance feet by their load") [N]
-    odometry_full_load_n: 0.0
     initial_offset_std_m: 0.15    # prior standard deviation of c_e after start / reset [m]
     # true: the prior mean of c_e after start / reset is the force balance's CoP minus the nominal CoM (a restarted
     # estimator under 20 kg starts near the true offset); false: 0, as the paper starts

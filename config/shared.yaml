@@ -23,3 +23,11 @@
     # `payload_walk up --rt-priority N` / launch `rt_priority:=N` set it per node: simulator and controller N,
     # estimator N - 1, planner N - 2, the scenario driver and recorder 1.
     rt_priority: 0
+    # [N] Both base states' leg odometry (the estimator's: the planner's pelvis and landed footholds; the controller's
+    # model): a stance foot counts in the base by w = its eq. (9) normal force / this (<= 1), and its anchor follows
+    # the base by 1 - w each step (a light foot is the one that slides); 0 = every stance foot alike. One value for
+    # both: weighted in the controller alone, its model left the planner's frame and test-3 / test-4 nominal fell.
+    # 300 against 0 (headless, 76 s): model vs true pelvis test-4 nominal 24.8 -> 9.4 cm (walks 3.45 instead of 3.12
+    # of 3.40 m), test-3 8.9 / 7.6 -> 5.0 / 5.5 cm, test-1/2 reactive 4.5 / 4.9 -> 3.6 / 3.4 cm; nothing new falls;
+    # test-1 nominal on < 3 loaded feet 1.5 -> 2.2 % (README issue 14, "stance feet by their load")
+    odometry_full_load_n: 300.0

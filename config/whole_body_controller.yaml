@@ -49,11 +49,5 @@ whole_body_controller:
     # 3.9 % instead of 1.8 % (with com_planner beta 0.5: 0.7 %, but nominal then 12.4 %; README issue 14, "Front
     # knees: what the leg can do")
     front_landing_knee_rad: 0.0
-    # The base state's leg odometry: a stance foot counts in the base by w = its eq. (9) normal force / this (<= 1),
-    # and its anchor follows the base by 1 - w each tick (a light foot is the one that slides); 0 = off [N]. Off: at
-    # 300 test-3 reactive's model gap (40 s) goes from 8.9 to 3.7 cm, but test-3 / test-4 nominal fall (two frames);
-    # with com_estimator's at 300 too nothing new falls, the gaps are 3.4-9.4 cm, still above 5 (README issue 14,
-    # "stance feet by their load")
-    odometry_full_load_n: 0.0
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

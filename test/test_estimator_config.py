@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import pytest
 
+from centauro_payload_walk.controller.config import default_config as controller_default_config
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.estimator.com_estimator import contact_thresholds
 from centauro_payload_walk.estimator.config import (
@@ -29,10 +30,11 @@ def test_default_is_param_1_table_i() -> None:
     assert tuple(default_parameters()["r_diag"]) == config.measurement_noise_diag
 
 
-def test_the_leg_odometry_load_weight_reaches_the_base_state_off_by_default() -> None:
-    assert contact_thresholds(default_config()).odometry_full_load_n == 0.0
-    config = EstimatorConfig.from_parameters(default_parameters() | {"odometry_full_load_n": 300.0})
-    assert contact_thresholds(config).odometry_full_load_n == 300.0
+def test_the_leg_odometry_load_weight_reaches_the_base_state_the_controllers_value() -> None:
+    shared = controller_default_config().odometry_full_load_n
+    assert shared > 0.0 and contact_thresholds(default_config()).odometry_full_load_n == shared  # config/shared.yaml
+    config = EstimatorConfig.from_parameters(default_parameters() | {"odometry_full_load_n": 0.0})
+    assert contact_thresholds(config).odometry_full_load_n == 0.0
 
 
 def test_presets_change_only_the_documented_entries() -> None:

@@ -1,7 +1,7 @@
 """Tunable settings of the whole-body controller (Table II weights, task gains, limits), validated.
 
-Default values live only in config/whole_body_controller.yaml; `default_config()` reads them from there, so the
-node and the headless runner start from the same numbers.
+Default values live only in config/whole_body_controller.yaml (and config/shared.yaml for those every node shares);
+`default_config()` reads them from there, so the node and the headless runner start from the same numbers.
 """
 
 from __future__ import annotations
@@ -10,10 +10,8 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-import yaml
-
 from centauro_payload_walk.errors import ConfigError
-from centauro_payload_walk.resources import config_file
+from centauro_payload_walk.resources import parameter_defaults
 
 NODE_NAME = "whole_body_controller"
 # (min, max) of every field; the node's parameter descriptors use the same ranges.
@@ -100,10 +98,8 @@ class ControllerConfig:
 
 
 def default_parameters() -> dict[str, Any]:
-    """The `ros__parameters` of config/whole_body_controller.yaml."""
-    with open(config_file(NODE_NAME), encoding="utf-8") as stream:
-        document = yaml.safe_load(stream) or {}
-    return dict(document[NODE_NAME]["ros__parameters"])
+    """The node's parameter defaults (config/shared.yaml overlaid by config/whole_body_controller.yaml)."""
+    return parameter_defaults(NODE_NAME)
 
 
 def default_config() -> ControllerConfig:
