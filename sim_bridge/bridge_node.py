@@ -166,7 +166,7 @@ class SimBridgeNode(Node):
         self._controller = controller
         self._robot = load_robot_model()
         self._known_joints = frozenset(self._robot.joint_names)
-        self._params = ConfigParameters(self, PARAMS, BridgeConfig.from_parameters, self._on_config)
+        self._params = ConfigParameters(self, "sim_bridge", PARAMS, BridgeConfig.from_parameters, self._on_config)
         config = self._params.config
         sim_config = config.sim
         self._lockstep, self._timeout_s = config.lockstep, config.command_timeout_s

@@ -53,6 +53,8 @@ def test_a_stop_python_drops_in_a_callback_still_stops_the_node_quietly() -> Non
 @pytest.mark.parametrize(("extra_env", "ros_args", "reason"), [
     ({}, ["--ros-args", "-p", "beta:=-5.0"], "out of range"),
     ({USER_DATA_TRANSPORT_ENV: "tcp"}, [], USER_DATA_TRANSPORT_ENV),
+    # renamed, it still reads config/com_planner.yaml (it looked for left_planner.yaml: FileNotFoundError, exit 1)
+    ({}, ["--ros-args", "-r", "__node:=left_planner", "-p", "beta:=-5.0"], "out of range"),
 ])
 def test_a_refused_start_up_configuration_exits_2_with_one_line(extra_env: dict[str, str], ros_args: list[str],
                                                                   reason: str) -> None:

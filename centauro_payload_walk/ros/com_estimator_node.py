@@ -34,7 +34,7 @@ from centauro_payload_walk.degraded_modes import DegradedMode, Level, SilenceDet
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.estimator import ComEstimate, ComEstimator, EstimatorConfig
 from centauro_payload_walk.estimator.base_state import frame_shift_xy
-from centauro_payload_walk.estimator.config import CUSTOM_PRESET, PRESETS, RANGES
+from centauro_payload_walk.estimator.config import CUSTOM_PRESET, NODE_NAME, PRESETS, RANGES
 from centauro_payload_walk.estimator.payload_identification import HAND_SIDES, PayloadIdConfig, PayloadIdentifier
 from centauro_payload_walk.estimator.payload_identification import RANGES as PAYLOAD_RANGES
 from centauro_payload_walk.loop_stats import LoopStats
@@ -98,14 +98,14 @@ _IMU_BUFFER = 32  # recent IMU samples kept for pairing (160 ms at 200 Hz)
 
 
 class ComEstimatorNode(Node):
-    def __init__(self, node_name: str = "com_estimator", **kwargs: Any) -> None:
+    def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         robot = load_robot_model()
         self._known_joints = frozenset(robot.joint_names)
-        self._params = ConfigParameters(self, PARAMS, EstimatorConfig.from_parameters, self._on_config)
+        self._params = ConfigParameters(self, NODE_NAME, PARAMS, EstimatorConfig.from_parameters, self._on_config)
         self.add_on_set_parameters_callback(self._check_explicit_noise)
         self.core = ComEstimator(self._params.config, robot)
-        self._payload_params = ConfigParameters(self, PAYLOAD_PARAMS, PayloadIdConfig.from_parameters,
+        self._payload_params = ConfigParameters(self, NODE_NAME, PAYLOAD_PARAMS, PayloadIdConfig.from_parameters,
                                                 lambda config: self.payload_id.set_config(config))
         self.payload_id = PayloadIdentifier(self._payload_params.config, robot.total_mass_kg)
         self._stats = LoopStats(self.core.config.period_s)
@@ -122,7 +122,7 @@ class ComEstimatorNode(Node):
         self._plan_subscriptions: list[Any] = []  # while joining the planner's frame (see the module docstring)
         self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values, modes=MODES)
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states and /imu/data")
-        self._liveness_params = ConfigParameters(self, LIVENESS_PARAMS, dict, self._on_liveness)
+        self._liveness_params = ConfigParameters(self, NODE_NAME, LIVENESS_PARAMS, dict, self._on_liveness)
         self._imu_watch = SilenceDetector(self.core.config.period_s, 1.0)
         self._on_liveness(self._liveness_params.config)
 

@@ -91,7 +91,7 @@ class ComPlannerNode(Node):
         super().__init__(node_name, **kwargs)
         robot = load_robot_model()
         self._joint_names = robot.joint_names
-        self._params = ConfigParameters(self, PARAMS, _node_config, self._on_config)
+        self._params = ConfigParameters(self, NODE_NAME, PARAMS, _node_config, self._on_config)
         config, wait_s, liveness, sensor_timeout_s = self._params.config
         self.core = ComPlanner(config, robot, Terrain.from_parameters(self._params.values()))
         self._wait = InputWait(self, wait_s)

@@ -49,6 +49,9 @@ class ParamSpec:
 class ConfigParameters(Generic[ConfigT]):
     """Declares `specs` on `node` and keeps `self.config` = build(values) in sync with them.
 
+    The defaults are config/shared.yaml overlaid by config/<config_name>.yaml: the node's own name, not its runtime
+    one (`-r __node:=left_planner` or a launch `name=` renames the node, not its defaults).
+
     `build` turns a {name: value} dict into the node's frozen config and raises ConfigError to reject.
     `on_applied` runs after a successful set with the new config (e.g. to hand it to the core).
     """
@@ -56,6 +59,7 @@ class ConfigParameters(Generic[ConfigT]):
     def __init__(
         self,
         node: Node,
+        config_name: str,
         specs: Sequence[ParamSpec],
         build: Callable[[dict[str, Any]], ConfigT],
         on_applied: Callable[[ConfigT], None] | None = None,
@@ -63,10 +67,10 @@ class ConfigParameters(Generic[ConfigT]):
         self._node = node
         self._build = build
         self._on_applied = on_applied
-        defaults = parameter_defaults(node.get_name())  # shared keys a node does not declare are simply unused
+        defaults = parameter_defaults(config_name)  # shared keys a node does not declare are simply unused
         missing = [spec.name for spec in specs if spec.name not in defaults]
         if missing:
-            raise ConfigError(", ".join(missing), f"no default in config/{node.get_name()}.yaml")
+            raise ConfigError(", ".join(missing), f"no default in config/{config_name}.yaml")
         for spec in specs:
             node.declare_parameter(spec.name, defaults[spec.name], spec.descriptor(defaults[spec.name]))
         self._names = tuple(spec.name for spec in specs)

@@ -49,7 +49,7 @@ SPECS = (
 class BagRecorder(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__(NODE_NAME, **node_kwargs)
-        self._params = ConfigParameters(self, SPECS, RecorderConfig.from_parameters)
+        self._params = ConfigParameters(self, NODE_NAME, SPECS, RecorderConfig.from_parameters)
         config = self._params.config
         self.bag_path = config.resolved_bag_path(datetime.now())
         self._writer = BagWriter(self.bag_path, config.compression, config.chunk_size_bytes)

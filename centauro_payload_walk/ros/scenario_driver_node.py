@@ -73,7 +73,7 @@ def _driver_config(values: dict[str, Any]) -> dict[str, Any]:
 class ScenarioDriver(Node):
     def __init__(self, node_name: str = "scenario_driver", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        self._params = ConfigParameters(self, PARAMS, _driver_config)
+        self._params = ConfigParameters(self, "scenario_driver", PARAMS, _driver_config)
         self.scenario: Scenario = load_scenario(str(self._params.config["scenario"]))
         self._log = RunLog()
         self._judged = JudgedSamples(self._log)

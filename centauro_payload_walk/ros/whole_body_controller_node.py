@@ -120,7 +120,7 @@ class WholeBodyControllerNode(Node):
         self._joint_index = {name: i for i, name in enumerate(self._robot.joint_names)}
         self._known_joints = frozenset(self._robot.joint_names)
         self._arm_joints = frozenset(ARM_TARGET_JOINTS)
-        self._params = ConfigParameters(self, PARAMS, _node_config, self._on_config)
+        self._params = ConfigParameters(self, NODE_NAME, PARAMS, _node_config, self._on_config)
         config, wait_s, sensor_timeout_s = self._params.config
         self.core = WholeBodyController(config, self._robot)
         self._wait = InputWait(self, wait_s)
