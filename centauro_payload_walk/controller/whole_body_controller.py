@@ -37,7 +37,8 @@ A foot in the reference's planned swing reading less than `swing_release_force_n
 60 N off threshold and dragged it (test-3 reactive, 40 s, every planned swing out: model gap 8.9 -> 5.9 cm, < 3
 loaded feet 4.9 -> 2.4 %), but test-1 reactive then tipped onto two feet 1.2 % of the time instead of 0.9 %.
 Each stance foot can count in that odometry by its eq. (9) load (`odometry_full_load_n`, estimator.base_state.
-load_weights; off by default): a lightly loaded foot's slide goes into its anchor, not the base (test-3 reactive,
+load_weights; config/shared.yaml, one value with the estimator's, 300 N): a lightly loaded foot's slide goes into
+its anchor, not the base (test-3 reactive,
 40 s, at 300 N: model gap 8.9 -> 3.7 cm, but test-3 / test-4 nominal fell: the planner's frame, the estimator's
 odometry, then drifted unlike the model's; with the estimator's at 300 N too nothing new fell and every gap shrank,
 test-3 to 5.0 / 5.5 cm, test-4 nominal 24.8 -> 9.4; README issue 14, "stance feet by their load").
