@@ -50,6 +50,24 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, object]]:
     return result
 
 
+def profile_parser(doc: str | None, scenario: str, duration_s: float, every_s: float,
+                   every_help: str) -> argparse.ArgumentParser:
+    """The options the per-tick profilers share (profile_tracking.py, profile_gap.py): one headless run."""
+    parser = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenario", default=scenario)
+    parser.add_argument("--mode", default="reactive", choices=("reactive", "nominal"))
+    parser.add_argument("--duration", type=float, default=duration_s)
+    parser.add_argument("--set", nargs="*", default=[], help="node.parameter=value overrides")
+    parser.add_argument("--every", type=float, default=every_s, help=every_help)
+    return parser
+
+
+def profile_runner(args: argparse.Namespace) -> HeadlessRunner:
+    """The headless run `profile_parser`'s options name."""
+    return HeadlessRunner(RunConfig(scenario=load_scenario(args.scenario), reactive=args.mode == "reactive",
+                                    duration_s=args.duration, overrides=parse_overrides(args.set)))
+
+
 def row(name: str, mode: str, duration_s: float | None = None, overrides: dict[str, dict[str, object]] | None = None
         ) -> str:
     scenario = load_scenario(name)

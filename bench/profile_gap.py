@@ -15,16 +15,13 @@ judging only: nothing of it goes back into the loop.
 
 from __future__ import annotations
 
-import argparse
 from collections import defaultdict
 
 import numpy as np
 import pinocchio as pin
-from bench_scenarios import COLUMNS, parse_overrides, table_row
+from bench_scenarios import COLUMNS, profile_parser, profile_runner, table_row
 
 from centauro_payload_walk.robot_model import LEG_KEYS
-from centauro_payload_walk.scenario import load_scenario
-from sim_bridge.headless_runner import HeadlessRunner, RunConfig
 
 
 def _rpy_deg(quat_xyzw: np.ndarray) -> np.ndarray:
@@ -33,18 +30,12 @@ def _rpy_deg(quat_xyzw: np.ndarray) -> np.ndarray:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scenario", default="test-3")
-    parser.add_argument("--mode", default="reactive", choices=("reactive", "nominal"))
-    parser.add_argument("--duration", type=float, default=40.0)
-    parser.add_argument("--set", nargs="*", default=[], help="node.parameter=value overrides")
-    parser.add_argument("--every", type=float, default=1.0, help="print a line every this many seconds")
+    parser = profile_parser(__doc__, "test-3", 40.0, 1.0, "print a line every this many seconds")
     parser.add_argument("--save", default="", help="write the per-tick record here (.npz), for replaying the odometry")
     args = parser.parse_args()
 
-    scenario = load_scenario(args.scenario)
-    runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=args.mode == "reactive",
-                                      duration_s=args.duration, overrides=parse_overrides(args.set)))
+    runner = profile_runner(args)
+    scenario = runner.config.scenario
     shares: dict[str, np.ndarray] = defaultdict(lambda: np.zeros(2))
     windows: dict[int, np.ndarray] = defaultdict(lambda: np.zeros(2))  # second -> odometry error growth
     unloaded_kept_force: list[float] = []

@@ -18,18 +18,16 @@ ground truth (evaluation only: nothing of it goes back into the loop). Prints
 
 from __future__ import annotations
 
-import argparse
 import math
 
 import numpy as np
 import pinocchio as pin
-from bench_scenarios import COLUMNS, parse_overrides, table_row
+from bench_scenarios import COLUMNS, profile_parser, profile_runner, table_row
 
 from centauro_payload_walk.geometry2d import yaw_rad
 from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.robot_model import LEG_INDEX, LEG_KEYS, foot_positions
-from centauro_payload_walk.scenario import load_scenario
-from sim_bridge.headless_runner import HeadlessRunner, RunConfig
+from sim_bridge.headless_runner import HeadlessRunner
 from sim_bridge.simulation import GroundTruth
 
 KNEE_AFTER_S = 0.2  # the knee this long after a planned touchdown, when the landed leg carries its share
@@ -40,17 +38,9 @@ def _rad(value: object) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scenario", default="test-1")
-    parser.add_argument("--mode", default="reactive", choices=("reactive", "nominal"))
-    parser.add_argument("--duration", type=float, default=30.0)
-    parser.add_argument("--set", nargs="*", default=[], help="node.parameter=value overrides")
-    parser.add_argument("--every", type=float, default=5.0, help="print the gap every this many seconds")
-    args = parser.parse_args()
-
-    scenario = load_scenario(args.scenario)
-    runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=args.mode == "reactive",
-                                      duration_s=args.duration, overrides=parse_overrides(args.set)))
+    args = profile_parser(__doc__, "test-1", 30.0, 5.0, "print the gap every this many seconds").parse_args()
+    runner = profile_runner(args)
+    scenario = runner.config.scenario
     robot = runner.robot
     data = robot.model.createData()
     knee = {leg: robot.joint_index(f"knee_pitch_{LEG_INDEX[leg]}") for leg in LEG_KEYS}
