@@ -72,20 +72,19 @@ def keep_runtime_parameters(node: object) -> None:
 def declare_rt_priority(node: object) -> int:
     """The node's `rt_priority` (read-only, 0-99, default in config/shared.yaml; rt_scheduling.py); a parameter
     file naming the node overrides it as usual."""
-    from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
-
     from centauro_payload_walk.parameter_files import read_parameter_file, resolve
     from centauro_payload_walk.resources import config_file
+    from centauro_payload_walk.ros.parameters import ParamSpec
     from centauro_payload_walk.rt_scheduling import MAX_RT_PRIORITY, PARAMETER, validate_rt_priority
 
-    descriptor = ParameterDescriptor(
-        description="SCHED_FIFO priority of this node's process once built (1-99, the highest wins in a process of "
-                    "several nodes; 0 = the normal policy); where the OS refuses, a warning and the normal policy",
-        read_only=True, integer_range=[IntegerRange(from_value=0, to_value=MAX_RT_PRIORITY, step=1)])
+    spec = ParamSpec(PARAMETER, "SCHED_FIFO priority of this node's process once built (1-99, the highest wins in a "
+                     "process of several nodes; 0 = the normal policy); where the OS refuses, a warning and the "
+                     "normal policy", 0, MAX_RT_PRIORITY, read_only=True)
     # from config/shared.yaml's `/**`: a node without its own config/<node>.yaml (stand_commander) has it too
     fqn = node.get_fully_qualified_name()  # type: ignore[attr-defined]
     default = resolve(fqn, (read_parameter_file(config_file("shared")),))[PARAMETER]
-    return validate_rt_priority(node.declare_parameter(PARAMETER, default, descriptor).value)  # type: ignore[attr-defined]
+    return validate_rt_priority(node.declare_parameter(  # type: ignore[attr-defined]
+        PARAMETER, default, spec.descriptor(default)).value)
 
 
 def apply_rt_scheduling(nodes: Sequence[object]) -> None:
