@@ -319,9 +319,11 @@ def test_launched_nodes_have_the_parameters_payload_walk_up_gives(launch_module:
         arguments = {"scenario": "test-3", "mode": "nominal", "record": "true"}
         expected = graph_starts("test-3", "nominal", bag_path="")
     else:
+        # a process per node (in the bridge: the test above); at the normal policy: six SCHED_FIFO processes of a
+        # real-time graph on 2 cores left this test's parameter reads 5 % of the CPU, and they timed out
         arguments = {"scenario": "test-1", "mode": "reactive", "params_file": str(user_file), "realtime": "true",
-                     "controller_in_bridge": "false"}  # a process per node (in the bridge: the test above)
-        expected = graph_starts("test-1", "reactive", [user_file], realtime=True)
+                     "controller_in_bridge": "false", "rt_priority": "0"}
+        expected = graph_starts("test-1", "reactive", [user_file], realtime=True, rt_priority=0)
     nodes = _launch(launch_module, **arguments)
     commands = {node["name"]: launch_ros_command(node, tmp_path) for node in nodes}
     try:
