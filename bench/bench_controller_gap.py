@@ -1,4 +1,4 @@
-"""A controller gone for a while mid-walk at every gait phase (README "Faults"): headless, no DDS.
+"""A controller gone for a while mid-walk at every gait phase (docs/faults_history.md): headless, no DDS.
 
     .venv/bin/python bench/bench_controller_gap.py [--from 8.0] [--to 14.0] [--every 0.25] [--gap 1.5]
                                                    [--restart] [--after 8.0]

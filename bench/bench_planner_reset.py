@@ -1,4 +1,4 @@
-"""A planner re-initialised mid-walk at every gait phase (README "Faults"): headless, no DDS.
+"""A planner re-initialised mid-walk at every gait phase (docs/faults_history.md): headless, no DDS.
 
     .venv/bin/python bench/bench_planner_reset.py [--from 8.0] [--to 14.0] [--every 0.1] [--after 8.0]
 

@@ -1,4 +1,4 @@
-"""The respawn test's whole fault schedule, headless, with the outages a loaded machine gives (README "Faults").
+"""The respawn test's whole fault schedule, headless, with the outages a loaded machine gives (docs/faults_history.md).
 
     .venv/bin/python bench/bench_respawn_schedule.py [--estimator 0.8 3.5] [--planner 0.8 3.5]
                                                      [--controller 0.8 3.5] [--end 40.0] [--startup-gap 0.0]

@@ -11,7 +11,7 @@ from centauro_payload_walk.resources import share_dir
 
 PROFILES_FILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # Fast DDS 2.14 reads this name (XMLParserCommon.cpp)
 # udp: user data between processes over UDP on 127.0.0.1 (dds/udp_loopback.xml); shm: Fast DDS's default, shared
-# memory, whose port lock a killed node can leave taken, freezing every writer into that port (README "Faults").
+# memory, whose port lock a killed node can leave taken, freezing every writer into that port (docs/faults_history.md).
 USER_DATA_TRANSPORT_ENV = "PAYLOAD_WALK_DDS_USER_DATA"
 USER_DATA_TRANSPORTS = ("udp", "shm")
 

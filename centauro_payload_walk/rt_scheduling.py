@@ -38,7 +38,7 @@ PRIORITY_BELOW_TOP = {"sim_bridge": 0, "whole_body_controller": 0, "com_estimato
 # The evaluation nodes (the scenario driver sends /cmd_vel and judges, the recorder writes the bag) get the lowest
 # real-time priority: below every loop node, above all normal work. At the normal policy the loop and the machine's
 # other load starved them: late /cmd_vel (short walks), a third to half of the ZMP samples unjudged, and one
-# recorded real-time run fell that walked at 1 (README, Timing: "Real-time scheduling").
+# recorded real-time run fell that walked at 1 (docs/timing_history.md, "Real-time scheduling, under load").
 EVALUATION_RT_PRIORITY = 1
 POLICY_NAMES = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO", os.SCHED_RR: "SCHED_RR",
                 os.SCHED_BATCH: "SCHED_BATCH", os.SCHED_IDLE: "SCHED_IDLE"}

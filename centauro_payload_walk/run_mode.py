@@ -43,10 +43,10 @@ REALTIME_RT_PRIORITY = 80  # the simulator + controller; estimator 79, planner 7
 def default_rt_priority(realtime: bool) -> int:
     """The default top SCHED_FIFO priority of the loop nodes (`payload_walk up --rt-priority`; rt_scheduling.py).
 
-    Real time: 80. Measured under load (README, Timing: "Real-time scheduling"), it took the bridge's loop p99 from
-    15-33 to 6-14 ms and the real-time factor from 0.46-0.74 to 0.78-0.97; 1 of 10 runs fell, against 3 of 10 without.
-    The driver and recorder then get 1 (rt_scheduling.EVALUATION_RT_PRIORITY). Where the OS refuses, each node
-    warns and runs with the normal policy. Lockstep: 0. There the graph uses all the CPU it gets, so real-time
-    priorities would take the cores from everything else on the machine (and, at the normal policy, from the judge:
-    a third of the ZMP samples judged in the one run measured)."""
+    Real time: 80. Measured under load (docs/timing_history.md, "Real-time scheduling, under load"), it took the
+    bridge's loop p99 from 15-33 to 6-14 ms and the real-time factor from 0.46-0.74 to 0.78-0.97; 1 of 10 runs fell,
+    against 3 of 10 without. The driver and recorder then get 1 (rt_scheduling.EVALUATION_RT_PRIORITY). Where the OS
+    refuses, each node warns and runs with the normal policy. Lockstep: 0. There the graph uses all the CPU it gets,
+    so real-time priorities would take the cores from everything else on the machine (and, at the normal policy,
+    from the judge: a third of the ZMP samples judged in the one run measured)."""
     return REALTIME_RT_PRIORITY if realtime else 0

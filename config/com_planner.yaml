@@ -19,14 +19,14 @@ com_planner:
     # of 0.35-0.43 m in the first cycle, planner/frame_ramp.py; it costs v t / 2 = 0.15 m of distance). Measured
     # (`backward` cut to 40 s, test-1's payload, 2026-12-16/17): the paper's order fell at 22.1 s (reactive) / 9.9 s
     # (nominal); mirrored: no fall (1.88 of 1.80 m, ZMP outside 15.2 %, max 49.5 cm, model gap 18.3 cm) / fell 22.6 s;
-    # mirrored + ramp: no fall (1.73 m, 14.2 %, 6.2 cm, 4.8 cm) / fell 39.9 s (README, issue 14, "Walking backwards").
+    # mirrored + ramp: no fall (1.73 m, 14.2 %, 6.2 cm, 4.8 cm) / fell 39.9 s (docs/tracking_history.md, "Walking backwards").
     # Forward, sideways and turning (vx >= 0) use neither.
     backward_crawl: true
     backward_ramp_s: 6.0
     # Not in the paper: walking backwards, in a four-feet phase eq. (4)'s z_ref (the paper: the four feet's centre,
     # where the diagonals cross) moves along the line from the centre of the three feet of the swing before to that
     # of the swing after (1 = all the way; planner.com_planner._zmp_reference). Walking backwards the real robot
-    # stood on a diagonal while the plan's CoM crossed it (README, issue 14, "Walking backwards: tipping in the
+    # stood on a diagonal while the plan's CoM crossed it (docs/tracking_history.md, "Walking backwards: tipping in the
     # crossing"). Measured (backward, 76 s, 2026-12-17), fewer than three loaded feet at 0 / 1: reactive 14.1 / 10.5 %,
     # nominal 27.1 % and a fall at 39.9 s / 6.6 %, no fall. Forward, sideways and turning (vx >= 0) do not use it.
     backward_contact_zmp_blend: 1.0
@@ -51,7 +51,7 @@ com_planner:
     # near it), and a left front foot lands 0.48 m out, past the front leg's reach with the pelvis 6-10 cm behind
     # (reactive). Measured (sideways, 2026-12-16): at 0.30 m both modes fell at 9.3-9.8 s (hind foot unloaded with
     # its hip yaw at the edge, front knees straight); at 0.15 m (0.025 m/s, 76 s) nominal walked 1.71 of 1.70 m,
-    # reactive fell at 33.8 s; at 0.10 m (0.017 m/s) reactive walked the 76 s (README, "Sideways walking").
+    # reactive fell at 33.8 s; at 0.10 m (0.017 m/s) reactive walked the 76 s (docs/tracking_history.md, "Sideways walking").
     max_lateral_step_m: 0.10
     # Not in the paper: the smallest knee bend of a touchdown with the pelvis where the plan puts it then; 0 = off
     # (default). On, the MPC keeps the CoM at each touchdown in its horizon far enough along the walking direction
@@ -60,7 +60,7 @@ com_planner:
     # robot does far worse with it (test-1 30 s, 2026-12-17): the planned front footholds are 0.67-0.71 m ahead of
     # the plan's pelvis, the nominal leg reaches 0.53-0.54 m, so the plan moves the pelvis 14-18 cm further forward
     # at every front touchdown; at 0.15 rad reactive fell at 6.7 s, nominal walked with the ZMP outside 30.1 % of
-    # the time (off: no fall, 1.3 % / 2.95 %). README, issue 14, "Reach from the plan's pelvis".
+    # the time (off: no fall, 1.3 % / 2.95 %). docs/tracking_history.md, "Reach from the plan's pelvis".
     min_knee_bend_rad: 0.0
     step_height_m: 0.09           # swing apex above the higher of lift-off and touchdown [m]
     com_height_m: 0.735           # nominal standing CoM height [m]
@@ -75,9 +75,9 @@ com_planner:
     # 10 ms periods without a command -> no_controller (rest; re-plan when back). 20 (0.2 s) fired on a controller
     # merely starved of CPU (lockstep steps on the wall clock without it after the bridge's command_timeout): on a
     # loaded machine (load 12-17, 2026-12-16) 5 such flaps of 0.02-0.15 s past it in one 22 s run, each ending in a
-    # re-plan from the measured stance, and the robot never walked again (README, Faults)
+    # re-plan from the measured stance, and the robot never walked again (docs/faults_history.md)
     controller_missed_periods: 50.0
     # 10 ms periods: a gap this long in the planner's own steps (it was away) or in the controller's commands (the
     # simulator held the last one) means the robot was held while the plan ran on -> re-plan from the measured
-    # stance. 10 = the controller's reference_timeout_s, after which it holds (README, Faults)
+    # stance. 10 = the controller's reference_timeout_s, after which it holds (docs/faults_history.md)
     held_replan_periods: 10.0

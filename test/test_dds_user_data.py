@@ -1,6 +1,7 @@
 """User data between two processes with the launchers' DDS environment (ros_env.apply_local_dds_defaults): over
 loopback UDP by default, no process maps another's Fast DDS shared-memory port (a killed node could leave its lock
-taken: README, Faults); PAYLOAD_WALK_DDS_USER_DATA=shm, the control, maps them. Real rclpy processes, this domain."""
+taken: docs/faults_history.md); PAYLOAD_WALK_DDS_USER_DATA=shm, the control, maps them. Real rclpy processes,
+this domain."""
 
 from __future__ import annotations
 

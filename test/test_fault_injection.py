@@ -39,7 +39,7 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 @pytest.mark.xfail(reason="flaky (issue 17): with fixes 16-17 (a restart in mid-swing, swings 0.39 m high) it passed "
                    "10 of 12 runs at load 14-21, its schedule 5 of 7 recorded, and 8 of 8 quiet (load 0.6-3.7; "
                    "2026-12-17); every failure fell 4.6-15.3 s after the restarted controller's return, cause not "
-                   "found; README, Faults",
+                   "found; docs/faults_history.md",
                    strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = respawn_faults()
@@ -83,7 +83,8 @@ def test_a_killed_node_without_respawn_brings_the_robot_to_rest(spinner, tmp_pat
         # SharedMemManager::Port::regenerate_port -> interprocess_mutex::lock, a lock the killed process held).
         # A stall of this package's own code would leave the bridge stepping on the wall clock (no_command).
         pytest.xfail(f"the simulator's clock stopped at {run.watch.clock_history[-1][1]:.2f} s of sim time after "
-                     "the SIGKILL: Fast DDS shared-memory transport lock held by the killed process (README, Faults)")
+                     "the SIGKILL: Fast DDS shared-memory transport lock held by the killed process "
+                     "(docs/faults_history.md)")
     assert run.returncode == 1, run.output[-4000:]  # a node died: reported, but the others went on
     assert f"{node} was killed (-9); the others go on" in run.output
     _assert_walked(run, node)

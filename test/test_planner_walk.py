@@ -622,7 +622,7 @@ def test_come_to_rest_lands_the_swing_and_starts_no_new_step() -> None:
 
 
 def test_a_rest_lifted_late_in_a_contact_phase_gets_a_whole_one_before_the_next_lift_off() -> None:
-    """An estimator paused 1.4 s of sim time at 4.0 s (CI's pause; README, Faults): the planner rests while RH's
+    """An estimator paused 1.4 s of sim time at 4.0 s (CI's pause; docs/faults_history.md): the planner rests while RH's
     swing lands, its plans settle the CoM over the four feet, and the estimate is back 0.1 s before RF's lift-off.
     RF lifted then, with the CoM on its side of the diagonal; the MPC threw the CoM (headless 0.85 m/s, two
     restarts after failed solves; here, without the robot, 167 m/s). Now walking starts again with a whole contact

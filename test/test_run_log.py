@@ -213,7 +213,7 @@ def test_statuses_spill_and_read_back_as_the_lists_kept_them(seed: int, monkeypa
     """Each node's /diagnostics statuses, their keys changing now and then (a counter that appears, a mode), some
     statuses out of stamp order: read back in arrival order with NaN where a status lacks a key, as the list log
     kept them; the memory they hold stops growing once they spill (blocks of 4 statuses here; ~1 Hz per node for
-    the whole run: the driver grew ~3 kB per wall second while it kept them all, README Faults, soak)."""
+    the whole run: the driver grew ~3 kB per wall second while it kept them all, docs/faults_history.md, soak)."""
     monkeypatch.setattr(run_log, "_STATUS_BLOCK_ROWS", 4)
     rng = np.random.default_rng(seed)
     new, old = RunLog(), ListRunLog()

@@ -35,8 +35,9 @@ class JudgingCriteria:
     contact_change_window_s: float = 0.02
     # The largest CoP/ZMP distance outside is also given kept for at least this long (the smallest distance over the
     # span, 4 samples at 200 Hz): a stance foot unloading for one 5 ms sample collapses the true support polygon for
-    # that sample only, and the single-sample maximum is then decided by which foot unloaded (README, "The largest
-    # ZMP distance: single samples"). The same 20 ms as the contact-change window.
+    # that sample only, and the single-sample maximum is then decided by which foot unloaded
+    # (docs/tracking_history.md, "The largest ZMP distance: single samples"). The same 20 ms as the contact-change
+    # window.
     sustained_violation_s: float = 0.02
     tracking_tolerance: float = 0.10  # achieved distance / heading change within this share of the commanded
     min_heading_tolerance_deg: float = 3.0  # ... but at least this (a straight walk commands no turn)

@@ -9,8 +9,8 @@ scenario driver did that cost, which grew by 540 MB over the 10-minute soak). Ev
 per simulated second (the 10-minute soak: the driver +45 % resident), so only the newest block of each array stays
 in memory and full blocks go to an unlinked temporary file (on disk, in the page cache rather than the process),
 read back once, when the run is judged. The nodes' statuses on /diagnostics (~1 Hz per node of wall clock, for the
-whole run: ~0.5 kB each kept in memory grew the driver by ~3 kB per wall second, README, Faults: soak) go the same
-way, one row array per node and set of keys.
+whole run: ~0.5 kB each kept in memory grew the driver by ~3 kB per wall second, docs/faults_history.md: soak) go
+the same way, one row array per node and set of keys.
 """
 
 from __future__ import annotations

@@ -278,7 +278,7 @@ class ComPlanner:
                 CRAWL_ORDER, 1.0)))
         # no settling on four feet beyond the contact phase: with 1.5 s of it the CoM was pulled back over the four
         # feet while the gait frame ran on, and the first strides lunged after it (true pelvis 0.54-0.66 m/s after a
-        # reset headless, 0.39-0.48 without at 5 of 6 gait phases, 11.8 s 0.65; walking 0.47; README, Faults)
+        # reset headless, 0.39-0.48 without at 5 of 6 gait phases, 11.8 s 0.65; walking 0.47; docs/faults_history.md)
         self._land_airborne_foot(time_s)
         self._trajectory = self._balanced_start(time_s, com[:2])
         self._walking_plans_since_s: float | None = None  # the plans in use since then planned the swings ahead
@@ -287,7 +287,7 @@ class ComPlanner:
         """At rest at `com_xy`, accelerating so that its ZMP is the point nearest to the CoM (plus c_e) that the MPC
         admits over the feet on the ground. The robot stands balanced, so its real ZMP is in its support; a restart
         mid-walk (three feet, the CoM ahead of the triangle's diagonal) started with a zero acceleration put the
-        ZMP outside, and the MPC, bound to bring it in at once, threw the CoM forward (README, Faults)."""
+        ZMP outside, and the MPC, bound to bring it in at once, threw the CoM forward (docs/faults_history.md)."""
         cfg = self._config
         stance = np.array([self._footholds[leg][:2] for leg in LEG_KEYS if self._swings[leg] is None])
         centre = stance.mean(axis=0)
@@ -428,7 +428,7 @@ class ComPlanner:
         stale command) settle the CoM over four feet instead of shifting it over the next support triangle: with
         the rest lifted 0.1 s before the lift-off the leg lifted with the CoM on its side (headless, an estimator
         paused 1.4 s at 4.0 s: the reference threw the CoM at 0.85 m/s, two restarts after failed solves;
-        README, Faults). Then the gait stops there, and walking starts again with a whole contact phase."""
+        docs/faults_history.md). Then the gait stops there, and walking starts again with a whole contact phase."""
         plan, since_s = self._trajectory, self._walking_plans_since_s
         return (since_s is not None and liftoff_s >= since_s + self._config.t_contact_s - 1e-9
                 and plan.start_s >= self._gait.started_s - 1e-9 and plan.end_s >= touchdown_s - 1e-9)
@@ -787,7 +787,7 @@ class ComPlanner:
         command of the last solve while walking) the front feet backward_front_foot_shift_m further back. Backwards
         the front foot that lifts next pushes the CoM across the diagonal in the four-feet phase before its lift-off;
         at the nominal offset it was 0.64 m ahead of the planned pelvis there, past its leg's reach, and unloaded
-        (README, issue 14, "Walking backwards: the front feet out of reach")."""
+        (docs/tracking_history.md, "Walking backwards: the front feet out of reach")."""
         return self._backward_footing if self._walking_backward else self._config
 
     def _frame_rotation(self) -> np.ndarray:  # (2, 2) world_R_frame

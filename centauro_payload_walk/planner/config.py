@@ -26,7 +26,7 @@ REFERENCE_PERIOD_S = 0.01  # references at 100 Hz
 JOINING_AFTER_S = 2.0 * REFERENCE_PERIOD_S
 # A planner joining a running graph starts from the estimated pelvis; if none comes for this long (sim time), from
 # the controller's model pelvis instead: a restarted estimator that has not joined yet waits for this planner's
-# reference, and the two waited for each other for good (measured, README "Faults")
+# reference, and the two waited for each other for good (measured, docs/faults_history.md)
 JOIN_WAIT_FOR_ESTIMATE_S = 1.0
 # Eqs. (1)-(6) have no terminal constraint: a horizon that does not reach well into the four-feet phase after the
 # swing it sees lets the unstable LIPM mode grow unnoticed and the plan diverges (found by simulation: one stride

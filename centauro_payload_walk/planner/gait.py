@@ -5,7 +5,7 @@ RH, then RF), so a hind foot steps up behind its front foot and the front foot t
 in that order each front foot steps back under the body right after its hind foot stepped away; with test-1's
 payload the robot tipped over the front swings' diagonal and fell (headless, reactive at 22.1 s, nominal at 9.9 s).
 Backwards the gait uses the order with front and hind swapped, LH -> RF -> RH -> LF (`BACKWARD_CRAWL_ORDER`): on
-each side the front leg lifts just before the hind one, the forward crawl run in reverse (README, issue 14,
+each side the front leg lifts just before the hind one, the forward crawl run in reverse (docs/tracking_history.md,
 "Walking backwards").
 
 Each stride is one leg's swing phase (t_s) followed by a four-feet contact phase (t_c). Walking starts from standing

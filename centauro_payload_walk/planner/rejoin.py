@@ -30,7 +30,7 @@ made at the first step that has one. Before, a re-plan took the odometry of the 
 from its pause re-planned from a pelvis 0.83 s old (recorded graph run), and when none was kept (the estimate
 older than every odometry: DDS delivers each topic in its own order) from none, i.e. from the standing pose of the
 run's start, as far behind the robot as it had walked: headless, such a re-plan fell 2.9-3.8 s later at each of
-3 gait phases tried (README, Faults).
+3 gait phases tried (docs/faults_history.md).
 """
 
 from __future__ import annotations
@@ -219,7 +219,7 @@ class PlannerRejoin:
         if self._last_step_s is not None and stamp_s - self._last_step_s > self._held_replan_s + SAME_STAMP_S:
             # this planner was away (paused, starved of CPU): what it did not hear meanwhile is no silence of its
             # inputs (their messages are still queued), so they count as silent from now on. Its plan ran on while
-            # the controller held the robot: it starts over from the measured stance (README, Faults)
+            # the controller held the robot: it starts over from the measured stance (docs/faults_history.md)
             message = (f"no step for {stamp_s - self._last_step_s:.2f} s: inputs counted from now, re-planning from "
                        "the measured stance")
             self.steps_missed_away += 1

@@ -38,7 +38,8 @@ class _PackedChunkIndexes:
 
     mcap-python keeps one ChunkIndex per chunk until `finish()`, a dict entry and an int per channel: ~4 kB a chunk
     with the graph's 45 topics. The recorder closes a chunk at least once a second of wall clock (flush_period_s),
-    so that grew the recorder by ~4 kB per wall second, the whole run (README, Faults: soak); as bytes, ~0.5 kB."""
+    so that grew the recorder by ~4 kB per wall second, the whole run (docs/faults_history.md: soak); as bytes,
+    ~0.5 kB."""
 
     def __init__(self) -> None:
         self.records = bytearray()

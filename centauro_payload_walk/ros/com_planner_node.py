@@ -307,7 +307,7 @@ class ComPlannerNode(Node):
 
 
 def _replanned(inputs: StepInputs, reference: PlannerReference) -> str:
-    """One line per re-plan: what it started from and what it plans (README, Faults)."""
+    """One line per re-plan: what it started from and what it plans (docs/faults_history.md)."""
     pelvis, estimate = inputs.pelvis, inputs.com_offset
     start = "no pelvis" if pelvis is None else (
         f"{inputs.pelvis_source} pelvis of {pelvis.stamp_s:.3f} s at ({pelvis.value[0]:.3f}, {pelvis.value[1]:.3f})")

@@ -32,7 +32,8 @@ _CDR_STAMP = {0: struct.Struct(">iI"), 1: struct.Struct("<iI")}  # encapsulation
 # No number the robot measures or is sent comes near it: positions within metres and radians, its weight ~1.2 kN
 # the largest force, joint velocities and torques in the hundreds. A larger finite value is a broken publisher's;
 # in a core it overflows (1e308 joint efforts: the estimator's contact-force least squares came out inf and was
-# refused only there, 19 times in 1000 fuzz cases; README, Faults). Squares of 1e6 stay far from float's 1.8e308.
+# refused only there, 19 times in 1000 fuzz cases; docs/faults_history.md). Squares of 1e6 stay far from float's
+# 1.8e308.
 MAX_ABS_VALUE = 1e6
 _Sample = TypeVar("_Sample")
 

@@ -6,7 +6,7 @@ nodes, each under its own name, in one rclpy context and spins them on one execu
 nodes in one context share its DDS participant, and a writer sends a message once per participant it reaches, not
 once per reader, so every topic both nodes read costs its publisher one delivery instead of two (and the process,
 its interpreter and its DDS threads exist once). `payload_walk up --group scenario_driver+bag_recorder --group
-com_estimator+com_planner` runs the graph so (README, "Timing of the node graph", seventh round). The nodes share
+com_estimator+com_planner` runs the graph so (docs/timing_history.md, seventh round). The nodes share
 one thread, so their callbacks run one after another: in lockstep the estimator's and planner's steps do anyway;
 in real time the driver's /cmd_vel (stale for the planner after 0.5 s) would queue behind the recorder's work.
 
