@@ -1,13 +1,18 @@
 """Replays the controller's leg odometry over a `profile_gap.py --save` record with other rules (no simulation).
 
     .venv/bin/python bench/replay_odometry.py record.npz [--full-load 0 200 300] [--slip 0 0.25]
-                                                        [--release 0 10000]
+                                                        [--release 0 10000] [--attribute]
 
 Open loop: the recorded joints, IMU and eq. (9) forces (as the record's kinematic offsets and normal forces) go
 through `update_leg_odometry` with each rule; the rule of the recorded run reproduces its odometry (printed). The
 model gap is estimated as the recorded one plus the mean change of the stance feet's anchors (what the model is
 aligned onto) through the alignment's first-order lag (alignment_gain). The robot's own motion would change with the
 rule in closed loop, so this ranks rules, it does not replace running them.
+
+--attribute splits each rule's odometry error exactly (the update is linear in the offsets once the kept feet and
+their weights are fixed): the response to each foot's true motion while kept, by leg, planned phase and whether it
+really carried load, and to each foot's kinematic offset error (nominal contact point - the simulated sphere's lowest
+point). profile_gap.py's split assumes fixed anchors, which load-weighted anchors are not.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import numpy as np
 
 from centauro_payload_walk.estimator.base_state import feet_not_slipping, load_weights, odometry_feet
 from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
+from centauro_payload_walk.robot_model import LEG_KEYS
 
 
 def replay(record: dict[str, np.ndarray], full_load_n: float, slip_mps: float, release_n: float
@@ -37,6 +43,56 @@ def replay(record: dict[str, np.ndarray], full_load_n: float, slip_mps: float, r
     return np.array(bases), np.array(anchors)
 
 
+def _rule_inputs(record: dict[str, np.ndarray], full_load_n: float, slip_mps: float, release_n: float
+                 ) -> tuple[np.ndarray, list[np.ndarray | None]]:
+    """(T, 4) the feet the rule keeps at each step and their load weights, as `replay` has them."""
+    offsets, in_stance, fz, swing, stamps = (record[k] for k in ("offsets", "in_stance", "fz", "swing", "t"))
+    kept = np.zeros_like(in_stance)
+    weights: list[np.ndarray | None] = [None]
+    for k in range(1, len(stamps)):
+        kept[k] = odometry_feet(in_stance[k - 1] & in_stance[k], swing[k], fz[k], release_n)
+        if slip_mps > 0.0:
+            kept[k] = feet_not_slipping(offsets[k - 1], offsets[k], kept[k], stamps[k] - stamps[k - 1], slip_mps)
+        weights.append(load_weights(fz[k], full_load_n))
+    return kept, weights
+
+
+def attribute(record: dict[str, np.ndarray], full_load_n: float, slip_mps: float, release_n: float
+              ) -> list[tuple[str, np.ndarray, float]]:
+    """(name, odometry error it causes at the end (2,) [m], largest |x| of it over the run [m]) per source."""
+    kept, weights = _rule_inputs(record, full_load_n, slip_mps, release_n)
+    feet, real, swing, loaded = record["true_feet"], record["real"], record["swing"], record["loaded"]
+
+    def run(feet_m: np.ndarray, offsets_m: np.ndarray) -> np.ndarray:
+        state = LegOdometryState(real[0].copy(), feet_m[0].copy())
+        bases = [state.base_position_m]
+        for k in range(1, len(kept)):
+            state = update_leg_odometry(state, offsets_m[k], kept[k], weights[k])
+            bases.append(state.base_position_m)
+        return np.array(bases)
+
+    moved = np.zeros_like(feet)
+    moved[1:] = (feet[1:] - feet[:-1]) * kept[1:, :, None]  # each foot's true motion while kept
+    still = feet - np.cumsum(moved, axis=0)  # the feet had they not moved while kept: the odometry is exact on them
+    exact = run(still, still - real[:, None, :])
+    offset_error = record["offsets"] - (feet - real[:, None, :])
+    sources = []
+    for i, leg in enumerate(LEG_KEYS):
+        for swinging, carrying in itertools.product((False, True), (True, False)):
+            chosen = (swing[:, i] == swinging) & (loaded[:, i] == carrying)
+            shifted = still.copy()
+            shifted[:, i] += np.cumsum(moved[:, i] * chosen[:, None], axis=0)
+            change = run(shifted, shifted - real[:, None, :]) - exact
+            sources.append((f"{leg} in planned {'swing' if swinging else 'stance'}, "
+                            f"{'loaded' if carrying else 'unloaded'}: its motion", change[-1, :2],
+                            float(np.abs(change[:, 0]).max())))
+        erred = np.zeros_like(feet)
+        erred[:, i] = offset_error[:, i]
+        change = run(still, still - real[:, None, :] + erred) - exact
+        sources.append((f"{leg}: its offset error", change[-1, :2], float(np.abs(change[:, 0]).max())))
+    return sources
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("record")
@@ -45,6 +101,7 @@ def main() -> None:
     parser.add_argument("--release", nargs="+", type=float, default=[0.0])
     parser.add_argument("--alignment-gain", type=float, default=10.0)
     parser.add_argument("--after", type=float, default=0.0, help="judge from this time on [s]")
+    parser.add_argument("--attribute", action="store_true", help="split each rule's error by source (slow)")
     args = parser.parse_args()
     record = dict(np.load(args.record))
     stamps, real, recorded, model = record["t"], record["real"], record["odometry"], record["model"]
@@ -69,6 +126,16 @@ def main() -> None:
         i, j = np.argmax(np.where(judged, error, -1.0)), np.argmax(np.where(judged, gap, -1.0))
         print(f"| {full_load:g} | {slip:g} | {release:g} | {100 * error[i]:.1f} ({stamps[i]:.1f}) | "
               f"{100 * gap[j]:.1f} ({stamps[j]:.1f}) |")
+    if args.attribute:
+        for full_load, slip, release in itertools.product(args.full_load, args.slip, args.release):
+            sources = attribute(record, full_load, slip, release)
+            total = sum((change for _, change, _ in sources), np.zeros(2))
+            print(f"\nfull load {full_load:g} N, slip {slip:g} m/s, release {release:g} N: odometry - real at the end "
+                  f"{100 * total[0]:.1f}, {100 * total[1]:.1f} cm (x, y), by source (|share| >= 0.3 cm; in brackets "
+                  "the largest |x| over the run):")
+            for name, change, largest in sources:
+                if max(np.abs(change).max(), largest) >= 0.003:
+                    print(f"  {name}: {100 * change[0]:+.1f}, {100 * change[1]:+.1f} ({100 * largest:.1f})")
 
 
 if __name__ == "__main__":

@@ -208,6 +208,7 @@ def test_config_is_validated() -> None:
         ("velocity_limit_scale", 1.5),
         ("gain_com", float("nan")),
         ("reference_timeout_s", "long"),
+        ("odometry_rolling_wheels", 1.0),  # a switch, not a number
     ):
         with pytest.raises(ConfigError) as error:
             ControllerConfig.from_parameters(values | {name: value})
@@ -272,7 +273,7 @@ def test_the_model_is_moved_onto_the_measured_stance_feet(controller: WholeBodyC
     c, s = np.cos(yaw), np.sin(yaw)
     real = held.copy()
     real[:, :2] = (held[:, :2] - centre) @ np.array([[c, -s], [s, c]]).T + centre + shift
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0, False)
     state = BaseStateEstimator(thresholds, robot).step(*standing_measurement(0.0))
     # the first tick joins the planner's frame (the standing reference: no shift), then the feet are seen moved
     monkeypatch.setattr(controller._base_state, "step",
@@ -336,7 +337,7 @@ def test_the_com_moves_against_the_measured_sway(sway_damping: float, monkeypatc
     -sway_damping v in x, y (the body's sway on the compliant legs is damped), nothing in z."""
     robot = load_robot_model()
     controller = WholeBodyController(replace(default_config(), sway_damping=sway_damping), robot)
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0, False)
     state = BaseStateEstimator(thresholds, robot).step(*standing_measurement(0.0))
     sway = np.array([0.04, -0.03, 0.02])
     monkeypatch.setattr(controller._base_state, "step",
@@ -372,9 +373,11 @@ def test_the_base_state_is_told_which_feet_the_plan_has_in_swing(controller: Who
 
 def test_the_odometry_parameters_reach_the_base_state(controller: WholeBodyController) -> None:
     assert controller._base_state.thresholds.swing_release_force_n == controller.config.swing_release_force_n == 0.0
-    controller.set_config(replace(controller.config, swing_release_force_n=1e4, slip_speed_mps=0.2))
+    controller.set_config(replace(controller.config, swing_release_force_n=1e4, slip_speed_mps=0.2,
+                                  odometry_rolling_wheels=not controller.config.odometry_rolling_wheels))
     thresholds = controller._base_state.thresholds
     assert thresholds.swing_release_force_n == 1e4 and thresholds.slip_speed_mps == 0.2
+    assert thresholds.rolling_wheels is controller.config.odometry_rolling_wheels
 
 
 def test_a_landing_is_counted_with_the_knee_when_the_base_state_has_the_foot_loaded_again(

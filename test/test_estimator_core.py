@@ -24,6 +24,7 @@ from centauro_payload_walk.estimator.base_state import (
     frame_shift_xy,
     load_weights,
     odometry_feet,
+    rolled_ground_points_m,
     xyzw_from_rotation,
 )
 from centauro_payload_walk.estimator.contact_forces import center_of_pressure, update_stance
@@ -32,7 +33,9 @@ from centauro_payload_walk.robot_model import (
     CONTACT_FRAMES,
     GRAVITY_MPS2,
     HAND_FRAMES,
+    LEG_INDEX,
     LEG_KEYS,
+    WHEEL_RADIUS_M,
     RobotModel,
     leg_joints,
     load_robot_model,
@@ -111,6 +114,10 @@ def tilted(robot: RobotModel, rpy: tuple[float, float, float]) -> np.ndarray:
     q = robot.q_standing.copy()
     q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(*rpy)).coeffs()
     return q
+
+
+def wheel_joint(robot: RobotModel, leg: str) -> int:
+    return robot.model.getJointId(f"j_wheel_{LEG_INDEX[leg]}")
 
 
 def feet_world(robot: RobotModel, q: np.ndarray) -> np.ndarray:
@@ -349,20 +356,71 @@ def test_load_weights_are_the_normal_force_over_full_load_clipped() -> None:
     np.testing.assert_allclose(load_weights(np.array([100.0, 300.0, -20.0, 600.0]), 400.0), [0.25, 0.75, 0.0, 1.0])
 
 
-def stepped_foot(robot: RobotModel, leg: str, step_m: np.ndarray) -> np.ndarray:
-    """q_standing with `leg`'s joints moved so that its contact point is `step_m` (3,) from where it stands."""
+def test_a_wheel_body_turned_about_a_horizontal_axis_rolls_its_ground_point_by_the_radius_times_the_angle() -> None:
+    """Rolling without slipping: turned by a about world y the ground point moves r a forward, by b about x r b to
+    the right (-y), whatever the wheel body's orientation before; turning about the vertical moves it nowhere."""
+    before = pin.rpy.rpyToMatrix(0.3, -0.2, 1.1)
+    turns = [pin.rpy.rpyToMatrix(*rpy) for rpy in ((0.0, 0.04, 0.0), (0.03, 0.0, 0.0), (0.0, 0.0, 0.5))]
+    rolled = rolled_ground_points_m(np.array([before] * 3), np.array([turn @ before for turn in turns]), 0.124)
+    np.testing.assert_allclose(rolled, [[0.124 * 0.04, 0.0, 0.0], [0.0, -0.124 * 0.03, 0.0], [0.0, 0.0, 0.0]],
+                               atol=1e-12)
+
+
+def rolled_wheels(robot: RobotModel, angle_rad: float) -> np.ndarray:
+    """q_standing with every held wheel turned by `angle_rad` the way that rolls it forward (+x)."""
     q = robot.q_standing.copy()
-    frame = robot.frame_id(CONTACT_FRAMES[leg])
-    columns = [6 + robot.joint_index(name) for name in leg_joints(leg)]
-    target = feet_world(robot, q)[LEG_KEYS.index(leg)] + step_m
     data = robot.model.createData()
-    for _ in range(50):  # Gauss-Newton on the leg's joints
+    pin.computeJointJacobians(robot.model, data, q)
+    for leg in LEG_KEYS:
+        joint = wheel_joint(robot, leg)
+        jacobian = pin.getJointJacobian(robot.model, data, joint, pin.LOCAL_WORLD_ALIGNED)
+        axis = jacobian[3:, robot.model.joints[joint].idx_v]  # world
+        q[7 + robot.joint_index(f"j_wheel_{LEG_INDEX[leg]}")] += angle_rad * np.sign(axis[1])
+    return q
+
+
+def test_feet_that_turn_their_wheels_roll_the_base_along(robot: RobotModel) -> None:
+    """All four held wheels turn 0.1 rad under the loaded feet (the simulator's are spheres: they roll), the legs
+    otherwise as they stood: with rolling_wheels the robot rolled 12.4 mm forward, and so did the base and every
+    anchor; without, the feet are taken for standing still and the base did not move (the wheel centres did not move
+    against the pelvis)."""
+    joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
+    joints_after, imu_after, _ = static_measurement(robot, robot.model, rolled_wheels(robot, 0.1))
+
+    def moved(rolling_wheels: bool) -> tuple[np.ndarray, np.ndarray]:
+        base = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0, rolling_wheels), robot)
+        before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
+        after = base.step(replace(joints_after, stamp_s=0.04), replace(imu_after, stamp_s=0.04))
+        assert after.in_stance.all()
+        np.testing.assert_allclose(after.foot_position_m - after.pelvis_position_m,
+                                   before.foot_position_m - before.pelvis_position_m, atol=1e-12)
+        return after.pelvis_position_m - before.pelvis_position_m, after.anchor_m - before.anchor_m
+
+    forward = np.array([WHEEL_RADIUS_M * 0.1, 0.0, 0.0])
+    base_moved, anchors_moved = moved(True)
+    np.testing.assert_allclose(base_moved, forward, atol=1e-9)
+    np.testing.assert_allclose(anchors_moved, np.tile(forward, (4, 1)), atol=1e-9)
+    base_moved, anchors_moved = moved(False)
+    np.testing.assert_allclose(base_moved, 0.0, atol=1e-12)
+    np.testing.assert_allclose(anchors_moved, 0.0, atol=1e-12)
+
+
+def stepped_foot(robot: RobotModel, leg: str, step_m: np.ndarray) -> np.ndarray:
+    """q_standing with `leg`'s joints moved so that its wheel is `step_m` (3,) from where it stands, not turned (a
+    turned wheel rolls its ground point: `test_feet_that_turn_their_wheels_roll_the_base_along`)."""
+    q = robot.q_standing.copy()
+    joint = wheel_joint(robot, leg)
+    columns = [6 + robot.joint_index(name) for name in leg_joints(leg)]
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    target = pin.SE3(data.oMi[joint].rotation, data.oMi[joint].translation + step_m)
+    for _ in range(50):  # Gauss-Newton on the leg's joints: the wheel's position and orientation
         pin.computeJointJacobians(robot.model, data, q)
-        pin.updateFramePlacements(robot.model, data)
-        error = target - data.oMf[frame].translation
-        jacobian = pin.getFrameJacobian(robot.model, data, frame, pin.LOCAL_WORLD_ALIGNED)[:3, columns]
+        error = pin.log6(data.oMi[joint].actInv(target)).vector  # local frame
+        jacobian = pin.getJointJacobian(robot.model, data, joint, pin.LOCAL)[:, columns]
         q[[c + 1 for c in columns]] += np.linalg.lstsq(jacobian, error, rcond=None)[0]
-    assert np.linalg.norm(target - feet_world(robot, q)[LEG_KEYS.index(leg)]) < 1e-6
+    pin.forwardKinematics(robot.model, data, q)
+    assert np.linalg.norm(pin.log6(data.oMi[joint].actInv(target)).vector) < 1e-9
     return q
 
 
@@ -371,7 +429,7 @@ def test_a_foot_that_stepped_during_a_gap_does_not_move_the_base(robot: RobotMod
     anchor would put the base 15 cm back, the mean over four feet 3.75 cm (the graph: 7 cm back at the return,
     for good). After a gap it is anchored anew and the base stays over the three feet that did not move; between
     two steps of the normal period nothing changes (no foot steps in 10 ms: moved joints are a moved body)."""
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0, False)
     joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
     stepped = stepped_foot(robot, "rh", np.array([0.15, 0.0, 0.0]))
     joints_after, imu_after, forces = static_measurement(robot, robot.model, stepped)
@@ -396,7 +454,7 @@ def test_a_foot_that_stepped_during_a_gap_does_not_move_the_base(robot: RobotMod
 def test_a_base_state_started_with_a_foot_in_the_air_puts_the_stance_feet_on_the_ground(robot: RobotModel) -> None:
     """A node restarted while rh swings 12 cm up: the three stance feet (by their force) are on the standing
     ground, so the base is at its true height; with rh counted in it was 3 cm low, and stayed so."""
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0, False)
     truth = with_masses(robot.model, [("pelvis", 30.0, (0.2, 0.3, 0.0))])  # the CoM over the lf-rf-lh triangle
     swinging = stepped_foot(robot, "rh", np.array([0.0, 0.0, 0.12]))
     three_legs = ("lf", "rf", "lh")
@@ -422,7 +480,7 @@ def test_a_stance_foot_that_slips_is_anchored_anew_and_does_not_move_the_base(ro
     def base_after(slip_m: float, slip_speed_mps: float) -> tuple[BaseState, BaseState]:
         slipped = stepped_foot(robot, "rh", np.array([slip_m, 0.0, 0.0]))
         joints_after, imu_after, forces = static_measurement(robot, robot.model, slipped)
-        thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, slip_speed_mps, 0.0, 0.0)
+        thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, slip_speed_mps, 0.0, 0.0, False)
         assert min(force[2] for force in forces.values()) > thresholds.contact_force_on_n
         base = BaseStateEstimator(thresholds, robot)
         before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
@@ -456,7 +514,7 @@ def test_a_foot_in_its_planned_swing_does_not_carry_the_base_though_it_reads_loa
     swing = np.array([leg == "rh" for leg in LEG_KEYS])
 
     def run(release_n: float, planned_swing: np.ndarray | None) -> tuple[BaseState, BaseState, BaseStateEstimator]:
-        base = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, release_n, 0.0), robot)
+        base = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, release_n, 0.0, False), robot)
         before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
         after = base.step(replace(joints_after, stamp_s=0.04), replace(imu_after, stamp_s=0.04), planned_swing)
         return before, after, base
@@ -562,7 +620,7 @@ def test_base_state_com_velocity_is_the_nominal_models(robot: RobotModel) -> Non
     velocity = np.zeros(robot.n_joints)
     arm = robot.joint_index("j_arm1_1")
     velocity[arm] = 0.8
-    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0), robot).step(
+    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0, False), robot).step(
         replace(joints, velocity_radps=velocity), imu)
     np.testing.assert_allclose(state.pelvis_velocity_mps, np.zeros(3), atol=1e-12)
     data = robot.model.createData()

@@ -39,6 +39,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "front_landing_knee_rad": (0.0, 1.2),
     "odometry_full_load_n": (0.0, 1e4),
 }
+SWITCHES = ("odometry_rolling_wheels",)  # bool fields (every other field is a number in RANGES)
 GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body", "alignment_gain")
 
 
@@ -72,10 +73,15 @@ class ControllerConfig:
     swing_release_force_n: float  # a foot in its planned swing reading less than this leaves the leg odometry
     front_landing_knee_rad: float  # front knees kept this bent from lift-off until loaded again, held there; 0 = off
     odometry_full_load_n: float  # a stance foot counts in the leg odometry by its load up to this; 0 = all alike
+    odometry_rolling_wheels: bool  # the leg odometry's feet are the wheels' rolling ground points (SWITCHES)
 
     def __post_init__(self) -> None:
         for item in fields(self):
             value = getattr(self, item.name)
+            if item.name in SWITCHES:
+                if not isinstance(value, bool):
+                    raise ConfigError(item.name, f"must be a bool, got {value!r}")
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ConfigError(item.name, f"must be a finite number, got {value!r}")
             low, high = RANGES[item.name]

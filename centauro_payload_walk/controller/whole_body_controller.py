@@ -334,7 +334,8 @@ class WholeBodyController:
         """The base state's settings with this controller's leg-odometry parameters."""
         return replace(thresholds, slip_speed_mps=self._config.slip_speed_mps,
                        swing_release_force_n=self._config.swing_release_force_n,
-                       odometry_full_load_n=self._config.odometry_full_load_n)
+                       odometry_full_load_n=self._config.odometry_full_load_n,
+                       rolling_wheels=self._config.odometry_rolling_wheels)
 
     def reset(self, joint_positions: np.ndarray | None = None, in_running_graph: bool = False) -> None:
         """Model back to the standing base pose with `joint_positions` (39,), or the standing joints if None.

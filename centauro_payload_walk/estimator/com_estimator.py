@@ -47,7 +47,8 @@ def contact_thresholds(config: EstimatorConfig) -> ContactThresholds:
     odometry_full_load_n (one value with the controller's, config/shared.yaml: the planner's frame and the
     controller's model weighted alike; README issue 14, "stance feet by their load")."""
     return ContactThresholds(config.contact_force_on_n, config.contact_force_off_n, config.contact_base_row_weight,
-                             config.max_imu_age_s, 0.0, 0.0, config.odometry_full_load_n)
+                             config.max_imu_age_s, 0.0, 0.0, config.odometry_full_load_n,
+                             config.odometry_rolling_wheels)
 
 
 class ComEstimator:

@@ -38,7 +38,7 @@ from std_msgs.msg import UInt8MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from centauro_payload_walk.contract import topic, topic_name
-from centauro_payload_walk.controller.config import NODE_NAME, RANGES, ControllerConfig
+from centauro_payload_walk.controller.config import NODE_NAME, RANGES, SWITCHES, ControllerConfig
 from centauro_payload_walk.controller.reference import (
     MAX_COMMAND_LATENCY_TICKS,
     ControllerReference,
@@ -89,11 +89,14 @@ _DESCRIPTIONS = {
                               "landed foot then held where it landed [rad]; 0 = off",
     "odometry_full_load_n": "base state: a stance foot counts in the leg odometry in proportion to its eq. (9) normal "
                             "force up to this [N]; 0 = all alike",
+    "odometry_rolling_wheels": "base state: each foot of the leg odometry is its wheel's ground point, rolled along as "
+                               "the wheel body turns; false = the contact frames, standing still",
 }
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
-    for name in (field.name for field in dataclasses.fields(ControllerConfig))
-] + [INPUT_WAIT_PARAM, SENSOR_TIMEOUT_PARAM,  # after the wait the tick goes on with the reference it has
+    for name in (field.name for field in dataclasses.fields(ControllerConfig)) if name not in SWITCHES
+] + [ParamSpec(name, _DESCRIPTIONS[name]) for name in SWITCHES] + [
+      INPUT_WAIT_PARAM, SENSOR_TIMEOUT_PARAM,  # after the wait the tick goes on with the reference it has
       ParamSpec("command_latency_ticks", "ticks from a command's stamp to the step it drives, as the simulator applies "
                 "it (config/shared.yaml); chooses the reference each tick tracks; read at start", 0,
                 MAX_COMMAND_LATENCY_TICKS, read_only=True)]
