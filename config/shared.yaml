@@ -34,7 +34,8 @@
     # Both base states' leg odometry (one value, as odometry_full_load_n): true = each foot is its wheel's ground
     # point (below the wheel centre by the radius, whatever the wheel's tilt), rolled along the ground as the wheel
     # body turns (joint encoders + IMU: the simulator's feet are spheres, which roll); false = the contact frames,
-    # standing still. Off (headless, 300 N, test-1-fast 40 s, test-3 70 s, test-4 76 s, false -> true): model vs true
-    # pelvis test-1-fast reactive 26.5 -> 8.0 cm, test-4 nominal 9.4 -> 7.7 cm, but test-3 5.0 / 5.5 -> 5.5 / 6.3 cm
-    # and test-3 reactive on < 3 loaded feet 1.5 -> 2.5 % (README issue 14, "The model gap: rolling wheels")
+    # standing still. Off (headless, 300 N, false -> true): model vs true pelvis test-1-fast 26.5 / 8.0 -> 7.7 / 3.6 cm
+    # (reactive / nominal), test-4 nominal 9.4 -> 7.7 cm, but test-3 5.0 / 5.5 -> 5.5 / 6.3 cm, test-1 / test-2 nominal
+    # 3.5 -> 4.1 / 4.7 cm, test-3 reactive on < 3 loaded feet 1.5 -> 2.5 %, test-1-fast reactive's ZMP share above
+    # nominal's (README issue 14, "the load weighting's ratchet, and rolling wheels")
     odometry_rolling_wheels: false

@@ -290,7 +290,8 @@ def rolled_ground_points_m(previous_world_R_wheel: np.ndarray, world_R_wheel: np
     vector phi (world), 0 in z. The wheel body turns with the leg, the ankle and the held wheel (all measured); the
     simulator's feet are spheres of the wheel radius, which roll about any horizontal axis (a real wheel about its
     own). Taken for feet standing still, the rolling was most of what the odometry called the feet's slide (test-1-
-    fast reactive: per-tick correlation with the true motion of the loaded feet 0.85 front, 0.4 hind)."""
+    fast reactive: per-tick correlation with the true motion of the loaded feet 0.85 / 0.76 front, 0.42 / 0.33 hind;
+    README issue 14, "the load weighting's ratchet, and rolling wheels")."""
     previous, current = np.asarray(previous_world_R_wheel, dtype=float), np.asarray(world_R_wheel, dtype=float)
     phi = np.array([pin.log3(c @ p.T) for p, c in zip(previous, current, strict=True)])  # (k, 3) world
     return radius_m * np.stack((phi[:, 1], -phi[:, 0], np.zeros(len(phi))), axis=1)
