@@ -49,5 +49,12 @@ whole_body_controller:
     # 3.9 % instead of 1.8 % (with com_planner beta 0.5: 0.7 %, but nominal then 12.4 %; README issue 14, "Front
     # knees: what the leg can do")
     front_landing_knee_rad: 0.0
+    # [m] the CoM target is lowered this far below the planner's while a front foot is in its planned swing or, with
+    # front_landing_knee_rad, down but not loaded again: the front leg is past its reach before its swing, and 2 cm
+    # lower its hip reaches a foothold 0.62 m ahead with the knee at 0.42 rad instead of not at all (nominal leg,
+    # pelvis 0.792 m high); 0 = off
+    front_swing_lowering_m: 0.0
+    # [s] the time the lowering takes to come in (from the front lift-off) and to go out (once the foot is loaded)
+    front_swing_lowering_ramp_s: 0.5
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

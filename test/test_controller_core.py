@@ -11,7 +11,12 @@ import pytest
 from controller_scenarios import standing_reference
 
 from centauro_payload_walk.controller.config import ControllerConfig, default_config, default_parameters
-from centauro_payload_walk.controller.whole_body_controller import ARM_TARGET_JOINTS, WholeBodyController
+from centauro_payload_walk.controller.whole_body_controller import (
+    ARM_TARGET_JOINTS,
+    LIFTED_AFTER_S,
+    WholeBodyController,
+    rate_limited,
+)
 from centauro_payload_walk.errors import ConfigError, InputError
 from centauro_payload_walk.estimator.base_state import BaseStateEstimator, ContactThresholds
 from centauro_payload_walk.robot_model import LEG_KEYS, foot_positions, load_robot_model
@@ -392,20 +397,73 @@ def test_a_landing_is_counted_with_the_knee_when_the_base_state_has_the_foot_loa
     swinging = {leg: leg != "lf" for leg in LEG_KEYS}
     up = np.array([leg != "lf" for leg in LEG_KEYS])
     down = np.ones(4, dtype=bool)
-    # (planned contact, measured stance, lf knee): loaded in the planned swing, lifted, planned touchdown while still
-    # up, loaded at 0.12 rad a tick later, then stays loaded; next swing: lands early at 0.7 rad, bounces, lands again
-    for contact, stance, knee_rad in ((swinging, down, 1.0), (swinging, up, 0.5), (base.in_contact, up, 0.4),
-                                      (base.in_contact, down, 0.12), (base.in_contact, down, 0.6),
-                                      (swinging, up, 0.9), (swinging, down, 0.7), (swinging, up, 0.8),
-                                      (swinging, down, 0.75), (base.in_contact, down, 0.75)):
+    # (planned contact, measured stance, lf knee, ticks): loaded in the planned swing, unloaded 25 ms and touching
+    # again (a lift-off drag: not a landing), lifted, planned touchdown while still up, loaded at 0.12 rad a tick
+    # later, then stays loaded; next swing: lands early at 0.7 rad, bounces, lands again
+    lifted = round(LIFTED_AFTER_S / DT)
+    for contact, stance, knee_rad, ticks in ((swinging, down, 1.0, 1), (swinging, up, 0.3, 5),
+                                             (swinging, down, 0.19, 2), (swinging, up, 0.5, lifted),
+                                             (base.in_contact, up, 0.4, 1), (base.in_contact, down, 0.12, 1),
+                                             (base.in_contact, down, 0.6, 1), (swinging, up, 0.9, lifted),
+                                             (swinging, down, 0.7, 1), (swinging, up, 0.8, 3),
+                                             (swinging, down, 0.75, 1), (base.in_contact, down, 0.75, 1)):
         position = joints.position_rad.copy()
         position[knee] = knee_rad
-        controller._count_landings(contact, replace(measured, in_stance=stance),
-                                   replace(joints, position_rad=position))
+        for _ in range(ticks):
+            controller._count_landings(contact, replace(measured, in_stance=stance),
+                                       replace(joints, position_rad=position))
     landing = controller._landing_knees[True]
     assert (landing.touchdowns, landing.straight) == (2, 1) and landing.min_rad == pytest.approx(0.12)
     assert landing.median_rad == pytest.approx((0.12 + 0.7) / 2)  # the bounce's second landing is not counted
     assert controller._landing_knees[False].touchdowns == 0
+
+
+def test_rate_limited_moves_at_most_the_rate_and_stops_at_the_goal() -> None:
+    assert rate_limited(0.0, 0.02, 0.04, DT) == pytest.approx((0.0002, 0.04))
+    assert rate_limited(0.0199, 0.02, 0.04, DT) == pytest.approx((0.02, 0.02))
+    assert rate_limited(0.02, 0.0, 0.04, DT) == pytest.approx((0.0198, -0.04))
+    assert rate_limited(0.01, 0.01, 0.04, DT) == (0.01, 0.0)
+
+
+def test_the_com_target_is_lowered_while_a_front_foot_is_up_and_comes_back_once_it_is_loaded(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """front_swing_lowering_m 0.02 with a 0.5 s ramp: from lf's planned lift-off the CoM target sinks 4 cm/s below
+    the planner's (its velocity too) to 2 cm; with front_landing_knee_rad it stays down past the planned touchdown
+    while the base state has lf unloaded, and rises at the same rate once lf is loaded; a hind swing does not lower."""
+    config = replace(default_config(), front_landing_knee_rad=0.4, front_swing_lowering_m=0.02,
+                     front_swing_lowering_ramp_s=0.5, alignment_gain=0.0)
+    controller = WholeBodyController(config, load_robot_model())
+    joints, imu = standing_measurement(0.0)
+    controller.step(0.0, standing_reference(0.0), joints, imu)
+    loaded = {"lf": True}
+    original = controller._measure
+
+    def measure(*args: object) -> object:  # the base state as measured, lf loaded or not as the test says
+        measured = original(*args)  # type: ignore[arg-type]
+        stance = measured.in_stance.copy()
+        stance[LEG_KEYS.index("lf")] = loaded["lf"]
+        return replace(measured, in_stance=stance)
+
+    monkeypatch.setattr(controller, "_measure", measure)
+    base = standing_reference(0.0)
+    targets = []
+    for k in range(1, 501):  # lf: planned swing 1.0 s (lifted after 0.05 s), down but unloaded 0.3 s, then loaded
+        t = k * DT
+        loaded["lf"] = k < 10 or k >= 260
+        in_contact = {leg: leg != "lf" for leg in LEG_KEYS} if k < 200 else base.in_contact
+        if k >= 400:  # then rh swings
+            in_contact = {leg: leg != "rh" for leg in LEG_KEYS}
+        controller.step(t, replace(base, stamp_s=t, in_contact=in_contact), *standing_measurement(t))
+        targets.append(controller._com_task._target_m.copy())
+    below = np.array([base.com_position_m[2] - target[2] for target in targets])
+    assert below[0] == pytest.approx(0.02 * DT / 0.5)
+    assert below[49] == pytest.approx(0.01)
+    np.testing.assert_allclose(below[99:260], 0.02, atol=1e-12)  # held past the planned touchdown until loaded
+    # loaded at index 259: the tick after, the target rises (the landing is seen after the targets are set)
+    assert below[260 + 49] == pytest.approx(0.01)
+    np.testing.assert_allclose(below[260 + 99:], 0.0, atol=1e-12)  # and rh's swing (k >= 400) does not lower it
+    assert controller._com_task._target_velocity[2] == pytest.approx(0.0)
 
 
 @pytest.mark.parametrize("front_landing_knee_rad", [0.0, 0.4])

@@ -37,6 +37,8 @@ RANGES: dict[str, tuple[float, float]] = {
     "slip_speed_mps": (0.0, 5.0),
     "swing_release_force_n": (0.0, 1e4),
     "front_landing_knee_rad": (0.0, 1.2),
+    "front_swing_lowering_m": (0.0, 0.1),
+    "front_swing_lowering_ramp_s": (0.01, 5.0),
     "odometry_full_load_n": (0.0, 1e4),
 }
 GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body", "alignment_gain")
@@ -71,6 +73,8 @@ class ControllerConfig:
     slip_speed_mps: float  # the base state's leg odometry re-anchors a stance foot moving this much unlike the others
     swing_release_force_n: float  # a foot in its planned swing reading less than this leaves the leg odometry
     front_landing_knee_rad: float  # front knees kept this bent from lift-off until loaded again, held there; 0 = off
+    front_swing_lowering_m: float  # CoM target this far below the plan while a front foot is up or not loaded yet
+    front_swing_lowering_ramp_s: float  # time the lowering takes to come in and to go out (rate-limited)
     odometry_full_load_n: float  # a stance foot counts in the leg odometry by its load up to this; 0 = all alike
 
     def __post_init__(self) -> None:

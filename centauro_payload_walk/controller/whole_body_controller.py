@@ -54,6 +54,11 @@ its foot loaded again, and the landed foot is held where it landed: in reactive 
 before its swing, and a knee held bent only in the air straightens to reach down (README issue 14, "Front knees:
 what the leg can do"; test-1 reactive 30 s at 0.4 rad: bent 0.40 rad at every landing, but on fewer than three
 loaded feet 3.9 % instead of 1.8 % with Table III's beta, 0.7 % with beta 0.5, which nominal mode does not stand).
+With `front_swing_lowering_m` the CoM target is that far below the planner's (rate-limited over
+`front_swing_lowering_ramp_s`) while a front foot is in its planned swing or down but not loaded yet: near the edge of
+the leg's reach a few cm of hip height decide between a bent knee and none (nominal leg, foothold 0.62 m ahead of the
+pelvis: out of reach at 0.792 m, 0.42 rad 2 cm lower), so the bent front leg lands sooner and the body does not
+pitch onto the front pair after it (README issue 14, "Front knees: the CoM lowered for the front swings").
 Without a reference, or with one older than `reference_timeout_s`, the controller holds: CoM, pelvis orientation
 and feet keep the model's values of the moment the hold began (the arms still go to their commanded target).
 A controller that missed more than `reference_timeout_s` of ticks (paused, starved of CPU: the simulator held its
@@ -128,7 +133,18 @@ KNEE_MIN_BEND_RAD = 0.1  # the IK keeps every knee at least this far from straig
 # (dr/dk)^2: it can neither reach down, push nor absorb. The IK's own bound (0.1 rad) counted only knees past it.
 STRAIGHT_KNEE_RAD = 0.4
 FRONT_LEGS = ("lf", "rf")
+# A foot in its planned swing counts as lifted once the base state has had it unloaded this long in a row: right after
+# a lift-off the foot drags and touches again for 5-25 ms, 20-135 ms into the swing, unloaded 20-75 ms before (test-1
+# reactive 30 s with front_landing_knee_rad 0.4, true contacts, 2026-12-17); counted as the landing, such a touch
+# hid the real one (and a front knee still unbending from stance read 0.19 rad)
+LIFTED_AFTER_S = 0.1
 SHORTENED_TOUCHDOWN_M = 0.005  # a front foot held this far or more from the planner's foothold counts as shortened
+
+
+def rate_limited(value: float, goal: float, rate_per_s: float, dt_s: float) -> tuple[float, float]:
+    """`value` moved towards `goal` by at most rate_per_s * dt_s; returns (new value, its rate of change [1/s])."""
+    step = min(max(goal - value, -rate_per_s * dt_s), rate_per_s * dt_s)
+    return value + step, step / dt_s
 
 
 @dataclass(frozen=True)
@@ -234,6 +250,8 @@ class WholeBodyController:
         self._touchdowns_shortened = 0
         self._last_shortening_m = 0.0
         self._foothold_m: dict[str, np.ndarray] = {}  # the planner's foothold of a front foot not loaded yet
+        self._unloaded_ticks = dict.fromkeys(LEG_KEYS, 0)  # base state: ticks in a row a foot is unloaded in its swing
+        self._com_lowered_m = 0.0  # the CoM target below the planner's (front_swing_lowering_m, ramped)
         self._knee_names = {leg: leg_joints(leg)[2] for leg in LEG_KEYS}
         self._kin = Kinematics(robot)
         self._reference_kin = Kinematics(robot, with_com=False)  # FK of the arm target, for the hand references
@@ -358,7 +376,9 @@ class WholeBodyController:
         )
         self._head_rad = q[7 + self._posture_indices[len(ARM_TARGET_JOINTS) :]].copy()
         self._lifted, self._landed = set(), set()
+        self._unloaded_ticks = dict.fromkeys(LEG_KEYS, 0)
         self._foothold_m = {}
+        self._com_lowered_m = 0.0
         self._enter_hold()
         self._level1.reset()
         self._level2.reset()
@@ -692,8 +712,11 @@ class WholeBodyController:
         """The measured knee bend of each foot the base state has loaded again after it lifted in its swing (once
         per swing: an early foot can bounce off and land again before its planned touchdown)."""
         for i, leg in enumerate(LEG_KEYS):
+            unloaded = not measured.in_stance[i] and not in_contact[leg]
+            self._unloaded_ticks[leg] = self._unloaded_ticks[leg] + 1 if unloaded else 0
             if not measured.in_stance[i]:
-                if not in_contact[leg] and leg not in self._landed:
+                if self._unloaded_ticks[leg] * self._config.control_period_s >= LIFTED_AFTER_S - 1e-9 and \
+                        leg not in self._landed:
                     self._lifted.add(leg)
             elif leg in self._lifted:
                 self._lifted.discard(leg)
@@ -712,7 +735,6 @@ class WholeBodyController:
     def _set_reference_targets(self, reference: ControllerReference) -> list[str]:
         """Targets from the planner; returns the legs that touch down at this tick."""
         touched_down = []
-        self._com_task.set_target(reference.com_position_m, reference.com_velocity_mps)
         x, y, z, w = reference.pelvis_orientation_xyzw
         rotation = pin.Quaternion(w, x, y, z).toRotationMatrix()
         self._pelvis_task.set_target(rotation, reference.pelvis_angular_velocity_radps)
@@ -733,6 +755,16 @@ class WholeBodyController:
                 self._stance_point_m[leg] = None
                 self._foothold_m.pop(leg, None)
                 task.set_target(reference.foot_position_m[leg], reference.foot_velocity_mps[leg])
+        # after the feet: a front foot touching down unloaded this tick is in _foothold_m already
+        lowering = self._config.front_swing_lowering_m
+        low = any(not reference.in_contact[leg] or leg in self._foothold_m for leg in FRONT_LEGS)
+        self._com_lowered_m, lowering_mps = rate_limited(
+            self._com_lowered_m, lowering if low else 0.0,
+            lowering / self._config.front_swing_lowering_ramp_s, self._config.control_period_s)
+        down = np.array([0.0, 0.0, 1.0])
+        com_m = reference.com_position_m - self._com_lowered_m * down
+        com_mps = reference.com_velocity_mps - lowering_mps * down
+        self._com_task.set_target(com_m, com_mps)
         return touched_down
 
     def _held_where_it_is(self, leg: str, foothold_m: np.ndarray) -> np.ndarray:

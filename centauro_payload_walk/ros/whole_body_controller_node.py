@@ -87,6 +87,9 @@ _DESCRIPTIONS = {
                              "odometry [N]; 0 = off",
     "front_landing_knee_rad": "front knees kept at least this bent from lift-off until the foot is loaded again, the "
                               "landed foot then held where it landed [rad]; 0 = off",
+    "front_swing_lowering_m": "CoM target this far below the planner's while a front foot is in its planned swing or "
+                              "not loaded again yet, so the front leg reaches the ground bent [m]; 0 = off",
+    "front_swing_lowering_ramp_s": "time the front-swing lowering takes to come in and to go out [s]",
     "odometry_full_load_n": "base state: a stance foot counts in the leg odometry in proportion to its eq. (9) normal "
                             "force up to this [N]; 0 = all alike",
 }
