@@ -124,7 +124,9 @@ def test_short_test_1_reactive_leaves_the_support_polygon_less_far_than_nominal(
     short_test_1: dict[str, RunResult],
 ) -> None:
     reactive, nominal = (short_test_1[mode].metrics["zmp_violation"] for mode in ("reactive", "nominal"))
-    assert reactive["distance_max_m"] < nominal["distance_max_m"], (reactive, nominal)
+    # None: no sample outside, so 0 m (with the front-swing lowering reactive's 26 s had none)
+    farthest = [zmp["distance_max_m"] or 0.0 for zmp in (reactive, nominal)]
+    assert farthest[0] < farthest[1], (reactive, nominal)
 
 
 def test_short_test_1_reactive_tracks_the_command_on_the_robot_it_measures(
@@ -141,11 +143,6 @@ def test_short_test_1_reactive_tracks_the_command_on_the_robot_it_measures(
     assert knees.touchdowns >= 15 and knees.hind_knees.straight == 0, knees  # the front knees: the test below
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14 item 3, open: every front foot of test-1 lands with the knee at the "
-                   "IK's 0.10 rad bound (30 s reactive: 9 of 9 at the planned instant and at the landing); the front "
-                   "leg is past its reach before its swing with the pelvis where reactive mode plans it; "
-                   "front_landing_knee_rad 0.4 bends them but tips more at Table III's beta (README issue 14, "
-                   "\"Front knees: what the leg can do\")")
 def test_short_test_1_reactive_front_knees_land_bent(
     short_test_1_runs: dict[str, tuple[HeadlessRunner, RunResult]],
 ) -> None:
@@ -166,7 +163,8 @@ def test_short_test_1_reactive_bounds_and_splits_the_time_on_fewer_loaded_feet(
     assert feet["fewer_than_three_share"] <= FEWER_THAN_THREE_SHARE, feet
     groups = metrics["zmp_violation"]["by_loaded_feet"]
     assert sum(group["samples"] for group in groups.values()) == metrics["zmp_violation"]["samples"]
-    assert groups["fewer than 3"]["violation_share"] == 1.0  # on a line or a point any ZMP off it is outside
+    if groups["fewer than 3"]["samples"]:  # on a line or a point any ZMP off it is outside
+        assert groups["fewer than 3"]["violation_share"] == 1.0, groups
 
 
 def test_test_3_reactive_gets_all_four_feet_onto_the_step_with_the_payload() -> None:
