@@ -5,15 +5,20 @@ and targets far beyond the joint limits (many active bounds); and the closed loo
 of `--closed-loop-seconds` of headless test-1 reactive (joint states, IMU, planner reference, arm goals) recorded,
 then replayed into a fresh controller, which then also runs its base state every tick. Prints p50 / p99 / max in
 microseconds; the budget is the control period, 5 ms. `--against main:/work/main/.venv/bin`: before / after in one
-run (bench/ab_runs.py).
+run (bench/ab_runs.py). `--inputs FILE`: the closed loop's recorded inputs are kept in FILE (recorded by the first
+run that finds none), so every run of an A/B pair replays the same inputs and none spends its time recording them;
+`--replays N` replays them N times into fresh controllers (the row pools every replay); `--closed-loop-only` skips
+the open-loop rows.
 
     .venv/bin/python bench/bench_controller.py [--steps 4000] [--closed-loop-seconds 5] [--against NAME:BIN]
+        [--inputs /tmp/inputs.pickle] [--replays N] [--closed-loop-only]
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import pickle
 import sys
 import time
 from collections.abc import Callable
@@ -87,10 +92,11 @@ def run(name: str, steps: int, reference_at: Callable[[float], ControllerReferen
     ]
 
 
-def closed_loop(seconds: float) -> list[tuple]:
-    """The step of the node: the inputs of a headless test-1 run, replayed into a fresh controller."""
+def record_closed_loop(seconds: float) -> tuple[ControllerConfig, object, list[tuple]]:
+    """The controller's config, its base state's thresholds and the inputs of every step of a headless test-1 run:
+    (time, reference, joints, imu, arm goal set before the step or None)."""
     runner = HeadlessRunner(RunConfig(scenario=load_scenario("test-1"), reactive=True, duration_s=seconds))
-    recorded: list[tuple] = []  # (time, reference, joints, imu, arm goal set before the step or None)
+    recorded: list[tuple] = []
     goal: list[tuple] = []
     step, set_goal = runner.controller.step, runner.controller.set_arm_target
 
@@ -105,43 +111,64 @@ def closed_loop(seconds: float) -> list[tuple]:
     runner.controller.step, runner.controller.set_arm_target = recording_step, recording_goal  # type: ignore[method-assign]
     runner.run()
     config = ControllerConfig.from_parameters(runner.config.parameters("whole_body_controller"))
-    controller = WholeBodyController(config, runner.robot, runner.controller._base_state.thresholds)
-    durations, cpu = np.empty(len(recorded)), np.empty(len(recorded))
-    for k, (t, reference, joints, imu, arm_goal) in enumerate(recorded):
-        if arm_goal is not None:
-            controller.set_arm_target(*arm_goal)
-        started, cpu_started = time.perf_counter(), time.thread_time()
-        controller.step(t, reference, joints, imu)
-        durations[k], cpu[k] = time.perf_counter() - started, time.thread_time() - cpu_started
-    return [(f"test-1 closed loop {seconds:g} s: whole step", 1e6 * durations, None, None, 1e6 * cpu)]
+    return config, runner.controller._base_state.thresholds, recorded
+
+
+def closed_loop(seconds: float, inputs: Path | None, replays: int) -> list[tuple]:
+    """The step of the node: the inputs of a headless test-1 run, replayed into a fresh controller."""
+    if inputs is not None and inputs.exists():
+        config, thresholds, recorded = pickle.loads(inputs.read_bytes())
+    else:
+        config, thresholds, recorded = record_closed_loop(seconds)
+        if inputs is not None:
+            inputs.write_bytes(pickle.dumps((config, thresholds, recorded)))
+    robot = load_robot_model()
+    durations, cpu = np.empty((replays, len(recorded))), np.empty((replays, len(recorded)))
+    for replay in range(replays):
+        controller = WholeBodyController(config, robot, thresholds)  # type: ignore[arg-type]
+        for k, (t, reference, joints, imu, arm_goal) in enumerate(recorded):
+            if arm_goal is not None:
+                controller.set_arm_target(*arm_goal)
+            started, cpu_started = time.perf_counter(), time.thread_time()
+            controller.step(t, reference, joints, imu)
+            durations[replay, k], cpu[replay, k] = time.perf_counter() - started, time.thread_time() - cpu_started
+    label = f"test-1 closed loop {len(recorded) * config.control_period_s:g} s: whole step"
+    return [(label, 1e6 * durations.ravel(), None, None, 1e6 * cpu.ravel())]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=4000, help="control ticks per scenario")
     parser.add_argument("--closed-loop-seconds", type=float, default=5.0, help="sim time of the closed-loop row")
+    parser.add_argument("--inputs", type=Path, help="keep the closed loop's recorded inputs in this file (pickle)")
+    parser.add_argument("--replays", type=int, default=1, help="closed-loop replays into fresh controllers")
+    parser.add_argument("--closed-loop-only", action="store_true", help="only the closed-loop row")
     add_arguments(parser)
     args = parser.parse_args()
     if args.against:
-        alternate(__file__, ["--steps", str(args.steps), "--closed-loop-seconds", str(args.closed_loop_seconds)],
-                  args.against, args.rounds)
+        argv = ["--steps", str(args.steps), "--closed-loop-seconds", str(args.closed_loop_seconds),
+                "--replays", str(args.replays)]
+        argv += ["--inputs", str(args.inputs)] if args.inputs else []
+        argv += ["--closed-loop-only"] if args.closed_loop_only else []
+        alternate(__file__, argv, args.against, args.rounds)
         return
 
     robot = load_robot_model()
     controller = WholeBodyController(default_config(), robot)
-    kin = Kinematics(robot)
-    durations = np.empty(args.steps)
-    for k in range(args.steps):
-        started = time.perf_counter()
-        kin.update(robot.q_standing)
-        kin.com_jacobian  # noqa: B018 (the pass runs at the first query)
-        durations[k] = time.perf_counter() - started
-
-    rows = [("kinematics: FK + joint Jacobians + CoM Jacobian", 1e6 * durations, None, None, None)]
-    rows += run("standing CoM sway", args.steps, sway, arms=False)
-    rows += run("swinging foot + arm poses", args.steps, swing, arms=True)
-    rows += run("targets beyond the limits", args.steps, beyond_limits, arms=False)
-    rows += closed_loop(args.closed_loop_seconds)
+    rows = []
+    if not args.closed_loop_only:
+        kin = Kinematics(robot)
+        durations = np.empty(args.steps)
+        for k in range(args.steps):
+            started = time.perf_counter()
+            kin.update(robot.q_standing)
+            kin.com_jacobian  # noqa: B018 (the pass runs at the first query)
+            durations[k] = time.perf_counter() - started
+        rows.append(("kinematics: FK + joint Jacobians + CoM Jacobian", 1e6 * durations, None, None, None))
+        rows += run("standing CoM sway", args.steps, sway, arms=False)
+        rows += run("swinging foot + arm poses", args.steps, swing, arms=True)
+        rows += run("targets beyond the limits", args.steps, beyond_limits, arms=False)
+    rows += closed_loop(args.closed_loop_seconds, args.inputs, args.replays)
     if args.json:
         print_json([(label, *np.percentile(d, [50, 99]).tolist(), None if c is None else float(c.mean()))
                     for label, d, _, _, c in rows])

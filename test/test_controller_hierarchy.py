@@ -9,9 +9,8 @@ import pinocchio as pin
 import pytest
 
 from centauro_payload_walk.controller.config import default_config
-from centauro_payload_walk.controller.qp import build_problem, level_solver
+from centauro_payload_walk.controller.qp import StackedLevel, level_solver
 from centauro_payload_walk.controller.reference import ControllerReference
-from centauro_payload_walk.controller.tasks import TaskTerm
 from centauro_payload_walk.controller.whole_body_controller import WholeBodyController
 from centauro_payload_walk.robot_model import BASE_FRAME, LEG_KEYS, WHEEL_JOINTS, foot_positions, load_robot_model
 
@@ -117,23 +116,24 @@ def test_limits_hold_for_targets_far_beyond_them() -> None:
 
 
 def test_qp_level_matches_an_independent_bounded_least_squares() -> None:
-    """build_problem + level_solver against scipy's lsq_linear on sum_i w_i |J_i x - v_i|^2 + lambda |x|^2."""
+    """StackedLevel + level_solver against scipy's lsq_linear on sum_i w_i |J_i x - v_i|^2 + lambda |x|^2."""
     from scipy.optimize import lsq_linear
 
     rng = np.random.default_rng(11)
     n, damping = 12, 1e-3
-    terms = [
-        TaskTerm(f"t{i}", rng.normal(size=(m, n + 2)), rng.normal(size=m), w, np.zeros(m))
-        for i, (m, w) in enumerate([(4, 1.0), (5, 0.1), (3, 0.0)])
-    ]
+    terms = [(rng.normal(size=(m, n + 2)), rng.normal(size=m), w) for m, w in [(4, 1.0), (5, 0.1), (3, 0.0)]]
     columns = np.arange(1, n + 1)  # a column subset, as the controller drops the wheels
     lower, upper = -0.3 * np.ones(n), 0.4 * np.ones(n)
     solver = level_solver(n, 0)
-    for _ in range(3):  # warm starts must not change the answer
-        solution = solver.solve(build_problem(terms, columns, damping, lower, upper))
+    level = StackedLevel([len(velocity) for _, velocity, _ in terms], n + 2, columns)
+    for _ in range(3):  # warm starts and rebuilding the stack in place must not change the answer
+        for i, (jacobian, velocity, weight) in enumerate(terms):
+            level.jacobian_rows(i)[...] = jacobian
+            level.weigh(i, weight, velocity)
+        solution = solver.solve(level.problem(damping, lower, upper))
         assert solution.solved
-    rows = [np.sqrt(t.weight) * t.jacobian[:, columns] for t in terms] + [np.sqrt(damping) * np.eye(n)]
-    rhs = [np.sqrt(t.weight) * t.velocity for t in terms] + [np.zeros(n)]
+    rows = [np.sqrt(w) * jacobian[:, columns] for jacobian, _, w in terms] + [np.sqrt(damping) * np.eye(n)]
+    rhs = [np.sqrt(w) * velocity for _, velocity, w in terms] + [np.zeros(n)]
     reference = lsq_linear(np.vstack(rows), np.concatenate(rhs), bounds=(lower, upper), tol=1e-12).x
     np.testing.assert_allclose(solution.x, reference, atol=1e-6)
     assert np.any(np.isclose(reference, upper)) or np.any(np.isclose(reference, lower))  # bounds were active

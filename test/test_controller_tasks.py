@@ -90,14 +90,28 @@ def test_jacobian_matches_finite_differences(seed: int, index: int) -> None:
     assert np.abs(jacobian - numeric).max() < 1e-6 * max(1.0, np.abs(numeric).max())
 
 
-def test_term_is_feedforward_plus_gain_times_error() -> None:
+def test_velocity_is_feedforward_plus_gain_times_error() -> None:
     robot = load_robot_model()
     kin = Kinematics(robot)
     task = ComTask()
     task.set_target(kin.com_m + np.array([0.1, 0.0, -0.05]), np.array([0.0, 0.2, 0.0]))
-    term = task.term(kin, weight=0.5, gain=10.0)
-    np.testing.assert_allclose(term.velocity, [1.0, 0.2, -0.5], atol=1e-12)
-    assert term.weight == 0.5
+    np.testing.assert_allclose(task.velocity(task.error(kin), gain=10.0), [1.0, 0.2, -0.5], atol=1e-12)
+
+
+def test_jacobian_into_rows_equals_the_new_array() -> None:
+    """A task writes the same Jacobian into a row block of a larger stack as it returns on its own."""
+    robot = load_robot_model()
+    rng = np.random.default_rng(5)
+    kin = Kinematics(robot)
+    kin.update(random_configuration(rng))
+    tasks = make_tasks()
+    stack = np.full((sum(task.size for task in tasks), robot.nv), np.nan)
+    row = 0
+    for task in tasks:
+        task.jacobian_into(kin, stack[row:row + task.size])
+        np.testing.assert_array_equal(stack[row:row + task.size], task.jacobian(kin))
+        row += task.size
+    assert np.isfinite(stack).all()
 
 
 def test_hand_jacobian_ignores_the_floating_base() -> None:

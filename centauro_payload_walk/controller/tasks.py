@@ -2,30 +2,21 @@
 
 Every task velocity follows x_dot = v_ref + K (x_ref - x). Errors are expressed in the coordinates of the
 task velocity J @ dq (world axes, or pelvis axes for the hands), so the feedback acts along J's rows.
-Jacobians are over the full velocity vector (nv); the controller selects the columns its QP optimises.
+Jacobians are over the full velocity vector (nv); the controller selects the columns its QP optimises. Each task
+writes its Jacobian into rows the caller owns (`jacobian_into`: the controller's preallocated level stack,
+controller.qp.StackedLevel), so a tick builds no per-task arrays or term objects.
 """
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
 from centauro_payload_walk.controller.kinematics import Kinematics
 from centauro_payload_walk.errors import InputError
-
-
-@dataclass(frozen=True)
-class TaskTerm:
-    """w |J dq - x_dot|^2 of one task at one instant."""
-
-    name: str
-    jacobian: np.ndarray = field(repr=False)  # (m, nv)
-    velocity: np.ndarray = field(repr=False)  # (m,) desired task velocity x_dot
-    weight: float
-    error: np.ndarray = field(repr=False)  # (m,) x_ref - x
 
 
 class Task(ABC):
@@ -35,18 +26,26 @@ class Task(ABC):
         self.name = name
         self.size = size
         self._target_velocity = np.zeros(size)
+        self._still = np.zeros(size)  # the zero feed-forward of a held target (never written in place)
+        self._still.setflags(write=False)
 
     @abstractmethod
     def error(self, kin: Kinematics) -> np.ndarray:
         """(size,) x_ref - x."""
 
     @abstractmethod
-    def jacobian(self, kin: Kinematics) -> np.ndarray:
-        """(size, nv) d x / d q in the coordinates of `error`."""
+    def jacobian_into(self, kin: Kinematics, out: np.ndarray) -> None:
+        """Writes the (size, nv) d x / d q, in the coordinates of `error`, into `out` (C-contiguous rows)."""
 
-    def term(self, kin: Kinematics, weight: float, gain: float) -> TaskTerm:
-        error = self.error(kin)
-        return TaskTerm(self.name, self.jacobian(kin), self._target_velocity + gain * error, weight, error)
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        """(size, nv) d x / d q in the coordinates of `error`, a new array."""
+        out = np.empty((self.size, kin.robot.nv))
+        self.jacobian_into(kin, out)
+        return out
+
+    def velocity(self, error: np.ndarray, gain: float) -> np.ndarray:
+        """(size,) the desired task velocity x_dot = v_ref + gain * error, for this tick's `error`."""
+        return self._target_velocity + gain * error
 
     def _set_velocity(self, velocity: np.ndarray) -> None:
         self._target_velocity = _checked(self.name, velocity, (self.size,))
@@ -66,8 +65,8 @@ class ComTask(Task):
     def error(self, kin: Kinematics) -> np.ndarray:
         return self._target_m - kin.com_m
 
-    def jacobian(self, kin: Kinematics) -> np.ndarray:
-        return kin.com_jacobian
+    def jacobian_into(self, kin: Kinematics, out: np.ndarray) -> None:
+        out[...] = kin.com_jacobian
 
 
 class FrameOrientationTask(Task):
@@ -86,8 +85,8 @@ class FrameOrientationTask(Task):
         rotation = kin.placement(self._frame_id).rotation
         return rotation @ pin.log3(rotation.T @ self._target_rotation)
 
-    def jacobian(self, kin: Kinematics) -> np.ndarray:
-        return kin.frame_jacobian(self._frame_id)[3:]
+    def jacobian_into(self, kin: Kinematics, out: np.ndarray) -> None:
+        out[...] = kin.frame_jacobian(self._frame_id)[3:]
 
 
 class FramePositionTask(Task):
@@ -102,14 +101,20 @@ class FramePositionTask(Task):
         self._target_m = _checked(self.name, position_m, (3,))
         self._set_velocity(velocity_mps)
 
+    def hold(self, position_m: np.ndarray) -> None:
+        """Hold `position_m` (3,) still, taken as it is (no copy, no check): a target the caller moved rigidly from a
+        checked one (the controller's alignment, every tick), which it does not change in place."""
+        self._target_m = position_m
+        self._target_velocity = self._still
+
     def position_m(self, kin: Kinematics) -> np.ndarray:
         return kin.placement(self._frame_id).translation.copy()
 
     def error(self, kin: Kinematics) -> np.ndarray:
         return self._target_m - kin.placement(self._frame_id).translation
 
-    def jacobian(self, kin: Kinematics) -> np.ndarray:
-        return kin.frame_jacobian(self._frame_id)[:3]
+    def jacobian_into(self, kin: Kinematics, out: np.ndarray) -> None:
+        out[...] = kin.frame_jacobian(self._frame_id)[:3]
 
 
 class FrameAxisTask(Task):
@@ -133,14 +138,23 @@ class FrameAxisTask(Task):
         self._target = direction / norm
         self._set_velocity(velocity)
 
+    def hold(self, direction: np.ndarray) -> None:
+        """Hold the unit vector `direction` (3,) still, without the finiteness check: a target the caller rotated from
+        a checked one (the controller's alignment, every tick); normalised as set_target does."""
+        norm = math.sqrt(direction.dot(direction))  # np.linalg.norm's own arithmetic, without its wrapper
+        if abs(norm - 1.0) > 1e-6:
+            raise InputError(f"task {self.name}: target direction must be a unit vector, has norm {norm:.6f}")
+        self._target = direction / norm
+        self._target_velocity = self._still
+
     def direction(self, kin: Kinematics) -> np.ndarray:
         return kin.placement(self._frame_id).rotation[:, self._axis].copy()
 
     def error(self, kin: Kinematics) -> np.ndarray:
         return self._target - kin.placement(self._frame_id).rotation[:, self._axis]
 
-    def jacobian(self, kin: Kinematics) -> np.ndarray:
-        return -pin.skew(self.direction(kin)) @ kin.frame_jacobian(self._frame_id)[3:]
+    def jacobian_into(self, kin: Kinematics, out: np.ndarray) -> None:
+        np.matmul(-pin.skew(self.direction(kin)), kin.frame_jacobian(self._frame_id)[3:], out=out)
 
 
 class RelativePoseTask(Task):
@@ -171,13 +185,12 @@ class RelativePoseTask(Task):
             [self._target.translation - current.translation, rotation @ pin.log3(rotation.T @ self._target.rotation)]
         )
 
-    def jacobian(self, kin: Kinematics) -> np.ndarray:
+    def jacobian_into(self, kin: Kinematics, out: np.ndarray) -> None:
         base_rotation_t = kin.placement(self._base_frame_id).rotation.T
-        jacobian = kin.frame_jacobian(self._frame_id).copy()  # (6, nv) world axes
-        jacobian[:, :6] = 0.0
-        jacobian[:3] = base_rotation_t @ jacobian[:3]
-        jacobian[3:] = base_rotation_t @ jacobian[3:]
-        return jacobian
+        out[...] = kin.frame_jacobian(self._frame_id)  # (6, nv) world axes
+        out[:, :6] = 0.0
+        out[:3] = base_rotation_t @ out[:3]
+        out[3:] = base_rotation_t @ out[3:]
 
 
 class PostureTask(Task):
@@ -197,8 +210,8 @@ class PostureTask(Task):
     def error(self, kin: Kinematics) -> np.ndarray:
         return self._target_rad - kin.q[self._q_indices]
 
-    def jacobian(self, kin: Kinematics) -> np.ndarray:
-        return self._jacobian
+    def jacobian_into(self, kin: Kinematics, out: np.ndarray) -> None:
+        out[...] = self._jacobian
 
 
 def _checked(name: str, values: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:

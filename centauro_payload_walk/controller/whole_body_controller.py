@@ -80,7 +80,7 @@ import pinocchio as pin
 from centauro_payload_walk.controller.arm_target import ArmTarget
 from centauro_payload_walk.controller.config import ControllerConfig
 from centauro_payload_walk.controller.kinematics import Kinematics
-from centauro_payload_walk.controller.qp import build_problem, level_solver
+from centauro_payload_walk.controller.qp import StackedLevel, level_solver
 from centauro_payload_walk.controller.reference import ControllerReference
 from centauro_payload_walk.controller.tasks import (
     ComTask,
@@ -89,6 +89,7 @@ from centauro_payload_walk.controller.tasks import (
     FramePositionTask,
     PostureTask,
     RelativePoseTask,
+    Task,
 )
 from centauro_payload_walk.errors import ConfigError, InputError
 from centauro_payload_walk.estimator.base_state import (
@@ -254,6 +255,8 @@ class WholeBodyController:
             else:
                 self._q_lower[column] = max(self._q_lower[column], KNEE_MIN_BEND_RAD)
         self._v_max = robot.joint_velocity_limit[self._joint_indices]
+        self._lower_bound = np.concatenate([np.full(6, -np.inf), np.zeros(len(joints))])  # QP bounds (n,)
+        self._upper_bound = np.concatenate([np.full(6, np.inf), np.zeros(len(joints))])
 
         base = robot.frame_id(BASE_FRAME)
         self._imu_frame = robot.frame_id(IMU_FRAME)
@@ -279,6 +282,12 @@ class WholeBodyController:
         n = len(self._columns)
         self._level1 = level_solver(n, 0)
         self._level2 = level_solver(n, self._com_task.size + self._pelvis_task.size)
+        # the tasks' rows of each level, allocated once; level 2 in this order (legs: points, then tilts)
+        self._level2_tasks: list[tuple[Task, str]] = [
+            *((task, "legs") for task in [*self._foot_tasks.values(), *self._tilt_tasks.values()]),
+            *((task, "arms") for task in self._hand_tasks.values()), (self._posture_task, "upper_body")]
+        self._level1_stack = StackedLevel([self._com_task.size, self._pelvis_task.size], robot.nv, self._columns)
+        self._level2_stack = StackedLevel([task.size for task, _ in self._level2_tasks], robot.nv, self._columns)
         self.reset()
 
     @property
@@ -467,27 +476,36 @@ class WholeBodyController:
         """Level 1, then level 2 under J_1 dq_2 = J_1 dq_1*; a failed level falls back to the one above (or 0)."""
         cfg = self._config
         kin = self._kin
-        com = self._com_task.term(kin, cfg.weight_com, cfg.gain_com)
-        pelvis = self._pelvis_task.term(kin, cfg.weight_pelvis_orientation, cfg.gain_pelvis_orientation)
+        level1, level2 = self._level1_stack, self._level2_stack
+        j1 = np.empty((6, self._robot.nv))  # (6, nv) [CoM; pelvis angular velocity], kept in the solution
+        com_error = self._com_task.error(kin)
+        com_velocity = self._com_task.velocity(com_error, cfg.gain_com)
         sway = self._sway_mps()
         if sway is not None:
-            com = replace(com, velocity=com.velocity - cfg.sway_damping * sway)
+            com_velocity = com_velocity - cfg.sway_damping * sway
+        pelvis_velocity = self._pelvis_task.velocity(self._pelvis_task.error(kin), cfg.gain_pelvis_orientation)
         rocking = self._rocking_radps()
         if rocking is not None:
-            pelvis = replace(pelvis, velocity=pelvis.velocity - cfg.rocking_damping * rocking)
-        leg_tasks = [*self._foot_tasks.values(), *self._tilt_tasks.values()]
-        level2_terms = [task.term(kin, cfg.weight_legs, cfg.gain_legs) for task in leg_tasks]
-        level2_terms += [task.term(kin, cfg.weight_arms, cfg.gain_arms) for task in self._hand_tasks.values()]
-        level2_terms.append(self._posture_task.term(kin, cfg.weight_upper_body, cfg.gain_upper_body))
+            pelvis_velocity = pelvis_velocity - cfg.rocking_damping * rocking
+        for i, (task, velocity, weight) in enumerate(((self._com_task, com_velocity, cfg.weight_com),
+                                                      (self._pelvis_task, pelvis_velocity,
+                                                       cfg.weight_pelvis_orientation))):
+            rows = j1[3 * i:3 * i + 3]
+            task.jacobian_into(kin, rows)
+            level1.jacobian_rows(i)[...] = rows
+            level1.weigh(i, weight, velocity)
+        gains = {"legs": (cfg.weight_legs, cfg.gain_legs), "arms": (cfg.weight_arms, cfg.gain_arms),
+                 "upper_body": (cfg.weight_upper_body, cfg.gain_upper_body)}
+        for i, (task, group) in enumerate(self._level2_tasks):
+            weight, gain = gains[group]
+            task.jacobian_into(kin, level2.jacobian_rows(i))
+            level2.weigh(i, weight, task.velocity(task.error(kin), gain))
 
         lower, upper, from_position_low, from_position_high = self._velocity_bounds()
-        first = self._level1.solve(build_problem([com, pelvis], self._columns, cfg.damping, lower, upper))
+        first = self._level1.solve(level1.problem(cfg.damping, lower, upper))
         dq1 = (first.x if first.solved else np.zeros_like(lower)).clip(lower, upper)
-        j1 = np.vstack([com.jacobian, pelvis.jacobian])  # (6, nv)
         j1_qp = j1[:, self._columns]
-        second = self._level2.solve(
-            build_problem(level2_terms, self._columns, cfg.damping, lower, upper, j1_qp, j1_qp @ dq1)
-        )
+        second = self._level2.solve(level2.problem(cfg.damping, lower, upper, j1_qp, j1_qp @ dq1))
         dq2 = second.x.clip(lower, upper) if second.solved else dq1
 
         joint_dq = dq2[6:]
@@ -503,7 +521,7 @@ class WholeBodyController:
             dq1=dq1_full,
             dq2=dq2_full,
             j1=j1,
-            com_error_m=float(np.linalg.norm(com.error)),
+            com_error_m=float(np.linalg.norm(com_error)),
             active_position_limits=int(count(at_low & from_position_low) + count(at_high & from_position_high)),
             active_velocity_limits=int(count(at_low & ~from_position_low) + count(at_high & ~from_position_high)),
         )
@@ -551,10 +569,10 @@ class WholeBodyController:
         from_lower = (q_lower - q) / cfg.control_period_s
         from_upper = (q_upper - q) / cfg.control_period_s
         # clipping to +-v_max keeps lower <= upper even if a joint starts outside its range: it is pulled back in
-        joint_lower = from_lower.clip(-v_max, v_max)
-        joint_upper = from_upper.clip(-v_max, v_max)
-        lower = np.concatenate([np.full(6, -np.inf), joint_lower])
-        upper = np.concatenate([np.full(6, np.inf), joint_upper])
+        # (into arrays allocated once: the free-flyer's entries stay -inf / inf; read within the tick only)
+        lower, upper = self._lower_bound, self._upper_bound
+        from_lower.clip(-v_max, v_max, out=lower[6:])
+        from_upper.clip(-v_max, v_max, out=upper[6:])
         return lower, upper, from_lower > -v_max, from_upper < v_max
 
     def _enter_hold(self) -> None:
@@ -659,14 +677,14 @@ class WholeBodyController:
 
             base = pin.XYZQUATToSE3(self._q[:7])
             self._q[:7] = pin.SE3ToXYZQUAT(pin.SE3(rotation_z @ base.rotation, moved(base.translation)))
-            for leg, task in self._foot_tasks.items():
+            for leg, task in self._foot_tasks.items():  # new arrays each tick, never changed in place: held as they are
                 point = self._stance_point_m[leg]
                 if point is not None:
                     point = moved(point)
                     self._stance_point_m[leg] = point
-                    task.set_target(point, np.zeros(3))
+                    task.hold(point)
                 self._tilt_m[leg] = rotation_z @ self._tilt_m[leg]
-                self._tilt_tasks[leg].set_target(self._tilt_m[leg], np.zeros(3))
+                self._tilt_tasks[leg].hold(self._tilt_m[leg])
             if not self._tracking:
                 self._hold_com_m, self._hold_rotation = moved(self._hold_com_m), rotation_z @ self._hold_rotation
                 self._com_task.set_target(self._hold_com_m, np.zeros(3))
@@ -755,8 +773,9 @@ class WholeBodyController:
         q_ref = self._q.copy()
         q_ref[7 + self._arm_indices] = arm.position_rad
         self._reference_kin.update(q_ref)
-        arm_columns = 6 + self._arm_indices
+        moving = bool(arm.velocity_radps.any())  # at rest (most ticks) the hands' velocity is J @ 0: no Jacobian
         for task in self._hand_tasks.values():
             placement = task.relative_placement(self._reference_kin)
-            hand_velocity = task.jacobian(self._reference_kin)[:, arm_columns] @ arm.velocity_radps
+            hand_velocity = (task.jacobian(self._reference_kin)[:, 6 + self._arm_indices] @ arm.velocity_radps
+                             if moving else np.zeros(6))
             task.set_target(placement, hand_velocity)
