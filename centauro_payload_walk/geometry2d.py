@@ -93,7 +93,8 @@ def planar_registration(source_xy: np.ndarray, target_xy: np.ndarray) -> tuple[f
     target = np.asarray(target_xy, dtype=float).reshape(-1, 2)
     if len(source) != len(target) or len(source) < 2:
         raise ValueError(f"need two or more point pairs, got {len(source)} and {len(target)} points")
-    source_centroid, target_centroid = source.mean(axis=0), target.mean(axis=0)
+    # np.mean's own sum and division, without its wrapper (called every control tick)
+    source_centroid, target_centroid = np.add.reduce(source) / len(source), np.add.reduce(target) / len(target)
     a, b = source - source_centroid, target - target_centroid
     yaw = math.atan2(float((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()), float((a * b).sum()))
     return yaw, source_centroid, target_centroid

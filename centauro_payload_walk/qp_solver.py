@@ -45,12 +45,12 @@ class QpData:
         n, n_eq, n_in = self.g.shape[0], self.b.shape[0], self.lower.shape[0]
         if self.H.shape != (n, n) or self.A.shape != (n_eq, n) or self.C.shape != (n_in, n):
             raise SolverError("inconsistent QP dimensions", "NOT_BUILT", self.as_dict())
-        if self.upper.shape != (n_in,) or np.any(self.lower > self.upper):
+        if self.upper.shape != (n_in,) or (self.lower > self.upper).any():
             raise SolverError("inequality bounds do not match C or cross", "NOT_BUILT", self.as_dict())
         if (self.box_lower is None) != (self.box_upper is None):
             raise SolverError("box bounds need both sides", "NOT_BUILT", self.as_dict())
         if self.box_lower is not None and self.box_upper is not None:
-            if self.box_lower.shape != (n,) or self.box_upper.shape != (n,) or np.any(self.box_lower > self.box_upper):
+            if self.box_lower.shape != (n,) or self.box_upper.shape != (n,) or (self.box_lower > self.box_upper).any():
                 raise SolverError("box bounds do not match the variables or cross", "NOT_BUILT", self.as_dict())
 
     @property
@@ -175,7 +175,7 @@ class DenseQpSolver:
         elapsed = time.perf_counter() - started
         results = qp.results
         x, y, z = results.x.copy(), results.y.copy(), results.z.copy()
-        finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(z)))
+        finite = bool(np.isfinite(x).all() and np.isfinite(y).all() and np.isfinite(z).all())
         converged = results.info.status == _SOLVED
         self._last_solved = converged and finite  # a failed run is no warm start
         if self._last_solved:
