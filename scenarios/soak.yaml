@@ -1,4 +1,4 @@
-description: soak (bench/bench_soak.py), 10 min with 2 x 10 kg walking forward, turning round on the spot and walking back, twice, the arm poses cycled and the payload put down, picked up and half dropped (it turns rather than walks backwards, which falls; see README, issue 14)
+description: soak (bench/bench_soak.py), 10 min with 2 x 10 kg walking forward, turning round on the spot and walking back, twice, the arm poses cycled and the payload put down, picked up and half dropped (it turns rather than walks backwards, which falls; see docs/tracking_history.md)
 duration_s: 600.0
 payload_kg: {left: 10.0, right: 10.0}
 payload_changes: [{t: 200.0, left: 0.0, right: 0.0}, {t: 300.0, left: 10.0, right: 10.0}, {t: 450.0, left: 10.0, right: 0.0}]

@@ -146,8 +146,8 @@ def test_short_test_1_reactive_tracks_the_command_on_the_robot_it_measures(
 @pytest.mark.xfail(strict=True, reason="issue 14 item 3, open by default: every front foot of test-1 lands with the "
                    "knee at the IK's 0.10 rad bound (30 s reactive: 9 of 9); front_landing_knee_rad 0.4 with "
                    "front_swing_lowering_m 0.04 lands them at 0.40 rad with nothing tipping, but is off: model gap "
-                   "4.8-5.2 cm in test-1/2 and the payload pick-up's split (README issue 14, \"Front knees: the CoM "
-                   "lowered for the front swings\")")
+                   "4.8-5.2 cm in test-1/2 and the payload pick-up's split (docs/tracking_history.md, \"Front knees: "
+                   "the CoM lowered for the front swings\")")
 def test_short_test_1_reactive_front_knees_land_bent(
     short_test_1_runs: dict[str, tuple[HeadlessRunner, RunResult]],
 ) -> None:
@@ -184,12 +184,12 @@ def test_test_3_reactive_gets_all_four_feet_onto_the_step_with_the_payload() -> 
 
 def test_a_planner_reset_at_the_worst_gait_phase_walks_on_without_a_lunge() -> None:
     """The fault scenario (test-1 reactive, 2 x 10 kg, 0.05 m/s from 2 s), the planner re-initialised from the
-    estimate at 9.3 s, lf landing: the worst phase of a sweep over a crawl cycle (README, Faults). Before the balanced
-    start and the faster landing its reference reached 8.7 m/s and the robot fell at 10.97 s; walking, the reference
-    peaks at 0.52 m/s. With 1.5 s of settling on four feet the first strides threw the true pelvis forward at 0.66 m/s
-    (walking 0.47; the graph's fault runs fell so), without it 0.44, but then every swing after the reset was 0.39 m
-    high (the re-planned stance 0.2 mm under the ground: fix 17, README). With 0.09 m swings: 0.41 in the 2 s after
-    the reset (0.46 at that phase without it), 0.57 at 12.7 s (0.47 without the reset)."""
+    estimate at 9.3 s, lf landing: the worst phase of a sweep over a crawl cycle (docs/faults_history.md). Before the
+    balanced start and the faster landing its reference reached 8.7 m/s and the robot fell at 10.97 s; walking, the
+    reference peaks at 0.52 m/s. With 1.5 s of settling on four feet the first strides threw the true pelvis forward at
+    0.66 m/s (walking 0.47; the graph's fault runs fell so), without it 0.44, but then every swing after the reset was
+    0.39 m high (the re-planned stance 0.2 mm under the ground: fix 17, README). With 0.09 m swings: 0.41 in the 2 s
+    after the reset (0.46 at that phase without it), 0.57 at 12.7 s (0.47 without the reset)."""
     scenario = parse_scenario("fault", walk_scenario(15.0), arm_pose_table())
     runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=True))
     while runner.sim.time_s < 9.3 - 1e-9:
@@ -215,7 +215,7 @@ def test_a_planner_reset_at_the_worst_gait_phase_walks_on_without_a_lunge() -> N
 def test_backward_walking_with_the_payload_does_not_fall() -> None:
     """`backward` (test-1's payload and arm pose, 0.05 m/s backwards from 4 s) for 24 s, reactive. With the paper's
     crawl order and the frame at the command at once it fell at 22.1 s (0.38 of 0.92 m; nominal at 9.9 s, tipped
-    forward): README, issue 14, "Walking backwards". Fewer than three feet loaded less than 3 % of the time."""
+    forward): docs/tracking_history.md, "Walking backwards". Fewer than three feet loaded less than 3 % of the time."""
     speed_mps, walking_s = 0.05, 20.0
     result = HeadlessRunner(RunConfig(scenario=load_scenario("backward"), reactive=True, duration_s=24.0)).run()
     assert not result.fell, result.metrics["falls"]
@@ -227,8 +227,8 @@ def test_backward_walking_with_the_payload_does_not_fall() -> None:
     assert -achieved_xy[0] >= TRACKED_SHARE * planned_m, tracking
     assert abs(achieved_xy[1]) < 0.1 * planned_m, tracking
     assert tracking["heading_error_deg"] < HEADING_ERROR_DEG, tracking
-    # standing on a diagonal while the CoM crosses it (README, "Walking backwards: tipping in the crossing"): 11.7 % of
-    # the judged samples with the paper's z_ref in the four-feet phases, 8.5 % with backward_contact_zmp_blend 1 and
-    # the front feet at their forward offset (the one that lifts next out of reach: "... the front feet out of
-    # reach"), 1.3 % with them backward_front_foot_shift_m further back
+    # standing on a diagonal while the CoM crosses it (docs/tracking_history.md, "Walking backwards: tipping in the
+    # crossing"): 11.7 % of the judged samples with the paper's z_ref in the four-feet phases, 8.5 % with
+    # backward_contact_zmp_blend 1 and the front feet at their forward offset (the one that lifts next out of reach:
+    # "... the front feet out of reach"), 1.3 % with them backward_front_foot_shift_m further back
     assert result.metrics["loaded_feet"]["fewer_than_three_share"] < 0.03, result.metrics["loaded_feet"]

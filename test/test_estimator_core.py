@@ -650,7 +650,7 @@ def malloc_in_use_bytes() -> int:
 def test_estimator_steps_hold_no_memory(robot: RobotModel) -> None:
     """The estimator keeps no history: 3000 steps (30 s) leave the C heap as it was. With eigenpy's Quaternion(R)
     on a row-major matrix (80 bytes never freed a call, two calls a step) it grew 480 kB (base_state
-    .xyzw_from_rotation; the graph's estimator grew 16 kB per sim s: README, Faults, soak)."""
+    .xyzw_from_rotation; the graph's estimator grew 16 kB per sim s: docs/faults_history.md, soak)."""
     joints, imu, _ = static_measurement(robot, robot.model, tilted(robot, (0.05, -0.04, 0.3)))
     estimator = ComEstimator(default_config(), robot)
     run_static(estimator, joints, imu, 200)  # warm: first allocations, caches

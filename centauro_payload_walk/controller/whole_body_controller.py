@@ -31,7 +31,7 @@ leg's diagonal partner unloaded although the plan kept the ZMP 8.5 cm inside the
 The base state's leg odometry can re-anchor a stance foot that moves unlike the other stance feet (`slip_speed_mps`,
 estimator.base_state.feet_not_slipping; off by default): in test-3 the hind feet slide back while the front ones
 climb the step, and the odometry, hence the model, runs 5-6 cm ahead of the robot (model gap 7.4 cm; with 0.12 m/s
-3.5 cm), but test-2 reactive then tipped onto two feet 9.1 % of the time instead of 0.6 % (README, issue 14).
+3.5 cm), but test-2 reactive then tipped onto two feet 9.1 % of the time instead of 0.6 % (docs/tracking_history.md).
 A foot in the reference's planned swing reading less than `swing_release_force_n` does not anchor that odometry
 (estimator.base_state.odometry_feet; off by default): test-3's hind feet lifting onto the step still read above the
 60 N off threshold and dragged it (test-3 reactive, 40 s, every planned swing out: model gap 8.9 -> 5.9 cm, < 3
@@ -41,7 +41,7 @@ load_weights; config/shared.yaml, one value with the estimator's, 300 N): a ligh
 its anchor, not the base (test-3 reactive,
 40 s, at 300 N: model gap 8.9 -> 3.7 cm, but test-3 / test-4 nominal fell: the planner's frame, the estimator's
 odometry, then drifted unlike the model's; with the estimator's at 300 N too nothing new fell and every gap shrank,
-test-3 to 5.0 / 5.5 cm, test-4 nominal 24.8 -> 9.4; README issue 14, "stance feet by their load").
+test-3 to 5.0 / 5.5 cm, test-4 nominal 24.8 -> 9.4; docs/tracking_history.md, "stance feet by their load").
 Without measurements (or alignment_gain = 0) the model runs open loop, as before. Ground truth is never used.
 
 A leg task is the foot's contact point plus its tilt (the direction of the foot frame's z axis, latched with
@@ -51,16 +51,16 @@ Stance feet hold the point where they touched down (the planner's foot position 
 moved with the alignment); swing feet follow the planner. The knees are kept KNEE_MIN_BEND_RAD from straight.
 With `front_landing_knee_rad` (off by default) a front knee is kept that bent from lift-off until the base state
 has its foot loaded again, and the landed foot is held where it landed: the front leg is past its reach before its
-swing, and a knee held bent only in the air straightens to reach down (README issue 14, "Front knees: what the leg
-can do"). Alone it tips (test-1 reactive 30 s: on fewer than three loaded feet 3.2 % instead of 1.3 %: the bent leg
+swing, and a knee held bent only in the air straightens to reach down (docs/tracking_history.md, "Front knees: what the
+leg can do"). Alone it tips (test-1 reactive 30 s: on fewer than three loaded feet 3.2 % instead of 1.3 %: the bent leg
 lands 0.12-0.145 s late, the body then pitches onto the front pair), so with `front_swing_lowering_m` (off by
 default; 0.04 m measured) the CoM target is that far below the planner's (rate-limited over
 `front_swing_lowering_ramp_s`) while a front foot is in its planned swing or down but not loaded yet: near the edge
 of the leg's reach a few cm of hip height decide between a bent knee and none (nominal leg, foothold 0.62 m ahead of
 the pelvis: out of reach at 0.792 m, 0.42 rad 2 cm lower); the bent front feet land on time and nothing tips
 (test-1/2 reactive 76 s: 0.0 % on fewer than three loaded feet), but the model gap of test-1/2 grows to 4.8-5.2 cm
-and the payload pick-up's left/right split misses its bound, so both stay off (README issue 14, "Front knees: the
-CoM lowered for the front swings").
+and the payload pick-up's left/right split misses its bound, so both stay off (docs/tracking_history.md, "Front knees:
+the CoM lowered for the front swings").
 Without a reference, or with one older than `reference_timeout_s`, the controller holds: CoM, pelvis orientation
 and feet keep the model's values of the moment the hold began (the arms still go to their commanded target).
 A controller that missed more than `reference_timeout_s` of ticks (paused, starved of CPU: the simulator held its
@@ -71,7 +71,7 @@ measured one, recorded), and the planner re-plans from the measured stance once 
 missed ticks, its model put where the base state has the robot: held mid-swing, the robot tips over the diagonal
 of its stance feet (5-7 deg, the swing foot down, the one diagonally opposite it up) while the model stays level,
 and the controller held the swing foot 7 cm up as a stance foot the re-plan had put on the ground (headless,
-README, Faults).
+docs/faults_history.md).
 """
 
 from __future__ import annotations
@@ -132,8 +132,8 @@ KNEE_MIN_BEND_RAD = 0.1  # the IK keeps every knee at least this far from straig
 # lengthen by r(0) - r(k) = 0.1 / 0.5 / 1.0 / 1.5 cm from a bend of 0.1 / 0.3 / 0.4 / 0.5 rad (standing, front knee
 # 1.30 rad: 9.7 cm), and dr/dk, the leg length a knee error or torque moves, is 0.012 / 0.036 / 0.048 / 0.059 m/rad
 # (90 deg: 0.166). Below 0.4 rad a landing leg has lost 90 % of its standing extension reserve (less than the 1.4-2.1
-# cm the front feet arrive high at the planned touchdown, README issue 14) and 92 % of its compliance along the leg,
-# (dr/dk)^2: it can neither reach down, push nor absorb. The IK's own bound (0.1 rad) counted only knees past it.
+# cm the front feet arrive high at the planned touchdown, docs/tracking_history.md) and 92 % of its compliance along the
+# leg, (dr/dk)^2: it can neither reach down, push nor absorb. The IK's own bound (0.1 rad) counted only knees past it.
 STRAIGHT_KNEE_RAD = 0.4
 FRONT_LEGS = ("lf", "rf")
 # A foot in its planned swing counts as lifted once the base state has had it unloaded this long in a row: right after
@@ -194,7 +194,7 @@ class ControllerStats:
     hind_knees: TouchdownKnees  # the hind legs' touchdowns (lh, rh)
     # The measured knee bends when the base state first has a foot loaded again after it lifted in its planned swing
     # (a late foot lands after the planned instant, and a knee held bent until then can straighten to reach down:
-    # measured, README issue 14, "Front knees: bent at the planned instant is not bent at the landing")
+    # measured, docs/tracking_history.md, "Front knees: bent at the planned instant is not bent at the landing")
     front_landing_knees: TouchdownKnees
     hind_landing_knees: TouchdownKnees
     touchdowns_shortened: int  # front feet held where they landed short of the foothold (front_landing_knee_rad)

@@ -276,7 +276,7 @@ def odometry_feet(kept_stance: np.ndarray, planned_swing: np.ndarray | None, nor
     `release_force_n` (0: none left out; above the robot's weight: every planned swing). Such a foot is re-anchored
     under the base every step instead, so its motion does not carry the base and it lands anchored where it is.
     eq. (9) assumes slow motion: in test-3 the hind feet lifting onto the step still read above the 60 N off
-    threshold, and counted in stance they dragged the odometry (lh -7.4, rh -10.1 cm; README, issue 14)."""
+    threshold, and counted in stance they dragged the odometry (lh -7.4, rh -10.1 cm; docs/tracking_history.md)."""
     kept = np.asarray(kept_stance, dtype=bool)
     if planned_swing is None or release_force_n <= 0.0:  # off: as without a plan, bit for bit
         return kept
@@ -291,7 +291,7 @@ def rolled_ground_points_m(previous_world_R_wheel: np.ndarray, world_R_wheel: np
     simulator's feet are spheres of the wheel radius, which roll about any horizontal axis (a real wheel about its
     own). Taken for feet standing still, the rolling was most of what the odometry called the feet's slide (test-1-
     fast reactive: per-tick correlation with the true motion of the loaded feet 0.85 / 0.76 front, 0.42 / 0.33 hind;
-    README issue 14, "the load weighting's ratchet, and rolling wheels")."""
+    docs/tracking_history.md, "the load weighting's ratchet, and rolling wheels")."""
     previous, current = np.asarray(previous_world_R_wheel, dtype=float), np.asarray(world_R_wheel, dtype=float)
     phi = np.array([pin.log3(c @ p.T) for p, c in zip(previous, current, strict=True)])  # (k, 3) world
     return radius_m * np.stack((phi[:, 1], -phi[:, 0], np.zeros(len(phi))), axis=1)
@@ -304,7 +304,7 @@ def load_weights(normal_force_n: np.ndarray, full_load_n: float) -> np.ndarray |
     it counts in the base by its weight and its anchor follows the base by the rest, each step
     (`update_leg_odometry`; at the controller's 200 Hz a foot at 0.9 is re-anchored with a time constant of ~0.05 s).
     In test-3 eq. (9) reads 125 N (median, p90 204 N) on feet that really carry nothing: the hind feet lifting onto
-    the step, which dragged the odometry (README issue 14, "The model gap: stance feet by their load")."""
+    the step, which dragged the odometry (docs/tracking_history.md, "The model gap: stance feet by their load")."""
     if full_load_n <= 0.0:
         return None
     return np.clip(np.asarray(normal_force_n, dtype=float) / full_load_n, 0.0, 1.0)
@@ -335,8 +335,8 @@ def feet_not_slipping(previous_offsets_m: np.ndarray, foot_offsets_m: np.ndarray
     the base velocity each foot implies agrees with the others'. A foot left out slid (or is counted in stance while
     it still moves) and is anchored anew where it is, so its motion does not carry the base along. With fewer than
     three feet, or fewer than two agreeing, the feet are kept as they are (two feet cannot tell which one slid).
-    Without it the odometry ran 5-6 cm ahead of the real pelvis after test-3's step (README, issue 14: the hind feet
-    slide back while the front ones climb). A test of the feet's positions (anchor - offset against the median)
+    Without it the odometry ran 5-6 cm ahead of the real pelvis after test-3's step (docs/tracking_history.md: the hind
+    feet slide back while the front ones climb). A test of the feet's positions (anchor - offset against the median)
     instead of their motion re-anchored slow kinematic creep too and walked off by 6 cm on the step."""
     legs = np.flatnonzero(kept_stance)
     if len(legs) < 3:
@@ -359,7 +359,7 @@ def frame_shift_xy(
     starts its odometry at the standing pose, the planner plans where the robot is: `BaseStateEstimator.shift_xy`
     by this joins the planner's frame. The median keeps out a foot that is not where the plan has it: a swing that
     landed in the plan while the controller was dead and the robot held it in the air (its planned foothold 0.27 m
-    ahead put a restarted controller 7 cm off the planner's frame, measured: README "Faults")."""
+    ahead put a restarted controller 7 cm off the planner's frame, measured: docs/faults_history.md)."""
     legs = [i for i, leg in enumerate(LEG_KEYS) if measured.in_stance[i] and in_contact[leg]]
     if len(legs) < 2:
         return None
@@ -383,7 +383,7 @@ def xyzw_from_rotation(rotation: np.ndarray) -> np.ndarray:
 
     The matrix goes to pinocchio in column-major order: eigenpy 3.13's Quaternion(R) never frees the column-major
     copy it makes of a row-major matrix (numpy's default), 80 bytes a call; at one or two calls a tick the estimator
-    grew 16 kB and the controller 11 kB per sim second (README, Faults: soak). Same numbers, bit for bit."""
+    grew 16 kB and the controller 11 kB per sim second (docs/faults_history.md: soak). Same numbers, bit for bit."""
     return np.asarray(pin.Quaternion(np.asfortranarray(rotation)).normalized().coeffs())
 
 

@@ -22,9 +22,9 @@ CoM, towards the swinging corner); the real robot then tipped onto the diagonal 
 
 A leg reaches its touchdown point only from a pelvis close enough to it: with a payload ahead the pelvis stands back
 (reactive mode) and at a front touchdown the plan had it 0.71 m behind the foothold, the leg reaching 0.64 m with the
-knee at the controller's bound; the foot landed late and short (README, issue 14). The planner turns a touchdown's
-reach into a half-plane for the CoM at that step (planner.com_planner), so the plan itself puts the pelvis where the
-leg reaches; footholds stay where the gait puts them.
+knee at the controller's bound; the foot landed late and short (docs/tracking_history.md). The planner turns a
+touchdown's reach into a half-plane for the CoM at that step (planner.com_planner), so the plan itself puts the pelvis
+where the leg reaches; footholds stay where the gait puts them.
 """
 
 from __future__ import annotations
