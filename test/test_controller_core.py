@@ -428,6 +428,21 @@ def test_rate_limited_moves_at_most_the_rate_and_stops_at_the_goal() -> None:
     assert rate_limited(0.01, 0.01, 0.04, DT) == (0.01, 0.0)
 
 
+def lf_loading_as_told(controller: WholeBodyController, monkeypatch: pytest.MonkeyPatch) -> dict[str, bool]:
+    """The controller's base state as measured, but lf loaded or not as the returned dict's "lf" says."""
+    loaded = {"lf": True}
+    original = controller._measure
+
+    def measure(*args: object) -> object:
+        measured = original(*args)  # type: ignore[arg-type]
+        stance = measured.in_stance.copy()
+        stance[LEG_KEYS.index("lf")] = loaded["lf"]
+        return replace(measured, in_stance=stance)
+
+    monkeypatch.setattr(controller, "_measure", measure)
+    return loaded
+
+
 def test_the_com_target_is_lowered_while_a_front_foot_is_up_and_comes_back_once_it_is_loaded(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
@@ -439,16 +454,7 @@ def test_the_com_target_is_lowered_while_a_front_foot_is_up_and_comes_back_once_
     controller = WholeBodyController(config, load_robot_model())
     joints, imu = standing_measurement(0.0)
     controller.step(0.0, standing_reference(0.0), joints, imu)
-    loaded = {"lf": True}
-    original = controller._measure
-
-    def measure(*args: object) -> object:  # the base state as measured, lf loaded or not as the test says
-        measured = original(*args)  # type: ignore[arg-type]
-        stance = measured.in_stance.copy()
-        stance[LEG_KEYS.index("lf")] = loaded["lf"]
-        return replace(measured, in_stance=stance)
-
-    monkeypatch.setattr(controller, "_measure", measure)
+    loaded = lf_loading_as_told(controller, monkeypatch)
     base = standing_reference(0.0)
     targets = []
     for k in range(1, 501):  # lf: planned swing 1.0 s (lifted after 0.05 s), down but unloaded 0.3 s, then loaded
@@ -485,16 +491,7 @@ def test_a_front_knee_is_kept_bent_until_the_foot_is_loaded_and_the_foot_is_then
     controller.step(0.0, standing_reference(0.0), joints, imu)
     standing = controller.measured_base_state
     assert standing is not None
-    loaded = {"lf": True}
-    original = controller._measure
-
-    def measure(*args: object) -> object:  # the base state as measured, lf loaded or not as the test says
-        measured = original(*args)  # type: ignore[arg-type]
-        stance = measured.in_stance.copy()
-        stance[LEG_KEYS.index("lf")] = loaded["lf"]
-        return replace(measured, in_stance=stance)
-
-    monkeypatch.setattr(controller, "_measure", measure)
+    loaded = lf_loading_as_told(controller, monkeypatch)
     knee = 7 + robot.joint_index("knee_pitch_1")
     base = standing_reference(0.0)
     foothold = model_feet(controller)["lf"] + np.array([0.25, 0.0, 0.0])
