@@ -131,21 +131,20 @@ class FrameAxisTask(Task):
 
     def set_target(self, direction: np.ndarray, velocity: np.ndarray) -> None:
         """direction (3,) unit vector in world; velocity (3,) its rate of change."""
-        direction = _checked(self.name, direction, (3,))
-        norm = float(np.linalg.norm(direction))
-        if abs(norm - 1.0) > 1e-6:
-            raise InputError(f"task {self.name}: target direction must be a unit vector, has norm {norm:.6f}")
-        self._target = direction / norm
+        self._set_unit(_checked(self.name, direction, (3,)))
         self._set_velocity(velocity)
 
     def hold(self, direction: np.ndarray) -> None:
         """Hold the unit vector `direction` (3,) still, without the finiteness check: a target the caller rotated from
         a checked one (the controller's alignment, every tick); normalised as set_target does."""
+        self._set_unit(direction)
+        self._target_velocity = self._still
+
+    def _set_unit(self, direction: np.ndarray) -> None:
         norm = math.sqrt(direction.dot(direction))  # np.linalg.norm's own arithmetic, without its wrapper
         if abs(norm - 1.0) > 1e-6:
             raise InputError(f"task {self.name}: target direction must be a unit vector, has norm {norm:.6f}")
         self._target = direction / norm
-        self._target_velocity = self._still
 
     def direction(self, kin: Kinematics) -> np.ndarray:
         return kin.placement(self._frame_id).rotation[:, self._axis].copy()

@@ -782,9 +782,9 @@ class WholeBodyController:
         self._com_lowered_m, lowering_mps = rate_limited(
             self._com_lowered_m, lowering if low else 0.0,
             lowering / self._config.front_swing_lowering_ramp_s, self._config.control_period_s)
-        down = np.array([0.0, 0.0, 1.0])
-        com_m = reference.com_position_m - self._com_lowered_m * down
-        com_mps = reference.com_velocity_mps - lowering_mps * down
+        com_m, com_mps = reference.com_position_m.copy(), reference.com_velocity_mps.copy()
+        com_m[2] -= self._com_lowered_m
+        com_mps[2] -= lowering_mps
         self._com_task.set_target(com_m, com_mps)
         return touched_down
 
