@@ -159,14 +159,25 @@ def test_the_fused_process_keeps_contract_parameters_and_outcome(spinner, tmp_pa
         assert [v.double_value for v in future.result().values] == [0.2, 20.0]  # config/: the refused one unchanged
 
         contract = yaml.safe_load((share_dir() / "msg_defs" / "topics.yaml").read_text(encoding="utf-8"))["topics"]
-        for key, entry in contract.items():
-            if entry.get("publisher") in controller_in_bridge.NODES:
-                publishers = {i.node_name for i in probe.get_publishers_info_by_topic(entry["name"])}
-                assert entry["publisher"] in publishers, (key, publishers)
-        subscribers = {name: {i.node_name for i in probe.get_subscriptions_info_by_topic(topic_name(name))}
-                       for name in ("joint_states", "imu", "joint_command")}
+        expected = {entry["name"]: entry["publisher"] for entry in contract.values()
+                    if entry.get("publisher") in controller_in_bridge.NODES}
+
+        def census() -> tuple[dict[str, set[str]], dict[str, set[str]]]:
+            publishers = {name: {i.node_name for i in probe.get_publishers_info_by_topic(name)} for name in expected}
+            subscribers = {name: {i.node_name for i in probe.get_subscriptions_info_by_topic(topic_name(name))}
+                           for name in ("joint_states", "imu", "joint_command")}
+            return publishers, subscribers
+
+        def complete(publishers: dict[str, set[str]], subscribers: dict[str, set[str]]) -> bool:
+            return (all(expected[name] in nodes for name, nodes in publishers.items())
+                    and "com_estimator" in subscribers["joint_states"])  # the others still read the sensors
+
+        # the probe's graph fills in as discovery reaches it: wait for every endpoint that must be there, then
+        # check the ones that must not
+        spinner.wait_for(lambda: complete(*census()), 30.0, "the graph census")
+        publishers, subscribers = census()
+        assert complete(publishers, subscribers), (publishers, subscribers)
         assert "whole_body_controller" not in subscribers["joint_states"] | subscribers["imu"], subscribers
-        assert "com_estimator" in subscribers["joint_states"]  # the others still read the sensors over DDS
         assert "sim_bridge" not in subscribers["joint_command"], subscribers
         spinner.wait_for(lambda: any(n.endswith("whole_body_controller") for n in values) and any(
             v.get("controller_in_loop") == "True" for n, v in values.items() if n.endswith("sim_bridge")), 30.0,

@@ -13,15 +13,19 @@ import sys
 
 from centauro_payload_walk.ros_env import PROFILES_FILE_ENV, USER_DATA_TRANSPORT_ENV, apply_local_dds_defaults
 
-# A publisher (until SIGINT) or a subscriber (until 20 messages or 60 s); each prints what it received and the
-# Fast DDS shared-memory ports (/dev/shm/fastrtps_port<N>) it has mapped, its own listening one included.
+# A publisher (until SIGINT) or a subscriber (until 20 messages or 60 s); each prints what it received and every
+# Fast DDS shared-memory port (/dev/shm/fastrtps_port<N>) it mapped while it ran, its own listening ones included.
+# The union over the run, sampled every 50 ms: the publisher unmaps the subscriber's port when the subscriber
+# leaves, which it has before the publisher prints.
 CHILD = r"""
 import json, sys, time
 import rclpy
 from std_msgs.msg import String
 
-def ports():
-    return sorted({line.split()[-1] for line in open("/proc/self/maps") if "/dev/shm/fastrtps_port" in line})
+mapped = set()
+
+def sample_ports():
+    mapped.update(line.split()[-1] for line in open("/proc/self/maps") if "/dev/shm/fastrtps_port" in line)
 
 role, topic = sys.argv[1], sys.argv[2]
 rclpy.init()
@@ -32,13 +36,15 @@ if role == "pub":
     node.create_timer(0.01, lambda: publisher.publish(String(data="x" * 2000)))
 else:
     node.create_subscription(String, topic, lambda message: received.append(len(message.data)), 10)
+node.create_timer(0.05, sample_ports)
 end = time.monotonic() + 60.0
 try:
     while time.monotonic() < end and (role == "pub" or len(received) < 20):
         rclpy.spin_once(node, timeout_sec=0.05)
 except KeyboardInterrupt:
     pass
-print(json.dumps({"received": len(received), "ports": ports()}), flush=True)
+sample_ports()
+print(json.dumps({"received": len(received), "ports": sorted(mapped)}), flush=True)
 """
 
 
