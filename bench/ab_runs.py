@@ -6,7 +6,9 @@ prints its rows as JSON; the table then has each interpreter's p50 / p99 (the me
 machine whose load drifts during the run weighs on both sides alike. The other venv's package is imported (its
 editable install: e.g. main's checkout), the bench script and its inputs are this tree's. Besides wall-clock
 percentiles each row has the mean CPU time of the timing thread per call (time.thread_time): what the step costs
-whatever else the machine runs, where the wall clock also counts the time the thread waited for a core.
+whatever else the machine runs, where the wall clock also counts the time the thread waited for a core; and per
+other interpreter the ratio of this tree's CPU to its, run by run (each round's runs follow each other), as median
+and range.
 """
 
 from __future__ import annotations
@@ -45,8 +47,10 @@ def alternate(script: str, argv: list[str], against: list[str], rounds: int) -> 
     names = [name for name, _ in interpreters]
     print(f"{rounds} alternating runs per interpreter; median over the runs of each run's p50 / p99 wall clock and "
           "mean thread CPU [us]")
-    print("| what | " + " | ".join(f"{n} p50 / p99 / CPU" for n in names) + " |")
-    print("|---|" + "---:|" * len(names))
+    others = names[1:]
+    print("| what | " + " | ".join(f"{n} p50 / p99 / CPU" for n in names) + " |"
+          + "".join(f" CPU this / {n}: median, min-max over the pairs |" for n in others))
+    print("|---|" + "---:|" * (len(names) + len(others)))
     for i, label in enumerate(labels):
         cells = []
         for name in names:
@@ -54,4 +58,8 @@ def alternate(script: str, argv: list[str], against: list[str], rounds: int) -> 
             p99 = float(np.median([run[i][2] for run in results[name]]))
             cpu = [run[i][3] for run in results[name] if run[i][3] is not None]
             cells.append(f"{p50:.1f} / {p99:.1f} / " + (f"{float(np.median(cpu)):.1f}" if cpu else "-"))
+        for name in others:  # each round's runs follow each other: their ratio has little of the load's drift
+            ratios = [this[i][3] / other[i][3] for this, other in zip(results[names[0]], results[name], strict=True)
+                      if this[i][3] is not None and other[i][3]]
+            cells.append(f"{np.median(ratios):.3f}, {min(ratios):.3f}-{max(ratios):.3f}" if ratios else "-")
         print(f"| {label} | " + " | ".join(cells) + " |")

@@ -8,7 +8,8 @@ microseconds; the budget is the control period, 5 ms. `--against main:/work/main
 run (bench/ab_runs.py). `--inputs FILE`: the closed loop's recorded inputs are kept in FILE (recorded by the first
 run that finds none), so every run of an A/B pair replays the same inputs and none spends its time recording them;
 `--replays N` replays them N times into fresh controllers (the row pools every replay); `--closed-loop-only` skips
-the open-loop rows.
+the open-loop rows. The closed loop's second row is the thread CPU of its base-state steps (estimator/base_state.py)
+within those steps, so its p50 / p99 columns are CPU times too.
 
     .venv/bin/python bench/bench_controller.py [--steps 4000] [--closed-loop-seconds 5] [--against NAME:BIN]
         [--inputs /tmp/inputs.pickle] [--replays N] [--closed-loop-only]
@@ -114,6 +115,17 @@ def record_closed_loop(seconds: float) -> tuple[ControllerConfig, object, list[t
     return config, runner.controller._base_state.thresholds, recorded
 
 
+def _cpu_timed(call: Callable, cpu_s: list[float]) -> Callable:
+    """`call`, appending each call's thread CPU time [s] to `cpu_s`."""
+    def timed(*args):  # type: ignore[no-untyped-def]
+        started = time.thread_time()
+        try:
+            return call(*args)
+        finally:
+            cpu_s.append(time.thread_time() - started)
+    return timed
+
+
 def closed_loop(seconds: float, inputs: Path | None, replays: int) -> list[tuple]:
     """The step of the node: the inputs of a headless test-1 run, replayed into a fresh controller."""
     if inputs is not None and inputs.exists():
@@ -124,16 +136,21 @@ def closed_loop(seconds: float, inputs: Path | None, replays: int) -> list[tuple
             inputs.write_bytes(pickle.dumps((config, thresholds, recorded)))
     robot = load_robot_model()
     durations, cpu = np.empty((replays, len(recorded))), np.empty((replays, len(recorded)))
+    base_state_cpu: list[float] = []  # thread CPU of each base-state step inside the controller's steps
     for replay in range(replays):
         controller = WholeBodyController(config, robot, thresholds)  # type: ignore[arg-type]
+        base_state = controller._base_state
+        base_state.step = _cpu_timed(base_state.step, base_state_cpu)  # type: ignore[method-assign]
         for k, (t, reference, joints, imu, arm_goal) in enumerate(recorded):
             if arm_goal is not None:
                 controller.set_arm_target(*arm_goal)
             started, cpu_started = time.perf_counter(), time.thread_time()
             controller.step(t, reference, joints, imu)
             durations[replay, k], cpu[replay, k] = time.perf_counter() - started, time.thread_time() - cpu_started
-    label = f"test-1 closed loop {len(recorded) * config.control_period_s:g} s: whole step"
-    return [(label, 1e6 * durations.ravel(), None, None, 1e6 * cpu.ravel())]
+    label = f"test-1 closed loop {len(recorded) * config.control_period_s:g} s"
+    base_cpu = 1e6 * np.array(base_state_cpu)
+    return [(f"{label}: whole step", 1e6 * durations.ravel(), None, None, 1e6 * cpu.ravel()),
+            (f"{label}: of which the base state (thread CPU)", base_cpu, None, None, base_cpu)]
 
 
 def main() -> None:

@@ -20,14 +20,16 @@ from centauro_payload_walk.estimator.base_state import (
     BaseState,
     BaseStateEstimator,
     ContactThresholds,
+    _cross,
     feet_not_slipping,
     frame_shift_xy,
+    leg_velocity_columns,
     load_weights,
     odometry_feet,
     rolled_ground_points_m,
     xyzw_from_rotation,
 )
-from centauro_payload_walk.estimator.contact_forces import center_of_pressure, update_stance
+from centauro_payload_walk.estimator.contact_forces import ContactForceSolver, center_of_pressure, update_stance
 from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
 from centauro_payload_walk.robot_model import (
     CONTACT_FRAMES,
@@ -285,6 +287,116 @@ def test_reset_and_set_config(robot: RobotModel) -> None:
     first = fresh.step(replace(joints, stamp_s=0.01), replace(imu, stamp_s=0.01))
     np.testing.assert_array_equal(first_again.com_offset_m, first.com_offset_m)
     np.testing.assert_array_equal(first_again.pelvis_position_m, first.pelvis_position_m)
+
+
+def stacked_eq9(jacobians: np.ndarray, h: np.ndarray, tau_nm: np.ndarray, in_contact: np.ndarray,
+                base_row_weight: float) -> np.ndarray:
+    """eq. (9) as written: the weighted least squares over the stacked contacts (np.linalg.lstsq), zero elsewhere."""
+    forces = np.zeros((len(jacobians), 3))
+    if not in_contact.any():
+        return forces
+    weight = np.concatenate([np.full(6, base_row_weight), np.ones(len(h) - 6)])
+    jc_t = np.vstack([jacobians[i] for i in np.flatnonzero(in_contact)]).T * weight[:, None]
+    forces[in_contact] = np.linalg.lstsq(jc_t, weight * (h - np.concatenate([np.zeros(6), tau_nm])),
+                                         rcond=None)[0].reshape(-1, 3)
+    return forces
+
+
+def test_each_contact_moves_only_its_own_legs_joints(robot: RobotModel) -> None:
+    ids = [robot.frame_id(CONTACT_FRAMES[leg]) for leg in LEG_KEYS]
+    columns = leg_velocity_columns(robot.model, ids)
+    assert columns is not None
+    for leg, leg_columns in zip(LEG_KEYS, columns, strict=True):  # hip yaw to ankle yaw; the wheel does not move it
+        expected = [6 + robot.joint_index(name) for name in leg_joints(leg)[:5]]
+        np.testing.assert_array_equal(leg_columns, expected)
+    assert leg_velocity_columns(robot.model, ids[:1] + ids[:1]) is None  # a joint in two chains: no split
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_eq9_split_by_leg_is_the_stacked_least_squares(robot: RobotModel, seed: int) -> None:
+    """With base_row_weight 0 each foot's force is its own leg's least squares: within 1e-12 of the largest force of
+    the stacked solve for every set of contacts, at random poses within 0.1 rad of standing (leg condition numbers
+    up to ~16; walking test-1: 4-11) and 0.3 rad (legs near singular, condition numbers up to ~1e3: those go to the
+    stacked solve), random velocities and torques; `restrict` of the all-feet forces is the subset's solve. With
+    weight > 0 the stacked solve is kept, bit for bit."""
+    rng = np.random.default_rng(seed)
+    model, data = robot.model, robot.model.createData()
+    columns = leg_velocity_columns(model, [robot.frame_id(CONTACT_FRAMES[leg]) for leg in LEG_KEYS])
+    assert columns is not None
+    split, stacked = ContactForceSolver(0.0, columns), ContactForceSolver(0.0)
+    for noise_rad in [0.1] * 10 + [0.3] * 10:
+        q = robot.q_standing.copy()
+        q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(*rng.uniform(-0.2, 0.2, 3))).coeffs()
+        q[7:] += rng.uniform(-noise_rad, noise_rad, robot.n_joints)
+        v = rng.normal(size=model.nv)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jacobians = np.array([pin.getFrameJacobian(model, data, robot.frame_id(CONTACT_FRAMES[leg]),
+                                                   pin.LOCAL_WORLD_ALIGNED)[:3] for leg in LEG_KEYS])
+        h = pin.nonLinearEffects(model, data, q, v)
+        tau = rng.normal(scale=50.0, size=model.nv - 6)
+        every = split.solve(jacobians, h, tau, np.ones(4, dtype=bool))
+        for mask in (np.array(m, dtype=bool) for m in np.ndindex(2, 2, 2, 2)):
+            expected = stacked_eq9(jacobians, h, tau, mask, 0.0)
+            scale = max(np.abs(expected).max(), 1.0)
+            assert np.abs(split.solve(jacobians, h, tau, mask) - expected).max() <= 1e-12 * scale
+            assert np.abs(split.restrict(every, jacobians, h, tau, mask) - expected).max() <= 1e-12 * scale
+            np.testing.assert_array_equal(stacked.solve(jacobians, h, tau, mask), expected)
+            np.testing.assert_array_equal(ContactForceSolver(0.5, columns).solve(jacobians, h, tau, mask),
+                                          stacked_eq9(jacobians, h, tau, mask, 0.5))
+
+
+def test_eq9_split_by_leg_falls_back_to_the_stacked_solve_for_a_singular_leg() -> None:
+    """A leg whose Jacobian lost rank: its normal equations are singular, so the stacked least squares (its
+    minimum-norm solution) answers, as it did before the split."""
+    rng = np.random.default_rng(3)
+    columns = np.array([[6, 7, 8], [9, 10, 11]])
+    jacobians = np.zeros((2, 3, 12))
+    for i, leg_columns in enumerate(columns):
+        jacobians[i][:, leg_columns] = rng.normal(size=(3, 3))
+        jacobians[i][:, :6] = rng.normal(size=(3, 6))
+    jacobians[1][:, 11] = jacobians[1][:, 10]  # the second leg's Jacobian of rank 2
+    h, tau = rng.normal(size=12), rng.normal(size=6)
+    for mask in (np.array([True, True]), np.array([False, True])):
+        np.testing.assert_array_equal(ContactForceSolver(0.0, columns).solve(jacobians, h, tau, mask),
+                                      ContactForceSolver(0.0).solve(jacobians, h, tau, mask))
+
+
+def test_leg_odometry_is_its_straightforward_formulation_bit_for_bit() -> None:
+    """update_leg_odometry against the plain formulation of its docstring (np.mean, np.clip), for every set of kept
+    feet, with and without weights, every weight in and out of [0, 1]: the same bits."""
+    rng = np.random.default_rng(4)
+
+    def plain(state: LegOdometryState, offsets: np.ndarray, kept: np.ndarray, weights: np.ndarray | None):
+        kept_weights = None if weights is None else weights[kept]
+        if kept.any() and kept_weights is not None and kept_weights.sum() > 0.0:
+            base = kept_weights @ (state.anchors_m[kept] - offsets[kept]) / kept_weights.sum()
+        elif kept.any():
+            base = np.mean(state.anchors_m[kept] - offsets[kept], axis=0)
+        else:
+            base = state.base_position_m
+        anchors = np.where(kept[:, None], state.anchors_m, base + offsets)
+        if weights is not None:
+            loose = np.where(kept, 1.0 - np.clip(weights, 0.0, 1.0), 0.0)[:, None]
+            anchors = anchors + loose * (base + offsets - anchors)
+        return base, anchors
+
+    for _ in range(10):
+        state = LegOdometryState(rng.normal(size=3), rng.normal(size=(4, 3)))
+        offsets = rng.normal(size=(4, 3))
+        for kept in (np.array(m, dtype=bool) for m in np.ndindex(2, 2, 2, 2)):
+            for weights in (None, rng.uniform(0.0, 1.0, 4), rng.uniform(-0.5, 1.5, 4), np.zeros(4)):
+                base, anchors = plain(state, offsets, kept, weights)
+                odometry = update_leg_odometry(state, offsets, kept, weights)
+                np.testing.assert_array_equal(odometry.base_position_m, base)
+                np.testing.assert_array_equal(odometry.anchors_m, anchors)
+
+
+def test_cross_is_np_cross_bit_for_bit() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        a, b = rng.normal(size=3), rng.normal(size=(4, 3))
+        np.testing.assert_array_equal(_cross(a, b), np.cross(a, b))
 
 
 def test_stance_hysteresis() -> None:

@@ -52,6 +52,10 @@ JOIN_AGREEMENT_M = 0.08
 # meanwhile (a planner at rest lands the swing in progress; a swing takes t_swing_s, 1 s). After such a gap a foot
 # kept in stance anchors the base only if its old anchor agrees with the others' (`feet_still_anchored`)
 ODOMETRY_GAP_S = 0.1
+_ALL_FEET = np.ones(len(LEG_KEYS), dtype=bool)
+_ALL_FEET.setflags(write=False)
+_NOT_ROLLED = np.zeros((len(LEG_KEYS), 3))  # the feet's ground points without rolling_wheels
+_NOT_ROLLED.setflags(write=False)
 
 
 @dataclass(frozen=True)
@@ -117,6 +121,8 @@ class BaseStateEstimator:
         self._contact_ids = [robot.frame_id(CONTACT_FRAMES[leg]) for leg in LEG_KEYS]
         self._wheel_ids = [robot.model.getJointId(f"j_wheel_{LEG_INDEX[leg]}") for leg in LEG_KEYS]
         self._imu_id = robot.frame_id(IMU_FRAME)
+        self._leg_columns = leg_velocity_columns(robot.model, self._contact_ids)  # (4, 5): eq. (9) splits by leg
+        self._q = np.zeros(robot.model.nq)  # this step's configuration, base at the origin
         self._hand_ids = {side: robot.frame_id(frame) for side, frame in HAND_FRAMES.items()}
         self._pelvis_R_imu = _imu_mounting(robot)  # (3, 3)
         standing = foot_positions(robot, self._data, robot.q_standing)
@@ -138,7 +144,7 @@ class BaseStateEstimator:
         return self._thresholds
 
     def set_thresholds(self, thresholds: ContactThresholds) -> None:
-        self._forces = ContactForceSolver(thresholds.contact_base_row_weight)
+        self._forces = ContactForceSolver(thresholds.contact_base_row_weight, self._leg_columns)
         self._thresholds = thresholds
 
     def reset(self) -> None:
@@ -177,7 +183,8 @@ class BaseStateEstimator:
         quat_xyzw = xyzw_from_rotation(world_R_pelvis)
 
         model, data = self._model, self._data
-        q = np.concatenate([np.zeros(3), quat_xyzw, position])  # base at the origin: offsets, not positions
+        q = self._q  # base at the origin: offsets, not positions
+        q[3:7], q[7:] = quat_xyzw, position
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
         com_from_pelvis = np.array(pin.centerOfMass(model, data, pin.POSITION, False))
@@ -193,26 +200,28 @@ class BaseStateEstimator:
             [pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)[:3] for i in self._contact_ids]
         )  # (4, 3, nv)
 
-        was_stance = previous.in_stance if previous is not None else np.ones(4, dtype=bool)
+        was_stance = previous.in_stance if previous is not None else _ALL_FEET
         omega_world = world_R_pelvis @ omega_pelvis
-        if was_stance.any():  # the stance contact points stand still
-            foot_from_joints = jacobians[was_stance][:, :, 6:] @ velocity  # (m, 3)
-            spin = _cross(omega_world, offsets[was_stance])  # (m, 3) omega x offset
-            base_velocity = (-spin - foot_from_joints).sum(axis=0) / len(spin)  # = np.mean(axis=0), bit for bit
+        stance_count = np.count_nonzero(was_stance)
+        if stance_count:  # the stance contact points stand still
+            foot_from_joints = jacobians[:, :, 6:] @ velocity  # (4, 3)
+            spin = _cross(omega_world, offsets)  # (4, 3) omega x offset
+            # = np.mean over the stance feet, bit for bit
+            base_velocity = (-spin - foot_from_joints)[was_stance].sum(axis=0) / stance_count
         else:
             base_velocity = previous.pelvis_velocity_mps if previous is not None else np.zeros(3)
         v = np.concatenate([world_R_pelvis.T @ base_velocity, omega_pelvis, velocity])
         h = pin.nonLinearEffects(model, data, q, v)
 
-        forces = self._forces.solve(jacobians, h, torque, np.ones(4, dtype=bool))
+        forces = self._forces.solve(jacobians, h, torque, _ALL_FEET)
         in_stance = update_stance(was_stance, forces[:, 2], t.contact_force_on_n, t.contact_force_off_n)
         if not in_stance.all():
-            forces = self._forces.solve(jacobians, h, torque, in_stance)
+            forces = self._forces.restrict(forces, jacobians, h, torque, in_stance)
 
         pin.centerOfMass(model, data, q, v, False)  # base at the origin, level with the IMU: vcom is in world axes
         com_velocity = np.array(data.vcom[0])
         kept_stance = odometry_feet(was_stance & in_stance, planned_swing, forces[:, 2], t.swing_release_force_n)
-        rolled = np.zeros((len(ground), 3))
+        rolled = _NOT_ROLLED
         if previous is not None and world_R_wheel is not None and previous.world_R_wheel is not None:
             # the feet on the ground roll with their wheel bodies
             rolled = rolled_ground_points_m(previous.world_R_wheel, world_R_wheel) * (was_stance & in_stance)[:, None]
@@ -307,7 +316,7 @@ def load_weights(normal_force_n: np.ndarray, full_load_n: float) -> np.ndarray |
     the step, which dragged the odometry (docs/tracking_history.md, "The model gap: stance feet by their load")."""
     if full_load_n <= 0.0:
         return None
-    return np.clip(np.asarray(normal_force_n, dtype=float) / full_load_n, 0.0, 1.0)
+    return (np.asarray(normal_force_n, dtype=float) / full_load_n).clip(0.0, 1.0)  # = np.clip, less wrapping
 
 
 def feet_still_anchored(odometry: LegOdometryState, foot_offsets_m: np.ndarray, kept_stance: np.ndarray) -> np.ndarray:
@@ -375,7 +384,9 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     without its axis handling (a tenth of its time at this size)."""
     a0, a1, a2 = a
     b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
-    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=1)
+    product = np.empty(b.shape)  # filled by column: np.stack's own copies cost as much as the products
+    product[:, 0], product[:, 1], product[:, 2] = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+    return product
 
 
 def xyzw_from_rotation(rotation: np.ndarray) -> np.ndarray:
@@ -389,8 +400,21 @@ def xyzw_from_rotation(rotation: np.ndarray) -> np.ndarray:
 
 def rotation_from_xyzw(quat_xyzw: np.ndarray) -> np.ndarray:
     """world_R_body (3, 3) of a quaternion (x, y, z, w), normalised."""
-    x, y, z, w = (float(v) for v in quat_xyzw)
+    x, y, z, w = np.asarray(quat_xyzw, dtype=float).tolist()
     return np.asarray(pin.Quaternion(w, x, y, z).normalized().toRotationMatrix())
+
+
+def leg_velocity_columns(model: pin.Model, contact_ids: list[int]) -> np.ndarray | None:
+    """(k, n) the velocity indices of the joints that move each contact frame (those between the floating base and
+    it), or None if the legs differ in length or share a joint: then eq. (9)'s least squares does not split by leg."""
+    chains = []
+    for frame in contact_ids:
+        joints = [model.joints[j] for j in model.supports[model.frames[frame].parentJoint]]
+        chains.append([v for joint in joints for v in range(joint.idx_v, joint.idx_v + joint.nv) if v >= 6])
+    flat = [v for chain in chains for v in chain]
+    if len({len(chain) for chain in chains}) != 1 or len(set(flat)) != len(flat):
+        return None
+    return np.array(chains)
 
 
 def _imu_mounting(robot: RobotModel) -> np.ndarray:

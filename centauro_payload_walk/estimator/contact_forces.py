@@ -13,15 +13,32 @@ import numpy as np
 from centauro_payload_walk.errors import ConfigError, InputError
 
 MIN_TOTAL_NORMAL_FORCE_N = 1.0  # below this the robot is airborne and the CoP undefined
+# A leg whose (3, 3) normal equations may be worse conditioned than this is solved by the stacked least squares
+# (`ContactForceSolver`): its legs walk test-1 at 16-130 (the legs' own condition numbers 4-11, squared)
+MAX_LEG_GRAM_CONDITION = 1000.0
 
 
 class ContactForceSolver:
-    """f = pinv(W J_c^T) W (h - S^T tau), W = diag(base_row_weight * I_6, I_n), over a chosen set of contacts."""
+    """f = pinv(W J_c^T) W (h - S^T tau), W = diag(base_row_weight * I_6, I_n), over a chosen set of contacts.
 
-    def __init__(self, base_row_weight: float) -> None:
+    `leg_columns` (k, n): the velocity indices of the joints that move each contact (its leg: base to contact
+    frame), no joint in two. With base_row_weight 0 the weighted system then splits exactly: each contact's force
+    is the least squares of its own leg's n joint rows, (n, 3), and no other row holds any of its columns. Those are
+    solved at once through their normal equations (3 x 3 each), a few times cheaper than the stacked least squares,
+    which was a fifth of the controller's base state; their error grows with the square of a leg's condition number
+    (4-11 walking test-1: ~1e-14 of the largest force), so a leg nearer a singular pose than MAX_LEG_GRAM_CONDITION
+    sends the whole solve to the stacked least squares (test_estimator_core: within 1e-12 either way). A contact's
+    force then does not depend on the others in the set, so the stance set's forces are the all-contacts ones, zero
+    elsewhere (`restrict`).
+    """
+
+    def __init__(self, base_row_weight: float, leg_columns: np.ndarray | None = None) -> None:
         if not 0.0 <= base_row_weight <= 1.0:
             raise ConfigError("contact_base_row_weight", f"must be in [0, 1], got {base_row_weight}")
         self.base_row_weight = base_row_weight
+        split = leg_columns is not None and base_row_weight == 0.0
+        self._leg_columns = np.asarray(leg_columns, dtype=int) if split else None
+        self._legs = np.arange(len(self._leg_columns))[:, None] if self._leg_columns is not None else None
 
     def solve(
         self, jacobians: np.ndarray, h: np.ndarray, tau_nm: np.ndarray, in_contact: np.ndarray
@@ -31,6 +48,10 @@ class ContactForceSolver:
         jacobians: (k, 3, nv) world-aligned linear Jacobians of the contact points; h: (nv,) nonlinear effects;
         tau_nm: (nv - 6,) measured joint torques; in_contact: (k,) bool.
         """
+        if self._leg_columns is not None:
+            split = self._split(jacobians, h, tau_nm)
+            if split is not None:
+                return np.where(in_contact[:, None], split, 0.0)
         forces = np.zeros((jacobians.shape[0], 3))
         if not in_contact.any():
             return forces
@@ -44,6 +65,32 @@ class ContactForceSolver:
             raise InputError("contact-force least squares produced a non-finite result")
         forces[in_contact] = solution.reshape(-1, 3)
         return forces
+
+    def restrict(self, forces: np.ndarray, jacobians: np.ndarray, h: np.ndarray, tau_nm: np.ndarray,
+                 in_contact: np.ndarray) -> np.ndarray:
+        """The forces over `in_contact` of the inputs that gave `forces` over every contact (`solve`)."""
+        if self._leg_columns is not None:  # (the stacked fallback's minimum-norm solution splits by leg alike)
+            return np.where(in_contact[:, None], forces, 0.0)
+        return self.solve(jacobians, h, tau_nm, in_contact)
+
+    def _split(self, jacobians: np.ndarray, h: np.ndarray, tau_nm: np.ndarray) -> np.ndarray | None:
+        """(k, 3) each contact's least squares over its own leg's joint rows (normal equations); None if a leg is
+        too near a singular pose for them (the stacked least squares then answers, as it did before the split)."""
+        rhs = h.copy()
+        rhs[6:] -= tau_nm
+        columns = self._leg_columns
+        a = jacobians[self._legs, :, columns]  # (k, n, 3): contact i's rows J_i[:, columns_i]^T
+        a_t = a.transpose(0, 2, 1)
+        gram = a_t @ a  # (k, 3, 3)
+        # cond(gram) <= trace^3 / (4 det) (its largest eigenvalue is below the trace, the product of the other two
+        # below (trace / 2)^2): the normal equations' error is ~3 eps cond(gram), ~1e-13 of the force at the bound
+        trace = gram.trace(axis1=1, axis2=2)
+        if (trace ** 3 > 4.0 * MAX_LEG_GRAM_CONDITION * np.linalg.det(gram)).any():
+            return None
+        solution: np.ndarray = np.linalg.solve(gram, a_t @ rhs[columns][:, :, None])[:, :, 0]
+        if not np.isfinite(solution).all():
+            raise InputError("contact-force least squares produced a non-finite result")
+        return solution
 
 
 def update_stance(

@@ -27,17 +27,20 @@ def update_leg_odometry(
     weight-0 foot is re-anchored as one not kept and a weight-1 foot stays fixed. Weighting the base alone, the
     slide of a light foot came back into it once the foot was loaded again (replay of test-3: no better).
     """
-    kept_weights = None if weights is None else np.asarray(weights, dtype=float)[kept_stance]
-    if kept_stance.any() and kept_weights is not None and kept_weights.sum() > 0.0:
+    kept_count = np.count_nonzero(kept_stance)
+    weights_array = None if weights is None else np.asarray(weights, dtype=float)
+    kept_weights = None if weights_array is None or not kept_count else weights_array[kept_stance]
+    if kept_weights is not None and (total := kept_weights.sum()) > 0.0:
         votes = state.anchors_m[kept_stance] - foot_offsets_m[kept_stance]
-        base = kept_weights @ votes / kept_weights.sum()
-    elif kept_stance.any():
+        base = kept_weights @ votes / total
+    elif kept_count:
         kept = state.anchors_m[kept_stance] - foot_offsets_m[kept_stance]
-        base = kept.sum(axis=0) / len(kept)  # = np.mean(axis=0), bit for bit, at a third of its time
+        base = kept.sum(axis=0) / kept_count  # = np.mean(axis=0), bit for bit, at a third of its time
     else:
         base = state.base_position_m
-    anchors = np.where(kept_stance[:, None], state.anchors_m, base + foot_offsets_m)
-    if weights is not None:
-        loose = np.where(kept_stance, 1.0 - np.clip(weights, 0.0, 1.0), 0.0)[:, None]
-        anchors = anchors + loose * (base + foot_offsets_m - anchors)
+    placed = base + foot_offsets_m  # where the new base puts each foot
+    anchors = np.where(kept_stance[:, None], state.anchors_m, placed)
+    if weights_array is not None:
+        loose = np.where(kept_stance, 1.0 - weights_array.clip(0.0, 1.0), 0.0)[:, None]  # = np.clip, less wrapping
+        anchors = anchors + loose * (placed - anchors)
     return LegOdometryState(base_position_m=base, anchors_m=anchors)
