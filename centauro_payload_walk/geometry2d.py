@@ -23,24 +23,29 @@ def convex_hull_ccw(points: np.ndarray) -> np.ndarray:
     sorted_rows = rows[order]
     if len(sorted_rows):
         distinct = np.ones(len(sorted_rows), dtype=bool)
-        distinct[1:] = np.any(np.diff(sorted_rows[:, :2], axis=0) != 0.0, axis=1)
+        # = np.any(np.diff(xy) != 0.0, axis=1) for finite points (a - b == 0 exactly when a == b), less wrapping
+        distinct[1:] = (sorted_rows[1:, :2] != sorted_rows[:-1, :2]).any(axis=1)
         sorted_rows = sorted_rows[distinct]
     if len(sorted_rows) <= 2:
         return sorted_rows
 
-    def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+    xy = sorted_rows[:, :2].tolist()  # Python floats: the same IEEE products as numpy's scalars, at a tenth the cost
 
-    def chain(sequence: np.ndarray) -> list[np.ndarray]:
-        hull: list[np.ndarray] = []
+    def cross(o: int, a: int, b: int) -> float:
+        (ox, oy), (ax, ay), (bx, by) = xy[o], xy[a], xy[b]
+        return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
+
+    def chain(sequence: range) -> list[int]:
+        hull: list[int] = []
         for p in sequence:
             while len(hull) >= 2 and cross(hull[-2], hull[-1], p) <= 0.0:
                 hull.pop()
             hull.append(p)
         return hull
 
-    lower, upper = chain(sorted_rows), chain(sorted_rows[::-1])
-    return np.array(lower[:-1] + upper[:-1])
+    n = len(sorted_rows)
+    lower, upper = chain(range(n)), chain(range(n - 1, -1, -1))
+    return sorted_rows[lower[:-1] + upper[:-1]]
 
 
 def signed_distance_to_polygon(point_xy: np.ndarray, polygon_ccw: np.ndarray) -> float:

@@ -147,7 +147,9 @@ class Simulation:
         self._robot_bodies = self._subtree_bodies(self.mj.robot_root_body)
         self._payload_bodies = np.array(list(self.mj.payload_body_id.values()))
         self._nominal_bodies = np.isin(self._robot_bodies, self._payload_bodies, invert=True)  # (robot bodies,)
-        self._foot_of_geom = {g: leg for leg, g in self.mj.foot_geom_id.items()}
+        self._leg_of_geom = {g: list(CONTACT_FRAMES).index(leg) for leg, g in self.mj.foot_geom_id.items()}
+        self._gyro = slice(self.mj.imu_gyro_adr, self.mj.imu_gyro_adr + 3)  # in sensordata
+        self._acc = slice(self.mj.imu_acc_adr, self.mj.imu_acc_adr + 3)
         self.set_payload(self.config.payload_mass_left_kg, self.config.payload_mass_right_kg)
         self.reset()
 
@@ -194,10 +196,12 @@ class Simulation:
         # The IMU reports the mean over the tick's physics steps, as a real IMU's anti-aliasing filter does: the
         # instantaneous accelerometer of the last 1 ms step aliases contact chatter into the 5 ms samples.
         sensors = np.zeros(6)
+        readings, gyro, acc = self.data.sensordata, self._gyro, self._acc
         steps = self.config.physics_steps_per_tick
         for _ in range(steps):
             mujoco.mj_step(self.model, self.data)
-            sensors += self._imu_rates()
+            sensors[:3] += readings[gyro]  # = += _imu_rates(), without its concatenation
+            sensors[3:] += readings[acc]
         self._imu_mean = sensors / steps
         self.tick += 1
 
@@ -234,21 +238,20 @@ class Simulation:
 
     # --- sensors -----------------------------------------------------------------------------------------------
     def joint_state(self) -> JointStateSample:
-        effort = self.data.actuator_force[self.mj.actuator_id].copy()
+        effort = self.data.actuator_force[self.mj.actuator_id]  # index arrays: these are copies already
         if self.config.torque_noise_std_nm > 0.0:
             effort += self._rng.normal(0.0, self.config.torque_noise_std_nm, effort.shape)
         return JointStateSample(
             stamp_s=self.time_s,
             names=self.mj.joint_names,
-            position_rad=self.data.qpos[self.mj.qpos_address].copy(),
-            velocity_radps=self.data.qvel[self.mj.dof_address].copy(),
+            position_rad=self.data.qpos[self.mj.qpos_address],
+            velocity_radps=self.data.qvel[self.mj.dof_address],
             effort_nm=effort,
         )
 
     def _imu_rates(self) -> np.ndarray:
         s = self.data.sensordata
-        return np.concatenate([s[self.mj.imu_gyro_adr:self.mj.imu_gyro_adr + 3],
-                               s[self.mj.imu_acc_adr:self.mj.imu_acc_adr + 3]])
+        return np.concatenate([s[self._gyro], s[self._acc]])
 
     def imu(self) -> ImuSample:
         """Orientation now; gyro and specific force averaged over the last tick (instantaneous before the first)."""
@@ -271,9 +274,9 @@ class Simulation:
         nominal = self._nominal_bodies
         com_nominal = masses[nominal] @ positions[nominal] / float(masses[nominal].sum())
 
-        forces = {leg: np.zeros(3) for leg in CONTACT_FRAMES}
-        weighted_points = {leg: np.zeros(3) for leg in CONTACT_FRAMES}
-        foot_of_geom = self._foot_of_geom
+        # (4, 3) in CONTACT_FRAMES order: each foot's force and its force-weighted contact points
+        forces, weighted_points = np.zeros((len(CONTACT_FRAMES), 3)), np.zeros((len(CONTACT_FRAMES), 3))
+        leg_of_geom = self._leg_of_geom
         non_foot = 0
         wrench = np.zeros(6)
         for i in range(d.ncon):
@@ -283,34 +286,33 @@ class Simulation:
             robot_geom = g2 if ground_first else g1
             if not (ground_first or g2 in self.mj.ground_geom_ids):
                 continue
-            leg = foot_of_geom.get(robot_geom)
-            if leg is None:
+            foot = leg_of_geom.get(robot_geom)  # its row in forces
+            if foot is None:
                 non_foot += 1
                 continue
             mujoco.mj_contactForce(m, d, i, wrench)
             frame = contact.frame.reshape(3, 3)  # rows: normal (geom1 -> geom2), tangents
             force_on_geom2 = frame.T @ wrench[:3]
             force = force_on_geom2 if ground_first else -force_on_geom2
-            forces[leg] += force
-            weighted_points[leg] += max(force[2], 0.0) * contact.pos
+            forces[foot] += force
+            weighted_points[foot] += max(force[2], 0.0) * contact.pos
 
-        in_contact = {leg: bool(forces[leg][2] > CONTACT_FORCE_THRESHOLD_N) for leg in CONTACT_FRAMES}
+        touching = forces[:, 2] > CONTACT_FORCE_THRESHOLD_N
+        in_contact = dict(zip(CONTACT_FRAMES, touching.tolist(), strict=True))
         foot_position = {}
         for leg, geom in self.mj.foot_geom_id.items():
             centre = d.geom_xpos[geom]
             foot_position[leg] = centre - np.array([0.0, 0.0, m.geom_size[geom][0]])
-        fz_total = sum(max(f[2], 0.0) for f in forces.values())
-        total_force = np.sum(list(forces.values()), axis=0)  # (3,)
+        fz_total = sum(max(f, 0.0) for f in forces[:, 2].tolist())
+        total_force = forces.sum(axis=0)  # (3,)
         cop = zmp = None
         # Not at tick 0 (spawned, no physics step yet): the contact forces there are the solver's answer to the spawn
         # pose's penetration (test-1: one foot 99 N of 1345 N), not of a motion. The bridge publishes tick 0, again
         # for late subscribers, so a bag had that sample or not by when its recorder came up (the demo's 54.1 cm).
         if fz_total > CONTACT_FORCE_THRESHOLD_N and self.tick > 0:
-            cop = np.sum(list(weighted_points.values()), axis=0) / fz_total
+            cop = weighted_points.sum(axis=0) / fz_total
             zmp = np.array([*(com[:2] - (com[2] - cop[2]) * total_force[:2] / total_force[2]), cop[2]])
-        stance_points = np.array([
-            weighted_points[leg] / forces[leg][2] for leg in CONTACT_FRAMES if in_contact[leg]
-        ]).reshape(-1, 3)
+        stance_points = weighted_points[touching] / forces[touching, 2:]
         if len(stance_points):
             polygon = convex_hull_ccw(stance_points)  # each vertex keeps its own contact height
         else:
@@ -328,7 +330,7 @@ class Simulation:
             cop_m=cop,
             zmp_m=zmp,
             support_polygon_m=polygon,
-            contact_force_n=forces,
+            contact_force_n=dict(zip(CONTACT_FRAMES, forces, strict=True)),
             foot_position_m=foot_position,
             in_contact=in_contact,
             non_foot_contacts=non_foot,

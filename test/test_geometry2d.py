@@ -25,6 +25,38 @@ def test_hull_is_ccw_drops_inner_points_and_keeps_extra_columns() -> None:
     assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) == pytest.approx(1.0)  # positive area: CCW
 
 
+def test_hull_is_the_plain_monotone_chain_bit_for_bit() -> None:
+    """convex_hull_ccw against the plain monotone chain on numpy rows (np.diff for duplicates, numpy scalars in
+    the cross products): the same rows, bit for bit, for random sets of 1-8 points in 3 columns, with xy duplicates
+    and collinear points among them (a grid)."""
+
+    def plain(rows: np.ndarray) -> np.ndarray:
+        rows = rows[np.lexsort((rows[:, 1], rows[:, 0]))]
+        distinct = np.ones(len(rows), dtype=bool)
+        distinct[1:] = np.any(np.diff(rows[:, :2], axis=0) != 0.0, axis=1)
+        rows = rows[distinct]
+        if len(rows) <= 2:
+            return rows
+
+        def chain(sequence: np.ndarray) -> list[np.ndarray]:
+            hull: list[np.ndarray] = []
+            for p in sequence:
+                while len(hull) >= 2 and float((hull[-1][0] - hull[-2][0]) * (p[1] - hull[-2][1])
+                                               - (hull[-1][1] - hull[-2][1]) * (p[0] - hull[-2][0])) <= 0.0:
+                    hull.pop()
+                hull.append(p)
+            return hull
+
+        return np.array(chain(rows)[:-1] + chain(rows[::-1])[:-1])
+
+    rng = np.random.default_rng(6)
+    for _ in range(300):
+        n = int(rng.integers(1, 9))
+        grid = np.c_[rng.integers(0, 3, (n, 2)), rng.normal(size=n)]  # duplicates and collinear points
+        points = rng.normal(size=(n, 3)) if rng.random() < 0.5 else grid
+        np.testing.assert_array_equal(convex_hull_ccw(points), plain(np.asarray(points, dtype=float)))
+
+
 def test_signed_distance_is_negative_inside_and_euclidean_outside() -> None:
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     assert signed_distance_to_polygon(np.array([0.5, 0.5]), square) == pytest.approx(-0.5)
