@@ -136,8 +136,14 @@ def test_outputs_are_published_and_bad_input_is_dropped(graph) -> None:  # type:
     spinner.wait_for(lambda: estimator._rejected["estimator_step"] >= stale_before + 2, 5.0, "stale rejections")
     assert steps() == steps_before and probe.count() == steps_before
 
-    probe.feed(50, 10)  # healthy again
-    spinner.wait_for(lambda: steps() >= steps_before + 3 and all_received(), 5.0, "outputs after recovery")
+    def newest_s() -> float:
+        stamp = probe.received["est_com"][-1].header.stamp
+        return stamp.sec + 1e-9 * stamp.nanosec
+
+    probe.feed(50, 10)  # healthy again: 250 ... 295 ms
+    # every period fed is stepped before time goes back below (else a late one reads as the reset's)
+    spinner.wait_for(lambda: steps() >= steps_before + 3 and all_received() and newest_s() >= 0.29 - 1e-9, 5.0,
+                     "outputs after recovery")
     for messages in probe.received.values():
         for msg in messages:
             assert all(math.isfinite(v) for v in numbers(msg))
@@ -145,9 +151,9 @@ def test_outputs_are_published_and_bad_input_is_dropped(graph) -> None:  # type:
     # Simulator reset: time starts again at 0; the estimator resets itself and carries on.
     steps_before = steps()
     probe.feed(1, 4)
-    spinner.wait_for(lambda: steps() >= steps_before + 2 and all_received(), 5.0, "outputs after time went back")
-    stamp = probe.received["est_com"][-1].header.stamp
-    assert stamp.sec == 0 and stamp.nanosec <= 20_000_000
+    spinner.wait_for(lambda: steps() >= steps_before + 2 and all_received() and newest_s() < 0.25, 5.0,
+                     "outputs after time went back")
+    assert newest_s() <= 0.02
     spinner.wait_for(
         lambda: any(
             kv.key == "rejected_inputs" and float(kv.value) >= 5
