@@ -8,8 +8,9 @@ microseconds; the budget is the control period, 5 ms. `--against main:/work/main
 run (bench/ab_runs.py). `--inputs FILE`: the closed loop's recorded inputs are kept in FILE (recorded by the first
 run that finds none), so every run of an A/B pair replays the same inputs and none spends its time recording them;
 `--replays N` replays them N times into fresh controllers (the row pools every replay); `--closed-loop-only` skips
-the open-loop rows. The closed loop's second row is the thread CPU of its base-state steps (estimator/base_state.py)
-within those steps, so its p50 / p99 columns are CPU times too.
+the open-loop rows. The closed loop's second row is the thread CPU of the base-state steps (estimator/base_state.py)
+within the steps of one more replay (timed apart: the timer's own calls are ~6 % of a step), so its p50 / p99
+columns are CPU times too.
 
     .venv/bin/python bench/bench_controller.py [--steps 4000] [--closed-loop-seconds 5] [--against NAME:BIN]
         [--inputs /tmp/inputs.pickle] [--replays N] [--closed-loop-only]
@@ -137,20 +138,22 @@ def closed_loop(seconds: float, inputs: Path | None, replays: int) -> list[tuple
     robot = load_robot_model()
     durations, cpu = np.empty((replays, len(recorded))), np.empty((replays, len(recorded)))
     base_state_cpu: list[float] = []  # thread CPU of each base-state step inside the controller's steps
-    for replay in range(replays):
+    for replay in range(replays + 1):  # the last one only times the base state: its timer is no part of the row above
         controller = WholeBodyController(config, robot, thresholds)  # type: ignore[arg-type]
-        base_state = controller._base_state
-        base_state.step = _cpu_timed(base_state.step, base_state_cpu)  # type: ignore[method-assign]
+        if replay == replays:
+            base_state = controller._base_state
+            base_state.step = _cpu_timed(base_state.step, base_state_cpu)  # type: ignore[method-assign]
         for k, (t, reference, joints, imu, arm_goal) in enumerate(recorded):
             if arm_goal is not None:
                 controller.set_arm_target(*arm_goal)
             started, cpu_started = time.perf_counter(), time.thread_time()
             controller.step(t, reference, joints, imu)
-            durations[replay, k], cpu[replay, k] = time.perf_counter() - started, time.thread_time() - cpu_started
+            if replay < replays:
+                durations[replay, k], cpu[replay, k] = time.perf_counter() - started, time.thread_time() - cpu_started
     label = f"test-1 closed loop {len(recorded) * config.control_period_s:g} s"
     base_cpu = 1e6 * np.array(base_state_cpu)
     return [(f"{label}: whole step", 1e6 * durations.ravel(), None, None, 1e6 * cpu.ravel()),
-            (f"{label}: of which the base state (thread CPU)", base_cpu, None, None, base_cpu)]
+            (f"{label}: its base state (thread CPU, one more replay)", base_cpu, None, None, base_cpu)]
 
 
 def main() -> None:
