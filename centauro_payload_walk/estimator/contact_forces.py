@@ -14,7 +14,7 @@ from centauro_payload_walk.errors import ConfigError, InputError
 
 MIN_TOTAL_NORMAL_FORCE_N = 1.0  # below this the robot is airborne and the CoP undefined
 # A leg whose (3, 3) normal equations may be worse conditioned than this is solved by the stacked least squares
-# (`ContactForceSolver`): its legs walk test-1 at 16-130 (the legs' own condition numbers 4-11, squared)
+# (`ContactForceSolver`); walking test-1 the legs' are 16-130 (their Jacobians' condition numbers 4-11, squared)
 MAX_LEG_GRAM_CONDITION = 1000.0
 
 
@@ -24,12 +24,12 @@ class ContactForceSolver:
     `leg_columns` (k, n): the velocity indices of the joints that move each contact (its leg: base to contact
     frame), no joint in two. With base_row_weight 0 the weighted system then splits exactly: each contact's force
     is the least squares of its own leg's n joint rows, (n, 3), and no other row holds any of its columns. Those are
-    solved at once through their normal equations (3 x 3 each), a few times cheaper than the stacked least squares,
-    which was a fifth of the controller's base state; their error grows with the square of a leg's condition number
-    (4-11 walking test-1: ~1e-14 of the largest force), so a leg nearer a singular pose than MAX_LEG_GRAM_CONDITION
-    sends the whole solve to the stacked least squares (test_estimator_core: within 1e-12 either way). A contact's
-    force then does not depend on the others in the set, so the stance set's forces are the all-contacts ones, zero
-    elsewhere (`restrict`).
+    solved at once through their normal equations (3 x 3 each), a few times cheaper than the two stacked least
+    squares a tick (a third of the base state's time walking test-1: docs/timing_history.md). Their error grows
+    with the square of a leg's condition number (4-11 walking test-1: ~1e-14 of the largest force), so a leg
+    nearer a singular pose than MAX_LEG_GRAM_CONDITION sends the whole solve to the stacked least squares
+    (test_estimator_core: within 1e-12 either way). A contact's force then does not depend on the others in the
+    set, so the stance set's forces are the all-contacts ones, zero elsewhere (`restrict`).
     """
 
     def __init__(self, base_row_weight: float, leg_columns: np.ndarray | None = None) -> None:
@@ -83,7 +83,7 @@ class ContactForceSolver:
         a_t = a.transpose(0, 2, 1)
         gram = a_t @ a  # (k, 3, 3)
         # cond(gram) <= trace^3 / (4 det) (its largest eigenvalue is below the trace, the product of the other two
-        # below (trace / 2)^2): the normal equations' error is ~3 eps cond(gram), ~1e-13 of the force at the bound
+        # below (trace / 2)^2); the normal equations' error is ~3 eps cond(gram): < 1e-12 of the force at the bound
         trace = gram.trace(axis1=1, axis2=2)
         if (trace ** 3 > 4.0 * MAX_LEG_GRAM_CONDITION * np.linalg.det(gram)).any():
             return None
