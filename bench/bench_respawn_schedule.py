@@ -15,7 +15,7 @@ kill to the restarted node's first step), one branch per outage forked at each k
 - planner dead: no new reference, the controller holds after its reference_timeout_s (no_reference); restarted: a
   new planner (with the runtime step_height_m) starts from the measured joints and the estimated pelvis;
 - controller dead: the simulator holds its last command, the planner rests after `controller_missed_periods`;
-  restarted: a new controller from the measured joints (in a running graph: joins the planner's frame on the
+  restarted: a new controller as its node starts (HeadlessRunner.restart_controller; joins the planner's frame on the
   re-plan), the arm pose re-sent (the scenario driver re-sends it at the command rate), the planner re-plans
   from the measured stance at its next step. `--startup-gap`: what a recorded graph run showed at that return, the
   restarted controller's first tick, then none for that long (the bridge holding the command), then the planner
@@ -42,15 +42,12 @@ from fault_injection import RESPAWN_RUN_S, respawn_faults, walk_scenario
 from forked_child import fallen, in_child
 
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
-from centauro_payload_walk.controller.config import ControllerConfig
-from centauro_payload_walk.controller.whole_body_controller import WholeBodyController
 from centauro_payload_walk.estimator.base_state import frame_shift_xy
-from centauro_payload_walk.estimator.com_estimator import ComEstimator, contact_thresholds
+from centauro_payload_walk.estimator.com_estimator import ComEstimator
 from centauro_payload_walk.estimator.config import ESTIMATOR_PERIOD_S, EstimatorConfig
 from centauro_payload_walk.planner.com_planner import ComPlanner
 from centauro_payload_walk.planner.config import PlannerConfig
 from centauro_payload_walk.resources import parameter_defaults
-from centauro_payload_walk.robot_model import ARM_JOINTS
 from centauro_payload_walk.scenario import arm_pose_table, parse_scenario
 from sim_bridge.headless_runner import HeadlessRunner, RunConfig
 
@@ -126,17 +123,11 @@ class Schedule:
             truth = runner.tick(held_command=command)
             if fallen(truth, self.criteria):
                 self.fell_s = runner.sim.time_s
-        config = ControllerConfig.from_parameters(runner.config.parameters("whole_body_controller"))
-        estimator = EstimatorConfig.from_parameters(runner.config.parameters("com_estimator"))
-        runner.controller = WholeBodyController(config, runner.robot, contact_thresholds(estimator))
-        runner.controller.reset(runner.sim.joint_state().position_rad, in_running_graph=True)
-        pose = runner.config.scenario.arm_pose_at(runner.sim.time_s)
-        if pose is not None:
-            runner.controller.set_arm_target(ARM_JOINTS, pose.positions_rad)
         back_s = runner.sim.time_s
-        self.run_until(back_s + 0.005)  # the planner hears its first command, re-plans at its next step
+        command = runner.restart_controller()  # its first tick has no IMU yet: the simulator gets that command
+        if fallen(runner.tick(held_command=command), self.criteria):
+            self.fell_s = runner.sim.time_s
         if self.startup_gap_s > 0.0:  # graph: its first tick, then none for a while (start-up), the bridge holding
-            command = runner.last_command
             while self.fell_s is None and runner.sim.time_s < back_s + 0.005 + self.startup_gap_s - 1e-9:
                 if fallen(runner.tick(held_command=command), self.criteria):
                     self.fell_s = runner.sim.time_s

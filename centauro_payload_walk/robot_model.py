@@ -41,6 +41,27 @@ _MESH_PACKAGE_URI = "package://example-robot-data/"  # how the URDF names its me
 STANDING_FOOT_XY_M = {"lf": (0.47, 0.355), "rf": (0.47, -0.355), "lh": (-0.217, 0.355), "rh": (-0.217, -0.355)}
 
 
+# PD gain groups of the joints' position servos (config/shared.yaml: kp_<group>, kd_<group>; the simulator applies
+# them, the controller reconstructs a held setpoint from them)
+JOINT_GROUPS = ("leg", "ankle", "wheel", "torso", "arm", "wrist", "head")
+JOINT_GAIN_RANGE = (0.01, 20000.0)  # of every kp_<group> [N m/rad] and kd_<group> [N m s/rad]
+
+
+def joint_group(name: str) -> str:
+    """PD gain group of a joint."""
+    if name.startswith(("hip_", "knee_")):
+        return "leg"
+    if name.startswith("ankle_"):
+        return "ankle"
+    if name.startswith("j_wheel"):
+        return "wheel"
+    if name == "torso_yaw":
+        return "torso"
+    if name.startswith("j_arm"):
+        return "wrist" if name[-1] in "56" else "arm"
+    return "head"
+
+
 def leg_joints(leg: str) -> tuple[str, ...]:
     i = LEG_INDEX[leg]
     return (f"hip_yaw_{i}", f"hip_pitch_{i}", f"knee_pitch_{i}", f"ankle_pitch_{i}", f"ankle_yaw_{i}", f"j_wheel_{i}")

@@ -39,3 +39,24 @@
     # 3.5 -> 4.1 / 4.7 cm, test-3 reactive on < 3 loaded feet 1.5 -> 2.5 %, test-1-fast reactive's ZMP share above
     # nominal's (docs/tracking_history.md, "the load weighting's ratchet, and rolling wheels")
     odometry_rolling_wheels: false
+    # Joint impedance of the position servos, per group (robot_model.JOINT_GROUPS): the simulator's actuators (applied at
+    # its next ~/reset), and the whole-body controller's restart mid-walk, which puts its model at the setpoint the
+    # joints hold, q + (tau + kd dq) / kp from the measured joints: the measured ones sag under the load below it, and
+    # a model seeded from them commanded a sag more (headless, docs/faults_history.md: 3 of 36 restarts fell).
+    # Legs 4500 (was 3000): less sag under 137 kg + payload. Wheels 3000 (was 300; the torque limit, 35 N m, still
+    # caps them): a held wheel at 300 turned under the traction of a loaded foot, and on the step's edge the
+    # sphere rolled off (test-3 fell at 22 s). Both together get test-3 up the step; either alone does not.
+    kp_leg: 4500.0
+    kd_leg: 45.0
+    kp_ankle: 1500.0
+    kd_ankle: 15.0
+    kp_wheel: 3000.0
+    kd_wheel: 30.0
+    kp_torso: 2000.0
+    kd_torso: 20.0
+    kp_arm: 1500.0
+    kd_arm: 15.0
+    kp_wrist: 300.0
+    kd_wrist: 3.0
+    kp_head: 50.0
+    kd_head: 1.0

@@ -19,21 +19,4 @@ sim_bridge:
     ground_truth_rate_hz: 100.0
     tf_rate_hz: 50.0            # [Hz, sim time] /tf for RViz / Foxglove (0 = off); read at start-up
     ground_truth_markers_rate_hz: 10.0  # [Hz, sim time] /sim/ground_truth/markers (0 = off); read at start-up
-    # Joint impedance (position actuators), per group; applied at the next ~/reset.
-    # Legs 4500 (was 3000): less sag under 137 kg + payload. Wheels 3000 (was 300; the torque limit, 35 N m, still
-    # caps them): a held wheel at 300 turned under the traction of a loaded foot, and on the step's edge the
-    # sphere rolled off (test-3 fell at 22 s). Both together get test-3 up the step; either alone does not.
-    kp_leg: 4500.0
-    kd_leg: 45.0
-    kp_ankle: 1500.0
-    kd_ankle: 15.0
-    kp_wheel: 3000.0
-    kd_wheel: 30.0
-    kp_torso: 2000.0
-    kd_torso: 20.0
-    kp_arm: 1500.0
-    kd_arm: 15.0
-    kp_wrist: 300.0
-    kd_wrist: 3.0
-    kp_head: 50.0
-    kd_head: 1.0
+    # Joint impedance (kp_<group>, kd_<group>): config/shared.yaml (the controller reads it too)

@@ -53,7 +53,7 @@ from centauro_payload_walk.errors import ConfigError, InputError
 from centauro_payload_walk.estimator.config import ESTIMATOR_PERIOD_S
 from centauro_payload_walk.loop_stats import LoopPhases, LoopStats
 from centauro_payload_walk.planner.config import REFERENCE_PERIOD_S
-from centauro_payload_walk.robot_model import load_robot_model
+from centauro_payload_walk.robot_model import JOINT_GAIN_RANGE, JOINT_GROUPS, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.cdr_layout import CdrLayout
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
@@ -64,7 +64,6 @@ from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointS
 from sim_bridge.command_latency import MAX_LATENCY_TICKS, CommandLatency
 from sim_bridge.lockstep import COMMAND, LockstepBarrier
 from sim_bridge.missed_ticks import MissedTicks
-from sim_bridge.mujoco_model import JOINT_GROUPS
 from sim_bridge.simulation import MAX_PAYLOAD_KG, GroundTruth, SimConfig, Simulation, ground_truth_every_ticks
 
 # The outputs lockstep can wait for: contract key -> (message type, period [s]).
@@ -116,7 +115,7 @@ PARAMS = [
     ParamSpec("terrain_step_height_m", "step height [m]", 0.01, 0.3),
 ] + [
     ParamSpec(f"{kind}_{group}", f"joint {'stiffness [N m/rad]' if kind == 'kp' else 'damping [N m s/rad]'} of the "
-              f"{group} joints; applied at the next ~/reset", 0.01, 20000.0)
+              f"{group} joints; applied at the next ~/reset", *JOINT_GAIN_RANGE)
     for group in JOINT_GROUPS for kind in ("kp", "kd")
 ]
 

@@ -205,6 +205,23 @@ class HeadlessRunner:
         _log_truth(self._log, truth)
         return truth
 
+    def restart_controller(self) -> JointCommand:
+        """A new controller as a respawned whole_body_controller node starts: built from the parameters, reset from
+        the first joint state it gets (positions, velocities, torques) as started in a running graph, the arm pose
+        the scenario driver re-sends; returns the command of its first tick, which has no IMU sample yet (the node
+        tracks nothing then). The caller plays what the simulator does with it (e.g. `tick(held_command=...)`)."""
+        estimator = EstimatorConfig.from_parameters(self.config.parameters("com_estimator"))
+        self.controller = WholeBodyController(
+            ControllerConfig.from_parameters(self.config.parameters("whole_body_controller")), self.robot,
+            contact_thresholds(estimator))
+        joints = self.sim.joint_state()
+        self.controller.reset(joints.position_rad, in_running_graph=True,
+                              joint_velocities_radps=joints.velocity_radps, joint_efforts_nm=joints.effort_nm)
+        pose = self.config.scenario.arm_pose_at(self.sim.time_s)
+        if pose is not None:
+            self.controller.set_arm_target(ARM_JOINTS, pose.positions_rad)
+        return self.controller.step(self.sim.time_s, None, joints, None)
+
     def _timed(self, name: str, work: Callable[[], Any]) -> Any:
         started = time.perf_counter()
         result = work()

@@ -22,35 +22,21 @@ from centauro_payload_walk.robot_model import (
     CONTACT_FRAMES,
     HAND_FRAMES,
     IMU_FRAME,
+    JOINT_GROUPS,
     LEG_INDEX,
     WHEEL_RADIUS_M,
     RobotModel,
+    joint_group,
 )
 from centauro_payload_walk.terrain import Terrain
 
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 2, 1  # robot geoms touch ground geoms only
 GROUND_CONTYPE, GROUND_CONAFFINITY = 1, 1
 PAYLOAD_RADIUS_M = 0.08  # visual sphere and inertia of the payload (solid sphere)
-JOINT_GROUPS = ("leg", "ankle", "wheel", "torso", "arm", "wrist", "head")
-
-
-def joint_group(name: str) -> str:
-    """PD gain group of a joint."""
-    if name.startswith(("hip_", "knee_")):
-        return "leg"
-    if name.startswith("ankle_"):
-        return "ankle"
-    if name.startswith("j_wheel"):
-        return "wheel"
-    if name == "torso_yaw":
-        return "torso"
-    if name.startswith("j_arm"):
-        return "wrist" if name[-1] in "56" else "arm"
-    return "head"
 
 
 def _default_gains(prefix: str) -> dict[str, float]:
-    values = parameter_defaults("sim_bridge")  # config/sim_bridge.yaml is the one source of the defaults
+    values = parameter_defaults("sim_bridge")  # config/shared.yaml is the one source of the defaults
     return {group: float(values[f"{prefix}_{group}"]) for group in JOINT_GROUPS}
 
 

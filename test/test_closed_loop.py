@@ -212,6 +212,43 @@ def test_a_planner_reset_at_the_worst_gait_phase_walks_on_without_a_lunge() -> N
     assert forward_mps.max() < 0.6, forward_mps.max()
 
 
+def test_a_controller_restarted_mid_walk_walks_on() -> None:
+    """The fault scenario, the controller gone at 18.0 s (the respawn test's kill) for 0.3 s of sim time, the simulator
+    holding its last command, then restarted as its node starts (HeadlessRunner.restart_controller: the first tick
+    without an IMU sample, none for the next 0.125 s, the planner re-planning at the return and once more for that gap
+    in the commands; a recorded graph run). Seeded from the measured joints, which sag under the 20 kg below the
+    command they hold, it fell at 23.45 s (model - IMU 31.9 deg); seeded from the servos' setpoint it walks on
+    (bench/bench_controller_gap.py --restart --startup-gap 0.125, docs/faults_history.md)."""
+    scenario = parse_scenario("fault", walk_scenario(25.0), arm_pose_table())
+    runner = HeadlessRunner(RunConfig(scenario=scenario, reactive=True))
+    while runner.sim.time_s < 18.0 - 1e-9:
+        runner.tick()
+    held = runner.last_command
+    while runner.sim.time_s < 18.3 - 1e-9:  # shorter than the planner's controller_missed_periods: it walks on
+        runner.tick(held_command=held)
+    first = runner.restart_controller()
+    # what the servos drive the joints to: the held command plus its velocity feed-forward (sim_bridge)
+    kp, kd = runner.controller.config.servo_gains(runner.robot.joint_names)
+    target = held.position_rad + kd / kp * held.velocity_radps  # type: ignore[union-attr]
+    assert np.abs(runner.sim.joint_state().position_rad - target).max() > 0.03  # knees, ankles, arms sag
+    assert np.abs(first.position_rad - target).max() < 2e-3
+    while runner.sim.time_s < 18.43 - 1e-9:  # its first tick, then its start-up
+        runner.tick(held_command=first)
+    x_back = runner.sim.ground_truth().pelvis_position_m[0]
+    criteria, tilts = JudgingCriteria(), []
+    for _replan in range(2):  # at the controller's return, then for the 0.13 s gap in its commands, 10 ms apart
+        runner.planner.reset()
+        for _ in range(2):
+            runner.tick()
+    while runner.sim.time_s < 25.0 - 1e-9:
+        truth = runner.tick()
+        assert truth.pelvis_position_m[2] > criteria.min_pelvis_height_m, runner.sim.time_s
+        assert truth.non_foot_contacts <= criteria.max_non_foot_contacts, runner.sim.time_s
+        tilts.append(np.degrees(runner.controller.orientation_discrepancy_rad(runner.sim.imu())))
+    assert max(tilts) < 10.0, max(tilts)
+    assert truth.pelvis_position_m[0] - x_back > 0.15  # walking on: ~0.05 m/s
+
+
 def test_backward_walking_with_the_payload_does_not_fall() -> None:
     """`backward` (test-1's payload and arm pose, 0.05 m/s backwards from 4 s) for 24 s, reactive. With the paper's
     crawl order and the frame at the command at once it fell at 22.1 s (0.38 of 0.92 m; nominal at 9.9 s, tipped

@@ -127,6 +127,32 @@ def test_a_controller_back_from_missed_ticks_joins_the_robot_that_tipped_meanwhi
         np.testing.assert_allclose(point, measured.foot_position_m[i], atol=0.01, err_msg=leg)
 
 
+def test_a_controller_restarted_mid_walk_starts_at_the_setpoint_the_servos_hold(
+        controller: WholeBodyController) -> None:
+    """The joints sag under the load below the command they hold: a restarted controller's model (hence its first
+    command) starts at that setpoint, read back from the measured torques, not at the sagged joints (which it then
+    commanded, and the robot sagged once more); at the start of a run, or without torques, at the measured joints."""
+    robot = load_robot_model()
+    kp, kd = controller.config.servo_gains(robot.joint_names)
+    setpoint = robot.q_standing[7:].copy()
+    sag = np.zeros(robot.n_joints)
+    for name, rad in (("knee_pitch_1", 0.03), ("ankle_pitch_4", -0.03), ("j_arm1_2", 0.025), ("hip_pitch_2", 0.01)):
+        sag[robot.joint_index(name)] = rad
+    velocity = np.zeros(robot.n_joints)
+    velocity[robot.joint_index("knee_pitch_1")] = -0.2  # still settling: the damping's share of the torque
+    measured = setpoint - sag
+    effort = kp * (setpoint - measured) - kd * velocity
+    controller.reset(measured, in_running_graph=True, joint_velocities_radps=velocity, joint_efforts_nm=effort)
+    np.testing.assert_allclose(controller.step(20.0, None).position_rad, setpoint, atol=1e-12)
+    for running, velocities, efforts in ((True, None, None), (False, velocity, effort)):
+        controller.reset(measured, in_running_graph=running, joint_velocities_radps=velocities,
+                         joint_efforts_nm=efforts)
+        np.testing.assert_allclose(controller.step(20.0, None).position_rad, measured, atol=1e-12)
+    effort[3] = np.nan
+    with pytest.raises(InputError):
+        controller.reset(measured, in_running_graph=True, joint_velocities_radps=velocity, joint_efforts_nm=effort)
+
+
 def test_a_controller_restarted_in_a_running_graph_tracks_and_joins_only_a_reference_made_after_its_start(
         controller: WholeBodyController) -> None:
     """The plan it finds was made while the robot stood without a controller: it holds, and joins the planner's

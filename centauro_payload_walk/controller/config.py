@@ -10,8 +10,11 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
+import numpy as np
+
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.resources import parameter_defaults
+from centauro_payload_walk.robot_model import JOINT_GAIN_RANGE, JOINT_GROUPS, joint_group
 
 NODE_NAME = "whole_body_controller"
 # (min, max) of every field; the node's parameter descriptors use the same ranges.
@@ -40,6 +43,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "front_swing_lowering_m": (0.0, 0.1),
     "front_swing_lowering_ramp_s": (0.01, 5.0),
     "odometry_full_load_n": (0.0, 1e4),
+    **{f"{kind}_{group}": JOINT_GAIN_RANGE for group in JOINT_GROUPS for kind in ("kp", "kd")},
 }
 SWITCHES = ("odometry_rolling_wheels",)  # bool fields (every other field is a number in RANGES)
 GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body", "alignment_gain")
@@ -78,6 +82,22 @@ class ControllerConfig:
     front_swing_lowering_ramp_s: float  # time the lowering takes to come in and to go out (rate-limited)
     odometry_full_load_n: float  # a stance foot counts in the leg odometry by its load up to this; 0 = all alike
     odometry_rolling_wheels: bool  # the leg odometry's feet are the wheels' rolling ground points (SWITCHES)
+    # The joints' position servos (config/shared.yaml, the simulator's): stiffness [N m/rad], damping [N m s/rad];
+    # a controller restarted mid-walk reads the setpoint its predecessor left from the measured torques with them
+    kp_leg: float
+    kd_leg: float
+    kp_ankle: float
+    kd_ankle: float
+    kp_wheel: float
+    kd_wheel: float
+    kp_torso: float
+    kd_torso: float
+    kp_arm: float
+    kd_arm: float
+    kp_wrist: float
+    kd_wrist: float
+    kp_head: float
+    kd_head: float
 
     def __post_init__(self) -> None:
         for item in fields(self):
@@ -97,6 +117,12 @@ class ControllerConfig:
                 raise ConfigError(name, f"gain x control_period_s must be < 1, got {getattr(self, name):g} /s")
         if self.reference_timeout_s < self.control_period_s:
             raise ConfigError("reference_timeout_s", "must be at least one control period")
+
+    def servo_gains(self, joint_names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """(kp [N m/rad], kd [N m s/rad]) of each joint's position servo, in the order of `joint_names`."""
+        groups = [joint_group(name) for name in joint_names]
+        return (np.array([getattr(self, f"kp_{g}") for g in groups]),
+                np.array([getattr(self, f"kd_{g}") for g in groups]))
 
     @classmethod
     def from_parameters(cls, values: dict[str, Any]) -> ControllerConfig:

@@ -150,6 +150,20 @@ def rate_limited(value: float, goal: float, rate_per_s: float, dt_s: float) -> t
     return value + step, step / dt_s
 
 
+def servo_setpoint_rad(position_rad: np.ndarray, velocity_radps: np.ndarray, effort_nm: np.ndarray,
+                       kp_nm_per_rad: np.ndarray, kd_nms_per_rad: np.ndarray) -> np.ndarray:
+    """The setpoint a position servo drives its joint to, from the joint's measured position, velocity and torque
+    (all (n,)): tau = kp (q_set - q) - kd dq, so q_set = q + (tau + kd dq) / kp. For a held command (q_ref, dq_ref)
+    that is q_ref + kd / kp dq_ref (sim_bridge's actuators): a restarted controller commanding it at rest drives the
+    joints where its predecessor's last command did. Raises InputError on non-finite or misshaped input."""
+    arrays = [np.asarray(a, dtype=float) for a in (position_rad, velocity_radps, effort_nm, kp_nm_per_rad,
+                                                   kd_nms_per_rad)]
+    if any(a.shape != arrays[0].shape for a in arrays) or not all(np.isfinite(a).all() for a in arrays):
+        raise InputError("the servo setpoint needs finite positions, velocities, torques and gains of one shape")
+    position, velocity, effort, kp, kd = arrays
+    return position + (effort + kd * velocity) / kp
+
+
 @dataclass(frozen=True)
 class TouchdownKnees:
     """The measured knee bends [rad] of one leg pair's touchdowns (planned instants) so far."""
@@ -366,15 +380,24 @@ class WholeBodyController:
                        odometry_full_load_n=self._config.odometry_full_load_n,
                        rolling_wheels=self._config.odometry_rolling_wheels)
 
-    def reset(self, joint_positions: np.ndarray | None = None, in_running_graph: bool = False) -> None:
+    def reset(self, joint_positions: np.ndarray | None = None, in_running_graph: bool = False,
+              joint_velocities_radps: np.ndarray | None = None, joint_efforts_nm: np.ndarray | None = None) -> None:
         """Model back to the standing base pose with `joint_positions` (39,), or the standing joints if None.
         `in_running_graph`: (re)started mid-walk, the first frame join also puts the model where the base state has
-        the robot (see `_join_frame`); at the start of a run the robot stands as the model does."""
+        the robot (see `_join_frame`); at the start of a run the robot stands as the model does. Restarted mid-walk
+        with the measured velocities and torques (39,) too, the model's joints start at the setpoint the position
+        servos hold (`servo_setpoint_rad`), not at the measured joints: under the load these sag below it (knees,
+        ankles, arms 0.02-0.04 rad with 2 x 10 kg), a model seeded from them commanded that sag once more, and the
+        robot walked on bent that much more: headless, 3 of 36 restarts over a gait cycle fell 4.4-5.5 s after the
+        return; seeded from the setpoint (or from the last command itself), none of those 3 (docs/faults_history.md)."""
         q = self._robot.q_standing.copy()
         if joint_positions is not None:
             joints = np.asarray(joint_positions, dtype=float)
             if joints.shape != (self._robot.n_joints,) or not np.isfinite(joints).all():
                 raise InputError(f"joint_positions must be a finite ({self._robot.n_joints},) vector")
+            if in_running_graph and joint_velocities_radps is not None and joint_efforts_nm is not None:
+                kp, kd = self._config.servo_gains(self._robot.joint_names)
+                joints = servo_setpoint_rad(joints, joint_velocities_radps, joint_efforts_nm, kp, kd)
             q[7:] = joints
             active = 7 + self._joint_indices
             q[active] = np.clip(q[active], self._q_lower, self._q_upper)

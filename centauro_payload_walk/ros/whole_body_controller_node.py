@@ -53,7 +53,7 @@ from centauro_payload_walk.degraded_modes import DegradedMode, Level
 from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.planner.config import JOINING_AFTER_S, REFERENCE_PERIOD_S
-from centauro_payload_walk.robot_model import BASE_FRAME, load_robot_model
+from centauro_payload_walk.robot_model import BASE_FRAME, JOINT_GROUPS, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.cdr_layout import CdrLayout
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
@@ -94,6 +94,9 @@ _DESCRIPTIONS = {
                             "force up to this [N]; 0 = all alike",
     "odometry_rolling_wheels": "base state: each foot of the leg odometry is its wheel's ground point, rolled along as "
                                "the wheel body turns; false = the contact frames, standing still",
+    **{f"{kind}_{group}": f"the {group} joints' position servo {unit} (config/shared.yaml, the simulator's): a "
+       "restart mid-walk seeds the model at the setpoint the joints hold, from the measured torques"
+       for group in JOINT_GROUPS for kind, unit in (("kp", "stiffness [N m/rad]"), ("kd", "damping [N m s/rad]"))},
 }
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
@@ -277,10 +280,13 @@ class WholeBodyControllerNode(Node):
             if set(joints.names) != self._known_joints:
                 self._reject("joint_states", "the first joint state must hold all joints (it sets the posture)")
                 return False
-            positions = np.empty(self._robot.n_joints)
-            positions[[self._joint_index[n] for n in joints.names]] = joints.position_rad
+            order = [self._joint_index[n] for n in joints.names]
+            positions, velocities, efforts = (np.empty(self._robot.n_joints) for _ in range(3))
+            positions[order], velocities[order], efforts[order] = (joints.position_rad, joints.velocity_radps,
+                                                                   joints.effort_nm)
             self._started_in_running_graph = joints.stamp_s > JOINING_AFTER_S
-            self.core.reset(positions, in_running_graph=self._started_in_running_graph)
+            self.core.reset(positions, in_running_graph=self._started_in_running_graph,
+                            joint_velocities_radps=velocities, joint_efforts_nm=efforts)
             if self._pending_arm_goal is not None:
                 self.core.set_arm_target(*self._pending_arm_goal)  # validated when it arrived
                 self._pending_arm_goal = None
