@@ -36,11 +36,6 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17): with fixes 16-17 (a restart in mid-swing, swings 0.39 m high) it passed "
-                   "10 of 12 runs at load 14-21, its schedule 5 of 7 recorded, and 8 of 8 quiet (load 0.6-3.7; "
-                   "2026-12-17); every failure fell 4.6-15.3 s after the restarted controller's return, cause not "
-                   "found; docs/faults_history.md",
-                   strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = respawn_faults()
     prober = spinner.add(Node(f"respawn_prober_{os.getpid()}"))
