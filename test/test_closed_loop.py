@@ -230,7 +230,7 @@ def test_a_controller_restarted_mid_walk_walks_on() -> None:
     # what the servos drive the joints to: the held command plus its velocity feed-forward (sim_bridge)
     kp, kd = runner.controller.config.servo_gains(runner.robot.joint_names)
     target = held.position_rad + kd / kp * held.velocity_radps  # type: ignore[union-attr]
-    assert np.abs(runner.sim.joint_state().position_rad - target).max() > 0.03  # knees, ankles, arms sag
+    assert np.abs(runner.sim.joint_state().position_rad - target).max() > 0.03  # ankles, arms sag
     assert np.abs(first.position_rad - target).max() < 2e-3
     while runner.sim.time_s < 18.43 - 1e-9:  # its first tick, then its start-up
         runner.tick(held_command=first)

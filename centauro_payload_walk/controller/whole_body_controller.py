@@ -387,7 +387,7 @@ class WholeBodyController:
         the robot (see `_join_frame`); at the start of a run the robot stands as the model does. Restarted mid-walk
         with the measured velocities and torques (39,) too, the model's joints start at the setpoint the position
         servos hold (`servo_setpoint_rad`), not at the measured joints: under the load these sag below it (ankles,
-        knees, arms 0.03-0.06 rad with 2 x 10 kg), a model seeded from them commanded that sag once more, and the
+        arms 0.03-0.06 rad with 2 x 10 kg), a model seeded from them commanded that sag once more, and the
         robot walked on bent that much more: headless, 3 of 36 restarts over a gait cycle fell 5.0-5.5 s after the
         return; seeded from the setpoint none of the 36 (docs/faults_history.md)."""
         q = self._robot.q_standing.copy()
