@@ -26,18 +26,20 @@ def _yaw(angle: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def estimate(t: float, left_kg: float, right_kg: float, yaw: float = 0.6, force_noise_n: float = 0.0,
-             rng: np.random.Generator | None = None) -> ComEstimate:
+             rng: np.random.Generator | None = None, vertical_accel_mps2: float = 0.0) -> ComEstimate:
     """What an exact estimator would output with point payloads at the hands, pelvis yawed by `yaw`."""
     rotation, quat = _yaw(yaw)
     total = left_kg + right_kg
     offset = (left_kg * (HANDS["left"] - COM) + right_kg * (HANDS["right"] - COM)) / (M + total)
     offset[2] = 0.0
     pelvis = np.array([1.0, -2.0, 0.8])
-    fz = (M + total) * GRAVITY_MPS2 / 4 + (rng.normal(0.0, force_noise_n, 4) if rng is not None else np.zeros(4))
+    noise = rng.normal(0.0, force_noise_n, 4) if rng is not None else np.zeros(4)
+    fz = (M + total) * (GRAVITY_MPS2 + vertical_accel_mps2) / 4 + noise
     zero = np.zeros(3)
     return ComEstimate(
         stamp_s=t, com_m=pelvis + rotation @ (COM + offset), com_nominal_m=pelvis + rotation @ COM,
-        com_offset_m=rotation @ offset, com_velocity_mps=zero, cop_m=zero,
+        com_offset_m=rotation @ offset, com_velocity_mps=zero,
+        com_acceleration_mps2=np.array([0.0, 0.0, vertical_accel_mps2]), cop_m=zero,
         contact_force_n={leg: np.array([0.0, 0.0, fz[i]]) for i, leg in enumerate(LEG_KEYS)},
         in_stance=dict.fromkeys(LEG_KEYS, True), pelvis_position_m=pelvis, pelvis_orientation_xyzw=quat,
         base_linear_velocity_mps=zero, base_angular_velocity_radps=zero, covariance_trace=0.0,
@@ -62,6 +64,23 @@ def test_a_still_asymmetric_payload_is_weighed_split_and_located_with_full_confi
     np.testing.assert_allclose(last.location_m, true_centre, atol=1e-3)  # in the pelvis frame despite the yaw
     assert last.mass_confidence == pytest.approx(1.0) and last.location_confidence > 0.3
     assert last.last_change_s is None
+
+
+def test_the_force_sum_is_weighed_with_the_vertical_acceleration_of_the_com() -> None:
+    # The CoM bobs as with the controller's front-swing lowering, the window not spanning whole periods: the forces
+    # then carry (M + m)(g + c_z''), whose window mean is not (M + m) g
+    identifier = PayloadIdentifier(CONFIG, M)
+    stamps = np.arange(0.0, 4.0, 0.01)
+    accel = 0.6 * np.sin(2.0 * np.pi * stamps / 3.2)
+    outputs = [identifier.step(estimate(float(t), 10.0, 5.0, vertical_accel_mps2=float(a)))
+               for t, a in zip(stamps, accel)]
+    window = stamps > stamps[-1] - CONFIG.window_s
+    weighed_with_g = float(np.mean((M + 15.0) * (GRAVITY_MPS2 + accel[window]) / GRAVITY_MPS2 - M))
+    assert abs(weighed_with_g - 15.0) > 0.5  # what sum f_z / g would read
+    last = outputs[-1]
+    assert last.mass_kg == pytest.approx(15.0, abs=1e-6)
+    assert last.hand_mass_kg["left"] == pytest.approx(10.0, abs=1e-3)
+    assert last.hand_mass_kg["right"] == pytest.approx(5.0, abs=1e-3)
 
 
 def test_confidence_is_low_at_start_and_rises_as_the_window_fills() -> None:

@@ -122,6 +122,7 @@ class ComEstimator:
             com_nominal_m=np.append(posterior.com_xy_m, com_nominal[2]),
             com_offset_m=np.append(posterior.offset_xy_m, 0.0),
             com_velocity_mps=np.append(posterior.com_velocity_xy_mps, 0.0),
+            com_acceleration_mps2=accel_world,
             cop_m=cop,
             contact_force_n={leg: base.contact_force_n[i] for i, leg in enumerate(LEG_KEYS)},
             in_stance={leg: bool(in_stance[i]) for i, leg in enumerate(LEG_KEYS)},

@@ -17,6 +17,7 @@ _VECTOR_SIZES = {
     "com_nominal_m": 3,
     "com_offset_m": 3,
     "com_velocity_mps": 3,
+    "com_acceleration_mps2": 3,
     "cop_m": 3,
     "pelvis_position_m": 3,
     "pelvis_orientation_xyzw": 4,
@@ -34,6 +35,9 @@ class ComEstimate:
     com_nominal_m: np.ndarray = field(repr=False)  # (3,) filtered nominal-model CoM c_hat (xy), z = nominal height
     com_offset_m: np.ndarray = field(repr=False)  # (3,) c_e_hat, z = 0
     com_velocity_mps: np.ndarray = field(repr=False)  # (3,) c'_hat, z = 0
+    # (3,) measured nominal CoM acceleration c'' (the pelvis IMU, gravity removed, plus the CoM-from-IMU lever term;
+    # the Kalman filter's xy measurement), z included
+    com_acceleration_mps2: np.ndarray = field(repr=False)
     cop_m: np.ndarray = field(repr=False)  # (3,) force-weighted mean of the stance contact points
     contact_force_n: Mapping[str, np.ndarray] = field(repr=False)  # leg -> (3,) ground force on the foot; 0 in swing
     in_stance: Mapping[str, bool]

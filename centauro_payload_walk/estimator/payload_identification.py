@@ -1,12 +1,17 @@
 """Online payload identification from the CoM estimator's outputs (ROS-free): how much is carried, and where.
 
-Inputs per estimator step (a ComEstimate): the eq. (9) contact forces, the Kalman filter's CoM offset c_e, the
-filtered nominal CoM, the pelvis orientation and the hand centres of the nominal model. No ground truth.
+Inputs per estimator step (a ComEstimate): the eq. (9) contact forces, the measured vertical CoM acceleration, the
+Kalman filter's CoM offset c_e, the filtered nominal CoM, the pelvis orientation and the hand centres of the nominal
+model. No ground truth.
 
-Mass. The vertical contact forces carry robot + payload: m_raw = sum f_z / g - M (M = nominal model mass). While
-walking a single sample is off by up to +-15 kg (swing dynamics break eq. (9)'s slow-motion assumption; four-foot
-phases read low, three-foot phases high), but the mean over two strides (3 s) is within 0.4 kg (measured in
-test-1, 2026-12-16): the estimate is the mean of m_raw over the last `window_s` since the last detected change.
+Mass. The vertical contact forces carry robot + payload as they accelerate: m_raw = sum f_z / (g + c_z'') - M
+(M = nominal model mass, c_z'' the estimator's measured vertical CoM acceleration). While walking a single sample
+is off by up to +-15 kg (swing dynamics break eq. (9)'s slow-motion assumption; four-foot phases read low,
+three-foot phases high), but the mean over two strides (3 s) is within 0.4 kg (measured in test-1, 2026-12-16):
+the estimate is the mean of m_raw over the last `window_s` since the last detected change. The c_z'' term matters
+when the CoM moves up and down within the window, e.g. the controller's front_swing_lowering_m (4 cm per front
+swing): with sum f_z / g, payload-pickup's left/right split after the pick-up was 2.74 kg off (median), with it
+1.83 kg (docs/tracking_history.md, "bent front landings as the default").
 
 Change. When the mean of the last `change_window_s` differs from the mean of the `window_s` before it by more than
 `change_threshold_kg`, the payload changed: the window restarts from the newest `change_window_s / 2`.
@@ -192,10 +197,13 @@ class PayloadIdentifier:
         force_z = float(sum(f[2] for f in estimate.contact_force_n.values()))
         if force_z < _MIN_LOADED_SHARE * self._nominal_mass_kg * GRAVITY_MPS2:
             return None
+        # floored: a landing's impact spike in the IMU must not divide by ~0 (the forces then carry the weight)
+        gravity_plus_accel = max(GRAVITY_MPS2 + float(estimate.com_acceleration_mps2[2]),
+                                 _MIN_LOADED_SHARE * GRAVITY_MPS2)
         heading_R_world = _heading_rotation(estimate.pelvis_orientation_xyzw).T
         row = np.empty(_Samples.WIDTH)
         row[_Samples.T] = estimate.stamp_s
-        row[_Samples.MASS] = force_z / GRAVITY_MPS2 - self._nominal_mass_kg
+        row[_Samples.MASS] = force_z / gravity_plus_accel - self._nominal_mass_kg
         row[_Samples.OFFSET] = (heading_R_world @ estimate.com_offset_m)[:2]
         row[_Samples.COM] = heading_R_world @ (estimate.com_nominal_m - estimate.pelvis_position_m)
         row[_Samples.HANDS] = np.concatenate([heading_R_world @ estimate.hand_position_m[side] for side in HAND_SIDES])
