@@ -47,20 +47,23 @@ whole_body_controller:
     # shortened step is counted, touchdowns_shortened on /diagnostics); 0 = off, the IK's 0.1 rad bound: the front
     # knees then land straight (every front landing of test-1, both modes). Alone at 0.4, test-1 reactive 30 s is on
     # < 3 loaded feet 3.2 % instead of 1.3 % (the bent leg lands 0.12-0.145 s late), hence front_swing_lowering_m.
-    # Off: with both (0.4, 0.04 m over 1.0 s) test-1..4 meet issue 14 items 3, 5, 6, but the model gap of test-1/2 is
-    # 4.8-5.2 cm (3.4-3.6) and test_payload_closed_loop's left/right split misses (median 2.7 kg, bound 2) (README
-    # issue 14, "Front knees: the CoM lowered for the front swings")
-    front_landing_knee_rad: 0.0
+    # 0.45, not 0.4: at the option's own bound the landed knee reads 0.3995 and counts straight (< 0.4 rad; test-4
+    # nominal 19 of 23 at 0.4). With 0.05 m over 1.5 s (below) test-1/2 land every front foot at 0.45 rad, 0.0 % on
+    # < 3 loaded feet reactive, model gap 4.4-4.5 cm (README issue 14, "bent front landings as the default")
+    front_landing_knee_rad: 0.45
     # [m] the CoM target is lowered this far below the planner's while a front foot is in its planned swing or, with
     # front_landing_knee_rad, down but not loaded again: the front leg is past its reach before its swing, and 2 cm
     # lower its hip reaches a foothold 0.62 m ahead with the knee at 0.42 rad instead of not at all (nominal leg,
     # pelvis 0.792 m high). test-1 reactive 30 s with the knee at 0.4: < 3 loaded feet 0.5 / 0.1 / 0.1 % and ZMP
     # max 21.5 / 20.9 / 3.9 cm at 0.02 / 0.03 / 0.04 m (the body pitched onto the front pair after the first front
-    # landings below 0.04); 0 = off (why: front_landing_knee_rad)
-    front_swing_lowering_m: 0.0
+    # landings below 0.04); 0 = off (the front knees then land straight). 0.05 over 1.5 s, not 0.04 over 1.0 s: the
+    # same in-rate would not have the front feet bent and on time at the first landings (0.04 over 1.5 s: ZMP kept
+    # 20 ms max 21.6 cm at 8.7 s, test-1 reactive); the slower rate keeps the model gap of test-1 reactive at 4.5 cm
+    # instead of 4.9 (knee 0.45, 76 s)
+    front_swing_lowering_m: 0.05
     # [s] the time the lowering takes to come in (from the front lift-off) and to go out (once the foot is loaded).
-    # 1.0, not 0.5: at 0.5 s test-2 reactive's offset error reached 5.1 cm (issue 14's bound 5) and the model gap
-    # 6.5 cm; at 1.0 s 4.1 and 5.2 cm (76 s)
-    front_swing_lowering_ramp_s: 1.0
+    # 1.5: at 0.5 s test-2 reactive's offset error reached 5.1 cm (issue 14's bound 5) and the model gap 6.5 cm; at
+    # 1.0 s 4.1 and 5.2 cm (knee 0.4, 0.04 m, 76 s); at 1.5 s with 0.05 m 3.6 and 4.5 cm (knee 0.45)
+    front_swing_lowering_ramp_s: 1.5
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

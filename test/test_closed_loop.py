@@ -143,11 +143,6 @@ def test_short_test_1_reactive_tracks_the_command_on_the_robot_it_measures(
     assert knees.touchdowns >= 15 and knees.hind_knees.straight == 0, knees  # the front knees: the test below
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14 item 3, open by default: every front foot of test-1 lands with the "
-                   "knee at the IK's 0.10 rad bound (30 s reactive: 9 of 9); front_landing_knee_rad 0.4 with "
-                   "front_swing_lowering_m 0.04 lands them at 0.40 rad with nothing tipping, but is off: model gap "
-                   "4.8-5.2 cm in test-1/2 and the payload pick-up's split (docs/tracking_history.md, \"Front knees: "
-                   "the CoM lowered for the front swings\")")
 def test_short_test_1_reactive_front_knees_land_bent(
     short_test_1_runs: dict[str, tuple[HeadlessRunner, RunResult]],
 ) -> None:

@@ -49,18 +49,17 @@ the hold targets): the simulator's feet are spheres (locked wheels), so a foot t
 even though the contact frame of the nominal model stays put. Position (3) + tilt (2) uses all five leg joints.
 Stance feet hold the point where they touched down (the planner's foot position at the first stance tick, then
 moved with the alignment); swing feet follow the planner. The knees are kept KNEE_MIN_BEND_RAD from straight.
-With `front_landing_knee_rad` (off by default) a front knee is kept that bent from lift-off until the base state
+With `front_landing_knee_rad` (0.45 rad) a front knee is kept that bent from lift-off until the base state
 has its foot loaded again, and the landed foot is held where it landed: the front leg is past its reach before its
 swing, and a knee held bent only in the air straightens to reach down (docs/tracking_history.md, "Front knees: what the
 leg can do"). Alone it tips (test-1 reactive 30 s: on fewer than three loaded feet 3.2 % instead of 1.3 %: the bent leg
-lands 0.12-0.145 s late, the body then pitches onto the front pair), so with `front_swing_lowering_m` (off by
-default; 0.04 m measured) the CoM target is that far below the planner's (rate-limited over
-`front_swing_lowering_ramp_s`) while a front foot is in its planned swing or down but not loaded yet: near the edge
-of the leg's reach a few cm of hip height decide between a bent knee and none (nominal leg, foothold 0.62 m ahead of
-the pelvis: out of reach at 0.792 m, 0.42 rad 2 cm lower); the bent front feet land on time and nothing tips
-(test-1/2 reactive 76 s: 0.0 % on fewer than three loaded feet), but the model gap of test-1/2 grows to 4.8-5.2 cm
-and the payload pick-up's left/right split misses its bound, so both stay off (docs/tracking_history.md, "Front knees:
-the CoM lowered for the front swings").
+lands 0.12-0.145 s late, the body then pitches onto the front pair), so with `front_swing_lowering_m` (0.05 m,
+rate-limited over `front_swing_lowering_ramp_s`, 1.5 s) the CoM target is that far below the planner's while a front
+foot is in its planned swing or down but not loaded yet: near the edge of the leg's reach a few cm of hip height
+decide between a bent knee and none (nominal leg, foothold 0.62 m ahead of the pelvis: out of reach at 0.792 m,
+0.42 rad 2 cm lower); the bent front feet land on time and nothing tips (test-1/2 reactive 76 s: 0.0 % on fewer
+than three loaded feet, model gap 4.5 cm; docs/tracking_history.md, "Front knees: the CoM lowered for the front
+swings" and "bent front landings as the default").
 Without a reference, or with one older than `reference_timeout_s`, the controller holds: CoM, pelvis orientation
 and feet keep the model's values of the moment the hold began (the arms still go to their commanded target).
 A controller that missed more than `reference_timeout_s` of ticks (paused, starved of CPU: the simulator held its
