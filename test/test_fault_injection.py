@@ -37,9 +37,10 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 @pytest.mark.scenario
 @pytest.mark.xfail(reason="flaky (issue 17): the restarted controller's fall is fixed (fix 18: headless 0 of 36, "
-                   "10 of 10 here before the bent front landings were the default); with them, 1 of 2 CIs of the "
-                   "merge (0fb59cb, 2026-12-18) fell at 17.9 s, before the controller's kill at 18 s, 6 s after the "
-                   "restarted planner's return, heading -51 deg; cause not found; docs/faults_history.md",
+                   "10 of 10 here before the bent front landings were the default); with them, 2 of 3 CIs of the "
+                   "merge (2026-12-18) fell: at 17.9 s, 6 s after the restarted planner's return (heading -51 deg), "
+                   "and at 30.7 s, 11 s after the restarted controller's (heading -68 deg); the headless schedule "
+                   "does not fall; cause not found; docs/faults_history.md",
                    strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = respawn_faults()
