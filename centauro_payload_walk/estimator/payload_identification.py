@@ -52,6 +52,7 @@ from centauro_payload_walk.validation import finite_array
 HAND_SIDES = tuple(HAND_FRAMES)  # ("left", "right")
 _BLOCKS = 4  # batch means of the window for the standard error
 _MIN_LOADED_SHARE = 0.5  # a force sum below this share of the nominal weight: airborne / falling, sample skipped
+_MIN_GRAVITY_SHARE = 0.5  # g + c_z'' floored at this share of g: a landing's impact spike must not divide by ~0
 _MIN_MASS_STD_KG = 0.1  # floor of the mass row's weight in the split
 
 # Valid ranges (the node's parameter descriptors use them too); names as in config/com_estimator.yaml.
@@ -197,9 +198,8 @@ class PayloadIdentifier:
         force_z = float(sum(f[2] for f in estimate.contact_force_n.values()))
         if force_z < _MIN_LOADED_SHARE * self._nominal_mass_kg * GRAVITY_MPS2:
             return None
-        # floored: a landing's impact spike in the IMU must not divide by ~0 (the forces then carry the weight)
         gravity_plus_accel = max(GRAVITY_MPS2 + float(estimate.com_acceleration_mps2[2]),
-                                 _MIN_LOADED_SHARE * GRAVITY_MPS2)
+                                 _MIN_GRAVITY_SHARE * GRAVITY_MPS2)
         heading_R_world = _heading_rotation(estimate.pelvis_orientation_xyzw).T
         row = np.empty(_Samples.WIDTH)
         row[_Samples.T] = estimate.stamp_s
