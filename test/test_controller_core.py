@@ -196,6 +196,30 @@ def test_stance_feet_hold_touchdown_and_swing_feet_follow(controller: WholeBodyC
     np.testing.assert_allclose(model_feet(controller)["lf"], touchdown, atol=1e-3)
 
 
+def test_a_foot_held_mid_swing_lands_when_the_reference_has_it_down(controller: WholeBodyController) -> None:
+    """The planner died while rh swung: the controller held it where it was, in the air. The restarted planner's
+    first references reached the controller 0.3 s after its join, once that plan had landed rh (graph run,
+    2026-12-18: rh commanded 3.7-4.2 cm up as a stance foot from 11.1 s to 17 s, the robot on two feet whenever
+    another foot swung). Back from the hold, rh goes down to the reference's foothold, not on standing in the air."""
+    start = model_feet(controller)
+    base = standing_reference(0.0)
+    up = dict(base.foot_position_m) | {"rh": start["rh"] + np.array([0.0, 0.0, 0.05])}
+    for k in range(100):  # rh in its planned swing, 5 cm up
+        controller.step(k * DT, replace(base, stamp_s=k * DT, foot_position_m=up,
+                                        in_contact={leg: leg != "rh" for leg in LEG_KEYS}))
+    assert model_feet(controller)["rh"][2] > start["rh"][2] + 0.04
+    for k in range(100, 200):  # no reference: held, rh latched in the air
+        controller.step(k * DT, None)
+    assert not controller.stats.tracking and model_feet(controller)["rh"][2] > start["rh"][2] + 0.04
+    down = dict(base.foot_position_m) | {"rh": start["rh"]}
+    for k in range(200, 400):  # the new plan has rh down (all four in contact)
+        controller.step(k * DT, replace(base, stamp_s=k * DT, foot_position_m=down))
+    assert controller.stats.tracking
+    np.testing.assert_allclose(model_feet(controller)["rh"], start["rh"], atol=2e-3)
+    for leg in ("lf", "rf", "lh"):  # the feet the hold latched on the ground stay there
+        np.testing.assert_allclose(model_feet(controller)[leg], start[leg], atol=2e-4)
+
+
 def test_arm_target_is_reached_under_the_velocity_cap(controller: WholeBodyController) -> None:
     robot = load_robot_model()
     cap = 0.4

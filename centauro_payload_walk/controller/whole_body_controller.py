@@ -62,6 +62,11 @@ than three loaded feet, model gap 4.5 cm; docs/tracking_history.md, "Front knees
 swings" and "bent front landings as the default").
 Without a reference, or with one older than `reference_timeout_s`, the controller holds: CoM, pelvis orientation
 and feet keep the model's values of the moment the hold began (the arms still go to their commanded target).
+A foot the hold latched in its planned swing is in the air, not a stance foot: once tracking resumes it follows
+the plan, and lands at the planner's foothold if the reference has it down by then. Kept as a stance point, it stood
+in the air until its next swing: the planner died while rh swung, the restarted planner's first references reached
+the controller 0.3 s after its join, when that plan had landed rh, and rh was commanded 3.7-4.2 cm up from 11.1 s
+to 17 s, the robot on two feet whenever another foot swung (graph run, 2026-12-18; docs/faults_history.md).
 A controller that missed more than `reference_timeout_s` of ticks (paused, starved of CPU: the simulator held its
 last command meanwhile), or was restarted in a running graph, holds too, until a reference made after its return:
 the plan ran on while the robot stood (a restarted controller found a plan at rest with its CoM 10 cm ahead of the
@@ -310,6 +315,8 @@ class WholeBodyController:
 
         self._tracking = False
         self._stance_point_m: dict[str, np.ndarray | None] = {}  # latched stance target; None while swinging
+        # feet in their planned swing when a hold latched them where they were, in the air: not stance points
+        self._held_mid_swing: set[str] = set()
         self._frame_joins = 0
         self._last_frame_shift_m = 0.0
         n = len(self._columns)
@@ -413,6 +420,7 @@ class WholeBodyController:
         self._unloaded_ticks = dict.fromkeys(LEG_KEYS, 0)
         self._foothold_m = {}
         self._com_lowered_m = 0.0
+        self._held_mid_swing = set()
         self._enter_hold()
         self._level1.reset()
         self._level2.reset()
@@ -467,11 +475,16 @@ class WholeBodyController:
             tracking = joined is not None  # a reference of a frame not joined yet would drag the robot: hold
             self._measured = joined or self._measured
         if reference is not None and tracking:
+            if not self._tracking:  # back from a hold: a foot it latched mid-swing lands (or swings on) by the plan
+                for leg in self._held_mid_swing:
+                    self._stance_point_m[leg] = None
+                self._held_mid_swing = set()
             touched_down = self._set_reference_targets(reference)
             if joints is not None and self._measured is not None:
                 self._count_touchdowns(touched_down, joints)
                 self._count_landings(reference.in_contact, self._measured, joints)
         elif self._tracking:
+            self._held_mid_swing = {leg for leg, point in self._stance_point_m.items() if point is None}
             self._enter_hold()
         self._tracking = tracking
         self._alignment = self._align(self._measured) if self._measured is not None else (0.0, 0.0)
