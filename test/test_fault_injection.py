@@ -36,11 +36,13 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17): the restarted controller's fall is fixed (fix 18: headless 0 of 36, "
-                   "10 of 10 here before the bent front landings were the default); with them, 2 of 3 CIs of the "
-                   "merge (2026-12-18) fell: at 17.9 s, 6 s after the restarted planner's return (heading -51 deg), "
-                   "and at 30.7 s, 11 s after the restarted controller's (heading -68 deg); the headless schedule "
-                   "does not fall; cause not found; docs/faults_history.md",
+@pytest.mark.xfail(reason="flaky (issue 17): 2 of 4 CIs of 2026-12-18 fell, at 17.9 s after the restarted planner's "
+                   "return and at 30.7 s after the restarted controller's. A cause of the first is fixed: the "
+                   "controller kept a foot its hold had latched mid-swing in the air as a stance foot once the "
+                   "restarted planner's first references reached it after that plan had landed it (recorded, "
+                   "2026-12-18: rh 3.7-4.2 cm up for 6 s). But no fall was reproduced on this machine before or "
+                   "after the fix (0 of 9 before), so its passes here prove little; the second is not explained; "
+                   "docs/faults_history.md",
                    strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = respawn_faults()
