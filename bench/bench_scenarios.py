@@ -1,7 +1,7 @@
 """The scenarios in simulation: every scenarios/*.yaml (or a selection) x reactive / nominal, headless.
 
     .venv/bin/python bench/bench_scenarios.py [--scenarios test-1 test-4] [--modes reactive nominal] [--jobs 2]
-                                              [--duration 30] [--set com_planner.min_knee_bend_rad=0.3 ...]
+                                              [--duration 30] [--set com_planner.w_min_tipping=0.2 ...]
 
 Same cores and judging as the node graph (sim_bridge.headless_runner); prints one Markdown table (rows in order,
 each when its run is done; --jobs runs that many scenarios at once, in separate processes).
@@ -27,7 +27,7 @@ COLUMNS = (
     "ZMP outside [%]", "... with 4 / 3 / <3 loaded feet [%]", "ZMP dist. mean / max / max kept 20 ms [cm]",
     "largest ZMP dist.: at [s], samples in a row, loaded feet",
     "<3 loaded feet [%]", "fewer loaded than planned [%]", "offset error after 3 s, median / max [cm]",
-    "model vs true pelvis max [cm]", "feet on the step, max", "touchdowns pulled in",
+    "model vs true pelvis max [cm]", "feet on the step, max",
     "front touchdowns shortened (last [cm])",
     f"straight-knee touchdowns (bent < {STRAIGHT_KNEE_RAD} rad) / all",
     "knee bend at touchdown, front / hind: min, p10, median [rad]",
@@ -110,7 +110,7 @@ def table_row(runner: HeadlessRunner, result: RunResult) -> str:
         " / ".join(_cm(zmp[key]) for key in ("distance_mean_m", "distance_max_m", "sustained_distance_max_m")),
         largest,
         _cm(feet.get("fewer_than_three_share")), _cm(feet.get("fewer_than_planned_share")), error,
-        _cm(gap.get("max_m")), feet_up, str(runner.planner.touchdowns_pulled_in),
+        _cm(gap.get("max_m")), feet_up,
         f"{knees.touchdowns_shortened} ({_cm(knees.last_shortening_m)})",
         f"{knees.straight_touchdowns} / {knees.touchdowns}",
         " / ".join(f"{k.min_rad:.2f}, {k.p10_rad:.2f}, {k.median_rad:.2f}" for k in (knees.front_knees,

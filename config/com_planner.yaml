@@ -53,15 +53,6 @@ com_planner:
     # its hip yaw at the edge, front knees straight); at 0.15 m (0.025 m/s, 76 s) nominal walked 1.71 of 1.70 m,
     # reactive fell at 33.8 s; at 0.10 m (0.017 m/s) reactive walked the 76 s (docs/tracking_history.md, "Sideways walking").
     max_lateral_step_m: 0.10
-    # Not in the paper: the smallest knee bend of a touchdown with the pelvis where the plan puts it then; 0 = off
-    # (default). On, the MPC keeps the CoM at each touchdown in its horizon far enough along the walking direction
-    # that the leg reaches its foothold with this bend (planner/mpc_qp.py `com_reach_bound`), and a point its plan
-    # cannot reach (the bounded solve failed) is pulled in at lift-off, counted on /diagnostics. Off because the
-    # robot does far worse with it (test-1 30 s, 2026-12-17): the planned front footholds are 0.67-0.71 m ahead of
-    # the plan's pelvis, the nominal leg reaches 0.53-0.54 m, so the plan moves the pelvis 14-18 cm further forward
-    # at every front touchdown; at 0.15 rad reactive fell at 6.7 s, nominal walked with the ZMP outside 30.1 % of
-    # the time (off: no fall, 1.3 % / 2.95 %). docs/tracking_history.md, "Reach from the plan's pelvis".
-    min_knee_bend_rad: 0.0
     step_height_m: 0.09           # swing apex above the higher of lift-off and touchdown [m]
     com_height_m: 0.735           # nominal standing CoM height [m]
     # Mid-stance contact points in the pelvis frame = robot_model.STANDING_FOOT_XY_M

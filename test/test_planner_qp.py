@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 import pytest
 from scipy import sparse
 
-from centauro_payload_walk.errors import InputError
 from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp
 from centauro_payload_walk.planner.prediction import jerk_prediction
 from centauro_payload_walk.qp_solver import DenseQpSolver
@@ -128,34 +126,3 @@ def test_pelvis_distance_to_the_all_feet_centre_decreases_as_gamma_grows() -> No
         distances.append(float(np.linalg.norm(pelvis - problem.all_feet_centre_xy_m, axis=1).mean()))
     assert np.all(np.diff(distances) < 0.0), distances
     assert distances[0] > 1.5 * distances[-1], distances  # the vertex constraint limits how far it can go
-
-
-def test_a_reach_bound_holds_the_com_at_its_step_and_costs_only_what_it_must() -> None:
-    # LF touches down at step 12 with the payload ahead: the plan has the CoM back there; bounded to be at least 5 cm
-    # further forward at that step, the solution is exactly on the bound, still satisfies eq. (5), and costs more
-    n, k = 20, 12
-    builder = MpcQp(jerk_prediction(n, 0.1, OMEGA), 1e-6, 1.0, 1.0, 0.1, 0.8, reach_bounds=True)
-    solver = DenseQpSolver()
-    free_problem = _walking_problem(n)
-    free = solver.solve(builder.build(free_problem))
-    assert free.solved
-    free_com = builder.solution(free_problem, free.x).com_xy_m
-    bound = np.zeros((n, 3))
-    bound[k] = [1.0, 0.0, free_com[k, 0] + 0.05]
-    problem = dataclasses.replace(free_problem, com_reach_bound=bound)
-    qp = builder.build(problem)
-    result = solver.solve(qp)
-    assert result.solved
-    com = builder.solution(problem, result.x).com_xy_m
-    assert com[k, 0] == pytest.approx(free_com[k, 0] + 0.05, abs=1e-6)  # active, and met
-    assert np.abs(qp.A @ result.x - qp.b).max() < 1e-6
-    assert _objective(qp, result.x) > _objective(builder.build(free_problem), free.x)
-    # a bound the plan meets anyway changes nothing
-    loose = bound.copy()
-    loose[k, 2] = free_com[k, 0] - 0.05
-    relaxed = solver.solve(builder.build(dataclasses.replace(free_problem, com_reach_bound=loose)))
-    np.testing.assert_allclose(builder.solution(free_problem, relaxed.x).com_xy_m, free_com, atol=1e-6)
-    with pytest.raises(InputError):
-        dataclasses.replace(free_problem, com_reach_bound=np.zeros((n, 2)))
-    with pytest.raises(InputError):  # a QP without reach rows refuses a bounded problem
-        MpcQp(jerk_prediction(n, 0.1, OMEGA), 1e-6, 1.0, 1.0, 0.1, 0.8).build(problem)

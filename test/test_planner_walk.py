@@ -119,8 +119,8 @@ def test_walking_resumes_with_the_next_leg_of_the_sequence() -> None:
 
 
 def test_touchdowns_centre_each_stance_on_the_nominal_offset() -> None:
-    # 0.36 m steps: above the default cap; the front feet beyond reach then (not pulled in here: min_knee_bend_rad 0)
-    cfg, speed = _config(max_step_length_m=0.5, min_knee_bend_rad=0.0), 0.06
+    # 0.36 m steps: above the default cap (the front feet beyond reach then)
+    cfg, speed = _config(max_step_length_m=0.5), 0.06
     references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 16.0, _forward(speed, from_s=1.0))
     by_time = {round(r.stamp_s / DT): r for r in references}
     for leg, _, touchdown in _swings(references):
@@ -135,7 +135,7 @@ def test_touchdowns_centre_each_stance_on_the_nominal_offset() -> None:
 
 @pytest.mark.parametrize("max_step_m", [0.30, 0.18])
 def test_a_fast_command_is_scaled_to_the_step_length_cap(max_step_m: float) -> None:
-    cfg = _config(max_step_length_m=max_step_m, min_knee_bend_rad=0.0)
+    cfg = _config(max_step_length_m=max_step_m)
     references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 16.0, _forward(0.08, from_s=1.0))
     by_time = {round(r.stamp_s / DT): r for r in references}
     speed = max_step_m / (4.0 * cfg.stride_s)  # what the planner walks: one step per crawl cycle
@@ -149,7 +149,7 @@ def test_a_fast_command_is_scaled_to_the_step_length_cap(max_step_m: float) -> N
 
 @pytest.mark.parametrize(("vy_mps", "walked_vy_mps"), [(0.05, 0.025), (0.02, 0.02)])
 def test_a_fast_sideways_command_is_scaled_to_the_lateral_step_cap(vy_mps: float, walked_vy_mps: float) -> None:
-    cfg = _config(max_lateral_step_m=0.15, min_knee_bend_rad=0.0)  # 0.15 m per 6 s cycle: 0.025 m/s
+    cfg = _config(max_lateral_step_m=0.15)  # 0.15 m per 6 s cycle: 0.025 m/s
     command = lambda t: VelocityCommand(t, 0.0, vy_mps, 0.0) if t >= 1.0 else None  # noqa: E731
     references = _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 16.0, command)
     by_time = {round(r.stamp_s / DT): r for r in references}
@@ -189,7 +189,7 @@ def test_a_foothold_near_the_edge_dodges_it_towards_where_the_leg_is_at_touchdow
     # moving it off the edge must not push it even farther out
     step_x, speed = 0.9, 0.06
     terrain = Terrain(step_enabled=True, step_x_m=step_x, step_height_m=0.15)
-    cfg = _config(max_step_length_m=0.5, min_knee_bend_rad=0.0)
+    cfg = _config(max_step_length_m=0.5)
     references = _walk(ComPlanner(cfg, ROBOT, terrain), 0.0, 26.0, _forward(speed))
     by_time = {round(r.stamp_s / DT): r for r in references}
     below, above = step_x - WHEEL_RADIUS_M - 0.04, step_x + 0.06
@@ -233,76 +233,6 @@ def test_a_landed_foot_is_held_where_the_estimate_has_it(shift_xy_m: tuple[float
     assert lag is not None and np.all(np.isfinite(lag))
     with pytest.raises(InputError):
         planner.step(3.5, None, None, None, np.zeros(3))  # a pose is position + quaternion
-
-
-def test_the_plan_puts_the_pelvis_where_each_leg_reaches_its_foothold_at_touchdown() -> None:
-    # A payload 8 cm ahead (reactive) puts the plan's pelvis back; without the reach bound a front foot lands 0.67-0.71
-    # m ahead of it, beyond the leg (knee straight). With it the plan's own pelvis at every touchdown reaches the
-    # foothold with the knee bent min_knee_bend_rad, and the footholds stay where the gait puts them (none pulled in)
-    margin = 0.3
-    planner = ComPlanner(_config(min_knee_bend_rad=margin), ROBOT, Terrain())
-    unbounded = ComPlanner(_config(min_knee_bend_rad=0.0), ROBOT, Terrain())
-    reach = LegReach(ROBOT)
-    bends: dict[str, list[float]] = {leg: [] for leg in LEG_KEYS}
-    footholds: dict[str, list[np.ndarray]] = {leg: [] for leg in LEG_KEYS}
-    previous: dict[int, PlannerReference] = {}
-
-    def record(t: float, core: ComPlanner, reference: PlannerReference) -> None:
-        before = previous.get(id(core))
-        previous[id(core)] = reference
-        if before is None or core is not planner:
-            return
-        for leg in LEG_KEYS:
-            if reference.in_contact[leg] and not before.in_contact[leg]:  # the touchdown instant
-                pelvis = pin.SE3(pin.utils.rpyToMatrix(0.0, 0.0, 0.0), reference.pelvis_position_m.copy())
-                bends[leg].append(reach.knee_bend_rad(leg, pelvis, reference.foot_position_m[leg]))
-                footholds[leg].append(reference.foot_position_m[leg].copy())
-
-    offset = np.array([0.08, 0.0])
-    references = _walk(planner, 0.0, 12.0, _forward(0.05), offset, record)
-    free = _walk(unbounded, 0.0, 12.0, _forward(0.05), offset)
-    assert len(bends["lf"]) + len(bends["rf"]) >= 4 and len(bends["lh"]) + len(bends["rh"]) >= 3
-    assert min(min(values) for values in bends.values()) >= margin - 0.02
-    assert planner.touchdowns_pulled_in == 0 and planner.reach_bounds_dropped == 0
-    # the same footholds as without the bound (the gait's; footholds do not follow the plan's CoM)
-    free_lf = [r.foot_position_m["lf"].copy() for r in free if r.in_contact["lf"]]
-    for foothold in footholds["lf"]:
-        assert min(float(np.linalg.norm(foothold - other)) for other in free_lf) < 1e-6
-    walked_m = references[-1].pelvis_position_m[0] - references[0].pelvis_position_m[0]
-    assert walked_m > 0.8 * 0.05 * 11.0  # the plan keeps up with the command
-
-
-def test_a_touchdown_the_plan_cannot_reach_is_pulled_in_at_lift_off_and_counted(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    # the MPC cannot meet a reach bound (here: every bounded solve fails): it plans without, and the lifting leg's
-    # touchdown point is pulled in until the plan's pelvis (made before the lift-off) reaches it with the margin
-    margin = 0.3
-    planner = ComPlanner(_config(min_knee_bend_rad=margin), ROBOT, Terrain())
-    solve = planner._solver.solve
-
-    def failing_when_bounded(data, guess=None):  # type: ignore[no-untyped-def]
-        result = solve(data, guess)
-        bounded = bool(np.any(data.C[4 * planner.config.horizon_steps :] != 0.0))
-        return dataclasses.replace(result, solved=False, status="forced") if bounded else result
-
-    monkeypatch.setattr(planner._solver, "solve", failing_when_bounded)
-    reach = LegReach(ROBOT)
-    checked: list[float] = []
-    reached_target = planner._reached_target
-
-    def checked_target(leg: str, touchdown_s: float, point_m: np.ndarray) -> tuple[np.ndarray, float]:
-        target, pulled_in_m = reached_target(leg, touchdown_s, point_m)
-        if pulled_in_m > 0.0:
-            pelvis = planner._pelvis_at_touchdown(leg, target, planner._planned_pelvis_xy(touchdown_s))
-            checked.append(reach.knee_bend_rad(leg, pelvis, target))
-        return target, pulled_in_m
-
-    monkeypatch.setattr(planner, "_reached_target", checked_target)
-    _walk(planner, 0.0, 9.0, _forward(0.05), np.array([0.08, 0.0]))
-    assert planner.reach_bounds_dropped > 0
-    assert planner.touchdowns_pulled_in == len(checked) >= 3 and planner.last_pull_in_m > 0.05
-    assert min(checked) >= margin
 
 
 def test_every_planned_zmp_satisfies_the_vertex_constraint_over_a_gait_cycle() -> None:
@@ -391,7 +321,7 @@ def test_reactive_mode_moves_the_nominal_com_back_by_the_offset_share(gamma: flo
 
 
 def test_references_are_continuous_and_finite_while_walking() -> None:
-    planner = ComPlanner(_config(max_step_length_m=0.5, min_knee_bend_rad=0.0), ROBOT, Terrain())
+    planner = ComPlanner(_config(max_step_length_m=0.5), ROBOT, Terrain())
     references = _walk(planner, 0.0, 14.0, _forward(0.08), np.array([0.1, 0]))
     for before, after in itertools.pairwise(references):
         # one 10 ms step: no jumps at replanning (the MPC starts from the reference state; only the jerk changes)

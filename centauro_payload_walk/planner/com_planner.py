@@ -8,7 +8,6 @@ A solve that fails, or a replanning instant with a NaN input, keeps the remainde
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 
@@ -22,7 +21,6 @@ from centauro_payload_walk.planner.config import REPLAN_PERIOD_S, PlannerConfig
 from centauro_payload_walk.planner.footsteps import GaitFrame, on_terrain
 from centauro_payload_walk.planner.frame_ramp import FrameRamp
 from centauro_payload_walk.planner.gait import BACKWARD_CRAWL_ORDER, CRAWL_ORDER, GaitState
-from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.planner.mpc_qp import MpcProblem, MpcQp, MpcSolution, shift_solution, stance_centre_xy_m
 from centauro_payload_walk.planner.nominal_kinematics import NominalKinematics
 from centauro_payload_walk.planner.prediction import jerk_prediction
@@ -60,14 +58,6 @@ LANDING_SPEED_MPS = 0.25
 # the robot followed it to the ground, graph pause run, measured 2026-12-16). With a pelvis estimate the planner
 # starts over from the measured stance instead, as a restarted planner does (`_initialise`)
 MAX_FAILED_REPLANS = 2
-REACH_BISECTIONS = 6  # a foothold out of reach is pulled in to within 1/64 of the distance it had to move
-# How far beyond its nominal point (pelvis frame, along the walking direction) a foot can touch down with the knee
-# bent min_knee_bend_rad: bisected over [0, REACH_SEARCH_M] to REACH_SEARCH_M / 2^REACH_LIMIT_BISECTIONS (4 mm)
-REACH_SEARCH_M = 0.5
-REACH_LIMIT_BISECTIONS = 7
-# The MPC's bound keeps the pelvis this much nearer than the bisected limit: the limit is cached per cm of the pelvis's
-# lateral place, and the lift-off check (`_reached_target`) then finds the plan's pelvis within reach
-REACH_BOUND_MARGIN_M = 0.005
 
 
 class ComPlanner:
@@ -85,11 +75,6 @@ class ComPlanner:
         self._terrain = terrain
         self._estimated_pelvis: pin.SE3 | None = None  # world_T_pelvis from the estimator
         self._kinematics = NominalKinematics(robot)
-        self._reach = LegReach(robot)
-        self._touchdowns_pulled_in = 0
-        self._last_pull_in_m = 0.0
-        self._reach_bounds_dropped = 0
-        self._reach_limits: dict[tuple[object, ...], tuple[np.ndarray, float] | None] = {}
         self._solver = DenseQpSolver()
         self._qp = self._make_qp(config)
         self._stats: SolveStats | None = None
@@ -144,22 +129,6 @@ class ComPlanner:
     def restarts_after_failures(self) -> int:
         """How often MAX_FAILED_REPLANS failed solves in a row made the planner start over from the measured stance."""
         return self._restarts_after_failures
-
-    @property
-    def touchdowns_pulled_in(self) -> int:
-        """Swings whose touchdown point was moved in at lift-off because the leg would not reach it with
-        min_knee_bend_rad from the pelvis the plan has at touchdown (the MPC's reach bound could not be met)."""
-        return self._touchdowns_pulled_in
-
-    @property
-    def reach_bounds_dropped(self) -> int:
-        """Solves whose touchdown reach bounds made the MPC fail, solved again without them."""
-        return self._reach_bounds_dropped
-
-    @property
-    def last_pull_in_m(self) -> float:
-        """How far the last pulled-in touchdown point moved [m]."""
-        return self._last_pull_in_m
 
     @property
     def walking(self) -> bool:
@@ -409,11 +378,7 @@ class ComPlanner:
                 leg = self._gait.next_leg
                 self._gait = self._gait.lifted(liftoff, cfg.t_swing_s)
                 touchdown_s = liftoff + cfg.t_swing_s
-                target, pulled_in_m = self._reached_target(
-                    leg, touchdown_s, self._touchdown_target(leg, touchdown_s, velocity, time_s))
-                if pulled_in_m > 0.0:
-                    self._touchdowns_pulled_in += 1
-                    self._last_pull_in_m = pulled_in_m
+                target = self._touchdown_target(leg, touchdown_s, velocity, time_s)
                 self._landing.pop(leg, None)
                 self._swings[leg] = plan_swing(
                     leg, liftoff, touchdown_s, self._footholds[leg], target, cfg.step_height_m, self._terrain,
@@ -436,115 +401,13 @@ class ComPlanner:
     def _touchdown_target(
         self, leg: str, touchdown_s: float, velocity: tuple[float, float, float], now_s: float
     ) -> np.ndarray:
-        """Where `leg` lands at `touchdown_s`: its nominal offset around the frame at mid-stance (planner.footsteps).
-        Its reach is the MPC's to keep (`_reach_bounds`), and checked again at lift-off (`_reached_target`)."""
+        """Where `leg` lands at `touchdown_s`: its nominal offset around the frame at mid-stance (planner.footsteps)."""
         cfg = self._footing()
         frame_mid = self._frame.advanced(*velocity, self._moving_s(velocity, now_s,
                                                                    touchdown_s + 0.5 * cfg.stance_duration_s))
         frame_td = self._frame.advanced(*velocity, self._moving_s(velocity, now_s, touchdown_s))
         return on_terrain(frame_mid.point(cfg.nominal_foot_xy_m(leg)), leg, cfg, self._terrain, WHEEL_RADIUS_M,
                           frame_td)
-
-    def _pelvis_at_touchdown(self, leg: str, point_m: np.ndarray, pelvis_xy_m: np.ndarray) -> pin.SE3:
-        """The pelvis at `leg`'s touchdown on `point_m`: at `pelvis_xy_m`, the frame's heading, the planned height
-        over the four feet then (the other three where they stand)."""
-        ground = (sum(float(self._footholds[other][2]) for other in LEG_KEYS if other != leg) + point_m[2]) / 4.0
-        height = ground + self._config.com_height_m + float(self._pelvis_from_com_body_m[2])
-        return pin.SE3(pin.utils.rpyToMatrix(0.0, 0.0, self._frame.yaw_rad), np.array([*pelvis_xy_m, height]))
-
-    def _reached_target(self, leg: str, touchdown_s: float, point_m: np.ndarray) -> tuple[np.ndarray, float]:
-        """The touchdown point for a lifting leg, and how far [m] it was pulled in to be within reach.
-
-        If the leg would reach `point_m` only with its knee bent less than min_knee_bend_rad from the pelvis the
-        current plan has at touchdown (the MPC bounds it there, so this happens when that bound could not be met),
-        the point moves along the line to the nominal offset around that pelvis (bisection), as far out as still
-        reached."""
-        cfg = self._footing()
-        if cfg.min_knee_bend_rad <= 0.0:
-            return point_m, 0.0
-        pelvis_xy = self._planned_pelvis_xy(touchdown_s)
-
-        def placed(xy: np.ndarray) -> tuple[np.ndarray, bool]:
-            point = on_terrain(xy, leg, cfg, self._terrain, WHEEL_RADIUS_M, self._frame)
-            pelvis = self._pelvis_at_touchdown(leg, point, pelvis_xy)
-            return point, self._reach.knee_bend_rad(leg, pelvis, point) >= cfg.min_knee_bend_rad
-
-        wanted_xy = np.asarray(point_m[:2])
-        _, reached = placed(wanted_xy)
-        if reached:
-            return point_m, 0.0
-        nominal_xy = pelvis_xy + self._frame_rotation() @ np.array(cfg.nominal_foot_xy_m(leg))
-        best, _ = placed(nominal_xy)  # the fallback if even the nominal point is not reached
-        inside, outside = 0.0, 1.0
-        for _ in range(REACH_BISECTIONS):
-            middle = 0.5 * (inside + outside)
-            candidate, reached = placed(nominal_xy + middle * (wanted_xy - nominal_xy))
-            if reached:
-                inside, best = middle, candidate
-            else:
-                outside = middle
-        return best, float(np.linalg.norm(wanted_xy - best[:2]))
-
-    def _reach_bounds(self, times_s: np.ndarray, swings: dict[str, list[SwingTrajectory]]) -> np.ndarray | None:
-        """(N, 3) the MPC's com_reach_bound: at the step of each touchdown in the horizon, the CoM far enough along
-        the walking direction h that the leg reaches its touchdown point with the knee bent min_knee_bend_rad from
-        the pelvis there (h . (point - pelvis - nominal offset) <= the reach beyond the nominal offset,
-        `_reach_limit`). None when off (min_knee_bend_rad 0)."""
-        cfg = self._footing()
-        if cfg.min_knee_bend_rad <= 0.0:
-            return None
-        n, sample_time = len(times_s), cfg.sample_time_s
-        bound = np.zeros((n, 3))
-        rotation = self._frame_rotation()
-        pelvis_from_com = rotation @ self._pelvis_from_com_body_m[:2]
-        for leg, leg_swings in swings.items():
-            nominal = rotation @ np.array(cfg.nominal_foot_xy_m(leg))
-            for swing in leg_swings:
-                k = int(round((swing.touchdown_s - float(times_s[0])) / sample_time))
-                if not 0 <= k < n:
-                    continue
-                limit = self._reach_limit(leg, swing, nominal)
-                if limit is not None:
-                    h, beyond_m = limit
-                    bound[k] = [*h, float(h @ (swing.end_m[:2] - nominal - pelvis_from_com)) - beyond_m
-                                + REACH_BOUND_MARGIN_M]
-        return bound
-
-    def _reach_limit(
-        self, leg: str, swing: SwingTrajectory, nominal_xy_m: np.ndarray
-    ) -> tuple[np.ndarray, float] | None:
-        """(h, s): the walking direction h (2,) in which `swing`'s touchdown point lies beyond the leg's nominal point
-        around the pelvis the current plan has then, and how far beyond it s [m] the leg still reaches it with
-        min_knee_bend_rad (across h the pelvis stays where the plan has it). None: reached from anywhere up to
-        REACH_SEARCH_M, or not even from the nominal point."""
-        point = swing.end_m
-        guess = self._planned_pelvis_xy(swing.touchdown_s)
-        x_axis = self._frame_rotation()[:, 0]
-        h = x_axis if float(x_axis @ (point[:2] - guess - nominal_xy_m)) >= 0.0 else -x_axis
-        across = np.array([-h[1], h[0]])
-        lateral = float(across @ (guess - (point[:2] - nominal_xy_m)))
-        key = (leg, *np.round(point, 3), round(lateral, 2), round(float(self._frame.yaw_rad), 2),
-               *np.round([h[0], h[1]], 2), round(float(self._pelvis_from_com_body_m[2]), 3),
-               *(round(float(self._footholds[other][2]), 3) for other in LEG_KEYS))
-        if key in self._reach_limits:
-            return self._reach_limits[key]
-        margin = self._config.min_knee_bend_rad
-
-        def reached(beyond_m: float) -> bool:
-            pelvis_xy = point[:2] - nominal_xy_m - beyond_m * h + lateral * across
-            return self._reach.knee_bend_rad(leg, self._pelvis_at_touchdown(leg, point, pelvis_xy), point) >= margin
-
-        limit: tuple[np.ndarray, float] | None = None
-        if reached(0.0) and not reached(REACH_SEARCH_M):
-            inside, outside = 0.0, REACH_SEARCH_M
-            for _ in range(REACH_LIMIT_BISECTIONS):
-                middle = 0.5 * (inside + outside)
-                inside, outside = (middle, outside) if reached(middle) else (inside, middle)
-            limit = (h, inside)
-        if len(self._reach_limits) > 256:
-            self._reach_limits.clear()
-        self._reach_limits[key] = limit
-        return limit
 
     def _take_landed_footholds(self, time_s: float) -> None:
         """Feet that landed LANDED_AFTER_S ago or more: their foothold (x, y) is where the estimate has them."""
@@ -569,8 +432,7 @@ class ComPlanner:
     @staticmethod
     def _make_qp(cfg: PlannerConfig) -> MpcQp:
         prediction = jerk_prediction(cfg.horizon_steps, cfg.sample_time_s, cfg.omega_radps)
-        return MpcQp(prediction, cfg.alpha, cfg.beta, cfg.gamma, cfg.w_min, cfg.w_max, cfg.tipping_weight_bound,
-                     reach_bounds=cfg.min_knee_bend_rad > 0.0)
+        return MpcQp(prediction, cfg.alpha, cfg.beta, cfg.gamma, cfg.w_min, cfg.w_max, cfg.tipping_weight_bound)
 
     def _apply_pending_config(self, time_s: float) -> None:
         new, old = self._pending_config, self._config
@@ -625,7 +487,6 @@ class ComPlanner:
                 footholds_xy_m=feet_xy,
                 all_feet_centre_xy_m=feet_xy.mean(axis=1),
                 zmp_reference_xy_m=self._zmp_reference(times, stance, feet_xy, velocity),
-                com_reach_bound=self._reach_bounds(times, swings),
             )
         except InputError:
             self._record_failure(time_s, "invalid_problem", time.perf_counter() - started)
@@ -634,15 +495,6 @@ class ComPlanner:
         guess = self._warm_start_guess(time_s, data)
         self._last_problem = (problem, data, guess)
         result = self._solver.solve(data, guess)
-        if not result.solved and problem.com_reach_bound is not None:
-            # the reach bounds cannot be met with the ZMP in the support: plan as without them; the touchdown point
-            # is then pulled in at lift-off if this plan's pelvis does not reach it (`_reached_target`)
-            self._reach_bounds_dropped += 1
-            problem = dataclasses.replace(problem, com_reach_bound=None)
-            data = self._qp.build(problem)
-            guess = self._warm_start_guess(time_s, data)
-            self._last_problem = (problem, data, guess)
-            result = self._solver.solve(data, guess)
         elapsed = time.perf_counter() - started
         if not result.solved:
             self._record_failure(time_s, result.status, elapsed, result)

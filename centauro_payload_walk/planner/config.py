@@ -68,9 +68,6 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
                           "are scaled down (all three components alike) to this"),
     "max_lateral_step_m": ("max_lateral_step_m", 0.05, 0.6, "farthest a foot moves sideways (pelvis y) per swing "
                            "[m]; a faster sideways command is scaled down (all three components alike) to this"),
-    "min_knee_bend_rad": ("min_knee_bend_rad", 0.0, 1.2, "smallest knee bend of a planned touchdown [rad], with the "
-                          "pelvis where the plan puts it then: the MPC keeps the pelvis that near each touchdown in "
-                          "its horizon, and a point its plan cannot reach is pulled in at lift-off; 0 = off"),
     "step_height_m": ("step_height_m", 0.02, 0.3, "swing apex above the higher of lift-off and touchdown [m]"),
     "com_height_m": ("com_height_m", 0.4, 1.0, "CoM height h above the stance feet, omega = sqrt(g / h) [m]"),
     "nominal_foot_front_x_m": ("foot_front_x_m", MIN_FOOT_FRONT_X_M, 0.8,
@@ -101,7 +98,6 @@ class PlannerConfig:
     t_contact_s: float
     max_step_length_m: float
     max_lateral_step_m: float
-    min_knee_bend_rad: float
     step_height_m: float
     com_height_m: float
     foot_front_x_m: float

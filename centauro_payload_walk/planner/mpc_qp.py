@@ -8,8 +8,6 @@ robot_model.LEG_KEYS order. Per step k = 1..N and axis:
     equal  sum_i s_ki w_ki p_ki = z_k,  sum_i s_ki w_ki = 1                                      eq. (5)
     bounds w_min <= w_ki <= w_max for all 4N weights (a swing foot's s_ki = 0 removes it)        eq. (5), (6)
            on three feet, the swing leg's diagonal partner w_ki >= w_min_tipping (not in the paper, see below)
-    reach  h_k . c_k >= r_k at a touchdown step (`com_reach_bound`, not in the paper, see below): with
-           `reach_bounds`, N more rows of C, free (zero row, infinite bounds) where a step has none
 z_ref_k = centre of the stance feet unless the problem gives another (`zmp_reference_xy_m`; the planner's lead in
 four-feet phases), c_p_ref_k = centre of all four feet, d = CoM-to-pelvis vector (constant).
 The cost does not depend on the weights, so H is singular in them: jerks and ZMPs are unique, weights need not be.
@@ -19,12 +17,6 @@ diagonal partner; that foot's weight is the ZMP's distance inside that diagonal 
 from it (0.49 m for CENTAURO's stance). With the paper's w_min = 0.1 the plan keeps the ZMP 4.9 cm inside, and while
 a front leg swings with the payload ahead it sits there (the gamma term pulls the pelvis, and with it the payload's
 CoM, towards the swinging corner); the real robot then tipped onto the diagonal (measured, test-1 reactive).
-
-A leg reaches its touchdown point only from a pelvis close enough to it: with a payload ahead the pelvis stands back
-(reactive mode) and at a front touchdown the plan had it 0.71 m behind the foothold, the leg reaching 0.64 m with the
-knee at the controller's bound; the foot landed late and short (docs/tracking_history.md). The planner turns a
-touchdown's reach into a half-plane for the CoM at that step (planner.com_planner), so the plan itself puts the pelvis
-where the leg reaches; footholds stay where the gait puts them.
 """
 
 from __future__ import annotations
@@ -52,8 +44,6 @@ class MpcProblem:
     footholds_xy_m: np.ndarray = field(repr=False)  # (N, 4, 2) p_ki (used where s_ki)
     all_feet_centre_xy_m: np.ndarray = field(repr=False)  # (N, 2) c_p_ref_k
     zmp_reference_xy_m: np.ndarray | None = field(default=None, repr=False)  # (N, 2) z_ref_k; None = stance centre
-    # (N, 3) per step h_x, h_y, r [m]: the CoM c_k must satisfy h . c_k >= r (h a unit vector); h = 0: no bound
-    com_reach_bound: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         n = np.asarray(self.stance).shape[0]
@@ -65,11 +55,9 @@ class MpcProblem:
             "footholds_xy_m": (n, N_LEGS, 2),
             "all_feet_centre_xy_m": (n, 2),
             "zmp_reference_xy_m": (n, 2),
-            "com_reach_bound": (n, 3),
         }
-        for optional in ("zmp_reference_xy_m", "com_reach_bound"):
-            if getattr(self, optional) is None:
-                del shapes[optional]
+        if self.zmp_reference_xy_m is None:
+            del shapes["zmp_reference_xy_m"]
         for name, shape in shapes.items():
             array = np.array(getattr(self, name), dtype=bool if name == "stance" else float)
             if array.shape != shape:
@@ -118,7 +106,6 @@ class MpcQp:
         w_min: float,
         w_max: float,
         w_min_tipping: float | None = None,
-        reach_bounds: bool = False,
     ) -> None:
         self.prediction = prediction
         self.w_min_tipping = w_min if w_min_tipping is None else w_min_tipping
@@ -127,8 +114,7 @@ class MpcQp:
         self.n_steps = n
         self.n_variables = 6 * n
         self.n_eq = 3 * n
-        self.reach_bounds = reach_bounds
-        self.n_in = (N_LEGS + int(reach_bounds)) * n  # the weights' bounds, then one reach row per step if any
+        self.n_in = N_LEGS * n  # the weights' bounds
         uz, up = prediction.jerk_to_zmp, prediction.jerk_to_position
         hessian_axis = alpha * np.eye(n) + beta * uz.T @ uz + gamma * up.T @ up  # (N, N), same for x and y
         self.H = np.zeros((self.n_variables, self.n_variables))
@@ -136,9 +122,8 @@ class MpcQp:
         self.H[n : 2 * n, n : 2 * n] = hessian_axis
         self.C = np.zeros((self.n_in, self.n_variables))
         self.C[: N_LEGS * n, 2 * n :] = np.eye(N_LEGS * n)
-        free = n if reach_bounds else 0
-        self.lower = np.concatenate([np.full(N_LEGS * n, w_min), np.full(free, -np.inf)])
-        self.upper = np.concatenate([np.full(N_LEGS * n, w_max), np.full(free, np.inf)])
+        self.lower = np.full(N_LEGS * n, w_min)
+        self.upper = np.full(N_LEGS * n, w_max)
         # Equality rows 3k, 3k+1 (ZMP x, y) have -U_z in the jerk block; 3k+2 is the weight sum.
         self._a_template = np.zeros((self.n_eq, self.n_variables))
         self._a_template[0::3, :n] = -uz
@@ -175,21 +160,7 @@ class MpcQp:
         three = problem.stance.sum(axis=1) == 3
         swinging = np.argmin(problem.stance, axis=1)
         weights_lower[three, DIAGONAL_PARTNER[swinging[three]]] = self.w_min_tipping
-        c = self.C
-        bound = problem.com_reach_bound
-        if bound is not None and not self.reach_bounds:
-            raise InputError("the problem has reach bounds, the QP was built without them")
-        if bound is not None:
-            bounded = np.flatnonzero(np.any(bound[:, :2] != 0.0, axis=1))
-            if len(bounded):
-                c = self.C.copy()
-                up = pred.jerk_to_position
-                for k in bounded:
-                    h = bound[k, :2]
-                    c[N_LEGS * n + k, :n] = h[0] * up[k]
-                    c[N_LEGS * n + k, n : 2 * n] = h[1] * up[k]
-                    lower[N_LEGS * n + k] = bound[k, 2] - float(h @ com_free[k])
-        return QpData(H=self.H, g=g, A=a, b=b, C=c, lower=lower, upper=self.upper)
+        return QpData(H=self.H, g=g, A=a, b=b, C=self.C, lower=lower, upper=self.upper)
 
     def solution(self, problem: MpcProblem, x: np.ndarray) -> MpcSolution:
         n, pred = self.n_steps, self.prediction
@@ -205,9 +176,8 @@ class MpcQp:
 def shift_solution(
     x: np.ndarray, y: np.ndarray, z: np.ndarray, n_steps: int, shift: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Primal x and duals y (equalities), z (inequalities: the weights' bounds, then the reach rows if the QP has
-    them) of a solve moved `shift` steps earlier, the tail repeating the last step: the warm start for a solve `shift`
-    steps later (layout of MpcQp)."""
+    """Primal x and duals y (equalities), z (inequalities: the weights' bounds) of a solve moved `shift` steps
+    earlier, the tail repeating the last step: the warm start for a solve `shift` steps later (layout of MpcQp)."""
 
     def shifted(values: np.ndarray, per_step: int) -> np.ndarray:
         blocks = values.reshape(n_steps, per_step)
@@ -215,7 +185,4 @@ def shift_solution(
 
     n = n_steps
     x_new = np.concatenate([shifted(x[:n], 1), shifted(x[n : 2 * n], 1), shifted(x[2 * n :], N_LEGS)])
-    z_new = shifted(z[: N_LEGS * n], N_LEGS)
-    if len(z) > N_LEGS * n:
-        z_new = np.concatenate([z_new, shifted(z[N_LEGS * n :], 1)])
-    return x_new, shifted(y, 3), z_new
+    return x_new, shifted(y, 3), shifted(z, N_LEGS)

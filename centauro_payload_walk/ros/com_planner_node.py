@@ -268,10 +268,6 @@ class ComPlannerNode(Node):
             "mode": "reactive" if config.use_estimated_offset else "nominal",
             "walking": self.core.walking,
             "late_estimates": self._wait.late_steps,
-            # touchdown points moved at lift-off to within the leg's reach from the plan's pelvis at touchdown
-            "touchdowns_pulled_in": self.core.touchdowns_pulled_in,
-            "last_pull_in_m": self.core.last_pull_in_m,
-            "reach_bounds_dropped": self.core.reach_bounds_dropped,  # solves the reach bounds made infeasible
             "held_for_estimate": self._wait.held_steps,
             "estimate_absent": self._wait.absent,
             "resting": self.core.resting,
