@@ -26,34 +26,12 @@ import pinocchio as pin
 from bench_scenarios import COLUMNS, profile_parser, profile_runner, table_row
 
 from centauro_payload_walk.estimator.base_state import BaseState
-from centauro_payload_walk.robot_model import CONTACT_FRAMES, LEG_INDEX, LEG_KEYS, WHEEL_RADIUS_M, RobotModel
-from centauro_payload_walk.sensor_samples import JointStateSample
+from centauro_payload_walk.robot_model import CONTACT_FRAMES, LEG_KEYS, RobotModel
 
 
 def _rpy_deg(quat_xyzw: np.ndarray) -> np.ndarray:
     x, y, z, w = quat_xyzw
     return np.degrees(pin.rpy.matrixToRpy(pin.Quaternion(w, x, y, z).toRotationMatrix()))
-
-
-class _WheelGround:
-    """The wheels' ground points minus the pelvis (world axes) and the wheel bodies' orientations, from the nominal
-    model at the measured joints and the base state's orientation: what `odometry_rolling_wheels` uses, recorded for
-    `replay_odometry.py --rolling` whichever way the run had it."""
-
-    def __init__(self, robot: RobotModel) -> None:
-        self._robot, self._data = robot, robot.model.createData()
-        self._wheels = [robot.model.getJointId(f"j_wheel_{LEG_INDEX[leg]}") for leg in LEG_KEYS]
-        self._order: np.ndarray | None = None
-
-    def of(self, joints: JointStateSample, orientation_xyzw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if self._order is None:
-            index = {name: i for i, name in enumerate(joints.names)}
-            self._order = np.array([index[name] for name in self._robot.joint_names])
-        q = np.concatenate([np.zeros(3), orientation_xyzw, joints.position_rad[self._order]])
-        pin.forwardKinematics(self._robot.model, self._data, q)
-        placements = [self._data.oMi[j] for j in self._wheels]
-        ground = np.array([p.translation for p in placements]) - np.array([0.0, 0.0, WHEEL_RADIUS_M])
-        return ground, np.array([p.rotation for p in placements])
 
 
 class _ModelFeet:
@@ -107,12 +85,10 @@ def main() -> None:
     print("| t [s] | model - real x, y [cm] | odometry - real x, y [cm] | model - odometry x, y [cm] | real roll, "
           "pitch [deg] | model - real z [cm] | planned swing | odometry keeps | really loaded | eq. (9) fz [N] |")
     print("|---:|---:|---:|---:|---:|---:|---|---|---|---|")
-    wheels = _WheelGround(runner.robot)
     model_feet = _ModelFeet(runner.robot)
     window_worst: dict[int, tuple[float, float, str]] = {}  # 5 s window -> (largest gap, at [s], its split)
     while runner.sim.time_s < args.duration - 1e-9:
         plan = runner.reference
-        joints = runner.sim.joint_state()  # what the controller gets this tick (no noise drawn by default)
         truth = runner.tick()
         measured = runner.controller.measured_base_state
         if measured is None:
@@ -133,9 +109,7 @@ def main() -> None:
                                ("fz", measured.contact_force_n[:, 2]), ("odometry", odometry), ("real", real),
                                ("anchors", measured.anchor_m), ("true_feet", true_feet), ("loaded", loaded),
                                ("swing", swing), ("model", q_model[:7]),
-                               ("real_quat", truth.pelvis_orientation_xyzw),
-                               *zip(("ground_offsets", "wheel_rotation"),
-                                    wheels.of(joints, measured.pelvis_orientation_xyzw), strict=True)):
+                               ("real_quat", truth.pelvis_orientation_xyzw)):
                 record[key].append(np.array(value))
         if previous is not None:
             kept = np.all(measured.anchor_m == previous["anchors"], axis=1)

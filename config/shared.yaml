@@ -31,14 +31,6 @@
     # of 3.40 m), test-3 8.9 / 7.6 -> 5.0 / 5.5 cm, test-1/2 reactive 4.5 / 4.9 -> 3.6 / 3.4 cm; nothing new falls;
     # test-1 nominal on < 3 loaded feet 1.5 -> 2.2 % (docs/tracking_history.md, "stance feet by their load")
     odometry_full_load_n: 300.0
-    # Both base states' leg odometry (one value, as odometry_full_load_n): true = each foot is its wheel's ground
-    # point (below the wheel centre by the radius, whatever the wheel's tilt), rolled along the ground as the wheel
-    # body turns (joint encoders + IMU: the simulator's feet are spheres, which roll); false = the contact frames,
-    # standing still. Off (headless, 300 N, false -> true): model vs true pelvis test-1-fast 26.5 / 8.0 -> 7.7 / 3.6 cm
-    # (reactive / nominal), test-4 nominal 9.4 -> 7.7 cm, but test-3 5.0 / 5.5 -> 5.5 / 6.3 cm, test-1 / test-2 nominal
-    # 3.5 -> 4.1 / 4.7 cm, test-3 reactive on < 3 loaded feet 1.5 -> 2.5 %, test-1-fast reactive's ZMP share above
-    # nominal's (docs/tracking_history.md, "the load weighting's ratchet, and rolling wheels")
-    odometry_rolling_wheels: false
     # Joint impedance of the position servos, per group (robot_model.JOINT_GROUPS): the simulator's actuators (applied at
     # its next ~/reset), and the whole-body controller's restart mid-walk, which puts its model at the setpoint the
     # joints hold, q + (tau + kd dq) / kp from the measured joints: the measured ones sag under the load below it, and

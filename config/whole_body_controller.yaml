@@ -31,17 +31,6 @@ whole_body_controller:
     # every lift-off excites (test-1 reactive, 20 s, 2026-12-16: fewer than three loaded feet 4.1 % at 0, 2.2 % at
     # 0.3, 1.2 % at 0.5, 1.6 % at 0.7 and at 0.85; at 1.0 it fell at 4.7 s); 0 = off
     sway_damping: 0.5
-    # The base state's leg odometry: of three or more stance feet, one that moves relative to the pelvis (in the plane)
-    # faster than this unlike the median of them slides, and is anchored anew where it is; 0 = off [m/s]. Off: at
-    # 0.12 it takes test-3's model gap from 7.4 to 3.5 cm, but test-2 reactive tips (9.1 % on < 3 loaded feet instead
-    # of 0.6 %; docs/tracking_history.md, "The model gap in test-3")
-    slip_speed_mps: 0.0
-    # The base state's leg odometry: a foot in the reference's planned swing whose eq. (9) normal force is below this
-    # does not anchor it (re-anchored under the base every tick); 0 = off, 10000 = every planned swing [N]. Off: at
-    # 10000 test-3's model gap (40 s) goes from 8.9 to 5.9 cm reactive and 7.6 to 7.2 cm nominal, but test-1 reactive
-    # is on < 3 loaded feet 1.2 % instead of 0.9 % (issue 14's bound: 1 %); at 120 N test-3's gap is 6.3 cm, test-1
-    # reactive 1.0 % (docs/tracking_history.md, "planned swings out")
-    swing_release_force_n: 0.0
     # [rad] a front leg's knee is kept at least this bent from its lift-off until the base state has the foot loaded
     # again, and the landed foot is then held where it landed (not pushed on to the planner's foothold: the
     # shortened step is counted, touchdowns_shortened on /diagnostics); 0 = off, the IK's 0.1 rad bound: the front

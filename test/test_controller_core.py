@@ -239,7 +239,6 @@ def test_config_is_validated() -> None:
         ("velocity_limit_scale", 1.5),
         ("gain_com", float("nan")),
         ("reference_timeout_s", "long"),
-        ("odometry_rolling_wheels", 1.0),  # a switch, not a number
     ):
         with pytest.raises(ConfigError) as error:
             ControllerConfig.from_parameters(values | {name: value})
@@ -304,11 +303,11 @@ def test_the_model_is_moved_onto_the_measured_stance_feet(controller: WholeBodyC
     c, s = np.cos(yaw), np.sin(yaw)
     real = held.copy()
     real[:, :2] = (held[:, :2] - centre) @ np.array([[c, -s], [s, c]]).T + centre + shift
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0, False)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0)
     state = BaseStateEstimator(thresholds, robot).step(*standing_measurement(0.0))
     # the first tick joins the planner's frame (the standing reference: no shift), then the feet are seen moved
     monkeypatch.setattr(controller._base_state, "step",
-                        lambda joints, imu, planned_swing=None:
+                        lambda joints, imu:
                         state if joints.stamp_s == 0.0 else replace(state, anchor_m=real))
     gain = controller.config.alignment_gain
     ticks = 100
@@ -368,11 +367,11 @@ def test_the_com_moves_against_the_measured_sway(sway_damping: float, monkeypatc
     -sway_damping v in x, y (the body's sway on the compliant legs is damped), nothing in z."""
     robot = load_robot_model()
     controller = WholeBodyController(replace(default_config(), sway_damping=sway_damping), robot)
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0, False)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0)
     state = BaseStateEstimator(thresholds, robot).step(*standing_measurement(0.0))
     sway = np.array([0.04, -0.03, 0.02])
     monkeypatch.setattr(controller._base_state, "step",
-                        lambda joints, imu, planned_swing=None:
+                        lambda joints, imu:
                         state if joints.stamp_s == 0.0 else replace(state, com_velocity_mps=sway))
     for k in range(2):
         controller.step(k * DT, standing_reference(k * DT), *standing_measurement(k * DT))
@@ -382,33 +381,10 @@ def test_the_com_moves_against_the_measured_sway(sway_damping: float, monkeypatc
     np.testing.assert_allclose(commanded, [-sway_damping * sway[0], -sway_damping * sway[1], 0.0], atol=2e-3)
 
 
-def test_the_base_state_is_told_which_feet_the_plan_has_in_swing(controller: WholeBodyController,
-                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
-    """The controller's own base state leaves the feet of the reference's planned swing out of the odometry
-    (`base_state.odometry_feet`); without a current reference it is told no plan."""
-    told: list[object] = []
-    step = controller._base_state.step
-    monkeypatch.setattr(controller._base_state, "step",
-                        lambda joints, imu, planned_swing=None: told.append(planned_swing) or step(joints, imu,
-                                                                                                   planned_swing))
-    rh_up = replace(standing_reference(0.0), in_contact={leg: leg != "rh" for leg in LEG_KEYS})
-    controller.step(0.0, rh_up, *standing_measurement(0.0))
-    controller.step(DT, replace(rh_up, stamp_s=DT), *standing_measurement(DT))
-    controller.step(2 * DT, None, *standing_measurement(2 * DT))
-    stale = controller.config.reference_timeout_s + 3 * DT
-    controller.step(stale, rh_up, *standing_measurement(stale))
-    np.testing.assert_array_equal(told[0], [leg == "rh" for leg in LEG_KEYS])
-    np.testing.assert_array_equal(told[1], [leg == "rh" for leg in LEG_KEYS])
-    assert told[2] is None and told[3] is None
-
-
 def test_the_odometry_parameters_reach_the_base_state(controller: WholeBodyController) -> None:
-    assert controller._base_state.thresholds.swing_release_force_n == controller.config.swing_release_force_n == 0.0
-    controller.set_config(replace(controller.config, swing_release_force_n=1e4, slip_speed_mps=0.2,
-                                  odometry_rolling_wheels=not controller.config.odometry_rolling_wheels))
-    thresholds = controller._base_state.thresholds
-    assert thresholds.swing_release_force_n == 1e4 and thresholds.slip_speed_mps == 0.2
-    assert thresholds.rolling_wheels is controller.config.odometry_rolling_wheels
+    assert controller._base_state.thresholds.odometry_full_load_n == controller.config.odometry_full_load_n
+    controller.set_config(replace(controller.config, odometry_full_load_n=123.0))
+    assert controller._base_state.thresholds.odometry_full_load_n == 123.0
 
 
 def test_a_landing_is_counted_with_the_knee_when_the_base_state_has_the_foot_loaded_again(

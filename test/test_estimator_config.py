@@ -37,13 +37,6 @@ def test_the_leg_odometry_load_weight_reaches_the_base_state_the_controllers_val
     assert contact_thresholds(config).odometry_full_load_n == 0.0
 
 
-def test_the_rolling_wheels_switch_reaches_the_base_state_the_controllers_value() -> None:
-    shared = controller_default_config().odometry_rolling_wheels  # config/shared.yaml: one value for both
-    assert contact_thresholds(default_config()).rolling_wheels is shared
-    config = EstimatorConfig.from_parameters(default_parameters() | {"odometry_rolling_wheels": not shared})
-    assert contact_thresholds(config).rolling_wheels is (not shared)
-
-
 def test_presets_change_only_the_documented_entries() -> None:
     q1, r1 = PRESETS["param-1"]
     q2, r2 = PRESETS["param-2"]
@@ -73,7 +66,6 @@ def test_named_preset_overrides_explicit_diagonals_custom_uses_them() -> None:
         ({"contact_base_row_weight": 1.5}, "contact_base_row_weight"),
         ({"max_imu_age_s": math.inf}, "max_imu_age_s"),
         ({"odometry_full_load_n": -1.0}, "odometry_full_load_n"),
-        ({"odometry_rolling_wheels": 1}, "odometry_rolling_wheels"),
     ],
 )
 def test_bad_values_are_rejected_naming_the_field(change: dict[str, object], field: str) -> None:

@@ -21,12 +21,9 @@ from centauro_payload_walk.estimator.base_state import (
     BaseStateEstimator,
     ContactThresholds,
     _cross,
-    feet_not_slipping,
     frame_shift_xy,
     leg_velocity_columns,
     load_weights,
-    odometry_feet,
-    rolled_ground_points_m,
     xyzw_from_rotation,
 )
 from centauro_payload_walk.estimator.contact_forces import ContactForceSolver, center_of_pressure, update_stance
@@ -37,7 +34,6 @@ from centauro_payload_walk.robot_model import (
     HAND_FRAMES,
     LEG_INDEX,
     LEG_KEYS,
-    WHEEL_RADIUS_M,
     RobotModel,
     leg_joints,
     load_robot_model,
@@ -468,58 +464,8 @@ def test_load_weights_are_the_normal_force_over_full_load_clipped() -> None:
     np.testing.assert_allclose(load_weights(np.array([100.0, 300.0, -20.0, 600.0]), 400.0), [0.25, 0.75, 0.0, 1.0])
 
 
-def test_a_wheel_body_turned_about_a_horizontal_axis_rolls_its_ground_point_by_the_radius_times_the_angle() -> None:
-    """Rolling without slipping: turned by a about world y the ground point moves r a forward, by b about x r b to
-    the right (-y), whatever the wheel body's orientation before; turning about the vertical moves it nowhere."""
-    before = pin.rpy.rpyToMatrix(0.3, -0.2, 1.1)
-    turns = [pin.rpy.rpyToMatrix(*rpy) for rpy in ((0.0, 0.04, 0.0), (0.03, 0.0, 0.0), (0.0, 0.0, 0.5))]
-    rolled = rolled_ground_points_m(np.array([before] * 3), np.array([turn @ before for turn in turns]), 0.124)
-    np.testing.assert_allclose(rolled, [[0.124 * 0.04, 0.0, 0.0], [0.0, -0.124 * 0.03, 0.0], [0.0, 0.0, 0.0]],
-                               atol=1e-12)
-
-
-def rolled_wheels(robot: RobotModel, angle_rad: float) -> np.ndarray:
-    """q_standing with every held wheel turned by `angle_rad` the way that rolls it forward (+x)."""
-    q = robot.q_standing.copy()
-    data = robot.model.createData()
-    pin.computeJointJacobians(robot.model, data, q)
-    for leg in LEG_KEYS:
-        joint = wheel_joint(robot, leg)
-        jacobian = pin.getJointJacobian(robot.model, data, joint, pin.LOCAL_WORLD_ALIGNED)
-        axis = jacobian[3:, robot.model.joints[joint].idx_v]  # world
-        q[7 + robot.joint_index(f"j_wheel_{LEG_INDEX[leg]}")] += angle_rad * np.sign(axis[1])
-    return q
-
-
-def test_feet_that_turn_their_wheels_roll_the_base_along(robot: RobotModel) -> None:
-    """All four held wheels turn 0.1 rad under the loaded feet (the simulator's are spheres: they roll), the legs
-    otherwise as they stood: with rolling_wheels the robot rolled 12.4 mm forward, and so did the base and every
-    anchor; without, the feet are taken for standing still and the base did not move (the wheel centres did not move
-    against the pelvis)."""
-    joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
-    joints_after, imu_after, _ = static_measurement(robot, robot.model, rolled_wheels(robot, 0.1))
-
-    def moved(rolling_wheels: bool) -> tuple[np.ndarray, np.ndarray]:
-        base = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0, rolling_wheels), robot)
-        before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
-        after = base.step(replace(joints_after, stamp_s=0.04), replace(imu_after, stamp_s=0.04))
-        assert after.in_stance.all()
-        np.testing.assert_allclose(after.foot_position_m - after.pelvis_position_m,
-                                   before.foot_position_m - before.pelvis_position_m, atol=1e-12)
-        return after.pelvis_position_m - before.pelvis_position_m, after.anchor_m - before.anchor_m
-
-    forward = np.array([WHEEL_RADIUS_M * 0.1, 0.0, 0.0])
-    base_moved, anchors_moved = moved(True)
-    np.testing.assert_allclose(base_moved, forward, atol=1e-9)
-    np.testing.assert_allclose(anchors_moved, np.tile(forward, (4, 1)), atol=1e-9)
-    base_moved, anchors_moved = moved(False)
-    np.testing.assert_allclose(base_moved, 0.0, atol=1e-12)
-    np.testing.assert_allclose(anchors_moved, 0.0, atol=1e-12)
-
-
 def stepped_foot(robot: RobotModel, leg: str, step_m: np.ndarray) -> np.ndarray:
-    """q_standing with `leg`'s joints moved so that its wheel is `step_m` (3,) from where it stands, not turned (a
-    turned wheel rolls its ground point: `test_feet_that_turn_their_wheels_roll_the_base_along`)."""
+    """q_standing with `leg`'s joints moved so that its wheel is `step_m` (3,) from where it stands, not turned."""
     q = robot.q_standing.copy()
     joint = wheel_joint(robot, leg)
     columns = [6 + robot.joint_index(name) for name in leg_joints(leg)]
@@ -541,7 +487,7 @@ def test_a_foot_that_stepped_during_a_gap_does_not_move_the_base(robot: RobotMod
     anchor would put the base 15 cm back, the mean over four feet 3.75 cm (the graph: 7 cm back at the return,
     for good). After a gap it is anchored anew and the base stays over the three feet that did not move; between
     two steps of the normal period nothing changes (no foot steps in 10 ms: moved joints are a moved body)."""
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0, False)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0)
     joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
     stepped = stepped_foot(robot, "rh", np.array([0.15, 0.0, 0.0]))
     joints_after, imu_after, forces = static_measurement(robot, robot.model, stepped)
@@ -566,7 +512,7 @@ def test_a_foot_that_stepped_during_a_gap_does_not_move_the_base(robot: RobotMod
 def test_a_base_state_started_with_a_foot_in_the_air_puts_the_stance_feet_on_the_ground(robot: RobotModel) -> None:
     """A node restarted while rh swings 12 cm up: the three stance feet (by their force) are on the standing
     ground, so the base is at its true height; with rh counted in it was 3 cm low, and stayed so."""
-    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0, False)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0)
     truth = with_masses(robot.model, [("pelvis", 30.0, (0.2, 0.3, 0.0))])  # the CoM over the lf-rf-lh triangle
     swinging = stepped_foot(robot, "rh", np.array([0.0, 0.0, 0.12]))
     three_legs = ("lf", "rf", "lh")
@@ -580,96 +526,6 @@ def test_a_base_state_started_with_a_foot_in_the_air_puts_the_stance_feet_on_the
     first = BaseStateEstimator(thresholds, robot).step(replace(standing, stamp_s=0.01),
                                                        replace(imu_standing, stamp_s=0.01))
     np.testing.assert_allclose(first.pelvis_position_m, robot.q_standing[:3], atol=1e-9)
-
-
-def test_a_stance_foot_that_slips_is_anchored_anew_and_does_not_move_the_base(robot: RobotModel) -> None:
-    """Four loaded stance feet, rh's contact point 2 cm further forward from one 10 ms step to the next (the joints
-    say so: it slid, the others did not). Without slip rejection the base moves back by a quarter of it; with
-    slip_speed_mps 0.12 (1.2 mm in 10 ms) rh moved unlike the other three, so it is anchored anew where it is and the
-    base stays over the three. A foot moving within the tolerance (1 mm in 10 ms) still counts."""
-    joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
-
-    def base_after(slip_m: float, slip_speed_mps: float) -> tuple[BaseState, BaseState]:
-        slipped = stepped_foot(robot, "rh", np.array([slip_m, 0.0, 0.0]))
-        joints_after, imu_after, forces = static_measurement(robot, robot.model, slipped)
-        thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, slip_speed_mps, 0.0, 0.0, False)
-        assert min(force[2] for force in forces.values()) > thresholds.contact_force_on_n
-        base = BaseStateEstimator(thresholds, robot)
-        before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
-        return before, base.step(replace(joints_after, stamp_s=0.04), replace(imu_after, stamp_s=0.04))
-
-    rh = LEG_KEYS.index("rh")
-    before, after = base_after(0.02, 0.0)
-    np.testing.assert_allclose(after.pelvis_position_m - before.pelvis_position_m, [-0.005, 0.0, 0.0], atol=1e-6)
-    before, after = base_after(0.02, 0.12)
-    assert after.in_stance.all()
-    np.testing.assert_allclose(after.pelvis_position_m, before.pelvis_position_m, atol=1e-9)
-    np.testing.assert_allclose(after.anchor_m[rh] - before.anchor_m[rh], [0.02, 0.0, 0.0], atol=1e-6)
-    np.testing.assert_allclose(np.delete(after.anchor_m, rh, axis=0), np.delete(before.anchor_m, rh, axis=0))
-    before, after = base_after(0.001, 0.12)
-    np.testing.assert_allclose(after.pelvis_position_m - before.pelvis_position_m, [-0.00025, 0.0, 0.0], atol=1e-6)
-
-
-def test_a_foot_in_its_planned_swing_does_not_carry_the_base_though_it_reads_loaded(robot: RobotModel) -> None:
-    """rh's contact point moves 2 cm forward and 1 cm up in 10 ms while eq. (9) still reads it loaded (the static
-    torques say so; in test-3 a hind foot lifting onto the step read above the 60 N off threshold). Without the
-    plan, or with swing_release_force_n 0, it stays in the odometry and the base moves back by a quarter of its
-    motion; with rh in its planned swing and reading less than swing_release_force_n it is anchored anew where it
-    is, the base stays over the other three, and its stance flag is still the measured one. The next step, the plan
-    has rh down again: it anchors the base from where it landed, not from before the swing. A planned-swing foot
-    reading more than swing_release_force_n (landed early, not lifted yet) still counts."""
-    joints, imu, _ = static_measurement(robot, robot.model, robot.q_standing)
-    lifted = stepped_foot(robot, "rh", np.array([0.02, 0.0, 0.01]))
-    joints_after, imu_after, forces = static_measurement(robot, robot.model, lifted)
-    assert forces["rh"][2] > 120.0
-    rh = LEG_KEYS.index("rh")
-    swing = np.array([leg == "rh" for leg in LEG_KEYS])
-
-    def run(release_n: float, planned_swing: np.ndarray | None) -> tuple[BaseState, BaseState, BaseStateEstimator]:
-        base = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, release_n, 0.0, False), robot)
-        before = [base.step(replace(joints, stamp_s=t), replace(imu, stamp_s=t)) for t in (0.01, 0.02, 0.03)][-1]
-        after = base.step(replace(joints_after, stamp_s=0.04), replace(imu_after, stamp_s=0.04), planned_swing)
-        return before, after, base
-
-    dragged = np.array([-0.005, 0.0, -0.0025])
-    for release_n, planned_swing in ((1e4, None), (0.0, swing), (0.5 * forces["rh"][2], swing)):
-        before, after, _ = run(release_n, planned_swing)
-        np.testing.assert_allclose(after.pelvis_position_m - before.pelvis_position_m, dragged, atol=1e-6)
-    before, after, base = run(1e4, swing)
-    assert after.in_stance.all()
-    np.testing.assert_allclose(after.pelvis_position_m, before.pelvis_position_m, atol=1e-9)
-    np.testing.assert_allclose(after.anchor_m[rh] - before.anchor_m[rh], [0.02, 0.0, 0.01], atol=1e-6)
-    np.testing.assert_allclose(np.delete(after.anchor_m, rh, axis=0), np.delete(before.anchor_m, rh, axis=0))
-    landed = base.step(replace(joints_after, stamp_s=0.05), replace(imu_after, stamp_s=0.05), ~swing)
-    np.testing.assert_allclose(landed.pelvis_position_m, before.pelvis_position_m, atol=1e-9)
-    np.testing.assert_allclose(landed.anchor_m, after.anchor_m, atol=1e-9)
-
-
-def test_odometry_feet_leave_out_only_planned_swings_below_the_release_force() -> None:
-    kept = np.array([True, True, False, True])
-    force = np.array([300.0, 80.0, 0.0, 300.0])
-    swing = np.array([False, True, True, True])
-    np.testing.assert_array_equal(odometry_feet(kept, None, force, 1e4), kept)
-    np.testing.assert_array_equal(odometry_feet(kept, swing, force, 0.0), kept)
-    np.testing.assert_array_equal(odometry_feet(kept, swing, force, 120.0), [True, False, False, True])
-    np.testing.assert_array_equal(odometry_feet(kept, swing, force, 1e4), [True, False, False, False])
-
-
-def test_slip_rejection_needs_three_feet_and_two_that_agree() -> None:
-    """Two stance feet cannot tell which one slid: both are kept; of four, the one that moved unlike the median is
-    left out; three that all moved differently are kept as they are (no two agree)."""
-    before = np.array([[0.3, 0.3, -0.7], [0.3, -0.3, -0.7], [-0.3, 0.3, -0.7], [-0.3, -0.3, -0.7]])
-    after = before + np.array([-0.0005, 0.0, 0.0])  # the body moved 0.5 mm forward over 10 ms (0.05 m/s) ...
-    after[3, 0] += 0.002  # ... and rh slid 2 mm forward meanwhile (0.2 m/s)
-    four = np.ones(4, dtype=bool)
-    np.testing.assert_array_equal(feet_not_slipping(before, after, four, 0.01, 0.12), [True, True, True, False])
-    np.testing.assert_array_equal(feet_not_slipping(before, after, four, 0.01, 0.25), four)
-    two = np.array([True, False, False, True])
-    np.testing.assert_array_equal(feet_not_slipping(before, after, two, 0.01, 0.12), two)
-    after[0, 1] += 0.002
-    after[1, 0] -= 0.002
-    three = np.array([True, True, False, True])
-    np.testing.assert_array_equal(feet_not_slipping(before, after, three, 0.01, 0.12), three)
 
 
 def test_lever_second_difference_is_exact_for_uneven_stamps() -> None:
@@ -732,7 +588,7 @@ def test_base_state_com_velocity_is_the_nominal_models(robot: RobotModel) -> Non
     velocity = np.zeros(robot.n_joints)
     arm = robot.joint_index("j_arm1_1")
     velocity[arm] = 0.8
-    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0, 0.0, 0.0, False), robot).step(
+    state = BaseStateEstimator(ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0), robot).step(
         replace(joints, velocity_radps=velocity), imu)
     np.testing.assert_allclose(state.pelvis_velocity_mps, np.zeros(3), atol=1e-12)
     data = robot.model.createData()

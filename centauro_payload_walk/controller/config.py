@@ -37,15 +37,12 @@ RANGES: dict[str, tuple[float, float]] = {
     "alignment_gain": (0.0, 100.0),
     "rocking_damping": (0.0, 5.0),
     "sway_damping": (0.0, 5.0),
-    "slip_speed_mps": (0.0, 5.0),
-    "swing_release_force_n": (0.0, 1e4),
     "front_landing_knee_rad": (0.0, 1.2),
     "front_swing_lowering_m": (0.0, 0.1),
     "front_swing_lowering_ramp_s": (0.01, 5.0),
     "odometry_full_load_n": (0.0, 1e4),
     **{f"{kind}_{group}": JOINT_GAIN_RANGE for group in JOINT_GROUPS for kind in ("kp", "kd")},
 }
-SWITCHES = ("odometry_rolling_wheels",)  # bool fields (every other field is a number in RANGES)
 GAINS = ("gain_com", "gain_pelvis_orientation", "gain_legs", "gain_arms", "gain_upper_body", "alignment_gain")
 
 
@@ -75,13 +72,10 @@ class ControllerConfig:
     alignment_gain: float  # [1/s] rate at which the model is moved onto the measured stance feet; 0 = open loop
     rocking_damping: float  # share of the measured roll / pitch rate beyond the commanded one the pelvis turns against
     sway_damping: float  # share of the measured horizontal CoM velocity beyond the commanded one the CoM moves against
-    slip_speed_mps: float  # the base state's leg odometry re-anchors a stance foot moving this much unlike the others
-    swing_release_force_n: float  # a foot in its planned swing reading less than this leaves the leg odometry
     front_landing_knee_rad: float  # front knees kept this bent from lift-off until loaded again, held there; 0 = off
     front_swing_lowering_m: float  # CoM target this far below the plan while a front foot is up or not loaded yet
     front_swing_lowering_ramp_s: float  # time the lowering takes to come in and to go out (rate-limited)
     odometry_full_load_n: float  # a stance foot counts in the leg odometry by its load up to this; 0 = all alike
-    odometry_rolling_wheels: bool  # the leg odometry's feet are the wheels' rolling ground points (SWITCHES)
     # The joints' position servos (config/shared.yaml, the simulator's): stiffness [N m/rad], damping [N m s/rad];
     # a controller restarted mid-walk reads the setpoint its predecessor left from the measured torques with them
     kp_leg: float
@@ -102,10 +96,6 @@ class ControllerConfig:
     def __post_init__(self) -> None:
         for item in fields(self):
             value = getattr(self, item.name)
-            if item.name in SWITCHES:
-                if not isinstance(value, bool):
-                    raise ConfigError(item.name, f"must be a bool, got {value!r}")
-                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ConfigError(item.name, f"must be a finite number, got {value!r}")
             low, high = RANGES[item.name]

@@ -28,14 +28,6 @@ odometry + gyro through the nominal model) beyond what the last tick commanded m
 CoM ran +-1 cm around the model's, which put the true ZMP +-8 cm around the planned one, and at mid-swing the swing
 leg's diagonal partner unloaded although the plan kept the ZMP 8.5 cm inside the triangle (test-1 reactive, 25 s:
 3.8 % of the samples on fewer than three feet in three-feet phases; with sway_damping 0.5, 0.1 %). 1.0 fell at 4.7 s.
-The base state's leg odometry can re-anchor a stance foot that moves unlike the other stance feet (`slip_speed_mps`,
-estimator.base_state.feet_not_slipping; off by default): in test-3 the hind feet slide back while the front ones
-climb the step, and the odometry, hence the model, runs 5-6 cm ahead of the robot (model gap 7.4 cm; with 0.12 m/s
-3.5 cm), but test-2 reactive then tipped onto two feet 9.1 % of the time instead of 0.6 % (docs/tracking_history.md).
-A foot in the reference's planned swing reading less than `swing_release_force_n` does not anchor that odometry
-(estimator.base_state.odometry_feet; off by default): test-3's hind feet lifting onto the step still read above the
-60 N off threshold and dragged it (test-3 reactive, 40 s, every planned swing out: model gap 8.9 -> 5.9 cm, < 3
-loaded feet 4.9 -> 2.4 %), but test-1 reactive then tipped onto two feet 1.2 % of the time instead of 0.9 %.
 Each stance foot can count in that odometry by its eq. (9) load (`odometry_full_load_n`, estimator.base_state.
 load_weights; config/shared.yaml, one value with the estimator's, 300 N): a lightly loaded foot's slide goes into
 its anchor, not the base (test-3 reactive,
@@ -374,10 +366,7 @@ class WholeBodyController:
 
     def _odometry_thresholds(self, thresholds: ContactThresholds) -> ContactThresholds:
         """The base state's settings with this controller's leg-odometry parameters."""
-        return replace(thresholds, slip_speed_mps=self._config.slip_speed_mps,
-                       swing_release_force_n=self._config.swing_release_force_n,
-                       odometry_full_load_n=self._config.odometry_full_load_n,
-                       rolling_wheels=self._config.odometry_rolling_wheels)
+        return replace(thresholds, odometry_full_load_n=self._config.odometry_full_load_n)
 
     def reset(self, joint_positions: np.ndarray | None = None, in_running_graph: bool = False,
               joint_velocities_radps: np.ndarray | None = None, joint_efforts_nm: np.ndarray | None = None) -> None:
@@ -452,9 +441,7 @@ class WholeBodyController:
             raise InputError("time_s is NaN or inf")
         cfg = self._config
         current = reference is not None and abs(time_s - reference.stamp_s) <= cfg.reference_timeout_s
-        planned_swing = (np.array([not reference.in_contact[leg] for leg in LEG_KEYS])
-                         if reference is not None and current else None)
-        self._measured = self._measure(joints, imu, planned_swing)
+        self._measured = self._measure(joints, imu)
         gap = self._last_step_s is not None and time_s - self._last_step_s > cfg.reference_timeout_s + 1e-9
         if gap or (self._last_step_s is None and self._model_from_base_state):
             self._returned_s = time_s  # back from missed ticks, or (re)started in a running graph
@@ -686,12 +673,11 @@ class WholeBodyController:
         self._joined = True
         return joined
 
-    def _measure(self, joints: JointStateSample | None, imu: ImuSample | None,
-                 planned_swing: np.ndarray | None) -> BaseState | None:
+    def _measure(self, joints: JointStateSample | None, imu: ImuSample | None) -> BaseState | None:
         if joints is None or imu is None:
             return None
         try:
-            return self._base_state.step(joints, imu, planned_swing)
+            return self._base_state.step(joints, imu)
         except InputError as err:
             self._base_state_rejections += 1
             self._last_base_state_error = str(err)

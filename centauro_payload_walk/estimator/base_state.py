@@ -6,14 +6,9 @@ estimator process dies). Per step:
 1. world_R_pelvis from the IMU orientation; forward kinematics of the nominal model at the measured joints.
 2. Base velocity from the feet that were in stance (their contact points do not move).
 3. Contact forces, eq. (9), for all four feet -> stance hysteresis -> forces over the stance feet only.
-4. Leg odometry: base position from the feet kept in stance (with `rolling_wheels` each foot is its wheel's ground
-   point, below the wheel centre by the radius whatever the wheel's tilt, which rolls along the ground as the wheel
-   body turns: `rolled_ground_points_m`; else its contact frame); a foot that touches down is anchored where it landed,
-   one that moves unlike the other stance feet (slides) is anchored anew (`feet_not_slipping`), one the plan has in
-   swing (when the caller knows the plan) and reads less than `swing_release_force_n` is not kept (`odometry_feet`);
-   with `odometry_full_load_n` each kept foot counts by its load and a light one's anchor follows the base
-   (`load_weights`, leg_odometry.update_leg_odometry). The feet handed out (foot positions, anchors) are the
-   contact frames, as eq. (9) and the controller's model have them.
+4. Leg odometry: base position from the contact frames of the feet kept in stance; a foot that touches down is
+   anchored where it landed; with `odometry_full_load_n` each kept foot counts by its load and a light one's anchor
+   follows the base (`load_weights`, leg_odometry.update_leg_odometry).
 
 Bad input raises InputError before anything changes.
 """
@@ -35,9 +30,7 @@ from centauro_payload_walk.robot_model import (
     CONTACT_FRAMES,
     HAND_FRAMES,
     IMU_FRAME,
-    LEG_INDEX,
     LEG_KEYS,
-    WHEEL_RADIUS_M,
     RobotModel,
     foot_positions,
 )
@@ -54,8 +47,6 @@ JOIN_AGREEMENT_M = 0.08
 ODOMETRY_GAP_S = 0.1
 _ALL_FEET = np.ones(len(LEG_KEYS), dtype=bool)
 _ALL_FEET.setflags(write=False)
-_NOT_ROLLED = np.zeros((len(LEG_KEYS), 3))  # the feet's ground points without rolling_wheels
-_NOT_ROLLED.setflags(write=False)
 
 
 @dataclass(frozen=True)
@@ -66,11 +57,7 @@ class ContactThresholds:
     contact_force_off_n: float
     contact_base_row_weight: float
     max_imu_age_s: float
-    slip_speed_mps: float  # leg odometry's slip rejection (`feet_not_slipping`); 0 = off
-    swing_release_force_n: float  # a foot in its planned swing reading less leaves the odometry (`odometry_feet`)
     odometry_full_load_n: float  # a kept foot counts in the odometry by its load up to this (`load_weights`); 0 = alike
-    rolling_wheels: bool  # the odometry's feet are the wheels' ground points, rolled as the wheels turn; else the
-    # contact frames, standing still (`rolled_ground_points_m`)
 
 
 @dataclass(frozen=True)
@@ -83,8 +70,8 @@ class BaseState:
     pelvis_velocity_mps: np.ndarray = field(repr=False)  # (3,) from the stance feet
     angular_velocity_radps: np.ndarray = field(repr=False)  # (3,) gyro, pelvis frame
     foot_position_m: np.ndarray = field(repr=False)  # (4, 3) contact points from the base and the joints
-    anchor_m: np.ndarray = field(repr=False)  # (4, 3) where each stance foot's contact frame is anchored (its wheel's
-    # ground point where it was anchored, rolled since, plus the frame's tilt offset now), else foot_position_m
+    anchor_m: np.ndarray = field(repr=False)  # (4, 3) where each stance foot's contact frame is anchored, else
+    # foot_position_m
     in_stance: np.ndarray = field(repr=False)  # (4,) bool
     contact_force_n: np.ndarray = field(repr=False)  # (4, 3) ground force on each foot, 0 in swing
     com_from_pelvis_m: np.ndarray = field(repr=False)  # (3,) nominal CoM minus pelvis origin, world axes
@@ -107,8 +94,6 @@ class _Memory:
     odometry: LegOdometryState
     in_stance: np.ndarray  # (4,)
     pelvis_velocity_mps: np.ndarray  # (3,)
-    ground_offsets_m: np.ndarray  # (4, 3) the odometry's feet minus pelvis origin, world axes
-    world_R_wheel: np.ndarray | None  # (4, 3, 3) the wheel bodies' orientations with rolling_wheels, else None
 
 
 class BaseStateEstimator:
@@ -119,7 +104,6 @@ class BaseStateEstimator:
         self._model = robot.model
         self._data = robot.model.createData()
         self._contact_ids = [robot.frame_id(CONTACT_FRAMES[leg]) for leg in LEG_KEYS]
-        self._wheel_ids = [robot.model.getJointId(f"j_wheel_{LEG_INDEX[leg]}") for leg in LEG_KEYS]
         self._imu_id = robot.frame_id(IMU_FRAME)
         self._leg_columns = leg_velocity_columns(robot.model, self._contact_ids)  # (4, 5): eq. (9) splits by leg
         self._q = np.zeros(robot.model.nq)  # this step's configuration, base at the origin
@@ -161,13 +145,9 @@ class BaseStateEstimator:
         if memory is None:
             return
         odometry = LegOdometryState(memory.odometry.base_position_m + shift, memory.odometry.anchors_m + shift)
-        self._memory = _Memory(memory.stamp_s, odometry, memory.in_stance, memory.pelvis_velocity_mps,
-                               memory.ground_offsets_m, memory.world_R_wheel)
+        self._memory = _Memory(memory.stamp_s, odometry, memory.in_stance, memory.pelvis_velocity_mps)
 
-    def step(self, joints: JointStateSample, imu: ImuSample, planned_swing: np.ndarray | None = None) -> BaseState:
-        """`planned_swing`: (4,) bool, the feet the plan has in swing at this step (None: no plan known); those
-        reading less than swing_release_force_n do not anchor the odometry (`odometry_feet`), the stance set and the
-        forces are the measured ones."""
+    def step(self, joints: JointStateSample, imu: ImuSample) -> BaseState:
         previous = self._memory
         if previous is not None and joints.stamp_s <= previous.stamp_s:
             raise InputError(f"joint state at {joints.stamp_s:.4f} s is not newer than the last step")
@@ -190,12 +170,6 @@ class BaseStateEstimator:
         com_from_pelvis = np.array(pin.centerOfMass(model, data, pin.POSITION, False))
         offsets = np.array([data.oMf[i].translation for i in self._contact_ids])  # (4, 3) world axes
         t = self._thresholds
-        # the odometry's feet: with rolling_wheels each wheel's ground point, below its centre by the radius whatever
-        # the wheel body's tilt (the contact frame hangs below the centre along the ankle's axis, r sin(tilt) off
-        # it), rolled along by the wheel bodies' turning (`rolled_ground_points_m`); else the contact frames
-        world_R_wheel = np.array([data.oMi[j].rotation for j in self._wheel_ids]) if t.rolling_wheels else None
-        ground = (np.array([data.oMi[j].translation for j in self._wheel_ids]) - np.array([0.0, 0.0, WHEEL_RADIUS_M])
-                  if t.rolling_wheels else offsets)
         jacobians = np.array(
             [pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)[:3] for i in self._contact_ids]
         )  # (4, 3, nv)
@@ -220,19 +194,11 @@ class BaseStateEstimator:
 
         pin.centerOfMass(model, data, q, v, False)  # base at the origin, level with the IMU: vcom is in world axes
         com_velocity = np.array(data.vcom[0])
-        kept_stance = odometry_feet(was_stance & in_stance, planned_swing, forces[:, 2], t.swing_release_force_n)
-        rolled = _NOT_ROLLED
-        if previous is not None and world_R_wheel is not None and previous.world_R_wheel is not None:
-            # the feet on the ground roll with their wheel bodies
-            rolled = rolled_ground_points_m(previous.world_R_wheel, world_R_wheel) * (was_stance & in_stance)[:, None]
-        start = (LegOdometryState(previous.odometry.base_position_m, previous.odometry.anchors_m + rolled)
-                 if previous is not None else self._start(ground, in_stance))
+        kept_stance = was_stance & in_stance
+        start = previous.odometry if previous is not None else self._start(offsets, in_stance)
         if previous is not None and joints.stamp_s - previous.stamp_s > ODOMETRY_GAP_S:
-            kept_stance = feet_still_anchored(start, ground, kept_stance)
-        if previous is not None and t.slip_speed_mps > 0.0:  # a rolling foot does not slip
-            kept_stance = feet_not_slipping(previous.ground_offsets_m, ground - rolled, kept_stance,
-                                            joints.stamp_s - previous.stamp_s, t.slip_speed_mps)
-        odometry = update_leg_odometry(start, ground, kept_stance, load_weights(forces[:, 2], t.odometry_full_load_n))
+            kept_stance = feet_still_anchored(start, offsets, kept_stance)
+        odometry = update_leg_odometry(start, offsets, kept_stance, load_weights(forces[:, 2], t.odometry_full_load_n))
         state = BaseState(
             stamp_s=joints.stamp_s,
             pelvis_position_m=finite_array("base position", odometry.base_position_m, (3,)),
@@ -240,8 +206,7 @@ class BaseStateEstimator:
             pelvis_velocity_mps=finite_array("base velocity", base_velocity, (3,)),
             angular_velocity_radps=np.asarray(omega_pelvis),
             foot_position_m=finite_array("foot positions", odometry.base_position_m + offsets, (4, 3)),
-            # the contact frames where the odometry has the ground points (they differ by the wheels' tilt)
-            anchor_m=finite_array("foot anchors", odometry.anchors_m + offsets - ground, (4, 3)),
+            anchor_m=finite_array("foot anchors", odometry.anchors_m, (4, 3)),
             in_stance=in_stance,
             contact_force_n=forces,
             com_from_pelvis_m=com_from_pelvis,
@@ -249,7 +214,7 @@ class BaseStateEstimator:
             imu_from_pelvis_m=data.oMf[self._imu_id].translation.copy(),
             hand_from_pelvis_m={side: data.oMf[i].translation.copy() for side, i in self._hand_ids.items()},
         )
-        self._memory = _Memory(joints.stamp_s, odometry, in_stance, base_velocity, ground, world_R_wheel)
+        self._memory = _Memory(joints.stamp_s, odometry, in_stance, base_velocity)
         return state
 
     def _start(self, offsets: np.ndarray, in_stance: np.ndarray) -> LegOdometryState:
@@ -277,33 +242,6 @@ class BaseStateEstimator:
             self._order = np.array([lookup[n] for n in self._robot.joint_names])
             self._names = names
         return self._order
-
-
-def odometry_feet(kept_stance: np.ndarray, planned_swing: np.ndarray | None, normal_force_n: np.ndarray,
-                  release_force_n: float) -> np.ndarray:
-    """(4,) bool: the feet kept in stance, less those the plan has in swing whose normal force (eq. (9)) is below
-    `release_force_n` (0: none left out; above the robot's weight: every planned swing). Such a foot is re-anchored
-    under the base every step instead, so its motion does not carry the base and it lands anchored where it is.
-    eq. (9) assumes slow motion: in test-3 the hind feet lifting onto the step still read above the 60 N off
-    threshold, and counted in stance they dragged the odometry (lh -7.4, rh -10.1 cm; docs/tracking_history.md)."""
-    kept = np.asarray(kept_stance, dtype=bool)
-    if planned_swing is None or release_force_n <= 0.0:  # off: as without a plan, bit for bit
-        return kept
-    return kept & ~(np.asarray(planned_swing, dtype=bool) & (np.asarray(normal_force_n) < release_force_n))
-
-
-def rolled_ground_points_m(previous_world_R_wheel: np.ndarray, world_R_wheel: np.ndarray,
-                           radius_m: float = WHEEL_RADIUS_M) -> np.ndarray:
-    """(k, 3) how far each foot's ground point moved along the ground while its wheel body turned from
-    `previous_world_R_wheel` to `world_R_wheel` (k, 3, 3), rolling without slipping: r (phi x z) for the rotation
-    vector phi (world), 0 in z. The wheel body turns with the leg, the ankle and the held wheel (all measured); the
-    simulator's feet are spheres of the wheel radius, which roll about any horizontal axis (a real wheel about its
-    own). Taken for feet standing still, the rolling was most of what the odometry called the feet's slide (test-1-
-    fast reactive: per-tick correlation with the true motion of the loaded feet 0.85 / 0.76 front, 0.42 / 0.33 hind;
-    docs/tracking_history.md, "the load weighting's ratchet, and rolling wheels")."""
-    previous, current = np.asarray(previous_world_R_wheel, dtype=float), np.asarray(world_R_wheel, dtype=float)
-    phi = np.array([pin.log3(c @ p.T) for p, c in zip(previous, current, strict=True)])  # (k, 3) world
-    return radius_m * np.stack((phi[:, 1], -phi[:, 0], np.zeros(len(phi))), axis=1)
 
 
 def load_weights(normal_force_n: np.ndarray, full_load_n: float) -> np.ndarray | None:
@@ -335,28 +273,6 @@ def feet_still_anchored(odometry: LegOdometryState, foot_offsets_m: np.ndarray, 
     if agreeing.sum() >= 2:
         still[legs[agreeing]] = True
     return still
-
-
-def feet_not_slipping(previous_offsets_m: np.ndarray, foot_offsets_m: np.ndarray, kept_stance: np.ndarray,
-                      period_s: float, slip_speed_mps: float) -> np.ndarray:
-    """(4,) bool: of three or more feet kept in stance, those whose contact point moved relative to the pelvis
-    (in the plane, world axes) over the last `period_s` within slip_speed_mps * period_s of the median of them all:
-    the base velocity each foot implies agrees with the others'. A foot left out slid (or is counted in stance while
-    it still moves) and is anchored anew where it is, so its motion does not carry the base along. With fewer than
-    three feet, or fewer than two agreeing, the feet are kept as they are (two feet cannot tell which one slid).
-    Without it the odometry ran 5-6 cm ahead of the real pelvis after test-3's step (docs/tracking_history.md: the hind
-    feet slide back while the front ones climb). A test of the feet's positions (anchor - offset against the median)
-    instead of their motion re-anchored slow kinematic creep too and walked off by 6 cm on the step."""
-    legs = np.flatnonzero(kept_stance)
-    if len(legs) < 3:
-        return np.asarray(kept_stance, dtype=bool)
-    moved = foot_offsets_m[legs, :2] - previous_offsets_m[legs, :2]
-    agreeing = near_median(moved, slip_speed_mps * period_s)
-    if agreeing.sum() < 2:
-        return np.asarray(kept_stance, dtype=bool)
-    kept = np.zeros(len(kept_stance), dtype=bool)
-    kept[legs[agreeing]] = True
-    return kept
 
 
 def frame_shift_xy(

@@ -41,14 +41,11 @@ class _State:
 
 
 def contact_thresholds(config: EstimatorConfig) -> ContactThresholds:
-    """The base-state settings of an estimator configuration; its leg odometry keeps every stance foot (no slip
-    rejection: in the estimator too it moved the planner's estimate and test-1 reactive tipped more, 1.1 % vs 0.8 %
-    on fewer than three loaded feet; docs/tracking_history.md, "The model gap in test-3"), weighted by load with
-    odometry_full_load_n (one value with the controller's, config/shared.yaml: the planner's frame and the
+    """The base-state settings of an estimator configuration; its leg odometry keeps every stance foot, weighted by
+    load with odometry_full_load_n (one value with the controller's, config/shared.yaml: the planner's frame and the
     controller's model weighted alike; docs/tracking_history.md, "stance feet by their load")."""
     return ContactThresholds(config.contact_force_on_n, config.contact_force_off_n, config.contact_base_row_weight,
-                             config.max_imu_age_s, 0.0, 0.0, config.odometry_full_load_n,
-                             config.odometry_rolling_wheels)
+                             config.max_imu_age_s, config.odometry_full_load_n)
 
 
 class ComEstimator:

@@ -53,7 +53,6 @@ class EstimatorConfig:
     max_imu_age_s: float
     initial_offset_std_m: float
     odometry_full_load_n: float  # leg odometry: a stance foot counts by its load up to this (base_state.load_weights)
-    odometry_rolling_wheels: bool  # leg odometry on the wheels' rolling ground points (base_state.ContactThresholds)
     # True: the first step after a start or reset takes c_e from the force balance (CoP - nominal CoM) instead of
     # 0, so an estimator restarted under a payload does not start from a zero offset
     initial_offset_from_forces: bool = True
@@ -68,8 +67,6 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and low <= value <= high):
                 raise ConfigError(name, f"must be in [{low}, {high}], got {value}")
-        if not isinstance(self.odometry_rolling_wheels, bool):
-            raise ConfigError("odometry_rolling_wheels", f"must be a bool, got {self.odometry_rolling_wheels!r}")
         if not isinstance(self.initial_offset_from_forces, bool):
             raise ConfigError("initial_offset_from_forces", f"must be a bool, got {self.initial_offset_from_forces!r}")
         if self.contact_force_off_n >= self.contact_force_on_n:
@@ -104,7 +101,6 @@ class EstimatorConfig:
                 "max_imu_age_s": float(values["max_imu_age_s"]),
                 "initial_offset_std_m": float(values["initial_offset_std_m"]),
                 "odometry_full_load_n": float(values["odometry_full_load_n"]),
-                "odometry_rolling_wheels": values["odometry_rolling_wheels"],
                 "initial_offset_from_forces": values["initial_offset_from_forces"],
             }
         except KeyError as err:

@@ -63,8 +63,6 @@ PARAMS = [
               *RANGES["initial_offset_std_m"]),
     ParamSpec("odometry_full_load_n", "leg odometry: a stance foot counts in the base by its eq. (9) normal force up "
               "to this, a lighter one's anchor follows the base [N]; 0 = all alike", *RANGES["odometry_full_load_n"]),
-    ParamSpec("odometry_rolling_wheels", "leg odometry: each foot is its wheel's ground point, rolled along as the "
-              "wheel body turns (encoders + IMU); false = the contact frames, standing still"),
     ParamSpec("initial_offset_from_forces", "c_e after start / ~/reset from the force balance (CoP - nominal CoM); "
               "false: 0, as the paper"),
 ]

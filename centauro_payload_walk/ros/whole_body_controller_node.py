@@ -38,7 +38,7 @@ from std_msgs.msg import UInt8MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from centauro_payload_walk.contract import topic, topic_name
-from centauro_payload_walk.controller.config import NODE_NAME, RANGES, SWITCHES, ControllerConfig
+from centauro_payload_walk.controller.config import NODE_NAME, RANGES, ControllerConfig
 from centauro_payload_walk.controller.reference import (
     MAX_COMMAND_LATENCY_TICKS,
     ControllerReference,
@@ -81,10 +81,6 @@ _DESCRIPTIONS = {
     "alignment_gain": "rate at which the model is moved onto the measured stance feet (x, y, yaw) [1/s]; 0 = open loop",
     "rocking_damping": "share of the measured roll / pitch rate beyond the commanded one the pelvis turns against",
     "sway_damping": "share of the measured horizontal CoM velocity beyond the commanded one the CoM moves against",
-    "slip_speed_mps": "base state: of three or more stance feet, one moving faster than this unlike the median slides "
-                      "and is anchored anew [m/s]; 0 = off",
-    "swing_release_force_n": "base state: a foot in its planned swing reading less than this does not anchor the leg "
-                             "odometry [N]; 0 = off",
     "front_landing_knee_rad": "front knees kept at least this bent from lift-off until the foot is loaded again, the "
                               "landed foot then held where it landed [rad]; 0 = off",
     "front_swing_lowering_m": "CoM target this far below the planner's while a front foot is in its planned swing or "
@@ -92,16 +88,14 @@ _DESCRIPTIONS = {
     "front_swing_lowering_ramp_s": "time the front-swing lowering takes to come in and to go out [s]",
     "odometry_full_load_n": "base state: a stance foot counts in the leg odometry in proportion to its eq. (9) normal "
                             "force up to this [N]; 0 = all alike",
-    "odometry_rolling_wheels": "base state: each foot of the leg odometry is its wheel's ground point, rolled along as "
-                               "the wheel body turns; false = the contact frames, standing still",
     **{f"{kind}_{group}": f"the {group} joints' position servo {unit} (config/shared.yaml, the simulator's): a "
        "restart mid-walk seeds the model at the setpoint the joints hold, from the measured torques"
        for group in JOINT_GROUPS for kind, unit in (("kp", "stiffness [N m/rad]"), ("kd", "damping [N m s/rad]"))},
 }
 PARAMS = [
     ParamSpec(name, _DESCRIPTIONS[name], *RANGES[name], read_only=name == "control_period_s")
-    for name in (field.name for field in dataclasses.fields(ControllerConfig)) if name not in SWITCHES
-] + [ParamSpec(name, _DESCRIPTIONS[name]) for name in SWITCHES] + [
+    for name in (field.name for field in dataclasses.fields(ControllerConfig))
+] + [
       INPUT_WAIT_PARAM, SENSOR_TIMEOUT_PARAM,  # after the wait the tick goes on with the reference it has
       ParamSpec("command_latency_ticks", "ticks from a command's stamp to the step it drives, as the simulator applies "
                 "it (config/shared.yaml); chooses the reference each tick tracks; read at start", 0,
