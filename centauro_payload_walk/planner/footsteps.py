@@ -10,7 +10,7 @@ commanded speed, the foot then passes under its nominal position at mid-stance, 
 about its nominal offset (the legs are stretched as little and as evenly as the speed allows, which is also what
 the gamma term asks of the CoM). Height: the terrain under the touchdown point; on a step the point is moved out of
 a band around the edge so the wheel neither lands on the edge nor rubs the riser, to the side that does not stretch
-the leg further (see on_terrain). The planner then pulls a point the leg would not reach in (planner.leg_reach).
+the leg further (see on_terrain).
 """
 
 from __future__ import annotations
