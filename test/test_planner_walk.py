@@ -235,6 +235,38 @@ def test_a_landed_foot_is_held_where_the_estimate_has_it(shift_xy_m: tuple[float
         planner.step(3.5, None, None, None, np.zeros(3))  # a pose is position + quaternion
 
 
+@pytest.mark.parametrize("down_after_s", [0.15, None])
+def test_a_late_foot_is_read_again_once_it_has_landed(down_after_s: float | None) -> None:
+    # a late foot (a bent front leg): the estimate has lf 3 cm above its foothold and 6 cm ahead of it after the
+    # planned touchdown, and read then only, the plan kept that point. It is read at LANDED_AFTER_S and again at
+    # LANDED_BY_S: held where it landed (3 cm ahead, 2 cm right), or, never down, where it is then
+    planner = ComPlanner(default_config(), ROBOT, Terrain())
+    standing = foot_positions(ROBOT, ROBOT.model.createData(), ROBOT.q_standing)
+    lf_from_pelvis = standing["lf"] - ROBOT.q_standing[:3]
+    air, down = np.array([0.06, 0.0, 0.03]), np.array([0.03, -0.02, 0.0])
+    command, planned, touchdown_s, references = _forward(0.05), None, None, []
+    held_first = None
+    for i in range(round(3.5 / DT)):  # lf lands at 2.5 s, the next foot at 4 s
+        t = i * DT
+        estimate = None
+        if planned is not None and touchdown_s is not None:
+            landed = down_after_s is not None and t >= touchdown_s + down_after_s - 1e-9
+            pelvis = planned + (down if landed else air) - lf_from_pelvis
+            estimate = np.array([*pelvis, 0.0, 0.0, 0.0, 1.0])
+        reference = planner.step(t, command(t), None, None, estimate)
+        references.append(reference)
+        if planned is None and len(_swings(references)) == 1:
+            planned, touchdown_s = reference.foot_position_m["lf"].copy(), t  # the first touchdown, lf's
+        if touchdown_s is not None and abs(t - (touchdown_s + 0.12)) < 0.5 * DT:
+            held_first = reference.foot_position_m["lf"].copy()
+    assert planned is not None and held_first is not None
+    np.testing.assert_allclose(held_first[:2], planned[:2] + air[:2], atol=1e-9)  # the first read, in the air
+    held = references[-1].foot_position_m["lf"]
+    expected = planned[:2] + (down[:2] if down_after_s is not None else air[:2])
+    np.testing.assert_allclose(held[:2], expected, atol=1e-9)
+    assert held[2] == planned[2]
+
+
 def test_every_planned_zmp_satisfies_the_vertex_constraint_over_a_gait_cycle() -> None:
     cfg = default_config()
     offset = np.array([0.10, 0.02])

@@ -38,9 +38,15 @@ FOOT_RADIUS_M = 0.6  # upper bound of a foot's distance from the pelvis, for the
 MAX_COM_TO_STANCE_CENTRE_M = 0.5
 DIVERGENCE_CHECK_S = 0.5
 # A stance foot's foothold becomes where the estimate has it this long after its planned touchdown (it has landed and
-# is loaded by then); a measured foothold farther than MAX_FOOTHOLD_CORRECTION_M from the plan is an estimate that
-# lost the robot, and is not used.
+# is loaded by then), and again LANDED_BY_S after it; a measured foothold farther than MAX_FOOTHOLD_CORRECTION_M
+# from the plan is an estimate that lost the robot, and is not used. The second read is for a late foot: a bent front
+# leg (the controller's front_landing_knee_rad) lands up to 0.19 s after its planned touchdown at t_s 0.6 s, and read
+# at 0.05 s only, the plan kept a point in the air short of where it landed (test-1-fast reactive 40 s: ZMP outside
+# 18.3 %; read at 0.05 and 0.25 s: 3.3 %, test-1 reactive's model gap 4.5 -> 4.9 cm; at 0.25 s only: 2.4 %, but that
+# gap 5.1 cm; at 0.05 s unless the estimate had the foot more than AIRBORNE_FOOT_M up: 12.0 %; docs/tracking_history.md,
+# issue 14, "test-1-fast: the late front feet")
 LANDED_AFTER_S = 0.05
+LANDED_BY_S = 0.25
 MAX_FOOTHOLD_CORRECTION_M = 0.3
 HEIGHT_TRANSITION_S = 1.0  # a new com_height_m (or the start-up height) is reached along a quintic this long
 # At (re)initialisation a foot this far above the ground under it is in the air (the planner restarted while the
@@ -231,6 +237,7 @@ class ComPlanner:
         else:  # where the feet are: walking, the frame runs ahead of the pelvis (measured 16 cm, test-1 at 9.3 s)
             self._frame = self._frame_of_stance(feet, yaw_rad(pin.SE3ToXYZQUAT(pelvis)[3:7]))
         self._landing: dict[str, float] = {}  # leg -> planned touchdown [s], until its foothold is the measured one
+        self._read_once: set[str] = set()  # legs of _landing whose foothold was read at LANDED_AFTER_S already
         self._ramp = FrameRamp(time_s, 0.0)  # of the frame's speed, walking backwards (_moving_s)
         self._walking_backward = False  # the command's vx < 0 at the last solve while walking
         ground = float(np.mean([feet[leg][2] for leg in LEG_KEYS]))
@@ -380,6 +387,7 @@ class ComPlanner:
                 touchdown_s = liftoff + cfg.t_swing_s
                 target = self._touchdown_target(leg, touchdown_s, velocity, time_s)
                 self._landing.pop(leg, None)
+                self._read_once.discard(leg)
                 self._swings[leg] = plan_swing(
                     leg, liftoff, touchdown_s, self._footholds[leg], target, cfg.step_height_m, self._terrain,
                     WHEEL_RADIUS_M,
@@ -410,15 +418,21 @@ class ComPlanner:
                           frame_td)
 
     def _take_landed_footholds(self, time_s: float) -> None:
-        """Feet that landed LANDED_AFTER_S ago or more: their foothold (x, y) is where the estimate has them."""
+        """Feet that landed LANDED_AFTER_S and LANDED_BY_S ago: their foothold (x, y) is where the estimate has them."""
         if self._estimated_pelvis is None:
             return
-        landed = [leg for leg, touchdown_s in self._landing.items() if time_s >= touchdown_s + LANDED_AFTER_S - 1e-9]
-        if not landed:
+        due = [leg for leg, touchdown_s in self._landing.items() if time_s >= touchdown_s + LANDED_AFTER_S - 1e-9]
+        if not due:
             return
         measured = self._kinematics.foot_positions(self._estimated_pelvis, self._joint_positions)
-        for leg in landed:
-            del self._landing[leg]
+        for leg in due:
+            if time_s >= self._landing[leg] + LANDED_BY_S - 1e-9:
+                del self._landing[leg]
+                self._read_once.discard(leg)
+            elif leg in self._read_once:
+                continue
+            else:
+                self._read_once.add(leg)
             correction = measured[leg][:2] - self._footholds[leg][:2]
             if float(np.linalg.norm(correction)) <= MAX_FOOTHOLD_CORRECTION_M:
                 self._footholds[leg] = np.array([*measured[leg][:2], self._footholds[leg][2]])
