@@ -42,6 +42,7 @@ from centauro_payload_walk.planner.config import JOINING_AFTER_S
 from centauro_payload_walk.robot_model import BASE_FRAME, load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
+from centauro_payload_walk.ros.input_clock import InputClock
 from centauro_payload_walk.ros.input_wait import SENSOR_TIMEOUT_PARAM
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
@@ -123,6 +124,7 @@ class ComEstimatorNode(Node):
         self._plan_contacts: dict[str, bool] | None = None
         self._plan_subscriptions: list[Any] = []  # while joining the planner's frame (see the module docstring)
         self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values, modes=MODES)
+        self._input_clock = InputClock(self)  # sim time from /joint_states, no /clock subscription
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states and /imu/data")
         self._liveness_params = ConfigParameters(self, NODE_NAME, LIVENESS_PARAMS, dict, self._on_liveness)
         self._imu_watch = SilenceDetector(self.core.config.period_s, 1.0)
@@ -182,6 +184,7 @@ class ComEstimatorNode(Node):
         except InputError as err:
             self._reject("joint_states", str(err))
             return
+        self._input_clock.advance_s(joints.stamp_s)
         self.diagnostics.heard_wall("no_joint_states")
         if self._last_stamp_s == -math.inf and joints.stamp_s > JOINING_AFTER_S and not self._plan_subscriptions:
             self._start_joining()

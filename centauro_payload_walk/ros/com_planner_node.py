@@ -47,6 +47,7 @@ from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.robot_model import load_robot_model
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
+from centauro_payload_walk.ros.input_clock import InputClock
 from centauro_payload_walk.ros.input_wait import INPUT_WAIT_PARAM, SENSOR_TIMEOUT_PARAM, InputWait
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
@@ -99,6 +100,7 @@ class ComPlannerNode(Node):
         self._rejected: Counter[str] = Counter()
         self._last_reason = ""
         self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values, modes=MODES)
+        self._input_clock = InputClock(self)  # sim time from /joint_states, no /clock subscription
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states")
         self.rejoin = PlannerRejoin(liveness)  # when to step the core, re-plan, join; the inputs' silence
         self.diagnostics.watch_wall("no_joint_states", sensor_timeout_s)
@@ -184,6 +186,7 @@ class ComPlannerNode(Node):
             self._reject("joint_states", str(err))
             return
         stamp = joints.stamp_s
+        self._input_clock.advance_s(stamp)
         self.diagnostics.heard_wall("no_joint_states")
         self._last_stamp_s = max(stamp, 0.0)
         decision = self.rejoin.joint_state(stamp, self.core.config.use_estimated_offset)

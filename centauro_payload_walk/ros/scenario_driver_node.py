@@ -43,6 +43,7 @@ from centauro_payload_walk.robot_model import ARM_JOINTS, BASE_FRAME, load_robot
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.cdr_layout import CdrLayout
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
+from centauro_payload_walk.ros.input_clock import InputClock
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 from centauro_payload_walk.scenario import Scenario, load_scenario
@@ -96,6 +97,7 @@ class ScenarioDriver(Node):
         self._next_check_s = 0.0
         self._not_asked_yet: set[str] = set()  # this check's nodes whose parameter services were not up
         self.create_subscription(Clock, topic_name("clock"), self._on_clock, 10, raw=True)
+        self._input_clock = InputClock(self)  # the node clock from this subscription, not a second one
         self._subscribe_ground_truth()
         self.get_logger().info(f"scenario {self.scenario.name}: {self.scenario.description}")
 
@@ -106,6 +108,7 @@ class ScenarioDriver(Node):
         except InputError as err:
             self.diagnostics.reject("clock", str(err))
             return
+        self._input_clock.advance_s(t)
         self.sim_time_s = t
         if self.done:
             return

@@ -57,6 +57,7 @@ from centauro_payload_walk.robot_model import BASE_FRAME, JOINT_GROUPS, load_rob
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.cdr_layout import CdrLayout
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
+from centauro_payload_walk.ros.input_clock import InputClock
 from centauro_payload_walk.ros.input_wait import INPUT_WAIT_PARAM, SENSOR_TIMEOUT_PARAM, InputWait
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
@@ -140,6 +141,8 @@ class WholeBodyControllerNode(Node):
         self.commands_sent = 0
         self.duplicate_ticks = 0  # joint states of a tick already commanded (dropped, counted)
         self.diagnostics = NodeDiagnostics(self, self._stats, self._diagnostic_values, modes=MODES)
+        # sim time from the ticks' joint states (over DDS or in the simulator's loop), no /clock subscription
+        self._input_clock = InputClock(self)
         self.diagnostics.watch_wall("no_joint_states", sensor_timeout_s)
         self._had_reference = False  # before the first reference the controller is starting, not degraded
         self.diagnostics.set_status(DiagnosticStatus.WARN, "waiting for /joint_states")
@@ -264,6 +267,7 @@ class WholeBodyControllerNode(Node):
     def _accept_tick(self, joints: JointStateSample) -> bool:
         """Whether `joints` is a new tick to command; resets the controller on the first one and on a time jump
         back (simulator reset)."""
+        self._input_clock.advance_s(joints.stamp_s)
         self.diagnostics.heard_wall("no_joint_states")
         if joints.stamp_s == self._last_stamp_s:
             self.duplicate_ticks += 1
