@@ -12,8 +12,10 @@ default QoS, depth 10), `best-effort` (the subscription best effort),
 2026-12-16's fifth round), `async` (reliable, the publisher's process with RMW_FASTRTPS_PUBLICATION_MODE=ASYNCHRONOUS:
 Fast DDS sends from its own thread, so `publish` returns once the sample is in the writer's history), `shm` and
 `udp` (reliable, both processes with user data over Fast DDS's shared memory / over loopback UDP,
-PAYLOAD_WALK_DDS_USER_DATA=shm / udp, centauro_payload_walk/ros_env.py; the other cases take this environment's). The
-publisher's main thread is what a publish costs the loop that calls it. The cases alternate round by round; the
+PAYLOAD_WALK_DDS_USER_DATA=shm / udp, centauro_payload_walk/ros_env.py; the other cases take this environment's),
+`clock` (a rosgraph_msgs/Clock on /clock to the reader rclpy's TimeSource makes for a node with use_sim_time: best
+effort, depth 1, deserialised into Python; what each loop node's own /clock reader cost before ros/input_clock.py).
+The publisher's main thread is what a publish costs the loop that calls it. The cases alternate round by round; the
 table gives each case's median.
 """
 
@@ -50,15 +52,20 @@ def _qos(case: str) -> object:
                       ReliabilityPolicy.RELIABLE)
 
 
-def publish(seconds: float, rate: float) -> None:
+def publish(seconds: float, rate: float, case: str) -> None:
     import rclpy
     from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
     rclpy.init()
     node = rclpy.create_node("bench_delivery_publisher")
-    publisher = node.create_publisher(JointState, TOPIC, 10)
-    data = serialize_message(_message())
+    if case == "clock":
+        publisher = node.create_publisher(Clock, "/clock", 10)
+        data = serialize_message(Clock())
+    else:
+        publisher = node.create_publisher(JointState, TOPIC, 10)
+        data = serialize_message(_message())
     while publisher.get_subscription_count() == 0:
         time.sleep(0.05)
     time.sleep(0.5)
@@ -76,12 +83,14 @@ def publish(seconds: float, rate: float) -> None:
 def subscribe(case: str) -> None:
     import rclpy
     from rclpy.experimental import EventsExecutor
+    from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
     from rclpy.task import Future
     from sensor_msgs.msg import JointState
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("bench_delivery_subscriber")
+    overrides = [Parameter("use_sim_time", value=True)] if case == "clock" else []
+    node = rclpy.create_node("bench_delivery_subscriber", parameter_overrides=overrides)
     executor = EventsExecutor()
     received = [0]
     first: list[tuple[float, float]] = []
@@ -91,7 +100,12 @@ def subscribe(case: str) -> None:
             first.append((_cpu_s(), time.thread_time()))
         received[0] += 1
 
-    node.create_subscription(JointState, TOPIC, on_message, _qos(case), raw=True)
+    if case == "clock":  # the TimeSource's own reader, counted
+        reader = next(s for s in node.subscriptions if s.topic_name == "/clock")
+        time_source = reader.callback
+        reader.callback = lambda msg: (on_message(msg), time_source(msg))
+    else:
+        node.create_subscription(JointState, TOPIC, on_message, _qos(case), raw=True)
     executor.add_node(node)
     stopped = Future()
     signal.signal(signal.SIGINT, lambda signum, frame: stopped.done() or stopped.set_result(signum))
@@ -118,7 +132,8 @@ def run_case(case: str, seconds: float, rate: float) -> tuple[float, ...]:
                                   env=both)
     time.sleep(1.0)
     env = dict(both, **({"RMW_FASTRTPS_PUBLICATION_MODE": "ASYNCHRONOUS"} if case == "async" else {}))
-    publisher = subprocess.run([*me, "--role", "publish", "--seconds", str(seconds), "--rate", str(rate)],
+    publisher = subprocess.run([*me, "--role", "publish", "--case", case, "--seconds", str(seconds), "--rate",
+                                str(rate)],
                                stdout=subprocess.PIPE, text=True, check=True, env=env)
     time.sleep(0.5)
     subscriber.send_signal(signal.SIGINT)
@@ -137,10 +152,10 @@ def main() -> None:
     parser.add_argument("--rate", type=float, default=4000.0, help="messages per second")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--cases", nargs="+", default=["reliable", "best-effort", "spin-once"],
-                        choices=("reliable", "best-effort", "spin-once", "async", "shm", "udp"))
+                        choices=("reliable", "best-effort", "spin-once", "async", "shm", "udp", "clock"))
     args = parser.parse_args()
     if args.role == "publish":
-        return publish(args.seconds, args.rate)
+        return publish(args.seconds, args.rate, args.case)
     if args.role == "subscribe":
         return subscribe(args.case)
     sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))

@@ -60,6 +60,8 @@ def test_live_round_trip_with_selection_and_sim_time(spinner, tmp_path: Path) ->
         Parameter("use_sim_time", value=True),
     ]))
     spinner.wait_for(lambda: points.get_subscription_count() and wrenches.get_subscription_count(), 10.0, "recorder")
+    # its sim clock from /clock's bytes (ros/input_clock.py), not rclpy's deserialising TimeSource reader
+    assert [s.raw for s in recorder.subscriptions if s.topic_name == "/clock"] == [True]
     sim_now = Clock()
     sim_now.clock.sec = 100
     for _ in range(20):

@@ -20,14 +20,17 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
+from rosgraph_msgs.msg import Clock as ClockMsg
 
-from centauro_payload_walk.errors import BagError, ConfigError
+from centauro_payload_walk.contract import topic_name
+from centauro_payload_walk.errors import BagError, ConfigError, InputError
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.recording.bag_writer import BagWriter
 from centauro_payload_walk.recording.recorder_config import RecorderConfig
 from centauro_payload_walk.recording.topic_info import RecordedTopic
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
-from centauro_payload_walk.ros.from_msg import offered_qos
+from centauro_payload_walk.ros.from_msg import header_stamp_s, offered_qos
+from centauro_payload_walk.ros.input_clock import InputClock
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 
@@ -66,6 +69,11 @@ class BagRecorder(Node):
         self._last_flush_s = self._started_s
         # One group: callbacks, discovery and writing never run concurrently, even on a multi-threaded executor.
         self._group = MutuallyExclusiveCallbackGroup()
+        # the sim clock from /clock's bytes: rclpy's TimeSource reader deserialised every tick into Python
+        self._input_clock = InputClock(self)
+        self.create_subscription(ClockMsg, topic_name("clock"), self._on_clock,
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
+                                 callback_group=self._group, raw=True)
         self.create_timer(config.write_period_s, self._write_queued, callback_group=self._group, clock=self._steady)
         self.create_timer(config.discovery_period_s, self._discover, callback_group=self._group, clock=self._steady)
         self._discover()
@@ -106,6 +114,12 @@ class BagRecorder(Node):
             callback_group=self._group,
             raw=True,
         )
+
+    def _on_clock(self, data: bytes) -> None:
+        try:
+            self._input_clock.advance_s(header_stamp_s(data))  # a Clock's first field has a header stamp's layout
+        except InputError as err:
+            self._diagnostics.reject("clock", str(err))
 
     def _enqueue(self, topic: str, data: bytes) -> None:
         self._queue.append((topic, self._sim_clock.get_now().nanoseconds, data))
