@@ -39,6 +39,9 @@ def test_input_clock_replaces_the_time_source_subscription(spinner) -> None:  # 
     assert node.get_clock().now().nanoseconds == 12_345_000_000
     clock.advance_s(0.005)  # a simulator reset: time goes back as /clock would
     assert node.get_clock().now().nanoseconds == 5_000_000
+    clock.advance_s(-1.0)  # a garbage stamp (int32 seconds < 0): ignored, not raised in the input's callback
+    clock.advance_s(1e12)
+    assert node.get_clock().now().nanoseconds == 5_000_000
 
     assert node.set_parameters([Parameter("use_sim_time", value=False)])[0].successful
     clock.advance(7)  # ignored: wall time

@@ -17,6 +17,8 @@ from rclpy.parameter import Parameter
 from rclpy.time import Time
 from rclpy.time_source import CLOCK_TOPIC, USE_SIM_TIME_NAME, TimeSource
 
+_MAX_TIME_NS = 1 << 63
+
 
 class InputClock:
     """`advance(stamp_ns)` with every input that carries the tick's sim time; see the module docstring."""
@@ -28,8 +30,10 @@ class InputClock:
         node.add_post_set_parameters_callback(self._on_parameters)
 
     def advance(self, stamp_ns: int) -> None:
-        """The node clock reads `stamp_ns` of sim time from now on (as a /clock message with it would set it)."""
-        if self._clock.ros_time_is_active:  # type: ignore[attr-defined]
+        """The node clock reads `stamp_ns` of sim time from now on (as a /clock message with it would set it); a
+        stamp no ROS time can hold (negative, past int64: a garbage input the node itself rejects or ignores) leaves
+        it as it was instead of raising in the input's callback."""
+        if self._clock.ros_time_is_active and 0 <= stamp_ns < _MAX_TIME_NS:  # type: ignore[attr-defined]
             self._clock.set_ros_time_override(Time(nanoseconds=stamp_ns))  # type: ignore[attr-defined]
 
     def advance_s(self, stamp_s: float) -> None:
