@@ -236,8 +236,8 @@ class ComPlanner:
             self._frame = GaitFrame(float(base[0]), float(base[1]), yaw_rad(base[3:7]))
         else:  # where the feet are: walking, the frame runs ahead of the pelvis (measured 16 cm, test-1 at 9.3 s)
             self._frame = self._frame_of_stance(feet, yaw_rad(pin.SE3ToXYZQUAT(pelvis)[3:7]))
-        self._landing: dict[str, float] = {}  # leg -> planned touchdown [s], until its foothold is the measured one
-        self._read_once: set[str] = set()  # legs of _landing whose foothold was read at LANDED_AFTER_S already
+        # leg -> the sim times [s] still to come at which its foothold is read from the estimate (after a touchdown)
+        self._foothold_reads: dict[str, list[float]] = {}
         self._ramp = FrameRamp(time_s, 0.0)  # of the frame's speed, walking backwards (_moving_s)
         self._walking_backward = False  # the command's vx < 0 at the last solve while walking
         ground = float(np.mean([feet[leg][2] for leg in LEG_KEYS]))
@@ -371,7 +371,7 @@ class ComPlanner:
                 trajectory = self._swings[swing.leg]
                 assert trajectory is not None
                 self._footholds[swing.leg] = trajectory.end_m
-                self._landing[swing.leg] = swing.touchdown_s
+                self._foothold_reads[swing.leg] = [swing.touchdown_s + LANDED_AFTER_S, swing.touchdown_s + LANDED_BY_S]
                 self._swings[swing.leg] = None
                 self._gait = self._gait.touched_down()
                 continue
@@ -386,8 +386,7 @@ class ComPlanner:
                 self._gait = self._gait.lifted(liftoff, cfg.t_swing_s)
                 touchdown_s = liftoff + cfg.t_swing_s
                 target = self._touchdown_target(leg, touchdown_s, velocity, time_s)
-                self._landing.pop(leg, None)
-                self._read_once.discard(leg)
+                self._foothold_reads.pop(leg, None)
                 self._swings[leg] = plan_swing(
                     leg, liftoff, touchdown_s, self._footholds[leg], target, cfg.step_height_m, self._terrain,
                     WHEEL_RADIUS_M,
@@ -421,18 +420,16 @@ class ComPlanner:
         """Feet that landed LANDED_AFTER_S and LANDED_BY_S ago: their foothold (x, y) is where the estimate has them."""
         if self._estimated_pelvis is None:
             return
-        due = [leg for leg, touchdown_s in self._landing.items() if time_s >= touchdown_s + LANDED_AFTER_S - 1e-9]
+        due = [leg for leg, reads in self._foothold_reads.items() if time_s >= reads[0] - 1e-9]
         if not due:
             return
         measured = self._kinematics.foot_positions(self._estimated_pelvis, self._joint_positions)
         for leg in due:
-            if time_s >= self._landing[leg] + LANDED_BY_S - 1e-9:
-                del self._landing[leg]
-                self._read_once.discard(leg)
-            elif leg in self._read_once:
-                continue
+            reads = [read_s for read_s in self._foothold_reads[leg] if time_s < read_s - 1e-9]  # one read per step
+            if reads:
+                self._foothold_reads[leg] = reads
             else:
-                self._read_once.add(leg)
+                del self._foothold_reads[leg]
             correction = measured[leg][:2] - self._footholds[leg][:2]
             if float(np.linalg.norm(correction)) <= MAX_FOOTHOLD_CORRECTION_M:
                 self._footholds[leg] = np.array([*measured[leg][:2], self._footholds[leg][2]])
