@@ -41,10 +41,10 @@ DIVERGENCE_CHECK_S = 0.5
 # is loaded by then), and again LANDED_BY_S after it; a measured foothold farther than MAX_FOOTHOLD_CORRECTION_M
 # from the plan is an estimate that lost the robot, and is not used. The second read is for a late foot: a bent front
 # leg (the controller's front_landing_knee_rad) lands up to 0.19 s after its planned touchdown at t_s 0.6 s, and read
-# at 0.05 s only, the plan kept a point in the air short of where it landed (test-1-fast reactive 40 s: ZMP outside
-# 18.3 %; read at 0.05 and 0.25 s: 3.3 %, test-1 reactive's model gap 4.5 -> 4.9 cm; at 0.25 s only: 2.4 %, but that
-# gap 5.1 cm; at 0.05 s unless the estimate had the foot more than AIRBORNE_FOOT_M up: 12.0 %; docs/tracking_history.md,
-# issue 14, "test-1-fast: the late front feet")
+# at 0.05 s only, the plan kept a point in the air short of where it landed (test-1-fast at 0.1 m/s, reactive 40 s:
+# ZMP outside 18.3 %; read at 0.05 and 0.25 s: 3.3 %, test-1 reactive's model gap 4.5 -> 4.9 cm; at 0.25 s only:
+# 2.4 %, but that gap 5.1 cm; at 0.05 s unless the estimate had the foot more than AIRBORNE_FOOT_M up: 12.0 %;
+# docs/tracking_history.md, issue 14, "test-1-fast: the late front feet")
 LANDED_AFTER_S = 0.05
 LANDED_BY_S = 0.25
 MAX_FOOTHOLD_CORRECTION_M = 0.3
