@@ -13,8 +13,8 @@ simulator's true contact forces it prints per foot the mean residual, the mean t
 stiffness and correlation of force on residual (x, y), and each foot's slip: the motion of the sphere's material
 contact point while it is truly loaded (the centre's motion plus the sphere's rotation applied to its radius: rolling
 is not slip), in total, at the friction cone's edge (|f_t| / f_z >= 0.8), with fewer than four / four feet loaded,
-split into the centre's motion and the rotation's part, and its rate against the true f_x. The ground truth is for
-judging only: nothing of it goes back into the loop.
+split into the centre's motion and the rotation's part, with the time loaded in each phase, and its rate against
+the true f_x. The ground truth is for judging only: nothing of it goes back into the loop.
 """
 
 from __future__ import annotations
@@ -56,6 +56,7 @@ def main() -> None:
     slip_ticks = np.zeros(4, dtype=int)
     centre_motion = np.zeros((4, 2))  # the sphere centre's part of the slip (the rest: its rotation)
     slip_by_feet = np.zeros((2, 4, 2))  # [three or fewer / four feet loaded, foot]
+    time_by_feet = np.zeros((2, 4))  # [s] the foot loaded, by the same split
     rates: list[tuple[int, float, float, float]] = []  # foot, slip rate x [m/s], true f_x, f_z [N]
     dt_s = runner.controller.config.control_period_s
     previous = None
@@ -76,6 +77,7 @@ def main() -> None:
                     slip[i] += step[:2]
                     centre_motion[i] += (centres[i] - previous[0][i])[:2]
                     slip_by_feet[int(loaded.sum() >= 4), i] += step[:2]
+                    time_by_feet[int(loaded.sum() >= 4), i] += dt_s
                     rates.append((i, step[0] / dt_s, f[i, 0], f[i, 2]))
                     ratio = np.linalg.norm(f[i, :2]) / max(f[i, 2], 1e-9)
                     if ratio >= CONE_EDGE:
@@ -128,7 +130,7 @@ def main() -> None:
               f"{cells[0][0]:.0f}, {cells[1][0]:.0f}; {cells[0][1]:.2f}, {cells[1][1]:.2f} | {share:.2f} | "
               f"{100 * slip[i, 0]:.1f}, {100 * slip[i, 1]:.1f} | {100 * slip_edge[i, 0]:.1f}, "
               f"{100 * slip_edge[i, 1]:.1f} ({slip_ticks[i]}) |")
-    print("\n| foot | slip x [cm] with < 4 / 4 feet loaded | slip rate x on true f_x: slope [mm/s per 100 N], "
+    print("\n| foot | slip x [cm] with < 4 / 4 feet loaded (in s) | slip rate x on true f_x: slope [mm/s per 100 N], "
           "corr | mean slip rate x [mm/s] at f_x < 0 / >= 0 | slip x, y [cm] = centre motion + rotation's |")
     print("|---|---|---|---|---|")
     rate_a = np.array(rates)
@@ -137,7 +139,8 @@ def main() -> None:
         slope = np.polyfit(mine[:, 2] / 100.0, 1000 * mine[:, 1], 1)[0]
         corr = np.corrcoef(mine[:, 2], mine[:, 1])[0, 1]
         back, ahead = mine[mine[:, 2] < 0.0, 1], mine[mine[:, 2] >= 0.0, 1]
-        print(f"| {leg} | {100 * slip_by_feet[0, i, 0]:.1f} / {100 * slip_by_feet[1, i, 0]:.1f} | {slope:.2f}, "
+        print(f"| {leg} | {100 * slip_by_feet[0, i, 0]:.1f} / {100 * slip_by_feet[1, i, 0]:.1f} "
+              f"({time_by_feet[0, i]:.1f} / {time_by_feet[1, i]:.1f}) | {slope:.2f}, "
               f"{corr:.2f} | {1000 * back.mean() if len(back) else np.nan:.2f} / "
               f"{1000 * ahead.mean() if len(ahead) else np.nan:.2f} | {100 * centre_motion[i, 0]:.1f}, "
               f"{100 * centre_motion[i, 1]:.1f} + {100 * (slip[i, 0] - centre_motion[i, 0]):.1f}, "
