@@ -26,7 +26,12 @@ from centauro_payload_walk.estimator.base_state import (
     load_weights,
     xyzw_from_rotation,
 )
-from centauro_payload_walk.estimator.contact_forces import ContactForceSolver, center_of_pressure, update_stance
+from centauro_payload_walk.estimator.contact_forces import (
+    ContactForceSolver,
+    center_of_pressure,
+    update_stance,
+    zmp_on_plane,
+)
 from centauro_payload_walk.estimator.leg_odometry import LegOdometryState, update_leg_odometry
 from centauro_payload_walk.robot_model import (
     CONTACT_FRAMES,
@@ -399,6 +404,34 @@ def test_stance_hysteresis() -> None:
     previous = np.array([True, True, False, False])
     force = np.array([70.0, 50.0, 100.0, 130.0])
     np.testing.assert_array_equal(update_stance(previous, force, 120.0, 60.0), [True, False, False, True])
+
+
+def test_the_pivot_across_a_step_is_under_the_com_at_rest() -> None:
+    """Front feet 15 cm up, the legs pushing against each other (front braked, hind pushed, 60 N): at rest the
+    resultant passes through the CoM, so its ZMP is under it; the force-weighted mean is not (by ~1.3 cm)."""
+    com = np.array([0.3, 0.05, 0.9])
+    feet = np.array([[0.65, 0.3, 0.15], [0.65, -0.3, 0.15], [-0.1, 0.3, 0.0], [-0.1, -0.3, 0.0]])
+    horizontal = np.array([[-60.0, -20.0], [-60.0, 20.0], [60.0, -30.0], [60.0, 30.0]])  # sums to zero
+    lever = feet - com
+    # fz so that sum fz = weight and the moment about the CoM vanishes (min-norm of the underdetermined rest)
+    rows = np.array([np.ones(4), lever[:, 0], lever[:, 1]])
+    rhs = np.array([1400.0, lever[:, 2] @ horizontal[:, 0], lever[:, 2] @ horizontal[:, 1]])
+    fz = np.linalg.lstsq(rows, rhs, rcond=None)[0]
+    forces = np.column_stack([horizontal, fz])
+    assert fz.min() > 100.0
+    np.testing.assert_allclose(forces.sum(axis=0), [0.0, 0.0, 1400.0], atol=1e-9)
+    np.testing.assert_allclose(np.cross(lever, forces).sum(axis=0), 0.0, atol=1e-9)
+    stance = np.ones(4, dtype=bool)
+    pivot = zmp_on_plane(feet, forces, stance)
+    assert pivot is not None
+    np.testing.assert_allclose(pivot[:2], com[:2], atol=1e-9)
+    cop = center_of_pressure(feet, fz, stance)
+    assert cop is not None and np.linalg.norm(cop[:2] - com[:2]) > 0.01
+    assert pivot[2] == cop[2]
+    level = feet.copy()
+    level[:, 2] = 0.0  # one height: the pivot is the CoP, whatever the horizontal forces
+    np.testing.assert_allclose(zmp_on_plane(level, forces, stance), center_of_pressure(level, fz, stance))
+    assert zmp_on_plane(feet, forces, np.zeros(4, dtype=bool)) is None
 
 
 def test_cop_is_undefined_when_nothing_is_loaded() -> None:

@@ -3,7 +3,9 @@
 One `step` per estimator period T_s (0.01 s). Per step:
 1.-4. The base state (estimator.base_state, shared with the controller): IMU orientation, base velocity, contact
    forces of eq. (9) with stance hysteresis, leg odometry; the nominal CoM c = model CoM at that pose.
-5. CoP u_c = force-weighted mean of the stance contact points; c'' = world_R_imu * f_imu - g + lever term (below).
+5. CoP = force-weighted mean of the stance contact points; the LIPM's u_c = the stance forces' ZMP on the plane at
+   the CoP's height (contact_forces.zmp_on_plane: the CoP on one height, not across a step);
+   c'' = world_R_imu * f_imu - g + lever term (below).
 6. Kalman predict (with the previous u_c) and update with y = [c, c''].
 
 The IMU measures the pelvis, not the CoM: c'' = a_imu + d^2/dt^2 (c - p_imu), the second difference over the last
@@ -22,7 +24,7 @@ import numpy as np
 
 from centauro_payload_walk.estimator.base_state import BaseState, BaseStateEstimator, ContactThresholds
 from centauro_payload_walk.estimator.config import EstimatorConfig
-from centauro_payload_walk.estimator.contact_forces import center_of_pressure
+from centauro_payload_walk.estimator.contact_forces import center_of_pressure, zmp_on_plane
 from centauro_payload_walk.estimator.estimate import ComEstimate
 from centauro_payload_walk.estimator.kalman import FilterState, OffsetKalmanFilter
 from centauro_payload_walk.robot_model import GRAVITY_MPS2, LEG_KEYS, RobotModel
@@ -37,6 +39,7 @@ class _State:
     stamp_s: float
     filter: FilterState
     cop_m: np.ndarray = field(repr=False)  # (3,) last defined CoP (held while airborne)
+    pivot_m: np.ndarray = field(repr=False)  # (3,) last defined ZMP of the stance forces (zmp_on_plane): u_c
     lever_m: tuple[tuple[float, np.ndarray], ...] = ()  # last <= 2 (stamp, CoM - IMU (3,) world axes), newest last
 
 
@@ -92,8 +95,10 @@ class ComEstimator:
         in_stance = base.in_stance
         com_nominal = base.pelvis_position_m + base.com_from_pelvis_m
         cop = center_of_pressure(base.foot_position_m, base.contact_force_n[:, 2], in_stance)
-        if cop is None:
+        pivot = zmp_on_plane(base.foot_position_m, base.contact_force_n, in_stance)
+        if cop is None or pivot is None:
             cop = previous.cop_m if previous is not None else np.append(com_nominal[:2], 0.0)
+            pivot = previous.pivot_m if previous is not None else cop
         lever = base.com_from_pelvis_m - base.imu_from_pelvis_m
         lever_history = (*(previous.lever_m if previous is not None else ()), (joints.stamp_s, lever))
         world_R_imu = base.world_R_pelvis @ self._base.pelvis_R_imu
@@ -106,12 +111,12 @@ class ComEstimator:
             std = (np.sqrt(r[0]), np.sqrt(r[1]), velocity_std, velocity_std, offset_std, offset_std)
             offset = np.zeros(2)
             if self._config.initial_offset_from_forces and in_stance.sum() >= 3:
-                # quasi-static: the CoP of the contact forces is the true CoM's ground projection
-                offset = cop[:2] - com_nominal[:2]
+                # quasi-static: the contact forces' ZMP is the true CoM's ground projection
+                offset = pivot[:2] - com_nominal[:2]
             prior = OffsetKalmanFilter.initial_state(com_nominal[:2], std, offset)
         else:
-            prior = self._filter.predict(previous.filter, previous.cop_m[:2])
-        posterior = self._filter.update(prior, y_measured, cop[:2])
+            prior = self._filter.predict(previous.filter, previous.pivot_m[:2])
+        posterior = self._filter.update(prior, y_measured, pivot[:2])
 
         estimate = ComEstimate(
             stamp_s=joints.stamp_s,
@@ -135,6 +140,7 @@ class ComEstimator:
             stamp_s=joints.stamp_s,
             filter=posterior,
             cop_m=estimate.cop_m,
+            pivot_m=pivot,
             lever_m=lever_history[-2:],
         )
         return estimate
