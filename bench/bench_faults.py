@@ -3,7 +3,8 @@
 
     .venv/bin/python bench/bench_faults.py [--only respawn,kill,stop] [--repeat N] [--keep DIR]
 
-Rows: SIGKILL of the estimator, planner and controller with `--respawn` (one run, 4 / 11 / 18 s); SIGKILL of each
+Rows: SIGKILL of the estimator, planner and controller with `--respawn` (one run, 4 / 11 / 18 s, with the test's
+runtime change of the planner's step_height_m at 8 s, read back from the restarted planner); SIGKILL of each
 without it (one run each, at 5 s); SIGSTOP of each, then SIGCONT once the sim clock went 1.4 s on (one run, 4 / 9 /
 14 s; CI's 2 s wall-clock pauses at ~1x real time, the same fault on any machine's load).
 Columns (sim time unless said): fell (judged metrics of the run), time from the signal to the degraded mode of the
@@ -34,6 +35,7 @@ from fault_injection import (
     RESPAWN_RUN_S,
     Fault,
     FaultRun,
+    PlannerRetune,
     pause_faults,
     respawn_faults,
     run_with_faults,
@@ -82,11 +84,12 @@ def main() -> None:
             label, faults, duration_s, respawn = runs(only)[index]  # fresh Fault rows: a run fills them in
             print(f"== {label}, play {play + 1} of {args.repeat} (ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')}, "
                   f"load {os.getloadavg()[0]:.1f})", flush=True)
-            run = _play(faults, duration_s, respawn, args.keep, f"{label.replace(' ', '_')}-{play + 1}")
+            run, read_back = _play(faults, duration_s, respawn, args.keep, f"{label.replace(' ', '_')}-{play + 1}")
             rows += run.table_rows(respawn)
             fell = run.metrics.get("falls", {})  # no metrics: counted as fallen (the run did not judge itself)
             falls.append((label, bool(fell.get("fell", True)), fell.get("time_s")))
-            print(f"   exit {run.returncode}, fell: {fell.get('time_s') if falls[-1][1] else 'no'}\n"
+            print(f"   exit {run.returncode}, fell: {fell.get('time_s') if falls[-1][1] else 'no'}"
+                  + (f", step_height_m read back {read_back}" if respawn else "") + "\n"
                   + "\n".join(run.table_rows(respawn)), flush=True)
     finally:
         rclpy.try_shutdown()
@@ -101,8 +104,10 @@ def main() -> None:
               f"(at {[at for fell, at in plays if fell]} s)")
 
 
-def _play(faults: list[Fault], duration_s: float, respawn: bool, keep: Path | None, name: str) -> FaultRun:
-    """One graph run; recorded into keep/name with its metrics and log if `keep`."""
+def _play(faults: list[Fault], duration_s: float, respawn: bool, keep: Path | None,
+          name: str) -> tuple[FaultRun, list[object]]:
+    """One graph run and, with respawn, the step_height_m read back from the restarted planner; recorded into
+    keep/name with its metrics and log if `keep`."""
     spinner = SpinningExecutor()
     with tempfile.TemporaryDirectory(prefix="bench_faults_") as tmp:
         out = Path(tmp) if keep is None else keep / name
@@ -113,12 +118,14 @@ def _play(faults: list[Fault], duration_s: float, respawn: bool, keep: Path | No
             recorder.write_text(yaml.safe_dump({"bag_recorder": {"ros__parameters": {"topics": RECORDED}}}))
             extra = ("--record", str(out / "bag"), "--params-file", str(recorder))
         try:
-            run = run_with_faults(spinner, out, faults, duration_s, respawn, extra_args=extra)
+            retune = PlannerRetune(spinner) if respawn else None
+            run = run_with_faults(spinner, out, faults, duration_s, respawn, extra_args=extra,
+                                  actions=retune.actions(faults) if retune else ())
         finally:
             spinner.shutdown()
         if keep is not None:
             (out / "output.log").write_text(run.output)
-    return run
+    return run, retune.read_back_m if retune else []
 
 
 if __name__ == "__main__":

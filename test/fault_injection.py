@@ -47,6 +47,37 @@ def respawn_faults() -> list[Fault]:
             Fault(18.0, "whole_body_controller", "kill")]
 
 
+RETUNED_STEP_HEIGHT_M = 0.08  # the respawn run's runtime change, which the restarted planner must have
+
+
+class PlannerRetune:
+    """The respawn run's runtime parameter change (the test's and bench/bench_faults.py's, so both play one run):
+    `step_height_m` set on the planner at 8 s, read back from the restarted planner 6 s after its kill."""
+
+    def __init__(self, spinner: Any) -> None:
+        from rclpy.node import Node
+        from rclpy.parameter_client import AsyncParameterClient
+
+        self._spinner = spinner
+        self._client = AsyncParameterClient(spinner.add(Node(f"respawn_prober_{os.getpid()}")), "com_planner")
+        self.read_back_m: list[object] = []  # what the restarted planner had
+
+    def actions(self, faults: list[Fault]) -> tuple[tuple[float, Callable[[], None]], ...]:
+        planner_kill = next(fault for fault in faults if fault.node == "com_planner")
+        return ((8.0, self._retune), (planner_kill.at_s + 6.0, self._read_back))
+
+    def _retune(self) -> None:
+        assert self._spinner.set_parameters(self._client, step_height_m=RETUNED_STEP_HEIGHT_M)[0].successful
+
+    def _read_back(self) -> None:
+        from rclpy.parameter import parameter_value_to_python
+
+        assert self._client.wait_for_services(timeout_sec=60.0)
+        future = self._client.get_parameters(["step_height_m"])
+        self._spinner.wait_for(future.done, 30.0, "the restarted planner's parameters")
+        self.read_back_m.append(parameter_value_to_python(future.result().values[0]))
+
+
 def pause_faults() -> list[Fault]:
     """SIGSTOP of the estimator, planner and controller, one after the other, each SIGCONT once the simulator's
     clock went `PAUSE_SIM_S` on: the same fault on a quiet and on a loaded machine (2 s of wall clock were 1.4 s of

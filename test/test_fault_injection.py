@@ -5,23 +5,21 @@ robot does not fall and walks on; without, it comes to rest and does not fall. R
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
 from fault_injection import (
     PAUSE_RUN_S,
     RESPAWN_RUN_S,
+    RETUNED_STEP_HEIGHT_M,
     Fault,
+    PlannerRetune,
     moved_m,
     pause_faults,
     real_time_factor,
     respawn_faults,
     run_with_faults,
 )
-from rclpy.node import Node
-from rclpy.parameter import parameter_value_to_python
-from rclpy.parameter_client import AsyncParameterClient
 
 NODES = ("com_estimator", "com_planner", "whole_body_controller")
 
@@ -46,23 +44,11 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
                    strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     faults = respawn_faults()
-    prober = spinner.add(Node(f"respawn_prober_{os.getpid()}"))
-    client = AsyncParameterClient(prober, "com_planner")
-    step_height: list[object] = []
-
-    def retune() -> None:  # a runtime change the restarted planner must have
-        assert spinner.set_parameters(client, step_height_m=0.08)[0].successful
-
-    def read_back() -> None:
-        assert client.wait_for_services(timeout_sec=60.0)
-        future = client.get_parameters(["step_height_m"])
-        spinner.wait_for(future.done, 30.0, "the restarted planner's parameters")
-        step_height.append(parameter_value_to_python(future.result().values[0]))
-
+    retune = PlannerRetune(spinner)
     run = run_with_faults(spinner, tmp_path, faults, duration_s=RESPAWN_RUN_S, respawn=True,
-                          actions=((8.0, retune), (faults[1].at_s + 6.0, read_back)))
+                          actions=retune.actions(faults))
     print("\n".join(run.table_rows(respawn=True)))
-    assert step_height == [0.08], step_height
+    assert retune.read_back_m == [RETUNED_STEP_HEIGHT_M], retune.read_back_m
     assert run.returncode == 0, run.output[-4000:]
     _assert_walked(run, "respawn")
     for fault in faults:
