@@ -220,6 +220,40 @@ def test_a_foot_held_mid_swing_lands_when_the_reference_has_it_down(controller: 
         np.testing.assert_allclose(model_feet(controller)[leg], start[leg], atol=2e-4)
 
 
+def test_a_restarted_controller_lands_a_foot_its_predecessor_left_in_the_air(
+        controller: WholeBodyController, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The controller died while rh swung: the simulator held rh in the air, and a restarted controller starts its
+    model at those joints and holds every foot where its model has it. The planner, back from its own rest, had
+    landed rh by the time the new controller tracked its first reference. Joined, rh goes down to the reference's
+    foothold (the base state has it unloaded), instead of being held in the air as a stance foot."""
+    start = model_feet(controller)
+    base = standing_reference(0.0)
+    up = dict(base.foot_position_m) | {"rh": start["rh"] + np.array([0.0, 0.0, 0.05])}
+    for k in range(100):  # the dead controller's last commands: rh in its planned swing, 5 cm up
+        controller.step(k * DT, replace(base, stamp_s=k * DT, foot_position_m=up,
+                                        in_contact={leg: leg != "rh" for leg in LEG_KEYS}))
+    held = controller.model_configuration[7:].copy()
+    restarted = WholeBodyController(default_config(), load_robot_model())
+    restarted.reset(held, in_running_graph=True)
+    original = restarted._measure
+
+    def rh_unloaded(*args: object) -> object:  # the real rh hangs where the held command has it
+        measured = original(*args)  # type: ignore[arg-type]
+        return replace(measured, in_stance=np.array([leg != "rh" for leg in LEG_KEYS]))
+
+    monkeypatch.setattr(restarted, "_measure", rh_unloaded)
+    robot = load_robot_model()
+    zeros = np.zeros(robot.n_joints)
+    for k in range(200, 400):  # the plan has rh down (all four in contact), from after the restart
+        t = k * DT
+        joints = JointStateSample(t, robot.joint_names, held, zeros, zeros)
+        restarted.step(t, replace(base, stamp_s=t), joints, standing_measurement(t)[1])
+    assert restarted.frame_joins == 1 and restarted.stats.tracking
+    feet = model_feet(restarted)
+    assert feet["rh"][2] < start["rh"][2] + 2e-3, feet["rh"]
+    np.testing.assert_allclose(feet["rh"][:2], start["rh"][:2], atol=2e-3)
+
+
 def test_arm_target_is_reached_under_the_velocity_cap(controller: WholeBodyController) -> None:
     robot = load_robot_model()
     cap = 0.4

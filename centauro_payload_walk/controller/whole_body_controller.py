@@ -672,6 +672,9 @@ class WholeBodyController:
             self._q[3:7] = xyzw_from_rotation(joined.world_R_pelvis)
             self._kin.update(self._q)
             self._enter_hold()
+            # a foot the robot does not stand on was left mid-swing (by a dead predecessor, or during the missed
+            # ticks): it lands by the plan, not latched in the air (graph run 2026-12-18, docs/faults_history.md)
+            self._held_mid_swing |= {leg for leg, stance in zip(LEG_KEYS, joined.in_stance) if not stance}
         else:
             self._q[:2] += shift
             self._kin.update(self._q)
