@@ -34,15 +34,12 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17): 2 of 4 CIs of 2026-12-18 fell, at 17.9 s after the restarted planner's "
-                   "return and at 30.7 s after the restarted controller's. A cause of the first is fixed: the "
-                   "controller kept a foot its hold had latched mid-swing in the air as a stance foot once the "
-                   "restarted planner's first references reached it after that plan had landed it (recorded, "
-                   "2026-12-18: rh 3.7-4.2 cm up for 6 s). But no fall was reproduced on this machine before or "
-                   "after the fix (0 of 9 before), so its passes here prove little; the second is not explained; "
-                   "docs/faults_history.md",
-                   strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """Each of estimator, planner, controller killed and restarted in one walk: no fall, and it walks on. A known
+    failure until 2026-12-18 (2 of 4 CIs fell, after the restarted planner's and the restarted controller's return):
+    a foot left mid-swing held in the air as a stance foot, after a planner's restart (found in a recording) and
+    after a controller's (found in a headless replay), both fixed; this machine never reproduced either fall
+    (docs/faults_history.md)."""
     faults = respawn_faults()
     retune = PlannerRetune(spinner)
     run = run_with_faults(spinner, tmp_path, faults, duration_s=RESPAWN_RUN_S, respawn=True,
