@@ -673,7 +673,8 @@ class WholeBodyController:
             self._kin.update(self._q)
             self._enter_hold()
             # a foot the robot does not stand on was left mid-swing (by a dead predecessor, or during the missed
-            # ticks): it lands by the plan, not latched in the air (graph run 2026-12-18, docs/faults_history.md)
+            # ticks): it lands by the plan, not latched in the air (headless replay of the respawn test heard 0.3 s
+            # late: rh held 11 cm up, fell; docs/faults_history.md)
             self._held_mid_swing |= {leg for leg, stance in zip(LEG_KEYS, joined.in_stance) if not stance}
         else:
             self._q[:2] += shift
