@@ -220,12 +220,15 @@ def test_a_foot_held_mid_swing_lands_when_the_reference_has_it_down(controller: 
         np.testing.assert_allclose(model_feet(controller)[leg], start[leg], atol=2e-4)
 
 
+@pytest.mark.parametrize("foothold_ahead_m", [0.0, 0.3])
 def test_a_restarted_controller_lands_a_foot_its_predecessor_left_in_the_air(
-        controller: WholeBodyController, monkeypatch: pytest.MonkeyPatch) -> None:
+        controller: WholeBodyController, monkeypatch: pytest.MonkeyPatch, foothold_ahead_m: float) -> None:
     """The controller died while rh swung: the simulator held rh in the air, and a restarted controller starts its
     model at those joints and holds every foot where its model has it. The planner, back from its own rest, had
-    landed rh by the time the new controller tracked its first reference. Joined, rh goes down to the reference's
-    foothold (the base state has it unloaded), instead of being held in the air as a stance foot."""
+    landed rh below where it hangs by the time the new controller tracked its first reference. Joined, rh goes down
+    to the reference's foothold (the base state has it unloaded), instead of being held in the air as a stance
+    foot. A foothold 0.3 m ahead is a plan that walked on while rh hung (the dead controller's): rh is not dragged
+    there, it stays where it hangs until a plan swings it."""
     start = model_feet(controller)
     base = standing_reference(0.0)
     up = dict(base.foot_position_m) | {"rh": start["rh"] + np.array([0.0, 0.0, 0.05])}
@@ -244,14 +247,19 @@ def test_a_restarted_controller_lands_a_foot_its_predecessor_left_in_the_air(
     monkeypatch.setattr(restarted, "_measure", rh_unloaded)
     robot = load_robot_model()
     zeros = np.zeros(robot.n_joints)
+    landed = dict(base.foot_position_m) | {"rh": start["rh"] + np.array([foothold_ahead_m, 0.0, 0.0])}
     for k in range(200, 400):  # the plan has rh down (all four in contact), from after the restart
         t = k * DT
         joints = JointStateSample(t, robot.joint_names, held, zeros, zeros)
-        restarted.step(t, replace(base, stamp_s=t), joints, standing_measurement(t)[1])
+        restarted.step(t, replace(base, stamp_s=t, foot_position_m=landed), joints, standing_measurement(t)[1])
     assert restarted.frame_joins == 1 and restarted.stats.tracking
     feet = model_feet(restarted)
-    assert feet["rh"][2] < start["rh"][2] + 2e-3, feet["rh"]
-    np.testing.assert_allclose(feet["rh"][:2], start["rh"][:2], atol=2e-3)
+    if foothold_ahead_m == 0.0:
+        assert feet["rh"][2] < start["rh"][2] + 2e-3, feet["rh"]
+        np.testing.assert_allclose(feet["rh"][:2], start["rh"][:2], atol=2e-3)
+    else:  # held where it hangs
+        assert feet["rh"][2] > start["rh"][2] + 0.03, feet["rh"]
+        np.testing.assert_allclose(feet["rh"][:2], start["rh"][:2], atol=5e-3)
 
 
 def test_arm_target_is_reached_under_the_velocity_cap(controller: WholeBodyController) -> None:

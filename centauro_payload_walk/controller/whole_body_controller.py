@@ -96,6 +96,7 @@ from centauro_payload_walk.controller.tasks import (
 )
 from centauro_payload_walk.errors import ConfigError, InputError
 from centauro_payload_walk.estimator.base_state import (
+    JOIN_AGREEMENT_M,
     BaseState,
     BaseStateEstimator,
     ContactThresholds,
@@ -464,7 +465,13 @@ class WholeBodyController:
         if reference is not None and tracking:
             if not self._tracking:  # back from a hold: a foot it latched mid-swing lands (or swings on) by the plan
                 for leg in self._held_mid_swing:
-                    self._stance_point_m[leg] = None
+                    point = self._stance_point_m[leg]
+                    # only onto a foothold below where it hangs: one farther is a plan that walked on while this
+                    # foot was held (a dead controller's), and dragging the foot there took the model 18 cm off the
+                    # robot (headless replay); it stays latched until the next plan swings it
+                    if (not reference.in_contact[leg] or point is None
+                            or np.linalg.norm(reference.foot_position_m[leg][:2] - point[:2]) <= JOIN_AGREEMENT_M):
+                        self._stance_point_m[leg] = None
                 self._held_mid_swing = set()
             touched_down = self._set_reference_targets(reference)
             if joints is not None and self._measured is not None:
