@@ -34,11 +34,10 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17): fell in 1 of 15 plays on 2026-12-18 05:51-07:00 (load 3-15, 0.2-0.9x "
-                   "real time), at 24.4 s, 5.7 s after the restarted controller's return, unrecorded; 2 of 4 CIs "
-                   "fell before the two fixes of a foot held in the air after a restart (planner: found in a "
-                   "recording; controller: in a headless replay, where main fell in 2 of 7 timings, the fix in 0); "
-                   "docs/faults_history.md",
+@pytest.mark.xfail(reason="flaky (issue 17): fell in 1 of 19 plays on 2026-12-18 05:51-07:20 (load 3-15, 0.2-0.9x "
+                   "real time), at 24.4 s, 5.7 s after the restarted controller's return, unrecorded, with the first "
+                   "version of the fix of a foot a dead controller left in the air (guarded version: 0 of 4); 2 of 4 "
+                   "CIs fell before that fix and the planner's; docs/faults_history.md",
                    strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     """Each of estimator, planner, controller killed and restarted in one walk: no fall, and it walks on."""
