@@ -5,23 +5,21 @@ robot does not fall and walks on; without, it comes to rest and does not fall. R
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
 from fault_injection import (
     PAUSE_RUN_S,
     RESPAWN_RUN_S,
+    RETUNED_STEP_HEIGHT_M,
     Fault,
+    PlannerRetune,
     moved_m,
     pause_faults,
     real_time_factor,
     respawn_faults,
     run_with_faults,
 )
-from rclpy.node import Node
-from rclpy.parameter import parameter_value_to_python
-from rclpy.parameter_client import AsyncParameterClient
 
 NODES = ("com_estimator", "com_planner", "whole_body_controller")
 
@@ -36,33 +34,19 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17): 2 of 4 CIs of 2026-12-18 fell, at 17.9 s after the restarted planner's "
-                   "return and at 30.7 s after the restarted controller's. A cause of the first is fixed: the "
-                   "controller kept a foot its hold had latched mid-swing in the air as a stance foot once the "
-                   "restarted planner's first references reached it after that plan had landed it (recorded, "
-                   "2026-12-18: rh 3.7-4.2 cm up for 6 s). But no fall was reproduced on this machine before or "
-                   "after the fix (0 of 9 before), so its passes here prove little; the second is not explained; "
-                   "docs/faults_history.md",
+@pytest.mark.xfail(reason="flaky (issue 17): fell in 1 of 19 plays on 2026-12-18 05:51-07:20 (load 3-15, 0.2-0.9x "
+                   "real time), at 24.4 s, 5.7 s after the restarted controller's return, unrecorded, with the first "
+                   "version of the fix of a foot a dead controller left in the air (guarded version: 0 of 4); 2 of 4 "
+                   "CIs fell before that fix and the planner's; docs/faults_history.md",
                    strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """Each of estimator, planner, controller killed and restarted in one walk: no fall, and it walks on."""
     faults = respawn_faults()
-    prober = spinner.add(Node(f"respawn_prober_{os.getpid()}"))
-    client = AsyncParameterClient(prober, "com_planner")
-    step_height: list[object] = []
-
-    def retune() -> None:  # a runtime change the restarted planner must have
-        assert spinner.set_parameters(client, step_height_m=0.08)[0].successful
-
-    def read_back() -> None:
-        assert client.wait_for_services(timeout_sec=60.0)
-        future = client.get_parameters(["step_height_m"])
-        spinner.wait_for(future.done, 30.0, "the restarted planner's parameters")
-        step_height.append(parameter_value_to_python(future.result().values[0]))
-
+    retune = PlannerRetune(spinner)
     run = run_with_faults(spinner, tmp_path, faults, duration_s=RESPAWN_RUN_S, respawn=True,
-                          actions=((8.0, retune), (faults[1].at_s + 6.0, read_back)))
+                          actions=retune.actions(faults))
     print("\n".join(run.table_rows(respawn=True)))
-    assert step_height == [0.08], step_height
+    assert retune.read_back_m == [RETUNED_STEP_HEIGHT_M], retune.read_back_m
     assert run.returncode == 0, run.output[-4000:]
     _assert_walked(run, "respawn")
     for fault in faults:
