@@ -47,6 +47,16 @@ def process_run_queue_seconds(pid: int) -> float | None:
     return total_ns * 1e-9
 
 
+def main_thread_schedstat_seconds(pid: int) -> tuple[float, float] | None:
+    """(time on a core, time runnable but waiting for one) of a live process's main thread [s]; None once gone
+    (/proc/<pid>/task/<pid>/schedstat, ns)."""
+    try:
+        run_ns, wait_ns = Path(f"/proc/{pid}/task/{pid}/schedstat").read_text().split()[:2]
+    except (OSError, ValueError):
+        return None
+    return int(run_ns) * 1e-9, int(wait_ns) * 1e-9
+
+
 def _cpu_seconds(stat: Path) -> float | None:
     try:
         fields = stat.read_text().rsplit(")", 1)[1].split()

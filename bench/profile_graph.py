@@ -18,6 +18,11 @@ cProfile's per-call overhead inflates the Python side somewhat: read shares, not
 category; a sample in the EventsExecutor's spin_once with no Python frame below it is executor work in C++ (it
 releases the GIL while it waits). py-spy is a developer tool (pip install py-spy; needs ptrace rights), never a
 project dependency.
+
+Also, per process: where its main thread's wall time went (on a core, runnable but waiting for one, idle: /proc
+schedstat), and with --record the messages per sim second of each topic (the bag's counts over its log-time span),
+who writes and who reads it (the graph's endpoints, asked once after --settle-s), and per process the messages it
+receives and the deliveries its writers make (one per reading process).
 """
 
 from __future__ import annotations
@@ -33,8 +38,10 @@ import time
 from collections import Counter
 from pathlib import Path
 
+import yaml
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from graph_run import short_scenario, thread_cpu_seconds
+from graph_run import main_thread_schedstat_seconds, short_scenario, thread_cpu_seconds
 
 from centauro_payload_walk import controller_in_bridge
 from centauro_payload_walk.cli.process_graph import ProcessGraph
@@ -145,6 +152,58 @@ def read_cprofile(path: Path) -> Counter[str]:
     return counts
 
 
+def topic_census() -> dict[str, tuple[set[str], set[str]]]:
+    """topic -> (names of the nodes writing it, names of the nodes reading it), from the running graph (a listener
+    in its own rclpy context; itself excluded)."""
+    import rclpy
+    import rclpy.signals
+
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = rclpy.create_node("profile_graph_census", context=context)
+    try:
+        time.sleep(2.0)  # discovery
+        census: dict[str, tuple[set[str], set[str]]] = {}
+        for name, _ in node.get_topic_names_and_types():
+            writers = {i.node_name for i in node.get_publishers_info_by_topic(name)} - {node.get_name()}
+            readers = {i.node_name for i in node.get_subscriptions_info_by_topic(name)} - {node.get_name()}
+            census[name] = (writers, readers)
+        return census
+    finally:
+        node.destroy_node()
+        context.try_shutdown()
+
+
+def print_deliveries(census: dict[str, tuple[set[str], set[str]]], bag: Path, processes: list[str]) -> None:
+    """Messages per sim second per topic (the recorder's bag: every topic; its metadata's counts over its log-time
+    span) and, per process, what it receives and what its writers deliver (one delivery per reading process)."""
+    info = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+    span_s = info["duration"]["nanoseconds"] * 1e-9
+    rates = {t["topic_metadata"]["name"]: t["message_count"] / span_s for t in info["topics_with_message_count"]}
+    process_of = {node: process for process in processes for node in process.split("+")}
+    received: Counter[str] = Counter()
+    delivered: Counter[str] = Counter()
+    topics: Counter[str] = Counter()
+    print(f"\nmessages per sim second by topic (bag over {span_s:.1f} s of sim time; readers = reading processes)")
+    print("| topic | msgs per sim s | writer | readers |")
+    print("|---|---:|---|---|")
+    for name, rate in sorted(rates.items(), key=lambda item: (-item[1], item[0])):
+        writers, readers = census.get(name, (set(), set()))
+        reading = sorted({process_of.get(r, r) for r in readers})
+        for process in reading:
+            received[process] += rate
+            topics[process] += 1
+        for process in sorted({process_of.get(w, w) for w in writers}):
+            delivered[process] += rate * sum(1 for r in reading if r != process)
+        print(f"| {name} | {rate:.0f} | {', '.join(sorted(writers)) or '-'} | {', '.join(reading) or '-'} |")
+    print("\nper process: messages received, topics read, deliveries its writers make [per sim s]")
+    print("| process | received | topics read | deliveries sent |")
+    print("|---|---:|---:|---:|")
+    for process in sorted(set(received) | set(delivered)):
+        print(f"| {process} | {received[process]:.0f} | {topics[process]} | {delivered[process]:.0f} |")
+    print(f"| all | {sum(received.values()):.0f} | - | {sum(delivered.values()):.0f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--profiler", default="cprofile", choices=("cprofile", "py-spy"))
@@ -178,6 +237,7 @@ def main() -> None:
             time.sleep(args.settle_s)
             pids = graph.pids()
             cpu_before = {name: thread_cpu_seconds(pid) or (0.0, 0.0) for name, pid in pids.items()}
+            sched_before = {name: main_thread_schedstat_seconds(pid) or (0.0, 0.0) for name, pid in pids.items()}
             started = time.monotonic()
             for name, pid in pids.items():
                 profiles[name] = Path(tmp) / ("prof" if cprofile else "") / f"{name}.{'prof' if cprofile else 'txt'}"
@@ -187,10 +247,12 @@ def main() -> None:
                     [args.py_spy, "record", "--pid", str(pid), "--rate", str(RATE_HZ), "--format", "raw", "--gil",
                      "--output", str(profiles[name])],
                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-            cpu_now = dict(cpu_before)
+            census = topic_census() if bag is not None else {}
+            cpu_now, sched_now = dict(cpu_before), dict(sched_before)
             while "scenario_driver" not in graph.dead():
                 for name, pid in pids.items():
                     cpu_now[name] = thread_cpu_seconds(pid) or cpu_now[name]
+                    sched_now[name] = main_thread_schedstat_seconds(pid) or sched_now[name]
                 time.sleep(0.2)
             sampled_s = time.monotonic() - started
             for spy in spies:
@@ -232,6 +294,18 @@ def main() -> None:
             for category, seconds in sorted(rows, key=lambda row: -row[1]):
                 print(f"| {category} | {seconds:.1f} | {100 * seconds / max(cpu_s, 1e-9):.0f} |")
             summary[name] = (cpu_s, {category: 100 * seconds / max(cpu_s, 1e-9) for category, seconds in rows})
+        print("\nwhere each main thread's wall time goes [%] (its /proc schedstat over the sampled span): computing, "
+              "runnable but waiting for a core, and idle (waiting for input: in lockstep the bridge's barrier)")
+        print("| process | computing | waiting for a core | idle |")
+        print("|---|---:|---:|---:|")
+        for name in profiles:
+            run_s = sched_now[name][0] - sched_before[name][0]
+            queued_s = sched_now[name][1] - sched_before[name][1]
+            idle_s = max(sampled_s - run_s - queued_s, 0.0)
+            print(f"| {name} | {100 * run_s / sampled_s:.0f} | {100 * queued_s / sampled_s:.0f} | "
+                  f"{100 * idle_s / sampled_s:.0f} |")
+        if bag is not None and (bag / "metadata.yaml").exists():
+            print_deliveries(census, bag, list(pids))
         columns = sorted({c for _, shares in summary.values() for c in shares},
                          key=lambda c: -sum(shares.get(c, 0.0) * cpu for cpu, shares in summary.values()))
         print("\nshare of each node's CPU [%]\n| node | CPU [s] | " + " | ".join(columns) + " |")
