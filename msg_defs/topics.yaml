@@ -68,7 +68,7 @@ topics:
     child_frame: pelvis
     publisher: whole_body_controller
     rate_hz: 100
-    fields: {header.stamp: "the control tick (every second one, on the planner's 10 ms steps)", pose: "world_T_pelvis of the controller's model (what the IK assumes the robot is), after this tick's alignment with the measured stance feet", twist: "zero"}
+    fields: {header.stamp: "the control tick (every second one, on the planner's 10 ms steps)", pose: "world_T_pelvis of the controller's model (what the IK assumes the robot is), after this tick's alignment with the measured stance feet; a controller restarted mid-walk publishes none until its model is placed on the robot", twist: "zero"}
   arm_reference:
     name: /whole_body_controller/arm_reference
     type: sensor_msgs/msg/JointState

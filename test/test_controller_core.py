@@ -157,15 +157,17 @@ def test_a_controller_restarted_in_a_running_graph_tracks_and_joins_only_a_refer
         controller: WholeBodyController) -> None:
     """The plan it finds was made while the robot stood without a controller: it holds, and joins the planner's
     frame on the re-plan the planner makes once it hears it."""
+    assert controller.model_placed  # started with the robot standing as the model does
     controller.reset(load_robot_model().q_standing[7:].copy(), in_running_graph=True)
     start_s = 20.0
     stale = replace(standing_reference(0.0), stamp_s=start_s - DT)
     for k in range(3):
         controller.step(start_s + k * DT, stale, *standing_measurement(start_s + k * DT))
         assert not controller.stats.tracking and controller.frame_joins == 0
+        assert not controller.model_placed  # its pose is no estimate yet: the node does not publish it
     replanned = replace(standing_reference(0.0), stamp_s=start_s + 2 * DT)
     controller.step(start_s + 3 * DT, replanned, *standing_measurement(start_s + 3 * DT))
-    assert controller.stats.tracking and controller.frame_joins == 1
+    assert controller.stats.tracking and controller.frame_joins == 1 and controller.model_placed
 
 
 def test_stance_feet_hold_touchdown_and_swing_feet_follow(controller: WholeBodyController) -> None:

@@ -14,6 +14,7 @@ import pytest
 from controller_scenarios import ARM_POSE_2, hand_positions_in_pelvis, standing_reference
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, PolygonStamped
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -42,6 +43,7 @@ class Harness(Node):
         self.com: list[tuple[float, np.ndarray]] = []
         self.feet: list[tuple[float, np.ndarray]] = []  # (4, 3) contact points of the support polygon
         self.diagnostics: list[dict[str, str]] = []
+        self.model_odom: list[Odometry] = []
         self.reference_publisher = self.create_publisher(MultiDOFJointTrajectory, topic_name("planner_reference"), 10)
         self.contacts_publisher = self.create_publisher(UInt8MultiArray, topic_name("planner_contacts"), 10)
         self.arm_publisher = self.create_publisher(JointState, topic_name("arm_reference"), 10)
@@ -51,6 +53,7 @@ class Harness(Node):
         self.create_subscription(PointStamped, topic_name("gt_com"), self._on_com, 100)
         self.create_subscription(PolygonStamped, topic_name("gt_support_polygon"), self._on_polygon, 100)
         self.create_subscription(DiagnosticArray, topic_name("diagnostics"), self._on_diagnostics, 10)
+        self.create_subscription(Odometry, topic_name("wbc_model_odom"), self.model_odom.append, 100)
 
     def reference_at(self, t: float):  # type: ignore[no-untyped-def]
         return standing_reference(t, com_sway_m=self.sway_m, sway_hz=SWAY_HZ, sway_start_s=SETTLE_S)
@@ -165,6 +168,26 @@ def test_holds_posture_and_drops_malformed_input(spinner) -> None:  # type: igno
     assert latest["rejected_reference"] == "2" and latest["rejected_arm_reference"] == "2"
     assert latest["level1_status"] == "solved" and "active_velocity_limits" in latest
     assert latest["front_touchdowns"] == "0" and "front_touchdown_knee_min_rad" not in latest  # none yet: no bends
+    # started with the robot: its model is placed, so its pose goes out on the planner's 10 ms steps
+    spinner.wait_for(lambda: len(harness.model_odom) >= 10, 5.0, "the model's pose")
+
+
+def test_a_controller_restarted_mid_walk_publishes_no_model_pose_before_it_is_placed(spinner) -> None:  # type: ignore[no-untyped-def]
+    """Its first joint state comes 20 s into a run and no reference comes: the model stands at the standing pose,
+    which is no estimate of where the robot is (it read 0.45-0.62 m off the robot in the judged model gap of
+    respawn runs), so it commands the held posture but publishes no model pose."""
+    node = spinner.add(WholeBodyControllerNode())
+    harness = spinner.add(Harness())
+    harness.publish_references = False
+    spinner.wait_for(lambda: node.count_subscribers(topic_name("joint_command")) > 0, 10.0, "discovery")
+    spinner.wait_for(lambda: harness.count_subscribers(topic_name("joint_states")) > 1, 10.0, "discovery")
+    spinner.wait_for(lambda: harness.count_publishers(topic_name("wbc_model_odom")) > 0, 10.0, "discovery")
+    for k in range(20):
+        count = len(harness.commands)
+        harness.joint_publisher.publish(_standing_joint_state(20.0 + k * 0.005))
+        spinner.wait_for(lambda count=count: len(harness.commands) > count, 5.0, f"command {k}")
+    time.sleep(0.5)  # a pose published by the last ticks would have arrived
+    assert not node.core.model_placed and harness.model_odom == []
 
 
 def _set_parameters_ok(node: Node, client_node: Node, spinner, **values: object) -> bool:  # type: ignore[no-untyped-def]

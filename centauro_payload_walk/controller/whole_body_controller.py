@@ -350,6 +350,15 @@ class WholeBodyController:
         return self._q.copy()
 
     @property
+    def model_placed(self) -> bool:
+        """Whether the model's base is where the robot is. Restarted in a running graph, the model's base stands at
+        the standing pose until the first frame join puts it where the base state has the robot (`_join_frame`):
+        its pose meanwhile is no estimate of anything (0.45-0.62 m off the robot in the judged gap, 2026-12-18), so
+        the node does not publish it, and a planner joining without an estimate waits for one rather than plan from
+        that pose (planner/rejoin.py)."""
+        return self._model_placed
+
+    @property
     def qp_sizes(self) -> dict[str, int]:
         return {
             "variables": len(self._columns),
@@ -420,6 +429,7 @@ class WholeBodyController:
         self._returned_s = -np.inf  # a gap in the ticks ended here: references made before are not tracked
         self._joined = False  # the base state and model are in the planner's frame (see `_join_frame`)
         self._model_from_base_state = in_running_graph
+        self._model_placed = not in_running_graph  # restarted mid-walk, the model stands at the origin until joined
         self._alignment = (0.0, 0.0)
         self._stats = ControllerStats(0.0, 0.0, False, "not run", "not run", 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0,
                                       self._base_state_rejections, *self._touchdown_totals(),
@@ -678,6 +688,7 @@ class WholeBodyController:
             self._q[:3] = joined.pelvis_position_m
             self._q[3:7] = xyzw_from_rotation(joined.world_R_pelvis)
             self._kin.update(self._q)
+            self._model_placed = True
             self._enter_hold()
             # a foot the robot does not stand on was left mid-swing (by a dead predecessor, or during the missed
             # ticks): it lands by the plan, not latched in the air (headless replay of the respawn test heard 0.3 s

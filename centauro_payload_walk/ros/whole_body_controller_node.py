@@ -324,7 +324,8 @@ class WholeBodyControllerNode(Node):
                                                                                command.velocity_radps])))
         self.commands_sent += 1
         period = math.floor(joints.stamp_s / REFERENCE_PERIOD_S + 1e-6)
-        if period != self._model_odom_period:  # on the planner's 10 ms steps, as the headless runner logs it
+        # on the planner's 10 ms steps, as the headless runner logs it; not before a restarted model is placed
+        if period != self._model_odom_period and self.core.model_placed:
             self._model_odom_period = period
             q = self.core.model_configuration  # pose, then a zero twist
             self._model_odom_pub.publish(self._model_odom_layout.encode(joints.stamp_s, np.concatenate([q[:7],
