@@ -291,3 +291,5 @@ topics:
 services:
   sim_reset: {name: /sim_bridge/reset, type: std_srvs/srv/Trigger}
   estimator_reset: {name: /com_estimator/reset, type: std_srvs/srv/Trigger}
+  # writes what the recorder has queued and puts its open chunk on disk: the bag is then readable up to now
+  recorder_flush: {name: /bag_recorder/flush, type: std_srvs/srv/Trigger}

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from centauro_payload_walk.analysis.bag_reader import read_bag
+from centauro_payload_walk.analysis.bag_reader import raw_messages, read_bag
 from centauro_payload_walk.analysis.run_data import load_run
 from centauro_payload_walk.cli.payload_walk import main as payload_walk
 from centauro_payload_walk.contract import FOOT_KEYS, topic
@@ -384,3 +384,35 @@ def test_a_cut_bag_is_analysed_up_to_the_cut_and_a_corrupt_one_is_refused(
     corrupt = tmp_path / "corrupt.mcap"
     corrupt.write_bytes(bytes(flipped))
     _assert_clean_error(capsys, _analyze(str(corrupt), "--out", str(tmp_path / "out_corrupt")), "is corrupt")
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_raw_messages_of_a_bag_being_written_are_read_bags(tmp_path: Path, compression: str) -> None:
+    """raw_messages (the scenario driver's judging of its own run's bag) gives read_bag's messages of the topics
+    asked for, as bytes with their log times, from a finished bag, an open one after a flush (the open chunk on disk,
+    no summary) and a copy cut inside a chunk (a prefix, no error)."""
+    written = write_synthetic_bag(tmp_path / "full", samples=300)
+    zmp, polygon = topic("gt_zmp"), topic("gt_support_polygon")
+    expected = read_bag(tmp_path / "full", [zmp.name, polygon.name]).messages
+    raw = list(raw_messages(tmp_path / "full", [zmp.name, polygon.name]))
+    assert [(name, t) for name, t, _ in raw if name == zmp.name] == [(zmp.name, t) for t, _ in expected[zmp.name]]
+    assert len([1 for name, _, _ in raw if name == polygon.name]) == len(expected[polygon.name]) == 300
+    assert [STORE.deserialize_cdr(bytes(data), zmp.type).point.y for name, _, data in raw if name == zmp.name] == [
+        m.point.y for _, m in expected[zmp.name]]
+
+    with BagWriter(tmp_path / "open", compression, chunk_size_bytes=4096) as writer:
+        writer.add_topic(RecordedTopic(name=zmp.name, type=zmp.type, type_description_hash=""))
+        for k, stamp in enumerate(written.stamps_s):
+            writer.write(zmp.name, int(round(stamp * 1e9)), bytes(STORE.serialize_cdr(_msg("gt_zmp", stamp, (k, 0, 0)),
+                                                                                         zmp.type)))
+            if k == 199:
+                writer.flush()
+                open_bag = [(int(STORE.deserialize_cdr(bytes(d), zmp.type).point.x), t)
+                            for _, t, d in raw_messages(tmp_path / "open", [zmp.name])]
+                assert open_bag == [(i, int(round(s * 1e9))) for i, s in enumerate(written.stamps_s[:200])]
+    data = next((tmp_path / "open").glob("*.mcap")).read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(data[: len(data) // 2])
+    cut = [int(STORE.deserialize_cdr(bytes(d), zmp.type).point.x) for _, _, d in raw_messages(tmp_path / "cut.mcap",
+                                                                                                 [zmp.name])]
+    assert cut == list(range(len(cut))) and 0 < len(cut) < 300
+    assert not list(raw_messages(tmp_path / "full", ["/not/in/the/bag"]))

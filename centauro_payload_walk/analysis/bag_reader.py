@@ -14,8 +14,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO
 
+import lz4.frame
 import zstandard
 from mcap.exceptions import EndOfFile, InvalidMagic, McapError
+from mcap.opcode import Opcode
 from mcap.records import Channel, Footer, Header, Message, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.typesys import get_types_from_msg
@@ -185,6 +187,54 @@ class _Reader:
             self._bad_messages[topic] = self._bad_messages.get(topic, 0) + 1
             return
         self.messages[topic].append((record.log_time, decoded))
+
+
+def raw_messages(path: Path | str, topics: Collection[str]) -> Iterator[tuple[str, int, memoryview]]:
+    """(topic, log time [ns], CDR bytes) of every message on `topics`, in file order, from the .mcap files of a bag
+    its recorder may still be writing (a bag flushed by /bag_recorder/flush): no decoding, no CRC check, and a record
+    the end of the file cuts off (the open chunk being written) ends the file. ~6x faster than read_bag's records
+    for the scenario driver's judging of its own run (ros/scenario_driver_node.py). BagError if there is no file."""
+    wanted = set(topics)
+    for file in mcap_files(Path(path)):
+        data = memoryview(file.read_bytes())
+        channels: dict[int, str] = {}  # channel id -> topic, of the wanted topics
+        yield from _raw_records(data, len(_MCAP_MAGIC), channels, wanted, inside_chunk=False)
+
+
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+_DECOMPRESS: dict[str, Callable[[memoryview, int], bytes]] = {
+    "": lambda data, size: bytes(data),
+    "zstd": lambda data, size: zstandard.ZstdDecompressor().decompress(data, max_output_size=size),
+    "lz4": lambda data, size: lz4.frame.decompress(data),
+}
+
+
+def _raw_records(data: memoryview, position: int, channels: dict[int, str], wanted: set[str],
+                 inside_chunk: bool) -> Iterator[tuple[str, int, memoryview]]:
+    end = len(data)
+    while position + 9 <= end:
+        opcode = data[position]
+        body = position + 9
+        position = body + struct.unpack_from("<Q", data, position + 1)[0]
+        if position > end:
+            return  # cut off by the end of the file
+        if opcode == Opcode.CHANNEL:
+            channel_id, topic_length = struct.unpack_from("<H2xI", data, body)
+            topic = bytes(data[body + 8:body + 8 + topic_length]).decode()
+            if topic in wanted:
+                channels[channel_id] = topic
+        elif opcode == Opcode.MESSAGE:
+            channel_id, log_time_ns = struct.unpack_from("<H4xQ", data, body)
+            wanted_topic = channels.get(channel_id)
+            if wanted_topic is not None:
+                yield wanted_topic, log_time_ns, data[body + 22:position]
+        elif opcode == Opcode.CHUNK and not inside_chunk:
+            size, compression_length = struct.unpack_from("<Q4xI", data, body + 16)
+            compression = bytes(data[body + 32:body + 32 + compression_length]).decode()
+            start = body + 32 + compression_length + 8
+            length = struct.unpack_from("<Q", data, start - 8)[0]
+            records = memoryview(_DECOMPRESS[compression](data[start:start + length], size))
+            yield from _raw_records(records, 0, channels, wanted, inside_chunk=True)
 
 
 def _ends_inside_record(stream: BinaryIO, position: int, size: int) -> bool:

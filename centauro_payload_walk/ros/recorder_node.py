@@ -1,8 +1,10 @@
 """`bag_recorder`: records discovered topics (all or a selection) into a rosbag2 MCAP directory.
 
 Subscriptions are generic (raw CDR bytes); messages are queued by the callbacks and written by a steady-clock
-timer, the open chunk is flushed every `flush_period_s`. Log times come from the node clock, i.e. the sim clock
-with use_sim_time. SIGINT/SIGTERM end the spin; destroy_node then writes what is queued and finalises the bag.
+timer, the open chunk is flushed every `flush_period_s` and on a call of /bag_recorder/flush (std_srvs/Trigger: the
+scenario driver judges a recorded run from the bag, ros/scenario_driver_node.py). Log times come from the node clock,
+i.e. the sim clock with use_sim_time. SIGINT/SIGTERM end the spin; destroy_node then writes what is queued and
+finalises the bag.
 """
 
 from __future__ import annotations
@@ -22,8 +24,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Trigger
 
-from centauro_payload_walk.contract import topic_name
+from centauro_payload_walk.contract import service_name, topic_name
 from centauro_payload_walk.errors import BagError, ConfigError, InputError
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.recording.bag_writer import BagWriter
@@ -78,6 +81,7 @@ class BagRecorder(Node):
                                  callback_group=self._group, raw=True)
         self.create_timer(config.write_period_s, self._write_queued, callback_group=self._group, clock=self._steady)
         self.create_timer(config.discovery_period_s, self._discover, callback_group=self._group, clock=self._steady)
+        self.create_service(Trigger, service_name("recorder_flush"), self._on_flush, callback_group=self._group)
         self._discover()
         self.get_logger().info(f"recording into {self.bag_path}")
 
@@ -154,6 +158,18 @@ class BagRecorder(Node):
                 self._messages_written += 1
             except BagError as err:
                 self._diagnostics.reject(f"message on {topic}", str(err))
+
+    def _on_flush(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Everything received so far goes to disk (in this callback group, so after the messages queued before)."""
+        if self._writer.closed:
+            response.success, response.message = False, "the bag is closed"
+            return response
+        self._drain()
+        self._writer.flush()
+        self._last_flush_s = time.monotonic()
+        response.success = True
+        response.message = f"{self._messages_written} messages on disk in {self.bag_path}"
+        return response
 
     def finish(self) -> None:
         """Writes what is queued and finalises the bag (idempotent; from any thread: a finish while the executor
