@@ -5,6 +5,11 @@ payload through sim_bridge's parameters, and at the end prints the judged table 
 is the bag analyzer's (analysis.run_analysis) on samples collected live. It also checks that the world is the
 scenario's (scenario_check): sim_bridge's and com_planner's parameters, read at start and every CHECK_PERIOD_S, and
 the ground-truth payload; a difference is logged as an error and metrics.json says `"scenario_applied": false`.
+
+With `judge_bag_path` (the launchers set it to the bag of a recorded run) the judged topics are not subscribed: at
+the end the driver asks the recorder to flush (/bag_recorder/flush) and reads the same samples from the bag, each
+stamped with its log time (the recorder's sim clock when it arrived there) as live with its arrival time, so every
+judged message crosses DDS once, to the recorder, instead of twice (docs/timing_history.md, fifteenth round).
 """
 
 from __future__ import annotations
@@ -22,6 +27,8 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import InertiaStamped, PointStamped, PolygonStamped, Twist, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
@@ -29,14 +36,16 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt8MultiArray, UInt32
+from std_srvs.srv import Trigger
 
+from centauro_payload_walk.analysis.bag_reader import raw_messages
 from centauro_payload_walk.analysis.metrics import JudgingCriteria
 from centauro_payload_walk.analysis.report import summary_table
 from centauro_payload_walk.analysis.run_analysis import RunAnalysis, analyse_run
 from centauro_payload_walk.analysis.run_data import POLYGON_KEY, numeric_values
 from centauro_payload_walk.analysis.run_log import RunLog
-from centauro_payload_walk.contract import FOOT_KEYS, topic, topic_name
-from centauro_payload_walk.errors import ConfigError, InputError
+from centauro_payload_walk.contract import FOOT_KEYS, service_name, topic, topic_name
+from centauro_payload_walk.errors import BagError, ConfigError, InputError
 from centauro_payload_walk.graph_parameters import MODES
 from centauro_payload_walk.loop_stats import LoopStats
 from centauro_payload_walk.robot_model import ARM_JOINTS, BASE_FRAME, load_robot_model
@@ -55,6 +64,8 @@ PARAMS = [
     ParamSpec("results_dir", "directory for metrics.json at the end ('' = none)"),
     ParamSpec("exit_when_done", "shut down after the scenario's duration"),
     ParamSpec("cmd_vel_rate", "/cmd_vel rate [Hz, sim time]", 1.0, 100.0),
+    ParamSpec("judge_bag_path", "judge from this bag, which bag_recorder records in this run, instead of "
+              "subscribing to the judged topics ('' = judge live); read at start-up", read_only=True),
 ]
 
 
@@ -65,6 +76,10 @@ CHECK_RETRY_S = 0.1
 # Reader history per judged topic (keep-last): a driver whose executor falls behind keeps every sample for ~5 s of
 # sim at 200 Hz. At depth 50 a loaded lockstep run lost ~1-5 % of them (docs/timing_history.md, fifteenth round).
 JUDGED_QUEUE_DEPTH = 1000
+# [s, wall clock] judging from a bag: how often the recorder is asked to flush again while its bag does not reach the
+# scenario's end yet, and for how long at most (a recorder that died left what it had flushed: that is judged)
+BAG_RETRY_S = 0.1
+BAG_WAIT_S = 20.0
 
 
 def _driver_config(values: dict[str, Any]) -> dict[str, Any]:
@@ -101,6 +116,12 @@ class ScenarioDriver(Node):
         self._not_asked_yet: set[str] = set()  # this check's nodes whose parameter services were not up
         self.create_subscription(Clock, topic_name("clock"), self._on_clock, 10, raw=True)
         self._input_clock = InputClock(self)  # the node clock from this subscription, not a second one
+        self._bag_path = str(self._params.config["judge_bag_path"])
+        self._steady = RosClock(clock_type=ClockType.STEADY_TIME)
+        self._flush = self.create_client(Trigger, service_name("recorder_flush")) if self._bag_path else None
+        self._end_s = 0.0  # the sim time that ended the scenario: judged are the samples that arrived before it
+        self._ended_wall_s = 0.0  # [s, monotonic] when the scenario ended
+        self._bag_deadline_s = 0.0  # [s, monotonic]
         self._subscribe_ground_truth()
         self.get_logger().info(f"scenario {self.scenario.name}: {self.scenario.description}")
 
@@ -171,11 +192,70 @@ class ScenarioDriver(Node):
 
     def finish(self) -> None:
         self.done = True
-        log = self._judged.flush()
-        if self._judged.malformed:
-            self.get_logger().warning(f"{self._judged.malformed} judged samples were malformed and dropped")
+        self._end_s, self._ended_wall_s = self.sim_time_s, time.monotonic()
+        if self._flush is None:
+            self._conclude(self._judged, ())
+            return
+        self._bag_deadline_s = self._ended_wall_s + BAG_WAIT_S
+        self._after(BAG_WAIT_S, self._judge_bag)  # also when a flush is never answered (the recorder died)
+        self._request_flush()
+
+    def _request_flush(self) -> None:
+        assert self._flush is not None
+        if self.analysis is not None:
+            return
+        if self._flush.service_is_ready():
+            self._flush.call_async(Trigger.Request()).add_done_callback(lambda _: self._judge_bag())
+        elif time.monotonic() < self._bag_deadline_s:
+            self._after(BAG_RETRY_S, self._request_flush)
+        else:
+            self._judge_bag()
+
+    def _after(self, wall_s: float, then: Callable[[], None]) -> None:
+        def once() -> None:
+            self.destroy_timer(timer)
+            then()
+        timer = self.create_timer(wall_s, once, clock=self._steady)
+
+    def _judge_bag(self) -> None:
+        """The judged samples from the bag if it reaches the scenario's end; else the recorder is asked again until
+        BAG_WAIT_S, then what is there is judged, with a warning."""
+        if self.analysis is not None:
+            return
+        keys = {topic_name(key): key for key in JUDGED_TOPICS}
+        diagnostics = topic_name("diagnostics")
+        end_ns, last_ns = round(self._end_s * 1e9), -1
+        samples: list[tuple[str, float, bytes]] = []  # (topic, log time [s], CDR) of what arrived before the end
+        try:
+            for name, log_time_ns, data in raw_messages(self._bag_path, [*keys, diagnostics]):
+                last_ns = max(last_ns, log_time_ns)
+                if log_time_ns < end_ns:
+                    samples.append((name, log_time_ns * 1e-9, bytes(data)))
+        except BagError as err:
+            problem = str(err)
+        else:
+            problem = "" if last_ns >= end_ns else f"the bag {self._bag_path} ends at {last_ns * 1e-9:.3f} s"
+        if problem and time.monotonic() < self._bag_deadline_s:
+            self._after(BAG_RETRY_S, self._request_flush)
+            return
+        if problem:
+            self.get_logger().error(f"judging from the bag: {problem} (the scenario ended at {self._end_s:.3f} s)")
+        self.get_logger().info(f"{len(samples)} judged messages read from {self._bag_path} "
+                               f"{time.monotonic() - self._ended_wall_s:.1f} s after the scenario's end")
+        for name, arrived_s, data in samples:
+            if name == diagnostics:
+                for status in deserialize_message(data, DiagnosticArray).status:
+                    self._log.add_diagnostics(status.name, arrived_s, numeric_values(status))
+            else:
+                self._judged.add(keys[name], arrived_s, data)
+        self._conclude(self._judged, (f"judged from the bag: {problem}",) if problem else ())
+
+    def _conclude(self, judged: JudgedSamples, warnings: tuple[str, ...]) -> None:
+        log = judged.flush()
+        if judged.malformed:
+            self.get_logger().warning(f"{judged.malformed} judged samples were malformed and dropped")
         run = log.run_data(self.scenario.name)
-        run = dataclasses.replace(run, missing={**run.missing, **NOT_JUDGED_LIVE})
+        run = dataclasses.replace(run, missing={**run.missing, **NOT_JUDGED_LIVE}, warnings=run.warnings + warnings)
         self.analysis = analyse_run(run, JudgingCriteria(), self._nominal_mass_kg)
         self.analysis.metrics.update(self.check.result())
         print("\n".join(summary_table([self.analysis.metrics])), flush=True)
@@ -201,6 +281,9 @@ class ScenarioDriver(Node):
         """Each judged topic as raw CDR, kept with the sim time it arrived at and decoded in chunks
         (JudgedSamples): the judging is the same, without a Python message per sample. The payload is also read
         at once: the scenario check compares it with the scenario as the run goes."""
+        if self._flush is not None:  # judged from the bag; the payload stays live for the scenario check
+            self.create_subscription(Float64MultiArray, topic_name("gt_payload_mass"), self._on_payload, 50, raw=True)
+            return
         for key, judged in JUDGED_TOPICS.items():
             callback = self._on_payload if key == "gt_payload_mass" else \
                 (lambda data, key=key: self._judged.add(key, self.sim_time_s, data))
@@ -208,7 +291,8 @@ class ScenarioDriver(Node):
         self.create_subscription(DiagnosticArray, topic_name("diagnostics"), self._on_diagnostics, 20)
 
     def _on_payload(self, data: bytes) -> None:
-        self._judged.add("gt_payload_mass", self.sim_time_s, data)
+        if self._flush is None:
+            self._judged.add("gt_payload_mass", self.sim_time_s, data)
         decoded = self._payload_layout.decode(data)
         try:
             masses = decoded[1] if decoded is not None else from_msg.deserialize(data, Float64MultiArray).data

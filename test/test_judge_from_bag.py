@@ -1,0 +1,95 @@
+"""The scenario driver judging a recorded run from the recorder's bag (`judge_bag_path`), over real DDS, beside a
+driver judging the same run live."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import yaml
+from rclpy.parameter import Parameter
+
+from centauro_payload_walk.contract import topic_name
+
+SHORT = {"description": "standing, 1.5 s", "duration_s": 1.5, "payload_kg": {"left": 0.0, "right": 0.0},
+         "arm_poses": [{"t": 0.0, "pose": "pose-1"}], "cmd_vel": [{"t": 0.0, "vx": 0.0}]}
+
+
+def _metrics(path: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads((path / "metrics.json").read_text())  # type: ignore[no-any-return]
+    except (OSError, ValueError):  # not yet, or half written
+        return None
+
+
+def test_the_driver_judges_the_recorded_samples_from_the_bag(spinner: Any, tmp_path: Path) -> None:
+    from centauro_payload_walk.ros.recorder_node import BagRecorder
+    from centauro_payload_walk.ros.scenario_driver_node import ScenarioDriver
+    from sim_bridge.bridge_node import SimBridgeNode
+
+    scenario = tmp_path / "standing.yaml"
+    scenario.write_text(yaml.safe_dump(SHORT))
+    bag = tmp_path / "bag"
+    # never flushed on its own before the end: what the bag driver judges is on disk through /bag_recorder/flush
+    spinner.add(BagRecorder(parameter_overrides=[Parameter("bag_path", value=str(bag)),
+                                                 Parameter("use_sim_time", value=True),
+                                                 Parameter("flush_period_s", value=3600.0)]))
+    drivers = {}
+    for name, judge_bag in (("scenario_driver", str(bag)), ("live_judge", "")):
+        drivers[name] = spinner.add(ScenarioDriver(node_name=name, parameter_overrides=[
+            Parameter("scenario", value=str(scenario)), Parameter("mode", value="nominal"),
+            Parameter("results_dir", value=str(tmp_path / name)), Parameter("exit_when_done", value=False),
+            Parameter("judge_bag_path", value=judge_bag)]))
+    # last: the judges' readers are up before the first tick (the simulator steps on the wall clock from its start)
+    spinner.add(SimBridgeNode(parameter_overrides=[Parameter("lockstep", value=False)]))
+    spinner.wait_for(lambda: all(_metrics(tmp_path / name) for name in drivers), 120.0, "both drivers' metrics.json")
+    from_bag, live = (_metrics(tmp_path / name) for name in drivers)
+    assert from_bag is not None and live is not None
+
+    # the bag driver has no reader of a judged topic (one delivery per message, to the recorder) but the payload's
+    graph = drivers["live_judge"]
+    readers = {key: {i.node_name for i in graph.get_subscriptions_info_by_topic(topic_name(key))}
+               for key in ("gt_zmp", "est_com_offset", "gt_support_polygon", "gt_payload_mass")}
+    assert readers["gt_zmp"] == readers["gt_support_polygon"] == {"bag_recorder", "live_judge"}, readers
+    assert readers["gt_payload_mass"] == {"bag_recorder", "live_judge", "scenario_driver"}, readers
+
+    assert from_bag["warnings"] == [], from_bag["warnings"]  # the bag reached the end: no "judged from the bag: ..."
+    zmp, live_zmp = from_bag["zmp_violation"], live["zmp_violation"]
+    assert zmp["available"] and zmp["samples"] >= 0.9 * SHORT["duration_s"] * 200  # every tick's, until the end
+    assert abs(zmp["samples"] - live_zmp["samples"]) <= 5 and zmp["share"] == live_zmp["share"] == 0.0
+    assert from_bag["falls"]["fell"] is False and from_bag["falls"]["available"]
+    assert abs(from_bag["duration_s"] - live["duration_s"]) <= 0.01 and from_bag["duration_s"] >= 1.45
+    loop_nodes = set(from_bag["loop_times"]["nodes"])
+    assert {"/sim_bridge", "/bag_recorder"} <= loop_nodes, loop_nodes  # /diagnostics, from the bag too
+
+
+def test_without_a_recorder_the_driver_judges_what_the_bag_has_and_says_so(spinner: Any, tmp_path: Path,
+                                                                           monkeypatch: Any) -> None:
+    """No recorder answers /bag_recorder/flush and the bag never appears: after BAG_WAIT_S the driver still ends its
+    run, with nothing judged and the reason among the metrics' warnings (and logged as an error)."""
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+
+    from centauro_payload_walk.ros import scenario_driver_node
+    from centauro_payload_walk.ros.scenario_driver_node import ScenarioDriver
+
+    monkeypatch.setattr(scenario_driver_node, "BAG_WAIT_S", 1.0)
+    scenario = tmp_path / "standing.yaml"
+    scenario.write_text(yaml.safe_dump({**SHORT, "duration_s": 0.2}))
+    driver = spinner.add(ScenarioDriver(parameter_overrides=[
+        Parameter("scenario", value=str(scenario)), Parameter("mode", value="nominal"),
+        Parameter("results_dir", value=str(tmp_path / "judged")), Parameter("exit_when_done", value=False),
+        Parameter("judge_bag_path", value=str(tmp_path / "no-bag"))]))
+    clock = spinner.add(Node("test_clock")).create_publisher(Clock, topic_name("clock"), 10)
+    spinner.wait_for(lambda: clock.get_subscription_count() > 0, 10.0, "the driver's /clock reader")
+    tick = Clock()
+    for k in range(60):  # 0.3 s of sim time, past the scenario's end
+        tick.clock.nanosec = 5_000_000 * k
+        clock.publish(tick)
+    spinner.wait_for(lambda: _metrics(tmp_path / "judged") is not None, 30.0, "metrics.json")
+    metrics = _metrics(tmp_path / "judged")
+    assert metrics is not None and driver.done
+    assert any(w.startswith("judged from the bag: ") and "no-bag" in w and "does not exist" in w
+               for w in metrics["warnings"]), metrics["warnings"]
+    assert metrics["zmp_violation"]["available"] is False
