@@ -93,3 +93,11 @@ def test_without_a_recorder_the_driver_judges_what_the_bag_has_and_says_so(spinn
     assert any(w.startswith("judged from the bag: ") and "no-bag" in w and "does not exist" in w
                for w in metrics["warnings"]), metrics["warnings"]
     assert metrics["zmp_violation"]["available"] is False
+
+
+def test_a_bag_diagnostics_message_the_deserialiser_cannot_read_is_counted_and_dropped() -> None:
+    from centauro_payload_walk.ros.scenario_driver_node import JudgedSamples, ScenarioDriver
+
+    judged = JudgedSamples()
+    ScenarioDriver._add_diagnostics(judged, 1.0, b"\x00\x01\x00\x00\xff\xff\xff\x7f")  # a status count of 2^31 - 1
+    assert judged.malformed == 1

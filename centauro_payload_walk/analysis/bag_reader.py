@@ -196,9 +196,14 @@ def raw_messages(path: Path | str, topics: Collection[str]) -> Iterator[tuple[st
     for the scenario driver's judging of its own run (ros/scenario_driver_node.py). BagError if there is no file."""
     wanted = set(topics)
     for file in mcap_files(Path(path)):
-        data = memoryview(file.read_bytes())
         channels: dict[int, str] = {}  # channel id -> topic, of the wanted topics
-        yield from _raw_records(data, len(_MCAP_MAGIC), channels, wanted, inside_chunk=False)
+        with file.open("rb") as stream:
+            stream.seek(len(_MCAP_MAGIC))
+            # one top-level record (a chunk, at most) in memory at a time, not the file: a 10 min soak's bag is
+            # ~390 MB
+            while len(header := stream.read(9)) == 9:
+                body = stream.read(struct.unpack_from("<Q", header, 1)[0])
+                yield from _raw_records(memoryview(header + body), 0, channels, wanted, inside_chunk=False)
 
 
 _MCAP_MAGIC = b"\x89MCAP0\r\n"

@@ -15,6 +15,7 @@ judged message crosses DDS once, to the recorder, instead of twice (docs/timing_
 from __future__ import annotations
 
 import array
+import copy
 import dataclasses
 import json
 import time
@@ -224,13 +225,20 @@ class ScenarioDriver(Node):
             return
         keys = {topic_name(key): key for key in JUDGED_TOPICS}
         diagnostics = topic_name("diagnostics")
-        end_ns, last_ns = round(self._end_s * 1e9), -1
-        samples: list[tuple[str, float, bytes]] = []  # (topic, log time [s], CDR) of what arrived before the end
+        end_ns, last_ns, read = round(self._end_s * 1e9), -1, 0
+        # decoded as read, into a copy of the live log (the commands sent): the bytes of a 10 min soak's judged
+        # messages, held all at once, took the driver's RSS from 134 to 663 MB
+        judged = JudgedSamples(copy.deepcopy(self._log))
         try:
             for name, log_time_ns, data in raw_messages(self._bag_path, [*keys, diagnostics]):
                 last_ns = max(last_ns, log_time_ns)
-                if log_time_ns < end_ns:
-                    samples.append((name, log_time_ns * 1e-9, bytes(data)))
+                if log_time_ns >= end_ns:  # arrived after the scenario's end: the live judge would not have it
+                    continue
+                read += 1
+                if name == diagnostics:
+                    self._add_diagnostics(judged, log_time_ns * 1e-9, bytes(data))
+                else:
+                    judged.add(keys[name], log_time_ns * 1e-9, bytes(data))
         except BagError as err:
             problem = str(err)
         else:
@@ -240,15 +248,19 @@ class ScenarioDriver(Node):
             return
         if problem:
             self.get_logger().error(f"judging from the bag: {problem} (the scenario ended at {self._end_s:.3f} s)")
-        self.get_logger().info(f"{len(samples)} judged messages read from {self._bag_path} "
+        self.get_logger().info(f"{read} judged messages read from {self._bag_path} "
                                f"{time.monotonic() - self._ended_wall_s:.1f} s after the scenario's end")
-        for name, arrived_s, data in samples:
-            if name == diagnostics:
-                for status in deserialize_message(data, DiagnosticArray).status:
-                    self._log.add_diagnostics(status.name, arrived_s, numeric_values(status))
-            else:
-                self._judged.add(keys[name], arrived_s, data)
-        self._conclude(self._judged, (f"judged from the bag: {problem}",) if problem else ())
+        self._conclude(judged, (f"judged from the bag: {problem}",) if problem else ())
+
+    @staticmethod
+    def _add_diagnostics(judged: JudgedSamples, arrived_s: float, data: bytes) -> None:
+        try:
+            statuses = deserialize_message(data, DiagnosticArray).status
+        except Exception:  # whatever the deserialiser raises for bytes it cannot read
+            judged.malformed += 1
+            return
+        for status in statuses:
+            judged.log.add_diagnostics(status.name, arrived_s, numeric_values(status))
 
     def _conclude(self, judged: JudgedSamples, warnings: tuple[str, ...]) -> None:
         log = judged.flush()
