@@ -422,16 +422,17 @@ def test_the_pivot_across_a_step_is_under_the_com_at_rest() -> None:
     np.testing.assert_allclose(forces.sum(axis=0), [0.0, 0.0, 1400.0], atol=1e-9)
     np.testing.assert_allclose(np.cross(lever, forces).sum(axis=0), 0.0, atol=1e-9)
     stance = np.ones(4, dtype=bool)
-    pivot = zmp_on_plane(feet, forces, stance)
-    assert pivot is not None
-    np.testing.assert_allclose(pivot[:2], com[:2], atol=1e-9)
     cop = center_of_pressure(feet, fz, stance)
     assert cop is not None and np.linalg.norm(cop[:2] - com[:2]) > 0.01
+    pivot = zmp_on_plane(cop, feet, forces, stance)
+    np.testing.assert_allclose(pivot[:2], com[:2], atol=1e-9)
     assert pivot[2] == cop[2]
+    assert np.linalg.norm(cop[:2] - com[:2]) > 0.01  # the CoP it started from is left as it was
     level = feet.copy()
     level[:, 2] = 0.0  # one height: the pivot is the CoP, whatever the horizontal forces
-    np.testing.assert_allclose(zmp_on_plane(level, forces, stance), center_of_pressure(level, fz, stance))
-    assert zmp_on_plane(feet, forces, np.zeros(4, dtype=bool)) is None
+    level_cop = center_of_pressure(level, fz, stance)
+    assert level_cop is not None
+    np.testing.assert_allclose(zmp_on_plane(level_cop, level, forces, stance), level_cop)
 
 
 def test_cop_is_undefined_when_nothing_is_loaded() -> None:

@@ -95,10 +95,11 @@ class ComEstimator:
         in_stance = base.in_stance
         com_nominal = base.pelvis_position_m + base.com_from_pelvis_m
         cop = center_of_pressure(base.foot_position_m, base.contact_force_n[:, 2], in_stance)
-        pivot = zmp_on_plane(base.foot_position_m, base.contact_force_n, in_stance)
-        if cop is None or pivot is None:
+        if cop is None:
             cop = previous.cop_m if previous is not None else np.append(com_nominal[:2], 0.0)
             pivot = previous.pivot_m if previous is not None else cop
+        else:
+            pivot = zmp_on_plane(cop, base.foot_position_m, base.contact_force_n, in_stance)
         lever = base.com_from_pelvis_m - base.imu_from_pelvis_m
         lever_history = (*(previous.lever_m if previous is not None else ()), (joints.stamp_s, lever))
         world_R_imu = base.world_R_pelvis @ self._base.pelvis_R_imu

@@ -112,20 +112,19 @@ def center_of_pressure(
 
 
 def zmp_on_plane(
-    foot_positions_m: np.ndarray, forces_n: np.ndarray, in_stance: np.ndarray
-) -> np.ndarray | None:
-    """The stance forces' ZMP (3,) on the horizontal plane at the CoP's height; None as center_of_pressure.
+    cop_m: np.ndarray, foot_positions_m: np.ndarray, forces_n: np.ndarray, in_stance: np.ndarray
+) -> np.ndarray:
+    """The stance forces' ZMP (3,) on the horizontal plane at the height of their CoP `cop_m` (center_of_pressure's,
+    not None: computed once per step by the caller).
 
     On feet at different heights the horizontal forces have a moment too: the legs push against each other
     (front feet braked, hind feet pushed, 44-86 N each walking) and at a 15 cm step that moves the resultant's
     crossing 1-2 cm from the force-weighted mean (test-3 reactive across the step: the offset estimate 1.2-2.7 cm
     short in x with the mean, 0.2-1.7 with this). The LIPM's pivot is that crossing; on one height both are one.
     """
-    cop = center_of_pressure(foot_positions_m, forces_n[:, 2], in_stance)
-    if cop is None:
-        return None
     weights = np.where(in_stance, np.maximum(forces_n[:, 2], 0.0), 0.0)
     loaded = weights > 0.0
-    heights = foot_positions_m[loaded, 2] - cop[2]
-    cop[:2] -= heights @ forces_n[loaded, :2] / float(weights.sum())
-    return cop
+    heights = foot_positions_m[loaded, 2] - cop_m[2]
+    pivot = cop_m.copy()
+    pivot[:2] -= heights @ forces_n[loaded, :2] / float(weights.sum())
+    return pivot
