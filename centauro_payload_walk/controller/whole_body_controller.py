@@ -96,7 +96,6 @@ from centauro_payload_walk.controller.tasks import (
 )
 from centauro_payload_walk.errors import ConfigError, InputError
 from centauro_payload_walk.estimator.base_state import (
-    JOIN_AGREEMENT_M,
     BaseState,
     BaseStateEstimator,
     ContactThresholds,
@@ -138,6 +137,9 @@ FRONT_LEGS = ("lf", "rf")
 # reactive 30 s with front_landing_knee_rad 0.4, true contacts, 2026-12-17); counted as the landing, such a touch
 # hid the real one (and a front knee still unbending from stance read 0.19 rad)
 LIFTED_AFTER_S = 0.1
+# A foot latched mid-swing by a hold lands by the plan on the return only onto a foothold within this (horizontal)
+# of where it hangs; the frame join's 8 cm tolerance, taken over as the guard was built (docs/faults_history.md)
+HELD_FOOT_LANDING_RADIUS_M = 0.08
 SHORTENED_TOUCHDOWN_M = 0.005  # a front foot held this far or more from the planner's foothold counts as shortened
 
 
@@ -479,8 +481,8 @@ class WholeBodyController:
                     # only onto a foothold below where it hangs: one farther is a plan that walked on while this
                     # foot was held (a dead controller's), and dragging the foot there took the model 18 cm off the
                     # robot (headless replay); it stays latched until the next plan swings it
-                    if (not reference.in_contact[leg] or point is None
-                            or np.linalg.norm(reference.foot_position_m[leg][:2] - point[:2]) <= JOIN_AGREEMENT_M):
+                    if (not reference.in_contact[leg] or point is None or np.linalg.norm(
+                            reference.foot_position_m[leg][:2] - point[:2]) <= HELD_FOOT_LANDING_RADIUS_M):
                         self._stance_point_m[leg] = None
                 self._held_mid_swing = set()
             touched_down = self._set_reference_targets(reference)
