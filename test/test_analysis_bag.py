@@ -7,6 +7,7 @@ import os
 import sqlite3
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -416,3 +417,49 @@ def test_raw_messages_of_a_bag_being_written_are_read_bags(tmp_path: Path, compr
                                                                                                  [zmp.name])]
     assert cut == list(range(len(cut))) and 0 < len(cut) < 300
     assert not list(raw_messages(tmp_path / "full", ["/not/in/the/bag"]))
+
+
+
+def test_raw_messages_stop_at_a_record_the_recorder_is_still_writing(tmp_path: Path,
+                                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """The recorder appends to the bag while the driver reads it: a record read short ends the file, so the rest of
+    it, appended right after, is not taken for the next record (it was: a bad length, a garbage read, and the
+    driver died, lockstep soak 2026-12-18)."""
+    zmp = topic("gt_zmp")
+    with BagWriter(tmp_path / "bag", "none", chunk_size_bytes=4096) as writer:
+        writer.add_topic(RecordedTopic(name=zmp.name, type=zmp.type, type_description_hash=""))
+        for k in range(300):
+            writer.write(zmp.name, 1000 + k, bytes(STORE.serialize_cdr(_msg("gt_zmp", 1e-6 * k, (k, 0, 0)), zmp.type)))
+    data = next((tmp_path / "bag").glob("*.mcap")).read_bytes()
+    growing = tmp_path / "growing.mcap"
+    growing.write_bytes(data[: len(data) // 2])
+    real_open = Path.open
+
+    class AppendAfterAShortRead:  # the recorder writing the rest the moment a read comes back short
+        def __init__(self, stream: Any) -> None:
+            self._stream = stream
+
+        def read(self, size: int) -> bytes:
+            got = self._stream.read(size)
+            if 0 < len(got) < size and growing.stat().st_size < len(data):
+                with real_open(growing, "ab") as appending:
+                    appending.write(data[len(data) // 2:])
+            return got  # type: ignore[no-any-return]
+
+        def __getattr__(self, name: str) -> Any:
+            return getattr(self._stream, name)
+
+        def __enter__(self) -> AppendAfterAShortRead:
+            return self
+
+        def __exit__(self, *exc: object) -> None:
+            self._stream.close()
+
+    def open_growing(path: Path, *args: Any, **kwargs: Any) -> Any:
+        stream = real_open(path, *args, **kwargs)
+        return AppendAfterAShortRead(stream) if path == growing else stream
+
+    monkeypatch.setattr(Path, "open", open_growing)
+    read = [int(STORE.deserialize_cdr(bytes(d), zmp.type).point.x) for _, _, d in raw_messages(growing, [zmp.name])]
+    assert growing.stat().st_size == len(data)  # the rest came while it read
+    assert read == list(range(len(read))) and 0 < len(read) < 300

@@ -200,9 +200,13 @@ def raw_messages(path: Path | str, topics: Collection[str]) -> Iterator[tuple[st
         with file.open("rb") as stream:
             stream.seek(len(_MCAP_MAGIC))
             # one top-level record (a chunk, at most) in memory at a time, not the file: a 10 min soak's bag is
-            # ~390 MB
+            # ~390 MB. A record cut off ends the file, as the recorder may append the rest while this reads: reading
+            # on would take the middle of that record for the next one
             while len(header := stream.read(9)) == 9:
-                body = stream.read(struct.unpack_from("<Q", header, 1)[0])
+                length = struct.unpack_from("<Q", header, 1)[0]
+                body = stream.read(length)
+                if len(body) < length:
+                    return
                 yield from _raw_records(memoryview(header + body), 0, channels, wanted, inside_chunk=False)
 
 
