@@ -38,6 +38,11 @@ com_planner:
     # three loaded feet at 0 / 0.10: reactive 10.5 / 1.1 %, nominal 6.6 / 9.9 % (30 s reactive: 0.15 gave 1.5 %
     # against 0.10's 1.2 %). Forward, sideways and turning (vx >= 0) do not use it.
     backward_front_foot_shift_m: 0.10
+    # Not in the paper: walking forward, late in a front swing the gamma term's pelvis target is moved forward to at
+    # most this far behind the swinging foot's foothold at its planned touchdown (and one MPC step after), rising at
+    # the frame's speed towards it; 0 = off. A bent front leg lands late when its foothold is farther ahead of the
+    # pelvis than it reaches (reactive mode stands the pelvis back with the payload).
+    front_reach_ahead_m: 0.0
     horizon_steps: 20             # N (Table III)
     sample_time_s: 0.1            # T [s] (Table III)
     t_swing_s: 1.0                # t_s [s] (Table III)

@@ -47,6 +47,9 @@ def test_defaults_are_table_iii() -> None:
         ({"nominal_foot_front_x_m": 0.3, "backward_front_foot_shift_m": 0.15}, "backward_front_foot_shift_m"),
         ({"nominal_foot_front_x_m": 0.4, "nominal_foot_hind_x_m": 0.05, "backward_front_foot_shift_m": 0.1},
          "backward_front_foot_shift_m"),  # backwards the front feet would be 0.25 m ahead of the hind
+        ({"front_reach_ahead_m": -0.1}, "front_reach_ahead_m"),
+        ({"front_reach_ahead_m": 2.0}, "front_reach_ahead_m"),
+        ({"front_reach_ahead_m": float("nan")}, "front_reach_ahead_m"),
         ({"horizon_steps": 20.0}, "horizon_steps"),  # wrong type
         ({"use_estimated_offset": 1}, "use_estimated_offset"),
         ({"alpha": float("nan")}, "alpha"),

@@ -272,6 +272,7 @@ def test_the_estimated_pelvis_of_the_estimate_step_reaches_the_core(graph, spinn
     values = planner._diagnostic_values()  # standing at the start pose (x 0): 0.30 m ahead of the plan, 0.02 right
     assert values["pelvis_lag_forward_m"] == pytest.approx(-0.30, abs=0.01)
     assert values["pelvis_lag_left_m"] == pytest.approx(0.02, abs=0.01)
+    assert values["front_touchdowns_pelvis_raised"] == 0 and "last_front_reach_m" not in values  # no front step yet
     bad = Odometry()
     bad.pose.pose.orientation.w = 0.0  # all-zero quaternion: not an orientation
     probe.odom.publish(bad)

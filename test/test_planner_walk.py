@@ -35,6 +35,10 @@ from centauro_payload_walk.terrain import Terrain
 
 ROBOT = load_robot_model()
 DT = 0.01
+# front_reach_ahead_m, and the planned pelvis's largest distance behind a front foothold at touchdown it gives at
+# 0.1 m/s (t_s 0.6 / t_c 0.3 s) with a payload 8.7 cm ahead: 0.698 m without, 0.666 m with it (planner alone)
+FRONT_REACH_M = 0.5
+FRONT_REACH_PLANNED_M = 0.68
 
 
 def _config(**changes: object) -> PlannerConfig:
@@ -850,3 +854,33 @@ def test_walking_backwards_the_front_foot_is_within_reach_until_its_lift_off(
     _walk(ComPlanner(cfg, ROBOT, Terrain()), 0.0, 24.0, _backward(0.05), np.array([0.08, 0.0]), record)
     assert len(bends) >= 4, bends
     assert (min(bends) >= 0.3) == reached, bends
+
+
+def _front_touchdown_reach_m(references: list[PlannerReference], after_s: float) -> list[float]:
+    """Per front touchdown after `after_s`: the landed foot's distance ahead of the reference pelvis then [m]."""
+    by_stamp = {round(reference.stamp_s / DT): reference for reference in references}
+    reach = []
+    for leg, _, touchdown_s in _swings(references):
+        if leg[1] == "f" and touchdown_s > after_s:
+            reference = by_stamp[round(touchdown_s / DT)]
+            reach.append(float(reference.foot_position_m[leg][0] - reference.pelvis_position_m[0]))
+    return reach
+
+
+@pytest.mark.parametrize("reach_m", [0.0, FRONT_REACH_M])
+def test_a_front_foothold_is_within_the_reach_of_the_planned_pelvis_at_touchdown(reach_m: float) -> None:
+    """At 0.1 m/s (t_s 0.6 / t_c 0.3 s, step cap 0.36 m) with a payload 8.7 cm ahead (reactive), the plan's pelvis
+    stands far back from each front foothold at its touchdown, beyond the bent front leg's reach (closed loop: the foot
+    landed 0.13 s late and the robot stood on the other diagonal). front_reach_ahead_m moves the gamma term's pelvis
+    target forward late in the front swings: the planned pelvis is then within FRONT_REACH_PLANNED_M of every front
+    foothold at touchdown, counted per touchdown, and the MPC still solves every time."""
+    cfg = _config(front_reach_ahead_m=reach_m, t_swing_s=0.6, t_contact_s=0.3, max_step_length_m=0.36)
+    planner = ComPlanner(cfg, ROBOT, Terrain())
+    references = _walk(planner, 0.0, 20.0, _forward(0.1), np.array([0.087, 0.0]))
+    reach = _front_touchdown_reach_m(references, after_s=6.0)
+    assert len(reach) >= 8, reach
+    assert (max(reach) <= FRONT_REACH_PLANNED_M) == (reach_m > 0.0), reach
+    assert planner.last_front_reach_m == pytest.approx(reach[-1], abs=0.02)  # predicted at the lift-off
+    assert (planner.front_touchdowns_pelvis_raised >= len(reach)) == (reach_m > 0.0)
+    assert planner.last_solve_stats is not None and planner.last_solve_stats.failures_total == 0
+

@@ -87,6 +87,9 @@ class ComPlanner:
         self._failures = 0
         self._failed_in_a_row = 0
         self._restarts_after_failures = 0
+        self._reach_raised_touchdowns = 0
+        self._reach_raised_last: dict[str, float] = {}  # leg -> the planned touchdown [s] last counted raised
+        self._front_reach_m: float | None = None
         self._resting = False  # come_to_rest(): no new steps, whatever the command
         self._last_problem: tuple[MpcProblem, QpData, QpGuess | None] | None = None
         self._last_solution: MpcSolution | None = None
@@ -135,6 +138,17 @@ class ComPlanner:
     def restarts_after_failures(self) -> int:
         """How often MAX_FAILED_REPLANS failed solves in a row made the planner start over from the measured stance."""
         return self._restarts_after_failures
+
+    @property
+    def front_touchdowns_pelvis_raised(self) -> int:
+        """Front touchdowns for which the gamma term's pelvis target was moved forward (front_reach_ahead_m)."""
+        return self._reach_raised_touchdowns
+
+    @property
+    def last_front_reach_m(self) -> float | None:
+        """At the last front lift-off: its foothold's distance ahead of the planned pelvis at the planned touchdown,
+        along the heading [m] (how far the bent front leg has to reach); None before the first."""
+        return self._front_reach_m
 
     @property
     def walking(self) -> bool:
@@ -386,6 +400,9 @@ class ComPlanner:
                 self._gait = self._gait.lifted(liftoff, cfg.t_swing_s)
                 touchdown_s = liftoff + cfg.t_swing_s
                 target = self._touchdown_target(leg, touchdown_s, velocity, time_s)
+                if leg[1] == "f":
+                    heading = self._frame_rotation()[:, 0]
+                    self._front_reach_m = float(heading @ (target[:2] - self._planned_pelvis_xy(touchdown_s)))
                 self._foothold_reads.pop(leg, None)
                 self._swings[leg] = plan_swing(
                     leg, liftoff, touchdown_s, self._footholds[leg], target, cfg.step_height_m, self._terrain,
@@ -496,7 +513,7 @@ class ComPlanner:
                                                              + self._footing().stance_centre_xy_m),
                 stance=stance,
                 footholds_xy_m=feet_xy,
-                all_feet_centre_xy_m=feet_xy.mean(axis=1),
+                all_feet_centre_xy_m=self._pelvis_target(times, swings, feet_xy.mean(axis=1), velocity),
                 zmp_reference_xy_m=self._zmp_reference(times, stance, feet_xy, velocity),
             )
         except InputError:
@@ -543,6 +560,39 @@ class ComPlanner:
             warm_start_used=result.warm_start_used,
             failures_total=self._failures,
         )
+
+    def _pelvis_target(
+        self,
+        times_s: np.ndarray,
+        swings: dict[str, list[SwingTrajectory]],
+        feet_centre_xy_m: np.ndarray,
+        velocity: tuple[float, float, float] | None,
+    ) -> np.ndarray:
+        """(N, 2) eq. (4)'s c_p_ref_k: the all-feet centre, walking forward with front_reach_ahead_m moved forward
+        along the heading where the pelvis it puts (the centre minus the stance-centre offset) is farther than that
+        behind a swinging front foot's foothold: at the touchdown and one step after it (the foot lands up to 0.13 s
+        late), and before it by the frame's travel to the touchdown, so the target rises with the walk instead of
+        jumping. A bent front leg lands late when its foothold is beyond its reach from the pelvis, and the robot then
+        stands on the other diagonal (README, faster walking: 77 cm ahead at 0.1 m/s reactive, 0.13 s late)."""
+        reach_m = self._config.front_reach_ahead_m
+        if reach_m <= 0.0 or velocity is None or velocity[0] <= 0.0:
+            return feet_centre_xy_m
+        target = feet_centre_xy_m.copy()
+        rotation = self._frame_rotation()
+        heading = rotation[:, 0]
+        centre_ahead_m = heading @ (rotation @ self._footing().stance_centre_xy_m)  # of the pelvis it puts
+        after_s = self._config.sample_time_s
+        for leg in ("lf", "rf"):
+            for swing in swings[leg]:
+                floor = heading @ swing.end_m[:2] - reach_m + centre_ahead_m  # for the centre, along the heading
+                window = (times_s > swing.liftoff_s + 1e-9) & (times_s <= swing.touchdown_s + after_s + 1e-9)
+                before_s = np.maximum(swing.touchdown_s - times_s[window], 0.0)
+                raise_m = np.maximum(floor - velocity[0] * before_s - target[window] @ heading, 0.0)
+                target[window] += raise_m[:, None] * heading
+                if raise_m.any() and self._reach_raised_last.get(leg) != swing.touchdown_s:
+                    self._reach_raised_last[leg] = swing.touchdown_s
+                    self._reach_raised_touchdowns += 1
+        return target
 
     def _zmp_reference(
         self,

@@ -58,6 +58,11 @@ PARAMETER_RANGES: dict[str, tuple[str, float | None, float | None, str]] = {
     "backward_front_foot_shift_m": ("backward_front_foot_shift_m", 0.0, 0.2, "walking backwards, the front feet's "
                                     "mid-stance x (nominal_foot_front_x_m) is this much further back, so that the "
                                     "front foot that lifts next is still within its leg's reach [m]; 0 = as forward"),
+    "front_reach_ahead_m": ("front_reach_ahead_m", 0.0, 1.5, "walking forward, the pelvis that eq. (4)'s gamma term "
+                            "aims at is moved forward, late in a front swing, to at most this far behind the "
+                            "swinging foot's foothold along the heading at its planned touchdown (and one MPC step "
+                            "after), to bring the bent front leg nearer its reach there [m]; 0 = off (the paper's "
+                            "all-feet centre)"),
     "horizon_steps": ("horizon_steps", 5, 100, "MPC horizon N [steps]; t_s + t_c + 0.25 s <= N T <= 8 s"),
     "sample_time_s": ("sample_time_s", 0.02, 0.1, "MPC step T [s]; at most the 0.1 s replanning period (longer "
                       "steps leave the plan diverging)"),
@@ -92,6 +97,7 @@ class PlannerConfig:
     backward_ramp_s: float
     backward_contact_zmp_blend: float
     backward_front_foot_shift_m: float
+    front_reach_ahead_m: float
     horizon_steps: int
     sample_time_s: float
     t_swing_s: float

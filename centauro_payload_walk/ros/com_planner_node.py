@@ -277,6 +277,7 @@ class ComPlannerNode(Node):
             "replans_from_measured_stance": self.rejoin.replans_from_measured_stance,
             "away_gaps": self.rejoin.steps_missed_away,
             "restarts_after_failed_solves": self.core.restarts_after_failures,
+            "front_touchdowns_pelvis_raised": self.core.front_touchdowns_pelvis_raised,
             "joined_from_controller": self.rejoin.joined_from_controller,
             "replans_waiting_for_pose": self.rejoin.replans_waiting_for_pose,
             "last_rejection": self._last_reason,
@@ -292,6 +293,9 @@ class ComPlannerNode(Node):
                 "warm_start_used": stats.warm_start_used,
                 "solve_failures_total": stats.failures_total,
             })
+        reach = self.core.last_front_reach_m
+        if reach is not None:
+            values["last_front_reach_m"] = reach
         lag = self.core.pelvis_lag_m
         if lag is not None:  # the real robot behind its plan
             values["pelvis_lag_forward_m"], values["pelvis_lag_left_m"] = float(lag[0]), float(lag[1])
