@@ -41,7 +41,10 @@ com_planner:
     # Not in the paper: walking forward, late in a front swing the gamma term's pelvis target is moved forward to at
     # most this far behind the swinging foot's foothold at its planned touchdown (and one MPC step after), rising at
     # the frame's speed towards it; 0 = off. A bent front leg lands late when its foothold is farther ahead of the
-    # pelvis than it reaches (reactive mode stands the pelvis back with the payload).
+    # pelvis than it reaches (reactive mode stands the pelvis back with the payload). Off: nominal mode, its payload not
+    # compensated, tips more wherever it acts (40 s at 0.09 m/s, t_s 0.6 / t_c 0.3, 0 -> 0.5: reactive ZMP outside
+    # 1.1 -> 0.8 %, kept 20 ms 17.6 -> 1.2 cm; nominal 0.4 -> 5.4 %), and at Table III's timing it acts too (test-1,
+    # 76 s: reactive 0.0 -> 0.0 % but its model gap 4.9 -> 6.0 cm; nominal 1.1 -> 10.1 %). scenarios/test-1-fast sets 0.5.
     front_reach_ahead_m: 0.0
     horizon_steps: 20             # N (Table III)
     sample_time_s: 0.1            # T [s] (Table III)
