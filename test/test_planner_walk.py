@@ -16,6 +16,7 @@ from centauro_payload_walk.geometry2d import convex_hull_ccw, signed_distance_to
 from centauro_payload_walk.planner.com_planner import (
     LANDING_SPEED_MPS,
     MAX_FAILED_REPLANS,
+    TIPPING_LANDING_SPEED_MPS,
     ComPlanner,
 )
 from centauro_payload_walk.planner.config import PlannerConfig, default_config
@@ -633,14 +634,93 @@ def test_a_planner_started_mid_swing_lands_the_airborne_foot_first() -> None:
     stance_z = np.mean([after[0].foot_position_m[leg][2] for leg in ("rf", "lh", "rh")])
     height = after[0].foot_position_m["lf"][2] - stance_z
     assert height > 0.04
-    # at the landing speed (soon: late in a swing the CoM is already ahead of the three feet), within half a swing
-    landing_s = min(height / LANDING_SPEED_MPS, 0.5 * default_config().t_swing_s)
+    # soon (late in a swing the CoM is already ahead of the three feet), within half a swing; here the CoM at rest is
+    # outside what the MPC admits over rf lh rh (it is on their diagonal), so at the faster speed
+    landing_s = min(height / TIPPING_LANDING_SPEED_MPS, 0.5 * default_config().t_swing_s)
     assert landed.stamp_s == pytest.approx(landing_s, abs=0.011)
     start_xy = after[0].foot_position_m["lf"][:2]
     np.testing.assert_allclose(landed.foot_position_m["lf"][:2], start_xy, atol=1e-6)  # straight down
     assert landed.foot_position_m["lf"][2] == pytest.approx(stance_z, abs=0.01)
     swings = _swings(_walk(restarted, 3.0, 9.0, _forward(0.05, from_s=3.0)))
     assert swings[0][0] == "rh"  # the crawl goes on after lf
+
+
+# Two stances the planner re-planned from at the controller's return in graph plays of the respawn test that fell
+# (2026-12-18, "re-planned (the controller is back) ..." log lines; c_e from their bags): killed late in an lf swing,
+# the simulator held lf up ahead of rf while the plan walked on. Feet, CoM x y, estimated pelvis x y, c_e x y [m]
+HELD_UP_AHEAD = {
+    "d74-4 (fell 23.2 s)": ({"lf": (1.023, 0.364, 0.055), "rf": (0.924, -0.290, 0.004), "lh": (0.326, 0.394, 0.004),
+                             "rh": (0.007, -0.308, 0.004)}, (0.526, 0.033), (0.349, 0.029), (0.101, 0.015)),
+    "d73-5 (fell 27.8 s)": ({"lf": (1.084, 0.365, 0.075), "rf": (0.995, -0.295, 0.010), "lh": (0.431, 0.393, 0.010),
+                             "rh": (0.273, -0.303, 0.010)}, (0.633, 0.015), (0.439, 0.005), (0.093, 0.013)),
+}
+
+
+def _replanned_from(monkeypatch: pytest.MonkeyPatch, play: str, com_xy: tuple[float, float] | None = None,
+                    ) -> tuple[ComPlanner, list[PlannerReference]]:
+    """The planner re-planned from a logged stance (the measured stance stubbed with it: the log has no joints; the
+    feet stay where the robot has them), CoM at `com_xy` (None: the logged one), walking on at 0.05 m/s for 3 s."""
+    feet_m, logged_com_xy, pelvis_xy, offset_xy = HELD_UP_AHEAD[play]
+    com_xy = logged_com_xy if com_xy is None else com_xy
+    cfg = default_config()
+    feet = {leg: np.array(p) for leg, p in feet_m.items()}
+    com = np.array([*com_xy, cfg.com_height_m + feet["rh"][2]])
+    landed = {leg: np.array([p[0], p[1], feet["rh"][2]]) for leg, p in feet.items()}
+    planner = ComPlanner(cfg, ROBOT, Terrain())
+    monkeypatch.setattr(planner._kinematics, "initial_stance", lambda joints, pelvis: (
+        {leg: p.copy() for leg, p in feet.items()}, com.copy()))
+    monkeypatch.setattr(planner._kinematics, "foot_positions", lambda pelvis, joints: {
+        leg: p.copy() for leg, p in landed.items()})
+    pelvis_from_com = np.array([pelvis_xy[0] - logged_com_xy[0], pelvis_xy[1] - logged_com_xy[1], 0.07])
+    monkeypatch.setattr(planner._kinematics, "pelvis_from_com_in_pelvis_frame", lambda joints: pelvis_from_com.copy())
+    pose = np.array([*pelvis_xy, ROBOT.q_standing[2], 0.0, 0.0, 0.0, 1.0])
+    offset = np.array(offset_xy)
+    references = [planner.step(0.0, VelocityCommand(0.0, 0.05, 0.0, 0.0), offset, None, pose)]
+    references += _walk(planner, DT, 3.0, _forward(0.05, from_s=0.0), offset)
+    return planner, references
+
+
+@pytest.mark.parametrize("play", sorted(HELD_UP_AHEAD))
+def test_a_front_foot_held_up_ahead_lands_before_the_plan_throws_the_com_across(
+    play: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Re-planned from such a stance: lf lands straight down first, then rh lifts. While lf is in the air the CoM
+    plus c_e is on the diagonal rf-lh, so the MPC can keep its ZMP inside the three feet only by accelerating the
+    CoM forward; landing at 0.25 m/s (0.22 / 0.3 s) the plan peaked at 0.57 / 0.44 m/s (graph 0.49 / 0.57, the robot
+    tipped forward). Landed within about an MPC step it stays below what the plan asks after a front touchdown
+    walking (0.38-0.45 m/s headless)."""
+    planner, references = _replanned_from(monkeypatch, play)
+    feet = HELD_UP_AHEAD[play][0]
+    swings = _swings(references)
+    assert [leg for leg, _, _ in swings[:2]] == ["lf", "rh"]
+    height = feet["lf"][2] - feet["rh"][2]
+    assert swings[0][2] == pytest.approx(height / TIPPING_LANDING_SPEED_MPS, abs=0.011)
+    lf_down = next(r for r in references if r.in_contact["lf"])
+    np.testing.assert_allclose(lf_down.foot_position_m["lf"][:2], feet["lf"][:2], atol=1e-6)  # straight down
+    speeds = [float(np.linalg.norm(r.com_velocity_mps[:2])) for r in references if r.stamp_s < 2.5]
+    assert max(speeds) < 0.35, max(speeds)
+    assert planner.last_solve_stats is not None and planner.last_solve_stats.failures_total == 0
+
+
+@pytest.mark.parametrize("case", ["CoM inside", "lf behind rf"])
+def test_a_foot_in_the_air_lands_at_the_usual_speed_unless_ahead_over_a_tipping_com(
+    case: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The same stance with the CoM plus c_e at the centre of rf lh rh (well inside what the MPC admits over them),
+    or with lf 0.1 m behind rf: lf lands at LANDING_SPEED_MPS, not faster (every landing at 0.6 m/s made a planner
+    reset 0.4 s into an rf swing, behind lf, fall 4.9 s later, headless)."""
+    play = "d74-4 (fell 23.2 s)"
+    feet, com_xy, pelvis_xy, offset_xy = HELD_UP_AHEAD[play]
+    if case == "CoM inside":
+        centre = np.mean([feet[leg][:2] for leg in ("rf", "lh", "rh")], axis=0) - np.array(offset_xy)
+        com_xy = (float(centre[0]), float(centre[1]))
+    else:
+        lf = feet["lf"]
+        feet = {**feet, "lf": (feet["rf"][0] - 0.1, lf[1], lf[2])}
+    monkeypatch.setitem(HELD_UP_AHEAD, play, (feet, com_xy, pelvis_xy, offset_xy))
+    _, references = _replanned_from(monkeypatch, play, com_xy)
+    height = feet["lf"][2] - feet["rh"][2]
+    assert _swings(references)[0][2] == pytest.approx(height / LANDING_SPEED_MPS, abs=0.011)
 
 
 def _walk_with_joints(planner: ComPlanner, start_s: float, end_s: float, joints: np.ndarray) -> list[PlannerReference]:

@@ -52,13 +52,21 @@ HEIGHT_TRANSITION_S = 1.0  # a new com_height_m (or the start-up height) is reac
 # At (re)initialisation a foot this far above the ground under it is in the air (the planner restarted while the
 # robot was mid-swing): it is landed first, straight down at LANDING_SPEED_MPS, in at most LANDING_SHARE of a swing
 # time. Soon: late in a swing the CoM is already ahead of the three feet's diagonal, and until the foot is down the
-# MPC can keep the ZMP inside only by accelerating the CoM further out (landing in 0.5 s fell, measured)
+# MPC can keep the ZMP inside only by accelerating the CoM further out (landing in 0.5 s fell, measured). A front
+# foot ahead of the other one with the CoM plus c_e at rest outside what the MPC admits over the three other feet
+# lands at TIPPING_LANDING_SPEED_MPS: at 0.25 m/s such a foot, left 5.5-7.5 cm up by a dead controller, landed in
+# 0.22-0.3 s, the CoM was thrown forward at 1.0-1.6 m/s^2 meanwhile, the plan peaked at 0.44-0.57 m/s and the graph's
+# robot tipped forward; at 0.6 m/s (down within about one MPC step) 0.28 m/s, walking after a front touchdown
+# 0.38-0.45. Every landing at 0.6 m/s made a planner reset 0.4 s into an rf swing (behind lf) fall 4.9 s later
+# (headless; at 0.25 it walked on), and raised the plan after a hind foot's by 0.03-0.05 m/s (docs/faults_history.md,
+# "The respawn test's fall: the landing")
 # A foot less high than that counts as on the ground and is held on it (its foothold at the ground's height): at 3 cm
 # a foot that was lifting off when the controller stopped stayed up, the controller held it there as a stance foot
 # and the robot rocked on three (measured: 0 N on it for 1 s of the "four feet" settling, then the plan diverged)
 AIRBORNE_FOOT_M = 0.01
 LANDING_SHARE = 0.5
 LANDING_SPEED_MPS = 0.25
+TIPPING_LANDING_SPEED_MPS = 0.6
 # The MPC failing this many replans in a row (0.2 s) has lost the robot: the remainder of its last plan has no
 # terminal constraint and runs off (a reference at 0.4 m/s reached 80 m/s within 1.6 s of "diverging" solves and
 # the robot followed it to the ground, graph pause run, measured 2026-12-16). With a pelvis estimate the planner
@@ -255,7 +263,7 @@ class ComPlanner:
         # no settling on four feet beyond the contact phase: with 1.5 s of it the CoM was pulled back over the four
         # feet while the gait frame ran on, and the first strides lunged after it (true pelvis 0.54-0.66 m/s after a
         # reset headless, 0.39-0.48 without at 5 of 6 gait phases, 11.8 s 0.65; walking 0.47; docs/faults_history.md)
-        self._land_airborne_foot(time_s)
+        self._land_airborne_foot(time_s, com[:2])
         self._trajectory = self._balanced_start(time_s, com[:2])
         self._walking_plans_since_s: float | None = None  # the plans in use since then planned the swings ahead
 
@@ -264,18 +272,23 @@ class ComPlanner:
         admits over the feet on the ground. The robot stands balanced, so its real ZMP is in its support; a restart
         mid-walk (three feet, the CoM ahead of the triangle's diagonal) started with a zero acceleration put the
         ZMP outside, and the MPC, bound to bring it in at once, threw the CoM forward (docs/faults_history.md)."""
-        cfg = self._config
-        stance = np.array([self._footholds[leg][:2] for leg in LEG_KEYS if self._swings[leg] is None])
-        centre = stance.mean(axis=0)
-        # every foot's weight >= the largest lower bound: a (conservative) share of each vertex is fixed
-        shrink = 1.0 - len(stance) * cfg.tipping_weight_bound
-        admissible = centre + shrink * (convex_hull_ccw(stance) - centre)
-        offset = self._com_offset_xy_m if cfg.use_estimated_offset else np.zeros(2)
-        zmp_at_rest = com_xy + offset
+        zmp_at_rest = com_xy + self._offset_xy_m()
         state = np.zeros((3, 2))
         state[0] = com_xy
-        state[2] = cfg.omega_radps**2 * (zmp_at_rest - closest_point_in_polygon(zmp_at_rest, admissible))
+        on_ground = [leg for leg in LEG_KEYS if self._swings[leg] is None]
+        state[2] = self._config.omega_radps**2 * (zmp_at_rest - self._admissible_zmp(zmp_at_rest, on_ground))
         return ComTrajectory(start_s=time_s, sample_time_s=1.0, initial_state=state, jerk_mps3=np.zeros((0, 2)))
+
+    def _offset_xy_m(self) -> np.ndarray:
+        return self._com_offset_xy_m if self._config.use_estimated_offset else np.zeros(2)
+
+    def _admissible_zmp(self, zmp_xy: np.ndarray, legs: list[str]) -> np.ndarray:
+        """(2,) the point nearest to `zmp_xy` that the MPC admits over the feet of `legs` on the ground."""
+        stance = np.array([self._footholds[leg][:2] for leg in legs])
+        centre = stance.mean(axis=0)
+        # every foot's weight >= the largest lower bound: a (conservative) share of each vertex is fixed
+        shrink = 1.0 - len(stance) * self._config.tipping_weight_bound
+        return closest_point_in_polygon(zmp_xy, centre + shrink * (convex_hull_ccw(stance) - centre))
 
     def _frame_of_stance(self, feet: dict[str, np.ndarray], yaw: float) -> GaitFrame:
         """The gait frame (heading `yaw`) that puts the nominal foot offsets best (least squares) on `feet`."""
@@ -308,7 +321,7 @@ class ComPlanner:
             return self._gait
         return self._gait.in_order(order, self._trailing_leg(order, -1.0 if backward else 1.0))
 
-    def _land_airborne_foot(self, time_s: float) -> None:
+    def _land_airborne_foot(self, time_s: float, com_xy: np.ndarray) -> None:
         """Started from a measured stance with a foot in the air: that foot lands first, straight down, and the
         crawl goes on with the leg after it; the others are held on the ground (their footholds at its height). The
         ground under each foot is the terrain, levelled on the lowest foot (the pelvis height of the standing pose
@@ -326,9 +339,24 @@ class ComPlanner:
             return
         start = self._footholds[leg]
         target = np.array([start[0], start[1], floor[leg] + level])
-        touchdown_s = time_s + min(height[leg] / LANDING_SPEED_MPS, LANDING_SHARE * self._config.t_swing_s)
+        speed = TIPPING_LANDING_SPEED_MPS if self._lands_ahead_over_tipping_com(leg, com_xy) else LANDING_SPEED_MPS
+        touchdown_s = time_s + min(height[leg] / speed, LANDING_SHARE * self._config.t_swing_s)
         self._swings[leg] = SwingTrajectory(leg, time_s, touchdown_s, start, target, float(start[2]))
         self._gait = self._gait.landing(leg, time_s, touchdown_s)
+
+    def _lands_ahead_over_tipping_com(self, leg: str, com_xy: np.ndarray) -> bool:
+        """Is `leg` a front foot ahead of the other one (along the heading) and the CoM plus c_e at rest outside what
+        the MPC admits over the three other feet? Then the MPC can keep its ZMP inside them only by throwing the CoM
+        forward until the foot is down."""
+        other_front = {"lf": "rf", "rf": "lf"}.get(leg)
+        if other_front is None:
+            return False
+        heading = np.array([math.cos(self._frame.yaw_rad), math.sin(self._frame.yaw_rad)])
+        if float(heading @ (self._footholds[leg][:2] - self._footholds[other_front][:2])) <= 0.0:
+            return False
+        zmp_at_rest = com_xy + self._offset_xy_m()
+        supporting = [other for other in LEG_KEYS if other != leg]
+        return bool(np.linalg.norm(zmp_at_rest - self._admissible_zmp(zmp_at_rest, supporting)) > 0.0)
 
     def _scaled_command(self, time_s: float) -> tuple[float, float, float] | None:
         """(vx, vy, yaw rate) if the command says walk at `time_s`, else None; scaled down (all three alike) so
