@@ -1,0 +1,85 @@
+"""Which foot the robot loses, and what the plan asked then: a trace every --every s from --from on (headless).
+
+    .venv/bin/python bench/profile_contacts.py [--scenario soak] [--mode reactive] [--duration 372]
+                                               [--from 358] [--every 0.1] [--set node.parameter=value ...]
+
+Steps the headless runner tick by tick and prints one row per sample: the true and planned heading, the planned and
+the truly loaded feet, each foot's true vertical force, the true ZMP's signed distance to the true support polygon
+(> 0 outside), the planned CoM against the centre of the planned stance feet and the true CoM against the centre of
+the loaded feet (both along / left of their heading), the true CoM offset (same axes) and the estimate's error, the
+controller's model against the true pelvis, and the pelvis tilt. Stops once the pelvis tilts past 30 deg (a fall).
+Ground truth is read for judging only. Used for the soak's fall in its second turn (docs/tracking_history.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from bench_scenarios import profile_parser, profile_runner
+
+from centauro_payload_walk.geometry2d import signed_distance_to_polygon, yaw_rad
+from centauro_payload_walk.robot_model import LEG_KEYS
+
+FALL_TILT_DEG = 30.0  # the judging's fall bound (pelvis tilt)
+
+
+def _along_heading(yaw: float, vector_xy: np.ndarray) -> np.ndarray:
+    """(2,) a world vector as (along, left of) the heading `yaw`."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c * vector_xy[0] + s * vector_xy[1], -s * vector_xy[0] + c * vector_xy[1]])
+
+
+def _feet(flags: dict[str, bool]) -> str:
+    return "".join(leg if flags[leg] else "--" for leg in LEG_KEYS)
+
+
+def _cm(vector: np.ndarray) -> str:
+    return ", ".join(f"{100 * v:.1f}" for v in vector)
+
+
+def main() -> None:
+    parser = profile_parser(__doc__, "soak", 372.0, 0.1, "print a row every this many seconds")
+    parser.add_argument("--from", dest="from_s", type=float, default=0.0, help="first row at this sim time [s]")
+    args = parser.parse_args()
+    runner = profile_runner(args)
+    print(f"{runner.config.scenario.name} {args.mode}, {args.duration:.0f} s, overrides {args.set}")
+    print("| t [s] | heading true / planned [deg] | feet planned / loaded | f_z lf rf lh rh [N] | true ZMP to SP [cm] "
+          "| planned CoM - stance centre [cm] | true CoM - loaded centre [cm] | true offset [cm] / estimate error "
+          "[cm] | model - true pelvis [cm] | tilt [deg] |")
+    print("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|")
+    next_s = args.from_s
+    while runner.sim.time_s < args.duration - 1e-9:
+        plan = runner.reference
+        truth = runner.tick()
+        x, y, _, _ = truth.pelvis_orientation_xyzw
+        tilt_deg = math.degrees(math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (x * x + y * y)))))
+        if truth.stamp_s < next_s - 1e-9 and tilt_deg <= FALL_TILT_DEG:
+            continue
+        next_s += args.every
+        yaw = yaw_rad(truth.pelvis_orientation_xyzw)
+        zmp = "-" if truth.zmp_m is None or not len(truth.support_polygon_m) else (
+            f"{100 * signed_distance_to_polygon(truth.zmp_m, truth.support_polygon_m[:, :2]):.1f}")
+        loaded = [truth.foot_position_m[leg][:2] for leg in LEG_KEYS if truth.in_contact[leg]]
+        true_com = "-" if not loaded else _cm(_along_heading(yaw, truth.com_m[:2] - np.mean(loaded, axis=0)))
+        planned, planned_com, planned_yaw = "-", "-", "-"
+        if plan is not None:
+            plan_yaw = yaw_rad(plan.pelvis_orientation_xyzw)
+            stance = [plan.foot_position_m[leg][:2] for leg in LEG_KEYS if plan.in_contact[leg]]
+            planned, planned_yaw = _feet(plan.in_contact), f"{math.degrees(plan_yaw):.1f}"
+            planned_com = _cm(_along_heading(plan_yaw, plan.com_position_m[:2] - np.mean(stance, axis=0)))
+        estimate = runner.estimate
+        error = "-" if estimate is None else (
+            f"{100 * np.linalg.norm(estimate.com_offset_m[:2] - truth.com_offset_m[:2]):.1f}")
+        gap = np.linalg.norm(runner.controller.model_configuration[:2] - truth.pelvis_position_m[:2])
+        forces = " ".join(f"{truth.contact_force_n[leg][2]:.0f}" for leg in LEG_KEYS)
+        print(f"| {truth.stamp_s:.2f} | {math.degrees(yaw):.1f} / {planned_yaw} | {planned} / "
+              f"{_feet(truth.in_contact)} | {forces} | {zmp} | {planned_com} | {true_com} | "
+              f"{_cm(_along_heading(yaw, truth.com_offset_m[:2]))} / {error} | {100 * gap:.1f} | {tilt_deg:.1f} |",
+              flush=True)
+        if tilt_deg > FALL_TILT_DEG:
+            break
+
+
+if __name__ == "__main__":
+    main()
