@@ -57,7 +57,9 @@ def test_the_driver_judges_the_recorded_samples_from_the_bag(spinner: Any, tmp_p
     assert from_bag["warnings"] == [], from_bag["warnings"]  # the bag reached the end: no "judged from the bag: ..."
     zmp, live_zmp = from_bag["zmp_violation"], live["zmp_violation"]
     assert zmp["available"] and zmp["samples"] >= 0.9 * SHORT["duration_s"] * 200  # every tick's, until the end
-    assert abs(zmp["samples"] - live_zmp["samples"]) <= 5 and zmp["share"] == live_zmp["share"] == 0.0
+    # both keep what arrived before the end by a sim clock of their own, the recorder's and the live judge's, which
+    # lag apart under load (7 samples, 35 ms, in a loaded CI on 2026-12-18): within 0.1 s of sim
+    assert abs(zmp["samples"] - live_zmp["samples"]) <= 20 and zmp["share"] == live_zmp["share"] == 0.0
     assert from_bag["falls"]["fell"] is False and from_bag["falls"]["available"]
     assert abs(from_bag["duration_s"] - live["duration_s"]) <= 0.01 and from_bag["duration_s"] >= 1.45
     loop_nodes = set(from_bag["loop_times"]["nodes"])
