@@ -12,7 +12,7 @@ first-appearance rule (see parameter_files) would otherwise let config/<node>.ya
                             overrides), the mode (com_planner `use_estimated_offset`), lockstep or real time
                             (`run_mode.timing_parameters`), the loop nodes' `rt_priority`, `use_sim_time` (true
                             for every node but sim_bridge, which makes the clock), scenario_driver's `scenario`,
-                            `mode` and `results_dir` (and `judge_bag_path` for a named bag), bag_recorder's
+                            `mode` and `results_dir` (and `judge_bag_path` for a named bag in lockstep), bag_recorder's
                             `bag_path`
   4. the user's files       `--params-file` (repeatable) / `params_file:=`, in the order given. A file applies to a
                             node as rcl would apply that file alone: its entries matching the node (`/**`, `/*`,
@@ -134,7 +134,10 @@ def graph_starts(scenario: str, mode: str, user_files: Sequence[Path | str] = ()
     run["scenario_driver"].update(scenario=scenario, mode=mode, results_dir=results_dir)
     if bag_path is not None:
         run[RECORDER] = {"bag_path": bag_path, "use_sim_time": True}
-    if bag_path:  # the judge reads the recorder's samples from its bag: each judged message crosses DDS once
+    # lockstep: the judge reads the recorder's samples from its bag, each judged message crosses DDS once. Not in real
+    # time: the simulator steps from its start whether the recorder is up or not, and a bag that began 2.3 s late
+    # judged 5541 of 6000 ZMP samples (test-1 30 s, a loaded machine, 2026-12-18), the live judge all of them
+    if bag_path and not realtime:
         run["scenario_driver"]["judge_bag_path"] = bag_path
     for name, values in run.items():
         if name in priorities:

@@ -82,6 +82,8 @@ def test_bag_path_and_results_dir() -> None:
     assert (unnamed["bag_recorder"]["bag_path"], unnamed["scenario_driver"]["results_dir"]) == ("", "")
     assert unnamed["scenario_driver"]["judge_bag_path"] == ""  # the bag's name is the recorder's: judged live
     assert _by_name("test-1", "reactive")["scenario_driver"]["judge_bag_path"] == ""
+    realtime = _by_name("test-1", "reactive", bag_path="b", realtime=True)
+    assert realtime["scenario_driver"]["judge_bag_path"] == ""  # in real time the bag may miss the start: live
     explicit = _by_name("test-1", "reactive", bag_path="b", results_dir="out")
     assert explicit["scenario_driver"]["results_dir"] == "out"
 

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+import pytest
 import yaml
 from rclpy.parameter import Parameter
 
@@ -103,3 +104,18 @@ def test_a_bag_diagnostics_message_the_deserialiser_cannot_read_is_counted_and_d
     judged = JudgedSamples()
     ScenarioDriver._add_diagnostics(judged, 1.0, b"\x00\x01\x00\x00\xff\xff\xff\x7f")  # a status count of 2^31 - 1
     assert judged.malformed == 1
+
+
+def test_judged_from_a_bag_samples_are_cut_at_the_end_by_their_stamps_not_by_when_the_recorder_took_them() -> None:
+    from geometry_msgs.msg import PointStamped
+    from rclpy.serialization import serialize_message
+
+    from centauro_payload_walk.ros.scenario_driver_node import JudgedSamples
+
+    judged = JudgedSamples(until_s=1.5)
+    for stamp_s in (1.0, 1.49, 1.5, 2.0):  # a lagging recorder took all of them at 3 s
+        sample = PointStamped()
+        sample.header.stamp.sec, sample.header.stamp.nanosec = int(stamp_s), round((stamp_s % 1.0) * 1e9)
+        judged.add("gt_zmp", 3.0, serialize_message(sample))
+    run = judged.flush().run_data("cut")
+    assert run.series["gt_zmp"].stamp_s.tolist() == pytest.approx([1.0, 1.49])

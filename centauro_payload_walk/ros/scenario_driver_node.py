@@ -228,16 +228,16 @@ class ScenarioDriver(Node):
         end_ns, last_ns, read = round(self._end_s * 1e9), -1, 0
         # decoded as read, into a copy of the live log (the commands sent): the bytes of a 10 min soak's judged
         # messages, held all at once, took the driver's RSS from 134 to 663 MB
-        judged = JudgedSamples(copy.deepcopy(self._log))
+        judged = JudgedSamples(copy.deepcopy(self._log), until_s=self._end_s)
         try:
             for name, log_time_ns, data in raw_messages(self._bag_path, [*keys, diagnostics]):
                 last_ns = max(last_ns, log_time_ns)
-                if log_time_ns >= end_ns:  # arrived after the scenario's end: the live judge would not have it
-                    continue
-                read += 1
                 if name == diagnostics:
-                    self._add_diagnostics(judged, log_time_ns * 1e-9, bytes(data))
-                else:
+                    if log_time_ns < end_ns:  # arrived after the scenario's end: the live judge would not have it
+                        read += 1
+                        self._add_diagnostics(judged, log_time_ns * 1e-9, bytes(data))
+                else:  # cut at the end by its own stamp (JudgedSamples.until_s), not by when the recorder took it
+                    read += 1
                     judged.add(keys[name], log_time_ns * 1e-9, bytes(data))
         except BagError as err:
             problem = str(err)
@@ -394,11 +394,14 @@ class JudgedSamples:
     """Raw samples of the judged topics (contract key, sim time at arrival [s], CDR) into a RunLog, decoded
     `chunk` samples of a topic at a time: the driver keeps the bytes of at most `chunk` messages per topic and the
     run as RunLog's arrays, and decodes no message in the callback. A sample's stamp is its header stamp, or the
-    arrival time for a topic without a header; bytes the deserialiser cannot read are counted in `malformed`."""
+    arrival time for a topic without a header; bytes the deserialiser cannot read are counted in `malformed`.
+    With `until_s` samples stamped at or after it are dropped: judging from a bag, whose log times are the recorder's
+    clock when it took each message, later than their stamps by as much as the recorder lags."""
 
-    def __init__(self, log: RunLog | None = None, chunk: int = 1000) -> None:
+    def __init__(self, log: RunLog | None = None, chunk: int = 1000, until_s: float | None = None) -> None:
         self.log = log if log is not None else RunLog()
         self.malformed = 0
+        self._until_s = until_s
         self._chunk = chunk
         self._pending: dict[str, list[tuple[float, bytes]]] = {key: [] for key in JUDGED_TOPICS}
         self._layouts: dict[str, CdrLayout | None] = {}
@@ -431,6 +434,8 @@ class JudgedSamples:
                     self.malformed += 1
                     continue
             stamp_s = arrived_s if stamp_s is None else stamp_s
+            if self._until_s is not None and stamp_s >= self._until_s:
+                continue
             if key == POLYGON_KEY:
                 self.log.add_polygon(stamp_s, np.asarray(values, dtype=float).reshape(-1, 3))
             else:
