@@ -18,10 +18,11 @@ import math
 import numpy as np
 from bench_scenarios import profile_parser, profile_runner
 
+from centauro_payload_walk.analysis.metrics import JudgingCriteria, tilt_rad
 from centauro_payload_walk.geometry2d import signed_distance_to_polygon, yaw_rad
 from centauro_payload_walk.robot_model import LEG_KEYS
 
-FALL_TILT_DEG = 30.0  # the judging's fall bound (pelvis tilt)
+FALL_TILT_DEG = JudgingCriteria().max_tilt_deg  # the judging's fall bound (pelvis tilt)
 
 
 def _along_heading(yaw: float, vector_xy: np.ndarray) -> np.ndarray:
@@ -52,8 +53,7 @@ def main() -> None:
     while runner.sim.time_s < args.duration - 1e-9:
         plan = runner.reference
         truth = runner.tick()
-        x, y, _, _ = truth.pelvis_orientation_xyzw
-        tilt_deg = math.degrees(math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (x * x + y * y)))))
+        tilt_deg = math.degrees(float(tilt_rad(truth.pelvis_orientation_xyzw)[0]))
         if truth.stamp_s < next_s - 1e-9 and tilt_deg <= FALL_TILT_DEG:
             continue
         next_s += args.every

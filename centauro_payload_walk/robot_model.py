@@ -23,6 +23,7 @@ import pinocchio as pin
 from centauro_payload_walk.errors import ModelError
 
 LEG_KEYS = ("lf", "rf", "lh", "rh")
+FRONT_LEGS = ("lf", "rf")
 LEG_INDEX = {"lf": 1, "rf": 2, "lh": 3, "rh": 4}  # URDF suffixes
 CONTACT_FRAMES = {leg: f"contact_{i}" for leg, i in LEG_INDEX.items()}
 WHEEL_JOINTS = tuple(f"j_wheel_{i}" for i in (1, 2, 3, 4))

@@ -110,6 +110,7 @@ from centauro_payload_walk.robot_model import (
     ARM_JOINTS,
     BASE_FRAME,
     CONTACT_FRAMES,
+    FRONT_LEGS,
     HAND_FRAMES,
     IMU_FRAME,
     LEG_KEYS,
@@ -131,7 +132,6 @@ KNEE_MIN_BEND_RAD = 0.1  # the IK keeps every knee at least this far from straig
 # cm the front feet arrive high at the planned touchdown, docs/tracking_history.md) and 92 % of its compliance along the
 # leg, (dr/dk)^2: it can neither reach down, push nor absorb. The IK's own bound (0.1 rad) counted only knees past it.
 STRAIGHT_KNEE_RAD = 0.4
-FRONT_LEGS = ("lf", "rf")
 # A foot in its planned swing counts as lifted once the base state has had it unloaded this long in a row: right after
 # a lift-off the foot drags and touches again for 5-25 ms, 20-135 ms into the swing, unloaded 20-75 ms before (test-1
 # reactive 30 s with front_landing_knee_rad 0.4, true contacts, 2026-12-17); counted as the landing, such a touch

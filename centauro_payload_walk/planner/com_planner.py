@@ -29,7 +29,7 @@ from centauro_payload_walk.planner.reference import Foothold, PlannerReference, 
 from centauro_payload_walk.planner.swing import SwingTrajectory, plan_swing, wheel_floor_height
 from centauro_payload_walk.planner.velocity_command import VelocityCommand
 from centauro_payload_walk.qp_solver import DenseQpSolver, QpData, QpGuess, QpResult
-from centauro_payload_walk.robot_model import LEG_KEYS, WHEEL_RADIUS_M, RobotModel
+from centauro_payload_walk.robot_model import FRONT_LEGS, LEG_KEYS, WHEEL_RADIUS_M, RobotModel
 from centauro_payload_walk.terrain import Terrain
 
 FOOT_RADIUS_M = 0.6  # upper bound of a foot's distance from the pelvis, for the step length of a turn
@@ -428,7 +428,7 @@ class ComPlanner:
                 self._gait = self._gait.lifted(liftoff, cfg.t_swing_s)
                 touchdown_s = liftoff + cfg.t_swing_s
                 target = self._touchdown_target(leg, touchdown_s, velocity, time_s)
-                if leg[1] == "f":
+                if leg in FRONT_LEGS:
                     heading = self._frame_rotation()[:, 0]
                     self._front_reach_m = float(heading @ (target[:2] - self._planned_pelvis_xy(touchdown_s)))
                 self._foothold_reads.pop(leg, None)
@@ -531,7 +531,7 @@ class ComPlanner:
                 stance[k, i] = not any(_airborne(s, before, float(t_k)) for s in swings[leg])
                 before = float(t_k)
         self._pelvis_from_com_body_m = self._kinematics.pelvis_from_com_in_pelvis_frame(self._joint_positions)
-        com_offset = self._com_offset_xy_m if cfg.use_estimated_offset else np.zeros(2)
+        com_offset = self._offset_xy_m()
         initial_state = self._trajectory.state(time_s)
         try:
             problem = MpcProblem(
@@ -610,7 +610,7 @@ class ComPlanner:
         heading = rotation[:, 0]
         centre_ahead_m = heading @ (rotation @ self._footing().stance_centre_xy_m)  # of the pelvis it puts
         after_s = self._config.sample_time_s
-        for leg in ("lf", "rf"):
+        for leg in FRONT_LEGS:
             for swing in swings[leg]:
                 floor = heading @ swing.end_m[:2] - reach_m + centre_ahead_m  # for the centre, along the heading
                 window = (times_s > swing.liftoff_s + 1e-9) & (times_s <= swing.touchdown_s + after_s + 1e-9)

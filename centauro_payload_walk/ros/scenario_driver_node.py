@@ -255,12 +255,9 @@ class ScenarioDriver(Node):
     @staticmethod
     def _add_diagnostics(judged: JudgedSamples, arrived_s: float, data: bytes) -> None:
         try:
-            statuses = deserialize_message(data, DiagnosticArray).status
-        except Exception:  # whatever the deserialiser raises for bytes it cannot read
+            _log_diagnostics(judged.log, arrived_s, from_msg.deserialize(data, DiagnosticArray))
+        except InputError:
             judged.malformed += 1
-            return
-        for status in statuses:
-            judged.log.add_diagnostics(status.name, arrived_s, numeric_values(status))
 
     def _conclude(self, judged: JudgedSamples, warnings: tuple[str, ...]) -> None:
         log = judged.flush()
@@ -314,8 +311,12 @@ class ScenarioDriver(Node):
             self._report(self.check.observe_payload(self.sim_time_s, float(masses[0]), float(masses[1])))
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            self._log.add_diagnostics(status.name, self.sim_time_s, numeric_values(status))
+        _log_diagnostics(self._log, self.sim_time_s, msg)
+
+
+def _log_diagnostics(log: RunLog, arrived_s: float, msg: DiagnosticArray) -> None:
+    for status in msg.status:
+        log.add_diagnostics(status.name, arrived_s, numeric_values(status))
 
 
 @dataclass(frozen=True)
