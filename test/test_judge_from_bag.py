@@ -99,7 +99,8 @@ def test_without_a_recorder_the_driver_judges_what_the_bag_has_and_says_so(spinn
 
 
 def test_a_bag_diagnostics_message_the_deserialiser_cannot_read_is_counted_and_dropped() -> None:
-    from centauro_payload_walk.ros.scenario_driver_node import JudgedSamples, ScenarioDriver
+    from centauro_payload_walk.ros.judged_samples import JudgedSamples
+    from centauro_payload_walk.ros.scenario_driver_node import ScenarioDriver
 
     judged = JudgedSamples()
     ScenarioDriver._add_diagnostics(judged, 1.0, b"\x00\x01\x00\x00\xff\xff\xff\x7f")  # a status count of 2^31 - 1
@@ -110,7 +111,7 @@ def test_judged_from_a_bag_samples_are_cut_at_the_end_by_their_stamps_not_by_whe
     from geometry_msgs.msg import PointStamped
     from rclpy.serialization import serialize_message
 
-    from centauro_payload_walk.ros.scenario_driver_node import JudgedSamples
+    from centauro_payload_walk.ros.judged_samples import JudgedSamples
 
     judged = JudgedSamples(until_s=1.5)
     for stamp_s in (1.0, 1.49, 1.5, 2.0):  # a lagging recorder took all of them at 3 s

@@ -62,7 +62,7 @@ def test_layout_refuses_other_messages_and_converters_that_compute() -> None:
 def test_driver_judges_raw_samples_as_it_judged_messages() -> None:
     """JudgedSamples over raw CDR = the RunLog the typed subscriptions built: fast path, generic path, malformed,
     decoded in chunks smaller than the run."""
-    from centauro_payload_walk.ros.scenario_driver_node import JUDGED_TOPICS, JudgedSamples
+    from centauro_payload_walk.ros.judged_samples import JUDGED_TOPICS, JudgedSamples
 
     raw: dict[str, list[tuple[float, bytes]]] = {}
     expected = RunLog()
@@ -176,7 +176,7 @@ def test_raw_odometry_and_xyz_equal_the_typed_converters() -> None:
 
 def test_driver_judges_what_the_analysis_reads_without_the_true_contact_forces() -> None:
     from centauro_payload_walk.analysis.run_data import POLYGON_KEY, SERIES_KEYS
-    from centauro_payload_walk.ros.scenario_driver_node import JUDGED_TOPICS, NOT_JUDGED_LIVE
+    from centauro_payload_walk.ros.judged_samples import JUDGED_TOPICS, NOT_JUDGED_LIVE
 
     assert set(JUDGED_TOPICS) <= {*SERIES_KEYS, POLYGON_KEY}
     assert set(NOT_JUDGED_LIVE) == {f"gt_contact_force_{leg}" for leg in FOOT_KEYS}
