@@ -17,7 +17,8 @@ simulator's sim time. Judged after it:
   Beside it each node's RSS slope over the same samples (least squares, kB per sim s): with `--seconds` (the
   scenario cut to S s of sim time) a shorter run shows a linear growth without the 10 minutes.
 - loop p99: the median of the p99s a node reported during the first minute of walking (sim 10-70 s) against the
-  last minute (the last 60 s of sim time reached); ratio last / first per node, the largest is the verdict (<= 1.2)
+  last minute of the walk (the 60 s of sim time before the scenario's end, not what runs after it: the driver's
+  judging); ratio last / first per node, the largest is the verdict (<= 1.2)
 - bag intact: metadata.yaml written (the recorder finalised the bag), every .mcap read to its end with CRCs
   checked (analysis.bag_reader) without a warning, and as many messages read as metadata.yaml counts.
 Prints one table row per mode and the machine's load average before and after: the machine is shared.
@@ -52,6 +53,9 @@ NODES = ("sim_bridge", "com_estimator", "com_planner", "whole_body_controller", 
          "sim_bridge_with_controller")  # the last: both in one process, real time's default (controller_in_bridge.py)
 WARM_S = 60.0  # sim time after which RSS counts as warm (default of --warm-s)
 FIRST_MINUTE_S = (10.0, 70.0)  # sim time span of "the first minute" of walking (the walk starts at 4 s)
+# [s] a sample's sim time is the simulator's newest /diagnostics (1 Hz): up to ~1 s older than the sample. Samples
+# stamped this close to the scenario's end count as after the walk (the driver may have begun judging: +9 MB RSS)
+DIAGNOSTICS_LAG_S = 2.0
 
 
 @dataclass
@@ -126,7 +130,7 @@ def run_soak(scenario: str, realtime: bool, workdir: Path, sample_s: float, warm
     (workdir / "samples.json").write_text(json.dumps({"p99_ms": samples.p99_ms, "rss_kb": samples.rss_kb}))
     return SoakResult("realtime" if realtime else "lockstep", up.returncode, samples.sim_time_s, wall_s, fell,
                       _rss_growth(samples, duration_s, warm_s), _rss_after_walk(samples, duration_s),
-                      _p99(samples, samples.sim_time_s), check_bag(bag))
+                      _p99(samples, duration_s), check_bag(bag))
 
 
 def stop_graph(up: subprocess.Popen) -> None:  # type: ignore[type-arg]
@@ -139,7 +143,7 @@ def stop_graph(up: subprocess.Popen) -> None:  # type: ignore[type-arg]
 def _rss_growth(samples: Samples, duration_s: float, warm_s: float) -> dict[str, tuple[int, int, float, float]]:
     growth = {}
     for name, series in samples.rss_kb.items():
-        warm = [(sim_s, rss) for sim_s, rss in series if warm_s <= sim_s < duration_s]
+        warm = [(sim_s, rss) for sim_s, rss in series if warm_s <= sim_s < duration_s - DIAGNOSTICS_LAG_S]
         sim = np.array([s for s, _ in warm])
         if len(warm) >= 2 and np.ptp(sim) > 0.0:
             first, last = warm[0][1], warm[-1][1]
@@ -150,15 +154,16 @@ def _rss_growth(samples: Samples, duration_s: float, warm_s: float) -> dict[str,
 
 def _rss_after_walk(samples: Samples, duration_s: float) -> dict[str, int]:
     return {name: max(after) for name, series in samples.rss_kb.items()
-            if (after := [rss for sim_s, rss in series if sim_s >= duration_s])}
+            if (after := [rss for sim_s, rss in series if sim_s >= duration_s - DIAGNOSTICS_LAG_S])}
 
 
-def _p99(samples: Samples, end_s: float) -> dict[str, tuple[float, float, float]]:
-    """First minute of walking against the last 60 s of sim time reached (`end_s`)."""
+def _p99(samples: Samples, duration_s: float) -> dict[str, tuple[float, float, float]]:
+    """First minute of walking against the walk's last minute (the scenario's `duration_s`)."""
+    end_s = duration_s - DIAGNOSTICS_LAG_S
     result = {}
     for name, series in samples.p99_ms.items():
         first = [p for sim_s, p in series if FIRST_MINUTE_S[0] <= sim_s < FIRST_MINUTE_S[1]]
-        last = [p for sim_s, p in series if end_s - 60.0 <= sim_s]
+        last = [p for sim_s, p in series if end_s - 60.0 <= sim_s < end_s]
         if first and last:
             a, b = statistics.median(first), statistics.median(last)
             result[name] = (a, b, b / a)
