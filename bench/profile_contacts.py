@@ -5,8 +5,10 @@
 
 Steps the headless runner tick by tick and prints one row per sample: the true and planned heading, the planned and
 the truly loaded feet, each foot's true vertical force, the true ZMP's signed distance to the true support polygon
-(> 0 outside), the planned CoM against the centre of the planned stance feet and the true CoM against the centre of
-the loaded feet (both along / left of their heading), the true CoM offset (same axes) and the estimate's error, the
+(> 0 outside), the plan's ZMP (c + c_e - c'' / omega^2 of the reference the controller used, c_e as the planner uses
+it) to the planned support polygon and the true ZMP minus the plan's (along / left of the heading), the planned CoM
+against the centre of the planned stance feet and the true CoM against the centre of the loaded feet (both along /
+left of their heading), the true CoM offset (same axes) and the estimate's error, the
 controller's model against the true pelvis, and the pelvis tilt. Stops once the pelvis tilts past 30 deg (a fall).
 Ground truth is read for judging only. Used for the soak's fall in its second turn (docs/tracking_history.md).
 """
@@ -46,9 +48,11 @@ def main() -> None:
     runner = profile_runner(args)
     print(f"{runner.config.scenario.name} {args.mode}, {args.duration:.0f} s, overrides {args.set}")
     print("| t [s] | heading true / planned [deg] | feet planned / loaded | f_z lf rf lh rh [N] | true ZMP to SP [cm] "
-          "| planned CoM - stance centre [cm] | true CoM - loaded centre [cm] | true offset [cm] / estimate error "
-          "[cm] | model - true pelvis [cm] | tilt [deg] |")
-    print("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|")
+          "| plan's ZMP to planned SP [cm] / true ZMP - plan's [cm] | planned CoM - stance centre [cm] "
+          "| true CoM - loaded centre [cm] | true offset [cm] / estimate error [cm] | model - true pelvis [cm] "
+          "| tilt [deg] |")
+    print("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    omega_squared = runner.planner.config.omega_radps**2
     next_s = args.from_s
     while runner.sim.time_s < args.duration - 1e-9:
         plan = runner.reference
@@ -62,19 +66,24 @@ def main() -> None:
             f"{100 * signed_distance_to_polygon(truth.zmp_m, truth.support_polygon_m[:, :2]):.1f}")
         loaded = [truth.foot_position_m[leg][:2] for leg in LEG_KEYS if truth.in_contact[leg]]
         true_com = "-" if not loaded else _cm(_along_heading(yaw, truth.com_m[:2] - np.mean(loaded, axis=0)))
-        planned, planned_com, planned_yaw = "-", "-", "-"
+        planned, planned_com, planned_yaw, planned_zmp = "-", "-", "-", "-"
         if plan is not None:
             plan_yaw = yaw_rad(plan.pelvis_orientation_xyzw)
             stance = [plan.foot_position_m[leg][:2] for leg in LEG_KEYS if plan.in_contact[leg]]
             planned, planned_yaw = _feet(plan.in_contact), f"{math.degrees(plan_yaw):.1f}"
             planned_com = _cm(_along_heading(plan_yaw, plan.com_position_m[:2] - np.mean(stance, axis=0)))
+            plan_zmp = (plan.com_position_m[:2] + runner.planner.com_offset_in_use_xy_m
+                        - plan.com_acceleration_mps2[:2] / omega_squared)
+            planned_zmp = f"{100 * signed_distance_to_polygon(plan_zmp, plan.support_polygon_m[:, :2]):.1f}"
+            if truth.zmp_m is not None:
+                planned_zmp += f" / {_cm(_along_heading(yaw, truth.zmp_m[:2] - plan_zmp))}"
         estimate = runner.estimate
         error = "-" if estimate is None else (
             f"{100 * np.linalg.norm(estimate.com_offset_m[:2] - truth.com_offset_m[:2]):.1f}")
         gap = np.linalg.norm(runner.controller.model_configuration[:2] - truth.pelvis_position_m[:2])
         forces = " ".join(f"{truth.contact_force_n[leg][2]:.0f}" for leg in LEG_KEYS)
-        print(f"| {truth.stamp_s:.2f} | {math.degrees(yaw):.1f} / {planned_yaw} | {planned} / "
-              f"{_feet(truth.in_contact)} | {forces} | {zmp} | {planned_com} | {true_com} | "
+        print(f"| {truth.stamp_s:.3f} | {math.degrees(yaw):.1f} / {planned_yaw} | {planned} / "
+              f"{_feet(truth.in_contact)} | {forces} | {zmp} | {planned_zmp} | {planned_com} | {true_com} | "
               f"{_cm(_along_heading(yaw, truth.com_offset_m[:2]))} / {error} | {100 * gap:.1f} | {tilt_deg:.1f} |",
               flush=True)
         if tilt_deg > FALL_TILT_DEG:

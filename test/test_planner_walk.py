@@ -357,6 +357,21 @@ def test_reactive_mode_moves_the_nominal_com_back_by_the_offset_share(gamma: flo
     assert abs(shift[1]) < 1e-3
 
 
+@pytest.mark.parametrize("reactive", [True, False])
+def test_the_plans_zmp_is_its_com_plus_the_offset_in_use(reactive: bool) -> None:
+    """com_offset_in_use_xy_m is eq. (7)'s c_e (the estimate in reactive mode, zero in nominal): at standstill the
+    reference's c + c_e - c'' / omega^2 is the MPC's own ZMP (10 cm apart between the modes)."""
+    offset = np.array([0.10, -0.02])
+    cfg = _config(use_estimated_offset=reactive)
+    planner = ComPlanner(cfg, ROBOT, Terrain())
+    reference = _walk(planner, 0.0, 6.0, lambda t: None, offset)[-1]
+    np.testing.assert_allclose(planner.com_offset_in_use_xy_m, offset if reactive else np.zeros(2))
+    zmp = (reference.com_position_m[:2] + planner.com_offset_in_use_xy_m
+           - reference.com_acceleration_mps2[:2] / cfg.omega_radps**2)
+    assert planner.last_solution is not None
+    np.testing.assert_allclose(planner.last_solution.zmp_xy_m[0], zmp, atol=1e-3)
+
+
 def test_references_are_continuous_and_finite_while_walking() -> None:
     planner = ComPlanner(_config(max_step_length_m=0.5), ROBOT, Terrain())
     references = _walk(planner, 0.0, 14.0, _forward(0.08), np.array([0.1, 0]))

@@ -143,6 +143,12 @@ class ComPlanner:
         return np.asarray(self._frame_rotation().T @ lag_world)
 
     @property
+    def com_offset_in_use_xy_m(self) -> np.ndarray:
+        """(2,) c_e as eq. (7) uses it, world frame [m]: the latest estimated offset in reactive mode, zero in nominal
+        mode. The plan's ZMP is c + this - c'' / omega^2 (for judging a plan against the real ZMP)."""
+        return self._offset_xy_m().copy()
+
+    @property
     def restarts_after_failures(self) -> int:
         """How often MAX_FAILED_REPLANS failed solves in a row made the planner start over from the measured stance."""
         return self._restarts_after_failures
