@@ -23,7 +23,7 @@ from centauro_payload_walk.planner.config import PlannerConfig, default_config
 from centauro_payload_walk.planner.gait import BACKWARD_CRAWL_ORDER, CRAWL_ORDER, GaitState
 from centauro_payload_walk.planner.leg_reach import LegReach
 from centauro_payload_walk.planner.reference import PlannerReference
-from centauro_payload_walk.planner.velocity_command import VelocityCommand
+from centauro_payload_walk.planner.velocity_command import COMMAND_TIMEOUT_S, VelocityCommand
 from centauro_payload_walk.qp_solver import QpResult
 from centauro_payload_walk.robot_model import (
     LEG_KEYS,
@@ -603,7 +603,7 @@ def test_a_rest_lifted_late_in_a_contact_phase_gets_a_whole_one_before_the_next_
     after = _walk(planner, 4.4, 8.0, _forward(0.06))
     swings = _swings(walking + resting + after)
     assert [leg for leg, _, _ in swings[:3]] == ["lf", "rh", "rf"]
-    assert swings[2][1] == pytest.approx(4.5 + cfg.t_contact_s)  # stopped at 4.5, restarted at that solve
+    assert swings[2][1] == pytest.approx(4.4 + cfg.t_contact_s)  # the contact phase started over at 4.4
     lifted = next(r for r in after if not r.in_contact["rf"])
     triangle = np.array([lifted.foot_position_m[leg][:2] for leg in ("lf", "lh", "rh")])
     assert signed_distance_to_polygon(lifted.com_position_m[:2], convex_hull_ccw(triangle)) < -0.03  # inside
@@ -725,6 +725,53 @@ def test_a_foot_in_the_air_lands_at_the_usual_speed_unless_ahead_over_a_tipping_
     _, references = _replanned_from(monkeypatch, play, com_xy)
     height = feet["lf"][2] - feet["rh"][2]
     assert _swings(references)[0][2] == pytest.approx(height / LANDING_SPEED_MPS, abs=0.011)
+
+
+# The stance of the third: the graph play of the respawn test that fell with that fix (2026-12-18 play 3, 26.85 s),
+# re-planned at 21.1 s with lf held 6.4 cm up ahead of rf; feet, CoM x y, estimated pelvis x y, c_e (of 21.09 s) [m].
+# Then the driver's cmd_vel did not come from 22.1 to 22.96 s (stale from 22.6 s) in the four-feet phase before rf's
+# lift-off (23.22 s): the plans from 22.7 s settled the CoM, those from 23.0 s planned the lift-off on schedule, it was
+# refused when due (less than a contact phase of walking plans), rf lifted at 23.8 s with the CoM inside the band the
+# plan may not leave, and the plan threw it across at 0.79 m/s after rf's touchdown
+SHORT_LF_STANCE = ({"lf": (1.075, 0.377, 0.066), "rf": (1.009, -0.290, 0.002), "lh": (0.440, 0.397, 0.002),
+                    "rh": (0.292, -0.308, 0.002)}, (0.639, 0.015), (0.444, 0.003), (0.0724, -0.0015))
+REPLANNED_S, NO_COMMAND_S = 21.1, (22.1, 22.96)
+
+
+def test_walking_again_after_a_stale_command_in_a_four_feet_phase_starts_its_contact_phase_over(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Re-planned from that stance with the command stale as there: once the command is back, rf lifts a whole
+    contact phase after the first walking plan (23.0 s), the lift-off every plan from then on planned; the plans ask
+    no throw of the CoM meanwhile. Before: those plans planned rf's lift-off at 23.22 s and accelerated the CoM at
+    1.4 m/s^2 towards its triangle, the lift-off was refused and rf lifted at 23.8 s."""
+    cfg = default_config()
+    feet_m, com_xy, pelvis_xy, offset_xy = SHORT_LF_STANCE
+    feet = {leg: np.array(p) for leg, p in feet_m.items()}
+    com = np.array([*com_xy, cfg.com_height_m + feet["rh"][2]])
+    planner = ComPlanner(cfg, ROBOT, Terrain())
+    monkeypatch.setattr(planner._kinematics, "initial_stance", lambda joints, pelvis: (
+        {leg: p.copy() for leg, p in feet.items()}, com.copy()))
+    # a landed foot is read back where the plan put it (the log has no joints)
+    monkeypatch.setattr(planner._kinematics, "foot_positions", lambda pelvis, joints: {
+        leg: planner._footholds[leg].copy() for leg in LEG_KEYS})
+    pelvis_from_com = np.array([pelvis_xy[0] - com_xy[0], pelvis_xy[1] - com_xy[1], 0.07])
+    monkeypatch.setattr(planner._kinematics, "pelvis_from_com_in_pelvis_frame", lambda joints: pelvis_from_com.copy())
+    pose = np.array([*pelvis_xy, ROBOT.q_standing[2], 0.0, 0.0, 0.0, 1.0])
+    offset = np.array(offset_xy)
+    references = []
+    for i in range(round(4.0 / DT)):
+        t = REPLANNED_S + i * DT
+        heard_s = NO_COMMAND_S[0] if NO_COMMAND_S[0] <= t < NO_COMMAND_S[1] else t
+        references.append(planner.step(t, VelocityCommand(heard_s, 0.05, 0.0, 0.0), offset, None,
+                                       pose if i == 0 else None))
+    swings = _swings(references)
+    assert [leg for leg, _, _ in swings[:3]] == ["lf", "rh", "rf"]
+    assert NO_COMMAND_S[0] + COMMAND_TIMEOUT_S < swings[1][2] < NO_COMMAND_S[1]  # rh landed with the command stale
+    assert swings[2][1] == pytest.approx(23.0 + cfg.t_contact_s)  # 23.8 before
+    before_liftoff = [r for r in references if NO_COMMAND_S[1] <= r.stamp_s < swings[2][1]]
+    assert max(float(np.linalg.norm(r.com_acceleration_mps2[:2])) for r in before_liftoff) < 1.0  # 1.4 before
+    assert planner.last_solve_stats is not None and planner.last_solve_stats.failures_total == 0
 
 
 def _walk_with_joints(planner: ComPlanner, start_s: float, end_s: float, joints: np.ndarray) -> list[PlannerReference]:

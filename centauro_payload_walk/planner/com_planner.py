@@ -510,6 +510,16 @@ class ComPlanner:
             starting = not self._gait.walking
             if starting:
                 self._gait = self._gait.started(time_s)
+            elif self._walking_plans_since_s is None and self._gait.swing is None:
+                # walking again after plans made at rest (come_to_rest, a stale or zero command) within a four-feet
+                # phase: the lift-off due in it would get less than a contact phase of walking plans and be refused
+                # when due (_plan_covers_swing), so the phase starts over now and every plan sees the lift-off it
+                # gets. Planned on schedule, the plans threw the CoM for a lift-off then refused (graph: no cmd_vel for
+                # 0.86 s, rf lifted 0.58 s late with c + c_e inside the ZMP's tipping margin of its swing, the plan ran
+                # at 0.79 m/s, the robot fell; headless with such a gap after a controller restart, planned 0.56 ->
+                # 0.43-0.46 m/s, true pelvis 0.49-0.50 -> 0.41-0.42; docs/faults_history.md, "The respawn test's fall:
+                # the second crossing")
+                self._gait = self._gait.started(time_s)
             backward = velocity[0] < 0.0
             if starting or (backward and not self._walking_backward):  # started, or reversed while walking
                 self._ramp = FrameRamp(time_s, cfg.backward_ramp_s)
