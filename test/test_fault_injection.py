@@ -33,15 +33,10 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
         raise AssertionError((what, falls, before, [f.__dict__ for f in run.faults], run.output[-2000:]))
 
 
+# Fell in 3 of 55 graph plays on 2026-12-18 before two planner fixes after the controller's restart (a front foot
+# held up ahead landing over a tipping CoM; a lift-off planned on schedule after a gap in the command, then refused),
+# 1 of 20 with the first, 0 of 20 with both (bench_faults --only respawn; docs/faults_history.md)
 @pytest.mark.scenario
-@pytest.mark.xfail(reason="flaky (issue 17): fell in 2 of 36 recorded plays on 2026-12-18 10:39-11:50 (bench_faults "
-                   "--only respawn, load 9-20, 0.2-0.8x real time; 1 of 19 before), both after the controller's "
-                   "restart: killed late in an lf swing, it left lf in the air ahead of rf; the re-plan at its return "
-                   "landed lf in 0.22-0.3 s, the CoM was thrown across the stance (planned 0.49-0.57 m/s, true pelvis "
-                   "0.78-1.02 m/s) and the robot tipped forward (23.2 / 27.8 s). Such a foot now lands at 0.6 m/s "
-                   "(planned 0.23-0.26 m/s): 1 of 20 plays fell (14:13-14:43), 5.75 s after the return, on the next "
-                   "front step 0.3 m past the landed lf; docs/faults_history.md",
-                   strict=False)
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     """Each of estimator, planner, controller killed and restarted in one walk: no fall, and it walks on."""
     faults = respawn_faults()
