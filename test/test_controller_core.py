@@ -590,3 +590,24 @@ def test_a_front_knee_is_kept_bent_until_the_foot_is_loaded_and_the_foot_is_then
     # the stance target: where it landed in the plane (at the foothold's height: the loaded real foot is on the
     # ground), not the foothold it would be pushed on to
     np.testing.assert_allclose(held, [*before_load[:2], foothold[2]], atol=5e-3)
+
+
+def test_the_stance_feet_errors_show_a_stance_foot_the_com_task_pulls_out_of_reach() -> None:
+    """Standing, every held stance foot is on its point. A CoM reference 15 cm back and 10 cm right of standing takes
+    the pelvis beyond lf's reach: the CoM task (level 1) pulls lf's held foot up (the error's z < 0: the foot above
+    its point) 4 cm while the other three stay within 0.5 cm of their heights; a swing foot has no stance error."""
+    controller = WholeBodyController(replace(default_config(), alignment_gain=0.0), load_robot_model())
+    base = standing_reference(0.0)
+    controller.step(0.0, base, *standing_measurement(0.0))
+    errors = controller.stance_foot_errors_m
+    assert set(errors) == set(LEG_KEYS) and max(float(np.linalg.norm(e)) for e in errors.values()) < 1e-3
+    reference = replace(base, com_position_m=base.com_position_m + np.array([-0.15, -0.10, 0.0]))
+    for k in range(1, 201):
+        t = k * DT
+        controller.step(t, replace(reference, stamp_s=t), *standing_measurement(t))
+    errors = controller.stance_foot_errors_m
+    assert errors["lf"][2] < -0.03
+    assert all(abs(errors[leg][2]) < 0.005 for leg in ("rf", "lh", "rh"))  # (they slide in the plane, up to 6 cm)
+    swinging = {leg: leg != "rh" for leg in LEG_KEYS}
+    controller.step(1.005, replace(reference, stamp_s=1.005, in_contact=swinging), *standing_measurement(1.005))
+    assert set(controller.stance_foot_errors_m) == {"lf", "rf", "lh"}

@@ -347,6 +347,15 @@ class WholeBodyController:
         return self._last_base_state_error
 
     @property
+    def stance_foot_errors_m(self) -> dict[str, np.ndarray]:
+        """leg -> (3,) world: stance point - the model's foot, for each foot held as a stance point. Non-zero beyond
+        the IK's lag only when the model cannot hold the foot: a plan that takes the pelvis beyond a stance foot's
+        reach straightens that knee to its bound and the CoM task (level 1) pulls the foot along, which the real leg,
+        its foot on the ground, turns into a roll of the body (the soak's second turn, bench/profile_contacts.py)."""
+        return {leg: point - task.position_m(self._kin) for leg, task in self._foot_tasks.items()
+                if (point := self._stance_point_m[leg]) is not None}
+
+    @property
     def model_configuration(self) -> np.ndarray:
         """(nq,) the controller's integrated model state."""
         return self._q.copy()
