@@ -35,7 +35,7 @@ def _assert_walked(run, what: str) -> None:  # type: ignore[no-untyped-def]
 
 # Fell in 3 of 55 graph plays on 2026-12-18 before two planner fixes after the controller's restart (a front foot
 # held up ahead landing over a tipping CoM; a lift-off planned on schedule after a gap in the command, then refused),
-# 1 of 20 with the first, 0 of 20 with both (bench_faults --only respawn; docs/faults_history.md)
+# 1 of 20 with the first, 0 of 32 with both (bench_faults --only respawn; docs/faults_history.md)
 @pytest.mark.scenario
 def test_killed_nodes_are_restarted_and_the_walk_goes_on(spinner, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     """Each of estimator, planner, controller killed and restarted in one walk: no fall, and it walks on."""
