@@ -54,5 +54,16 @@ whole_body_controller:
     # 1.5: at 0.5 s test-2 reactive's offset error reached 5.1 cm (issue 14's bound 5) and the model gap 6.5 cm; at
     # 1.0 s 4.1 and 5.2 cm (knee 0.4, 0.04 m, 76 s); at 1.5 s with 0.05 m 3.6 and 4.5 cm (knee 0.45)
     front_swing_lowering_ramp_s: 1.5
+    # [m] a foot the base state has loaded again in its planned swing (after it lifted), while the planner's swing
+    # foot comes down within this height of its lift-off point, is held there in the plane from then on (its height
+    # still follows the swing to the foothold's; counted, early_landings_held on /diagnostics), not dragged on along
+    # the rest of its swing while the real foot sticks (test-1 nominal 5.4 s: the robot tipped over the rf-lh
+    # diagonal, lf down 0.125 s early, dragged 2.3 cm). Earlier in the swing, or on a step's riser, a loaded foot is
+    # a scuff and swings on. 0 = off, the default: at MuJoCo's friction it does not pay (0.05, 76 s: model gap
+    # test-1 reactive 4.9 -> 5.0, test-2 nominal 4.4 -> 5.0, test-4 nominal 9.6 -> 10.0 cm; the nominal rows' first
+    # steps tip further, largest ZMP sample 1.7-4.2 -> 16.7 cm). With the short friction time constant
+    # (sim_bridge.foot_friction_timeconst) at 0.05 neither marginal row falls: backward reactive at 0.002 (43.5 s
+    # without), test-4 reactive at 0.003 (70.0 s without); the whole table with it is not measured yet
+    early_landing_height_m: 0.0
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

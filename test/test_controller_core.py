@@ -19,6 +19,7 @@ from centauro_payload_walk.controller.whole_body_controller import (
 )
 from centauro_payload_walk.errors import ConfigError, InputError
 from centauro_payload_walk.estimator.base_state import BaseStateEstimator, ContactThresholds
+from centauro_payload_walk.planner.swing import SwingTrajectory
 from centauro_payload_walk.robot_model import LEG_KEYS, foot_positions, load_robot_model
 from centauro_payload_walk.sensor_samples import ImuSample, JointStateSample
 
@@ -498,15 +499,16 @@ def test_rate_limited_moves_at_most_the_rate_and_stops_at_the_goal() -> None:
     assert rate_limited(0.01, 0.01, 0.04, DT) == (0.01, 0.0)
 
 
-def lf_loading_as_told(controller: WholeBodyController, monkeypatch: pytest.MonkeyPatch) -> dict[str, bool]:
-    """The controller's base state as measured, but lf loaded or not as the returned dict's "lf" says."""
-    loaded = {"lf": True}
+def loading_as_told(controller: WholeBodyController, monkeypatch: pytest.MonkeyPatch, leg: str = "lf"
+                    ) -> dict[str, bool]:
+    """The controller's base state as measured, but `leg` loaded or not as the returned dict's entry says."""
+    loaded = {leg: True}
     original = controller._measure
 
     def measure(*args: object) -> object:
         measured = original(*args)  # type: ignore[arg-type]
         stance = measured.in_stance.copy()
-        stance[LEG_KEYS.index("lf")] = loaded["lf"]
+        stance[LEG_KEYS.index(leg)] = loaded[leg]
         return replace(measured, in_stance=stance)
 
     monkeypatch.setattr(controller, "_measure", measure)
@@ -524,7 +526,7 @@ def test_the_com_target_is_lowered_while_a_front_foot_is_up_and_comes_back_once_
     controller = WholeBodyController(config, load_robot_model())
     joints, imu = standing_measurement(0.0)
     controller.step(0.0, standing_reference(0.0), joints, imu)
-    loaded = lf_loading_as_told(controller, monkeypatch)
+    loaded = loading_as_told(controller, monkeypatch)
     base = standing_reference(0.0)
     targets = []
     for k in range(1, 501):  # lf: planned swing 1.0 s (lifted after 0.05 s), down but unloaded 0.3 s, then loaded
@@ -561,7 +563,7 @@ def test_a_front_knee_is_kept_bent_until_the_foot_is_loaded_and_the_foot_is_then
     controller.step(0.0, standing_reference(0.0), joints, imu)
     standing = controller.measured_base_state
     assert standing is not None
-    loaded = lf_loading_as_told(controller, monkeypatch)
+    loaded = loading_as_told(controller, monkeypatch)
     knee = 7 + robot.joint_index("knee_pitch_1")
     base = standing_reference(0.0)
     foothold = model_feet(controller)["lf"] + np.array([0.25, 0.0, 0.0])
@@ -590,3 +592,54 @@ def test_a_front_knee_is_kept_bent_until_the_foot_is_loaded_and_the_foot_is_then
     # the stance target: where it landed in the plane (at the foothold's height: the loaded real foot is on the
     # ground), not the foothold it would be pushed on to
     np.testing.assert_allclose(held, [*before_load[:2], foothold[2]], atol=5e-3)
+
+
+@pytest.mark.parametrize(("early_landing_height_m", "loaded_again_at_s", "held"), [
+    (0.05, 0.76, True),  # coming down, 4.2 cm above the lift-off height: held where it landed
+    (0.0, 0.76, False),  # off: dragged on along the rest of its swing to the foothold
+    (0.05, 0.65, False),  # coming down, 7.5 cm up: a scuff, swings on
+    (0.05, 0.15, False),  # going up, right after it lifted: a scuff
+])
+def test_a_foot_loaded_again_late_in_its_swing_is_held_where_it_landed_not_dragged_on(
+    early_landing_height_m: float, loaded_again_at_s: float, held: bool, monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """lh swings 1.0 s to a foothold 0.15 m ahead (apex 9 cm). Loaded again (the base state) 0.24 s before its
+    planned touchdown, in the swing's last part, the foot is held in the plane where the model has it from then on
+    (short of the foothold, counted), its height still coming down with the swing and then held at the foothold's;
+    with the option off, or loaded earlier in the swing (a scuff: it is unloaded again 15 ms later), the foot goes
+    on to the foothold."""
+    robot = load_robot_model()
+    # alignment off: the measured robot stands still while the model swings, and would be moved onto it
+    config = replace(default_config(), early_landing_height_m=early_landing_height_m, alignment_gain=0.0)
+    controller = WholeBodyController(config, robot)
+    joints, imu = standing_measurement(0.0)
+    controller.step(0.0, standing_reference(0.0), joints, imu)
+    loaded = loading_as_told(controller, monkeypatch, "lh")
+    base = standing_reference(0.0)
+    start = model_feet(controller)["lh"]
+    foothold = start + np.array([0.15, 0.0, 0.0])
+    swing = SwingTrajectory("lh", 0.0, 1.0, start, foothold, float(start[2]) + 0.09)
+    landing_tick = round(loaded_again_at_s / DT)
+    for k in range(1, 301):  # planned swing 0.0-1.0 s, then stance
+        t = k * DT
+        scuff = not held and landing_tick <= k < landing_tick + 3
+        loaded["lh"] = k < 10 or (k >= landing_tick if held else scuff or k >= 200)
+        position, velocity, _ = swing.state(min(t, 1.0))  # held at the foothold after the touchdown (v = 0)
+        reference = replace(base, stamp_s=t, foot_position_m=dict(base.foot_position_m) | {"lh": position},
+                            foot_velocity_mps=dict(base.foot_velocity_mps) | {"lh": velocity},
+                            in_contact={leg: leg != "lh" or t >= 1.0 for leg in LEG_KEYS})
+        controller.step(t, reference, *standing_measurement(t))
+        if k == landing_tick:
+            landed = model_feet(controller)["lh"]
+    feet = model_feet(controller)
+    stats = controller.stats
+    if not held:
+        np.testing.assert_allclose(feet["lh"], foothold, atol=2e-3)
+        assert stats.early_landings_held == 0
+        return
+    assert np.linalg.norm(foothold[:2] - landed[:2]) > 0.01  # it landed short (the model's foot 1.4 cm)
+    np.testing.assert_allclose(feet["lh"][:2], landed[:2], atol=2e-3)
+    assert feet["lh"][2] == pytest.approx(foothold[2], abs=2e-3)
+    assert stats.early_landings_held == 1
+    assert stats.last_early_landing_m == pytest.approx(float(np.linalg.norm(foothold[:2] - landed[:2])), abs=2e-3)
+    assert stats.touchdowns_shortened == 0  # a hind foot: the front feet's count

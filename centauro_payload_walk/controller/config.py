@@ -40,6 +40,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "front_landing_knee_rad": (0.0, 1.2),
     "front_swing_lowering_m": (0.0, 0.1),
     "front_swing_lowering_ramp_s": (0.01, 5.0),
+    "early_landing_height_m": (0.0, 0.3),
     "odometry_full_load_n": (0.0, 1e4),
     **dict.fromkeys(SERVO_GAIN_PARAMETERS, JOINT_GAIN_RANGE),
 }
@@ -75,6 +76,8 @@ class ControllerConfig:
     front_landing_knee_rad: float  # front knees kept this bent from lift-off until loaded again, held there; 0 = off
     front_swing_lowering_m: float  # CoM target this far below the plan while a front foot is up or not loaded yet
     front_swing_lowering_ramp_s: float  # time the lowering takes to come in and to go out (rate-limited)
+    # a foot loaded again in its planned swing's descent within this of its lift-off height is held there in x, y
+    early_landing_height_m: float  # 0 = off (the foot follows the rest of its swing)
     odometry_full_load_n: float  # a stance foot counts in the leg odometry by its load up to this; 0 = all alike
     # The joints' position servos (config/shared.yaml, the simulator's): stiffness [N m/rad], damping [N m s/rad];
     # a controller restarted mid-walk reads the setpoint its predecessor left from the measured torques with them

@@ -43,6 +43,11 @@ class Task(ABC):
         self.jacobian_into(kin, out)
         return out
 
+    @property
+    def target_velocity(self) -> np.ndarray:
+        """(size,) the feed-forward of the current target (not to be changed in place)."""
+        return self._target_velocity
+
     def velocity(self, error: np.ndarray, gain: float) -> np.ndarray:
         """(size,) the desired task velocity x_dot = v_ref + gain * error, for this tick's `error`."""
         return self._target_velocity + gain * error
@@ -106,6 +111,11 @@ class FramePositionTask(Task):
         checked one (the controller's alignment, every tick), which it does not change in place."""
         self._target_m = position_m
         self._target_velocity = self._still
+
+    @property
+    def target_m(self) -> np.ndarray:
+        """(3,) the current target (not to be changed in place)."""
+        return self._target_m
 
     def position_m(self, kin: Kinematics) -> np.ndarray:
         return kin.placement(self._frame_id).translation.copy()

@@ -52,6 +52,14 @@ decide between a bent knee and none (nominal leg, foothold 0.62 m ahead of the p
 0.42 rad 2 cm lower); the bent front feet land on time and nothing tips (test-1/2 reactive 76 s: 0.0 % on fewer
 than three loaded feet, model gap 4.5 cm; docs/tracking_history.md, "Front knees: the CoM lowered for the front
 swings" and "bent front landings as the default").
+With `early_landing_height_m` (off by default) a foot the base state has loaded again late in its planned swing
+(after it lifted; the swing foot coming down within that height of its lift-off height) is held there in the plane
+from then on, its height following the swing down to the foothold's: dragged on along the rest of its swing, the
+model's foot left the real one, which stuck (the nominal robot tipped over the rf-lh diagonal, lf down 0.125 s early
+and dragged 2.3 cm: a strain held through the stance, docs/tracking_history.md, "Feet that stick, at 2 and 3 ms").
+Earlier in the swing, or on a step's riser, a loaded foot is a scuff and swings on. At MuJoCo's default friction it
+does not pay (the model gap is the feet's shared creep; without the drag the nominal robot's first steps tip
+further); with the short friction time constant it kept both marginal rows from falling (config/).
 Without a reference, or with one older than `reference_timeout_s`, the controller holds: CoM, pelvis orientation
 and feet keep the model's values of the moment the hold began (the arms still go to their commanded target).
 A foot the hold latched in its planned swing is in the air, not a stance foot: once tracking resumes it follows
@@ -212,6 +220,8 @@ class ControllerStats:
     hind_landing_knees: TouchdownKnees
     touchdowns_shortened: int  # front feet held where they landed short of the foothold (front_landing_knee_rad)
     last_shortening_m: float  # ... the last one's distance from the foothold in the plane
+    early_landings_held: int  # feet loaded again late in their planned swing and held there (early_landing_height_m)
+    last_early_landing_m: float  # ... the last one's distance from the planner's foothold in the plane
 
 
 def touchdown_knee_values(stats: ControllerStats) -> dict[str, float]:
@@ -266,6 +276,11 @@ class WholeBodyController:
         self._touchdowns_shortened = 0
         self._last_shortening_m = 0.0
         self._foothold_m: dict[str, np.ndarray] = {}  # the planner's foothold of a front foot not loaded yet
+        self._early_landings_held = 0
+        self._last_early_landing_m = 0.0
+        self._swing_start_z_m: dict[str, float] = {}  # the planner's swing foot height at its planned lift-off
+        self._landing_window: set[str] = set()  # legs in their planned swing's last part (early_landing_height_m)
+        self._landed_in_swing_m: dict[str, np.ndarray] = {}  # feet loaded again there: their target, held in x, y
         self._unloaded_ticks = dict.fromkeys(LEG_KEYS, 0)  # base state: ticks in a row a foot is unloaded in its swing
         self._com_lowered_m = 0.0  # the CoM target below the planner's (front_swing_lowering_m, ramped)
         self._knee_names = {leg: leg_joints(leg)[2] for leg in LEG_KEYS}
@@ -437,7 +452,8 @@ class WholeBodyController:
                                       self._base_state_rejections, *self._touchdown_totals(),
                                       self._touchdown_knees[True], self._touchdown_knees[False],
                                       self._landing_knees[True], self._landing_knees[False],
-                                      self._touchdowns_shortened, self._last_shortening_m)
+                                      self._touchdowns_shortened, self._last_shortening_m,
+                                      self._early_landings_held, self._last_early_landing_m)
         self._last_solution: HierarchySolution | None = None
 
     def set_arm_target(self, names: Sequence[str], positions_rad: Sequence[float] | np.ndarray) -> None:
@@ -528,6 +544,8 @@ class WholeBodyController:
             hind_landing_knees=self._landing_knees[False],
             touchdowns_shortened=self._touchdowns_shortened,
             last_shortening_m=self._last_shortening_m,
+            early_landings_held=self._early_landings_held,
+            last_early_landing_m=self._last_early_landing_m,
         )
         return JointCommand(
             stamp_s=float(time_s),
@@ -643,6 +661,7 @@ class WholeBodyController:
         """Targets = the model now: CoM, pelvis orientation, every foot (point and tilt) latched where it is."""
         self._tracking = False
         self._foothold_m = {}
+        self._swing_start_z_m, self._landing_window, self._landed_in_swing_m = {}, set(), {}  # every foot latched
         kin = self._kin
         self._hold_com_m = kin.com_m.copy()
         self._hold_rotation = kin.placement(self._robot.frame_id(BASE_FRAME)).rotation.copy()
@@ -751,6 +770,8 @@ class WholeBodyController:
                     point = moved(point)
                     self._stance_point_m[leg] = point
                     task.hold(point)
+                elif leg in self._landed_in_swing_m:
+                    self._hold_in_plane(leg, moved(self._landed_in_swing_m[leg]))
                 self._tilt_m[leg] = rotation_z @ self._tilt_m[leg]
                 self._tilt_tasks[leg].hold(self._tilt_m[leg])
             if not self._tracking:
@@ -795,6 +816,8 @@ class WholeBodyController:
                 if foothold is not None:  # landed after its planned touchdown: held there, not pushed on
                     point = self._stance_point_m[leg] = self._held_where_it_is(leg, foothold)
                     self._foot_tasks[leg].set_target(point, np.zeros(3))
+                elif leg in self._landing_window:  # early, late in its swing: held there, not dragged on
+                    self._hold_in_plane(leg, self._foot_tasks[leg].position_m(self._kin))
             if in_contact[leg] and leg not in self._lifted:
                 self._landed.discard(leg)
 
@@ -804,10 +827,20 @@ class WholeBodyController:
         x, y, z, w = reference.pelvis_orientation_xyzw
         rotation = pin.Quaternion(w, x, y, z).toRotationMatrix()
         self._pelvis_task.set_target(rotation, reference.pelvis_angular_velocity_radps)
+        window_m = self._config.early_landing_height_m
         for leg, task in self._foot_tasks.items():
             if reference.in_contact[leg]:
+                self._swing_start_z_m.pop(leg, None)
+                self._landing_window.discard(leg)
                 point = self._stance_point_m[leg]
-                if point is None:  # touchdown: hold the planner's foothold from now on
+                landed = self._landed_in_swing_m.pop(leg, None)
+                if point is None and landed is not None:  # touchdown of a foot loaded late in its swing: held there
+                    point = self._held_where_it_is(leg, reference.foot_position_m[leg], landed)
+                    self._early_landings_held += 1
+                    self._last_early_landing_m = float(np.linalg.norm(point[:2] - reference.foot_position_m[leg][:2]))
+                    self._stance_point_m[leg] = point
+                    touched_down.append(leg)
+                elif point is None:  # touchdown: hold the planner's foothold from now on
                     point = reference.foot_position_m[leg].copy()
                     if leg in FRONT_LEGS and self._config.front_landing_knee_rad > 0.0:
                         if leg in self._lifted:  # still up: towards the foothold, knee bent, until loaded
@@ -818,9 +851,21 @@ class WholeBodyController:
                     touched_down.append(leg)
                 task.set_target(point, np.zeros(3))
             else:
+                position, velocity = reference.foot_position_m[leg], reference.foot_velocity_mps[leg]
+                if self._stance_point_m[leg] is not None:  # the planned lift-off
+                    self._swing_start_z_m[leg] = float(position[2])
                 self._stance_point_m[leg] = None
                 self._foothold_m.pop(leg, None)
-                task.set_target(reference.foot_position_m[leg], reference.foot_velocity_mps[leg])
+                start_z = self._swing_start_z_m.get(leg)
+                # the swing's last part: coming down, within window_m of the lift-off height (a foot that catches
+                # the ground earlier, or on a step's riser, is a scuff and swings on)
+                if window_m > 0.0 and start_z is not None and velocity[2] < 0.0 and position[2] - start_z <= window_m:
+                    self._landing_window.add(leg)
+                else:
+                    self._landing_window.discard(leg)
+                task.set_target(position, velocity)
+                if leg in self._landed_in_swing_m:
+                    self._hold_in_plane(leg, self._landed_in_swing_m[leg])
         # after the feet: a front foot touching down unloaded this tick is in _foothold_m already
         lowering = self._config.front_swing_lowering_m
         low = any(not reference.in_contact[leg] or leg in self._foothold_m for leg in FRONT_LEGS)
@@ -833,16 +878,26 @@ class WholeBodyController:
         self._com_task.set_target(com_m, com_mps)
         return touched_down
 
-    def _held_where_it_is(self, leg: str, foothold_m: np.ndarray) -> np.ndarray:
-        """A landed front foot's stance point: the model's foot in the plane (the model is aligned with the measured
-        stance feet, so that is where the real foot is), the foothold's height; counted if short of the foothold."""
-        point = self._foot_tasks[leg].position_m(self._kin).copy()
+    def _held_where_it_is(self, leg: str, foothold_m: np.ndarray, where_m: np.ndarray | None = None) -> np.ndarray:
+        """A landed foot's stance point: in the plane `where_m` (3,), or the model's foot (the model is aligned with
+        the measured stance feet, so that is where the real foot is), the foothold's height; a front foot is counted
+        if short of the foothold."""
+        point = (self._foot_tasks[leg].position_m(self._kin) if where_m is None else where_m).copy()
         point[2] = foothold_m[2]
         short = float(np.linalg.norm(point[:2] - foothold_m[:2]))
-        if short >= SHORTENED_TOUCHDOWN_M:
+        if leg in FRONT_LEGS and short >= SHORTENED_TOUCHDOWN_M:
             self._touchdowns_shortened += 1
             self._last_shortening_m = short
         return point
+
+    def _hold_in_plane(self, leg: str, point_m: np.ndarray) -> None:
+        """A foot loaded again late in its planned swing: its target held at `point_m` (3,) in x, y from now on;
+        the height (and its rate) still follows the swing down to the foothold's."""
+        task = self._foot_tasks[leg]
+        target, velocity = task.target_m.copy(), task.target_velocity.copy()
+        target[:2], velocity[:2] = point_m[:2], 0.0
+        self._landed_in_swing_m[leg] = target
+        task.set_target(target, velocity)
 
     def _set_upper_body_targets(self) -> None:
         arm = self._arm_target

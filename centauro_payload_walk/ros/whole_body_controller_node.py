@@ -87,6 +87,9 @@ _DESCRIPTIONS = {
     "front_swing_lowering_m": "CoM target this far below the planner's while a front foot is in its planned swing or "
                               "not loaded again yet, so the front leg reaches the ground bent [m]; 0 = off",
     "front_swing_lowering_ramp_s": "time the front-swing lowering takes to come in and to go out [s]",
+    "early_landing_height_m": "a foot the base state has loaded again in its planned swing, coming down within this "
+                              "height of its lift-off point, is held there in the plane, not dragged on along the "
+                              "rest of its swing [m]; 0 = off",
     "odometry_full_load_n": "base state: a stance foot counts in the leg odometry in proportion to its eq. (9) normal "
                             "force up to this [N]; 0 = all alike",
     **{f"{kind}_{group}": f"the {group} joints' position servo {unit}, the simulator's as it applied them when this "
@@ -376,6 +379,8 @@ class WholeBodyControllerNode(Node):
             "straight_knee_touchdowns": stats.straight_touchdowns,
             "touchdowns_shortened": stats.touchdowns_shortened,
             "last_shortening_m": stats.last_shortening_m,
+            "early_landings_held": stats.early_landings_held,
+            "last_early_landing_m": stats.last_early_landing_m,
             "qp_fallbacks": self.qp_fallbacks,
             "commands_sent": self.commands_sent,
             "late_references": self._wait.late_steps,
