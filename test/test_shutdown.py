@@ -58,6 +58,7 @@ def _stop_up(spinner, tmp_path: Path, sig: int, after_start_s: float | None = No
 
 
 def _assert_clean(code: int, output: str, sig: int, bag: Path, must_have_bag: bool) -> None:
+    print(output)  # the whole graph's log in the report of a failure (an assertion shows its last 3000 characters)
     assert code == (130 if sig == signal.SIGINT else 143), output[-3000:]
     assert "Traceback" not in output, output[-5000:]
     match = re.search(r"every node stopped; exit codes (\{.*\})", output)

@@ -17,10 +17,12 @@ from centauro_payload_walk import controller_in_bridge as in_bridge
 from centauro_payload_walk.errors import ConfigError
 from centauro_payload_walk.graph_parameters import NodeStart
 from centauro_payload_walk.ros.node_entry import LAUNCHER_PID_ENV
+from centauro_payload_walk.ros.node_main import STACK_DUMP_SIGNAL
 from centauro_payload_walk.ros_env import apply_local_dds_defaults
 from centauro_payload_walk.runtime_parameters import RESPAWNABLE, node_parameter_files
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+STACK_DUMP_WAIT_S = 1.0  # [s] for a straggler's stack dump to reach the log before it is killed
 
 
 def node_command(node: NodeStart, params_dir: Path) -> list[str]:
@@ -177,6 +179,17 @@ class ProcessGraph:
                 restarted[node.name] = code
         return restarted
 
+    def _dump_stacks(self, label: str, process: subprocess.Popen[str], timeout_s: float) -> None:
+        """A node that ignored SIGINT for `timeout_s` prints where each of its threads is (faulthandler on
+        STACK_DUMP_SIGNAL, ros/node_main.py) before it is killed, so the log says why it did not stop."""
+        self._note(f"payload_walk up: {label} did not stop within {timeout_s:.0f} s of SIGINT; its threads' stacks "
+                   f"follow, then it is killed")
+        process.send_signal(STACK_DUMP_SIGNAL)
+        try:
+            process.wait(timeout=STACK_DUMP_WAIT_S)
+        except subprocess.TimeoutExpired:
+            pass
+
     def _note(self, text: str) -> None:
         with self._lock:
             self._out.write(text + "\n")
@@ -206,15 +219,16 @@ class ProcessGraph:
         """SIGINT every node, wait, SIGKILL stragglers. Returns exit codes of nodes that died before the stop."""
         died_early = {} if self.stopping else self.dead()
         self.stopping = True
-        processes = list(self._unique_processes().values())
-        for process in processes:
+        processes = self._unique_processes()
+        for process in processes.values():
             if process.poll() is None:
                 process.send_signal(signal.SIGINT)
         deadline = time.monotonic() + timeout_s
-        for process in processes:
+        for label, process in processes.items():
             try:
                 process.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
+                self._dump_stacks(label, process, timeout_s)
                 process.kill()
                 process.wait()
         for thread in self._threads:

@@ -20,6 +20,7 @@ signals during the imports before are ros/node_entry.py's. A node ends its own r
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -101,6 +102,11 @@ def apply_rt_scheduling(nodes: Sequence[object]) -> None:
         logger.info(f"SCHED_FIFO priority {priority} on {result.threads_set} thread(s)")
 
 
+# A launcher sends this to a node that did not stop within its timeout: every thread's Python stack goes to stderr
+# (faulthandler, C level: also while a thread holds the GIL in native code), then the launcher kills it
+STACK_DUMP_SIGNAL = signal.SIGUSR1
+
+
 def _start_profiler() -> object | None:
     if not os.environ.get(PROFILE_ENV):
         return None
@@ -175,6 +181,7 @@ def run_nodes(make_nodes: Sequence[Callable[[], object]], args: Sequence[str] | 
             default_unraisable_hook(unraisable)  # type: ignore[arg-type]
 
     sys.unraisablehook = on_unraisable
+    faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     nodes: list[object] = []
     exit_code = 0
