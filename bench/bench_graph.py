@@ -4,7 +4,7 @@
         [--configs lockstep lockstep+record realtime realtime+record] [--variant NAME:VAR=VALUE,...]
         [--bin NAME:/other/venv/bin[,controller_in_bridge=0|1]]
         [--launch NAME:evaluation_nice=N,params_file=PATH,controller_in_bridge=1,rt_priority=N]
-        [--repeat 1]
+        [--repeat 1] [--keep DIR]
 
 First the headless runner (sim_bridge/headless_runner.py) runs the scenario for `--seconds` in this process; then
 `payload_walk up`'s node list runs it once per configuration (lockstep or real-time, with or without the bag
@@ -15,11 +15,14 @@ graph's real-time
 factor (sim time over wall time, both counted from 1 s of sim time on, i.e. without the start-up), its ratio to
 the headless runner's, each node's CPU time per simulated second over the same span (/proc, all threads), the
 controller's missed ticks and each node's loop p99 against its period (/diagnostics), the judged true-ZMP share.
+`--keep DIR` keeps each run's bag, judged metrics.json and its nodes' log in DIR/run<k>/ (else they go to a
+temporary directory).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import subprocess
@@ -28,6 +31,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
+from typing import TextIO
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from graph_run import process_cpu_seconds, process_run_queue_seconds, short_scenario
@@ -161,7 +165,8 @@ _NODE_START_FIELDS = {f.name for f in fields(NodeStart)}
 
 
 def run_graph_once(scenario: Path, mode: str, realtime: bool, record: bool, variant: Variant,
-                   workdir: Path) -> GraphRun:
+                   workdir: Path, log: TextIO | None = None) -> GraphRun:
+    """One run of the graph in `workdir` (its bag and judged/metrics.json); its nodes' output to `log` if given."""
     results = workdir / "judged"
     bag = workdir / "bag" if record else None
     bag_path = None if bag is None else str(bag)
@@ -180,7 +185,8 @@ def run_graph_once(scenario: Path, mode: str, realtime: bool, record: bool, vari
     try:
         # --bin (another venv's executables): the same layout choice, its sim_bridge_with_controller
         fused = controller_in_bridge.choose(variant.controller_in_bridge, realtime, False, variant.groups)
-        with ProcessGraph(nodes, quiet=True, groups=variant.groups, controller_in_bridge=fused) as graph:
+        with ProcessGraph(nodes, out=log, quiet=log is None, groups=variant.groups,
+                          controller_in_bridge=fused) as graph:
             pids = graph.pids()
             started = time.monotonic()
             base: tuple[float, float, dict[str, float], dict[str, float]] | None = None  # once walking started
@@ -234,6 +240,8 @@ def main() -> None:
                              "increment; controller_in_bridge: the controller in the simulator's loop or not, "
                              "default: the launcher's, in it in real time)")
     parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument("--keep", type=Path, default=None,
+                        help="keep each run's bag, metrics.json and graph.log in DIR/run<k>/")
     args = parser.parse_args()
     apply_local_dds_defaults()
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
@@ -244,7 +252,9 @@ def main() -> None:
     runs: list[GraphRun] = []
     headless: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
-        scenario = short_scenario(Path(tmp), seconds, args.scenario)
+        root = args.keep or Path(tmp)
+        root.mkdir(parents=True, exist_ok=True)
+        scenario = short_scenario(root, seconds, args.scenario)
         for _ in range(args.repeat):
             result = HeadlessRunner(RunConfig(scenario=load_scenario(str(scenario)),
                                               reactive=args.mode == "reactive")).run()
@@ -252,10 +262,12 @@ def main() -> None:
             print(f"headless runner: {headless[-1]:.2f}x real time", flush=True)
             for config in args.configs:
                 for variant in variants:
-                    workdir = Path(tmp) / f"run{len(runs)}"
+                    workdir = root / f"run{len(runs)}"
                     workdir.mkdir()
-                    run = run_graph_once(scenario, args.mode, config.startswith("realtime"),
-                                         config.endswith("+record"), variant, workdir)
+                    with contextlib.ExitStack() as files:
+                        log = files.enter_context(open(workdir / "graph.log", "w")) if args.keep else None
+                        run = run_graph_once(scenario, args.mode, config.startswith("realtime"),
+                                             config.endswith("+record"), variant, workdir, log)
                     runs.append(run)
                     print(f"{run.label}: exit {run.exit_code}, {run.rtf:.2f}x real time", flush=True)
     headless_rtf = sum(headless) / len(headless)
