@@ -64,3 +64,47 @@ def test_a_refused_start_up_configuration_exits_2_with_one_line(extra_env: dict[
     assert done.returncode == 2, done.stderr
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("com_planner: ") and reason in lines[0], done.stderr
+
+
+# The stop signal lands while the spin loop's `spin_until_future_complete` holds its future's threading.Lock (it adds
+# and removes its done callback on that future every slice), forced here: the future's callback list raises SIGINT
+# inside `remove`, which Future.remove_done_callback calls with the lock held, and runs Python code so the handler
+# runs there. A handler that completed that future deadlocked on the lock and the process never ended (com_planner
+# killed after 10 s in a loaded CI, 2026-12-18; docs/faults_history.md, "Session 22").
+_STOP_WHILE_THE_SPIN_FUTURE_IS_LOCKED = textwrap.dedent("""
+    import signal, sys
+    import rclpy.node, rclpy.task
+    from centauro_payload_walk.ros.node_main import run_node
+
+    class SignalInsideTheLock(list):
+        sent = False
+
+        def remove(self, item):
+            if not SignalInsideTheLock.sent:
+                SignalInsideTheLock.sent = True
+                print("stop sent with the future locked", flush=True)
+                signal.raise_signal(signal.SIGINT)
+                total = 0
+                for i in range(1000):  # the Python handler runs here
+                    total += i
+            super().remove(item)
+
+    future_init = rclpy.task.Future.__init__
+
+    def init(self, *args, **kwargs):
+        future_init(self, *args, **kwargs)
+        self._callbacks = SignalInsideTheLock()
+
+    rclpy.task.Future.__init__ = init
+    sys.exit(run_node(lambda: rclpy.node.Node("stopped_with_the_spin_future_locked")))
+""")
+
+
+def test_a_stop_while_the_spin_future_is_locked_still_stops_the_node() -> None:
+    try:
+        done = subprocess.run([sys.executable, "-c", _STOP_WHILE_THE_SPIN_FUTURE_IS_LOCKED], capture_output=True,
+                              text=True, timeout=30)
+    except subprocess.TimeoutExpired as hung:
+        raise AssertionError(f"the node did not stop: {hung.stdout!r} {hung.stderr!r}") from None
+    assert "stop sent with the future locked" in done.stdout, (done.stdout, done.stderr)  # the race was forced
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr

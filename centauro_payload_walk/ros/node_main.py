@@ -3,19 +3,23 @@
 The executor is rclpy's EventsExecutor (C++ event queue; rclpy.experimental in 7.1.6): on the node graph it took
 the executor's own Python work out of every callback (bench/profile_graph.py). Its `spin()` does not return when
 the context shuts down (SIGINT/SIGTERM, rclpy 7.1.6: measured, it hangs), so the loop spins in slices of
-`_SPIN_TIMEOUT_S` (`spin_until_future_complete` on a future a stop signal completes) and checks the context
-between slices. Not `spin_once` per callback: its Python round trip and `rclpy.ok()` cost 11.8 against 6.4 us of
-main-thread CPU per message (one raw subscription at ~4000 messages/s, 2026-12-16), and the scenario driver alone
-takes ~4000 callbacks per sim second. A node's own `try_shutdown` ends the slice with ExternalShutdownException.
+`_SPIN_TIMEOUT_S` (`spin_until_future_complete` on a future the context's shutdown completes) and checks the stop
+flag and the context between slices. Not `spin_once` per callback: its Python round trip and `rclpy.ok()` cost
+11.8 against 6.4 us of main-thread CPU per message (one raw subscription at ~4000 messages/s, 2026-12-16), and the
+scenario driver alone takes ~4000 callbacks per sim second. A node's own `try_shutdown` ends the slice with
+ExternalShutdownException.
 
-Signals: SIGINT/SIGTERM only set a flag that the loop reads between callbacks, so a shutdown never raises inside a
-callback (KeyboardInterrupt there is logged by the EventsExecutor as a fatal callback error with its traceback, and
-the SingleThreadedExecutor could die in take_message on a context shut down under it). The process then destroys
-its nodes (the recorder finalises its bag) and exits 0. While the node is still being built, see `run_node`;
-a node refusing its start-up configuration (a parameter override out of range, a bad environment value) exits 2
-with that reason in one line on stderr instead of a traceback;
-signals during the imports before are ros/node_entry.py's. A node ends its own run with
-`node.context.try_shutdown()`.
+Signals: SIGINT/SIGTERM only set a flag that the loop reads between slices (within `_SPIN_TIMEOUT_S` and the
+callback running then), so a shutdown never raises inside a callback (KeyboardInterrupt there is logged by the
+EventsExecutor as a fatal callback error with its traceback, and the SingleThreadedExecutor could die in
+take_message on a context shut down under it). The handler takes no lock: Python runs it in the main thread
+between two bytecodes, wherever that thread is. Completing the slice's future from it (until 2026-12-18)
+deadlocked when the signal landed while `spin_until_future_complete` held that future's `threading.Lock` (adding
+or removing its done callback, every slice): the node hung until its launcher killed it (docs/faults_history.md,
+"Session 22"). The process then destroys its nodes (the recorder finalises its bag) and exits 0. While the node is
+still being built, see `run_node`; a node refusing its start-up configuration (a parameter override out of range,
+a bad environment value) exits 2 with that reason in one line on stderr instead of a traceback; signals during the
+imports before are ros/node_entry.py's. A node ends its own run with `node.context.try_shutdown()`.
 """
 
 from __future__ import annotations
@@ -119,9 +123,10 @@ def _start_profiler() -> object | None:
 
 
 class _SpinStop:
-    """The future that ends a spin slice after the callback it was completed in: by a stop signal, or by the
-    context's shutdown (a node's own try_shutdown), so no other callback of the slice runs on a shut-down context.
-    Context.on_shutdown keeps a weak reference to a bound method: run_node holds this object."""
+    """The future that ends a spin slice after the callback it was completed in: by the context's shutdown (a node's
+    own try_shutdown), so no other callback of the slice runs on a shut-down context. Never completed from a signal
+    handler (the module docstring). Context.on_shutdown keeps a weak reference to a bound method: run_node holds this
+    object."""
 
     def __init__(self) -> None:
         from rclpy.task import Future
@@ -166,8 +171,7 @@ def run_nodes(make_nodes: Sequence[Callable[[], object]], args: Sequence[str] | 
     building = True
 
     def on_signal(signum: int, frame: object) -> None:
-        stop_requested.append(signum)  # read between callbacks
-        spin_stop.stop()
+        stop_requested.append(signum)  # read between slices; no lock taken here (the module docstring)
         if building and interrupt_building:
             raise KeyboardInterrupt
 
