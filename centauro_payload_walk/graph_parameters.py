@@ -139,6 +139,9 @@ def graph_starts(scenario: str, mode: str, user_files: Sequence[Path | str] = ()
     # judged 5541 of 6000 ZMP samples (test-1 30 s, a loaded machine, 2026-12-18), the live judge all of them
     if bag_path and not realtime:
         run["scenario_driver"]["judge_bag_path"] = bag_path
+        # and the simulator's first step waits for the recorder to read the judged topics: a recorder up after the
+        # first steps left a bag 3.2 s short at its start (5351 of 6000 ZMP samples judged, 2026-12-18)
+        run["sim_bridge"]["startup_readers"] = RECORDER
     for name, values in run.items():
         if name in priorities:
             values["rt_priority"] = priorities[name]

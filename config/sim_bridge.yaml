@@ -8,6 +8,7 @@ sim_bridge:
     lockstep_outputs: [joint_command, est_com_offset, planner_reference]
     command_timeout: 0.5        # [s, wall clock] lockstep: an output this late is absent until it publishes again
     startup_timeout: 30.0       # [s, wall clock] lockstep: tick 0 waits this long for every awaited output
+    startup_readers: ""         # lockstep: nodes tick 0 also waits for, until each reads every judged topic
     control_period: 0.005       # [s] one control tick (200 Hz)
     physics_timestep: 0.001     # [s] MuJoCo timestep (1 kHz)
     # [s] time constant of the feet's friction rows (their normal rows keep MuJoCo's 0.02 s); MuJoCo uses at least two

@@ -58,13 +58,14 @@ from centauro_payload_walk.robot_model import JOINT_GAIN_RANGE, JOINT_GROUPS, lo
 from centauro_payload_walk.ros import from_msg, to_msg
 from centauro_payload_walk.ros.cdr_layout import CdrLayout
 from centauro_payload_walk.ros.diagnostics import NodeDiagnostics
+from centauro_payload_walk.ros.judged_samples import JUDGED_TOPICS
 from centauro_payload_walk.ros.node_main import run_node
 from centauro_payload_walk.ros.parameters import ConfigParameters, ParamSpec
 from centauro_payload_walk.ros.visuals_publisher import VisualsPublisher
 from centauro_payload_walk.runtime_parameters import SERVO_GAINS_PARAMETER, write_servo_gains
 from centauro_payload_walk.sensor_samples import ImuSample, JointCommand, JointStateSample
 from sim_bridge.command_latency import MAX_LATENCY_TICKS, CommandLatency
-from sim_bridge.lockstep import COMMAND, LockstepBarrier
+from sim_bridge.lockstep import COMMAND, LockstepBarrier, readers_missing
 from sim_bridge.missed_ticks import MissedTicks
 from sim_bridge.mujoco_model import FOOT_FRICTION_TIMECONST_RANGE_S
 from sim_bridge.simulation import MAX_PAYLOAD_KG, GroundTruth, SimConfig, Simulation, ground_truth_every_ticks
@@ -99,6 +100,9 @@ PARAMS = [
     ParamSpec("command_timeout", "lockstep: wall-clock wait for a tick's outputs before they count as absent [s]",
               0.001, 10.0),
     ParamSpec("startup_timeout", "lockstep: wall-clock wait at tick 0 for the first outputs [s]", 0.0, 600.0),
+    ParamSpec("startup_readers", "lockstep: nodes, separated by spaces or commas, that must subscribe to every judged "
+              "topic with a publisher before the first step (the recorder whose bag is judged); tick 0 waits for "
+              "them within startup_timeout ('' = none); read at start", read_only=True),
     ParamSpec("command_latency_ticks", "ticks from a command's stamp to the step it drives (1 = the robot's one-tick "
               "latency, 0 = the step right after its sensors); read at start, as the controller reads it", 0,
               MAX_LATENCY_TICKS, read_only=True),
@@ -142,6 +146,7 @@ class BridgeConfig:
     command_timeout_s: float
     startup_timeout_s: float
     awaited_outputs: tuple[str, ...]  # lockstep waits for these before each step
+    startup_readers: tuple[str, ...]  # lockstep: and tick 0 for these nodes' subscriptions to the judged topics
     command_latency_ticks: int
     ground_truth_every_ticks: int  # 0 = the thinned ground-truth topics are off
 
@@ -158,6 +163,7 @@ class BridgeConfig:
             command_timeout_s=float(values["command_timeout"]),
             startup_timeout_s=float(values["startup_timeout"]),
             awaited_outputs=outputs,
+            startup_readers=tuple(str(values["startup_readers"]).replace(",", " ").split()),
             command_latency_ticks=int(values["command_latency_ticks"]),
             ground_truth_every_ticks=ground_truth_every_ticks(float(values["ground_truth_rate_hz"]),
                                                               float(values["control_period"])),
@@ -190,6 +196,7 @@ class SimBridgeNode(Node):
         self._misses = MissedTicks(sim_config.control_period_s)  # real time: why
         self.late_commands = 0
         self._awaited = config.awaited_outputs
+        self._startup_readers = config.startup_readers
         self._barrier = self._new_barrier()
         self._command_stamp_s: float | None = None  # of the last command applied
         self._wall_started = time.monotonic()
@@ -245,7 +252,7 @@ class SimBridgeNode(Node):
         periods = {key: max(1, round(LOCKSTEP_OUTPUTS[key][1] / period)) for key in self._awaited}
         self._ticks_per_callback = max(periods.values(), default=1)  # with the controller in the loop
         return LockstepBarrier.for_outputs(periods, period, self._timeout_s, self._startup_timeout_s,
-                                           self._latency.latency_ticks)
+                                           self._latency.latency_ticks, self._startup_readers)
 
     def _poll_period(self) -> float:
         if self._lockstep:
@@ -381,11 +388,23 @@ class SimBridgeNode(Node):
             self._advance()
             return
         now = time.monotonic()
+        if self._barrier.start_missing and not self._barrier.waiting_for:
+            self._barrier.hold_start(self._start_readers_missing())
+        given_up = self._barrier.start_missing
         self._barrier.expire(now)
+        if given_up and not self._barrier.start_missing:
+            self.get_logger().warning(f"startup_timeout: stepping without {', '.join(sorted(given_up))}")
         if self._barrier.ready(now):
             self._advance_while_ready()
         elif self._barrier.tick == 0 and now - self._last_publish_s > self._timeout_s:
             self._publish_state()  # tick 0 again, for nodes that subscribed after it went out
+
+    def _start_readers_missing(self) -> list[str]:
+        """What of the start readers' subscriptions to the judged topics (those with a publisher) is not there yet."""
+        names = [topic_name(key) for key in JUDGED_TOPICS]
+        return readers_missing(self._startup_readers, {
+            name: {info.node_name for info in self.get_subscriptions_info_by_topic(name)}
+            for name in names if self.count_publishers(name)})
 
     def _advance(self) -> None:
         began_wall_s = time.monotonic()

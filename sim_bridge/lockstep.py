@@ -18,12 +18,16 @@ simulator steps on the wall clock (the last command held), so the graph never st
 
 Start: tick 0 is held (and republished by the caller, so late subscribers get it) until every awaited output has
 answered tick 0 itself or `startup_timeout_s` passed; those that never answered start absent and join when they
-publish.
+publish. The start can also wait for `start_readers`, nodes that must take the run from its first tick (the
+recorder whose bag the scenario driver judges): the caller reports what of theirs is missing (`hold_start`,
+`readers_missing`), within the same `startup_timeout_s`. Without it a recorder that came up after the first steps
+left a bag that began 3.2 s late: 5351 of 6000 ZMP samples judged (docs/timing_history.md, eighteenth round).
 """
 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 
 COMMAND = "joint_command"
@@ -52,18 +56,22 @@ class LockstepBarrier:
     timeout_s: float
     startup_timeout_s: float
     latency_ticks: int = 0  # the step from tick k awaits the outputs of tick k - latency_ticks (tick 0: of tick 0)
+    start_readers: tuple[str, ...] = ()  # nodes tick 0 also waits for (hold_start)
     tick: int = 0
     _due: set[str] = field(default_factory=set)
+    _start_missing: frozenset[str] = frozenset()  # tick 0: what of start_readers is not there yet
+    _start_given_up: bool = False  # tick 0: startup_timeout_s passed with start readers missing
     _started_wall_s: float = 0.0
     _paced_from_wall_s: float = 0.0
 
     @classmethod
     def for_outputs(cls, periods_ticks: dict[str, int], control_period_s: float, timeout_s: float,
-                    startup_timeout_s: float, latency_ticks: int = 0) -> LockstepBarrier:
+                    startup_timeout_s: float, latency_ticks: int = 0,
+                    start_readers: Collection[str] = ()) -> LockstepBarrier:
         if latency_ticks < 0:
             raise ValueError(f"latency_ticks must be >= 0, got {latency_ticks}")
         outputs = {key: AwaitedOutput(key, period) for key, period in periods_ticks.items()}
-        return cls(outputs, control_period_s, timeout_s, startup_timeout_s, latency_ticks)
+        return cls(outputs, control_period_s, timeout_s, startup_timeout_s, latency_ticks, tuple(start_readers))
 
     @property
     def awaited_tick(self) -> int:
@@ -78,12 +86,25 @@ class LockstepBarrier:
     def waiting_for(self) -> frozenset[str]:
         return frozenset(self._due)
 
+    @property
+    def start_missing(self) -> frozenset[str]:
+        """Tick 0: what of the start readers the start still waits for (empty after tick 0)."""
+        return self._start_missing if self.tick == 0 else frozenset()
+
+    def hold_start(self, missing: Collection[str]) -> None:
+        """Tick 0: what of the start readers is still missing now, e.g. "bag_recorder on /sim/ground_truth/zmp"
+        (`readers_missing`); the start is held until it is empty or startup_timeout_s passed."""
+        if self.tick == 0 and not self._start_given_up:
+            self._start_missing = frozenset(missing)
+
     def start_tick(self, tick: int, now_wall_s: float, step_began_wall_s: float | None = None) -> None:
         """Tick `tick` was published at `now_wall_s` by a step begun at `step_began_wall_s` (default: then): its due
         outputs of present participants are awaited. The wall-clock pace counts from the step's beginning: counted
         from its publishing, a step's own 1-3 ms pushed each commandless step to the next 5 ms poll (0.44x real time
         with the controller dead, measured in test_fault_injection)."""
         self.tick = tick
+        if tick == 0:  # a start (or a reset): the start readers are missing until the caller says otherwise
+            self._start_missing, self._start_given_up = frozenset(self.start_readers), False
         self._started_wall_s = now_wall_s
         self._paced_from_wall_s = now_wall_s if step_began_wall_s is None else step_began_wall_s
         awaited, awaited_s = self.awaited_tick, self.awaited_stamp_s
@@ -101,8 +122,9 @@ class LockstepBarrier:
             self._due.discard(key)
 
     def ready(self, now_wall_s: float) -> bool:
-        """Every awaited output is in; without a command, also a control period of wall time has passed."""
-        if self._due:
+        """Every awaited output is in (at tick 0 every start reader too); without a command, also a control period
+        of wall time has passed."""
+        if self._due or self.start_missing:
             return False
         command = self.outputs.get(COMMAND)
         if command is not None and not command.present:  # paced by the caller's timer at the control period:
@@ -110,16 +132,27 @@ class LockstepBarrier:
         return True
 
     def expire(self, now_wall_s: float) -> list[str]:
-        """After the deadline: the outputs still missing, now marked absent (empty if the deadline is ahead)."""
+        """After the deadline: the outputs still missing, now marked absent, and at tick 0 the start readers still
+        missing, no longer waited for (empty if the deadline is ahead)."""
         deadline = self.startup_timeout_s if self.tick == 0 else self.timeout_s
-        if not self._due or now_wall_s - self._started_wall_s < deadline:
+        if not (self._due or self.start_missing) or now_wall_s - self._started_wall_s < deadline:
             return []
         missed = sorted(self._due)
         for key in missed:
             self.outputs[key].present = False
             self.outputs[key].misses += 1
         self._due.clear()
+        if self.start_missing:
+            missed += sorted(self._start_missing)
+            self._start_missing, self._start_given_up = frozenset(), True
         return missed
+
+
+def readers_missing(readers: Collection[str], subscribers: Mapping[str, Collection[str]]) -> list[str]:
+    """Each of `readers` (node names) not subscribed yet to a topic of `subscribers` (topic -> the nodes subscribed
+    to it), as "<node> on <topic>"."""
+    return [f"{reader} on {name}" for name, nodes in sorted(subscribers.items()) for reader in readers
+            if reader not in nodes]
 
 
 def _same_stamp(stamp_s: float, other_s: float) -> bool:

@@ -78,12 +78,15 @@ def test_bag_path_and_results_dir() -> None:
     assert named["bag_recorder"]["bag_path"] == "bags/run-a" and named["bag_recorder"]["use_sim_time"] is True
     assert named["scenario_driver"]["results_dir"] == str(Path("bags/run-a-judged"))
     assert named["scenario_driver"]["judge_bag_path"] == "bags/run-a"  # the judge reads the recorder's bag
+    assert named["sim_bridge"]["startup_readers"] == "bag_recorder"  # which has the run from its first step
     unnamed = _by_name("test-1", "reactive", bag_path="")
     assert (unnamed["bag_recorder"]["bag_path"], unnamed["scenario_driver"]["results_dir"]) == ("", "")
     assert unnamed["scenario_driver"]["judge_bag_path"] == ""  # the bag's name is the recorder's: judged live
     assert _by_name("test-1", "reactive")["scenario_driver"]["judge_bag_path"] == ""
     realtime = _by_name("test-1", "reactive", bag_path="b", realtime=True)
     assert realtime["scenario_driver"]["judge_bag_path"] == ""  # in real time the bag may miss the start: live
+    for live in (unnamed, _by_name("test-1", "reactive"), realtime):
+        assert live["sim_bridge"]["startup_readers"] == ""  # the start waits for nobody else
     explicit = _by_name("test-1", "reactive", bag_path="b", results_dir="out")
     assert explicit["scenario_driver"]["results_dir"] == "out"
 

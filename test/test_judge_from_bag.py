@@ -4,6 +4,9 @@ driver judging the same run live."""
 from __future__ import annotations
 
 import json
+import sys
+import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -120,3 +123,54 @@ def test_judged_from_a_bag_samples_are_cut_at_the_end_by_their_stamps_not_by_whe
         judged.add("gt_zmp", 3.0, serialize_message(sample))
     run = judged.flush().run_data("cut")
     assert run.series["gt_zmp"].stamp_s.tolist() == pytest.approx([1.0, 1.49])
+    assert judged.first_stamp_s == {"gt_zmp": pytest.approx(1.0)}  # what the driver's late-start warning reads
+
+
+RECORDER_DELAY_S = 8.0  # [s, wall clock] past the other nodes' start-up (3-8 s at load ~10 on 2 cores)
+
+
+@pytest.mark.scenario
+@pytest.mark.parametrize("start_waits", [True, False])
+def test_a_recorder_up_late_still_has_the_run_from_its_first_step_in_lockstep(tmp_path: Path,
+                                                                              start_waits: bool) -> None:
+    """The lockstep graph with its bag judged (`payload_walk up --record PATH`), the recorder started 8 s after the
+    other nodes: the simulator's first step waits for it (sim_bridge startup_readers), so the bag has every judged
+    topic from the run's start and the judge every ZMP sample. Without that wait (`start_waits` False, as before
+    2026-12-18) the bag begins after the first steps (5351 of 6000 ZMP samples judged in one quiet bench run), and
+    metrics.json's warnings now say from when each judged topic was judged."""
+    from fault_injection import walk_scenario
+
+    from centauro_payload_walk.cli.process_graph import ProcessGraph
+    from centauro_payload_walk.graph_parameters import graph_starts
+
+    scenario = tmp_path / "walk.yaml"
+    duration_s = 10.0  # longer than the delay: without the wait the bag has the run's end, not its start
+    scenario.write_text(yaml.safe_dump(walk_scenario(duration_s)))
+    bag, judged = tmp_path / "bag", tmp_path / "judged"
+    late = tmp_path / "late_bag_recorder"
+    recorder = Path(sys.executable).parent / "bag_recorder"
+    late.write_text(f"#!/bin/sh\nsleep {RECORDER_DELAY_S}\nexec {recorder} \"$@\"\n")
+    late.chmod(0o755)
+    starts = []
+    for start in graph_starts(str(scenario), "reactive", bag_path=str(bag), results_dir=str(judged)):
+        if start.name == "bag_recorder":
+            start = replace(start, executable=str(late))
+        if start.name == "sim_bridge" and not start_waits:
+            start = replace(start, parameters={**start.parameters, "startup_readers": ""})
+        starts.append(start)
+    with ProcessGraph(starts, quiet=True) as graph:
+        started = time.monotonic()
+        while "scenario_driver" not in graph.dead():
+            assert time.monotonic() - started < 240, "the scenario driver did not finish"
+            time.sleep(0.2)
+    metrics = _metrics(judged)
+    assert metrics is not None and graph.exit_codes["scenario_driver"] == 0
+    samples = metrics["zmp_violation"].get("samples", 0)
+    if start_waits:
+        assert metrics["warnings"] == [], metrics["warnings"]  # no judged topic begins late, the bag reached the end
+        # a late start loses its share of the 200 samples a second; losses on the way, a few in a thousand at load ~10
+        assert samples >= 0.95 * duration_s * 200, samples
+    else:
+        late_zmp = [w for w in metrics["warnings"] if w.startswith("the run's start is not judged: ")
+                    and f"{topic_name('gt_zmp')} from " in w]
+        assert samples < 0.95 * duration_s * 200 and len(late_zmp) == 1, (samples, metrics["warnings"])

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sim_bridge.lockstep import COMMAND, LockstepBarrier
+from sim_bridge.lockstep import COMMAND, LockstepBarrier, readers_missing
 
 PERIOD_S = 0.005
 
@@ -93,3 +93,40 @@ def test_with_one_tick_of_latency_a_step_waits_for_the_outputs_of_the_tick_befor
     assert barrier.waiting_for == {"plan"}  # tick 2's command and estimate are in
     barrier.arrived("plan", 2 * PERIOD_S)
     assert barrier.ready(0.006)
+
+
+def test_the_start_waits_for_its_readers_after_the_outputs_within_the_start_up_timeout() -> None:
+    barrier = LockstepBarrier.for_outputs({COMMAND: 1}, PERIOD_S, timeout_s=0.5, startup_timeout_s=10.0,
+                                          start_readers=("bag_recorder",))
+    barrier.start_tick(0, now_wall_s=0.0)
+    barrier.arrived(COMMAND, 0.0)
+    assert barrier.start_missing == {"bag_recorder"} and not barrier.ready(1.0)  # nothing said of it yet
+    barrier.hold_start(["bag_recorder on /sim/ground_truth/zmp"])
+    assert not barrier.ready(1.0) and barrier.expire(5.0) == []
+    barrier.hold_start([])  # it reads every judged topic now
+    assert barrier.ready(5.0)
+    barrier.start_tick(1, 5.0)
+    barrier.hold_start(["bag_recorder on /sim/ground_truth/zmp"])  # after tick 0 the start readers do not count
+    barrier.arrived(COMMAND, PERIOD_S)
+    assert barrier.ready(5.1) and barrier.start_missing == frozenset()
+
+
+def test_a_start_reader_that_never_comes_is_given_up_at_the_start_up_timeout_and_again_awaited_after_a_reset() -> None:
+    barrier = LockstepBarrier.for_outputs({COMMAND: 1}, PERIOD_S, timeout_s=0.5, startup_timeout_s=10.0,
+                                          start_readers=("bag_recorder",))
+    barrier.start_tick(0, now_wall_s=0.0)
+    barrier.arrived(COMMAND, 0.0)
+    barrier.hold_start(["bag_recorder on /sim/ground_truth/zmp"])
+    assert barrier.expire(10.5) == ["bag_recorder on /sim/ground_truth/zmp"] and barrier.ready(10.5)
+    barrier.hold_start(["bag_recorder on /sim/ground_truth/zmp"])  # given up: not waited for again in this start
+    assert barrier.ready(10.6)
+    barrier.start_tick(0, now_wall_s=20.0)  # a reset
+    barrier.arrived(COMMAND, 0.0)
+    assert barrier.start_missing == {"bag_recorder"} and not barrier.ready(20.1)
+
+
+def test_readers_missing_names_each_reader_not_subscribed_to_each_topic() -> None:
+    subscribers = {"/sim/ground_truth/zmp": {"bag_recorder", "viewer"}, "/com_planner/contacts": {"viewer"}}
+    assert readers_missing(("bag_recorder",), subscribers) == ["bag_recorder on /com_planner/contacts"]
+    assert readers_missing(("bag_recorder",), {"/sim/ground_truth/zmp": {"bag_recorder"}}) == []
+    assert readers_missing((), subscribers) == []

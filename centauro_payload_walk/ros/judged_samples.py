@@ -105,6 +105,7 @@ class JudgedSamples:
     def __init__(self, log: RunLog | None = None, chunk: int = 1000, until_s: float | None = None) -> None:
         self.log = log if log is not None else RunLog()
         self.malformed = 0
+        self.first_stamp_s: dict[str, float] = {}  # topic key -> its earliest header stamp kept (topics with one)
         self._until_s = until_s
         self._chunk = chunk
         self._pending: dict[str, list[tuple[float, bytes]]] = {key: [] for key in JUDGED_TOPICS}
@@ -137,7 +138,10 @@ class JudgedSamples:
                 except Exception:  # whatever the deserialiser raises for bytes it cannot read
                     self.malformed += 1
                     continue
-            stamp_s = arrived_s if stamp_s is None else stamp_s
+            if stamp_s is None:
+                stamp_s = arrived_s
+            elif self._until_s is None or stamp_s < self._until_s:
+                self.first_stamp_s[key] = min(stamp_s, self.first_stamp_s.get(key, stamp_s))
             if self._until_s is not None and stamp_s >= self._until_s:
                 continue
             if key == POLYGON_KEY:

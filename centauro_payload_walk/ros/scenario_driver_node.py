@@ -77,6 +77,10 @@ JUDGED_QUEUE_DEPTH = 1000
 # scenario's end yet, and for how long at most (a recorder that died left what it had flushed: that is judged)
 BAG_RETRY_S = 0.1
 BAG_WAIT_S = 20.0
+# [s, sim time] a judged topic whose first sample is stamped later than this after the first sim time the driver saw
+# is named in metrics.json's warnings: its start is not judged (a bag that began 3.2 s late judged 5351 of 6000 ZMP
+# samples with nothing said, 2026-12-18); on time every judged topic begins within 0.01 s
+LATE_START_S = 0.1
 
 
 def _driver_config(values: dict[str, Any]) -> dict[str, Any]:
@@ -99,6 +103,7 @@ class ScenarioDriver(Node):
         self.diagnostics = NodeDiagnostics(self, self._stats, lambda: {"scenario": self.scenario.name,
                                                                        "sim_time_s": self.sim_time_s})
         self.sim_time_s = -1.0
+        self._first_clock_s: float | None = None
         self._next_cmd_s = 0.0
         self._arm_pose: str | None = None
         self._payload = self.scenario.initial_payload_kg
@@ -131,6 +136,8 @@ class ScenarioDriver(Node):
             return
         self._input_clock.advance_s(t)
         self.sim_time_s = t
+        if self._first_clock_s is None:
+            self._first_clock_s = t
         if self.done:
             return
         scenario = self.scenario
@@ -248,6 +255,15 @@ class ScenarioDriver(Node):
                                f"{time.monotonic() - self._ended_wall_s:.1f} s after the scenario's end")
         self._conclude(judged, (f"judged from the bag: {problem}",) if problem else ())
 
+    def _late_starts(self, judged: JudgedSamples) -> tuple[str, ...]:
+        """A warning naming each judged topic that begins later than LATE_START_S after the first sim time seen."""
+        start_s = self._first_clock_s or 0.0
+        late = {key: stamp_s for key, stamp_s in judged.first_stamp_s.items() if stamp_s - start_s > LATE_START_S}
+        if not late:
+            return ()
+        return (f"the run's start is not judged: it began at {start_s:.3f} s, the judged samples of "
+                + ", ".join(f"{topic_name(key)} from {stamp_s:.3f} s" for key, stamp_s in sorted(late.items())),)
+
     @staticmethod
     def _add_diagnostics(judged: JudgedSamples, arrived_s: float, data: bytes) -> None:
         try:
@@ -257,6 +273,10 @@ class ScenarioDriver(Node):
 
     def _conclude(self, judged: JudgedSamples, warnings: tuple[str, ...]) -> None:
         log = judged.flush()
+        late = self._late_starts(judged)
+        for warning in late:
+            self.get_logger().warning(warning)
+        warnings += late
         if judged.malformed:
             self.get_logger().warning(f"{judged.malformed} judged samples were malformed and dropped")
         run = log.run_data(self.scenario.name)
