@@ -303,6 +303,9 @@ def _print_summary(runs: list[GraphRun], headless_rtf: float) -> None:
               f"{bridge.get('missed_ticks', float('nan')):.0f} | {bridge.get('command_round_trip_p50_ms', nan):.1f} "
               f"/ {bridge.get('command_round_trip_p99_ms', nan):.1f} | {100 * _zmp_share(run.metrics):.1f} | "
               f"{samples} | {walked:.2f} | {commanded:.2f} | {run.metrics.get('falls', {}).get('fell', '?')} |")
+    for k, run in enumerate(runs):  # what the judge says it could not judge (a bag that began late, ended early)
+        for warning in run.metrics.get("warnings", []):
+            print(f"run {k + 1} ({run.label}): {warning}")
 
 
 def _print_per_sim_second(runs: list[GraphRun], title: str, seconds: str, digits: int) -> None:
