@@ -51,6 +51,7 @@ def cut(problem: MpcProblem, n: int) -> MpcProblem:
         stance=problem.stance[:n],
         footholds_xy_m=problem.footholds_xy_m[:n],
         all_feet_centre_xy_m=problem.all_feet_centre_xy_m[:n],
+        zmp_reference_xy_m=problem.zmp_reference_xy_m[:n],  # set to the stance centre at the recorded length
     )
 
 
