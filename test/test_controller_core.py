@@ -450,6 +450,34 @@ def test_the_com_moves_against_the_measured_sway(sway_damping: float, monkeypatc
     np.testing.assert_allclose(commanded, [-sway_damping * sway[0], -sway_damping * sway[1], 0.0], atol=2e-3)
 
 
+@pytest.mark.parametrize("gain", [0.0, 1.5])
+def test_the_com_moves_after_a_cop_that_runs_ahead_of_the_plan(gain: float, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The base state's forces move its CoP forward (the hind feet unload) while the plan stands: the CoM reference
+    moves forward at zmp_feedback_gain x the CoP's (high-passed) lead, nothing in z; off at 0."""
+    robot = load_robot_model()
+    controller = WholeBodyController(replace(default_config(), sway_damping=0.0, zmp_feedback_gain=gain), robot)
+    thresholds = ContactThresholds(120.0, 60.0, 0.0, 0.02, 0.0)
+    state = BaseStateEstimator(thresholds, robot).step(*standing_measurement(0.0))
+    leaning = state.contact_force_n.copy()
+    leaning[:2, 2] *= 1.3  # lf, rf
+    leaning[2:, 2] *= 0.7  # lh, rh
+    monkeypatch.setattr(controller._base_state, "step",
+                        lambda joints, imu: state if joints.stamp_s == 0.0 else replace(state, contact_force_n=leaning))
+    for k in range(2):
+        controller.step(k * DT, standing_reference(k * DT), *standing_measurement(k * DT))
+    solution = controller.last_solution
+    assert solution is not None
+    commanded = solution.j1[:3] @ solution.dq2
+    lead, offset = controller._zmp_feedback.error_m, controller._zmp_feedback.offset_m
+    if gain:
+        assert lead[0] > 0.05  # the CoP well ahead of the plan's ZMP
+    else:
+        assert not lead.any()  # not even computed
+    # the reference moved by the offset, at its rate: v_ref + rate + K offset (the plan stands)
+    expected = gain * lead + controller.config.gain_com * offset[:2]
+    np.testing.assert_allclose(commanded, [*expected, 0.0], atol=2e-3)
+
+
 def test_the_odometry_parameters_reach_the_base_state(controller: WholeBodyController) -> None:
     assert controller._base_state.thresholds.odometry_full_load_n == controller.config.odometry_full_load_n
     controller.set_config(replace(controller.config, odometry_full_load_n=123.0))

@@ -41,6 +41,8 @@ RANGES: dict[str, tuple[float, float]] = {
     "front_swing_lowering_m": (0.0, 0.1),
     "front_swing_lowering_ramp_s": (0.01, 5.0),
     "early_landing_height_m": (0.0, 0.3),
+    "zmp_feedback_gain": (0.0, 20.0),
+    "zmp_feedback_highpass_s": (0.01, 10.0),
     "odometry_full_load_n": (0.0, 1e4),
     **dict.fromkeys(SERVO_GAIN_PARAMETERS, JOINT_GAIN_RANGE),
 }
@@ -78,6 +80,9 @@ class ControllerConfig:
     front_swing_lowering_ramp_s: float  # time the lowering takes to come in and to go out (rate-limited)
     # a foot loaded again in its planned swing's descent within this of its lift-off height is held there in x, y
     early_landing_height_m: float  # 0 = off (the foot follows the rest of its swing)
+    # [1/s] the CoM task moves at this times the measured CoP's high-passed lead over the plan's ZMP; 0 = off
+    zmp_feedback_gain: float
+    zmp_feedback_highpass_s: float  # [s] time constant of the low-pass the error's slow part is taken off with
     odometry_full_load_n: float  # a stance foot counts in the leg odometry by its load up to this; 0 = all alike
     # The joints' position servos (config/shared.yaml, the simulator's): stiffness [N m/rad], damping [N m s/rad];
     # a controller restarted mid-walk reads the setpoint its predecessor left from the measured torques with them
@@ -108,6 +113,8 @@ class ControllerConfig:
         for name in GAINS:
             if getattr(self, name) * self.control_period_s >= 1.0:
                 raise ConfigError(name, f"gain x control_period_s must be < 1, got {getattr(self, name):g} /s")
+        if self.zmp_feedback_highpass_s < self.control_period_s:
+            raise ConfigError("zmp_feedback_highpass_s", "must be at least one control period")
         if self.reference_timeout_s < self.control_period_s:
             raise ConfigError("reference_timeout_s", "must be at least one control period")
 

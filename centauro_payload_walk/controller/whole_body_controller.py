@@ -28,6 +28,8 @@ odometry + gyro through the nominal model) beyond what the last tick commanded m
 CoM ran +-1 cm around the model's, which put the true ZMP +-8 cm around the planned one, and at mid-swing the swing
 leg's diagonal partner unloaded although the plan kept the ZMP 8.5 cm inside the triangle (test-1 reactive, 25 s:
 3.8 % of the samples on fewer than three feet in three-feet phases; with sway_damping 0.5, 0.1 %). 1.0 fell at 4.7 s.
+With `zmp_feedback_gain` (controller/zmp_feedback.py; off by default) the CoM task also moves along the measured
+CoP's high-passed lead over the plan's ZMP (the CoP of the base state's eq. (9) forces): a stabilizer on the forces.
 Each stance foot can count in that odometry by its eq. (9) load (`odometry_full_load_n`, estimator.base_state.
 load_weights; config/shared.yaml, one value with the estimator's, 300 N): a lightly loaded foot's slide goes into
 its anchor, not the base (test-3 reactive,
@@ -102,6 +104,7 @@ from centauro_payload_walk.controller.tasks import (
     RelativePoseTask,
     Task,
 )
+from centauro_payload_walk.controller.zmp_feedback import ZmpFeedback
 from centauro_payload_walk.errors import ConfigError, InputError
 from centauro_payload_walk.estimator.base_state import (
     BaseState,
@@ -283,6 +286,8 @@ class WholeBodyController:
         self._landed_in_swing_m: dict[str, np.ndarray] = {}  # feet loaded again there: their target, held in x, y
         self._unloaded_ticks = dict.fromkeys(LEG_KEYS, 0)  # base state: ticks in a row a foot is unloaded in its swing
         self._com_lowered_m = 0.0  # the CoM target below the planner's (front_swing_lowering_m, ramped)
+        self._zmp_feedback = self._new_zmp_feedback()
+        self._zmp_correction_mps = np.zeros(3)  # this tick's ZMP feedback on the CoM task's velocity (offset, rate)
         self._knee_names = {leg: leg_joints(leg)[2] for leg in LEG_KEYS}
         self._kin = Kinematics(robot)
         self._reference_kin = Kinematics(robot, with_com=False)  # FK of the arm target, for the hand references
@@ -403,9 +408,14 @@ class WholeBodyController:
 
     def set_config(self, config: ControllerConfig) -> None:
         self._config = self._checked_config(config)
+        self._zmp_feedback = self._new_zmp_feedback()
         thresholds = self._odometry_thresholds(self._base_state.thresholds)
         if thresholds != self._base_state.thresholds:
             self._base_state.set_thresholds(thresholds)
+
+    def _new_zmp_feedback(self) -> ZmpFeedback:
+        cfg = self._config
+        return ZmpFeedback(cfg.zmp_feedback_gain, cfg.zmp_feedback_highpass_s, cfg.control_period_s)
 
     def _odometry_thresholds(self, thresholds: ContactThresholds) -> ContactThresholds:
         """The base state's settings with this controller's leg-odometry parameters."""
@@ -514,6 +524,7 @@ class WholeBodyController:
             if joints is not None and self._measured is not None:
                 self._count_touchdowns(touched_down, joints)
                 self._count_landings(reference.in_contact, self._measured, joints)
+            self._zmp_correction_mps = self._zmp_feedback_mps(reference)
         elif self._tracking:
             self._held_mid_swing = {leg for leg, point in self._stance_point_m.items() if point is None}
             self._enter_hold()
@@ -574,6 +585,7 @@ class WholeBodyController:
         sway = self._sway_mps()
         if sway is not None:
             com_velocity = com_velocity - cfg.sway_damping * sway
+        com_velocity = com_velocity + self._zmp_correction_mps
         pelvis_velocity = self._pelvis_task.velocity(self._pelvis_task.error(kin), cfg.gain_pelvis_orientation)
         rocking = self._rocking_radps()
         if rocking is not None:
@@ -616,6 +628,17 @@ class WholeBodyController:
             active_position_limits=int(count(at_low & from_position_low) + count(at_high & from_position_high)),
             active_velocity_limits=int(count(at_low & ~from_position_low) + count(at_high & ~from_position_high)),
         )
+
+    def _zmp_feedback_mps(self, reference: ControllerReference) -> np.ndarray:
+        """(3,) world: the ZMP feedback's CoM velocity for this tick (zero when off or without a base state)."""
+        measured = self._measured
+        if measured is None or self._config.zmp_feedback_gain == 0.0:
+            return np.zeros(3)
+        offset_m, rate_mps = self._zmp_feedback.step(reference.stamp_s, reference.com_position_m,
+                                                     reference.com_velocity_mps, measured.anchor_m,
+                                                     measured.contact_force_n, measured.in_stance)
+        # the CoM task tracks the reference moved by the offset: v_ref + rate + K (c_ref + offset - c)
+        return rate_mps + self._config.gain_com * offset_m
 
     def _rocking_radps(self) -> np.ndarray | None:
         """(3,) world: the measured pelvis roll and pitch rate (gyro) beyond what the last tick commanded; yaw 0."""
@@ -676,6 +699,8 @@ class WholeBodyController:
         self._hold_rotation = kin.placement(self._robot.frame_id(BASE_FRAME)).rotation.copy()
         self._com_task.set_target(self._hold_com_m, np.zeros(3))
         self._pelvis_task.set_target(self._hold_rotation, np.zeros(3))
+        self._zmp_feedback.reset()
+        self._zmp_correction_mps = np.zeros(3)
         self._tilt_m = {}
         for leg, task in self._foot_tasks.items():
             point = task.position_m(kin)
