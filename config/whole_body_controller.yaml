@@ -65,11 +65,12 @@ whole_body_controller:
     # (sim_bridge.foot_friction_timeconst) at 0.05 neither marginal row falls: backward reactive at 0.002 (43.5 s
     # without), test-4 reactive at 0.003 (70.0 s without); the whole table with it is not measured yet
     early_landing_height_m: 0.0
-    # [1/s] ZMP feedback (controller/zmp_feedback.py): the CoM task moves at this times the measured CoP's lead over
-    # the plan's ZMP (the CoP of the base state's eq. (9) forces; high-passed, so neither the payload offset nor the
-    # odometry's drift is compensated): moving the CoM where the CoP runs draws the CoP back. 0 = off
+    # [1/s] ZMP feedback (controller/zmp_feedback.py): the CoM reference's offset moves at this times the measured
+    # CoP's lead over the plan's ZMP (the CoP of the base state's eq. (9) forces; high-passed, so neither the payload
+    # offset nor the odometry's drift is compensated) and leaks back at zmp_feedback_highpass_s: at the ~3 Hz sway a
+    # damping on the forces. 0 = off
     zmp_feedback_gain: 0.0
-    # [s] time constant of the low-pass whose output is taken off that error (the sway it is for is ~3 Hz)
+    # [s] time constant of the low-pass whose output is taken off that error, and of the offset's leak
     zmp_feedback_highpass_s: 0.5
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
     input_wait_s: 0.2

@@ -80,9 +80,9 @@ class ControllerConfig:
     front_swing_lowering_ramp_s: float  # time the lowering takes to come in and to go out (rate-limited)
     # a foot loaded again in its planned swing's descent within this of its lift-off height is held there in x, y
     early_landing_height_m: float  # 0 = off (the foot follows the rest of its swing)
-    # [1/s] the CoM task moves at this times the measured CoP's high-passed lead over the plan's ZMP; 0 = off
-    zmp_feedback_gain: float
-    zmp_feedback_highpass_s: float  # [s] time constant of the low-pass the error's slow part is taken off with
+    # [1/s] the CoM reference's offset moves at this times the measured CoP's high-passed lead over the plan's ZMP
+    zmp_feedback_gain: float  # 0 = off
+    zmp_feedback_highpass_s: float  # [s] time constant of the error's high-pass and of the offset's leak
     odometry_full_load_n: float  # a stance foot counts in the leg odometry by its load up to this; 0 = all alike
     # The joints' position servos (config/shared.yaml, the simulator's): stiffness [N m/rad], damping [N m s/rad];
     # a controller restarted mid-walk reads the setpoint its predecessor left from the measured torques with them

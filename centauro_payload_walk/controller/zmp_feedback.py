@@ -1,16 +1,18 @@
-"""ZMP feedback (a stabilizer): the CoM task moved along the measured CoP's lead over the plan's ZMP (ROS-free).
+"""ZMP feedback, a stabilizer: the CoM reference moved after the measured CoP's lead over the plan's ZMP (ROS-free).
 
 The controller tracks the planned CoM kinematically, and the body on its stiff position-controlled legs sways
 about it: in test-2's tip the true ZMP ran 3-6 cm ahead of the plan's (~3 Hz) while the swing leg's diagonal
 partner unloaded (docs/tracking_history.md, "test-2 reactive's largest sample"). Each tick this compares the CoP of
 the base state's eq. (9) forces over its stance feet (at their anchors; the real robot's force estimates, never the
 ground truth) with the plan's ZMP, c_ref - h / g c''_ref (LIPM, h the CoM above the CoP, c''_ref from the
-reference's velocity across planner steps), and adds gain x that error to the CoM task's velocity in x, y: moving
-the CoM towards where the CoP runs accelerates it that way, which by p = c - h / g c'' draws the CoP back (the
-ZMP-CoM feedback of position-controlled humanoids, Kajita et al. 2010). The error is high-passed: its slow part is
-the payload offset (nominal mode plans without it; reactive mode's plan has only the estimate of it) and the drift
-between the base state's frame and the planner's, which this must not compensate, or nominal mode would no longer
-be the paper's uncompensated controller.
+reference's velocity across planner steps), and moves an offset of the CoM reference (x, y) at gain x that error,
+leaking back to 0. The error is high-passed: its slow part is the payload offset (nominal mode plans without it;
+reactive mode's plan has only the estimate of it) and the drift between the base state's frame and the planner's,
+which this must not compensate, or nominal mode would no longer be the paper's uncompensated controller. At the
+sway's ~3 Hz the offset is the error's integral, a quarter period behind the sway (p = c - h / g c'' runs in phase
+with the body's displacement): a damping on the forces. Fed back in proportion instead (the CoM task's velocity at
+gain x error, which the task's own gain pulls back) it acts in phase, softening the legs: test-1 reactive fell at
+gain 3 /s (8.6 s) and tipped more at 1 /s (docs/tracking_history.md, "ZMP feedback").
 """
 
 from __future__ import annotations

@@ -90,10 +90,10 @@ _DESCRIPTIONS = {
     "early_landing_height_m": "a foot the base state has loaded again in its planned swing, coming down within this "
                               "height of its lift-off point, is held there in the plane, not dragged on along the "
                               "rest of its swing [m]; 0 = off",
-    "zmp_feedback_gain": "the CoM task moves at this times the high-passed error of the base state's CoP (eq. (9) "
-                         "forces) over the plan's ZMP, in x, y [1/s]; 0 = off",
+    "zmp_feedback_gain": "the CoM reference's offset moves at this times the high-passed error of the base state's "
+                         "CoP (eq. (9) forces) over the plan's ZMP, in x, y [1/s]; 0 = off",
     "zmp_feedback_highpass_s": "time constant of the low-pass taken off that error (its slow part: the payload "
-                               "offset, the frames' drift) [s]",
+                               "offset, the frames' drift) and of the offset's leak back to 0 [s]",
     "odometry_full_load_n": "base state: a stance foot counts in the leg odometry in proportion to its eq. (9) normal "
                             "force up to this [N]; 0 = all alike",
     **{f"{kind}_{group}": f"the {group} joints' position servo {unit}, the simulator's as it applied them when this "
