@@ -68,8 +68,10 @@ whole_body_controller:
     # [1/s] ZMP feedback (controller/zmp_feedback.py): the CoM reference's offset moves at this times the measured
     # CoP's lead over the plan's ZMP (the CoP of the base state's eq. (9) forces; high-passed, so neither the payload
     # offset nor the odometry's drift is compensated) and leaks back at zmp_feedback_highpass_s: at the ~3 Hz sway a
-    # damping on the forces. 0 = off
-    zmp_feedback_gain: 0.0
+    # damping on the forces. 0 = off. 0.15 (2026-12-18, every scenario in both modes, none fell; 0.1 and 0.2 walk
+    # backward and test-4 reactive, 0.3 made backward reactive fall at 16.5 s): test-2 reactive's largest ZMP sample
+    # 2.7 -> none outside, the hard nominal rows' 18-46 cm single samples gone (docs/tracking_history.md, "ZMP feedback")
+    zmp_feedback_gain: 0.15
     # [s] time constant of the low-pass whose output is taken off that error, and of the offset's leak
     zmp_feedback_highpass_s: 0.5
     # Node only (lockstep): wall-clock wait of a tick for the reference of the planner's previous step; 0 = no wait [s]
